@@ -1,0 +1,148 @@
+# CB balance firmware + HIL emulator. Plain GNU Make; outputs under build/ (make -j2 safe).
+#
+#   make            build everything (release variant)
+#   make test       unit + model + integration tests, then unit tests again under ASan+UBSan
+#   make hil run    run the default experiment in the emulator (SCENARIO=..., REALTIME=1)
+#   make bench      benchmarks (results go in docs/performance.md)
+#   make format / make lint
+#
+# Subsystems add their libraries, programs and tests in their own `module.mk` using the
+# helpers defined below (add_lib / add_prog / add_test / add_cxx_test).
+
+SHELL := /bin/bash
+.DEFAULT_GOAL := all
+.SUFFIXES:
+
+VARIANT ?= rel
+OUT := build/$(VARIANT)
+GEN := build/gen
+STAMP_SETUP := build/.setup-stamp
+VENV_PY := .venv/bin/python
+
+CC := gcc
+CXX := g++
+WARN := -Wall -Wextra -Wpedantic -Wshadow -Wvla -Werror
+CFLAGS_BASE := -std=c11 $(WARN) -g -MMD -MP -D_DEFAULT_SOURCE
+CXXFLAGS_BASE := -std=c++17 -Wall -Wextra -Wshadow -Werror -g -MMD -MP
+# Single-precision joint image: any silent float<->double mixing is an error there.
+JOINT_CFLAGS := -Wdouble-promotion -Wfloat-conversion
+ifeq ($(VARIANT),san)
+  OPT := -O1 -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all
+  LDSAN := -fsanitize=address,undefined
+else
+  OPT := -O2
+  LDSAN :=
+endif
+CFLAGS := $(CFLAGS_BASE) $(OPT) -I$(GEN) -Ifirmware -Ifirmware/common -Itests $(EXTRA_CFLAGS)
+CXXFLAGS := $(CXXFLAGS_BASE) $(OPT) -I$(GEN) -Ifirmware -Ifirmware/common -Itests -I/usr/include/eigen3
+LDFLAGS := $(LDSAN)
+
+ALL_BINS :=
+UNIT_TESTS :=
+FIRMWARE_OBJS :=
+
+# ---- helpers ---------------------------------------------------------------------------
+# $(call objs,SRCS) -> object paths
+objs = $(patsubst %.c,$(OUT)/obj/%.o,$(filter %.c,$(1))) $(patsubst %.cpp,$(OUT)/obj/%.o,$(filter %.cpp,$(1)))
+
+# $(call add_lib,NAME,SRCS)  -> $(OUT)/lib/libNAME.a ; LIB_NAME holds its path
+define add_lib
+LIB_$(1) := $(OUT)/lib/lib$(1).a
+$(OUT)/lib/lib$(1).a: $(call objs,$(2))
+	@mkdir -p $$(@D)
+	$$(AR) rcs $$@ $$^
+FIRMWARE_OBJS += $(filter $(OUT)/obj/firmware/%,$(call objs,$(2)))
+endef
+
+# $(call add_prog,NAME,SRCS,LIBS,LDLIBS) -> $(OUT)/bin/NAME
+define add_prog
+$(OUT)/bin/$(1): $(call objs,$(2)) $(foreach l,$(3),$$(LIB_$(l)))
+	@mkdir -p $$(@D)
+	$$(CC) $$(LDFLAGS) -o $$@ $$^ $(4) -lm
+ALL_BINS += $(OUT)/bin/$(1)
+FIRMWARE_OBJS += $(filter $(OUT)/obj/firmware/%,$(call objs,$(2)))
+endef
+
+# $(call add_test,NAME,SRCS,LIBS,LDLIBS) -> $(OUT)/tests/NAME (cmocka), run by make test
+define add_test
+$(OUT)/tests/$(1): $(call objs,$(2)) $(foreach l,$(3),$$(LIB_$(l)))
+	@mkdir -p $$(@D)
+	$$(CC) $$(LDFLAGS) -o $$@ $$^ $(4) -lcmocka -lm
+UNIT_TESTS += $(OUT)/tests/$(1)
+endef
+
+# $(call add_cxx_test,NAME,SRCS,LIBS,LDLIBS) -> C++ (Eigen) reference test, run by make test
+define add_cxx_test
+$(OUT)/tests/$(1): $(call objs,$(2)) $(foreach l,$(3),$$(LIB_$(l)))
+	@mkdir -p $$(@D)
+	$$(CXX) $$(LDFLAGS) -o $$@ $$^ $(4) -lcmocka -lm
+UNIT_TESTS += $(OUT)/tests/$(1)
+endef
+
+# ---- generated robot tables ------------------------------------------------------------
+MODEL_SRC := proto/model/cb.urdf proto/model/cb_actuators.json
+$(GEN)/cb_model.c $(GEN)/cb_model.h &: $(MODEL_SRC) tools/model/gen_model_c.py
+	python3 tools/model/gen_model_c.py $(MODEL_SRC) $(GEN)
+GENERATED_HEADERS := $(GEN)/cb_model.h
+
+$(OUT)/obj/build/gen/%.o: $(GEN)/%.c $(GENERATED_HEADERS)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) -c $< -o $@
+
+# ---- compile rules ---------------------------------------------------------------------
+$(OUT)/obj/firmware/joint/%.o: CFLAGS += $(JOINT_CFLAGS)
+$(OUT)/obj/%.o: %.c $(GENERATED_HEADERS) | $(STAMP_SETUP)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) -c $< -o $@
+$(OUT)/obj/%.o: %.cpp $(GENERATED_HEADERS) | $(STAMP_SETUP)
+	@mkdir -p $(@D)
+	$(CXX) $(CXXFLAGS) -c $< -o $@
+
+# ---- modules ---------------------------------------------------------------------------
+$(eval $(call add_lib,cbmodel,build/gen/cb_model.c))
+include $(sort $(wildcard firmware/*/module.mk firmware/port/*/module.mk hil/module.mk hil/*/module.mk tools/*/module.mk tests/*/module.mk))
+
+# ---- top-level targets -----------------------------------------------------------------
+.PHONY: all setup test unit-tests run-unit-tests check-static pytest bench format lint clean hil run
+
+all: $(STAMP_SETUP) $(ALL_BINS) $(UNIT_TESTS)
+
+$(STAMP_SETUP): tools/setup.sh tools/requirements.txt
+	bash tools/setup.sh
+	@mkdir -p $(@D) && touch $@
+setup: $(STAMP_SETUP)
+
+unit-tests: $(UNIT_TESTS)
+run-unit-tests: $(UNIT_TESTS) $(ALL_BINS)
+	@bash tools/run_unit_tests.sh "$(VARIANT)" $(UNIT_TESTS)
+
+# Static allocation is enforced: no firmware object may reference the heap.
+check-static: $(FIRMWARE_OBJS)
+	@bash tools/check_static_alloc.sh $(FIRMWARE_OBJS)
+
+pytest: all
+	@bash tools/run_pytest.sh tests
+
+test: $(STAMP_SETUP)
+	$(MAKE) --no-print-directory VARIANT=rel all
+	$(MAKE) --no-print-directory VARIANT=rel check-static
+	$(MAKE) --no-print-directory VARIANT=rel run-unit-tests
+	$(MAKE) --no-print-directory VARIANT=rel pytest
+	$(MAKE) --no-print-directory VARIANT=san run-unit-tests
+	@echo "make test: all suites passed"
+
+bench: $(STAMP_SETUP) all
+	@bash tools/run_bench.sh $(OUT)
+
+C_SOURCES = $(shell find firmware hil tests tools -name '*.[ch]' -o -name '*.cpp' | grep -v '^build/')
+format:
+	clang-format -i $(C_SOURCES)
+lint: $(STAMP_SETUP) $(GENERATED_HEADERS)
+	clang-format --dry-run --Werror $(C_SOURCES)
+	cppcheck --quiet --error-exitcode=1 --std=c11 --enable=warning,performance,portability \
+	  --inline-suppr --suppress=missingIncludeSystem -I$(GEN) -Ifirmware firmware
+
+clean:
+	rm -rf build
+
+-include $(shell find build/$(VARIANT)/obj -name '*.d' 2>/dev/null)

@@ -1,0 +1,67 @@
+#!/usr/bin/env bash
+# Install everything this project needs on a Debian 12 machine. Idempotent: a second run
+# checks, finds nothing missing and says so. Works as root or through passwordless sudo.
+#
+#   bash tools/setup.sh          (make runs it by itself when build/.setup-stamp is missing)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+# Debian packages (runtime, build, test). Keep sorted; docs/architecture.md says why each.
+DEB_PACKAGES=(
+  build-essential can-utils clang-format cppcheck default-jre-headless
+  libcmocka-dev libeigen3-dev liblcm-bin liblcm-dev liblcm-java libode-dev
+  liburdfdom-headers-dev liburdfdom-tools python3 python3-venv
+)
+# Extra package sets, pulled in by the targets that need them (e.g. CB_SETUP_EXTRA=vcan).
+case "${CB_SETUP_EXTRA:-}" in
+  *vcan*) DEB_PACKAGES+=(qemu-system-x86 busybox-static cpio kmod) ;;
+esac
+case "${CB_SETUP_EXTRA:-}" in
+  *spy*) DEB_PACKAGES+=(xvfb x11-apps imagemagick) ;;
+esac
+
+say() { printf 'setup: %s\n' "$*"; }
+
+missing=()
+for p in "${DEB_PACKAGES[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed'; then
+    missing+=("$p")
+  fi
+done
+
+if ((${#missing[@]})); then
+  if [[ $(id -u) -eq 0 ]]; then
+    SUDO=()
+  elif command -v sudo >/dev/null && sudo -n true 2>/dev/null; then
+    SUDO=(sudo -n)
+  else
+    echo "setup: ERROR: missing Debian packages: ${missing[*]}" >&2
+    echo "setup: ERROR: run as root, or give this user passwordless sudo, or install them:" >&2
+    echo "         sudo apt-get install ${missing[*]}" >&2
+    exit 1
+  fi
+  say "installing Debian packages: ${missing[*]}"
+  "${SUDO[@]}" apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive "${SUDO[@]}" apt-get install -y -qq "${missing[@]}"
+else
+  say "Debian packages: all ${#DEB_PACKAGES[@]} present"
+fi
+
+# Project virtualenv with pinned PyPI versions.
+PY=${PYTHON:-python3}
+req_hash=$(sha256sum tools/requirements.txt | cut -c1-16)
+venv_stamp=.venv/.requirements-$req_hash
+if [[ -x .venv/bin/python && -f $venv_stamp ]]; then
+  say "virtualenv .venv: up to date ($(.venv/bin/python --version))"
+else
+  if [[ ! -x .venv/bin/python ]]; then
+    say "creating virtualenv .venv with $($PY --version)"
+    "$PY" -m venv .venv
+  fi
+  say "installing pinned Python packages from tools/requirements.txt"
+  .venv/bin/pip install -q --disable-pip-version-check -r tools/requirements.txt
+  rm -f .venv/.requirements-* && touch "$venv_stamp"
+fi
+if ((${#missing[@]} == 0)) && [[ -f $venv_stamp ]]; then
+  say "nothing to do"
+fi
