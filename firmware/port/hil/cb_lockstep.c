@@ -1,0 +1,260 @@
+/* Lockstep tick protocol over POSIX shared memory (see cb_lockstep.h). This is port-layer
+ * code for the HIL target: it replaces the robot's hardware clock and analog wiring. */
+#define _GNU_SOURCE
+#include "cb_lockstep.h"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <stdio.h>
+#include <string.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <time.h>
+#include <unistd.h>
+
+static const char *const s_role_names[CB_LS_N_ROLES] = {"joint firmware", "wbc firmware"};
+
+const char *cb_ls_role_name(cb_ls_role_t role)
+{
+    return (role >= 0 && role < CB_LS_N_ROLES) ? s_role_names[role] : "?";
+}
+
+static void set_fault(cb_ls_shm_t *s, const char *msg)
+{
+    if (s->fault[0] == '\0') {
+        snprintf(s->fault, sizeof s->fault, "%s", msg);
+    }
+}
+
+static struct timespec deadline_ms(int timeout_ms)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_REALTIME, &ts); /* sem_timedwait takes CLOCK_REALTIME */
+    ts.tv_sec += timeout_ms / 1000;
+    ts.tv_nsec += (long)(timeout_ms % 1000) * 1000000L;
+    if (ts.tv_nsec >= 1000000000L) {
+        ts.tv_sec += 1;
+        ts.tv_nsec -= 1000000000L;
+    }
+    return ts;
+}
+
+/* Wait on a semaphore; spin briefly first (the peer usually answers within microseconds,
+ * and a futex sleep/wake costs more than that on a loaded 2-core machine). */
+static int sem_wait_ms(sem_t *sem, volatile int32_t *stop, int timeout_ms)
+{
+    for (int i = 0; i < 2000; ++i) {
+        if (sem_trywait(sem) == 0) {
+            return 0;
+        }
+        if (*stop) {
+            return -2;
+        }
+    }
+    struct timespec dl = deadline_ms(timeout_ms);
+    for (;;) {
+        if (sem_timedwait(sem, &dl) == 0) {
+            return 0;
+        }
+        if (errno == EINTR) {
+            if (*stop) {
+                return -2;
+            }
+            continue;
+        }
+        return *stop ? -2 : -1;
+    }
+}
+
+cb_status_t cb_ls_create(cb_ls_t *ls, const char *name)
+{
+    if (ls == NULL || name == NULL || name[0] != '/' || strlen(name) >= sizeof ls->name) {
+        return CB_ERR_ARG;
+    }
+    memset(ls, 0, sizeof *ls);
+    shm_unlink(name);
+    int fd = shm_open(name, O_CREAT | O_EXCL | O_RDWR, 0600);
+    if (fd < 0) {
+        return CB_ERR_IO;
+    }
+    if (ftruncate(fd, (off_t)sizeof(cb_ls_shm_t)) != 0) {
+        close(fd);
+        shm_unlink(name);
+        return CB_ERR_IO;
+    }
+    void *p = mmap(NULL, sizeof(cb_ls_shm_t), PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
+    close(fd);
+    if (p == MAP_FAILED) {
+        shm_unlink(name);
+        return CB_ERR_IO;
+    }
+    cb_ls_shm_t *s = p;
+    memset(s, 0, sizeof *s);
+    for (int r = 0; r < CB_LS_N_ROLES; ++r) {
+        if (sem_init(&s->go[r], 1, 0) != 0 || sem_init(&s->done[r], 1, 0) != 0) {
+            munmap(p, sizeof *s);
+            shm_unlink(name);
+            return CB_ERR_IO;
+        }
+    }
+    s->n_joints = CB_N_JOINTS;
+    s->wbc_divisor = CB_WBC_DIVISOR;
+    s->version = CB_LS_VERSION;
+    __atomic_store_n(&s->magic, CB_LS_MAGIC, __ATOMIC_RELEASE); /* published last */
+    ls->shm = s;
+    ls->owner = 1;
+    snprintf(ls->name, sizeof ls->name, "%s", name);
+    return CB_OK;
+}
+
+cb_status_t cb_ls_attach(cb_ls_t *ls, const char *name, cb_ls_role_t role, int timeout_ms)
+{
+    if (ls == NULL || name == NULL || role < 0 || role >= CB_LS_N_ROLES ||
+        strlen(name) >= sizeof ls->name) {
+        return CB_ERR_ARG;
+    }
+    memset(ls, 0, sizeof *ls);
+    for (int waited = 0;; waited += 10) {
+        int fd = shm_open(name, O_RDWR, 0600);
+        struct stat st;
+        if (fd >= 0 && fstat(fd, &st) == 0 && (size_t)st.st_size >= sizeof(cb_ls_shm_t)) {
+            void *p = mmap(NULL, sizeof(cb_ls_shm_t), PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
+            close(fd);
+            if (p == MAP_FAILED) {
+                return CB_ERR_IO;
+            }
+            cb_ls_shm_t *s = p;
+            if (__atomic_load_n(&s->magic, __ATOMIC_ACQUIRE) == CB_LS_MAGIC) {
+                if (s->version != CB_LS_VERSION || s->n_joints != CB_N_JOINTS ||
+                    s->wbc_divisor != CB_WBC_DIVISOR) {
+                    munmap(p, sizeof *s);
+                    return CB_ERR_STATE; /* built from a different model/config */
+                }
+                ls->shm = s;
+                snprintf(ls->name, sizeof ls->name, "%s", name);
+                __atomic_or_fetch(&s->attached, 1 << role, __ATOMIC_ACQ_REL);
+                return CB_OK;
+            }
+            munmap(p, sizeof *s);
+        } else if (fd >= 0) {
+            close(fd);
+        }
+        if (waited >= timeout_ms) {
+            return CB_ERR_TIMEOUT;
+        }
+        usleep(10000);
+    }
+}
+
+void cb_ls_close(cb_ls_t *ls)
+{
+    if (ls == NULL || ls->shm == NULL) {
+        return;
+    }
+    if (ls->owner) {
+        cb_ls_stop(ls, "emulator closed the run");
+        munmap(ls->shm, sizeof *ls->shm);
+        shm_unlink(ls->name);
+    } else {
+        munmap(ls->shm, sizeof *ls->shm);
+    }
+    ls->shm = NULL;
+}
+
+cb_status_t cb_ls_wait_attached(cb_ls_t *ls, int role_mask, int timeout_ms)
+{
+    for (int waited = 0;; waited += 5) {
+        int a = __atomic_load_n(&ls->shm->attached, __ATOMIC_ACQUIRE);
+        if ((a & role_mask) == role_mask) {
+            return CB_OK;
+        }
+        if (ls->shm->stop) {
+            return CB_ERR_STATE;
+        }
+        if (waited >= timeout_ms) {
+            char msg[128];
+            for (int r = 0; r < CB_LS_N_ROLES; ++r) {
+                if ((role_mask & (1 << r)) && !(a & (1 << r))) {
+                    snprintf(msg, sizeof msg, "%s did not attach within %d ms",
+                             cb_ls_role_name((cb_ls_role_t)r), timeout_ms);
+                    set_fault(ls->shm, msg);
+                    break;
+                }
+            }
+            return CB_ERR_TIMEOUT;
+        }
+        usleep(5000);
+    }
+}
+
+cb_status_t cb_ls_go(cb_ls_t *ls, cb_ls_role_t role, uint64_t tick)
+{
+    if (ls->shm->stop) {
+        return CB_ERR_STATE;
+    }
+    ls->shm->tick = tick;
+    ls->shm->t_us = (int64_t)tick * CB_JOINT_PERIOD_US;
+    __atomic_thread_fence(__ATOMIC_RELEASE);
+    return sem_post(&ls->shm->go[role]) == 0 ? CB_OK : CB_ERR_IO;
+}
+
+cb_status_t cb_ls_wait_done(cb_ls_t *ls, cb_ls_role_t role, uint64_t tick, int timeout_ms)
+{
+    int r = sem_wait_ms(&ls->shm->done[role], &ls->shm->stop, timeout_ms);
+    char msg[160];
+    if (r == -2 || (r == 0 && ls->shm->stop)) {
+        return CB_ERR_STATE;
+    }
+    if (r != 0) {
+        snprintf(msg, sizeof msg, "%s did not answer tick %llu within %d ms (dead or hung)",
+                 cb_ls_role_name(role), (unsigned long long)tick, timeout_ms);
+        set_fault(ls->shm, msg);
+        return CB_ERR_TIMEOUT;
+    }
+    __atomic_thread_fence(__ATOMIC_ACQUIRE);
+    if (ls->shm->ack[role] != tick) {
+        snprintf(msg, sizeof msg, "%s acknowledged tick %llu, expected %llu",
+                 cb_ls_role_name(role), (unsigned long long)ls->shm->ack[role],
+                 (unsigned long long)tick);
+        set_fault(ls->shm, msg);
+        return CB_ERR_FRAME;
+    }
+    return CB_OK;
+}
+
+cb_status_t cb_ls_wait_go(cb_ls_t *ls, cb_ls_role_t role, uint64_t *tick, int timeout_ms)
+{
+    int r = sem_wait_ms(&ls->shm->go[role], &ls->shm->stop, timeout_ms);
+    if (r == -2 || (r == 0 && ls->shm->stop)) {
+        return CB_ERR_STATE;
+    }
+    if (r != 0) {
+        return CB_ERR_TIMEOUT;
+    }
+    __atomic_thread_fence(__ATOMIC_ACQUIRE);
+    *tick = ls->shm->tick;
+    return CB_OK;
+}
+
+cb_status_t cb_ls_done(cb_ls_t *ls, cb_ls_role_t role, uint64_t tick)
+{
+    ls->shm->ack[role] = tick;
+    __atomic_thread_fence(__ATOMIC_RELEASE);
+    return sem_post(&ls->shm->done[role]) == 0 ? CB_OK : CB_ERR_IO;
+}
+
+void cb_ls_stop(cb_ls_t *ls, const char *why)
+{
+    if (ls == NULL || ls->shm == NULL) {
+        return;
+    }
+    if (why != NULL) {
+        set_fault(ls->shm, why);
+    }
+    ls->shm->stop = 1;
+    __atomic_thread_fence(__ATOMIC_SEQ_CST);
+    for (int r = 0; r < CB_LS_N_ROLES; ++r) {
+        sem_post(&ls->shm->go[r]);
+        sem_post(&ls->shm->done[r]);
+    }
+}

@@ -1,0 +1,94 @@
+/**
+ * @file cb_lockstep.h
+ * @brief Lockstep tick protocol and the emulated 5 kHz "wiring" between the emulator (time
+ *        master), the joint-board firmware process and the WBC firmware process.
+ *
+ * One POSIX shared-memory segment per run (/dev/shm/<name>), created by the emulator.
+ * Per physics tick k (t = k * CB_JOINT_PERIOD_US):
+ *
+ *   emulator : write sensors(k)       -> post JOINT_GO(k)
+ *   joints   : wait JOINT_GO(k), run the 34 boards (CAN rx/tx), write valve currents,
+ *              post JOINT_DONE(k)
+ *   emulator : wait JOINT_DONE(k); if k % CB_WBC_DIVISOR == 0 post WBC_GO(k)
+ *   wbc      : wait WBC_GO(k), read CAN states, wbc_step, send CAN commands, post WBC_DONE(k)
+ *   emulator : physics step k -> k+1 (in parallel with the WBC), then wait WBC_DONE(k)
+ *
+ * Every hand-over carries the tick number: a peer acknowledging a tick other than the one
+ * asked for is a protocol fault. A wait that exceeds its timeout is a fault (the peer died or
+ * hung), reported with the role that failed. `stop` ends every peer cleanly.
+ */
+#ifndef CB_LOCKSTEP_H
+#define CB_LOCKSTEP_H
+
+#include <semaphore.h>
+#include <stdint.h>
+
+#include "cb_config.h"
+#include "cb_status.h"
+
+#define CB_LS_MAGIC 0x43424c53u /* "CBLS" */
+#define CB_LS_VERSION 1u
+
+typedef enum { CB_LS_ROLE_JOINT = 0, CB_LS_ROLE_WBC = 1, CB_LS_N_ROLES = 2 } cb_ls_role_t;
+
+/** Sensor wiring of one joint board, sampled by the emulator every tick. */
+typedef struct {
+    int32_t encoder_counts; /**< joint angle, CB_LS_ENCODER_COUNTS_PER_REV per revolution */
+    double rod_force_N;     /**< actuator rod load cell */
+    double p_a_Pa, p_b_Pa;  /**< chamber pressures (optional sensors) */
+} cb_wire_joint_sensor_t;
+
+/** Encoder resolution of the emulated joint encoders (17 bit). */
+#define CB_LS_ENCODER_COUNTS_PER_REV 131072
+
+/** The shared segment. Plain data + process-shared semaphores; no pointers inside. */
+typedef struct {
+    uint32_t magic, version, n_joints, wbc_divisor;
+    volatile int32_t stop;     /**< set by anyone: every peer exits at its next wait */
+    volatile int32_t attached; /**< bit per role, set when a peer attaches */
+    int64_t t_us;              /**< simulated time of the current tick */
+    uint64_t tick;             /**< current tick number */
+    uint64_t ack[CB_LS_N_ROLES];
+    /* emulator -> boards */
+    cb_wire_joint_sensor_t joint[CB_N_JOINTS];
+    /* emulator -> WBC (IMU on the pelvis, base frame) */
+    double gyro_rad_s[3], accel_m_s2[3];
+    /* boards -> emulator */
+    double valve_current_A[CB_N_JOINTS];
+    sem_t go[CB_LS_N_ROLES], done[CB_LS_N_ROLES];
+    char fault[160]; /**< first fault message, "" if none */
+} cb_ls_shm_t;
+
+typedef struct {
+    cb_ls_shm_t *shm;
+    int owner; /**< 1 for the emulator (creates and unlinks) */
+    char name[64];
+} cb_ls_t;
+
+/** Emulator: create (or replace) the segment `name` (e.g. "/cb_hil_1234"). */
+cb_status_t cb_ls_create(cb_ls_t *ls, const char *name);
+/** Peer: attach to an existing segment, waiting up to timeout_ms for it to appear. */
+cb_status_t cb_ls_attach(cb_ls_t *ls, const char *name, cb_ls_role_t role, int timeout_ms);
+/** Detach; the owner also unlinks the segment. */
+void cb_ls_close(cb_ls_t *ls);
+
+/** Emulator: wait until all roles in `role_mask` have attached. */
+cb_status_t cb_ls_wait_attached(cb_ls_t *ls, int role_mask, int timeout_ms);
+/** Emulator: hand tick `tick` to `role`. */
+cb_status_t cb_ls_go(cb_ls_t *ls, cb_ls_role_t role, uint64_t tick);
+/** Emulator: wait for `role` to acknowledge `tick`. CB_ERR_TIMEOUT / CB_ERR_FRAME (wrong
+ *  tick) / CB_ERR_STATE (stopped) on failure, with shm->fault filled in. */
+cb_status_t cb_ls_wait_done(cb_ls_t *ls, cb_ls_role_t role, uint64_t tick, int timeout_ms);
+
+/** Peer: wait for the next tick. Returns CB_OK with *tick set, CB_ERR_STATE when the run
+ *  was stopped, CB_ERR_TIMEOUT if the emulator went silent. */
+cb_status_t cb_ls_wait_go(cb_ls_t *ls, cb_ls_role_t role, uint64_t *tick, int timeout_ms);
+/** Peer: acknowledge `tick`. */
+cb_status_t cb_ls_done(cb_ls_t *ls, cb_ls_role_t role, uint64_t tick);
+
+/** Anyone: stop the run (wakes every waiter), recording `why` if no fault was recorded. */
+void cb_ls_stop(cb_ls_t *ls, const char *why);
+
+const char *cb_ls_role_name(cb_ls_role_t role);
+
+#endif /* CB_LOCKSTEP_H */
