@@ -100,7 +100,7 @@ $(OUT)/obj/%.o: %.cpp $(GENERATED_HEADERS) | $(STAMP_SETUP)
 
 # ---- modules ---------------------------------------------------------------------------
 $(eval $(call add_lib,cbmodel,build/gen/cb_model.c))
-include $(sort $(wildcard firmware/*/module.mk firmware/port/*/module.mk hil/module.mk hil/*/module.mk tools/*/module.mk tests/*/module.mk))
+include $(sort $(wildcard proto/*/module.mk)) $(sort $(wildcard firmware/*/module.mk firmware/port/*/module.mk hil/module.mk hil/*/module.mk tools/*/module.mk tests/*/module.mk))
 
 # ---- top-level targets -----------------------------------------------------------------
 .PHONY: all setup test unit-tests run-unit-tests check-static pytest bench format lint clean hil run

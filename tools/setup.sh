@@ -8,7 +8,7 @@ cd "$(dirname "$0")/.."
 
 # Debian packages (runtime, build, test). Keep sorted; docs/architecture.md says why each.
 DEB_PACKAGES=(
-  build-essential can-utils clang-format cppcheck default-jre-headless
+  build-essential can-utils clang-format cppcheck default-jdk-headless default-jre-headless
   libcjson-dev libcmocka-dev libeigen3-dev liblcm-bin liblcm-dev liblcm-java libode-dev
   liburdfdom-headers-dev liburdfdom-tools python3 python3-venv
 )

@@ -1,0 +1,3 @@
+# LCM binding tests: cb_lcm_echo (C decode -> re-encode fixture for the Python tests).
+$(call objs,tests/lcm/lcm_echo.c): $(LCM_C_HDRS)
+$(eval $(call add_prog,cb_lcm_echo,tests/lcm/lcm_echo.c,cblcmtypes,))

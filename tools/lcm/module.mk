@@ -1,0 +1,18 @@
+# lcm-spy on the live run (`make spy`) and its headless screenshot (`make spy-shot`).
+# Types and generation: proto/lcm/module.mk.
+
+# ---- lcm-spy -----------------------------------------------------------------------------
+# Debian's /usr/bin/lcm-spy passes -Xincgc (rejected by Java 17) and names a jchart2d.jar that
+# is not installed; the venv's lcm wheel ships jchart2d 3.2.2 (the version Debian built with).
+LCM_URL ?= $(if $(LCM_DEFAULT_URL),$(LCM_DEFAULT_URL),tcpq://127.0.0.1:7700)
+JCHART2D_JAR = $(firstword $(wildcard /usr/share/java/jchart2d.jar .venv/lib/python3*/site-packages/share/java/jchart2d-*.jar))
+SPY_CP = $(LCM_JAR):$(JCHART2D_JAR):$(LCM_TYPES_JAR)
+
+.PHONY: spy spy-shot
+spy: $(LCM_TYPES_JAR) | $(STAMP_SETUP)
+	java -Djava.net.preferIPv4Stack=true -Xmx256m -cp $(SPY_CP) lcm.spy.Spy -l $(LCM_URL)
+
+# Headless screenshot of lcm-spy decoding the project's channels -> docs/spy.png
+spy-shot: $(LCM_TYPES_JAR) $(LCM_PY) $(OUT)/bin/cb_tlm_demo | $(STAMP_SETUP)
+	CB_SETUP_EXTRA=spy bash tools/setup.sh
+	SPY_CP="$(SPY_CP)" bash tools/lcm/spy_shot.sh $(OUT)/bin/cb_tlm_demo docs/spy.png
