@@ -1,0 +1,33 @@
+/**
+ * @file cbsim_hyd.h
+ * @brief Internal adapter between cbsim and the hydraulic actuator library cbhyd
+ *        (hil/hydraulics/). cbsim_hyd.c is compiled with CBSIM_HAVE_CBHYD when that library is
+ *        part of the build, otherwise it is a stub that reports "unavailable". Keeping every
+ *        call into cbhyd here isolates cbsim from changes of that API.
+ */
+#ifndef CBSIM_HYD_H
+#define CBSIM_HYD_H
+
+typedef struct cbsim_hydbank cbsim_hydbank_t;
+
+/** Output of one actuator for one physics step. */
+typedef struct {
+    double tau_Nm;    /**< joint torque */
+    double rod_force_N;
+    double p_a_Pa, p_b_Pa;
+} cbsim_hyd_out_t;
+
+/** 1 when built against cbhyd. */
+int cbsim_hyd_available(void);
+/** Creates the 34 actuators at posture q_rad (default parameters). NULL if unavailable. */
+cbsim_hydbank_t *cbsim_hyd_create(const double *q_rad);
+void cbsim_hyd_free(cbsim_hydbank_t *bank);
+/** Advances actuator j by dt_s with valve current i_A at joint state (q, dq). */
+int cbsim_hyd_step(cbsim_hydbank_t *bank, int j, double dt_s, double i_A, double q_rad,
+                   double dq_rad_s, cbsim_hyd_out_t *out);
+/** Rod force that produces joint torque tau at angle q (tau / (dL/dq)); 0 if unavailable. */
+int cbsim_hyd_rod_force(int j, double q_rad, double tau_Nm, double *rod_force_N);
+/** dL/dq (m/rad) of actuator j at q; returns 0 on success, -1 if unavailable. */
+int cbsim_hyd_moment_arm(int j, double q_rad, double *dL_dq_m);
+
+#endif /* CBSIM_HYD_H */
