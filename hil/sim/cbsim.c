@@ -16,6 +16,9 @@
 #define MAX_GEOMS 64
 #define MAX_CONTACT_JOINTS 192
 
+_Static_assert(sizeof(cbsim_contact_rec_t) == 4 * 4 + 10 * 8, "contact record has padding");
+_Static_assert(sizeof(cbsim_sensors_t) == 8 + 8 + 8 * (4 * CB_N_JOINTS + 6), "sensors have padding");
+
 typedef struct {
     dGeomID g;
     int link;
@@ -39,6 +42,7 @@ struct cbsim_priv {
     dContact contact[MAX_CONTACT_JOINTS];
     dJointFeedback contact_fb[MAX_CONTACT_JOINTS];
     int contact_geom[MAX_CONTACT_JOINTS];
+    int contact_terrain[MAX_CONTACT_JOINTS];
     dSurfaceParameters surface;
     unsigned long ode_seed;
     uint64_t rng;
@@ -51,7 +55,7 @@ struct cbsim_priv {
     double hand_center_w[CBSIM_MAX_HANDS][3];
     double push_f[CBSIM_MAX_PUSHES][3], push_p[CBSIM_MAX_PUSHES][3];
     double hand_f[CBSIM_MAX_HANDS][3], hand_p[CBSIM_MAX_HANDS][3], hand_t[CBSIM_MAX_HANDS][3];
-    int fallen, fall_reason, fall_link;
+    int32_t fallen, fall_reason, fall_link;
     double fall_t_s;
     cbsim_sensors_t sens;
     cbsim_truth_t truth;
@@ -627,6 +631,7 @@ static void fill_truth(struct cbsim_priv *p)
             r->link = rg->link;
             r->sole = rg->sole;
             r->corner = corner;
+            r->terrain = p->contact_terrain[c];
             for (int i = 0; i < 3; ++i) {
                 r->pos_w[i] = cg->pos[i];
                 r->normal_w[i] = n[i];
@@ -669,7 +674,7 @@ static void fill_truth(struct cbsim_priv *p)
     /* fall detector (latched) */
     if (!p->fallen) {
         double hz = t->base_pos_w[2] - plane_height(&cfg->ground, t->base_pos_w[0]);
-        int reason = 0, link = -1;
+        int32_t reason = 0, link = -1;
         if (cfg->mount == CBSIM_MOUNT_STANDING && hz < cfg->fall_pelvis_height_m) {
             reason = 1;
         }
@@ -691,6 +696,7 @@ static void fill_truth(struct cbsim_priv *p)
     t->fall_reason = p->fall_reason;
     t->fall_link = p->fall_link;
     t->fall_t_s = p->fall_t_s;
+    t->mount = (int32_t)cfg->mount;
 }
 
 static void fill_sensors(struct cbsim_priv *p)
@@ -763,6 +769,7 @@ cb_status_t cbsim_init(cbsim_t *sim, const cbsim_config_t *cfg)
         return CB_ERR_FAULT;
     }
     p->cfg = *cfg;
+    p->fall_link = -1;
     p->ode_seed = (unsigned long)cfg->seed;
     p->rng = cfg->seed ^ 0x6362736d5f726e67ULL;
     cbsim_phys_ode_acquire();
@@ -896,6 +903,7 @@ static void collide(struct cbsim_priv *p)
                                        &p->contact_fb[p->n_contacts]);
             for (int i = 0; i < n; ++i) {
                 p->contact_geom[p->n_contacts + i] = g;
+                p->contact_terrain[p->n_contacts + i] = k;
             }
             p->n_contacts += n;
         }

@@ -168,6 +168,9 @@ typedef struct {
     double valve_current_A[CB_N_JOINTS]; /**< CBSIM_ACT_VALVE */
 } cbsim_actuation_t;
 
+/* The output structs below have no padding (checked in cbsim.c), so two runs can be compared
+ * byte for byte. */
+
 /** What the firmware sees, sampled at the end of each step (5 kHz). */
 typedef struct {
     int64_t t_us;
@@ -175,19 +178,20 @@ typedef struct {
     /** actuator load-cell rod force (N, + extends the rod). Valve mode: from cbhyd. Torque
      *  mode: tau / (dL/dq) when cbhyd's geometry is linked in, else 0. */
     double rod_force_N[CB_N_JOINTS];
-    int rod_force_valid; /**< 0 when rod_force_N is not modelled in this build/mode */
+    int32_t rod_force_valid; /**< 0 when rod_force_N is not modelled in this build/mode */
+    int32_t pressures_valid; /**< 0 in torque mode */
     double p_a_Pa[CB_N_JOINTS]; /**< chamber pressures (valve mode; 0 in torque mode) */
     double p_b_Pa[CB_N_JOINTS];
-    int pressures_valid;
     double gyro_b[3]; /**< pelvis angular velocity, base frame (rad/s) */
     double acc_b[3];  /**< specific force at the IMU point, base frame (m/s^2; +g up at rest) */
 } cbsim_sensors_t;
 
 /** One ODE contact of the last step, as applied. */
 typedef struct {
-    int link;           /**< robot link */
-    int sole;           /**< 0/1 when the geom is a sole, else -1 */
-    int corner;         /**< nearest preset contact point (cb_contacts index) or -1 */
+    int32_t link;       /**< robot link */
+    int32_t sole;       /**< 0/1 when the geom is a sole, else -1 */
+    int32_t corner;     /**< nearest preset contact point (cb_contacts index) or -1 */
+    int32_t terrain;    /**< 0 ground plane, 1 block */
     double pos_w[3];    /**< contact point */
     double normal_w[3]; /**< ground normal (pointing into the robot) */
     double depth_m;
@@ -216,12 +220,12 @@ typedef struct {
     /* contact */
     double sole_force_w[CB_N_SOLES][3]; /**< total ground force on each sole */
     double sole_cop_w[CB_N_SOLES][3];   /**< CoP of each sole (valid when its fz > 0) */
-    int sole_in_contact[CB_N_SOLES];
+    int32_t sole_in_contact[CB_N_SOLES];
     double cop_w[3]; /**< total CoP (normal-force weighted contact points) */
     double total_contact_force_w[3];
     double corner_normal_force_N[CB_N_CONTACTS]; /**< per preset sole corner */
-    int n_contacts;                               /**< ODE contacts this step (all) */
-    int n_contact_rec;                            /**< listed in contacts[] */
+    int32_t n_contacts;    /**< ODE contacts this step (all) */
+    int32_t n_contact_rec; /**< listed in contacts[] */
     cbsim_contact_rec_t contacts[CBSIM_MAX_CONTACT_REC];
     double hanger_force_w[3]; /**< HUNG: force of the fixture on the pelvis */
     double hanger_torque_w[3];
@@ -235,9 +239,10 @@ typedef struct {
     /* joint constraint health */
     double max_joint_error_m; /**< max anchor separation over all hinges */
     /* fall detector (latched) */
-    int fallen;
-    int fall_reason; /**< 1 pelvis low, 2 non-sole body touched the ground */
-    int fall_link;   /**< link that touched, reason 2 */
+    int32_t fallen;
+    int32_t fall_reason; /**< 1 pelvis low, 2 non-sole body touched the terrain */
+    int32_t fall_link;   /**< link that touched, reason 2 (else -1) */
+    int32_t mount;       /**< cbsim_mount_t of this run */
     double fall_t_s;
 } cbsim_truth_t;
 

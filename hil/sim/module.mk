@@ -14,3 +14,4 @@ endif
 
 $(eval $(call add_lib,cbsim,$(CBSIM_SRCS)))
 $(eval $(call add_prog,cbsim_demo,hil/sim/cbsim_demo.c,$(CBSIM_LIBS),$(CBSIM_LDLIBS)))
+$(eval $(call add_prog,bench_sim,hil/sim/bench_sim.c,$(CBSIM_LIBS),$(CBSIM_LDLIBS)))
