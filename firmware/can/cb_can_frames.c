@@ -1,0 +1,363 @@
+/**
+ * @file cb_can_frames.c
+ * @brief Bus map and frame codec (layout: docs/can.md, proto/cb.dbc). Intel (little-endian)
+ *        bit numbering as in the DBC: bit b is bit (b % 8) of byte (b / 8).
+ */
+#include "can/cb_can_frames.h"
+
+#include <math.h>
+#include <string.h>
+
+/* Joints of each bus in slot order; -1 = unused slot. One table, everything derives from it. */
+static const int8_t bus_joints[CB_CAN_N_BUSES][CB_CAN_SLOTS_PER_BUS] = {
+    {CB_J_R_HIP_FLEX, CB_J_R_HIP_ABD, CB_J_R_HIP_ROT, CB_J_R_KNEE, CB_J_R_ANKLE_ROT,
+     CB_J_R_ANKLE_FLEX, CB_J_R_ANKLE_ABD},
+    {CB_J_L_HIP_FLEX, CB_J_L_HIP_ABD, CB_J_L_HIP_ROT, CB_J_L_KNEE, CB_J_L_ANKLE_ROT,
+     CB_J_L_ANKLE_FLEX, CB_J_L_ANKLE_ABD},
+    {CB_J_TORSO_FLEX, CB_J_TORSO_ABD, CB_J_TORSO_ROT, CB_J_NECK_FLEX, CB_J_NECK_ABD,
+     CB_J_NECK_ROT, -1},
+    {CB_J_R_SHOULDER_FLEX, CB_J_R_SHOULDER_ABD, CB_J_R_SHOULDER_ROT, CB_J_R_ELBOW,
+     CB_J_R_WRIST_ROT, CB_J_R_WRIST_FLEX, CB_J_R_WRIST_ABD},
+    {CB_J_L_SHOULDER_FLEX, CB_J_L_SHOULDER_ABD, CB_J_L_SHOULDER_ROT, CB_J_L_ELBOW,
+     CB_J_L_WRIST_ROT, CB_J_L_WRIST_FLEX, CB_J_L_WRIST_ABD},
+};
+
+static const char *const bus_names[CB_CAN_N_BUSES] = {"r_leg", "l_leg", "torso_neck", "r_arm",
+                                                       "l_arm"};
+
+/* Command layout: byte 0 seq, bits 8+4k mode of slot k, bits 36..39 reserved,
+ * slot k at byte 5+6k: tau_des, q_des, dq_des (int16 each), byte 47 reserved. */
+#define CMD_MODE_BIT(k) (8 + 4 * (k))
+#define CMD_SLOT_BYTE(k) (5 + 6 * (k))
+/* State layout: byte 0 seq, bits 8..11 mode, bits 12..23 faults, q int24 at byte 3,
+ * dq int16 at byte 6, tau int16 at byte 8, rod force int16 at byte 10. */
+
+int cb_can_bus_of_joint(int joint)
+{
+    for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
+        for (int k = 0; k < CB_CAN_SLOTS_PER_BUS; ++k) {
+            if (joint >= 0 && bus_joints[b][k] == joint) {
+                return b;
+            }
+        }
+    }
+    return CB_ERR_ARG;
+}
+
+int cb_can_slot_of_joint(int joint)
+{
+    for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
+        for (int k = 0; k < CB_CAN_SLOTS_PER_BUS; ++k) {
+            if (joint >= 0 && bus_joints[b][k] == joint) {
+                return k;
+            }
+        }
+    }
+    return CB_ERR_ARG;
+}
+
+int cb_can_joint_of_slot(int bus, int slot)
+{
+    if (bus < 0 || bus >= CB_CAN_N_BUSES || slot < 0 || slot >= CB_CAN_SLOTS_PER_BUS) {
+        return -1;
+    }
+    return bus_joints[bus][slot];
+}
+
+int cb_can_bus_n_joints(int bus)
+{
+    int n = 0;
+    for (int k = 0; k < CB_CAN_SLOTS_PER_BUS; ++k) {
+        n += cb_can_joint_of_slot(bus, k) >= 0;
+    }
+    return n;
+}
+
+const char *cb_can_bus_name(int bus)
+{
+    return (bus >= 0 && bus < CB_CAN_N_BUSES) ? bus_names[bus] : "?";
+}
+
+uint32_t cb_can_cmd_id(int bus)
+{
+    return CB_CAN_CMD_ID_BASE + (uint32_t)bus;
+}
+
+uint32_t cb_can_state_id(int joint)
+{
+    return CB_CAN_STATE_ID_BASE + (uint32_t)joint;
+}
+
+const char *cb_can_mode_str(int mode)
+{
+    static const char *const names[CB_CAN_N_MODES] = {"off", "torque", "position", "velocity",
+                                                      "clear_faults"};
+    return (mode >= 0 && mode < CB_CAN_N_MODES) ? names[mode] : "?";
+}
+
+const char *cb_can_reject_str(int reason)
+{
+    static const char *const names[CB_CAN_REJ_COUNT] = {
+        "UNKNOWN_ID", "FORMAT", "LENGTH", "STALE", "DUPLICATE", "OUT_OF_ORDER", "NAN", "RANGE"};
+    return (reason >= 0 && reason < CB_CAN_REJ_COUNT) ? names[reason] : "?";
+}
+
+/* ---- bit fields ------------------------------------------------------------------------- */
+static void put_bits(uint8_t *d, int start, int len, uint32_t v)
+{
+    for (int i = 0; i < len; ++i) {
+        const int b = start + i;
+        const uint8_t m = (uint8_t)(1u << (b % 8));
+        if ((v >> i) & 1u) {
+            d[b / 8] |= m;
+        } else {
+            d[b / 8] &= (uint8_t)~m;
+        }
+    }
+}
+
+static uint32_t get_bits(const uint8_t *d, int start, int len)
+{
+    uint32_t v = 0;
+    for (int i = 0; i < len; ++i) {
+        const int b = start + i;
+        v |= (uint32_t)((d[b / 8] >> (b % 8)) & 1u) << i;
+    }
+    return v;
+}
+
+/* Signed field: raw range is [-(2^(len-1)-1), 2^(len-1)-1]; -2^(len-1) means NaN. */
+static int32_t get_signed(const uint8_t *d, int start, int len, int *is_nan)
+{
+    const uint32_t u = get_bits(d, start, len);
+    const uint32_t sign = 1u << (len - 1);
+    const int32_t v = (int32_t)(u ^ sign) - (int32_t)sign;
+    if (u == sign) {
+        *is_nan = 1;
+    }
+    return v;
+}
+
+/* Physical -> raw, refusing NaN/Inf and unrepresentable values. */
+static int to_raw(float v, float scale, int len, int32_t *raw)
+{
+    if (!isfinite(v)) {
+        return CB_ERR_NAN;
+    }
+    const int32_t maxv = (int32_t)((1u << (len - 1)) - 1u);
+    const float r = v / scale;
+    if (!(r >= -(float)maxv - 0.5f && r <= (float)maxv + 0.5f)) {
+        return CB_ERR_RANGE;
+    }
+    const long q = lrintf(r);
+    if (q > maxv || q < -maxv) {
+        return CB_ERR_RANGE;
+    }
+    *raw = (int32_t)q;
+    return CB_OK;
+}
+
+static int put_phys(uint8_t *d, int start, int len, float v, float scale)
+{
+    int32_t raw = 0;
+    const int rc = to_raw(v, scale, len, &raw);
+    if (rc == CB_OK) {
+        put_bits(d, start, len, (uint32_t)raw);
+    }
+    return rc;
+}
+
+static void frame_init(struct canfd_frame *f, uint32_t id, uint8_t len)
+{
+    memset(f, 0, sizeof(*f));
+    f->can_id = id;
+    f->len = len;
+    f->flags = CANFD_BRS | CANFD_FDF;
+}
+
+/* ---- encode ----------------------------------------------------------------------------- */
+int cb_can_encode_cmd(int bus, const cb_can_cmd_t *cmd, struct canfd_frame *out)
+{
+    if (cmd == NULL || out == NULL || bus < 0 || bus >= CB_CAN_N_BUSES) {
+        return CB_ERR_ARG;
+    }
+    struct canfd_frame f;
+    frame_init(&f, cb_can_cmd_id(bus), CB_CAN_CMD_LEN);
+    f.data[0] = cmd->seq;
+    for (int k = 0; k < CB_CAN_SLOTS_PER_BUS; ++k) {
+        const cb_can_joint_cmd_t *c = &cmd->slot[k];
+        if (cb_can_joint_of_slot(bus, k) < 0) {
+            if (c->mode != CB_CAN_MODE_OFF || c->tau_des_Nm != 0.0f || c->q_des_rad != 0.0f ||
+                c->dq_des_rad_s != 0.0f) {
+                return CB_ERR_ARG;
+            }
+            continue;
+        }
+        if ((int)c->mode < 0 || (int)c->mode >= CB_CAN_N_MODES) {
+            return CB_ERR_ARG;
+        }
+        put_bits(f.data, CMD_MODE_BIT(k), 4, (uint32_t)c->mode);
+        const int byte = CMD_SLOT_BYTE(k);
+        int rc = put_phys(f.data, 8 * byte, 16, c->tau_des_Nm, CB_CAN_TAU_SCALE_NM);
+        if (rc == CB_OK) {
+            rc = put_phys(f.data, 8 * (byte + 2), 16, c->q_des_rad, CB_CAN_QDES_SCALE_RAD);
+        }
+        if (rc == CB_OK) {
+            rc = put_phys(f.data, 8 * (byte + 4), 16, c->dq_des_rad_s, CB_CAN_DQ_SCALE_RAD_S);
+        }
+        if (rc != CB_OK) {
+            return rc;
+        }
+    }
+    *out = f;
+    return CB_OK;
+}
+
+int cb_can_encode_state(int joint, const cb_can_state_t *st, struct canfd_frame *out)
+{
+    if (st == NULL || out == NULL || joint < 0 || joint >= CB_N_JOINTS ||
+        (int)st->mode < 0 || (int)st->mode >= CB_CAN_N_MODES || (st->faults & ~CB_CAN_FAULT_MASK)) {
+        return CB_ERR_ARG;
+    }
+    struct canfd_frame f;
+    frame_init(&f, cb_can_state_id(joint), CB_CAN_STATE_LEN);
+    f.data[0] = st->seq;
+    put_bits(f.data, 8, 4, (uint32_t)st->mode);
+    put_bits(f.data, 12, 12, st->faults);
+    int rc = put_phys(f.data, 24, 24, st->q_rad, CB_CAN_Q_SCALE_RAD);
+    if (rc == CB_OK) {
+        rc = put_phys(f.data, 48, 16, st->dq_rad_s, CB_CAN_DQ_SCALE_RAD_S);
+    }
+    if (rc == CB_OK) {
+        rc = put_phys(f.data, 64, 16, st->tau_Nm, CB_CAN_TAU_SCALE_NM);
+    }
+    if (rc == CB_OK) {
+        rc = put_phys(f.data, 80, 16, st->rod_force_N, CB_CAN_FORCE_SCALE_N);
+    }
+    if (rc != CB_OK) {
+        return rc;
+    }
+    *out = f;
+    return CB_OK;
+}
+
+/* ---- decode ----------------------------------------------------------------------------- */
+static int reject(cb_can_reject_t *why, cb_can_reject_t r)
+{
+    if (why != NULL) {
+        *why = r;
+    }
+    return CB_ERR_FRAME;
+}
+
+/* Common header checks; returns the 11-bit ID or -1 with *r set. */
+static int check_header(const struct canfd_frame *f, cb_can_reject_t *r)
+{
+    if (f->can_id & CAN_EFF_FLAG) {
+        *r = CB_CAN_REJ_UNKNOWN_ID;
+        return -1;
+    }
+    if ((f->can_id & (CAN_RTR_FLAG | CAN_ERR_FLAG)) || !(f->flags & CANFD_FDF)) {
+        *r = CB_CAN_REJ_FORMAT;
+        return -1;
+    }
+    return (int)(f->can_id & CAN_SFF_MASK);
+}
+
+int cb_can_decode_cmd(const struct canfd_frame *f, int *bus, cb_can_cmd_t *out,
+                      cb_can_reject_t *why)
+{
+    if (f == NULL || bus == NULL || out == NULL) {
+        return CB_ERR_ARG;
+    }
+    cb_can_reject_t r = CB_CAN_REJ_UNKNOWN_ID;
+    const int id = check_header(f, &r);
+    if (id < 0) {
+        return reject(why, r);
+    }
+    const int b = id - (int)CB_CAN_CMD_ID_BASE;
+    if (b < 0 || b >= CB_CAN_N_BUSES) {
+        return reject(why, CB_CAN_REJ_UNKNOWN_ID);
+    }
+    if (f->len != CB_CAN_CMD_LEN) {
+        return reject(why, CB_CAN_REJ_LENGTH);
+    }
+    const uint8_t *d = f->data;
+    if (get_bits(d, 36, 4) != 0 || d[47] != 0) {
+        return reject(why, CB_CAN_REJ_FORMAT);
+    }
+    cb_can_cmd_t c;
+    memset(&c, 0, sizeof(c));
+    c.seq = d[0];
+    int is_nan = 0;
+    int bad_mode = 0;
+    for (int k = 0; k < CB_CAN_SLOTS_PER_BUS; ++k) {
+        const int byte = CMD_SLOT_BYTE(k);
+        if (cb_can_joint_of_slot(b, k) < 0) {
+            if (get_bits(d, CMD_MODE_BIT(k), 4) != 0 || get_bits(d, 8 * byte, 32) != 0 ||
+                get_bits(d, 8 * (byte + 4), 16) != 0) {
+                return reject(why, CB_CAN_REJ_FORMAT);
+            }
+            continue;
+        }
+        const uint32_t mode = get_bits(d, CMD_MODE_BIT(k), 4);
+        bad_mode |= mode >= CB_CAN_N_MODES;
+        c.slot[k].mode = (cb_can_mode_t)mode;
+        c.slot[k].tau_des_Nm =
+            (float)get_signed(d, 8 * byte, 16, &is_nan) * CB_CAN_TAU_SCALE_NM;
+        c.slot[k].q_des_rad =
+            (float)get_signed(d, 8 * (byte + 2), 16, &is_nan) * CB_CAN_QDES_SCALE_RAD;
+        c.slot[k].dq_des_rad_s =
+            (float)get_signed(d, 8 * (byte + 4), 16, &is_nan) * CB_CAN_DQ_SCALE_RAD_S;
+    }
+    if (is_nan) {
+        return reject(why, CB_CAN_REJ_NAN);
+    }
+    if (bad_mode) {
+        return reject(why, CB_CAN_REJ_RANGE);
+    }
+    *bus = b;
+    *out = c;
+    return CB_OK;
+}
+
+int cb_can_decode_state(const struct canfd_frame *f, int *joint, cb_can_state_t *out,
+                        cb_can_reject_t *why)
+{
+    if (f == NULL || joint == NULL || out == NULL) {
+        return CB_ERR_ARG;
+    }
+    cb_can_reject_t r = CB_CAN_REJ_UNKNOWN_ID;
+    const int id = check_header(f, &r);
+    if (id < 0) {
+        return reject(why, r);
+    }
+    const int j = id - (int)CB_CAN_STATE_ID_BASE;
+    if (j < 0 || j >= CB_N_JOINTS) {
+        return reject(why, CB_CAN_REJ_UNKNOWN_ID);
+    }
+    if (f->len != CB_CAN_STATE_LEN) {
+        return reject(why, CB_CAN_REJ_LENGTH);
+    }
+    const uint8_t *d = f->data;
+    cb_can_state_t s;
+    memset(&s, 0, sizeof(s));
+    int is_nan = 0;
+    s.seq = d[0];
+    const uint32_t mode = get_bits(d, 8, 4);
+    s.mode = (cb_can_mode_t)mode;
+    s.faults = (uint16_t)get_bits(d, 12, 12);
+    s.q_rad = (float)get_signed(d, 24, 24, &is_nan) * CB_CAN_Q_SCALE_RAD;
+    s.dq_rad_s = (float)get_signed(d, 48, 16, &is_nan) * CB_CAN_DQ_SCALE_RAD_S;
+    s.tau_Nm = (float)get_signed(d, 64, 16, &is_nan) * CB_CAN_TAU_SCALE_NM;
+    s.rod_force_N = (float)get_signed(d, 80, 16, &is_nan) * CB_CAN_FORCE_SCALE_N;
+    if (is_nan) {
+        return reject(why, CB_CAN_REJ_NAN);
+    }
+    if (mode >= CB_CAN_N_MODES) {
+        return reject(why, CB_CAN_REJ_RANGE);
+    }
+    *joint = j;
+    *out = s;
+    return CB_OK;
+}

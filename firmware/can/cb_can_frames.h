@@ -1,0 +1,163 @@
+/**
+ * @file cb_can_frames.h
+ * @brief CB robot CAN FD network: bus map, IDs and the codec of the command and state frames
+ *        (layout in docs/can.md, machine-readable in proto/cb.dbc).
+ *
+ * Pure C: no heap, no I/O, no clock. Frames are Linux `struct canfd_frame` (a userspace
+ * definition from <linux/can.h>, used as the wire record everywhere, also by the vbus).
+ *
+ * Network: 5 buses (one per limb, torso and neck share one), CAN FD 1 Mbit/s arbitration /
+ * 8 Mbit/s data, every frame every CB_WBC_PERIOD_US:
+ *  - WBC -> boards: one packed command frame per bus, ID CB_CAN_CMD_ID_BASE + bus, 48 bytes,
+ *    7 joint slots (mode, tau_des, q_des, dq_des) and one sequence counter.
+ *  - board -> WBC: one state frame per joint, ID CB_CAN_STATE_ID_BASE + joint, 12 bytes
+ *    (seq, mode, fault bits, q, dq, tau, rod force).
+ *
+ * Values are float (single precision) so the same codec builds into the joint image
+ * (-Wdouble-promotion); the WBC assigns its doubles.
+ */
+#ifndef CB_CAN_FRAMES_H
+#define CB_CAN_FRAMES_H
+
+#include <stdint.h>
+
+#include <linux/can.h>
+
+#include "cb_config.h"
+#include "cb_status.h"
+
+#ifndef CANFD_FDF
+#define CANFD_FDF 0x04 /* marks a CAN FD frame in struct canfd_frame.flags (Linux >= 6.2) */
+#endif
+
+/** Buses, in index order. Default interface names are "vcan0".."vcan4". */
+typedef enum {
+    CB_CAN_BUS_R_LEG = 0,
+    CB_CAN_BUS_L_LEG = 1,
+    CB_CAN_BUS_TORSO_NECK = 2,
+    CB_CAN_BUS_R_ARM = 3,
+    CB_CAN_BUS_L_ARM = 4,
+} cb_can_bus_t;
+#define CB_CAN_N_BUSES 5
+/** Joint slots in one command frame (the largest limb has 7 joints). */
+#define CB_CAN_SLOTS_PER_BUS 7
+
+#define CB_CAN_CMD_ID_BASE 0x100u   /**< command frame of bus b: 0x100 + b */
+#define CB_CAN_STATE_ID_BASE 0x200u /**< state frame of joint j: 0x200 + j */
+#define CB_CAN_CMD_LEN 48           /**< command frame payload (CAN FD DLC 13) */
+#define CB_CAN_STATE_LEN 12         /**< state frame payload (CAN FD DLC 9) */
+/** Nominal (arbitration) and data-phase bit rates (docs/can.md budget). */
+#define CB_CAN_NOMINAL_BITRATE 1000000
+#define CB_CAN_DATA_BITRATE 8000000
+
+/* Wire scaling (physical = raw * scale). The most negative raw value of each signed field is
+ * reserved for "not a number": the encoder never produces it, receivers reject it. */
+#define CB_CAN_TAU_SCALE_NM 0.05f    /**< int16, tau_des and measured tau */
+#define CB_CAN_QDES_SCALE_RAD 1e-4f  /**< int16, command q_des */
+#define CB_CAN_DQ_SCALE_RAD_S 1e-3f  /**< int16, command dq_des and measured dq */
+#define CB_CAN_Q_SCALE_RAD 1e-6f     /**< int24, measured q */
+#define CB_CAN_FORCE_SCALE_N 1.0f    /**< int16, measured rod force */
+
+/** Joint control mode (4 bits on the wire; 5..15 are invalid). */
+typedef enum {
+    CB_CAN_MODE_OFF = 0,          /**< valve closed / zero current */
+    CB_CAN_MODE_TORQUE = 1,       /**< track tau_des (the paper's mode) */
+    CB_CAN_MODE_POSITION = 2,     /**< track q_des, dq_des */
+    CB_CAN_MODE_VELOCITY = 3,     /**< track dq_des */
+    CB_CAN_MODE_CLEAR_FAULTS = 4, /**< clear latched faults, then OFF */
+} cb_can_mode_t;
+#define CB_CAN_N_MODES 5
+
+/** State frame fault bits (12 bits on the wire). */
+enum {
+    CB_CAN_FAULT_ENCODER = 1u << 0,
+    CB_CAN_FAULT_FORCE_SENSOR = 1u << 1,
+    CB_CAN_FAULT_VALVE = 1u << 2,
+    CB_CAN_FAULT_POS_LIMIT = 1u << 3,
+    CB_CAN_FAULT_VEL_LIMIT = 1u << 4,
+    CB_CAN_FAULT_TAU_LIMIT = 1u << 5,
+    CB_CAN_FAULT_CMD_TIMEOUT = 1u << 6,
+    CB_CAN_FAULT_CMD_INVALID = 1u << 7,
+    CB_CAN_FAULT_OVER_TEMP = 1u << 8,
+    CB_CAN_FAULT_SUPPLY_PRESSURE = 1u << 9,
+    CB_CAN_FAULT_WATCHDOG = 1u << 10,
+    CB_CAN_FAULT_LATCHED = 1u << 11,
+};
+#define CB_CAN_FAULT_MASK 0x0FFFu
+
+/** Why a received frame was rejected (counted per reason by the validator, cb_can_rx.h). */
+typedef enum {
+    CB_CAN_REJ_UNKNOWN_ID = 0, /**< not a CB ID, not on this bus, extended ID */
+    CB_CAN_REJ_FORMAT,         /**< classic (non-FD) frame, RTR/error frame, reserved bits set */
+    CB_CAN_REJ_LENGTH,         /**< payload length differs from the frame's layout */
+    CB_CAN_REJ_STALE,          /**< timestamp older than the configured max age */
+    CB_CAN_REJ_DUPLICATE,      /**< same sequence counter as the last accepted frame */
+    CB_CAN_REJ_OUT_OF_ORDER,   /**< sequence counter behind the last accepted frame */
+    CB_CAN_REJ_NAN,            /**< reserved "not a number" raw value */
+    CB_CAN_REJ_RANGE,          /**< unknown mode or a value outside its configured limits */
+    CB_CAN_REJ_COUNT
+} cb_can_reject_t;
+
+/** Command for one joint (SI units). */
+typedef struct {
+    cb_can_mode_t mode;
+    float tau_des_Nm;
+    float q_des_rad;
+    float dq_des_rad_s;
+} cb_can_joint_cmd_t;
+
+/** Command frame of one bus: slot k is joint cb_can_joint_of_slot(bus, k). Unused slots
+ *  (torso_neck slot 6) must be all zero / OFF. */
+typedef struct {
+    uint8_t seq;
+    cb_can_joint_cmd_t slot[CB_CAN_SLOTS_PER_BUS];
+} cb_can_cmd_t;
+
+/** State of one joint board (SI units). */
+typedef struct {
+    uint8_t seq;
+    cb_can_mode_t mode; /**< active mode */
+    uint16_t faults;    /**< CB_CAN_FAULT_* bits */
+    float q_rad;
+    float dq_rad_s;
+    float tau_Nm;
+    float rod_force_N;
+} cb_can_state_t;
+
+/* ---- bus map ---------------------------------------------------------------------------- */
+/** Bus of joint j (firmware order), or CB_ERR_ARG. */
+int cb_can_bus_of_joint(int joint);
+/** Slot of joint j in its bus's command frame, or CB_ERR_ARG. */
+int cb_can_slot_of_joint(int joint);
+/** Joint in slot `slot` of bus `bus`, or -1 for an unused slot / bad argument. */
+int cb_can_joint_of_slot(int bus, int slot);
+/** Number of joints on a bus (0 for a bad bus). */
+int cb_can_bus_n_joints(int bus);
+/** Short bus name ("r_leg", ..., "l_arm"), or "?" */
+const char *cb_can_bus_name(int bus);
+/** Frame IDs. */
+uint32_t cb_can_cmd_id(int bus);
+uint32_t cb_can_state_id(int joint);
+/** Short mode name ("torque") / reject reason name ("DUPLICATE"). Never NULL. */
+const char *cb_can_mode_str(int mode);
+const char *cb_can_reject_str(int reason);
+
+/* ---- codec ------------------------------------------------------------------------------ */
+/** Encodes the command frame of `bus` into *out (FD + BRS, 48 bytes).
+ *  @return CB_OK; CB_ERR_ARG (bad bus/mode, NULL, unused slot not zero); CB_ERR_NAN (a NaN
+ *  or Inf value); CB_ERR_RANGE (a value not representable on the wire). *out is written only
+ *  on CB_OK. No limit check here: limits belong to the receiver (cb_can_rx.h). */
+int cb_can_encode_cmd(int bus, const cb_can_cmd_t *cmd, struct canfd_frame *out);
+/** Encodes the state frame of `joint` (FD + BRS, 12 bytes). Same return codes. */
+int cb_can_encode_state(int joint, const cb_can_state_t *st, struct canfd_frame *out);
+
+/** Decodes a command frame (structure only: ID, FD flag, length, reserved bits, NaN raw
+ *  values, mode range). @return CB_OK with *bus and *out set, or CB_ERR_FRAME with *why set
+ *  (out untouched). `why` may be NULL. */
+int cb_can_decode_cmd(const struct canfd_frame *f, int *bus, cb_can_cmd_t *out,
+                      cb_can_reject_t *why);
+/** Decodes a state frame. @return CB_OK with *joint and *out set, or CB_ERR_FRAME + *why. */
+int cb_can_decode_state(const struct canfd_frame *f, int *joint, cb_can_state_t *out,
+                        cb_can_reject_t *why);
+
+#endif /* CB_CAN_FRAMES_H */

@@ -1,0 +1,93 @@
+"""CB robot CAN network layout: buses, IDs, frames and signals (docs/can.md).
+
+This is the Python description the DBC generator (gen_dbc.py) and the bus-load budget
+(busload.py) read. The C codec (firmware/can/cb_can_frames.c) is written by hand from the same
+table in docs/can.md; tests/can/test_can_dbc.py checks both against each other through
+cantools (an independent decoder), so a drift between them fails `make test`.
+"""
+import os
+import re
+
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+
+# Bit timing (docs/can.md "Bit rates"): CAN FD, 1 Mbit/s arbitration, 8 Mbit/s data phase.
+NOMINAL_BITRATE = 1_000_000
+DATA_BITRATE = 8_000_000
+CYCLE_US = 1000  # CB_WBC_PERIOD_US (firmware/common/cb_config.h)
+
+# Buses in index order; default interface names vcan0..vcan4 (can0..can4 on a robot).
+BUSES = ["r_leg", "l_leg", "torso_neck", "r_arm", "l_arm"]
+SLOTS_PER_BUS = 7
+# Joints of each bus in slot order (firmware joint indices, build/gen/cb_model.h).
+BUS_JOINTS = [
+    list(range(0, 7)),
+    list(range(7, 14)),
+    [14, 15, 16, 31, 32, 33],
+    list(range(17, 24)),
+    list(range(24, 31)),
+]
+
+CMD_ID_BASE = 0x100  # + bus
+STATE_ID_BASE = 0x200  # + joint
+CMD_LEN = 48
+STATE_LEN = 12
+
+MODES = {0: "off", 1: "torque", 2: "position", 3: "velocity", 4: "clear_faults"}
+FAULT_BITS = [
+    "FltEncoder", "FltForceSensor", "FltValve", "FltPosLimit", "FltVelLimit", "FltTauLimit",
+    "FltCmdTimeout", "FltCmdInvalid", "FltOverTemp", "FltSupplyPressure", "FltWatchdog",
+    "FltLatched",
+]
+
+# (name, start_bit, length, signed, scale, unit, comment); Intel byte order (little endian).
+# The most negative raw value of every signed physical signal is reserved: it means "not a
+# number" and receivers reject the frame (CB_CAN_REJ_NAN).
+CMD_HEADER = [("Seq", 0, 8, False, 1, "", "command sequence counter, +1 per cycle, wraps")]
+
+
+def cmd_slot_signals(slot):
+    byte = 5 + 6 * slot
+    return [
+        ("Mode", 8 + 4 * slot, 4, False, 1, "", "joint mode (VAL_ table)"),
+        ("TauDes", 8 * byte, 16, True, 0.05, "N.m", "desired joint torque"),
+        ("QDes", 8 * (byte + 2), 16, True, 1e-4, "rad", "desired joint angle"),
+        ("DqDes", 8 * (byte + 4), 16, True, 1e-3, "rad/s", "desired joint velocity"),
+    ]
+
+
+STATE_SIGNALS = (
+    [("Seq", 0, 8, False, 1, "", "state sequence counter of this board, +1 per frame"),
+     ("Mode", 8, 4, False, 1, "", "active joint mode (VAL_ table)")]
+    + [(n, 12 + i, 1, False, 1, "", "fault bit %d" % i) for i, n in enumerate(FAULT_BITS)]
+    + [("Q", 24, 24, True, 1e-6, "rad", "measured joint angle"),
+       ("Dq", 48, 16, True, 1e-3, "rad/s", "measured joint velocity"),
+       ("Tau", 64, 16, True, 0.05, "N.m", "measured joint torque (from the rod force)"),
+       ("RodForce", 80, 16, True, 1.0, "N", "measured cylinder rod force")]
+)
+
+
+def joint_names(header=None):
+    """Joint names in firmware order, from the generated build/gen/cb_model.h."""
+    header = header or os.path.join(ROOT, "build", "gen", "cb_model.h")
+    names = {}
+    with open(header) as f:
+        for line in f:
+            m = re.match(r"#define CB_J_([A-Z0-9_]+) (\d+)\s*$", line)
+            if m:
+                names[int(m.group(2))] = m.group(1)
+    return [names[i] for i in range(len(names))]
+
+
+def bus_of_joint(j):
+    for b, js in enumerate(BUS_JOINTS):
+        if j in js:
+            return b
+    raise ValueError(j)
+
+
+def cmd_id(bus):
+    return CMD_ID_BASE + bus
+
+
+def state_id(joint):
+    return STATE_ID_BASE + joint
