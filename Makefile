@@ -100,7 +100,9 @@ $(OUT)/obj/%.o: %.cpp $(GENERATED_HEADERS) | $(STAMP_SETUP)
 
 # ---- modules ---------------------------------------------------------------------------
 $(eval $(call add_lib,cbmodel,build/gen/cb_model.c))
-include $(sort $(wildcard proto/*/module.mk)) $(sort $(wildcard firmware/*/module.mk firmware/port/*/module.mk hil/module.mk hil/*/module.mk tools/*/module.mk tests/*/module.mk))
+MODULE_MKS := $(sort $(wildcard firmware/*/module.mk firmware/port/*/module.mk hil/module.mk hil/*/module.mk tools/*/module.mk tests/*/module.mk))
+# apps link many libraries: include them after every library is defined
+include $(sort $(wildcard proto/*/module.mk)) $(filter-out %/apps/module.mk,$(MODULE_MKS)) $(filter %/apps/module.mk,$(MODULE_MKS))
 
 # ---- top-level targets -----------------------------------------------------------------
 .PHONY: all setup test unit-tests run-unit-tests check-static pytest bench format lint clean hil run

@@ -55,6 +55,9 @@ typedef struct {
     double gyro_rad_s[3], accel_m_s2[3];
     /* boards -> emulator */
     double valve_current_A[CB_N_JOINTS];
+    /** ideal-actuator debugging path (scenario "actuation": "torque"): torque the boards
+     *  would ask of a perfect actuator, applied directly; not used with hydraulic valves */
+    double tau_ideal_Nm[CB_N_JOINTS];
     sem_t go[CB_LS_N_ROLES], done[CB_LS_N_ROLES];
     char fault[160]; /**< first fault message, "" if none */
 } cb_ls_shm_t;

@@ -1,0 +1,3 @@
+# HIL processes: the emulator as lockstep time master (cbsim).
+$(OUT)/obj/hil/apps/%.o: CFLAGS += -Ihil/sim -Ihil/apps
+$(eval $(call add_prog,cbsim,hil/apps/cbsim_main.c hil/apps/scenario_cfg.c,cbportHil $(CBSIM_LIBS),$(CBSIM_LDLIBS) -lcjson -pthread -lrt))

@@ -1,0 +1,190 @@
+#!/usr/bin/env python3
+"""`make hil run`: run one scenario of the CB HIL end to end.
+
+Starts the LCM hub and logger, the CAN bus recorders, the joint-board firmware, the WBC
+firmware and the emulator (lockstep time master); shows progress; stops everything on the
+end of the run, on Ctrl-C, or as soon as one part dies (saying which); then evaluates the
+scenario's pass criteria, writes runs/<timestamp>-<scenario>/summary.json and the plots.
+
+    tools/hil/run.py [--scenario NAME] [--realtime] [--short] [--runs-dir DIR] [--no-plots]
+    tools/hil/run.py --list
+Exit code: 0 pass, 1 criteria failed, 2 bad input, 3 a part failed, 130 interrupted.
+"""
+import argparse
+import datetime
+import json
+import os
+import re
+import shutil
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.abspath(os.path.join(HERE, "..", ".."))
+sys.path.insert(0, HERE)
+sys.path.insert(0, os.path.join(ROOT, "tools", "lcm"))
+
+import scenario as scen  # noqa: E402
+import supervisor as sup  # noqa: E402
+
+BIN = os.path.join(ROOT, "build", os.environ.get("VARIANT", "rel"), "bin")
+LCM_JAR = "/usr/share/java/lcm.jar"
+
+
+def parse_args(argv):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--scenario", default="push_back")
+    ap.add_argument("--realtime", action="store_true", help="pace the emulator to wall time")
+    ap.add_argument("--short", action="store_true", help="short version (as in make test)")
+    ap.add_argument("--runs-dir", default=os.path.join(ROOT, "runs"))
+    ap.add_argument("--run-dir", default=None, help="exact output folder (overrides --runs-dir)")
+    ap.add_argument("--no-plots", action="store_true")
+    ap.add_argument("--lcm-url", default=os.environ.get("LCM_DEFAULT_URL"))
+    ap.add_argument("--can-backend", default=os.environ.get("CB_CAN_BACKEND", "vbus"))
+    ap.add_argument("--list", action="store_true", help="list the scenarios")
+    ap.add_argument("--quiet", action="store_true", help="no progress lines")
+    return ap.parse_args(argv)
+
+
+def list_scenarios():
+    for name in scen.all_names():
+        s = scen.load(name)
+        print(f"{name:20s} {s['paper']:14s} {s['description']}")
+
+
+def start_lcm(su, run_dir, url):
+    """Hub (unless the user gave a URL of their own) + lcm-logger. Returns the URL."""
+    env = {}
+    if url is None:
+        port = sup.free_port() if os.environ.get("CI") or os.environ.get("CB_FREE_PORT") else 7700
+        if port == 7700 and not _port_free(7700):
+            port = sup.free_port()
+        url = f"tcpq://127.0.0.1:{port}"
+        su.start("lcm-hub", ["java", "-Djava.net.preferIPv4Stack=true", "-cp", LCM_JAR,
+                             "lcm.lcm.TCPService", str(port)])
+        _wait_port(port, su, timeout=15)
+    env["LCM_DEFAULT_URL"] = url
+    logger = shutil.which("lcm-logger")
+    if logger:
+        su.start("lcm-logger", [logger, f"--lcm-url={url}", "--quiet", "--force",
+                                os.path.join(run_dir, "lcm.log")], env=env, essential=False)
+    return url
+
+
+def _port_free(port):
+    import socket
+    s = socket.socket()
+    try:
+        s.bind(("127.0.0.1", port))
+        return True
+    except OSError:
+        return False
+    finally:
+        s.close()
+
+
+def _wait_port(port, su, timeout):
+    import socket
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        su.check()
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=0.2).close()
+            return
+        except OSError:
+            time.sleep(0.1)
+    raise sup.PartFailed("lcm-hub", "no listen", "lcm-hub.log")
+
+
+PROGRESS = re.compile(r"progress t_s=([\d.]+) rtf=([\d.]+) fallen=(\d) com_z=([-\d.]+)")
+
+
+def run(args):
+    s = scen.load(args.scenario)
+    stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+    run_dir = args.run_dir or os.path.join(args.runs_dir, f"{stamp}-{s['name']}")
+    os.makedirs(run_dir, exist_ok=True)
+    shm = f"/cb_hil_{os.getpid()}"
+    dur = s["short_duration_s"] if args.short else s["duration_s"]
+    print(f"hil: scenario {s['name']} ({s['paper']}), {dur:g} s{' (short)' if args.short else ''}"
+          f", output {os.path.relpath(run_dir, ROOT)}")
+    scen_file = scen.path_of(s["name"]) if not args.scenario.endswith(".json") else args.scenario
+    t0 = time.monotonic()
+    result = {"scenario": s["name"], "paper": s["paper"], "short": bool(args.short),
+              "duration_s": dur, "realtime": bool(args.realtime)}
+    with sup.Supervisor(run_dir) as su:
+        url = start_lcm(su, run_dir, args.lcm_url)
+        env = {"LCM_DEFAULT_URL": url, "CB_CAN_BACKEND": args.can_backend,
+               "CB_RUN_DIR": run_dir, "CB_SHM": shm}
+        result["lcm_url"] = url
+        common = ["--shm", shm, "--run-dir", run_dir, "--scenario", scen_file]
+        if args.short:
+            common.append("--short")
+        su.start("can-recorder", [os.path.join(BIN, "cb_vbus_record"), "--run-dir", run_dir,
+                                  "--shm-prefix", shm], env=env, essential=False)
+        su.start("joint-fw", [os.path.join(BIN, "cb_joint_fw")] + common, env=env)
+        su.start("wbc-fw", [os.path.join(BIN, "cb_wbc_fw")] + common, env=env)
+        sim_argv = [os.path.join(BIN, "cbsim")] + common + (["--realtime"] if args.realtime else [])
+        import subprocess
+        sim = su.start("emulator", sim_argv, env=env, stdout=subprocess.PIPE)
+        last = None
+        for raw in sim.stdout:
+            line = raw.decode(errors="replace").rstrip()
+            m = PROGRESS.match(line)
+            if m:
+                t, rtf = float(m.group(1)), float(m.group(2))
+                last = line
+                if not args.quiet:
+                    pct = 100.0 * t / dur if dur else 100.0
+                    sup.progress_line(f"hil: t={t:6.2f}/{dur:g} s ({pct:5.1f} %) RTF {rtf:4.2f}"
+                                      f"{'  FALLEN' if m.group(3) == '1' else ''}")
+            elif line:
+                with open(os.path.join(run_dir, "emulator.out"), "a") as f:
+                    f.write(line + "\n")
+                if line.startswith("done"):
+                    result["emulator_done"] = line
+        rc = sim.wait()
+        if not args.quiet and last:
+            sup.progress_line("hil: emulator finished", final=True)
+        su.mark_done("emulator")
+        if rc != 0:
+            # say which part failed: the emulator names a dead peer on stderr
+            err = open(os.path.join(run_dir, "emulator.log")).read().strip()
+            raise sup.PartFailed("emulator", rc, err.splitlines()[-1] if err else "emulator.log")
+        for part in ("joint-fw", "wbc-fw"):
+            su.mark_done(part)
+            if su.wait(part, timeout=5) not in (0,):
+                raise sup.PartFailed(part, "non-zero exit", os.path.join(run_dir, part + ".log"))
+        time.sleep(0.3)  # let the logger flush the last messages
+    result["wall_s"] = time.monotonic() - t0
+    import metrics
+    result.update(metrics.evaluate(s, run_dir, short=args.short))
+    with open(os.path.join(run_dir, "summary.json"), "w") as f:
+        json.dump(result, f, indent=1, sort_keys=True)
+    if not args.no_plots:
+        import plots
+        plots.render(s, run_dir)
+    print(metrics.format_summary(result))
+    return 0 if result.get("pass") else 1
+
+
+def main(argv):
+    args = parse_args(argv)
+    try:
+        if args.list:
+            list_scenarios()
+            return 0
+        return run(args)
+    except scen.ScenarioError as e:
+        print(f"hil: {e}", file=sys.stderr)
+        return 2
+    except sup.PartFailed as e:
+        print(f"\nhil: FAILED: {e.name} stopped the run ({e.code}): {e.log}", file=sys.stderr)
+        return 3
+    except KeyboardInterrupt:
+        print("\nhil: interrupted; all parts stopped", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

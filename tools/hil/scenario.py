@@ -1,0 +1,82 @@
+"""Scenario files (hil/scenarios/*.json): load, validate, list. Format: docs/scenarios.md."""
+import json
+import math
+import os
+
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+SCENARIO_DIR = os.path.join(ROOT, "hil", "scenarios")
+
+MODES = ("IDLE", "GCOMP_HUNG", "GCOMP", "BALANCE")
+REQUIRED = ("name", "paper", "description", "duration_s", "short_duration_s", "mount",
+            "commands", "pass")
+
+
+class ScenarioError(ValueError):
+    pass
+
+
+def _finite(x, where):
+    if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+        raise ScenarioError(f"{where}: expected a finite number, got {x!r}")
+    return float(x)
+
+
+def _vec(v, n, where):
+    if not isinstance(v, list) or len(v) != n:
+        raise ScenarioError(f"{where}: expected a list of {n} numbers, got {v!r}")
+    return [_finite(x, where) for x in v]
+
+
+def validate(s, path="<scenario>"):
+    for k in REQUIRED:
+        if k not in s:
+            raise ScenarioError(f"{path}: missing key '{k}'")
+    if s["mount"] not in ("ground", "hung"):
+        raise ScenarioError(f"{path}: mount must be 'ground' or 'hung', got {s['mount']!r}")
+    dur = _finite(s["duration_s"], f"{path}: duration_s")
+    short = _finite(s["short_duration_s"], f"{path}: short_duration_s")
+    if not (0 < short <= dur <= 600):
+        raise ScenarioError(f"{path}: need 0 < short_duration_s <= duration_s <= 600")
+    last = -1.0
+    for i, c in enumerate(s["commands"]):
+        t = _finite(c.get("t_s"), f"{path}: commands[{i}].t_s")
+        if t < last:
+            raise ScenarioError(f"{path}: commands must be in time order (commands[{i}])")
+        last = t
+        if "mode" in c and c["mode"] not in MODES:
+            raise ScenarioError(f"{path}: commands[{i}].mode {c['mode']!r} not in {MODES}")
+        if "com_offset_m" in c:
+            _vec(c["com_offset_m"], 3, f"{path}: commands[{i}].com_offset_m")
+    for i, p in enumerate(s.get("pushes", [])):
+        where = f"{path}: pushes[{i}]"
+        for k in ("link", "t_s", "duration_s", "force_N"):
+            if k not in p:
+                raise ScenarioError(f"{where}: missing '{k}'")
+        _finite(p["t_s"], where + ".t_s")
+        if _finite(p["duration_s"], where + ".duration_s") <= 0:
+            raise ScenarioError(f"{where}.duration_s must be > 0")
+        _vec(p["force_N"], 3, where + ".force_N")
+        _vec(p.get("point_m", [0, 0, 0]), 3, where + ".point_m")
+        if p.get("profile", "half_sine") not in ("step", "half_sine"):
+            raise ScenarioError(f"{where}.profile must be 'step' or 'half_sine'")
+    return s
+
+
+def path_of(name):
+    return os.path.join(SCENARIO_DIR, name + ".json")
+
+
+def load(name):
+    p = name if name.endswith(".json") else path_of(name)
+    if not os.path.exists(p):
+        raise ScenarioError(f"no scenario '{name}' (looked for {p}); `make hil list` lists them")
+    with open(p) as f:
+        try:
+            s = json.load(f)
+        except json.JSONDecodeError as e:
+            raise ScenarioError(f"{p}: not valid JSON: {e}") from None
+    return validate(s, p)
+
+
+def all_names():
+    return sorted(f[:-5] for f in os.listdir(SCENARIO_DIR) if f.endswith(".json"))
