@@ -1,0 +1,74 @@
+/**
+ * @file wbc_dist.h
+ * @brief Contact-force distribution (paper §II-C, (19)-(27), footnote 2, (36)-(39)) and the
+ *        supporting convex hull used to clamp the desired CoP ((31)-(32)).
+ *
+ * Conventions: positions are world-frame x, y of contact points relative to the CoM (any
+ * common origin gives the same result: the rows of A span the same space). Forces are the
+ * GAF sense of the paper (what the robot applies to the ground: pushing is f_z < 0).
+ * Pure functions, no heap, sizes bounded by CB_MAX_CONTACTS.
+ */
+#ifndef WBC_DIST_H
+#define WBC_DIST_H
+
+#include "cb_config.h"
+#include "cb_status.h"
+
+/**
+ * Weighted minimum-norm solution of A f = b, f = W^-1 A^T (A W^-1 A^T)^-1 b (footnote 2;
+ * W = I gives A# = A^T (A A^T)^-1 of (22)). A is rows x n (rows <= 5), row-major, winv the
+ * diagonal of W^-1 (NULL = identity). Returns CB_ERR_SINGULAR if A W^-1 A^T is singular
+ * (relative pivot below 1e-12); f is then zeroed.
+ */
+cb_status_t wbc_minnorm(int rows, int n, const double *A, const double *winv, const double *b,
+                        double *f);
+
+/** (22): normal forces for GAF f_zP (< 0 pushes) with CoP (x_P, y_P). f_z[n]. */
+cb_status_t wbc_dist_normal(int n, const double x[], const double y[], const double *winv,
+                            double x_P, double y_P, double f_zP, double f_z[]);
+
+/** (25)-(26): horizontal forces for GAF f_xP, f_yP at CoP (x_P, y_P). */
+cb_status_t wbc_dist_horizontal(int n, const double x[], const double y[], const double *winv,
+                                double x_P, double y_P, double f_xP, double f_yP, double f_x[],
+                                double f_y[]);
+
+/** (38)-(39): horizontal forces that also produce the yaw moment T_z about the CoM
+ *  (applied sense, T_z = sum x f_y - y f_x), with the matrix C = [A_x; A_y; B]. */
+cb_status_t wbc_dist_yaw(int n, const double x[], const double y[], const double *winv,
+                         double x_P, double y_P, double f_xP, double f_yP, double T_z,
+                         double f_x[], double f_y[]);
+
+/**
+ * Unilateral normal distribution ("no pulling contacts"): the f_z of minimum norm with
+ * A_z f_z = [x_P; y_P; 1] f_zP and every f_z <= 0, for f_zP < 0 and a CoP inside the hull.
+ * Solved exactly by a semismooth Newton method on the 3-D dual (max(0, A^T lambda) is the
+ * primal), starting at the unconstrained (22) solution, so when (22) already pushes
+ * everywhere the result is (22). Sets *redistributed = 1 if (22) had a pulling contact.
+ * Returns CB_ERR_SINGULAR if the problem is infeasible or degenerate (result zeroed).
+ */
+cb_status_t wbc_dist_normal_unilateral(int n, const double x[], const double y[], double x_P,
+                                       double y_P, double f_zP, double f_z[],
+                                       int *redistributed);
+
+/** Convex hull of n <= CB_MAX_CONTACTS points (x, y), counter-clockwise, collinear points
+ *  dropped. */
+typedef struct {
+    int n;
+    double x[CB_MAX_CONTACTS], y[CB_MAX_CONTACTS];
+    double area_m2;
+} wbc_hull_t;
+
+/** Builds the hull (Andrew's monotone chain). */
+void wbc_hull_build(wbc_hull_t *h, int n, const double x[], const double y[]);
+
+/**
+ * Clamps (x, y) into the hull shrunk by margin_m (edges moved inward; if the shrunk polygon
+ * is empty the hull itself is used). Returns 1 if the point moved. Hulls with n < 3 clamp to
+ * the segment / point.
+ */
+int wbc_hull_clamp(const wbc_hull_t *h, double margin_m, double *x, double *y);
+
+/** 1 if (x, y) is inside the hull (boundary within tol_m counts as inside). */
+int wbc_hull_contains(const wbc_hull_t *h, double x, double y, double tol_m);
+
+#endif /* WBC_DIST_H */

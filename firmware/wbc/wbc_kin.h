@@ -1,0 +1,127 @@
+/**
+ * @file wbc_kin.h
+ * @brief Kinematics of the CB tree for the whole-body controller (procedure P1, §II-D):
+ *        forward kinematics in the base frame, CoM, point and CoM-relative Jacobians
+ *        J = d(r_point - r_C)/dnu (§II-A, J_P; §II-C, J_S; §III-B, J_F), the O(n) product
+ *        J^T f without forming J, and the joint-space inertia (for (8)-(9)).
+ *
+ * Generalised velocity nu = [omega_w (3), dq (CB_N_JOINTS)]: the base attitude is part of q
+ * (§II-D note 1) and its velocity coordinate is the base angular velocity in the world frame.
+ * Base translation drops out of every CoM-relative quantity (paper (3): r_C replaces it).
+ *
+ * All functions are pure: no I/O, no heap, caller-owned storage. Frames: `_b` base (pelvis),
+ * `_w` world. Rotation matrices are row-major double[9], R_wb maps base vectors to world.
+ */
+#ifndef WBC_KIN_H
+#define WBC_KIN_H
+
+#include "cb_config.h"
+
+/** Number of generalised velocity coordinates: base angular velocity (3) + joints. */
+#define WBC_NDOF (3 + CB_N_JOINTS)
+
+/** Forward kinematics and mass distribution of one posture, all in the base frame. */
+typedef struct {
+    double R_b[CB_N_LINKS][9];   /**< link orientation in the base frame */
+    double o_b_m[CB_N_LINKS][3]; /**< link frame origin (= its parent joint's origin) */
+    double a_b[CB_N_JOINTS][3];  /**< joint axis, unit, base frame */
+    double c_b_m[CB_N_LINKS][3]; /**< link CoM */
+    double msub_kg[CB_N_LINKS];  /**< mass of the subtree rooted at link l */
+    double ssub_b[CB_N_LINKS][3]; /**< sum of m * c over that subtree (kg m) */
+    double com_b_m[3];           /**< whole-body CoM */
+    /* velocities (wbc_kin_vel), base origin taken as fixed */
+    double w_b_rad_s[CB_N_LINKS][3]; /**< link angular velocity (base-frame coordinates) */
+    double v_b_m_s[CB_N_LINKS][3];   /**< link origin velocity (base-frame coordinates) */
+} wbc_kin_t;
+
+/** Forward kinematics (P1) for joint angles q_rad (firmware order). */
+void wbc_kin_fk(wbc_kin_t *k, const double q_rad[CB_N_JOINTS]);
+
+/** Link velocities for base angular velocity w_base_b (base frame) and joint rates. */
+void wbc_kin_vel(wbc_kin_t *k, const double w_base_b_rad_s[3],
+                 const double dq_rad_s[CB_N_JOINTS]);
+
+/** Position (base frame) of point p_local_m fixed in link `link`. */
+void wbc_kin_point_b(const wbc_kin_t *k, int link, const double p_local_m[3], double p_b_m[3]);
+
+/** Velocity (base-frame coordinates, base origin fixed) of a point given in the base frame
+ *  and fixed in `link`. Needs wbc_kin_vel first. */
+void wbc_kin_point_vel_b(const wbc_kin_t *k, int link, const double p_b_m[3], double v_b_m_s[3]);
+
+/** CoM velocity (base-frame coordinates, base origin fixed). Needs wbc_kin_vel first. */
+void wbc_kin_com_vel_b(const wbc_kin_t *k, double v_b_m_s[3]);
+
+/** 1 if joint j moves link `link` (j is on the path from the base to the link). */
+int wbc_kin_is_ancestor(int joint, int link);
+
+/**
+ * Explicit Jacobian (3 x WBC_NDOF, row-major) of a point fixed in `link`, world frame.
+ * com_relative = 1: d(r - r_C)/dnu (paper J_P / J_S / J_F); 0: d(r - r_base)/dnu.
+ */
+void wbc_kin_jacobian(const wbc_kin_t *k, const double R_wb[9], int link,
+                      const double p_local_m[3], int com_relative, double J[3 * WBC_NDOF]);
+
+/** CoM Jacobian d(r_C - r_base)/dnu, world frame, 3 x WBC_NDOF row-major. */
+void wbc_kin_com_jacobian(const wbc_kin_t *k, const double R_wb[9], double J[3 * WBC_NDOF]);
+
+/**
+ * Fast path tau = sum_i J_i^T f_i in O(links + points) (no Jacobian is formed).
+ * Points: n points, each fixed in link[i] at p_b_m[i] (base frame), force f_w_N[i] (world).
+ * com_relative selects J as in wbc_kin_jacobian. tau_out[WBC_NDOF]: rows 0..2 are the base
+ * attitude rows (world frame, a moment in N m), rows 3.. the joint torques. Adds to tau_out
+ * if accumulate != 0, else overwrites.
+ */
+void wbc_kin_jtf(const wbc_kin_t *k, const double R_wb[9], int n, const int link[],
+                 const double p_b_m[][3], const double f_w_N[][3], int com_relative,
+                 int accumulate, double tau_out[WBC_NDOF]);
+
+/** Adds -(gravity torque of each joint's subtree) to tau_out (G-comp with the base fixed,
+ *  = com-relative J^T (M g) restricted to the joints). g_w is gravity in the world frame. */
+void wbc_kin_gravity_comp(const wbc_kin_t *k, const double R_wb[9], const double g_w_m_s2[3],
+                          double tau_out[WBC_NDOF]);
+
+/**
+ * Joint-space inertia over nu with the base origin fixed (H, WBC_NDOF^2 row-major), or, with
+ * com_locked = 1, the CoM-decoupled inertia I(q) = H - m Jc^T Jc of paper (3).
+ */
+void wbc_kin_inertia(const wbc_kin_t *k, const double R_wb[9], int com_locked,
+                     double H[WBC_NDOF * WBC_NDOF]);
+
+/* --- small 3-D helpers shared by the WBC sources ------------------------------------ */
+static inline void wbc_v3_cross(const double a[3], const double b[3], double out[3])
+{
+    double x = a[1] * b[2] - a[2] * b[1];
+    double y = a[2] * b[0] - a[0] * b[2];
+    double z = a[0] * b[1] - a[1] * b[0];
+    out[0] = x;
+    out[1] = y;
+    out[2] = z;
+}
+static inline double wbc_v3_dot(const double a[3], const double b[3])
+{
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+/** out = R v */
+static inline void wbc_m3_mul_v(const double R[9], const double v[3], double out[3])
+{
+    double x = R[0] * v[0] + R[1] * v[1] + R[2] * v[2];
+    double y = R[3] * v[0] + R[4] * v[1] + R[5] * v[2];
+    double z = R[6] * v[0] + R[7] * v[1] + R[8] * v[2];
+    out[0] = x;
+    out[1] = y;
+    out[2] = z;
+}
+/** out = R^T v */
+static inline void wbc_m3t_mul_v(const double R[9], const double v[3], double out[3])
+{
+    double x = R[0] * v[0] + R[3] * v[1] + R[6] * v[2];
+    double y = R[1] * v[0] + R[4] * v[1] + R[7] * v[2];
+    double z = R[2] * v[0] + R[5] * v[1] + R[8] * v[2];
+    out[0] = x;
+    out[1] = y;
+    out[2] = z;
+}
+/** Rotation matrix (row-major) of a unit quaternion q = (w, x, y, z). */
+void wbc_quat_to_R(const double q[4], double R[9]);
+
+#endif /* WBC_KIN_H */

@@ -1,0 +1,2 @@
+# WBC tests: cmocka (C), Eigen references (C++); Pinocchio checks are pytest files here.
+$(eval $(call add_test,test_wbc_kin,tests/wbc/test_wbc_kin.c,cbwbc cbmodel cbcommon,))
