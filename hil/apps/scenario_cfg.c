@@ -142,6 +142,12 @@ cb_status_t scenario_cfg_load(const char *path, int short_run, scenario_cfg_t *o
     double shrt = num(&c, root, "short_duration_s", full, 0.01, 600.0);
     s.duration_s = short_run ? shrt : full;
     s.record_divisor = (int)num(&c, root, "record_divisor", CB_WBC_DIVISOR, 1, 5000);
+    const cJSON *gains = cJSON_GetObjectItemCaseSensitive(root, "gains");
+    static const char *const gain_keys[4] = {"kp_com_xy_N_m", "kd_com_xy_N_s_m", "kp_com_z_N_m",
+                                             "kd_com_z_N_s_m"};
+    for (int i = 0; i < 4; ++i) {
+        s.com_gains[i] = num(&c, gains, gain_keys[i], NAN, 0.0, 1e5);
+    }
     const char *mount = str(root, "mount", "ground");
     if (strcmp(mount, "ground") == 0) {
         s.sim.mount = CBSIM_MOUNT_STANDING;
