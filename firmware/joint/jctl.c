@@ -1,0 +1,360 @@
+/**
+ * @file jctl.c
+ * @brief Local joint torque controller (paper §IV-A, L1-L4), single precision.
+ *
+ * L4 design (docs/joint.md): with piston position x, chamber volumes V_a(x), V_b(x), areas
+ * A_a, A_b and bulk modulus beta, the rod force F = p_a A_a - p_b A_b obeys
+ *   dF/dt = beta (A_a/V_a Q_a - A_b/V_b Q_b) - beta (A_a^2/V_a + A_b^2/V_b) dL/dt.
+ * The loop asks for dF/dt = omega_c (e + omega_i int e) and inverts the valve orifice law
+ * Q = kv x sqrt(land drop) for the spool position x. Scheduling on x and on the land drops
+ * makes the actuator-space force response the same at every joint angle (the paper's "flat
+ * actuator response irrespective of the joint configuration"); the second term is the
+ * rod-velocity flow compensation.
+ */
+#include "jctl.h"
+
+#include <math.h>
+#include <stddef.h>
+#include <string.h>
+
+#include "jctl_linkage.h"
+
+#define JCTL_TWO_PI 6.28318531f
+#define JCTL_MIN_ARM_M 1.0e-4f      /* guard for tau / r */
+#define JCTL_MIN_DROP_FRAC 0.05f    /* land drop floor in the flow inversion: x (ps - pt) */
+#define JCTL_MAX_GAP_US 20000       /* longer sample gaps restart the differentiator */
+
+cb_status_t jctl_config_default(jctl_config_t *cfg, int joint)
+{
+    if (cfg == NULL || joint < 0 || joint >= CB_N_JOINTS) {
+        return CB_ERR_ARG;
+    }
+    memset(cfg, 0, sizeof(*cfg));
+    cfg->force_bw_hz = 40.0f;
+    cfg->force_ki_hz = 5.0f;
+    cfg->vel_comp = 0.9f;
+    cfg->i_max_frac = 1.0f;
+    cfg->leak_comp = 1.0f;
+    cfg->use_pressure = 1.0f;
+    /* joint-space position gains at mid range, by actuator class (32/25/20/16 mm bore),
+     * soft enough for the light links each class drives */
+    static const float kp[4] = {800.0f, 100.0f, 150.0f, 8.0f};
+    static const float kd[4] = {25.0f, 2.0f, 4.0f, 0.15f};
+    static const float kdsafe[4] = {30.0f, 3.0f, 5.0f, 0.2f};
+    int c = cb_joint_hw[joint].actuator_class;
+    if (c < 0 || c > 3) {
+        c = 3;
+    }
+    cfg->pos_kp_Nm_rad = kp[c];
+    cfg->pos_kd_Nms_rad = kd[c];
+    cfg->safe_kd_Nms_rad = kdsafe[c];
+    cfg->soft_limit_margin_rad = 0.05f;
+    cfg->soft_limit_kp_Nm_rad = 2.0f * kp[c];
+    cfg->encoder_counts_per_rev = 131072;
+    cfg->encoder_zero_counts = 0;
+    cfg->dq_filter_hz = 150.0f;
+    cfg->q_range_margin_rad = 0.3f;
+    cfg->force_max_N = 0.0f;
+    cfg->cmd_timeout_us = 3000;
+    return CB_OK;
+}
+
+static int in_range(float v, float lo, float hi)
+{
+    return isfinite(v) && v >= lo && v <= hi;
+}
+
+cb_status_t jctl_init(jctl_t *self, int joint, const jctl_config_t *cfg)
+{
+    if (self == NULL || joint < 0 || joint >= CB_N_JOINTS) {
+        return CB_ERR_ARG;
+    }
+    jctl_config_t def;
+    if (cfg == NULL) {
+        (void)jctl_config_default(&def, joint);
+        cfg = &def;
+    }
+    if (!in_range(cfg->force_bw_hz, 1.0f, 200.0f) || !in_range(cfg->force_ki_hz, 0.0f, 50.0f) ||
+        !in_range(cfg->vel_comp, 0.0f, 1.5f) || !in_range(cfg->i_max_frac, 0.01f, 1.5f) ||
+        !in_range(cfg->leak_comp, 0.0f, 2.0f) ||
+        !in_range(cfg->pos_kp_Nm_rad, 0.0f, 1.0e6f) || !in_range(cfg->pos_kd_Nms_rad, 0.0f, 1.0e5f) ||
+        !in_range(cfg->safe_kd_Nms_rad, 0.0f, 1.0e5f) ||
+        !in_range(cfg->soft_limit_margin_rad, 0.0f, 0.5f) ||
+        !in_range(cfg->soft_limit_kp_Nm_rad, 0.0f, 1.0e6f) || cfg->encoder_counts_per_rev <= 0 ||
+        !in_range(cfg->dq_filter_hz, 1.0f, 2000.0f) ||
+        !in_range(cfg->q_range_margin_rad, 0.0f, 3.0f) || !in_range(cfg->force_max_N, 0.0f, 1.0e7f) ||
+        cfg->cmd_timeout_us <= 0) {
+        return CB_ERR_RANGE;
+    }
+    memset(self, 0, sizeof(*self));
+    self->joint = joint;
+    self->cfg = *cfg;
+    self->lp = &cb_linkage_poly[joint];
+    self->hw = &cb_joint_hw[joint];
+    const cb_joint_hw_t *hw = self->hw;
+
+    self->omega_c = JCTL_TWO_PI * cfg->force_bw_hz;
+    self->omega_i = JCTL_TWO_PI * cfg->force_ki_hz;
+    /* joint-space gains at mid range -> constant actuator-space gains: K_L = K_q / r_mid^2 */
+    float r_mid = jlink_moment_arm_m(self->lp, 0.5f * (hw->q_lower_rad + hw->q_upper_rad));
+    float inv_r2 = 1.0f / (r_mid * r_mid);
+    self->kp_L_N_m = cfg->pos_kp_Nm_rad * inv_r2;
+    self->kd_L_N_s_m = cfg->pos_kd_Nms_rad * inv_r2;
+    self->safe_kd_N_s_m = cfg->safe_kd_Nms_rad * inv_r2;
+    self->lim_kp_N_m = cfg->soft_limit_kp_Nm_rad * inv_r2;
+    self->q_soft_lo = hw->q_lower_rad + cfg->soft_limit_margin_rad;
+    self->q_soft_hi = hw->q_upper_rad - cfg->soft_limit_margin_rad;
+    self->L_soft_lo = jlink_rod_length_m(self->lp, self->q_soft_lo);
+    self->L_soft_hi = jlink_rod_length_m(self->lp, self->q_soft_hi);
+    self->q_fault_lo = hw->q_lower_rad - cfg->q_range_margin_rad;
+    self->q_fault_hi = hw->q_upper_rad + cfg->q_range_margin_rad;
+    self->rad_per_count = JCTL_TWO_PI / (float)cfg->encoder_counts_per_rev;
+    self->i_rated = hw->valve_rated_current_A;
+    if (self->cfg.force_max_N <= 0.0f) {
+        self->cfg.force_max_N = 1.5f * CB_HW_SUPPLY_PA * hw->area_a_m2;
+    }
+    return CB_OK;
+}
+
+float jctl_counts_to_rad(const jctl_t *self, int32_t counts)
+{
+    return (float)(counts - self->cfg.encoder_zero_counts) * self->rad_per_count;
+}
+
+static float clampf(float v, float lo, float hi)
+{
+    return v < lo ? lo : (v > hi ? hi : v);
+}
+
+/* Faults whose cause is present in this tick (sensors, time, command). */
+static uint32_t present_faults(jctl_t *s, const jctl_input_t *in, float q, int new_cmd,
+                               int64_t age_us)
+{
+    uint32_t f = 0;
+    if (s->have_sample && in->t_us <= s->t_prev_us) {
+        f |= JCTL_FAULT_TIME;
+    }
+    if (!(q >= s->q_fault_lo && q <= s->q_fault_hi)) {
+        f |= JCTL_FAULT_ENCODER;
+    }
+    if (!in_range(in->rod_force_N, -s->cfg.force_max_N, s->cfg.force_max_N)) {
+        f |= JCTL_FAULT_FORCE;
+    }
+    if (in->has_pressure) {
+        const float pmax = 1.5f * CB_HW_SUPPLY_PA;
+        if (!in_range(in->p_a_Pa, -1.0e5f, pmax) || !in_range(in->p_b_Pa, -1.0e5f, pmax)) {
+            f |= JCTL_FAULT_PRESSURE;
+        }
+    }
+    if (s->have_cmd) {
+        const jctl_command_t *c = &in->cmd;
+        if (age_us > (int64_t)s->cfg.cmd_timeout_us) {
+            f |= JCTL_FAULT_CMD_TIMEOUT;
+        }
+        if (new_cmd || (s->faults & JCTL_FAULT_CMD_INVALID)) {
+            int ok = c->mode <= JCTL_MODE_VELOCITY && isfinite(c->tau_des_Nm) &&
+                     isfinite(c->dq_des_rad_s) &&
+                     in_range(c->q_des_rad, s->hw->q_lower_rad - 0.5f, s->hw->q_upper_rad + 0.5f);
+            if (!ok) {
+                f |= JCTL_FAULT_CMD_INVALID;
+            }
+        }
+    }
+    return f;
+}
+
+cb_status_t jctl_step(jctl_t *s, const jctl_input_t *in, jctl_output_t *out)
+{
+    if (out != NULL) {
+        memset(out, 0, sizeof(*out));
+    }
+    if (s == NULL || in == NULL || out == NULL) {
+        return CB_ERR_ARG;
+    }
+    const cb_joint_hw_t *hw = s->hw;
+    const float q = jctl_counts_to_rad(s, in->encoder_counts);
+
+    /* time and differentiation of the encoder (backward difference + first-order low-pass) */
+    int64_t dt_us = s->have_sample ? in->t_us - s->t_prev_us : 0;
+    if (dt_us > 0 && dt_us <= JCTL_MAX_GAP_US) {
+        float dt = (float)dt_us * 1.0e-6f;
+        float wdt = JCTL_TWO_PI * s->cfg.dq_filter_hz * dt;
+        float raw = (q - s->q_prev) / dt;
+        s->dq_f += (wdt / (1.0f + wdt)) * (raw - s->dq_f);
+    } else if (dt_us > JCTL_MAX_GAP_US || !s->have_sample) {
+        s->dq_f = 0.0f;
+    }
+    const float dt_s = (dt_us > 0 && dt_us <= JCTL_MAX_GAP_US) ? (float)dt_us * 1.0e-6f : 0.0f;
+
+    /* command bookkeeping: t_us <= 0 means "no command yet" (zeroed slot) */
+    int new_cmd = 0;
+    if (in->cmd.t_us > 0 && (!s->have_cmd || in->cmd.t_us != s->cmd_t_us)) {
+        new_cmd = 1;
+        s->have_cmd = 1;
+        s->cmd_t_us = in->cmd.t_us;
+    }
+    const int64_t age_us = in->t_us - s->cmd_t_us;
+
+    uint32_t now = present_faults(s, in, q, new_cmd, age_us);
+    if (new_cmd && in->cmd.clear_faults) {
+        s->faults = 0; /* only causes still present survive (re-latched just below) */
+    }
+    s->faults |= now;
+    if (!(now & JCTL_FAULT_TIME)) {
+        s->t_prev_us = in->t_us;
+        s->q_prev = q;
+        s->have_sample = 1;
+    }
+
+    /* mode selection */
+    jctl_active_t act;
+    uint32_t flags = 0;
+    if (s->faults & JCTL_FAULTS_NULL) {
+        act = JCTL_ACTIVE_NULL;
+    } else if (s->faults & (JCTL_FAULT_CMD_TIMEOUT | JCTL_FAULT_CMD_INVALID)) {
+        act = JCTL_ACTIVE_SAFE_DAMP;
+    } else if (!s->have_cmd) {
+        act = JCTL_ACTIVE_OFF;
+        flags |= JCTL_FLAG_NO_COMMAND;
+    } else {
+        act = (jctl_active_t)in->cmd.mode;
+    }
+    if (s->faults & JCTL_FAULT_CMD_TIMEOUT) {
+        flags |= JCTL_FLAG_CMD_STALE;
+    }
+
+    /* actuator-space kinematics (polynomials, §IV-A) */
+    float L, r;
+    jlink_eval(s->lp, q, &L, &r);
+    if (fabsf(r) < JCTL_MIN_ARM_M) {
+        r = r < 0.0f ? -JCTL_MIN_ARM_M : JCTL_MIN_ARM_M;
+    }
+    const float vL = r * s->dq_f;                  /* rod velocity dL/dt */
+    const float f_meas = in->rod_force_N;          /* L3: in-line load cell = actuator reaction */
+
+    out->q_rad = q;
+    out->dq_rad_s = s->dq_f;
+    out->force_meas_N = f_meas;
+    out->tau_meas_Nm = r * f_meas;
+    out->faults = s->faults;
+    out->active = (uint8_t)act;
+    if ((uint8_t)act != s->prev_active) {
+        s->integ = 0.0f;
+        s->f_ref = f_meas;
+        s->prev_active = (uint8_t)act;
+    }
+
+    if (act == JCTL_ACTIVE_OFF || act == JCTL_ACTIVE_NULL) {
+        s->integ = 0.0f;
+        out->flags = flags;
+        return s->faults ? CB_ERR_FAULT : CB_OK;
+    }
+
+    /* L1 (+ outer loops in actuator space) */
+    const jctl_command_t *c = &in->cmd;
+    float f_des = 0.0f;
+    float tau_ff = 0.0f;
+    if (act != JCTL_ACTIVE_SAFE_DAMP) {
+        tau_ff = c->tau_des_Nm;
+        if (fabsf(tau_ff) > hw->effort_Nm) {
+            tau_ff = clampf(tau_ff, -hw->effort_Nm, hw->effort_Nm);
+            flags |= JCTL_FLAG_TAU_LIMIT;
+        }
+        f_des = tau_ff / r; /* L1: F = tau / r(q) */
+    }
+    switch (act) {
+    case JCTL_ACTIVE_POSITION: {
+        float Ld, rd;
+        jlink_eval(s->lp, c->q_des_rad, &Ld, &rd);
+        f_des += s->kp_L_N_m * (Ld - L) + s->kd_L_N_s_m * (rd * c->dq_des_rad_s - vL);
+        break;
+    }
+    case JCTL_ACTIVE_VELOCITY:
+        f_des += s->kd_L_N_s_m * (r * c->dq_des_rad_s - vL);
+        break;
+    case JCTL_ACTIVE_SAFE_DAMP:
+        f_des = -s->safe_kd_N_s_m * vL;
+        break;
+    default:
+        break;
+    }
+    /* soft joint limits: actuator-space spring, plus damping while moving further in */
+    if (q < s->q_soft_lo || q > s->q_soft_hi) {
+        float dL = (q < s->q_soft_lo ? s->L_soft_lo : s->L_soft_hi) - L;
+        f_des += s->lim_kp_N_m * dL;
+        if (vL * dL < 0.0f) {
+            f_des -= s->kd_L_N_s_m * vL;
+        }
+        flags |= JCTL_FLAG_SOFT_LIMIT;
+    }
+    const float f_cap_ext = CB_HW_SUPPLY_PA * hw->area_a_m2;
+    const float f_cap_ret = CB_HW_SUPPLY_PA * hw->area_b_m2;
+    f_des = clampf(f_des, -f_cap_ret, f_cap_ext);
+    /* L2: desired reaction on the in-line rod load cell equals the actuator force */
+    const float fs_des = f_des;
+
+    /* L4: force loop in actuator space */
+    const float e = fs_des - f_meas;
+    const float x = clampf(L - hw->len_retracted_m, 0.0f, hw->stroke_m);
+    const float Va = hw->hose_volume_m3 + hw->area_a_m2 * x;
+    const float Vb = hw->hose_volume_m3 + hw->area_b_m2 * (hw->stroke_m - x);
+    const float ga = hw->area_a_m2 / Va, gb = hw->area_b_m2 / Vb;
+    /* required  A_a/V_a Q_a - A_b/V_b Q_b  (m^3/s per m^3 ... i.e. 1/s * m^2 units) */
+    float demand = (s->omega_c / CB_HW_BULK_MODULUS_PA) * (e + s->integ) +
+                   s->cfg.vel_comp * vL * (ga * hw->area_a_m2 + gb * hw->area_b_m2);
+    /* land pressure drops: measured chamber pressures, or (no pressure sensors) estimated
+     * from the rod force with p_a + p_b = ps + pt (chambers symmetric about mid pressure) */
+    float pa, pb;
+    if (in->has_pressure && s->cfg.use_pressure > 0.5f) {
+        pa = in->p_a_Pa;
+        pb = in->p_b_Pa;
+    } else {
+        pa = (f_meas + hw->area_b_m2 * (CB_HW_SUPPLY_PA + CB_HW_TANK_PA)) /
+             (hw->area_a_m2 + hw->area_b_m2);
+        pb = CB_HW_SUPPLY_PA + CB_HW_TANK_PA - pa;
+    }
+    /* null-leakage feed-forward: each land is a laminar conductance c_l (catalogue) */
+    {
+        const float cl = s->cfg.leak_comp * hw->valve_leakage_m3_s_Pa;
+        const float leak_a = cl * (CB_HW_SUPPLY_PA + CB_HW_TANK_PA - 2.0f * pa);
+        const float leak_b = cl * (CB_HW_SUPPLY_PA + CB_HW_TANK_PA - 2.0f * pb);
+        demand -= ga * leak_a - gb * leak_b;
+    }
+    const float drop_min = JCTL_MIN_DROP_FRAC * (CB_HW_SUPPLY_PA - CB_HW_TANK_PA);
+    float da, db;
+    if (demand >= 0.0f) { /* spool > 0: P -> A, B -> T */
+        da = CB_HW_SUPPLY_PA - pa;
+        db = pb - CB_HW_TANK_PA;
+    } else { /* spool < 0: A -> T, P -> B */
+        da = pa - CB_HW_TANK_PA;
+        db = CB_HW_SUPPLY_PA - pb;
+    }
+    const float sa = sqrtf(da > drop_min ? da : drop_min);
+    const float sb = sqrtf(db > drop_min ? db : drop_min);
+    const float gain = hw->valve_kv_m3_s_sqrtPa * (ga * sa + gb * sb);
+    float spool = demand / gain;
+    const float smax = s->cfg.i_max_frac;
+    int sat = 0;
+    if (spool > smax) {
+        spool = smax;
+        sat = 1;
+    } else if (spool < -smax) {
+        spool = -smax;
+        sat = -1;
+    }
+    /* conditional integration (anti-windup): only when not pushing further into saturation */
+    /* the integral acts on the deviation from the nominal first-order response f_ref
+     * (model-reference PI): a nominal step leaves no integrator tail */
+    const float e_i = s->f_ref - f_meas;
+    s->f_ref += (s->omega_c * dt_s / (1.0f + s->omega_c * dt_s)) * (fs_des - s->f_ref);
+    if (s->omega_i > 0.0f && !((sat > 0 && e_i > 0.0f) || (sat < 0 && e_i < 0.0f))) {
+        s->integ = clampf(s->integ + s->omega_i * e_i * dt_s, -f_cap_ext, f_cap_ext);
+    }
+    if (sat) {
+        flags |= JCTL_FLAG_I_SAT;
+    }
+    out->valve_current_A = spool * s->i_rated;
+    out->force_des_N = fs_des;
+    out->flags = flags;
+    return s->faults ? CB_ERR_FAULT : CB_OK;
+}
