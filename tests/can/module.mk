@@ -3,3 +3,4 @@ CAN_LIBS := cbcan cbmodel cbcommon
 $(eval $(call add_test,test_cb_can_frames,tests/can/test_cb_can_frames.c,$(CAN_LIBS),))
 $(eval $(call add_test,test_cb_can_rx,tests/can/test_cb_can_rx.c,$(CAN_LIBS),))
 $(eval $(call add_prog,can_codec_vectors,tests/can/can_codec_vectors.c,$(CAN_LIBS),))
+$(eval $(call add_test,test_can_port,tests/can/test_can_port.c,cbcanport $(CAN_LIBS),))
