@@ -1,0 +1,210 @@
+/* Scripted operator (operator_script.h). cJSON (Debian libcjson) parses the file once at
+ * start; this is the HIL port of the operator console, not control code. */
+#include "apps/operator_script.h"
+
+#include <cjson/cJSON.h>
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+/* The whole scenario file is read into this static buffer: no heap use in this object. */
+static char s_text[1 << 16];
+
+static int mode_of(const char *name)
+{
+    static const char *const names[] = {"KEEP", "IDLE", "GCOMP_HUNG", "GCOMP", "BALANCE"};
+    for (int i = 0; i < 5; ++i) {
+        if (strcmp(name, names[i]) == 0) {
+            return i;
+        }
+    }
+    return -1;
+}
+
+static int vec3(const cJSON *o, const char *key, double out[3])
+{
+    const cJSON *v = cJSON_GetObjectItemCaseSensitive(o, key);
+    if (v == NULL) {
+        return 0;
+    }
+    if (!cJSON_IsArray(v) || cJSON_GetArraySize(v) != 3) {
+        return -1;
+    }
+    for (int i = 0; i < 3; ++i) {
+        const cJSON *e = cJSON_GetArrayItem(v, i);
+        if (!cJSON_IsNumber(e) || !isfinite(e->valuedouble)) {
+            return -1;
+        }
+        out[i] = e->valuedouble;
+    }
+    return 1;
+}
+
+static double num(const cJSON *o, const char *key, double def)
+{
+    const cJSON *v = cJSON_GetObjectItemCaseSensitive(o, key);
+    return cJSON_IsNumber(v) ? v->valuedouble : def;
+}
+
+cb_status_t op_script_load(op_script_t *s, const char *path, char *err, int err_len)
+{
+    memset(s, 0, sizeof *s);
+    if (path == NULL) {
+        return CB_OK;
+    }
+    FILE *f = fopen(path, "rb");
+    if (f == NULL) {
+        snprintf(err, (size_t)err_len, "cannot read %s", path);
+        return CB_ERR_IO;
+    }
+    size_t n = fread(s_text, 1, sizeof s_text - 1, f);
+    fclose(f);
+    if (n == sizeof s_text - 1) {
+        snprintf(err, (size_t)err_len, "%s is larger than %zu bytes", path, sizeof s_text - 1);
+        return CB_ERR_RANGE;
+    }
+    s_text[n] = '\0';
+    cJSON *root = cJSON_Parse(s_text);
+    if (root == NULL) {
+        snprintf(err, (size_t)err_len, "%s: not valid JSON", path);
+        return CB_ERR_ARG;
+    }
+    op_script_t tmp; /* filled completely, copied out only when valid */
+    memset(&tmp, 0, sizeof tmp);
+    cb_status_t st = CB_OK;
+    const cJSON *it;
+    cJSON_ArrayForEach(it, cJSON_GetObjectItemCaseSensitive(root, "commands"))
+    {
+        if (tmp.n_cmds >= OP_MAX_CMDS) {
+            snprintf(err, (size_t)err_len, "more than %d commands", OP_MAX_CMDS);
+            st = CB_ERR_RANGE;
+            break;
+        }
+        op_cmd_t *c = &tmp.cmd[tmp.n_cmds];
+        double t = num(it, "t_s", NAN);
+        if (!isfinite(t) || t < 0 || (tmp.n_cmds && t * 1e6 < (double)tmp.cmd[tmp.n_cmds - 1].t_us)) {
+            snprintf(err, (size_t)err_len, "commands[%d].t_s missing, negative or out of order",
+                     tmp.n_cmds);
+            st = CB_ERR_RANGE;
+            break;
+        }
+        c->t_us = llround(t * 1e6);
+        const cJSON *m = cJSON_GetObjectItemCaseSensitive(it, "mode");
+        c->mode = CMD_MODE_KEEP;
+        if (m != NULL) {
+            int mv = cJSON_IsString(m) ? mode_of(m->valuestring) : -1;
+            if (mv < 0) {
+                snprintf(err, (size_t)err_len, "commands[%d].mode unknown", tmp.n_cmds);
+                st = CB_ERR_RANGE;
+                break;
+            }
+            c->mode = (int8_t)mv;
+        }
+        c->has_offset = vec3(it, "com_offset_m", c->offset_m);
+        if (c->has_offset < 0) {
+            snprintf(err, (size_t)err_len, "commands[%d].com_offset_m must be [x, y, z]",
+                     tmp.n_cmds);
+            st = CB_ERR_RANGE;
+            break;
+        }
+        tmp.n_cmds++;
+    }
+    cJSON_ArrayForEach(it, cJSON_GetObjectItemCaseSensitive(root, "trajectories"))
+    {
+        if (st != CB_OK || tmp.n_traj >= OP_MAX_TRAJ) {
+            break;
+        }
+        op_traj_t *tr = &tmp.traj[tmp.n_traj++];
+        tr->t0_us = llround(num(it, "t_s", 0.0) * 1e6);
+        tr->t1_us = llround(num(it, "t_stop_s", 1e3) * 1e6);
+        tr->freq_hz = num(it, "freq_hz", 0.5);
+        if (vec3(it, "com_amplitude_m", tr->amplitude_m) < 0 || !isfinite(tr->freq_hz)) {
+            snprintf(err, (size_t)err_len, "trajectories[%d] malformed", tmp.n_traj - 1);
+            st = CB_ERR_RANGE;
+        }
+    }
+    const cJSON *g = cJSON_GetObjectItemCaseSensitive(root, "gains");
+    if (g != NULL && st == CB_OK) {
+        wbc_config_t d;
+        wbc_config_default(&d);
+        tmp.have_gains = 1;
+        tmp.kp_com_N_m[0] = tmp.kp_com_N_m[1] = num(g, "kp_com_xy_N_m", d.kp_com_xy_N_m);
+        tmp.kd_com_N_s_m[0] = tmp.kd_com_N_s_m[1] = num(g, "kd_com_xy_N_s_m", d.kd_com_xy_N_s_m);
+        tmp.kp_com_N_m[2] = num(g, "kp_com_z_N_m", d.kp_com_z_N_m);
+        tmp.kd_com_N_s_m[2] = num(g, "kd_com_z_N_s_m", d.kd_com_z_N_s_m);
+    }
+    cJSON_Delete(root);
+    if (st == CB_OK) {
+        *s = tmp;
+    }
+    return st;
+}
+
+static void com_command(op_script_t *s, int64_t now_us, cb_command_t *c)
+{
+    double off[3];
+    memcpy(off, s->offset_m, sizeof off);
+    for (int i = 0; i < s->n_traj; ++i) {
+        const op_traj_t *tr = &s->traj[i];
+        if (now_us >= tr->t0_us && now_us < tr->t1_us) {
+            double ph = 2.0 * M_PI * tr->freq_hz * (double)(now_us - tr->t0_us) * 1e-6;
+            for (int k = 0; k < 3; ++k) {
+                off[k] += tr->amplitude_m[k] * sin(ph);
+            }
+        }
+    }
+    c->set_mask |= CMD_SET_COM;
+    for (int k = 0; k < 3; ++k) {
+        c->com_target_w[k] = s->ref_w_m[k] + off[k];
+    }
+}
+
+int op_script_due(op_script_t *s, int64_t now_us, const wbc_output_t *out, cb_command_t *c)
+{
+    memset(c, 0, sizeof *c);
+    c->t_us = now_us;
+    c->arm_key = CMD_ARM_KEY;
+    if (s->next < s->n_cmds && s->cmd[s->next].t_us <= now_us) {
+        const op_cmd_t *e = &s->cmd[s->next++];
+        c->seq = ++s->seq;
+        c->mode = e->mode;
+        int actuating = e->mode == CMD_MODE_GCOMP || e->mode == CMD_MODE_BALANCE;
+        if (actuating && !s->have_ref) {
+            s->ref_w_m[0] = 0.0; /* over the centre point between the feet (§IV-B) */
+            s->ref_w_m[1] = 0.0;
+            s->ref_w_m[2] = out->com_w_m[2];
+            s->have_ref = 1;
+        }
+        if (e->has_offset) {
+            memcpy(s->offset_m, e->offset_m, sizeof s->offset_m);
+        }
+        if (s->have_ref && e->mode != CMD_MODE_GCOMP && e->mode != CMD_MODE_GCOMP_HUNG) {
+            com_command(s, now_us, c);
+        }
+        if (s->have_gains && actuating) {
+            c->set_mask |= CMD_SET_GAINS;
+            memcpy(c->kp_com_N_m, s->kp_com_N_m, sizeof c->kp_com_N_m);
+            memcpy(c->kd_com_N_s_m, s->kd_com_N_s_m, sizeof c->kd_com_N_s_m);
+            wbc_config_t d;
+            wbc_config_default(&d);
+            for (int k = 0; k < 3; ++k) {
+                c->kp_rot_Nm_rad[k] = d.kp_orient_Nm_rad;
+                c->kd_rot_Nm_s_rad[k] = d.kd_orient_Nm_s_rad;
+            }
+        }
+        return 1;
+    }
+    /* streaming CoM targets along active trajectories, every 10 ms */
+    for (int i = 0; i < s->n_traj; ++i) {
+        const op_traj_t *tr = &s->traj[i];
+        if (s->have_ref && now_us >= tr->t0_us && now_us <= tr->t1_us + 10000 &&
+            now_us - s->last_traj_us >= 10000) {
+            s->last_traj_us = now_us;
+            c->seq = ++s->seq;
+            c->mode = CMD_MODE_KEEP;
+            com_command(s, now_us, c);
+            return 1;
+        }
+    }
+    return 0;
+}

@@ -1,0 +1,56 @@
+/**
+ * @file operator_script.h
+ * @brief Scripted operator for scenario runs: the scenario's command timeline
+ *        (hil/scenarios/NAME.json, "commands" and "trajectories", docs/scenarios.md) turned
+ *        into cb_command_t messages at exact simulated times. They go through the same
+ *        validator and mode machine as live LCM commands; only their source differs, so
+ *        scenario runs are deterministic. Host port code (parses JSON once at start, with
+ *        cJSON); nothing is parsed or allocated while running.
+ */
+#ifndef OPERATOR_SCRIPT_H
+#define OPERATOR_SCRIPT_H
+
+#include <stdint.h>
+
+#include "command/cmd_sm.h"
+#include "wbc/wbc.h"
+
+#define OP_MAX_CMDS 64
+#define OP_MAX_TRAJ 8
+
+typedef struct {
+    int64_t t_us;
+    int8_t mode;        /**< cmd_mode_t, CMD_MODE_KEEP = none */
+    int has_offset;     /**< CoM target = reference + offset */
+    double offset_m[3];
+} op_cmd_t;
+
+typedef struct {
+    int64_t t0_us, t1_us;
+    double amplitude_m[3]; /**< CoM offset amplitude per axis */
+    double freq_hz;
+} op_traj_t;
+
+typedef struct {
+    int n_cmds, next;
+    op_cmd_t cmd[OP_MAX_CMDS];
+    int n_traj;
+    op_traj_t traj[OP_MAX_TRAJ];
+    int have_gains;
+    double kp_com_N_m[3], kd_com_N_s_m[3];
+    int have_ref;
+    double ref_w_m[3];  /**< CoM reference captured at the first actuating command */
+    double offset_m[3]; /**< current step offset */
+    int32_t seq;
+    int64_t last_traj_us;
+} op_script_t;
+
+/** Load the timeline of `path` (NULL: empty script). CB_ERR_ARG / CB_ERR_RANGE / CB_ERR_IO
+ *  with a message in err. */
+cb_status_t op_script_load(op_script_t *s, const char *path, char *err, int err_len);
+
+/** 1 and *c filled while a command is due at now_us (call repeatedly until 0). `out` is
+ *  the controller's last output (CoM estimate for the reference). */
+int op_script_due(op_script_t *s, int64_t now_us, const wbc_output_t *out, cb_command_t *c);
+
+#endif /* OPERATOR_SCRIPT_H */

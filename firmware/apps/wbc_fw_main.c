@@ -1,0 +1,317 @@
+/* cb_wbc_fw: the whole-body controller image (paper §II-III) on CB's central computer.
+ *
+ *   cb_wbc_fw --shm /NAME [--scenario FILE] [--short] [--run-dir DIR]
+ *
+ * Port layer for the HIL target: the lockstep (firmware/port/hil) is the 1 kHz timer and the
+ * gyro/accelerometer wiring; the five limb buses are CAN ports (firmware/port/cb_can_port.h).
+ * Operator commands arrive over LCM (CB_CMD) and, for scenario runs, from the scenario's
+ * command timeline (operator_script.c), replayed at exact simulated times; both go through
+ * the same validator and mode state machine (firmware/command). Telemetry leaves through the
+ * non-blocking LCM queue (firmware/telemetry), never on the control path.
+ *
+ * Per WBC tick: drain CAN states (validated) -> joint q, dq; commands; wbc_step; one command
+ * frame per bus (torque mode while actuating, OFF otherwise); telemetry; acknowledge the tick.
+ * A joint board that reports a fault or stops reporting for CB_WBC_STATE_TIMEOUT_TICKS ticks
+ * moves the mode machine to FAULT (all boards OFF). Exit 0 when the emulator ends the run.
+ */
+#include <math.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "apps/operator_script.h"
+#include "can/cb_can_frames.h"
+#include "can/cb_can_rx.h"
+#include "command/cmd_sm.h"
+#include "port/cb_can_port.h"
+#include "port/hil/cb_lockstep.h"
+#include "telemetry/tlm.h"
+#include "wbc/wbc.h"
+
+/** A board silent for this many WBC ticks is a fault (3 ms, the boards' own timeout). */
+#define CB_WBC_STATE_TIMEOUT_TICKS 3
+
+static volatile sig_atomic_t s_stop;
+static void on_signal(int sig)
+{
+    (void)sig;
+    s_stop = 1;
+}
+
+/* Static allocation: every object of the image lives here. */
+static wbc_t s_wbc;
+static wbc_config_t s_cfg;
+static wbc_input_t s_in;
+static wbc_output_t s_out;
+static cmd_sm_t s_sm;
+static tlm_t s_tlm;
+static op_script_t s_script;
+static cb_can_port_t s_port[CB_CAN_N_BUSES];
+static cb_can_rx_t s_rx[CB_CAN_N_BUSES];
+static uint8_t s_cmd_seq[CB_CAN_N_BUSES];
+
+typedef struct {
+    int64_t t_us; /**< when the last valid state arrived (-1: never) */
+    cb_can_state_t st;
+} joint_rx_t;
+static joint_rx_t s_joint[CB_N_JOINTS];
+
+static void drain_buses(int64_t now_us)
+{
+    for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
+        struct canfd_frame f;
+        int64_t t_us;
+        while (cb_can_port_recv(&s_port[b], &f, &t_us) == 1) {
+            cb_can_msg_t msg;
+            if (cb_can_rx_process(&s_rx[b], &f, t_us, now_us, &msg, NULL) ==
+                    CB_CAN_RX_ACCEPTED &&
+                msg.kind == CB_CAN_MSG_STATE) {
+                s_joint[msg.joint].t_us = now_us;
+                s_joint[msg.joint].st = msg.state;
+            }
+        }
+    }
+}
+
+static void send_commands(int actuate, int64_t now_us)
+{
+    for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
+        cb_can_cmd_t c;
+        memset(&c, 0, sizeof c);
+        c.seq = s_cmd_seq[b]++;
+        for (int slot = 0; slot < cb_can_bus_n_joints(b); ++slot) {
+            int j = cb_can_joint_of_slot(b, slot);
+            c.slot[slot].mode = actuate ? CB_CAN_MODE_TORQUE : CB_CAN_MODE_OFF;
+            c.slot[slot].tau_des_Nm = actuate ? (float)s_out.tau_Nm[j] : 0.0f;
+        }
+        struct canfd_frame f;
+        if (cb_can_encode_cmd(b, &c, &f) == CB_OK) {
+            cb_can_port_send(&s_port[b], &f, now_us);
+        }
+    }
+}
+
+/* Setpoints accepted by the mode machine -> the controller's command. */
+static void apply_setpoints(int64_t t_us)
+{
+    const cmd_setpoints_t *sp = cmd_sm_setpoints(&s_sm);
+    static const wbc_mode_t map[] = {WBC_MODE_IDLE, WBC_MODE_GCOMP_HUNG, WBC_MODE_GCOMP,
+                                     WBC_MODE_BALANCE};
+    wbc_mode_t m = map[cmd_mode_to_wbc(cmd_sm_mode(&s_sm))];
+    if (m == WBC_MODE_BALANCE && s_in.cmd.mode != WBC_MODE_BALANCE &&
+        !(sp->valid_mask & CMD_SET_COM)) {
+        /* entering BALANCE with no CoM target: hold over the support centre, current height */
+        s_in.cmd.com_target_w_m[0] = 0.0;
+        s_in.cmd.com_target_w_m[1] = 0.0;
+        s_in.cmd.com_target_w_m[2] = s_out.com_w_m[2];
+    }
+    s_in.cmd.mode = m;
+    if (sp->valid_mask & CMD_SET_COM) {
+        memcpy(s_in.cmd.com_target_w_m, sp->com_target_w, sizeof sp->com_target_w);
+    }
+    if (sp->valid_mask & CMD_SET_GAINS) {
+        s_in.cmd.kp_com_xy_N_m = sp->kp_com_N_m[0];
+        s_in.cmd.kd_com_xy_N_s_m = sp->kd_com_N_s_m[0];
+        s_in.cmd.kp_com_z_N_m = sp->kp_com_N_m[2];
+        s_in.cmd.kd_com_z_N_s_m = sp->kd_com_N_s_m[2];
+    }
+    (void)t_us; /* SET_DAMPING / SET_TASKS: not wired to the controller yet (docs/hil.md) */
+}
+
+static void handle(const cb_command_t *c, int64_t t_us)
+{
+    cmd_support_t sup;
+    memset(&sup, 0, sizeof sup);
+    for (int i = 0; i < s_cfg.n_contacts && sup.n < CB_MAX_CONTACTS; ++i) {
+        if (s_in.contact_active[i] && s_out.status == CB_OK) {
+            sup.xy_m[sup.n][0] = s_out.contact_w_m[i][0];
+            sup.xy_m[sup.n][1] = s_out.contact_w_m[i][1];
+            sup.n++;
+        }
+    }
+    cmd_result_t r;
+    cmd_sm_handle(&s_sm, c, &sup, t_us, &r);
+    tlm_push_result(&s_tlm, &r, t_us);
+    fprintf(stderr, "cb_wbc_fw: t=%.3f s command seq %d: %s\n", t_us * 1e-6, (int)c->seq,
+            r.text);
+}
+
+static void publish(int64_t t_us, uint32_t seq)
+{
+    static cblcm_wbc_state w;
+    memset(&w, 0, sizeof w);
+    w.t_us = t_us;
+    w.seq = (int32_t)seq;
+    w.mode = (int8_t)cmd_sm_mode(&s_sm);
+    w.status = s_out.status;
+    w.flags = (int32_t)s_out.flags;
+    for (int k = 0; k < 3; ++k) {
+        w.com_w[k] = s_out.com_w_m[k];
+        w.dcom_w[k] = s_out.com_vel_w_m_s[k];
+        w.com_des_w[k] = s_in.cmd.com_target_w_m[k];
+        w.cop_des_w[k] = s_out.cop_w_m[k];
+        w.f_u_N[k] = s_out.f_u_N[k];
+        w.f_P_des_N[k] = s_out.f_P_N[k];
+    }
+    for (int i = 0; i < CB_N_CONTACTS; ++i) {
+        w.contact_active[i] = (int8_t)(s_in.contact_active[i] != 0);
+        for (int k = 0; k < 3; ++k) {
+            w.f_S_des_N[i][k] = s_out.f_S_N[i][k];
+            w.contact_pos_w[i][k] = s_out.contact_w_m[i][k];
+        }
+    }
+    for (int j = 0; j < CB_N_JOINTS; ++j) {
+        w.tau_cmd_Nm[j] = s_out.tau_Nm[j];
+    }
+    tlm_push(&s_tlm, TLM_WBC, &w);
+    static cblcm_robot_state rs;
+    rs.t_us = t_us;
+    rs.seq = (int32_t)seq;
+    for (int j = 0; j < CB_N_JOINTS; ++j) {
+        rs.q_rad[j] = s_in.q_rad[j];
+        rs.dq_rad_s[j] = s_in.dq_rad_s[j];
+        rs.tau_meas_Nm[j] = s_joint[j].st.tau_Nm;
+    }
+    memcpy(rs.base_quat_wb, s_out.quat_wb, sizeof rs.base_quat_wb);
+    memcpy(rs.gyro_b_rad_s, s_in.gyro_rad_s, sizeof rs.gyro_b_rad_s);
+    memcpy(rs.accel_b_m_s2, s_in.accel_m_s2, sizeof rs.accel_b_m_s2);
+    tlm_push(&s_tlm, TLM_STATE, &rs);
+}
+
+int main(int argc, char **argv)
+{
+    const char *shm = NULL, *scenario = NULL;
+    int short_run = 0;
+    for (int i = 1; i < argc; ++i) {
+        if (!strcmp(argv[i], "--shm") && i + 1 < argc) {
+            shm = argv[++i];
+        } else if (!strcmp(argv[i], "--scenario") && i + 1 < argc) {
+            scenario = argv[++i];
+        } else if (!strcmp(argv[i], "--run-dir") && i + 1 < argc) {
+            ++i;
+        } else if (!strcmp(argv[i], "--short")) {
+            short_run = 1;
+        } else {
+            fprintf(stderr, "usage: cb_wbc_fw --shm /NAME [--scenario FILE] [--short]\n");
+            return 2;
+        }
+    }
+    (void)short_run;
+    if (shm == NULL) {
+        fprintf(stderr, "usage: cb_wbc_fw --shm /NAME [--scenario FILE] [--short]\n");
+        return 2;
+    }
+    signal(SIGINT, on_signal);
+    signal(SIGTERM, on_signal);
+
+    wbc_config_default(&s_cfg);
+    if (wbc_init(&s_wbc, &s_cfg) != CB_OK || cmd_sm_init(&s_sm, NULL, 0) != CB_OK) {
+        fprintf(stderr, "cb_wbc_fw: controller init failed\n");
+        return 2;
+    }
+    wbc_input_default(&s_in, &s_cfg);
+    char err[200];
+    if (op_script_load(&s_script, scenario, err, sizeof err) != CB_OK) {
+        fprintf(stderr, "cb_wbc_fw: scenario: %s\n", err);
+        return 2;
+    }
+    for (int j = 0; j < CB_N_JOINTS; ++j) {
+        s_joint[j].t_us = -1;
+    }
+    for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
+        cb_can_rx_config_t rc;
+        cb_can_rx_default_config(&rc, b, CB_CAN_ROLE_WBC);
+        cb_can_rx_init(&s_rx[b], &rc);
+        if (cb_can_port_open(&s_port[b], NULL, cb_can_bus_name(b), b ? CB_CAN_PORT_QUIET : 0u) !=
+            CB_OK) {
+            fprintf(stderr, "cb_wbc_fw: cannot open CAN bus %s: %s\n", cb_can_bus_name(b),
+                    s_port[b].errmsg);
+            return 3;
+        }
+    }
+    tlm_start(&s_tlm, NULL, TLM_RX_CMD | TLM_QUIET);
+    cb_ls_t ls;
+    if (cb_ls_attach(&ls, shm, CB_LS_ROLE_WBC, 10000) != CB_OK) {
+        fprintf(stderr, "cb_wbc_fw: cannot attach to lockstep %s\n", shm);
+        tlm_stop(&s_tlm);
+        return 3;
+    }
+    fprintf(stderr, "cb_wbc_fw: WBC at %d Hz, LCM %s, lockstep %s, %d scripted commands\n",
+            1000000 / CB_WBC_PERIOD_US, tlm_default_url(), shm, s_script.n_cmds);
+    int rc = 0;
+    uint32_t seq = 0;
+    int fault_reported = 0;
+    while (!s_stop) {
+        uint64_t tick;
+        cb_status_t st = cb_ls_wait_go(&ls, CB_LS_ROLE_WBC, &tick, 10000);
+        if (st == CB_ERR_STATE) {
+            break;
+        }
+        if (st != CB_OK) {
+            fprintf(stderr, "cb_wbc_fw: emulator silent for 10 s, stopping\n");
+            rc = 3;
+            break;
+        }
+        const int64_t now_us = ls.shm->t_us;
+        drain_buses(now_us);
+        /* joint state -> controller input; a silent or faulted board stops actuation */
+        int bad_joint = -1;
+        for (int j = 0; j < CB_N_JOINTS; ++j) {
+            if (s_joint[j].t_us < 0 ||
+                now_us - s_joint[j].t_us > CB_WBC_STATE_TIMEOUT_TICKS * CB_WBC_PERIOD_US ||
+                (s_joint[j].st.faults & CB_CAN_FAULT_LATCHED)) {
+                bad_joint = bad_joint < 0 ? j : bad_joint;
+            }
+            s_in.q_rad[j] = s_joint[j].st.q_rad;
+            s_in.dq_rad_s[j] = s_joint[j].st.dq_rad_s;
+        }
+        if (bad_joint >= 0 && tick > 2 * CB_WBC_DIVISOR && cmd_mode_actuates(cmd_sm_mode(&s_sm))) {
+            cmd_sm_fault(&s_sm, now_us);
+            if (!fault_reported) {
+                fprintf(stderr, "cb_wbc_fw: t=%.3f s joint board %s %s: FAULT, boards OFF\n",
+                        now_us * 1e-6, cb_joints[bad_joint].name,
+                        s_joint[bad_joint].t_us < 0 ? "never reported" : "silent or faulted");
+                fault_reported = 1;
+            }
+        }
+        memcpy(s_in.gyro_rad_s, ls.shm->gyro_rad_s, sizeof s_in.gyro_rad_s);
+        memcpy(s_in.accel_m_s2, ls.shm->accel_m_s2, sizeof s_in.accel_m_s2);
+        /* operator: scripted timeline first (deterministic), then live LCM commands */
+        if (seq > 0) {
+            cb_command_t c;
+            while (op_script_due(&s_script, now_us, &s_out, &c)) {
+                handle(&c, now_us);
+            }
+            while (tlm_poll_cmd(&s_tlm, &c)) {
+                handle(&c, now_us);
+            }
+        }
+        apply_setpoints(now_us);
+        s_in.t_us = now_us + 1; /* strictly increasing from tick 0 */
+        wbc_step(&s_wbc, &s_in, &s_out);
+        /* while actuating, a failed step still sends its documented safe output (damping) */
+        int actuate = cmd_mode_actuates(cmd_sm_mode(&s_sm));
+        send_commands(actuate, now_us);
+        publish(now_us, seq++);
+        if (cb_ls_done(&ls, CB_LS_ROLE_WBC, tick) != CB_OK) {
+            rc = 3;
+            break;
+        }
+    }
+    tlm_stats_t ts;
+    tlm_stats(&s_tlm, &ts);
+    uint32_t rej = 0;
+    for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
+        rej += s_rx[b].stats.rejected_total;
+        cb_can_port_close(&s_port[b]);
+    }
+    tlm_stop(&s_tlm);
+    fprintf(stderr,
+            "cb_wbc_fw: stopped after %u cycles; LCM pushed %u dropped %u published %u; "
+            "%u CAN frames rejected; commands %d accepted %d rejected\n",
+            seq, ts.pushed, ts.dropped, ts.published, rej, s_sm.n_accepted, s_sm.n_rejected);
+    cb_ls_close(&ls);
+    return rc;
+}
