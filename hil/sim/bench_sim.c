@@ -11,8 +11,6 @@
 #include "cbsim.h"
 #include "cbsim_standin.h"
 
-#include "cbsim_hyd.h"
-
 static double now_s(void)
 {
     struct timespec ts;
@@ -43,6 +41,8 @@ static int run(const row_t *r, double T)
     }
     cbsim_pd_t pd;
     cbsim_pd_init(&pd, cfg.q0_rad);
+    cbsim_valve_servo_t vs;
+    cbsim_valve_servo_init(&vs, cfg.q0_rad);
     cbsim_sensors_t s;
     cbsim_truth_t t;
     cbsim_observe(&sim, &s, &t);
@@ -52,14 +52,7 @@ static int run(const row_t *r, double T)
     double wall = 0.0;
     for (long i = 0; i < n; ++i) {
         if (r->act == CBSIM_ACT_VALVE) {
-            /* trivial stand-in: valve current proportional to the angle error, sign from the
-             * linkage (dL/dq > 0: extending the rod raises q), 10 mA rated, 0.05 rad full */
-            for (int k = 0; k < CB_N_JOINTS; ++k) {
-                double arm = 1.0, e = cfg.q0_rad[k] - s.q_rad[k];
-                cbsim_hyd_moment_arm(k, s.q_rad[k], &arm);
-                double i_A = 0.2 * e * (arm >= 0.0 ? 1.0 : -1.0);
-                in.valve_current_A[k] = i_A > 0.01 ? 0.01 : (i_A < -0.01 ? -0.01 : i_A);
-            }
+            cbsim_valve_servo_current(&vs, s.q_rad, in.valve_current_A);
         } else {
             cbsim_pd_torque(&pd, s.q_rad, t.dq_rad_s, in.tau_Nm);
         }

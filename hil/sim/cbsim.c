@@ -249,7 +249,7 @@ static cb_status_t validate(const cbsim_config_t *c)
         !(c->limit_stiffness_Nm_rad > 0.0) || !(c->limit_damping_Nm_s_rad >= 0.0) ||
         !(c->stepper.iterations >= 1) || !(c->stepper.sor_w > 0.0) ||
         !(c->stepper.global_cfm >= 0.0) || !(c->stepper.global_erp >= 0.0) ||
-        !(c->stepper.global_erp <= 1.0) || !(fabs(c->ground.slope_rad) < 0.6) ||
+        !(c->stepper.global_erp <= 1.0) || !(c->drop_height_m >= 0.0) || !(fabs(c->ground.slope_rad) < 0.6) ||
         c->sensors.encoder_bits < 0 || c->sensors.encoder_bits > 40) {
         return CB_ERR_RANGE;
     }
@@ -471,7 +471,7 @@ static void build_world(struct cbsim_priv *p)
     } else {
         /* start at the static sink m g / (n k) of the 8 sole corners */
         double sink = CB_TOTAL_MASS_KG * CB_GRAVITY_M_S2 / (8.0 * cfg->contact.stiffness_N_m);
-        lift = -sink - sole_clearance(&cfg->ground, R, o);
+        lift = cfg->drop_height_m - sink - sole_clearance(&cfg->ground, R, o);
     }
     base[2] = lift;
     link_frames(q0, I3, base, R, o);

@@ -145,6 +145,7 @@ typedef struct {
     double q0_rad[CB_N_JOINTS]; /**< initial posture (joint order of cb_joints[]) */
     double base_xy_w[2];        /**< pelvis position in the ground plane */
     double hang_clearance_m;    /**< HUNG: lowest sole point this far above the terrain */
+    double drop_height_m;       /**< STANDING: start this far above resting (drop tests) */
     int adapt_ankles_to_slope;  /**< add -slope to both ankle_flex of q0 (feet flat) */
     int joint_limits;           /**< 1: hinge stops at the URDF limits */
     double limit_stiffness_Nm_rad;

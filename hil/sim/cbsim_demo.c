@@ -13,8 +13,10 @@ static void usage(void)
     fprintf(stderr,
             "usage: cbsim_demo [-s stand|hung|push|side|shake|escort|slope|block] [-t seconds]\n"
             "                  [-o truth.csv] [-d decimate] [-c box|spheres] [-i iterations]\n"
-            "                  [--seed N] [--noise]\n"
-            "Runs the CB emulator with a stand-in per-joint PD (not the paper's controller)\n"
+            "                  [-a torque|valve] [--seed N] [--noise]\n"
+            "Runs the CB emulator with a stand-in per-joint PD on ideal torques, or (-a valve)\n"
+            "a proportional valve-current position servo through cbhyd; neither is the\n"
+            "paper's controller. Prints a summary every 0.5 s;\n"
             "and prints a summary every 0.5 s; -o writes ground truth (every d-th tick).\n");
 }
 
@@ -76,6 +78,11 @@ static int scenario(cbsim_config_t *cfg, const char *name)
         cfg->ground.block_size_m[0] = 0.4;
         cfg->ground.block_size_m[1] = 0.2;
         cfg->ground.block_size_m[2] = 0.03;
+        /* shorten the left leg by 3 cm with the foot kept flat: thigh and shank (0.38, 0.37 m)
+         * both tilt by 0.25 + d with 0.75 (cos 0.25 - cos(0.25 + d)) = 0.03, d = 0.129 rad */
+        cfg->q0_rad[CB_J_L_HIP_FLEX] -= 0.129;
+        cfg->q0_rad[CB_J_L_KNEE] += 0.258;
+        cfg->q0_rad[CB_J_L_ANKLE_FLEX] -= 0.129;
         return 0;
     }
     return -1;
@@ -108,6 +115,9 @@ int main(int argc, char **argv)
             dec = atoi(v) > 0 ? atoi(v) : 1, ++i;
         } else if (strcmp(a, "-c") == 0) {
             cfg.contact.sole_geom = strcmp(v, "spheres") == 0 ? CBSIM_SOLE_SPHERES : CBSIM_SOLE_BOX;
+            ++i;
+        } else if (strcmp(a, "-a") == 0) {
+            cfg.actuation = strcmp(v, "valve") == 0 ? CBSIM_ACT_VALVE : CBSIM_ACT_TORQUE;
             ++i;
         } else if (strcmp(a, "-i") == 0) {
             cfg.stepper.iterations = atoi(v), ++i;
@@ -145,6 +155,8 @@ int main(int argc, char **argv)
     }
     cbsim_pd_t pd;
     cbsim_pd_init(&pd, qref);
+    cbsim_valve_servo_t vs;
+    cbsim_valve_servo_init(&vs, qref);
     FILE *f = NULL;
     if (out != NULL) {
         f = fopen(out, "w");
@@ -154,16 +166,19 @@ int main(int argc, char **argv)
         }
         fprintf(f, "t_s,base_x,base_y,base_z,com_x,com_y,com_z,cop_x,cop_y,"
                    "fR_x,fR_y,fR_z,fL_x,fL_y,fL_z,copR_x,copR_y,copL_x,copL_y,"
-                   "ext_x,ext_y,ext_z,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z,fallen");
+                   "ext_x,ext_y,ext_z,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z,fallen,"
+                   "rknee_rod_N,rknee_pa_Pa,rknee_pb_Pa,rknee_tau_Nm");
         for (int k = 0; k < CB_N_JOINTS; ++k) {
             fprintf(f, ",q_%s", cb_joints[k].name);
         }
         fprintf(f, "\n");
     }
-    printf("cbsim_demo: scenario %s, %.2f s, %s soles, QuickStep %d it, stand-in PD "
-           "(ideal torques; not the paper's controller)\n",
+    printf("cbsim_demo: scenario %s, %.2f s, %s soles, QuickStep %d it, stand-in %s "
+           "(not the paper's controller)\n",
            name, T, cfg.contact.sole_geom == CBSIM_SOLE_BOX ? "box" : "sphere",
-           cfg.stepper.iterations);
+           cfg.stepper.iterations,
+           cfg.actuation == CBSIM_ACT_VALVE ? "valve P-servo through cbhyd"
+                                            : "per-joint PD on ideal torques");
     cbsim_sensors_t s;
     cbsim_truth_t t;
     cbsim_observe(&sim, &s, &t);
@@ -171,7 +186,11 @@ int main(int argc, char **argv)
     memset(&in, 0, sizeof in);
     long n = (long)(T / CB_JOINT_DT_S + 0.5);
     for (long i = 0; i < n; ++i) {
-        cbsim_pd_torque(&pd, s.q_rad, t.dq_rad_s, in.tau_Nm);
+        if (cfg.actuation == CBSIM_ACT_VALVE) {
+            cbsim_valve_servo_current(&vs, s.q_rad, in.valve_current_A);
+        } else {
+            cbsim_pd_torque(&pd, s.q_rad, t.dq_rad_s, in.tau_Nm);
+        }
         st = cbsim_step(&sim, &in, &s, &t);
         if (st != CB_OK) {
             fprintf(stderr, "cbsim_step: %s at t = %.4f s\n", cb_status_str(st), t.t_s);
@@ -191,6 +210,8 @@ int main(int argc, char **argv)
             fprintf(f, ",%.3f,%.3f,%.3f,%.5f,%.5f,%.5f,%.4f,%.4f,%.4f,%d", t.ext_force_w[0],
                     t.ext_force_w[1], t.ext_force_w[2], s.gyro_b[0], s.gyro_b[1], s.gyro_b[2],
                     s.acc_b[0], s.acc_b[1], s.acc_b[2], t.fallen);
+            fprintf(f, ",%.2f,%.0f,%.0f,%.3f", s.rod_force_N[CB_J_R_KNEE], s.p_a_Pa[CB_J_R_KNEE],
+                    s.p_b_Pa[CB_J_R_KNEE], t.tau_Nm[CB_J_R_KNEE]);
             for (int k = 0; k < CB_N_JOINTS; ++k) {
                 fprintf(f, ",%.6f", s.q_rad[k]);
             }

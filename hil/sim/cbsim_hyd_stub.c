@@ -1,9 +1,8 @@
-/* Adapter to cbhyd (hil/hydraulics/). Stub when CBSIM_HAVE_CBHYD is not defined. */
+/* cbsim <-> cbhyd adapter, stub for builds without hil/hydraulics (valve mode unavailable,
+ * no rod force in torque mode). */
 #include "cbsim_hyd.h"
 
 #include <stddef.h>
-
-#ifndef CBSIM_HAVE_CBHYD
 
 int cbsim_hyd_available(void) { return 0; }
 cbsim_hydbank_t *cbsim_hyd_create(const double *q_rad)
@@ -32,4 +31,3 @@ int cbsim_hyd_moment_arm(int j, double q_rad, double *dL_dq_m)
     return -1;
 }
 
-#endif

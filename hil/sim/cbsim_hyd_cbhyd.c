@@ -1,0 +1,67 @@
+/* cbsim <-> cbhyd adapter: every call into hil/hydraulics/hyd.h is here. */
+#include "cbsim_hyd.h"
+
+#include <math.h>
+#include <stdlib.h>
+
+#include "cb_config.h"
+#include "hyd.h"
+
+struct cbsim_hydbank {
+    hyd_actuator_t act[CB_N_JOINTS];
+};
+
+int cbsim_hyd_available(void) { return 1; }
+
+cbsim_hydbank_t *cbsim_hyd_create(const double *q_rad)
+{
+    (void)q_rad; /* hyd_init starts at rest (zero rod force) whatever the angle */
+    cbsim_hydbank_t *b = calloc(1, sizeof *b);
+    if (b == NULL) {
+        return NULL;
+    }
+    for (int j = 0; j < CB_N_JOINTS; ++j) {
+        if (hyd_init(&b->act[j], j, NULL) != CB_OK) {
+            free(b);
+            return NULL;
+        }
+    }
+    return b;
+}
+
+void cbsim_hyd_free(cbsim_hydbank_t *bank) { free(bank); }
+
+int cbsim_hyd_step(cbsim_hydbank_t *bank, int j, double dt_s, double i_A, double q_rad,
+                   double dq_rad_s, cbsim_hyd_out_t *out)
+{
+    hyd_output_t o;
+    cb_status_t st = hyd_step(&bank->act[j], dt_s, i_A, q_rad, dq_rad_s, &o);
+    if (st != CB_OK) {
+        *out = (cbsim_hyd_out_t){0};
+        return -1;
+    }
+    out->tau_Nm = o.tau_Nm;
+    out->rod_force_N = o.rod_force_N;
+    out->p_a_Pa = o.p_a_Pa;
+    out->p_b_Pa = o.p_b_Pa;
+    return 0;
+}
+
+int cbsim_hyd_rod_force(int j, double q_rad, double tau_Nm, double *rod_force_N)
+{
+    /* ideal-torque mode: the rod force that would produce tau through the linkage */
+    double arm = hyd_moment_arm_m(j, q_rad);
+    if (!(fabs(arm) > 1e-9)) {
+        *rod_force_N = 0.0;
+        return -1;
+    }
+    *rod_force_N = tau_Nm / arm;
+    return 0;
+}
+
+int cbsim_hyd_moment_arm(int j, double q_rad, double *dL_dq_m)
+{
+    *dL_dq_m = hyd_moment_arm_m(j, q_rad);
+    return 0;
+}
+
