@@ -502,6 +502,8 @@ cb_status_t wbc_step(wbc_t *self, const wbc_input_t *in, wbc_output_t *out)
     rz_mul(-psi, R_est, R_wb); /* R_wb = Rz(-psi) R_est */
     double org_w[3];
     wbc_m3_mul_v(R_wb, org_b, org_w);
+    out->world_yaw_rad = psi;
+    wbc_m3_mul_v(R_est, org_b, out->origin_est_m);
 #define TO_W(pb, pw)                                                                               \
     do {                                                                                           \
         wbc_m3_mul_v(R_wb, (pb), (pw));                                                            \

@@ -174,6 +174,8 @@ typedef struct {
     double quat_wb[4];         /**< estimator attitude (w, x, y, z), estimator frame */
     double gyro_bias_rad_s[3];
     double base_rpy_w_rad[3];  /**< base roll, pitch, yaw in Σ_W */
+    double world_yaw_rad;      /**< yaw of Σ_W in the estimator frame (feet heading) */
+    double origin_est_m[3];    /**< origin of Σ_W from the base origin, estimator frame */
 } wbc_output_t;
 
 /** Controller object (caller owned; treat as opaque). */

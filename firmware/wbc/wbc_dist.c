@@ -199,7 +199,16 @@ cb_status_t wbc_dist_normal_unilateral(int n, const double x[], const double y[]
         memset(f_z, 0, (size_t)n * sizeof *f_z);
         return CB_ERR_RANGE;
     }
-    double c[3] = {x_P * F, y_P * F, F};
+    /* Coordinates centred at the desired CoP (a row operation on A_z: same solution, better
+     * conditioned): then c = [0, 0, F]. */
+    double xs[CB_MAX_CONTACTS], ys[CB_MAX_CONTACTS];
+    for (int k = 0; k < n; ++k) {
+        xs[k] = x[k] - x_P;
+        ys[k] = y[k] - y_P;
+    }
+    x = xs;
+    y = ys;
+    double c[3] = {0.0, 0.0, F};
     double G[MAXR][MAXR], b[MAXR], lam[MAXR];
     double sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
     for (int k = 0; k < n; ++k) {
@@ -227,17 +236,14 @@ cb_status_t wbc_dist_normal_unilateral(int n, const double x[], const double y[]
         }
     }
     if (pulling) {
-        double xs = 1.0 + sqrt(fmax(sxx, syy) / (double)n);
-        double tol = 1e-13 * F * xs;
-        double reg = 1e-13 * (sxx + syy + (double)n);
-        int ok = 0;
-        for (int it = 0; it < 60; ++it) {
-            double r[3];
-            dual_residual(n, x, y, c, lam, r);
-            if (fabs(r[0]) + fabs(r[1]) + fabs(r[2]) <= tol) {
-                ok = 1;
-                break;
-            }
+        /* semismooth Newton on the dual gradient r(lam) = c - A max(0, A^T lam) */
+        double xsc = 1.0 + sqrt(fmax(sxx, syy) / (double)n);
+        double tol_goal = 1e-14 * F * xsc, tol_ok = 1e-10 * F * xsc;
+        double reg = 1e-14 * (sxx + syy + (double)n);
+        double r[3];
+        dual_residual(n, x, y, c, lam, r);
+        double rn = fabs(r[0]) + fabs(r[1]) + fabs(r[2]);
+        for (int it = 0; it < 60 && rn > tol_goal; ++it) {
             double H[3][3] = {{reg, 0, 0}, {0, reg, 0}, {0, 0, reg}};
             for (int k = 0; k < n; ++k) {
                 double g = x[k] * lam[0] + y[k] * lam[1] + lam[2];
@@ -258,26 +264,35 @@ cb_status_t wbc_dist_normal_unilateral(int n, const double x[], const double y[]
                 b[i] = r[i];
             }
             if (solve_small(3, G, b, d) != CB_OK) {
-                /* no active contact: steepest ascent step */
-                d[0] = r[0];
+                d[0] = r[0]; /* no active contact: steepest ascent */
                 d[1] = r[1];
                 d[2] = r[2];
             }
+            /* backtracking: accept when the dual objective rises or the residual falls */
             double phi0 = dual_obj(n, x, y, c, lam);
             double slope = r[0] * d[0] + r[1] * d[1] + r[2] * d[2];
-            double t = 1.0;
-            for (int ls = 0; ls < 40; ++ls) {
-                double ltry[3] = {lam[0] + t * d[0], lam[1] + t * d[1], lam[2] + t * d[2]};
-                if (dual_obj(n, x, y, c, ltry) >= phi0 + 1e-4 * t * slope) {
+            double t = 1.0, ltry[3], rt[3], rtn = rn;
+            int accepted = 0;
+            for (int ls = 0; ls < 50; ++ls) {
+                for (int i = 0; i < 3; ++i) {
+                    ltry[i] = lam[i] + t * d[i];
+                }
+                dual_residual(n, x, y, c, ltry, rt);
+                rtn = fabs(rt[0]) + fabs(rt[1]) + fabs(rt[2]);
+                if (rtn < rn || dual_obj(n, x, y, c, ltry) >= phi0 + 1e-4 * t * slope) {
+                    accepted = 1;
                     break;
                 }
                 t *= 0.5;
             }
-            for (int i = 0; i < 3; ++i) {
-                lam[i] += t * d[i];
+            if (!accepted) {
+                break; /* stalled at rounding level */
             }
+            memcpy(lam, ltry, sizeof ltry);
+            memcpy(r, rt, sizeof rt);
+            rn = rtn;
         }
-        if (!ok) {
+        if (!(rn <= tol_ok)) {
             memset(f_z, 0, (size_t)n * sizeof *f_z);
             return CB_ERR_SINGULAR;
         }

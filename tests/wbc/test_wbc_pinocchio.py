@@ -1,0 +1,166 @@
+"""The firmware WBC checked from outside (build/bin/wbc_probe) against Pinocchio on the same
+URDF (free-flyer model):
+
+* static equilibrium: for 100 random standing postures in GCOMP (f_u = 0, desired CoP under
+  the CoM), |G(q) - S^T tau - sum_i J_ci^T lambda_i| < 1e-6 with lambda_i = -f_S_i (the
+  ground reaction of the distributed GAF). All 40 rows, so the base translation rows
+  (sum f_S = f_P = M g) and the base attitude rows (moment about the CoM) balance too;
+* contact Jacobians J_S = d(r_S - r_C)/dnu and the joint-space inertia (for (8)-(9)) equal
+  Pinocchio's frame / CoM Jacobians and CRBA mapped to the probe's coordinates
+  nu = [omega_world, dq] (base origin fixed).
+"""
+import json
+import os
+import subprocess
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+URDF = os.path.join(ROOT, "proto", "model", "cb.urdf")
+VARIANT = os.environ.get("VARIANT", "rel")
+PROBE = os.path.join(ROOT, "build", VARIANT, "bin", "wbc_probe")
+DUMP = os.path.join(ROOT, "build", VARIANT, "bin", "cb_model_dump")
+
+
+@pytest.fixture(scope="module")
+def tables():
+    return json.loads(subprocess.run([DUMP], check=True, capture_output=True, text=True).stdout)
+
+
+@pytest.fixture(scope="module")
+def robot(tables):
+    model = pin.buildModelFromUrdf(URDF, pin.JointModelFreeFlyer())
+    fids = []
+    for c in tables["contacts"]:
+        body = model.frames[model.getFrameId(c["link"])]
+        placement = body.placement * pin.SE3(np.eye(3), np.array(c["pos"], dtype=float))
+        fids.append(model.addFrame(pin.Frame(c["name"] + "_pt", body.parentJoint,
+                                             model.getFrameId(c["link"]), placement,
+                                             pin.FrameType.OP_FRAME)))
+    vidx = [model.joints[model.getJointId(j["name"])].idx_v for j in tables["joints"]]
+    qidx = [model.joints[model.getJointId(j["name"])].idx_q for j in tables["joints"]]
+    return model, fids, vidx, qidx
+
+
+def run_probe(lines):
+    text = "\n".join(json.dumps(line) for line in lines) + "\n"
+    out = subprocess.run([PROBE], input=text, capture_output=True, text=True, check=True).stdout
+    return [json.loads(s) for s in out.splitlines()]
+
+
+def rand_quat(rng, tilt):
+    roll, pitch = rng.uniform(-tilt, tilt, 2)
+    yaw = rng.uniform(-np.pi, np.pi)
+    R = pin.rpy.rpyToMatrix(roll, pitch, yaw)
+    q = pin.Quaternion(R)
+    return np.array([q.w, q.x, q.y, q.z]), R
+
+
+def standing_posture(rng, tables):
+    q = np.zeros(34)
+    names = [j["name"] for j in tables["joints"]]
+    for i, j in enumerate(tables["joints"]):
+        lo, hi = j["lower"], j["upper"]
+        q[i] = np.clip(rng.normal(0.0, 0.25), lo, hi)
+    for side in ("r_", "l_"):
+        flex = rng.uniform(0.0, 0.5)
+        q[names.index(side + "hip_flex")] = np.clip(-flex + rng.normal(0, 0.1), -1.8, 0.5)
+        q[names.index(side + "knee")] = 2 * flex
+        q[names.index(side + "ankle_flex")] = np.clip(-flex + rng.normal(0, 0.1), -0.7, 0.7)
+    return q
+
+
+def pin_config(robot, q_fw, R):
+    model, _, _, qidx = robot
+    qp = pin.neutral(model)
+    qp[:3] = [0.1, -0.2, 0.9]  # base position is irrelevant (translation invariance)
+    quat = pin.Quaternion(R)
+    qp[3:7] = [quat.x, quat.y, quat.z, quat.w]
+    for i, k in enumerate(qidx):
+        qp[k] = q_fw[i]
+    return qp
+
+
+def test_static_equilibrium_100_postures(tables, robot):
+    model, fids, vidx, _ = robot
+    data = model.createData()
+    rng = np.random.default_rng(20070101)
+    cands = []
+    lines = []
+    for _ in range(600):
+        q = standing_posture(rng, tables)
+        quat, R = rand_quat(rng, 0.1)
+        cands.append((q, R))
+        lines.append({"reset": True, "mode": "gcomp", "q": q.tolist(), "dq": [0.0] * 34,
+                      "quat": quat.tolist(), "omega": [0, 0, 0], "contacts": [1] * 8})
+    outs = run_probe(lines)
+    checked = 0
+    worst = 0.0
+    for (q, R), o in zip(cands, outs):
+        assert o["status"] == "CB_OK", o["status"]
+        if o["flags"] & 1:  # WBC_OUT_COP_CLAMPED: CoM not above the support, not a standing case
+            continue
+        assert np.all(np.isfinite(o["tau"]))
+        qp = pin_config(robot, q, R)
+        G = pin.computeGeneralizedGravity(model, data, qp)
+        pin.computeJointJacobians(model, data, qp)
+        pin.updateFramePlacements(model, data)
+        Rw = pin.rpy.rpyToMatrix(0, 0, o["world_yaw"])  # Σ_W -> estimator (= Pinocchio world)
+        res = G.copy()
+        for j, k in enumerate(vidx):
+            res[k] -= o["tau"][j]
+        for i, fid in enumerate(fids):
+            J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:3, :]
+            lam = -(Rw @ np.array(o["f_S"][i]))
+            res -= J.T @ lam
+        worst = max(worst, np.max(np.abs(res)))
+        assert np.max(np.abs(res)) < 1e-6, (checked, np.abs(res).max(), np.argmax(np.abs(res)))
+        # and the distribution really is under the CoM, pushing everywhere
+        cop = np.array(o["cop"][:2])
+        assert np.allclose(cop, o["com"][:2], atol=1e-9)
+        checked += 1
+        if checked == 100:
+            break
+    assert checked == 100, f"only {checked} standing postures had the CoM over the support"
+    print(f"static equilibrium: 100 postures, worst residual {worst:.3g}")
+
+
+def nu_map(robot, R):
+    """T: probe coordinates nu = [omega_world, dq_fw] -> Pinocchio v (base origin fixed)."""
+    model, _, vidx, _ = robot
+    T = np.zeros((model.nv, 3 + 34))
+    T[3:6, 0:3] = R.T  # omega_local = R^T omega_world, v_local = 0
+    for j, k in enumerate(vidx):
+        T[k, 3 + j] = 1.0
+    return T
+
+
+def test_jacobians_and_inertia_match_pinocchio(tables, robot):
+    model, fids, _, _ = robot
+    data = model.createData()
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        q = standing_posture(rng, tables)
+        quat, R = rand_quat(rng, 0.5)
+        o = run_probe([{"mode": "idle", "q": q.tolist(), "quat": quat.tolist(),
+                        "dump_inertia": True, "dump_jacobians": True}])[0]
+        qp = pin_config(robot, q, R)
+        T = nu_map(robot, R)
+        pin.computeJointJacobians(model, data, qp)
+        pin.updateFramePlacements(model, data)
+        Jc = pin.jacobianCenterOfMass(model, data, qp)
+        for i, fid in enumerate(fids):
+            J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:3, :]
+            ref = (J - Jc) @ T
+            got = np.array(o["J_S"][i]).reshape(3, 37)
+            np.testing.assert_allclose(got, ref, atol=1e-10, rtol=0)
+        M = pin.crba(model, data, qp)
+        M = np.triu(M) + np.triu(M, 1).T
+        H = T.T @ M @ T
+        np.testing.assert_allclose(np.array(o["H"]).reshape(37, 37), H, atol=1e-9, rtol=0)
+        m = pin.computeTotalMass(model)
+        Jct = Jc @ T
+        Icom = H - m * Jct.T @ Jct
+        np.testing.assert_allclose(np.array(o["I_com"]).reshape(37, 37), Icom, atol=1e-9, rtol=0)
