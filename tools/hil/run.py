@@ -117,12 +117,17 @@ def run(args):
         env = {"LCM_DEFAULT_URL": url, "CB_CAN_BACKEND": args.can_backend,
                "CB_RUN_DIR": run_dir, "CB_SHM": shm}
         result["lcm_url"] = url
+        time.sleep(0.5)  # let lcm-logger subscribe before the first message
         common = ["--shm", shm, "--run-dir", run_dir, "--scenario", scen_file]
         if args.short:
             common.append("--short")
-        su.start("can-recorder", [os.path.join(BIN, "cb_vbus_record"), "--run-dir", run_dir,
-                                  "--shm-prefix", shm], env=env, essential=False)
-        su.start("joint-fw", [os.path.join(BIN, "cb_joint_fw")] + common, env=env)
+        recorder = os.path.join(BIN, "cb_vbus_record")
+        if os.path.exists(recorder):
+            su.start("can-recorder", [recorder, "--run-dir", run_dir], env=env, essential=False)
+        else:
+            print("hil: WARNING: no CAN recorder built (cb_vbus_record): no CAN traces this run")
+        ideal = ["--ideal-torque"] if s.get("actuation") == "torque" else []
+        su.start("joint-fw", [os.path.join(BIN, "cb_joint_fw")] + common + ideal, env=env)
         su.start("wbc-fw", [os.path.join(BIN, "cb_wbc_fw")] + common, env=env)
         sim_argv = [os.path.join(BIN, "cbsim")] + common + (["--realtime"] if args.realtime else [])
         import subprocess

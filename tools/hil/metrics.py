@@ -1,0 +1,152 @@
+"""Pass/fail metrics of a HIL run, from the run's own records:
+
+- truth.bin / truth.json: emulator ground truth (float64 rows, deterministic);
+- lcm.log: what the WBC published (CB_WBC: CoM estimate and target, desired CoP, f̄_S).
+
+Each scenario's "pass" block (docs/scenarios.md) names the criteria that apply.
+"""
+import json
+import os
+import sys
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(HERE, "..", "lcm"))
+
+G = 9.81
+
+
+class Truth:
+    def __init__(self, run_dir):
+        with open(os.path.join(run_dir, "truth.json")) as f:
+            meta = json.load(f)
+        n = meta["n_cols"]
+        raw = np.fromfile(os.path.join(run_dir, "truth.bin"), dtype=np.float64)
+        self.d = raw[: (raw.size // n) * n].reshape(-1, n) if n else np.zeros((0, 1))
+        self.cols, i = {}, 0
+        for name, k in meta["columns"]:
+            self.cols[name] = (i, i + k)
+            i += k
+
+    def __getitem__(self, k):
+        a, b = self.cols[k]
+        return self.d[:, a:b] if b - a > 1 else self.d[:, a]
+
+
+def load_wbc(run_dir):
+    path = os.path.join(run_dir, "lcm.log")
+    if not os.path.exists(path):
+        return None
+    import cblog
+    log = cblog.load(path, channels=["CB_WBC"])
+    try:
+        return log["CB_WBC"]
+    except KeyError:
+        return None
+
+
+def _lead_s(t, lead, lag, t0, t1):
+    """Time by which `lead` leads `lag` (cross-correlation peak) inside [t0, t1]."""
+    m = (t >= t0) & (t <= t1)
+    if m.sum() < 20:
+        return float("nan")
+    a = lead[m] - lead[m].mean()
+    b = lag[m] - lag[m].mean()
+    dt = float(np.median(np.diff(t[m])))
+    c = np.correlate(b, a, mode="full")  # peak at +k: b(t) ~ a(t - k dt)
+    k = int(np.argmax(c)) - (len(a) - 1)
+    return k * dt
+
+
+def evaluate(s, run_dir, short=False):
+    crit = s.get("pass", {})
+    tr = Truth(run_dir)
+    out = {"metrics": {}, "checks": {}}
+    m, ck = out["metrics"], out["checks"]
+    t = tr["t_s"]
+    if t.size == 0:
+        out["pass"] = False
+        out["error"] = "no truth records"
+        return out
+    m["sim_time_s"] = float(t[-1])
+    fallen = bool(tr["fallen"].max() > 0)
+    m["fallen"] = fallen
+    if crit.get("no_fall", True):
+        ck["no_fall"] = not fallen
+    total_mass = None
+    try:
+        sys.path.insert(0, os.path.join(HERE, "..", "model"))
+    except Exception:
+        pass
+    wbc = load_wbc(run_dir)
+    m["lcm_wbc_messages"] = int(len(wbc.t_us)) if wbc is not None else 0
+    if wbc is not None and len(wbc.t_us):
+        tw = wbc.t_us * 1e-6
+        mode = wbc["mode"]
+        bal = mode == 4  # cblcm.command.MODE_BALANCE
+        cop = wbc["cop_des_w"]
+        com = wbc["com_w"]
+        com_des = wbc["com_des_w"]
+        fS = wbc["f_S_des_N"]
+        fz_sum = fS[:, :, 2].sum(axis=1)
+        act = mode >= 3
+        if act.any():
+            total_mass = float(-np.median(fz_sum[act]) / G)
+        if "cop_limit_m" in crit and bal.any():
+            m["cop_des_max_abs_x_m"] = float(np.abs(cop[bal, 0]).max())
+            m["cop_des_max_abs_y_m"] = float(np.abs(cop[bal, 1]).max())
+            ck["cop_within_limit"] = bool(max(m["cop_des_max_abs_x_m"], m["cop_des_max_abs_y_m"])
+                                          <= crit["cop_limit_m"] + 1e-9)
+        if "fz_sum_rel" in crit and bal.any():
+            mg = 93.7 * G
+            rel = np.abs(fz_sum[bal] + mg) / mg
+            m["fz_sum_rel_median"] = float(np.median(rel))
+            m["fz_sum_rel_p95"] = float(np.percentile(rel, 95))
+            m["fz_sum_rel_max"] = float(rel.max())
+            ck["fz_sum_is_minus_mg"] = bool(m["fz_sum_rel_p95"] <= crit["fz_sum_rel"])
+        pushes = [p for p in s.get("pushes", []) if p["t_s"] < t[-1]]
+        if "com_settle_m" in crit and pushes:
+            settle = []
+            err = np.hypot(com[:, 0] - com_des[:, 0], com[:, 1] - com_des[:, 1])
+            for p in pushes:
+                t_end = p["t_s"] + p["duration_s"]
+                w = tw >= t_end
+                ok = w & (err <= crit["com_settle_m"])
+                # settled = from some time on, error stays below the bound until the next push
+                nxt = min([q["t_s"] for q in pushes if q["t_s"] > p["t_s"]] + [tw[-1]])
+                win = w & (tw <= nxt)
+                bad_after = np.where(win & ~ok)[0]
+                t_settle = (tw[bad_after[-1]] - t_end) if bad_after.size else 0.0
+                if bad_after.size and bad_after[-1] == np.where(win)[0][-1]:
+                    t_settle = float("inf")  # never settled inside the window
+                settle.append(float(t_settle))
+                m.setdefault("com_max_error_m", []).append(float(err[win].max()))
+            m["com_settle_s"] = settle
+            ck["com_settles"] = bool(all(x <= crit.get("com_settle_s", 3.0) for x in settle))
+        if crit.get("cop_leads_com") and pushes:
+            leads = []
+            for p in pushes:
+                leads.append(_lead_s(tw, cop[:, 0], com[:, 0], p["t_s"], p["t_s"] + 3.0))
+            m["cop_leads_com_s"] = leads
+            ck["cop_leads_com"] = bool(all(x > 0 for x in leads))
+    if total_mass is not None:
+        m["mass_from_fz_kg"] = total_mass
+    out["pass"] = bool(ck) and all(ck.values())
+    return out
+
+
+def format_summary(r):
+    lines = [f"hil: {r['scenario']} ({r['paper']}): {'PASS' if r.get('pass') else 'FAIL'}"]
+    for k, v in sorted(r.get("checks", {}).items()):
+        lines.append(f"  {'ok  ' if v else 'FAIL'} {k}")
+    for k, v in sorted(r.get("metrics", {}).items()):
+        if isinstance(v, float):
+            v = f"{v:.4g}"
+        elif isinstance(v, list):
+            v = "[" + ", ".join(f"{x:.3g}" for x in v) + "]"
+        lines.append(f"       {k} = {v}")
+    for k in ("rtf", "wall_s"):
+        if k in r:
+            lines.append(f"       {k} = {r[k]:.3g}")
+    return "\n".join(lines)

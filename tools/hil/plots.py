@@ -1,0 +1,113 @@
+"""Plots of a HIL run (PNG into the run folder), drawn from the LCM log (what the firmware
+published) and the emulator's ground truth.
+
+- overview.png: every scenario: CoM (estimate and target), desired CoP, total normal force,
+  external force, fall flag.
+- fig10.png: the panels of the paper's Fig. 10: x and y of the CoM and desired CoP with the
+  ±0.135 m limits; desired normal contact forces at the fore corners (S1+S2, S5+S6, sum) and
+  rear corners (S3+S4, S7+S8, sum) with -mg.
+"""
+import os
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+import metrics  # noqa: E402
+
+MG = 93.7 * 9.81
+
+
+def _wbc(run_dir):
+    w = metrics.load_wbc(run_dir)
+    if w is None or len(w.t_us) == 0:
+        return None
+    return w
+
+
+def fig10(s, run_dir, w):
+    t = w.t_us * 1e-6
+    com, cop, fS = w["com_w"], w["cop_des_w"], w["f_S_des_N"]
+    lim = s.get("pass", {}).get("cop_limit_m", 0.135)
+    fig, ax = plt.subplots(3, 2, figsize=(11, 8), sharex=True)
+    for k, name in enumerate("xy"):
+        a = ax[0][k]
+        a.plot(t, com[:, k], label=f"{name}_C (CoM)")
+        a.plot(t, cop[:, k], label=f"desired CoP {name}_P", alpha=0.8)
+        a.axhline(lim, ls="--", c="k", lw=0.8)
+        a.axhline(-lim, ls="--", c="k", lw=0.8)
+        a.set_ylabel(f"{name} [m]")
+        a.legend(loc="upper right", fontsize=8)
+        a.grid(alpha=0.3)
+    fz = fS[:, :, 2]
+    fore = (fz[:, 0] + fz[:, 1], fz[:, 4] + fz[:, 5])
+    rear = (fz[:, 2] + fz[:, 3], fz[:, 6] + fz[:, 7])
+    for col, (pair, title) in enumerate(((fore, "fore corners"), (rear, "rear corners"))):
+        a = ax[1][col]
+        a.plot(t, pair[0], label="right sole")
+        a.plot(t, pair[1], label="left sole")
+        a.plot(t, pair[0] + pair[1], label="sum")
+        a.axhline(-MG / 2, ls=":", c="gray", lw=0.8)
+        a.set_title(f"desired normal forces, {title} (22)", fontsize=9)
+        a.set_ylabel("f_zS [N]")
+        a.legend(loc="upper right", fontsize=8)
+        a.grid(alpha=0.3)
+    a = ax[2][0]
+    a.plot(t, fz.sum(axis=1), label="sum of desired f_zSj")
+    a.axhline(-MG, ls="--", c="k", lw=0.8, label="-mg")
+    a.set_ylabel("[N]")
+    a.set_xlabel("t [s]")
+    a.legend(fontsize=8)
+    a.grid(alpha=0.3)
+    tr = metrics.Truth(run_dir)
+    a = ax[2][1]
+    a.plot(tr["t_s"], tr["ext_force_w"][:, 0], label="applied push F_x (truth)")
+    a.set_ylabel("[N]")
+    a.set_xlabel("t [s]")
+    a.legend(fontsize=8)
+    a.grid(alpha=0.3)
+    fig.suptitle(f"{s['name']}: paper {s['paper']} (CB HIL: ODE + hydraulics + firmware)")
+    fig.tight_layout()
+    path = os.path.join(run_dir, "fig10.png")
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def overview(s, run_dir, w):
+    tr = metrics.Truth(run_dir)
+    fig, ax = plt.subplots(4, 1, figsize=(10, 9), sharex=True)
+    if w is not None:
+        t = w.t_us * 1e-6
+        for k, n in enumerate("xyz"):
+            ax[0 if k < 2 else 1].plot(t, w["com_w"][:, k], label=f"CoM {n} (estimate)")
+            ax[0 if k < 2 else 1].plot(t, w["com_des_w"][:, k], ls="--", label=f"target {n}")
+        ax[0].plot(t, w["cop_des_w"][:, 0], alpha=0.6, label="desired CoP x")
+        ax[2].plot(t, w["f_S_des_N"][:, :, 2].sum(axis=1), label="Σ desired f_zS")
+    ax[2].plot(tr["t_s"], -tr["sole_force_r_w"][:, 2] - tr["sole_force_l_w"][:, 2],
+               alpha=0.7, label="-(true ground reaction z)")
+    ax[2].axhline(-MG, ls=":", c="k")
+    ax[3].plot(tr["t_s"], tr["ext_force_w"], label=["F_ext x", "F_ext y", "F_ext z"])
+    ax[3].plot(tr["t_s"], 100 * tr["fallen"], "k", label="fallen x100")
+    labels = ("CoM x, y [m]", "CoM z [m]", "normal force [N]", "external force [N]")
+    for a, lab in zip(ax, labels):
+        a.set_ylabel(lab)
+        a.grid(alpha=0.3)
+        a.legend(loc="upper right", fontsize=7)
+    ax[-1].set_xlabel("t [s]")
+    fig.suptitle(f"{s['name']} ({s['paper']}): overview")
+    fig.tight_layout()
+    path = os.path.join(run_dir, "overview.png")
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return path
+
+
+def render(s, run_dir):
+    w = _wbc(run_dir)
+    paths = [overview(s, run_dir, w)]
+    if w is not None and s.get("figure") == "fig10":
+        paths.append(fig10(s, run_dir, w))
+    return paths
