@@ -105,7 +105,7 @@ MODULE_MKS := $(sort $(wildcard firmware/*/module.mk firmware/port/*/module.mk h
 include $(sort $(wildcard proto/*/module.mk)) $(filter-out %/apps/module.mk,$(MODULE_MKS)) $(filter %/apps/module.mk,$(MODULE_MKS))
 
 # ---- top-level targets -----------------------------------------------------------------
-.PHONY: all setup test unit-tests run-unit-tests check-static pytest bench format lint clean hil run
+.PHONY: all setup test unit-tests run-unit-tests check-static pytest bench format lint clean hil run list
 
 all: $(STAMP_SETUP) $(ALL_BINS) $(UNIT_TESTS)
 
@@ -132,6 +132,14 @@ test: $(STAMP_SETUP)
 	$(MAKE) --no-print-directory VARIANT=rel pytest
 	$(MAKE) --no-print-directory VARIANT=san run-unit-tests
 	@echo "make test: all suites passed"
+
+# `make hil run [SCENARIO=name] [REALTIME=1]`, `make hil list` (docs/scenarios.md)
+SCENARIO ?= push_back
+hil: $(STAMP_SETUP) all
+run: hil
+	.venv/bin/python tools/hil/run.py --scenario $(SCENARIO) $(if $(REALTIME),--realtime)
+list: hil
+	@.venv/bin/python tools/hil/run.py --list
 
 bench: $(STAMP_SETUP) all
 	@bash tools/run_bench.sh $(OUT)

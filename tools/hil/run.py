@@ -127,8 +127,8 @@ def run(args):
         else:
             print("hil: WARNING: no CAN recorder built (cb_vbus_record): no CAN traces this run")
         ideal = ["--ideal-torque"] if s.get("actuation") == "torque" else []
-        su.start("joint-fw", [os.path.join(BIN, "cb_joint_fw")] + common + ideal, env=env)
-        su.start("wbc-fw", [os.path.join(BIN, "cb_wbc_fw")] + common, env=env)
+        su.start("joint firmware (cb_joint_fw)", [os.path.join(BIN, "cb_joint_fw")] + common + ideal, env=env)
+        su.start("wbc firmware (cb_wbc_fw)", [os.path.join(BIN, "cb_wbc_fw")] + common, env=env)
         sim_argv = [os.path.join(BIN, "cbsim")] + common + (["--realtime"] if args.realtime else [])
         import subprocess
         sim = su.start("emulator", sim_argv, env=env, stdout=subprocess.PIPE)
@@ -143,6 +143,7 @@ def run(args):
                     pct = 100.0 * t / dur if dur else 100.0
                     sup.progress_line(f"hil: t={t:6.2f}/{dur:g} s ({pct:5.1f} %) RTF {rtf:4.2f}"
                                       f"{'  FALLEN' if m.group(3) == '1' else ''}")
+                su.check()  # a dead firmware image stops the run at once
             elif line:
                 with open(os.path.join(run_dir, "emulator.out"), "a") as f:
                     f.write(line + "\n")
@@ -156,10 +157,10 @@ def run(args):
             # say which part failed: the emulator names a dead peer on stderr
             err = open(os.path.join(run_dir, "emulator.log")).read().strip()
             raise sup.PartFailed("emulator", rc, err.splitlines()[-1] if err else "emulator.log")
-        for part in ("joint-fw", "wbc-fw"):
+        for part in ("joint firmware (cb_joint_fw)", "wbc firmware (cb_wbc_fw)"):
             su.mark_done(part)
             if su.wait(part, timeout=5) not in (0,):
-                raise sup.PartFailed(part, "non-zero exit", os.path.join(run_dir, part + ".log"))
+                raise sup.PartFailed(part, "non-zero exit", "see its log in the run folder")
         time.sleep(0.3)  # let the logger flush the last messages
     result["wall_s"] = time.monotonic() - t0
     import metrics

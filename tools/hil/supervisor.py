@@ -53,7 +53,9 @@ class Supervisor:
         raise KeyboardInterrupt(f"signal {signum}")
 
     def start(self, name, argv, env=None, essential=True, stdout=None):
-        log = os.path.join(self.run_dir, f"{name}.log")
+        log = os.path.join(self.run_dir, name.split(" ")[0].replace("(", "") + ".log")
+        if name.endswith(")"):
+            log = os.path.join(self.run_dir, name.split("(")[1].rstrip(")") + ".log")
         logf = open(log, "wb")
         full_env = dict(os.environ)
         if env:

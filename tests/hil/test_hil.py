@@ -1,0 +1,96 @@
+"""End-to-end HIL: the unmodified firmware images (cb_joint_fw, cb_wbc_fw) against the
+emulator (cbsim) over the lockstep wiring, CAN (vbus backend) and LCM, through the same driver
+as `make hil run`. Short scenario versions keep this inside make test."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+RUN = [sys.executable, os.path.join(ROOT, "tools", "hil", "run.py")]
+ENV = dict(os.environ, CB_FREE_PORT="1")
+
+
+def run_hil(tmp_path, name, *extra, timeout=300):
+    d = tmp_path / name
+    p = subprocess.run(RUN + ["--scenario", name, "--short", "--run-dir", str(d), "--quiet",
+                              *extra], capture_output=True, text=True, timeout=timeout, env=ENV)
+    return p, d
+
+
+def leftover(tag):
+    out = subprocess.run(["pgrep", "-f", tag], capture_output=True, text=True).stdout.split()
+    return [pid for pid in out if int(pid) != os.getpid()]
+
+
+def test_push_back_short_passes(tmp_path):
+    p, d = run_hil(tmp_path, "push_back")
+    assert p.returncode == 0, p.stdout + p.stderr
+    summary = json.loads((d / "summary.json").read_text())
+    assert summary["pass"] is True
+    assert summary["checks"]["no_fall"] and summary["checks"]["cop_leads_com"]
+    assert summary["metrics"]["lcm_wbc_messages"] >= 5900  # 1 kHz over 6 s, nothing lost
+    assert (d / "fig10.png").stat().st_size > 10000
+    # the firmware really ran: accepted commands, hydraulic valves active, no bad frames
+    wbc_log = (d / "cb_wbc_fw.log").read_text()
+    assert "GCOMP -> BALANCE" in wbc_log and "0 CAN frames rejected" in wbc_log
+    truth = np.fromfile(d / "truth.bin").reshape(-1, json.loads((d / "truth.json").read_text())["n_cols"])
+    assert truth.shape[0] > 1000
+
+
+def test_two_runs_are_identical(tmp_path):
+    a, da = run_hil(tmp_path / "a", "push_back")
+    b, db = run_hil(tmp_path / "b", "push_back")
+    assert a.returncode == 0 and b.returncode == 0, a.stderr + b.stderr
+    assert (da / "truth.bin").read_bytes() == (db / "truth.bin").read_bytes()
+    ma = json.loads((da / "summary.json").read_text())
+    mb = json.loads((db / "summary.json").read_text())
+    assert ma["metrics"] == mb["metrics"] and ma["checks"] == mb["checks"]
+
+
+def _start_driver(tmp_path):
+    d = tmp_path / "r"
+    proc = subprocess.Popen(RUN + ["--scenario", "push_back", "--run-dir", str(d)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    tag = f"/cb_hil_{proc.pid}"
+    t0 = time.time()
+    while time.time() - t0 < 60:  # wait until the emulator is stepping
+        if (d / "truth.bin").exists() and (d / "truth.bin").stat().st_size > 100000:
+            break
+        time.sleep(0.2)
+    return proc, tag
+
+
+def test_dead_firmware_is_named_and_everything_stops(tmp_path):
+    proc, tag = _start_driver(tmp_path)
+    subprocess.run(["pkill", "-KILL", "-f", f"cb_joint_fw --shm {tag}"])
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 3, out + err
+    assert "joint firmware" in err
+    time.sleep(0.5)
+    assert leftover(tag) == []
+
+
+def test_ctrl_c_leaves_no_orphans(tmp_path):
+    proc, tag = _start_driver(tmp_path)
+    assert len(leftover(tag)) >= 3  # emulator + two firmware images
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 130, out + err
+    time.sleep(0.5)
+    assert leftover(tag) == []
+
+
+def test_bad_scenario_is_a_clear_error(tmp_path):
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"name": "bad", "paper": "-", "description": "-",
+                               "duration_s": 1, "short_duration_s": 1, "mount": "sideways",
+                               "commands": [], "pass": {}}))
+    p = subprocess.run(RUN + ["--scenario", str(bad)], capture_output=True, text=True, env=ENV)
+    assert p.returncode == 2
+    assert "mount must be 'ground' or 'hung'" in p.stderr
