@@ -15,4 +15,10 @@ spy: $(LCM_TYPES_JAR) | $(STAMP_SETUP)
 # Headless screenshot of lcm-spy decoding the project's channels -> docs/spy.png
 spy-shot: $(LCM_TYPES_JAR) $(LCM_PY) $(OUT)/bin/cb_tlm_demo | $(STAMP_SETUP)
 	CB_SETUP_EXTRA=spy bash tools/setup.sh
-	SPY_CP="$(SPY_CP)" bash tools/lcm/spy_shot.sh $(OUT)/bin/cb_tlm_demo docs/spy.png
+	SPY_CP="$(SPY_CP)" $(VENV_PY) tools/lcm/spy_shot.py $(OUT)/bin/cb_tlm_demo docs/spy.png
+
+# ---- demo publisher + push benchmark -------------------------------------------------------
+$(call objs,tools/lcm/tlm_demo.c tools/lcm/bench_tlm_push.c): $(LCM_C_HDRS)
+TLM_LIBS := cbtelemetry cbcommand cblcmtypes cbmodel cbcommon
+$(eval $(call add_prog,cb_tlm_demo,tools/lcm/tlm_demo.c,$(TLM_LIBS),$(LCM_LDLIBS)))
+$(eval $(call add_prog,bench_tlm_push,tools/lcm/bench_tlm_push.c,$(TLM_LIBS),$(LCM_LDLIBS)))
