@@ -164,3 +164,74 @@ def test_jacobians_and_inertia_match_pinocchio(tables, robot):
         Jct = Jc @ T
         Icom = H - m * Jct.T @ Jct
         np.testing.assert_allclose(np.array(o["I_com"]).reshape(37, 37), Icom, atol=1e-9, rtol=0)
+
+
+def test_hung_mode_equals_pinocchio_gravity(tables, robot):
+    """GCOMP_HUNG: tau_j = G_j(q) (joint rows of Pinocchio's generalized gravity)."""
+    model, _, vidx, _ = robot
+    data = model.createData()
+    rng = np.random.default_rng(99)
+    for _ in range(20):
+        q = standing_posture(rng, tables)
+        quat, R = rand_quat(rng, 0.6)
+        o = run_probe([{"mode": "hung", "q": q.tolist(), "dq": [0.0] * 34,
+                        "quat": quat.tolist()}])[0]
+        assert o["status"] == "CB_OK"
+        G = pin.computeGeneralizedGravity(model, data, pin_config(robot, q, R))
+        np.testing.assert_allclose(o["tau"], G[vidx], atol=1e-9, rtol=0)
+
+
+def test_static_equilibrium_with_hand_forces(tables, robot):
+    """(33)-(35) + (41): hands push with f_F (target offsets), the GAF is compensated in
+    advance (force and moment) and the task yaw moment by (41); ground + hand reactions then
+    balance gravity on all 40 rows. Feet flat and coplanar here: the simple ZMP (30) puts
+    every contact at z_P, so on non-coplanar contacts horizontal forces leave a small
+    base-attitude moment (docs/wbc.md, limitations)."""
+    model, fids, vidx, _ = robot
+    data = model.createData()
+    hands = []
+    for name in ("r_hand", "l_hand"):
+        body = model.frames[model.getFrameId(name)]
+        placement = body.placement * pin.SE3(np.eye(3), np.array([0, 0, -0.08]))
+        hands.append(model.addFrame(pin.Frame(name + "_pt", body.parentJoint,
+                                              model.getFrameId(name), placement,
+                                              pin.FrameType.OP_FRAME)))
+    data = model.createData()
+    rng = np.random.default_rng(5)
+    checked = 0
+    for _ in range(200):
+        q = standing_posture(rng, tables)
+        names = [j["name"] for j in tables["joints"]]
+        a = rng.uniform(0.0, 0.5)
+        for side in ("r_", "l_"):  # flat feet at the same height
+            for jn, v in (("hip_flex", -a), ("hip_abd", 0), ("hip_rot", 0), ("knee", 2 * a),
+                          ("ankle_rot", 0), ("ankle_flex", -a), ("ankle_abd", 0)):
+                q[names.index(side + jn)] = v
+        quat, R = rand_quat(rng, 0.0)
+        base = {"reset": True, "mode": "gcomp", "q": q.tolist(), "dq": [0.0] * 34,
+                "quat": quat.tolist(), "contacts": [1] * 8}
+        o0 = run_probe([base])[0]
+        tasks = [{"index": i, "target": (np.array(o0["task_pos"][i]) + rng.uniform(-0.05, 0.05, 3)).tolist(),
+                  "kp": 300, "kd": 0} for i in (0, 1)]
+        o = run_probe([dict(base, tasks=tasks, flags=["task_comp", "yaw_swing"])])[0]
+        if o["status"] != "CB_OK" or o["flags"] & 1:
+            continue
+        qp = pin_config(robot, q, R)
+        G = pin.computeGeneralizedGravity(model, data, qp)
+        pin.computeJointJacobians(model, data, qp)
+        pin.updateFramePlacements(model, data)
+        Rw = pin.rpy.rpyToMatrix(0, 0, o["world_yaw"])
+        res = G.copy()
+        for j, k in enumerate(vidx):
+            res[k] -= o["tau"][j]
+        pts = [(fid, o["f_S"][i]) for i, fid in enumerate(fids)] + \
+              [(fid, o["f_F"][i]) for i, fid in enumerate(hands)]
+        for fid, f in pts:
+            J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:3, :]
+            res -= J.T @ (-(Rw @ np.array(f)))
+        assert np.max(np.abs(np.array(o["f_F"][:2]))) > 1.0
+        assert np.max(np.abs(res)) < 1e-6, np.abs(res).max()
+        checked += 1
+        if checked == 20:
+            break
+    assert checked == 20
