@@ -149,4 +149,7 @@ def format_summary(r):
     for k in ("rtf", "wall_s"):
         if k in r:
             lines.append(f"       {k} = {r[k]:.3g}")
+    for b, v in r.get("bus_load", {}).items():
+        lines.append(f"       CAN {b}: {v['frames']} frames, load {100 * v['load_worst']:.1f} % "
+                     f"(worst-case stuffing)")
     return "\n".join(lines)

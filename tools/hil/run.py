@@ -96,6 +96,42 @@ def _wait_port(port, su, timeout):
     raise sup.PartFailed("lcm-hub", "no listen", "lcm-hub.log")
 
 
+def can_buses():
+    sys.path.insert(0, os.path.join(ROOT, "tools", "can"))
+    import cb_can_layout
+    return list(cb_can_layout.BUSES)
+
+
+def bus_loads(run_dir, buses):
+    """Load per bus from this run's traces. Worst-case bit stuffing for every frame (cached
+    by frame shape); exact stuffing on the first 2000 frames, scaled (cbtrace is exact but
+    slow in Python)."""
+    import cbtrace
+    out = {}
+    for b in buses:
+        path = os.path.join(run_dir, f"{b}.log")
+        if not os.path.exists(path):
+            continue
+        msgs = list(cbtrace.read_log(path))
+        if not msgs:
+            out[b] = {"frames": 0, "load_worst": 0.0, "load_exact": 0.0}
+            continue
+        cache = {}
+        busy = 0.0
+        for msg in msgs:
+            key = (msg.is_fd, msg.bitrate_switch, msg.is_extended_id, msg.dlc)
+            if key not in cache:
+                cache[key] = cbtrace.frame_time_s(msg, exact=False)
+            busy += cache[key]
+        sample = msgs[:2000]
+        ratio = (sum(cbtrace.frame_time_s(m, exact=True) for m in sample)
+                 / sum(cbtrace.frame_time_s(m, exact=False) for m in sample))
+        dur = cbtrace._duration(msgs)
+        out[b] = {"frames": len(msgs), "duration_s": round(dur, 6),
+                  "load_worst": round(busy / dur, 6), "load_exact": round(busy * ratio / dur, 6)}
+    return out
+
+
 PROGRESS = re.compile(r"progress t_s=([\d.]+) rtf=([\d.]+) fallen=(\d) com_z=([-\d.]+)")
 
 
@@ -121,11 +157,23 @@ def run(args):
         common = ["--shm", shm, "--run-dir", run_dir, "--scenario", scen_file]
         if args.short:
             common.append("--short")
-        recorder = os.path.join(BIN, "cb_vbus_record")
-        if os.path.exists(recorder):
-            su.start("can-recorder", [recorder, "--run-dir", run_dir], env=env, essential=False)
-        else:
-            print("hil: WARNING: no CAN recorder built (cb_vbus_record): no CAN traces this run")
+        # CAN traces: one candump -l log per bus, stamped in simulated time
+        buses = can_buses()
+        if args.can_backend == "vbus":
+            for b in buses:  # fresh buses for this run
+                try:
+                    os.unlink(f"/dev/shm/cb_vbus_{b}")
+                except FileNotFoundError:
+                    pass
+        ready = os.path.join(run_dir, ".can-recorder-ready")
+        su.start("can-recorder", [os.path.join(BIN, "cb_vbus_dump"), "-b", args.can_backend,
+                                  "-d", run_dir, "-r", ready] + buses, env=env)
+        t_wait = time.monotonic()
+        while not os.path.exists(ready):
+            su.check()
+            if time.monotonic() - t_wait > 10:
+                raise sup.PartFailed("can-recorder", "not ready", "cb_vbus_dump.log")
+            time.sleep(0.02)
         ideal = ["--ideal-torque"] if s.get("actuation") == "torque" else []
         su.start("joint firmware (cb_joint_fw)", [os.path.join(BIN, "cb_joint_fw")] + common + ideal, env=env)
         su.start("wbc firmware (cb_wbc_fw)", [os.path.join(BIN, "cb_wbc_fw")] + common, env=env)
@@ -153,6 +201,10 @@ def run(args):
         if not args.quiet and last:
             sup.progress_line("hil: emulator finished", final=True)
         su.mark_done("emulator")
+        result["emulator_done"] = result.get("emulator_done", "")
+        m = re.search(r"rtf=([\d.]+)", result["emulator_done"])
+        if m:
+            result["rtf"] = float(m.group(1))
         if rc != 0:
             # say which part failed: the emulator names a dead peer on stderr
             err = open(os.path.join(run_dir, "emulator.log")).read().strip()
@@ -162,6 +214,9 @@ def run(args):
             if su.wait(part, timeout=5) not in (0,):
                 raise sup.PartFailed(part, "non-zero exit", "see its log in the run folder")
         time.sleep(0.3)  # let the logger flush the last messages
+        su.mark_done("can-recorder")
+        su.stop_all()  # the recorder drains on SIGTERM
+    result["bus_load"] = bus_loads(run_dir, buses)
     result["wall_s"] = time.monotonic() - t0
     import metrics
     result.update(metrics.evaluate(s, run_dir, short=args.short))
