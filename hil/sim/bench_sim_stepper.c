@@ -29,8 +29,8 @@ typedef struct {
     cbsim_stepper_cfg_t s;
 } stepper_row_t;
 
-static void passive_hung(const cbsim_stepper_cfg_t *st, double T, double *dE_rel, double *drift,
-                         double *us)
+static void passive_hung(const cbsim_stepper_cfg_t *st, double T, double *dE_rel, double *dE_end,
+                         double *drift, double *us)
 {
     cbsim_config_t cfg;
     cbsim_config_default(&cfg);
@@ -45,7 +45,7 @@ static void passive_hung(const cbsim_stepper_cfg_t *st, double T, double *dE_rel
     cfg.q0_rad[CB_J_TORSO_FLEX] = 0.3;
     cbsim_t sim;
     if (cbsim_init(&sim, &cfg) != CB_OK) {
-        *dE_rel = *drift = *us = NAN;
+        *dE_rel = *dE_end = *drift = *us = NAN;
         return;
     }
     cbsim_truth_t t;
@@ -66,6 +66,7 @@ static void passive_hung(const cbsim_stepper_cfg_t *st, double T, double *dE_rel
     }
     *us = 1e6 * (now_s() - w0) / (double)n;
     *dE_rel = dE / kmax;
+    *dE_end = (t.energy_kin_J + t.energy_pot_J - E0) / kmax;
     cbsim_destroy(&sim);
 }
 
@@ -172,26 +173,28 @@ int main(int argc, char **argv)
         {"QuickStep  40 it, w 1.3, CFM 1e-7", {CBSIM_STEPPER_QUICK, 40, 1.3, 1e-7, 0.2}},
         {"QuickStep  80 it, w 1.3, CFM 1e-7", {CBSIM_STEPPER_QUICK, 80, 1.3, 1e-7, 0.2}},
         {"QuickStep  20 it, w 1.0, CFM 1e-7", {CBSIM_STEPPER_QUICK, 20, 1.0, 1e-7, 0.2}},
-        {"QuickStep  20 it, w 1.3, CFM 1e-10", {CBSIM_STEPPER_QUICK, 20, 1.3, 1e-10, 0.2}},
+        {"QuickStep  20 it, w 1.3, CFM 1e-9", {CBSIM_STEPPER_QUICK, 20, 1.3, 1e-9, 0.2}},
+        {"QuickStep  20 it, w 1.3, CFM 1e-10 (default)", {CBSIM_STEPPER_QUICK, 20, 1.3, 1e-10, 0.2}},
+        {"QuickStep  40 it, w 1.3, CFM 1e-10", {CBSIM_STEPPER_QUICK, 40, 1.3, 1e-10, 0.2}},
         {"QuickStep  20 it, w 1.3, CFM 1e-5", {CBSIM_STEPPER_QUICK, 20, 1.3, 1e-5, 0.2}},
         {"QuickStep  20 it, w 1.3, CFM 1e-7, ERP 0.05", {CBSIM_STEPPER_QUICK, 20, 1.3, 1e-7, 0.05}},
         {"dWorldStep (reference), CFM 1e-7", {CBSIM_STEPPER_DIRECT, 20, 1.3, 1e-7, 0.2}},
     };
     printf("bench_sim_stepper: T = %.1f s per case, dt = %d us\n", T, CB_JOINT_PERIOD_US);
-    printf("%-44s | A hung passive: dE/Kmax  drift(m)  us/step | B standing PD: drift(m)  "
+    printf("%-46s | A hung passive: max|dE|/Kmax  dE_end/Kmax  drift(m)  us/step | B standing PD: drift(m)  "
            "|Fz-Mg|(N)  fallen  us/step\n",
            "stepper");
     for (size_t i = 0; i < sizeof rows / sizeof rows[0]; ++i) {
         double TA = rows[i].s.kind == CBSIM_STEPPER_DIRECT ? fmin(T, 0.5) : T;
-        double dE, dA, usA, dB, fz, usB;
+        double dE, dEe, dA, usA, dB, fz, usB;
         int fallen = 0;
-        passive_hung(&rows[i].s, TA, &dE, &dA, &usA);
+        passive_hung(&rows[i].s, TA, &dE, &dEe, &dA, &usA);
         cbsim_config_t cfg;
         cbsim_config_default(&cfg);
         cfg.stepper = rows[i].s;
         standing(&cfg, TA, &dB, &fz, &fallen, &usB);
-        printf("%-44s |   %9.2e  %8.1e  %7.1f |   %8.1e  %9.3f  %6d  %7.1f\n", rows[i].label, dE,
-               dA, usA, dB, fz, fallen, usB);
+        printf("%-46s |   %9.2e  %+9.2e  %8.1e  %7.1f |   %8.1e  %9.3f  %6d  %7.1f\n", rows[i].label, dE,
+               dEe, dA, usA, dB, fz, fallen, usB);
     }
     printf("\ncontact robustness (QuickStep 20, stand-in PD, %.1f s): chatter = contact-count "
            "changes in the last 0.5 s\n",

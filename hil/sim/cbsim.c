@@ -218,7 +218,7 @@ void cbsim_config_default(cbsim_config_t *cfg)
     cfg->stepper.kind = CBSIM_STEPPER_QUICK;
     cfg->stepper.iterations = 20;
     cfg->stepper.sor_w = 1.3;
-    cfg->stepper.global_cfm = 1e-7;
+    cfg->stepper.global_cfm = 1e-10;
     cfg->stepper.global_erp = 0.2;
     cfg->sensors.encoder_bits = 17;
     cfg->seed = 1;
@@ -303,23 +303,33 @@ static void add_geom(struct cbsim_priv *p, dGeomID g, int link, int sole, const 
 
 /* Coarse collision shapes of the non-foot links, used for falls: a capsule spanning the link
  * from its origin to its farthest child joint, radius from the axial inertia of a solid
- * cylinder (I = m r^2 / 2), ends pulled in by r; a sphere (I = 2/5 m r^2) on leaf links. */
+ * cylinder (I = m r^2 / 2), ends pulled in by r; a sphere (I = 2/5 m r^2) on leaf links
+ * (hands, head). The small connector links between coincident joint axes (all child joints
+ * at the link origin) get none. */
 static void add_body_geoms(struct cbsim_priv *p)
 {
     for (int l = 0; l < CB_N_LINKS && p->n_geoms < MAX_GEOMS; ++l) {
         const cb_link_desc_t *ld = &cb_links[l];
-        if (ld->mass_kg < 1.0 || is_sole_link(l)) {
+        if (is_sole_link(l)) {
             continue;
         }
         double d[3] = {0, 0, 0}, dn = 0.0;
+        int n_child = 0;
         for (int k = 0; k < CB_N_JOINTS; ++k) {
-            if (cb_joints[k].parent_link == l && norm3(cb_joints[k].origin_m) > dn) {
+            if (cb_joints[k].parent_link != l) {
+                continue;
+            }
+            n_child++;
+            if (norm3(cb_joints[k].origin_m) > dn) {
                 dn = norm3(cb_joints[k].origin_m);
                 memcpy(d, cb_joints[k].origin_m, sizeof d);
             }
         }
+        if (n_child > 0 && dn <= 1e-6) {
+            continue; /* connector link */
+        }
         const double *I = ld->inertia_kgm2;
-        if (dn > 1e-6) {
+        if (n_child > 0) {
             double u[3] = {d[0] / dn, d[1] / dn, d[2] / dn};
             double Iu = I[0] * u[0] * u[0] + I[1] * u[1] * u[1] + I[2] * u[2] * u[2] +
                         2.0 * (I[3] * u[0] * u[1] + I[4] * u[0] * u[2] + I[5] * u[1] * u[2]);
