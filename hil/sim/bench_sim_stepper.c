@@ -107,7 +107,10 @@ static void standing(const cbsim_config_t *base, double T, double *drift, double
     cbsim_destroy(&sim);
 }
 
-static double norm_v(const double v[3]) { return sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]); }
+static double norm_v(const double v[3])
+{
+    return sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+}
 
 /* Contact robustness with the stand-in PD: case 0, a 1 cm drop onto both flat feet; case 1,
  * both soles start on a 20 mm block whose edge runs across the feet at x = -0.05 m, so the
@@ -174,14 +177,16 @@ int main(int argc, char **argv)
         {"QuickStep  80 it, w 1.3, CFM 1e-7", {CBSIM_STEPPER_QUICK, 80, 1.3, 1e-7, 0.2}},
         {"QuickStep  20 it, w 1.0, CFM 1e-7", {CBSIM_STEPPER_QUICK, 20, 1.0, 1e-7, 0.2}},
         {"QuickStep  20 it, w 1.3, CFM 1e-9", {CBSIM_STEPPER_QUICK, 20, 1.3, 1e-9, 0.2}},
-        {"QuickStep  20 it, w 1.3, CFM 1e-10 (default)", {CBSIM_STEPPER_QUICK, 20, 1.3, 1e-10, 0.2}},
+        {"QuickStep  20 it, w 1.3, CFM 1e-10 (default)",
+         {CBSIM_STEPPER_QUICK, 20, 1.3, 1e-10, 0.2}},
         {"QuickStep  40 it, w 1.3, CFM 1e-10", {CBSIM_STEPPER_QUICK, 40, 1.3, 1e-10, 0.2}},
         {"QuickStep  20 it, w 1.3, CFM 1e-5", {CBSIM_STEPPER_QUICK, 20, 1.3, 1e-5, 0.2}},
         {"QuickStep  20 it, w 1.3, CFM 1e-7, ERP 0.05", {CBSIM_STEPPER_QUICK, 20, 1.3, 1e-7, 0.05}},
         {"dWorldStep (reference), CFM 1e-7", {CBSIM_STEPPER_DIRECT, 20, 1.3, 1e-7, 0.2}},
     };
     printf("bench_sim_stepper: T = %.1f s per case, dt = %d us\n", T, CB_JOINT_PERIOD_US);
-    printf("%-46s | A hung passive: max|dE|/Kmax  dE_end/Kmax  drift(m)  us/step | B standing PD: drift(m)  "
+    printf("%-46s | A hung passive: max|dE|/Kmax  dE_end/Kmax  drift(m)  us/step | B standing PD: "
+           "drift(m)  "
            "|Fz-Mg|(N)  fallen  us/step\n",
            "stepper");
     for (size_t i = 0; i < sizeof rows / sizeof rows[0]; ++i) {
@@ -193,8 +198,8 @@ int main(int argc, char **argv)
         cbsim_config_default(&cfg);
         cfg.stepper = rows[i].s;
         standing(&cfg, TA, &dB, &fz, &fallen, &usB);
-        printf("%-46s |   %9.2e  %+9.2e  %8.1e  %7.1f |   %8.1e  %9.3f  %6d  %7.1f\n", rows[i].label, dE,
-               dEe, dA, usA, dB, fz, fallen, usB);
+        printf("%-46s |   %9.2e  %+9.2e  %8.1e  %7.1f |   %8.1e  %9.3f  %6d  %7.1f\n",
+               rows[i].label, dE, dEe, dA, usA, dB, fz, fallen, usB);
     }
     printf("\ncontact robustness (QuickStep 20, stand-in PD, %.1f s): chatter = contact-count "
            "changes in the last 0.5 s\n",
@@ -206,8 +211,8 @@ int main(int argc, char **argv)
             contact_case(sole ? CBSIM_SOLE_SPHERES : CBSIM_SOLE_BOX, edge, T, &ch, &v, &pen, &fl);
             printf("%-8s soles, %-28s chatter %4d  residual |v_pelvis| %.2e m/s  peak depth "
                    "%.2f mm  fallen %d\n",
-                   sole ? "sphere" : "box", edge ? "soles over a block edge:" : "1 cm drop:",
-                   ch, v, pen * 1e3, fl);
+                   sole ? "sphere" : "box", edge ? "soles over a block edge:" : "1 cm drop:", ch, v,
+                   pen * 1e3, fl);
         }
     }
     return 0;

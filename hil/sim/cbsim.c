@@ -17,7 +17,8 @@
 #define MAX_CONTACT_JOINTS 192
 
 _Static_assert(sizeof(cbsim_contact_rec_t) == 4 * 4 + 10 * 8, "contact record has padding");
-_Static_assert(sizeof(cbsim_sensors_t) == 8 + 8 + 8 * (4 * CB_N_JOINTS + 6), "sensors have padding");
+_Static_assert(sizeof(cbsim_sensors_t) == 8 + 8 + 8 * (4 * CB_N_JOINTS + 6),
+               "sensors have padding");
 
 typedef struct {
     dGeomID g;
@@ -121,7 +122,10 @@ static void from_dmat(const dReal *m, double r[9])
     }
 }
 
-static double norm3(const double v[3]) { return sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]); }
+static double norm3(const double v[3])
+{
+    return sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+}
 
 /* ---- deterministic noise: splitmix64 + Box-Muller ----------------------------------------- */
 
@@ -133,7 +137,10 @@ static uint64_t rng_next(uint64_t *s)
     return z ^ (z >> 31);
 }
 
-static double rng_uniform(uint64_t *s) { return ((double)(rng_next(s) >> 11) + 0.5) * 0x1.0p-53; }
+static double rng_uniform(uint64_t *s)
+{
+    return ((double)(rng_next(s) >> 11) + 0.5) * 0x1.0p-53;
+}
 
 static double rng_gauss(uint64_t *s)
 {
@@ -141,7 +148,10 @@ static double rng_gauss(uint64_t *s)
     return sqrt(-2.0 * log(u1)) * cos(2.0 * M_PI * u2);
 }
 
-static double quantise(double x, double res) { return res > 0.0 ? res * round(x / res) : x; }
+static double quantise(double x, double res)
+{
+    return res > 0.0 ? res * round(x / res) : x;
+}
 
 /* ---- forward kinematics of the tables ------------------------------------------------------ */
 
@@ -166,7 +176,10 @@ static void link_frames(const double *q, const double R0[9], const double p0[3],
 
 /* ---- terrain ----------------------------------------------------------------------------- */
 
-static double plane_height(const cbsim_ground_cfg_t *g, double x) { return x * tan(g->slope_rad); }
+static double plane_height(const cbsim_ground_cfg_t *g, double x)
+{
+    return x * tan(g->slope_rad);
+}
 
 static double terrain_height(const cbsim_ground_cfg_t *g, double x, double y)
 {
@@ -249,8 +262,9 @@ static cb_status_t validate(const cbsim_config_t *c)
         !(c->limit_stiffness_Nm_rad > 0.0) || !(c->limit_damping_Nm_s_rad >= 0.0) ||
         !(c->stepper.iterations >= 1) || !(c->stepper.sor_w > 0.0) ||
         !(c->stepper.global_cfm >= 0.0) || !(c->stepper.global_erp >= 0.0) ||
-        !(c->stepper.global_erp <= 1.0) || !(c->drop_height_m >= 0.0) || !(fabs(c->ground.slope_rad) < 0.6) ||
-        c->sensors.encoder_bits < 0 || c->sensors.encoder_bits > 40) {
+        !(c->stepper.global_erp <= 1.0) || !(c->drop_height_m >= 0.0) ||
+        !(fabs(c->ground.slope_rad) < 0.6) || c->sensors.encoder_bits < 0 ||
+        c->sensors.encoder_bits > 40) {
         return CB_ERR_RANGE;
     }
     if (c->contact.sole_geom == CBSIM_SOLE_SPHERES && !(c->contact.sphere_radius_m > 0.0)) {
@@ -835,7 +849,10 @@ void cbsim_destroy(cbsim_t *sim)
     sim->p = NULL;
 }
 
-int cbsim_has_hydraulics(void) { return cbsim_hyd_available(); }
+int cbsim_has_hydraulics(void)
+{
+    return cbsim_hyd_available();
+}
 
 /* ---- step -------------------------------------------------------------------------------- */
 
@@ -862,9 +879,8 @@ static void apply_external(struct cbsim_priv *p, double t)
             p->push_f[i][k] = s * u->force_w[k];
         }
         if (s != 0.0) {
-            dBodyAddForceAtPos(p->body[u->link], p->push_f[i][0], p->push_f[i][1],
-                               p->push_f[i][2], p->push_p[i][0], p->push_p[i][1],
-                               p->push_p[i][2]);
+            dBodyAddForceAtPos(p->body[u->link], p->push_f[i][0], p->push_f[i][1], p->push_f[i][2],
+                               p->push_p[i][0], p->push_p[i][1], p->push_p[i][2]);
         }
     }
     for (int i = 0; i < cfg->n_hands; ++i) {
@@ -881,8 +897,8 @@ static void apply_external(struct cbsim_priv *p, double t)
                          h->amplitude_w[k] * sin(w * fmax(tau, 0.0) + h->phase_rad);
             double dtgt = h->velocity_w[k] + h->amplitude_w[k] * w * cos(w * tau + h->phase_rad);
             p->hand_t[i][k] = tgt;
-            f[k] = active ? h->stiffness_N_m * (tgt - x[k]) + h->damping_N_s_m * (dtgt - v[k])
-                          : 0.0;
+            f[k] =
+                active ? h->stiffness_N_m * (tgt - x[k]) + h->damping_N_s_m * (dtgt - v[k]) : 0.0;
             n2 += f[k] * f[k];
         }
         if (h->max_force_N > 0.0 && n2 > h->max_force_N * h->max_force_N) {
@@ -1017,6 +1033,15 @@ cb_status_t cbsim_get_profile(const cbsim_t *sim, cbsim_profile_t *prof)
     return CB_OK;
 }
 
-dWorldID cbsim_phys_world(const cbsim_t *sim) { return sim->p->world; }
-dBodyID cbsim_phys_body(const cbsim_t *sim, int link) { return sim->p->body[link]; }
-dJointID cbsim_phys_joint(const cbsim_t *sim, int joint) { return sim->p->joint[joint]; }
+dWorldID cbsim_phys_world(const cbsim_t *sim)
+{
+    return sim->p->world;
+}
+dBodyID cbsim_phys_body(const cbsim_t *sim, int link)
+{
+    return sim->p->body[link];
+}
+dJointID cbsim_phys_joint(const cbsim_t *sim, int joint)
+{
+    return sim->p->joint[joint];
+}

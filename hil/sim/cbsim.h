@@ -179,8 +179,8 @@ typedef struct {
     /** actuator load-cell rod force (N, + extends the rod). Valve mode: from cbhyd. Torque
      *  mode: tau / (dL/dq) when cbhyd's geometry is linked in, else 0. */
     double rod_force_N[CB_N_JOINTS];
-    int32_t rod_force_valid; /**< 0 when rod_force_N is not modelled in this build/mode */
-    int32_t pressures_valid; /**< 0 in torque mode */
+    int32_t rod_force_valid;    /**< 0 when rod_force_N is not modelled in this build/mode */
+    int32_t pressures_valid;    /**< 0 in torque mode */
     double p_a_Pa[CB_N_JOINTS]; /**< chamber pressures (valve mode; 0 in torque mode) */
     double p_b_Pa[CB_N_JOINTS];
     double gyro_b[3]; /**< pelvis angular velocity, base frame (rad/s) */
@@ -225,8 +225,8 @@ typedef struct {
     double cop_w[3]; /**< total CoP (normal-force weighted contact points) */
     double total_contact_force_w[3];
     double corner_normal_force_N[CB_N_CONTACTS]; /**< per preset sole corner */
-    int32_t n_contacts;    /**< ODE contacts this step (all) */
-    int32_t n_contact_rec; /**< listed in contacts[] */
+    int32_t n_contacts;                          /**< ODE contacts this step (all) */
+    int32_t n_contact_rec;                       /**< listed in contacts[] */
     cbsim_contact_rec_t contacts[CBSIM_MAX_CONTACT_REC];
     double hanger_force_w[3]; /**< HUNG: force of the fixture on the pelvis */
     double hanger_torque_w[3];
@@ -276,7 +276,8 @@ cb_status_t cbsim_init(cbsim_t *sim, const cbsim_config_t *cfg);
 cb_status_t cbsim_step(cbsim_t *sim, const cbsim_actuation_t *in, cbsim_sensors_t *sens,
                        cbsim_truth_t *truth);
 
-/** Sensors and truth of the current state (after init: time 0) without stepping. */
+/** Sensors and truth of the current state (after init: time 0, no contact forces yet: they
+ *  are those of the last step) without stepping. */
 cb_status_t cbsim_observe(const cbsim_t *sim, cbsim_sensors_t *sens, cbsim_truth_t *truth);
 
 cb_status_t cbsim_get_profile(const cbsim_t *sim, cbsim_profile_t *prof);

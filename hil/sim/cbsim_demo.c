@@ -227,8 +227,7 @@ int main(int argc, char **argv)
         }
     }
     if (t.fallen) {
-        printf("fell at t = %.3f s (reason %d, link %d)\n", t.fall_t_s, t.fall_reason,
-               t.fall_link);
+        printf("fell at t = %.3f s (reason %d, link %d)\n", t.fall_t_s, t.fall_reason, t.fall_link);
     }
     if (f != NULL) {
         fclose(f);

@@ -12,7 +12,7 @@ typedef struct cbsim_hydbank cbsim_hydbank_t;
 
 /** Output of one actuator for one physics step. */
 typedef struct {
-    double tau_Nm;    /**< joint torque */
+    double tau_Nm; /**< joint torque */
     double rod_force_N;
     double p_a_Pa, p_b_Pa;
 } cbsim_hyd_out_t;

@@ -11,7 +11,10 @@ struct cbsim_hydbank {
     hyd_actuator_t act[CB_N_JOINTS];
 };
 
-int cbsim_hyd_available(void) { return 1; }
+int cbsim_hyd_available(void)
+{
+    return 1;
+}
 
 cbsim_hydbank_t *cbsim_hyd_create(const double *q_rad)
 {
@@ -29,7 +32,10 @@ cbsim_hydbank_t *cbsim_hyd_create(const double *q_rad)
     return b;
 }
 
-void cbsim_hyd_free(cbsim_hydbank_t *bank) { free(bank); }
+void cbsim_hyd_free(cbsim_hydbank_t *bank)
+{
+    free(bank);
+}
 
 int cbsim_hyd_step(cbsim_hydbank_t *bank, int j, double dt_s, double i_A, double q_rad,
                    double dq_rad_s, cbsim_hyd_out_t *out)
@@ -64,4 +70,3 @@ int cbsim_hyd_moment_arm(int j, double q_rad, double *dL_dq_m)
     *dL_dq_m = hyd_moment_arm_m(j, q_rad);
     return 0;
 }
-

@@ -4,13 +4,19 @@
 
 #include <stddef.h>
 
-int cbsim_hyd_available(void) { return 0; }
+int cbsim_hyd_available(void)
+{
+    return 0;
+}
 cbsim_hydbank_t *cbsim_hyd_create(const double *q_rad)
 {
     (void)q_rad;
     return NULL;
 }
-void cbsim_hyd_free(cbsim_hydbank_t *bank) { (void)bank; }
+void cbsim_hyd_free(cbsim_hydbank_t *bank)
+{
+    (void)bank;
+}
 int cbsim_hyd_step(cbsim_hydbank_t *bank, int j, double dt_s, double i_A, double q_rad,
                    double dq_rad_s, cbsim_hyd_out_t *out)
 {
@@ -30,4 +36,3 @@ int cbsim_hyd_moment_arm(int j, double q_rad, double *dL_dq_m)
     *dL_dq_m = 0.0;
     return -1;
 }
-

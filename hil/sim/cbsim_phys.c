@@ -57,8 +57,7 @@ void cbsim_phys_surface(dSurfaceParameters *surf, const cbsim_contact_cfg_t *c, 
 }
 
 int cbsim_phys_collide(dWorldID w, dJointGroupID group, dGeomID g, dBodyID b, dGeomID ground,
-                       const dSurfaceParameters *surf, int max, dContact *out,
-                       dJointFeedback *fb)
+                       const dSurfaceParameters *surf, int max, dContact *out, dJointFeedback *fb)
 {
     if (max <= 0) {
         return 0;

@@ -30,8 +30,7 @@ void cbsim_phys_surface(dSurfaceParameters *surf, const cbsim_contact_cfg_t *c, 
  * `out` receives the contact geometry. Returns the number of contacts created (<= max).
  */
 int cbsim_phys_collide(dWorldID w, dJointGroupID group, dGeomID g, dBodyID b, dGeomID ground,
-                       const dSurfaceParameters *surf, int max, dContact *out,
-                       dJointFeedback *fb);
+                       const dSurfaceParameters *surf, int max, dContact *out, dJointFeedback *fb);
 
 /** Access to the ODE objects of an initialised emulator (tests, tools): the world, the body of
  *  link l (its origin is the link CoM), the hinge of joint k (body1 = child). */

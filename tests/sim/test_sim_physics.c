@@ -61,7 +61,8 @@ static void test_pendulum_energy_and_period(void **state)
     int n = (int)(10.0 / H + 0.5);
     for (int i = 1; i <= n; ++i) {
         assert_int_equal(cbsim_phys_step(w, &cfg.stepper, H), 0);
-        const dReal *x = dBodyGetPosition(b), *v = dBodyGetLinearVel(b), *om = dBodyGetAngularVel(b);
+        const dReal *x = dBodyGetPosition(b), *v = dBodyGetLinearVel(b),
+                    *om = dBodyGetAngularVel(b);
         double E = 0.5 * m * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) +
                    0.5 * Ic * (om[0] * om[0] + om[1] * om[1] + om[2] * om[2]) + m * g * (x[2] + l);
         max_err = fmax(max_err, fabs(E - E0) / E0);
