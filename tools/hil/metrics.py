@@ -70,6 +70,7 @@ def evaluate(s, run_dir, short=False):
         out["error"] = "no truth records"
         return out
     m["sim_time_s"] = float(t[-1])
+    pushes = [p for p in s.get("pushes", []) if p["t_s"] < t[-1]]
     fallen = bool(tr["fallen"].max() > 0)
     m["fallen"] = fallen
     if crit.get("no_fall", True):
@@ -105,7 +106,6 @@ def evaluate(s, run_dir, short=False):
             m["fz_sum_rel_p95"] = float(np.percentile(rel, 95))
             m["fz_sum_rel_max"] = float(rel.max())
             ck["fz_sum_is_minus_mg"] = bool(m["fz_sum_rel_p95"] <= crit["fz_sum_rel"])
-        pushes = [p for p in s.get("pushes", []) if p["t_s"] < t[-1]]
         if "com_settle_m" in crit and pushes:
             settle = []
             err = np.hypot(com[:, 0] - com_des[:, 0], com[:, 1] - com_des[:, 1])
@@ -130,6 +130,48 @@ def evaluate(s, run_dir, short=False):
                 leads.append(_lead_s(tw, cop[:, 0], com[:, 0], p["t_s"], p["t_s"] + 3.0))
             m["cop_leads_com_s"] = leads
             ck["cop_leads_com"] = bool(all(x > 0 for x in leads))
+    if crit.get("foot_lifts_off"):
+        c = tr["sole_contact"]
+        after = t >= (pushes[0]["t_s"] if pushes else 0.0)
+        lifted = after & (c.min(axis=1) == 0) & (c.max(axis=1) == 1)
+        m["single_support_s"] = float(lifted.sum() * np.median(np.diff(t)))
+        ck["foot_lifts_off"] = bool(m["single_support_s"] > 0.01)
+    if crit.get("ends_balanced"):
+        tail = t >= t[-1] - 0.5
+        c = tr["sole_contact"]
+        m["end_com_speed_m_s"] = float(np.abs(tr["com_vel_w"][tail]).max())
+        ck["ends_balanced"] = bool(c[tail].min() == 1 and m["end_com_speed_m_s"] < 0.02
+                                   and not fallen)
+    if crit.get("segment_yields_first") and pushes:
+        p0 = pushes[0]
+        f = np.array(p0["force_N"], float)
+        u = f / np.linalg.norm(f)
+        w = (t >= p0["t_s"]) & (t <= p0["t_s"] + 3.0)
+        i0 = np.argmax(t >= p0["t_s"])
+        seg = (tr["push_point_w"][w] - tr["push_point_w"][i0]) @ u
+        comd = (tr["com_w"][w] - tr["com_w"][i0]) @ u
+        tw_ = t[w]
+        m["segment_peak_t_s"] = float(tw_[np.argmax(seg)] - p0["t_s"])
+        m["com_peak_t_s"] = float(tw_[np.argmax(comd)] - p0["t_s"])
+        m["segment_peak_m"] = float(seg.max())
+        m["com_peak_m"] = float(comd.max())
+        # onset: first time each displacement along the push passes 1 cm
+        thr = crit.get("yield_threshold_m", 0.01)
+        m["segment_onset_t_s"] = float(tw_[np.argmax(seg >= thr)] - p0["t_s"]) if seg.max() >= thr else float("inf")
+        m["com_onset_t_s"] = float(tw_[np.argmax(comd >= thr)] - p0["t_s"]) if comd.max() >= thr else float("inf")
+        ck["segment_yields_first"] = bool(m["segment_onset_t_s"] < m["com_onset_t_s"]
+                                          and m["segment_peak_m"] > m["com_peak_m"])
+    if crit.get("legs_stay_put") and pushes:
+        t_end = max(p["t_s"] + p["duration_s"] for p in pushes)
+        late = t >= t_end + 1.0
+        dq = tr["dq_rad_s"][:, :14]
+        m["leg_max_speed_after_1s_deg_s"] = float(np.degrees(np.abs(dq[late]).max()))
+        q = tr["q_rad"][:, :14]
+        m["leg_displacement_by_push_deg"] = float(np.degrees(np.abs(q[late][0] - q[0]).max()))
+        drift = np.abs(q[late][-1] - q[late][0]) / max(t[late][-1] - t[late][0], 1e-9)
+        m["leg_drift_after_1s_deg_s"] = float(np.degrees(drift.max()))
+        ck["legs_stay_put"] = bool(m["leg_drift_after_1s_deg_s"] < crit.get("drift_deg_s", 1.0)
+                                   and m["leg_displacement_by_push_deg"] > 1.0)
     if total_mass is not None:
         m["mass_from_fz_kg"] = total_mass
     out["pass"] = bool(ck) and all(ck.values())

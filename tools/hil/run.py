@@ -179,7 +179,8 @@ def run(args):
         su.start("wbc firmware (cb_wbc_fw)", [os.path.join(BIN, "cb_wbc_fw")] + common, env=env)
         sim_argv = [os.path.join(BIN, "cbsim")] + common + (["--realtime"] if args.realtime else [])
         import subprocess
-        sim = su.start("emulator", sim_argv, env=env, stdout=subprocess.PIPE)
+        # the emulator ends the run: its exit is handled below, not by su.check()
+        sim = su.start("emulator", sim_argv, env=env, stdout=subprocess.PIPE, essential=False)
         last = None
         for raw in sim.stdout:
             line = raw.decode(errors="replace").rstrip()
