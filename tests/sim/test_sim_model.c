@@ -223,6 +223,39 @@ static void test_standing_placement(void **state)
     cbsim_destroy(&sim);
 }
 
+/* On a slope the adapted ankles put both soles flat on the plane: all 8 corners at the same
+ * vertical sink below z = x tan(slope), and the ground normal is the plane's. */
+static void test_slope_placement(void **state)
+{
+    (void)state;
+    cbsim_config_t cfg;
+    cbsim_config_default(&cfg);
+    const double sl = 0.1;
+    cfg.ground.slope_rad = sl;
+    cbsim_t sim;
+    assert_int_equal(cbsim_init(&sim, &cfg), CB_OK);
+    double sink = CB_TOTAL_MASS_KG * CB_GRAVITY_M_S2 / (8.0 * cfg.contact.stiffness_N_m);
+    for (int k = 0; k < CB_N_CONTACTS; ++k) {
+        int l = cb_contacts[k].link;
+        dVector3 w;
+        const double *pc = cb_contacts[k].pos_m, *cl = cb_links[l].com_m;
+        dBodyGetRelPointPos(cbsim_phys_body(&sim, l), pc[0] - cl[0], pc[1] - cl[1], pc[2] - cl[2],
+                            w);
+        assert_near(w[2] - w[0] * tan(sl), -sink, 1e-9);
+    }
+    cbsim_actuation_t in;
+    memset(&in, 0, sizeof in);
+    cbsim_truth_t t;
+    assert_int_equal(cbsim_step(&sim, &in, NULL, &t), CB_OK);
+    assert_int_equal(t.n_contacts, 8);
+    for (int c = 0; c < t.n_contact_rec; ++c) {
+        assert_near(t.contacts[c].normal_w[0], -sin(sl), 1e-12);
+        assert_near(t.contacts[c].normal_w[2], cos(sl), 1e-12);
+        assert_true(t.contacts[c].corner >= 0 && t.contacts[c].sole >= 0);
+    }
+    cbsim_destroy(&sim);
+}
+
 static void test_rejects_bad_config(void **state)
 {
     (void)state;
@@ -254,6 +287,7 @@ int main(void)
         cmocka_unit_test(test_posture_com_and_angles),
         cmocka_unit_test(test_torque_sign),
         cmocka_unit_test(test_standing_placement),
+        cmocka_unit_test(test_slope_placement),
         cmocka_unit_test(test_rejects_bad_config),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

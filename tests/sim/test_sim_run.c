@@ -219,6 +219,88 @@ static void test_hung_statics_and_imu_noise(void **state)
     cbsim_destroy(&r.sim);
 }
 
+/* Push profile as reported: a half-sine of peak F over T delivers the impulse 2 F T / pi, and
+ * is zero outside [t0, t0 + T); the hand force never exceeds its clip. */
+static void test_push_profile_and_hand_clip(void **state)
+{
+    (void)state;
+    static runner_t r;
+    cbsim_config_t cfg;
+    cbsim_config_default(&cfg);
+    cfg.mount = CBSIM_MOUNT_HUNG;
+    cfg.n_pushes = 2;
+    cfg.pushes[0] = (cbsim_push_t){.link = CB_L_CHEST,
+                                   .force_w = {-100, 0, 0},
+                                   .t_start_s = 0.02,
+                                   .duration_s = 0.1,
+                                   .profile = CBSIM_PROFILE_HALF_SINE};
+    cfg.pushes[1] = (cbsim_push_t){.link = CB_L_R_THIGH,
+                                   .point_l = {0.05, 0, -0.2},
+                                   .force_w = {0, 30, 0},
+                                   .t_start_s = 0.05,
+                                   .duration_s = 0.05,
+                                   .profile = CBSIM_PROFILE_STEP};
+    cfg.n_hands = 1;
+    cfg.hands[0] = (cbsim_hand_t){.link = CB_L_L_HAND,
+                                  .center_is_relative = 1,
+                                  .amplitude_w = {0.3, 0, 0},
+                                  .freq_hz = 3.0,
+                                  .stiffness_N_m = 2000,
+                                  .max_force_N = 25.0,
+                                  .t_start_s = 0.0,
+                                  .t_stop_s = 0.1};
+    runner_init(&r, &cfg);
+    double J0 = 0.0, J1 = 0.0, hmax = 0.0;
+    const double h = CB_JOINT_DT_S;
+    for (int i = 0; i < 1000; ++i) {
+        double t_apply = i * h; /* forces act over the step that starts here */
+        runner_step(&r);
+        J0 += r.t.push_force_w[0][0] * h;
+        J1 += r.t.push_force_w[1][1] * h;
+        if (t_apply < 0.02 || t_apply >= 0.12 + 1e-12) {
+            assert_near(r.t.push_force_w[0][0], 0.0, 0.0);
+        }
+        double *f = r.t.hand_force_w[0];
+        hmax = fmax(hmax, sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]));
+        if (t_apply >= 0.1) {
+            assert_near(f[0], 0.0, 0.0); /* hand released */
+        }
+    }
+    /* midpoint sampling of sin over 500 steps: relative error ~ (pi/500)^2 / 24 */
+    assert_rel_near(J0, -2.0 * 100.0 * 0.1 / M_PI, 1e-4, 0.0);
+    assert_rel_near(J1, 30.0 * 0.05, 1e-9, 0.0);
+    assert_near(hmax, 25.0, 1e-9); /* clipped at 25 N (0.3 m x 2000 N/m would be 600 N) */
+    cbsim_destroy(&r.sim);
+}
+
+/* With no actuation the robot collapses: the detector latches once, with a time and reason. */
+static void test_fall_detector_latches(void **state)
+{
+    (void)state;
+    static runner_t r;
+    cbsim_config_t cfg;
+    cbsim_config_default(&cfg);
+    runner_init(&r, &cfg);
+    cbsim_actuation_t in;
+    memset(&in, 0, sizeof in);
+    double t_fall = -1.0;
+    for (int i = 0; i < 10000 && t_fall < 0.0; ++i) {
+        assert_int_equal(cbsim_step(&r.sim, &in, &r.s, &r.t), CB_OK);
+        if (r.t.fallen) {
+            t_fall = r.t.fall_t_s;
+            assert_near(t_fall, r.t.t_s, 1e-12);
+            assert_true(r.t.fall_reason == 1 || r.t.fall_reason == 2);
+        }
+    }
+    assert_true(t_fall > 0.05 && t_fall < 2.0);
+    for (int i = 0; i < 500; ++i) {
+        assert_int_equal(cbsim_step(&r.sim, &in, &r.s, &r.t), CB_OK);
+        assert_int_equal(r.t.fallen, 1);
+        assert_near(r.t.fall_t_s, t_fall, 0.0);
+    }
+    cbsim_destroy(&r.sim);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -226,6 +308,8 @@ int main(void)
         cmocka_unit_test(test_stands_two_seconds),
         cmocka_unit_test(test_momentum_balance_with_reported_forces),
         cmocka_unit_test(test_hung_statics_and_imu_noise),
+        cmocka_unit_test(test_push_profile_and_hand_clip),
+        cmocka_unit_test(test_fall_detector_latches),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
