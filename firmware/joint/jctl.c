@@ -5,7 +5,8 @@
  * L4 design (docs/joint.md): with piston position x, chamber volumes V_a(x), V_b(x), areas
  * A_a, A_b and bulk modulus beta, the rod force F = p_a A_a - p_b A_b obeys
  *   dF/dt = beta (A_a/V_a Q_a - A_b/V_b Q_b) - beta (A_a^2/V_a + A_b^2/V_b) dL/dt.
- * The loop asks for dF/dt = omega_c (e + omega_i int e) and inverts the valve orifice law
+ * The loop asks for dF/dt = dF_ref/dt + omega_c (e + omega_i int e), e = F_ref - F, with
+ * F_ref the setpoint through a first-order reference filter, and inverts the valve orifice law
  * Q = kv x sqrt(land drop) for the spool position x. Scheduling on x and on the land drops
  * makes the actuator-space force response the same at every joint angle (the paper's "flat
  * actuator response irrespective of the joint configuration"); the second term is the
@@ -31,16 +32,18 @@ cb_status_t jctl_config_default(jctl_config_t *cfg, int joint)
     }
     memset(cfg, 0, sizeof(*cfg));
     cfg->force_bw_hz = 40.0f;
-    cfg->force_ki_hz = 5.0f;
-    cfg->vel_comp = 0.9f;
+    cfg->force_ki_hz = 8.0f;
+    cfg->ref_bw_hz = 150.0f;
+    cfg->ref_ff = 1.0f;
+    cfg->vel_comp = 1.0f;
     cfg->i_max_frac = 1.0f;
     cfg->leak_comp = 1.0f;
     cfg->use_pressure = 1.0f;
     /* joint-space position gains at mid range, by actuator class (32/25/20/16 mm bore),
      * soft enough for the light links each class drives */
     static const float kp[4] = {800.0f, 100.0f, 150.0f, 8.0f};
-    static const float kd[4] = {25.0f, 2.0f, 4.0f, 0.15f};
-    static const float kdsafe[4] = {30.0f, 3.0f, 5.0f, 0.2f};
+    static const float kd[4] = {40.0f, 5.0f, 8.0f, 1.0f};
+    static const float kdsafe[4] = {40.0f, 5.0f, 8.0f, 1.0f};
     int c = cb_joint_hw[joint].actuator_class;
     if (c < 0 || c > 3) {
         c = 3;
@@ -48,11 +51,20 @@ cb_status_t jctl_config_default(jctl_config_t *cfg, int joint)
     cfg->pos_kp_Nm_rad = kp[c];
     cfg->pos_kd_Nms_rad = kd[c];
     cfg->safe_kd_Nms_rad = kdsafe[c];
+    cfg->pos_vmax_frac = 0.3f;
     cfg->soft_limit_margin_rad = 0.05f;
     cfg->soft_limit_kp_Nm_rad = 2.0f * kp[c];
     cfg->encoder_counts_per_rev = 131072;
     cfg->encoder_zero_counts = 0;
-    cfg->dq_filter_hz = 150.0f;
+    cfg->dq_filter_hz = 300.0f;
+    {
+        /* lead = half of (first-order lag of the velocity filter + spool lag 2 zeta / w_n +
+         * 1 tick): the full lag made the lightest links ring (docs/joint.md) */
+        const cb_joint_hw_t *hw = &cb_joint_hw[joint];
+        cfg->vel_lead_s = 0.5f * (1.0f / (JCTL_TWO_PI * cfg->dq_filter_hz) +
+                                  2.0f * hw->valve_damping / (JCTL_TWO_PI * hw->valve_bandwidth_hz) +
+                                  (float)CB_JOINT_PERIOD_US * 1e-6f);
+    }
     cfg->q_range_margin_rad = 0.3f;
     cfg->force_max_N = 0.0f;
     cfg->cmd_timeout_us = 3000;
@@ -75,10 +87,12 @@ cb_status_t jctl_init(jctl_t *self, int joint, const jctl_config_t *cfg)
         cfg = &def;
     }
     if (!in_range(cfg->force_bw_hz, 1.0f, 200.0f) || !in_range(cfg->force_ki_hz, 0.0f, 50.0f) ||
-        !in_range(cfg->vel_comp, 0.0f, 1.5f) || !in_range(cfg->i_max_frac, 0.01f, 1.5f) ||
+        !in_range(cfg->ref_bw_hz, 10.0f, 1000.0f) || !in_range(cfg->ref_ff, 0.0f, 1.5f) ||
+        !in_range(cfg->vel_comp, 0.0f, 1.5f) ||
+        !in_range(cfg->vel_lead_s, 0.0f, 0.02f) || !in_range(cfg->i_max_frac, 0.01f, 1.5f) ||
         !in_range(cfg->leak_comp, 0.0f, 2.0f) ||
         !in_range(cfg->pos_kp_Nm_rad, 0.0f, 1.0e6f) || !in_range(cfg->pos_kd_Nms_rad, 0.0f, 1.0e5f) ||
-        !in_range(cfg->safe_kd_Nms_rad, 0.0f, 1.0e5f) ||
+        !in_range(cfg->safe_kd_Nms_rad, 0.0f, 1.0e5f) || !in_range(cfg->pos_vmax_frac, 0.01f, 1.0f) ||
         !in_range(cfg->soft_limit_margin_rad, 0.0f, 0.5f) ||
         !in_range(cfg->soft_limit_kp_Nm_rad, 0.0f, 1.0e6f) || cfg->encoder_counts_per_rev <= 0 ||
         !in_range(cfg->dq_filter_hz, 1.0f, 2000.0f) ||
@@ -95,6 +109,7 @@ cb_status_t jctl_init(jctl_t *self, int joint, const jctl_config_t *cfg)
 
     self->omega_c = JCTL_TWO_PI * cfg->force_bw_hz;
     self->omega_i = JCTL_TWO_PI * cfg->force_ki_hz;
+    self->omega_r = JCTL_TWO_PI * cfg->ref_bw_hz;
     /* joint-space gains at mid range -> constant actuator-space gains: K_L = K_q / r_mid^2 */
     float r_mid = jlink_moment_arm_m(self->lp, 0.5f * (hw->q_lower_rad + hw->q_upper_rad));
     float inv_r2 = 1.0f / (r_mid * r_mid);
@@ -110,6 +125,9 @@ cb_status_t jctl_init(jctl_t *self, int joint, const jctl_config_t *cfg)
     self->q_fault_hi = hw->q_upper_rad + cfg->q_range_margin_rad;
     self->rad_per_count = JCTL_TWO_PI / (float)cfg->encoder_counts_per_rev;
     self->i_rated = hw->valve_rated_current_A;
+    /* rod speed the valve delivers at full opening with half the supply across the lands */
+    self->v_lim_m_s = cfg->pos_vmax_frac * hw->valve_kv_m3_s_sqrtPa *
+                      sqrtf(0.5f * (CB_HW_SUPPLY_PA - CB_HW_TANK_PA)) / hw->area_a_m2;
     if (self->cfg.force_max_N <= 0.0f) {
         self->cfg.force_max_N = 1.5f * CB_HW_SUPPLY_PA * hw->area_a_m2;
     }
@@ -180,9 +198,13 @@ cb_status_t jctl_step(jctl_t *s, const jctl_input_t *in, jctl_output_t *out)
         float dt = (float)dt_us * 1.0e-6f;
         float wdt = JCTL_TWO_PI * s->cfg.dq_filter_hz * dt;
         float raw = (q - s->q_prev) / dt;
+        float dq_old = s->dq_f;
         s->dq_f += (wdt / (1.0f + wdt)) * (raw - s->dq_f);
+        /* acceleration of the filtered velocity, filtered again (for the flow lead term) */
+        s->ddq_f += (wdt / (1.0f + wdt)) * ((s->dq_f - dq_old) / dt - s->ddq_f);
     } else if (dt_us > JCTL_MAX_GAP_US || !s->have_sample) {
         s->dq_f = 0.0f;
+        s->ddq_f = 0.0f;
     }
     const float dt_s = (dt_us > 0 && dt_us <= JCTL_MAX_GAP_US) ? (float)dt_us * 1.0e-6f : 0.0f;
 
@@ -264,13 +286,22 @@ cb_status_t jctl_step(jctl_t *s, const jctl_input_t *in, jctl_output_t *out)
     }
     switch (act) {
     case JCTL_ACTIVE_POSITION: {
+        /* actuator-space PD written as a rod-velocity servo, the velocity reference limited
+         * to what the valve can deliver (a PD on a large step would saturate the flow and
+         * lose its damping): v_ref = dL_des + kp/kd (L_des - L) */
         float Ld, rd;
         jlink_eval(s->lp, c->q_des_rad, &Ld, &rd);
-        f_des += s->kp_L_N_m * (Ld - L) + s->kd_L_N_s_m * (rd * c->dq_des_rad_s - vL);
+        float v_ref = rd * c->dq_des_rad_s;
+        if (s->kd_L_N_s_m > 0.0f) {
+            v_ref += (s->kp_L_N_m / s->kd_L_N_s_m) * (Ld - L);
+            f_des += s->kd_L_N_s_m * (clampf(v_ref, -s->v_lim_m_s, s->v_lim_m_s) - vL);
+        } else {
+            f_des += s->kp_L_N_m * (Ld - L);
+        }
         break;
     }
     case JCTL_ACTIVE_VELOCITY:
-        f_des += s->kd_L_N_s_m * (r * c->dq_des_rad_s - vL);
+        f_des += s->kd_L_N_s_m * (clampf(r * c->dq_des_rad_s, -s->v_lim_m_s, s->v_lim_m_s) - vL);
         break;
     case JCTL_ACTIVE_SAFE_DAMP:
         f_des = -s->safe_kd_N_s_m * vL;
@@ -294,14 +325,23 @@ cb_status_t jctl_step(jctl_t *s, const jctl_input_t *in, jctl_output_t *out)
     const float fs_des = f_des;
 
     /* L4: force loop in actuator space */
-    const float e = fs_des - f_meas;
+    /* 2-DOF loop: the setpoint (1 kHz staircase from the WBC) goes through a first-order
+     * reference filter at ref_bw_hz; its derivative is fed forward, so the nominal response
+     * follows f_ref without the integrator-loop lag, and feedback acts on f_ref - F. */
+    const float wr_dt = s->omega_r * dt_s;
+    const float df_ref = s->omega_r * (fs_des - s->f_ref) / (1.0f + wr_dt); /* dF_ref/dt */
+    s->f_ref += df_ref * dt_s;
+    const float e = s->f_ref - f_meas;
     const float x = clampf(L - hw->len_retracted_m, 0.0f, hw->stroke_m);
     const float Va = hw->hose_volume_m3 + hw->area_a_m2 * x;
     const float Vb = hw->hose_volume_m3 + hw->area_b_m2 * (hw->stroke_m - x);
     const float ga = hw->area_a_m2 / Va, gb = hw->area_b_m2 / Vb;
     /* required  A_a/V_a Q_a - A_b/V_b Q_b  (m^3/s per m^3 ... i.e. 1/s * m^2 units) */
-    float demand = (s->omega_c / CB_HW_BULK_MODULUS_PA) * (e + s->integ) +
-                   s->cfg.vel_comp * vL * (ga * hw->area_a_m2 + gb * hw->area_b_m2);
+    /* rod-velocity flow compensation, with the velocity predicted over the lag of the
+     * velocity filter and of the valve spool (vel_lead_s) */
+    const float v_pred = vL + s->cfg.vel_lead_s * r * s->ddq_f;
+    float demand = (s->omega_c * (e + s->integ) + s->cfg.ref_ff * df_ref) / CB_HW_BULK_MODULUS_PA +
+                   s->cfg.vel_comp * v_pred * (ga * hw->area_a_m2 + gb * hw->area_b_m2);
     /* land pressure drops: measured chamber pressures, or (no pressure sensors) estimated
      * from the rod force with p_a + p_b = ps + pt (chambers symmetric about mid pressure) */
     float pa, pb;
@@ -343,12 +383,9 @@ cb_status_t jctl_step(jctl_t *s, const jctl_input_t *in, jctl_output_t *out)
         sat = -1;
     }
     /* conditional integration (anti-windup): only when not pushing further into saturation */
-    /* the integral acts on the deviation from the nominal first-order response f_ref
-     * (model-reference PI): a nominal step leaves no integrator tail */
-    const float e_i = s->f_ref - f_meas;
-    s->f_ref += (s->omega_c * dt_s / (1.0f + s->omega_c * dt_s)) * (fs_des - s->f_ref);
-    if (s->omega_i > 0.0f && !((sat > 0 && e_i > 0.0f) || (sat < 0 && e_i < 0.0f))) {
-        s->integ = clampf(s->integ + s->omega_i * e_i * dt_s, -f_cap_ext, f_cap_ext);
+    /* conditional integration (anti-windup): not while pushing further into saturation */
+    if (s->omega_i > 0.0f && !((sat > 0 && e > 0.0f) || (sat < 0 && e < 0.0f))) {
+        s->integ = clampf(s->integ + s->omega_i * e * dt_s, -f_cap_ext, f_cap_ext);
     }
     if (sat) {
         flags |= JCTL_FLAG_I_SAT;

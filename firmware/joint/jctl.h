@@ -117,8 +117,12 @@ typedef struct {
 typedef struct {
     /* L4 force loop, actuator space */
     float force_bw_hz;      /**< force-loop crossover (Hz), default 40; range 5..80 */
-    float force_ki_hz;      /**< PI integral corner (Hz), default 4; 0 disables */
-    float vel_comp;         /**< rod-velocity flow compensation fraction, default 0.9; 0..1.2 */
+    float force_ki_hz;      /**< PI integral corner (Hz), default 5; 0 disables */
+    float ref_bw_hz;        /**< setpoint reference filter (Hz), default 150 */
+    float ref_ff;           /**< reference-derivative feed-forward fraction, default 1 */
+    float vel_comp;         /**< rod-velocity flow compensation fraction, default 1; 0..1.5 */
+    float vel_lead_s;       /**< velocity prediction horizon for it (s); default: filter lag +
+                                 spool lag + 1 tick (~2.4 ms) */
     float i_max_frac;       /**< current limit as a fraction of rated current, default 1 */
     float leak_comp;        /**< valve null-leakage feed-forward fraction (catalogue value), 1 */
     float use_pressure;     /**< 1: use measured pressures in the valve-flow linearisation */
@@ -126,13 +130,15 @@ typedef struct {
     float pos_kp_Nm_rad;    /**< position stiffness at mid range (N m/rad) */
     float pos_kd_Nms_rad;   /**< position / velocity damping at mid range (N m s/rad) */
     float safe_kd_Nms_rad;  /**< safe-mode damping at mid range (N m s/rad) */
+    float pos_vmax_frac;    /**< position/velocity modes: rod-speed reference limit as a
+                                 fraction of the valve's speed at full opening, default 0.3 */
     /* soft limits */
     float soft_limit_margin_rad; /**< default 0.05 */
     float soft_limit_kp_Nm_rad;  /**< spring at mid range (N m/rad) */
     /* sensors */
     int32_t encoder_counts_per_rev; /**< default 131072 (17 bit, the HIL wiring) */
     int32_t encoder_zero_counts;    /**< count at q = 0 */
-    float dq_filter_hz;             /**< velocity low-pass cut-off (Hz), default 150 */
+    float dq_filter_hz;             /**< velocity low-pass cut-off (Hz), default 300 */
     float q_range_margin_rad;       /**< q outside limits +- this is a sensor fault, 0.3 */
     float force_max_N;              /**< |rod force| above this is a sensor fault; 0: 1.5 ps A */
     /* watchdog */
@@ -148,8 +154,10 @@ typedef struct {
     /* derived (init) */
     float omega_c;          /**< 2 pi force_bw_hz */
     float omega_i;          /**< 2 pi force_ki_hz */
+    float omega_r;          /**< 2 pi ref_bw_hz */
     float kp_L_N_m, kd_L_N_s_m, safe_kd_N_s_m, lim_kp_N_m;
     float q_soft_lo, q_soft_hi, L_soft_lo, L_soft_hi;
+    float v_lim_m_s;        /**< rod-speed reference limit (position / velocity modes) */
     float q_fault_lo, q_fault_hi;
     float dq_alpha;         /**< velocity filter coefficient per nominal tick */
     float rad_per_count;
@@ -159,8 +167,9 @@ typedef struct {
     int64_t cmd_t_us;       /**< t_us of the last command seen */
     float q_prev;
     float dq_f;
+    float ddq_f;            /**< filtered joint acceleration (rad/s^2) */
     float integ;            /**< PI integral state (N) */
-    float f_ref;            /**< nominal closed-loop force response (integral reference, N) */
+    float f_ref;            /**< filtered force setpoint (N) */
     uint32_t faults;
     uint8_t have_sample, have_cmd;
     uint8_t prev_active;    /**< jctl_active_t of the last tick (integrator reset on change) */

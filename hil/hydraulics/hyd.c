@@ -3,7 +3,8 @@
  * @brief Servo valve + cylinder + linkage model of one CB joint (docs/hydraulics.md).
  *
  * Per sub-step h (dt split so that h <= max_substep_s):
- *   spool   x'' = w^2 (u - x) - 2 zeta w x',  u = i / i_rated    backward Euler (exact 2x2 solve)
+ *   spool   x'' = w^2 (u - x) - 2 zeta w x',  u = i / i_rated    exact transition matrix for
+ *           the held current (zeta < 1), backward Euler otherwise; stop at +-spool_max
  *   lands   Q_a = kv [x+ g(ps - p_a) - x- g(p_a - pt)] + c_l (ps - p_a) - c_l (p_a - pt)
  *           Q_b = kv [x- g(ps - p_b) - x+ g(p_b - pt)] + c_l (ps - p_b) - c_l (p_b - pt)
  *           g(d) = d / (d^2 + d_lam^2)^(1/4)  (sign(d) sqrt|d| away from d = 0, linear near it)
@@ -132,7 +133,7 @@ cb_status_t hyd_params_default(int joint, hyd_params_t *p)
     p->bulk_modulus_Pa = CB_BULK_MODULUS_PA;
     p->viscous_N_s_m = a->viscous_friction_N_s_m;
     p->coulomb_N = a->coulomb_friction_N;
-    p->coulomb_v_eps_m_s = 0.005;
+    p->coulomb_v_eps_m_s = 0.02; /* explicit-coupling limit: Fc / v_eps * dt / m_eff < 2 (docs) */
     p->piston_mass_kg = a->piston_mass_kg;
     p->supply_Pa = CB_SUPPLY_PA;
     p->tank_Pa = CB_TANK_PA;
@@ -145,7 +146,7 @@ cb_status_t hyd_params_default(int joint, hyd_params_t *p)
     p->spool_max = 1.0;
     p->dp_laminar_Pa = 5.0e4;
     p->p_min_Pa = 1.0e3;
-    p->max_substep_s = 50.0e-6;
+    p->max_substep_s = 100.0e-6;
     return CB_OK;
 }
 
@@ -212,9 +213,13 @@ static double g_orf(double d, double dl, double *dg)
 static double land_flow(const hyd_actuator_t *a, double pos, double neg, double pc, double *dq)
 {
     const hyd_params_t *p = &a->p;
-    double d1, d2;
-    double g1 = g_orf(p->supply_Pa - pc, p->dp_laminar_Pa, &d1);
-    double g2 = g_orf(pc - p->tank_Pa, p->dp_laminar_Pa, &d2);
+    double d1 = 0.0, d2 = 0.0, g1 = 0.0, g2 = 0.0; /* only the open land is evaluated */
+    if (pos > 0.0) {
+        g1 = g_orf(p->supply_Pa - pc, p->dp_laminar_Pa, &d1);
+    }
+    if (neg > 0.0) {
+        g2 = g_orf(pc - p->tank_Pa, p->dp_laminar_Pa, &d2);
+    }
     double cl = p->leakage_m3_s_Pa;
     *dq = -a->kv * (pos * d1 + neg * d2) - 2.0 * cl;
     return a->kv * (pos * g1 - neg * g2) + cl * (p->supply_Pa - pc) - cl * (pc - p->tank_Pa);
@@ -232,7 +237,7 @@ static double chamber_step(const hyd_actuator_t *a, double p0, double h, double 
         double df = 1.0 - h * k * dq; /* >= 1 */
         double step = f / df;
         pc -= step;
-        if (fabs(step) < 1e-3) {
+        if (fabs(step) < 1.0) { /* 1 Pa: 1e-7 of the supply */
             break;
         }
     }
@@ -261,11 +266,29 @@ cb_status_t hyd_step(hyd_actuator_t *a, double dt_s, double valve_current_A, dou
     const double h = dt_s / n;
     const double w = 2.0 * HYD_PI * p->spool_bandwidth_hz;
     const double den = 1.0 + 2.0 * p->spool_damping * w * h + w * w * h * h;
+    /* spool, underdamped case: exact transition over h for the held current,
+     * (x - u, v)' = Phi (x - u, v) with Phi = exp(A h), A = [0 1; -w^2 -2 zeta w] */
+    const int exact = p->spool_damping < 1.0;
+    double *phi = a->phi;
+    if (exact && h != a->phi_h) { /* cached per sub-step length */
+        a->phi_h = h;
+        double sg = p->spool_damping * w, wd = w * sqrt(1.0 - p->spool_damping * p->spool_damping);
+        double e = exp(-sg * h), c = cos(wd * h), sn = sin(wd * h);
+        phi[0] = e * (c + sg / wd * sn);
+        phi[1] = e * sn / wd;
+        phi[2] = -e * w * w / wd * sn;
+        phi[3] = e * (c - sg / wd * sn);
+    }
     double va = 0, vb = 0, xp = 0;
     for (int k = 1; k <= n; ++k) {
-        /* spool: backward Euler of the 2nd-order lag */
-        a->spool_v = (a->spool_v + h * w * w * (u - a->spool)) / den;
-        a->spool += h * a->spool_v;
+        if (exact) {
+            double dx = a->spool - u, v0 = a->spool_v;
+            a->spool = u + phi[0] * dx + phi[1] * v0;
+            a->spool_v = phi[2] * dx + phi[3] * v0;
+        } else { /* (over)damped: backward Euler of the 2nd-order lag */
+            a->spool_v = (a->spool_v + h * w * w * (u - a->spool)) / den;
+            a->spool += h * a->spool_v;
+        }
         if (a->spool > p->spool_max) {
             a->spool = p->spool_max;
             a->spool_v = 0.0;

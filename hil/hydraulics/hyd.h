@@ -66,6 +66,8 @@ typedef struct {
     double spool;     /**< spool position / rated opening */
     double spool_v;   /**< its rate (1/s) */
     double p_a, p_b;  /**< chamber pressures (Pa) */
+    double phi[4];    /**< spool transition matrix for sub-step phi_h (cache) */
+    double phi_h;
 } hyd_actuator_t;
 
 typedef struct {
