@@ -205,9 +205,15 @@ static double tracking_rms(int j, double *q_span, double *v_max)
 static void test_sinusoidal_torque_tracking_while_moving(void **state)
 {
     (void)state;
+    double worst = 0;
+    int worst_j = 0;
     for (int j = 0; j < CB_N_JOINTS; ++j) {
         double span, vmax;
         double rms = tracking_rms(j, &span, &vmax);
+        if (rms > worst) {
+            worst = rms;
+            worst_j = j;
+        }
         if (j == CB_J_R_KNEE || j == CB_J_R_HIP_ROT || j == CB_J_R_ELBOW || j == CB_J_R_WRIST_FLEX ||
             j == CB_J_R_HIP_FLEX || j == CB_J_NECK_ROT) {
             print_message("%-14s 5 Hz tracking while moving (%.2f rad span, %.2f rad/s peak): RMS error %.2f %%\n",
@@ -218,6 +224,8 @@ static void test_sinusoidal_torque_tracking_while_moving(void **state)
             fail_msg("%s: RMS tracking error %.2f %% > 5 %%", cb_joints[j].name, 100 * rms);
         }
     }
+    print_message("worst 5 Hz tracking RMS error over the 34 joints: %.2f %% (%s)\n", 100 * worst,
+                  cb_joints[worst_j].name);
 }
 
 static void test_position_and_velocity_modes_converge(void **state)
