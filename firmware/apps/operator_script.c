@@ -123,6 +123,29 @@ cb_status_t op_script_load(op_script_t *s, const char *path, char *err, int err_
             st = CB_ERR_RANGE;
         }
     }
+    static const struct {
+        const char *name;
+        uint32_t bit;
+    } flag_names[] = {
+        {"INERTIA_CORRECTION", WBC_CMD_INERTIA_CORRECTION}, {"COM_FEEDFORWARD", WBC_CMD_COM_FEEDFORWARD},
+        {"TASK_GAF_COMP", WBC_CMD_TASK_GAF_COMP},           {"TASK_NO_BALANCE", WBC_CMD_TASK_NO_BALANCE},
+        {"YAW_CONTROL", WBC_CMD_YAW_CONTROL},               {"YAW_SWING_COMP", WBC_CMD_YAW_SWING_COMP},
+        {"ORIENT_CONTROL", WBC_CMD_ORIENT_CONTROL},         {"HORIZ_WEIGHT_NORMAL", WBC_CMD_HORIZ_WEIGHT_NORMAL},
+    };
+    cJSON_ArrayForEach(it, cJSON_GetObjectItemCaseSensitive(root, "wbc_flags"))
+    {
+        size_t k = 0;
+        while (k < sizeof flag_names / sizeof flag_names[0] &&
+               !(cJSON_IsString(it) && strcmp(it->valuestring, flag_names[k].name) == 0)) {
+            ++k;
+        }
+        if (k == sizeof flag_names / sizeof flag_names[0]) {
+            snprintf(err, (size_t)err_len, "wbc_flags: unknown flag");
+            st = CB_ERR_RANGE;
+            break;
+        }
+        tmp.wbc_flags |= flag_names[k].bit;
+    }
     const cJSON *g = cJSON_GetObjectItemCaseSensitive(root, "gains");
     if (g != NULL && st == CB_OK) {
         wbc_config_t d;

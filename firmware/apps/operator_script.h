@@ -43,6 +43,7 @@ typedef struct {
     double offset_m[3]; /**< current step offset */
     int32_t seq;
     int64_t last_traj_us;
+    uint32_t wbc_flags; /**< "wbc_flags": WBC_CMD_* options of the run (wbc.h) */
 } op_script_t;
 
 /** Load the timeline of `path` (NULL: empty script). CB_ERR_ARG / CB_ERR_RANGE / CB_ERR_IO

@@ -51,6 +51,8 @@ static op_script_t s_script;
 static cb_can_port_t s_port[CB_CAN_N_BUSES];
 static cb_can_rx_t s_rx[CB_CAN_N_BUSES];
 static uint8_t s_cmd_seq[CB_CAN_N_BUSES];
+static FILE *s_rec;              /* flight recorder (HIL port), NULL if none */
+static uint8_t s_rec_buf[TLM_MAX_ENCODED];
 
 typedef struct {
     int64_t t_us; /**< when the last valid state arrived (-1: never) */
@@ -109,7 +111,26 @@ static void apply_setpoints(int64_t t_us)
     }
     s_in.cmd.mode = m;
     if (sp->valid_mask & CMD_SET_COM) {
-        memcpy(s_in.cmd.com_target_w_m, sp->com_target_w, sizeof sp->com_target_w);
+        /* A streamed CoM target (an operator trajectory, commands every few ms) also gives
+         * the velocity feed-forward of (29): the slope between the last two targets, held
+         * (first-order hold of the position) until the next one or for 30 ms at most. */
+        static double last[3], slope[3];
+        static int64_t last_t_us = -1, prev_t_us = -1;
+        if (last_t_us < 0 || memcmp(last, sp->com_target_w, sizeof last) != 0) {
+            double dt = last_t_us < 0 ? 0.0 : (double)(t_us - last_t_us) * 1e-6;
+            for (int k = 0; k < 3; ++k) {
+                slope[k] = (dt > 0.0 && dt < 0.05) ? (sp->com_target_w[k] - last[k]) / dt : 0.0;
+                last[k] = sp->com_target_w[k];
+            }
+            prev_t_us = last_t_us;
+            last_t_us = t_us;
+        }
+        const double age = (double)(t_us - last_t_us) * 1e-6;
+        const int streaming = prev_t_us >= 0 && age <= 0.03;
+        for (int k = 0; k < 3; ++k) {
+            s_in.cmd.com_vel_target_w_m_s[k] = streaming ? slope[k] : 0.0;
+            s_in.cmd.com_target_w_m[k] = last[k] + (streaming ? slope[k] * age : 0.0);
+        }
     }
     if (sp->valid_mask & CMD_SET_GAINS) {
         s_in.cmd.kp_com_xy_N_m = sp->kp_com_N_m[0];
@@ -117,7 +138,7 @@ static void apply_setpoints(int64_t t_us)
         s_in.cmd.kp_com_z_N_m = sp->kp_com_N_m[2];
         s_in.cmd.kd_com_z_N_s_m = sp->kd_com_N_s_m[2];
     }
-    (void)t_us; /* SET_DAMPING / SET_TASKS: not wired to the controller yet (docs/hil.md) */
+    /* SET_DAMPING / SET_TASKS: not wired to the controller yet (docs/hil.md) */
 }
 
 static void handle(const cb_command_t *c, int64_t t_us)
@@ -166,6 +187,14 @@ static void publish(int64_t t_us, uint32_t seq)
         w.tau_cmd_Nm[j] = s_out.tau_Nm[j];
     }
     tlm_push(&s_tlm, TLM_WBC, &w);
+    if (s_rec != NULL) {
+        int n = tlm_encode(TLM_WBC, &w, s_rec_buf, (int)sizeof s_rec_buf);
+        if (n > 0) {
+            uint32_t len = (uint32_t)n;
+            fwrite(&len, sizeof len, 1, s_rec);
+            fwrite(s_rec_buf, 1, (size_t)n, s_rec);
+        }
+    }
     static cblcm_robot_state rs;
     rs.t_us = t_us;
     rs.seq = (int32_t)seq;
@@ -182,7 +211,7 @@ static void publish(int64_t t_us, uint32_t seq)
 
 int main(int argc, char **argv)
 {
-    const char *shm = NULL, *scenario = NULL;
+    const char *shm = NULL, *scenario = NULL, *run_dir = NULL;
     int short_run = 0;
     for (int i = 1; i < argc; ++i) {
         if (!strcmp(argv[i], "--shm") && i + 1 < argc) {
@@ -190,7 +219,7 @@ int main(int argc, char **argv)
         } else if (!strcmp(argv[i], "--scenario") && i + 1 < argc) {
             scenario = argv[++i];
         } else if (!strcmp(argv[i], "--run-dir") && i + 1 < argc) {
-            ++i;
+            run_dir = argv[++i];
         } else if (!strcmp(argv[i], "--short")) {
             short_run = 1;
         } else {
@@ -217,6 +246,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "cb_wbc_fw: scenario: %s\n", err);
         return 2;
     }
+    s_in.cmd.flags = s_script.wbc_flags;
     for (int j = 0; j < CB_N_JOINTS; ++j) {
         s_joint[j].t_us = -1;
     }
@@ -232,6 +262,27 @@ int main(int argc, char **argv)
         }
     }
     tlm_start(&s_tlm, NULL, TLM_RX_CMD | TLM_QUIET);
+    /* Start only once LCM is connected, so the run's LCM log has every message. */
+    for (int i = 0; i < 500; ++i) {
+        tlm_stats_t ts0;
+        tlm_stats(&s_tlm, &ts0);
+        if (ts0.connected) {
+            break;
+        }
+        struct timespec ts10 = {0, 10000000};
+        nanosleep(&ts10, NULL);
+    }
+    /* HIL flight recorder: every CB_WBC message, LCM-encoded, written in lockstep order
+     * (deterministic, unlike the LCM log, which depends on the hub and logger). */
+    if (run_dir != NULL) {
+        char path[512];
+        snprintf(path, sizeof path, "%s/wbc.rec", run_dir);
+        s_rec = fopen(path, "wb");
+        if (s_rec == NULL) {
+            fprintf(stderr, "cb_wbc_fw: cannot write %s\n", path);
+            return 2;
+        }
+    }
     cb_ls_t ls;
     if (cb_ls_attach(&ls, shm, CB_LS_ROLE_WBC, 10000) != CB_OK) {
         fprintf(stderr, "cb_wbc_fw: cannot attach to lockstep %s\n", shm);
@@ -308,6 +359,9 @@ int main(int argc, char **argv)
         cb_can_port_close(&s_port[b]);
     }
     tlm_stop(&s_tlm);
+    if (s_rec != NULL) {
+        fclose(s_rec);
+    }
     fprintf(stderr,
             "cb_wbc_fw: stopped after %u cycles; LCM pushed %u dropped %u published %u; "
             "%u CAN frames rejected; commands %d accepted %d rejected\n",

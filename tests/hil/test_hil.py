@@ -34,7 +34,8 @@ def test_push_back_short_passes(tmp_path):
     summary = json.loads((d / "summary.json").read_text())
     assert summary["pass"] is True
     assert summary["checks"]["no_fall"] and summary["checks"]["cop_leads_com"]
-    assert summary["metrics"]["lcm_wbc_messages"] >= 5900  # 1 kHz over 6 s, nothing lost
+    assert summary["metrics"]["wbc_cycles"] == 6000  # 1 kHz over 6 s, recorded in lockstep
+    assert summary["lcm_wbc_messages"] >= 5900  # and (nearly) all of them went out on LCM
     assert (d / "fig10.png").stat().st_size > 10000
     # the firmware really ran: accepted commands, hydraulic valves active, no bad frames
     wbc_log = (d / "cb_wbc_fw.log").read_text()

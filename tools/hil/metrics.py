@@ -34,6 +34,28 @@ class Truth:
         return self.d[:, a:b] if b - a > 1 else self.d[:, a]
 
 
+def load_recorder(run_dir):
+    """CB_WBC messages from the WBC's flight recorder (wbc.rec: u32 length + LCM-encoded
+    cblcm.wbc_state, in lockstep order): the deterministic source for the metrics."""
+    path = os.path.join(run_dir, "wbc.rec")
+    if not os.path.exists(path):
+        return None
+    import cblog
+    data = open(path, "rb").read()
+    msgs, i = [], 0
+    while i + 4 <= len(data):
+        n = int.from_bytes(data[i:i + 4], "little")
+        if i + 4 + n > len(data):
+            break
+        msgs.append(cblog.decode(data[i + 4:i + 4 + n]))
+        i += 4 + n
+    if not msgs:
+        return None
+    cls = type(msgs[0])
+    return cblog.Channel(name="CB_WBC", type=cls, recv_utime=np.zeros(len(msgs), np.int64),
+                         fields=cblog._stack(cls, msgs))
+
+
 def load_wbc(run_dir):
     path = os.path.join(run_dir, "lcm.log")
     if not os.path.exists(path):
@@ -80,8 +102,11 @@ def evaluate(s, run_dir, short=False):
         sys.path.insert(0, os.path.join(HERE, "..", "model"))
     except Exception:
         pass
-    wbc = load_wbc(run_dir)
-    m["lcm_wbc_messages"] = int(len(wbc.t_us)) if wbc is not None else 0
+    wbc = load_recorder(run_dir)
+    lcm_wbc = load_wbc(run_dir)
+    m["wbc_cycles"] = int(len(wbc.t_us)) if wbc is not None else 0
+    # the LCM log (plots, lcm-spy) should carry every cycle too; reported, not a metric
+    out["lcm_wbc_messages"] = int(len(lcm_wbc.t_us)) if lcm_wbc is not None else 0
     if wbc is not None and len(wbc.t_us):
         tw = wbc.t_us * 1e-6
         mode = wbc["mode"]
@@ -124,6 +149,16 @@ def evaluate(s, run_dir, short=False):
                 m.setdefault("com_max_error_m", []).append(float(err[win].max()))
             m["com_settle_s"] = settle
             ck["com_settles"] = bool(all(x <= crit.get("com_settle_s", 3.0) for x in settle))
+        if "com_rms_m" in crit:
+            trj = s.get("trajectories", [])
+            w = bal.copy()
+            if trj:
+                w &= (tw >= trj[0]["t_s"] + 0.5) & (tw <= trj[0]["t_stop_s"])
+            e = com[w] - com_des[w]
+            m["com_rms_error_m"] = float(np.sqrt((e ** 2).sum(axis=1).mean())) if w.any() else float("nan")
+            m["com_rms_error_z_m"] = float(np.sqrt((e[:, 2] ** 2).mean())) if w.any() else float("nan")
+            m["com_des_z_ptp_m"] = float(np.ptp(com_des[w, 2])) if w.any() else 0.0
+            ck["com_tracking"] = bool(m["com_rms_error_m"] <= crit["com_rms_m"])
         if crit.get("cop_leads_com") and pushes:
             leads = []
             for p in pushes:
@@ -161,8 +196,10 @@ def evaluate(s, run_dir, short=False):
         m["com_onset_t_s"] = float(tw_[np.argmax(comd >= thr)] - p0["t_s"]) if comd.max() >= thr else float("inf")
         ck["segment_yields_first"] = bool(m["segment_onset_t_s"] < m["com_onset_t_s"]
                                           and m["segment_peak_m"] > m["com_peak_m"])
-    if crit.get("legs_stay_put") and pushes:
-        t_end = max(p["t_s"] + p["duration_s"] for p in pushes)
+    if crit.get("legs_stay_put"):
+        ends = [p["t_s"] + p["duration_s"] for p in s.get("pushes", [])]
+        ends += [h.get("t_stop_s", 0.0) for h in s.get("hands", [])]
+        t_end = max(ends)
         late = t >= t_end + 1.0
         dq = tr["dq_rad_s"][:, :14]
         m["leg_max_speed_after_1s_deg_s"] = float(np.degrees(np.abs(dq[late]).max()))
@@ -172,6 +209,12 @@ def evaluate(s, run_dir, short=False):
         m["leg_drift_after_1s_deg_s"] = float(np.degrees(drift.max()))
         ck["legs_stay_put"] = bool(m["leg_drift_after_1s_deg_s"] < crit.get("drift_deg_s", 1.0)
                                    and m["leg_displacement_by_push_deg"] > 1.0)
+    if "arm_moves_m" in crit:
+        hp = tr["hand_point_w"]
+        act_ = np.linalg.norm(tr["ext_force_w"], axis=1) > 0
+        m["hand_travel_m"] = float(np.ptp(hp[act_, 0])) if act_.any() else 0.0
+        m["hand_force_max_N"] = float(np.linalg.norm(tr["ext_force_w"], axis=1).max())
+        ck["arm_moves"] = bool(m["hand_travel_m"] >= crit["arm_moves_m"])
     if total_mass is not None:
         m["mass_from_fz_kg"] = total_mass
     out["pass"] = bool(ck) and all(ck.values())

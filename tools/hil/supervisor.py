@@ -67,10 +67,11 @@ class Supervisor:
         return p
 
     def check(self):
-        """Raise PartFailed if an essential part has exited."""
+        """Raise PartFailed if an essential part has failed (non-zero exit or a signal).
+        Parts exit 0 only when the run was ended for them, which is not a failure."""
         for name, p, log, essential in self.parts:
             rc = p.poll()
-            if rc is not None and essential:
+            if rc is not None and rc != 0 and essential:
                 raise PartFailed(name, rc, log)
 
     def wait(self, name, timeout):
