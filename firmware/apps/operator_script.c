@@ -40,6 +40,19 @@ static int vec3(const cJSON *o, const char *key, double out[3])
     return 1;
 }
 
+/* task slots are the WBC's default task points (wbc_config_default: cb_frames order) */
+static int task_slot(const char *frame)
+{
+    static const char *const names[CB_MAX_TASKS] = {"r_hand_point", "l_hand_point",
+                                                    "r_sole_center", "l_sole_center"};
+    for (int i = 0; frame != NULL && i < CB_MAX_TASKS; ++i) {
+        if (strcmp(frame, names[i]) == 0) {
+            return i;
+        }
+    }
+    return -1;
+}
+
 static double num(const cJSON *o, const char *key, double def)
 {
     const cJSON *v = cJSON_GetObjectItemCaseSensitive(o, key);
@@ -100,6 +113,20 @@ cb_status_t op_script_load(op_script_t *s, const char *path, char *err, int err_
             }
             c->mode = (int8_t)mv;
         }
+        c->ramp_s = num(it, "ramp_s", 0.0);
+        c->task = -1;
+        const cJSON *task = cJSON_GetObjectItemCaseSensitive(it, "task");
+        if (task != NULL) {
+            c->task = task_slot(cJSON_GetStringValue(cJSON_GetObjectItemCaseSensitive(task, "frame")));
+            if (c->task < 0 || vec3(task, "offset_m", c->task_offset_m) < 0) {
+                snprintf(err, (size_t)err_len, "commands[%d].task: unknown frame or bad offset_m",
+                         tmp.n_cmds);
+                st = CB_ERR_RANGE;
+                break;
+            }
+            c->task_kp_N_m = num(task, "kp_N_m", 2000.0);
+            c->task_kd_N_s_m = num(task, "kd_N_s_m", 100.0);
+        }
         c->has_offset = vec3(it, "com_offset_m", c->offset_m);
         if (c->has_offset < 0) {
             snprintf(err, (size_t)err_len, "commands[%d].com_offset_m must be [x, y, z]",
@@ -118,7 +145,18 @@ cb_status_t op_script_load(op_script_t *s, const char *path, char *err, int err_
         tr->t0_us = llround(num(it, "t_s", 0.0) * 1e6);
         tr->t1_us = llround(num(it, "t_stop_s", 1e3) * 1e6);
         tr->freq_hz = num(it, "freq_hz", 0.5);
-        if (vec3(it, "com_amplitude_m", tr->amplitude_m) < 0 || !isfinite(tr->freq_hz)) {
+        tr->task = -1;
+        const char *kind = cJSON_GetStringValue(cJSON_GetObjectItemCaseSensitive(it, "kind"));
+        int bad = kind == NULL;
+        if (!bad && strcmp(kind, "task_sine") == 0) {
+            tr->task = task_slot(cJSON_GetStringValue(cJSON_GetObjectItemCaseSensitive(it, "frame")));
+            bad = tr->task < 0 || vec3(it, "amplitude_m", tr->amplitude_m) <= 0;
+        } else if (!bad && strcmp(kind, "com_sine") == 0) {
+            bad = vec3(it, "com_amplitude_m", tr->amplitude_m) <= 0;
+        } else {
+            bad = 1;
+        }
+        if (bad || !isfinite(tr->freq_hz)) {
             snprintf(err, (size_t)err_len, "trajectories[%d] malformed", tmp.n_traj - 1);
             st = CB_ERR_RANGE;
         }
@@ -163,23 +201,80 @@ cb_status_t op_script_load(op_script_t *s, const char *path, char *err, int err_
     return st;
 }
 
-static void com_command(op_script_t *s, int64_t now_us, cb_command_t *c)
+static double ramp(int64_t now, int64_t t0, int64_t t1)
 {
-    double off[3];
-    memcpy(off, s->offset_m, sizeof off);
-    for (int i = 0; i < s->n_traj; ++i) {
-        const op_traj_t *tr = &s->traj[i];
-        if (now_us >= tr->t0_us && now_us < tr->t1_us) {
-            double ph = 2.0 * M_PI * tr->freq_hz * (double)(now_us - tr->t0_us) * 1e-6;
-            for (int k = 0; k < 3; ++k) {
-                off[k] += tr->amplitude_m[k] * sin(ph);
-            }
-        }
+    if (now >= t1 || t1 <= t0) {
+        return 1.0;
     }
+    return now <= t0 ? 0.0 : (double)(now - t0) / (double)(t1 - t0);
+}
+
+static double sine_of(const op_traj_t *tr, int64_t now_us)
+{
+    if (now_us < tr->t0_us || now_us >= tr->t1_us) {
+        return 0.0;
+    }
+    return sin(2.0 * M_PI * tr->freq_hz * (double)(now_us - tr->t0_us) * 1e-6);
+}
+
+/* Current setpoints of the streamed quantities into *c: CoM (ramp + sines), tasks. */
+static void stream(op_script_t *s, int64_t now_us, cb_command_t *c)
+{
+    const double a = ramp(now_us, s->ramp_t0_us, s->ramp_t1_us);
     c->set_mask |= CMD_SET_COM;
     for (int k = 0; k < 3; ++k) {
-        c->com_target_w[k] = s->ref_w_m[k] + off[k];
+        double off = s->offset_from_m[k] + a * (s->offset_m[k] - s->offset_from_m[k]);
+        for (int i = 0; i < s->n_traj; ++i) {
+            if (s->traj[i].task < 0) {
+                off += s->traj[i].amplitude_m[k] * sine_of(&s->traj[i], now_us);
+            }
+        }
+        c->com_target_w[k] = s->ref_w_m[k] + off;
     }
+    int any_task = 0;
+    for (int t = 0; t < CB_MAX_TASKS; ++t) {
+        c->task_link[t] = -1;
+        if (!s->task_on[t]) {
+            continue;
+        }
+        any_task = 1;
+        wbc_config_t d;
+        wbc_config_default(&d);
+        c->task_link[t] = (int16_t)d.task[t].link;
+        const double b = ramp(now_us, s->task_t0_us[t], s->task_t1_us[t]);
+        for (int k = 0; k < 3; ++k) {
+            double p = s->task_ref_w_m[t][k] + b * s->task_off_m[t][k];
+            for (int i = 0; i < s->n_traj; ++i) {
+                if (s->traj[i].task == t) {
+                    p += s->traj[i].amplitude_m[k] * sine_of(&s->traj[i], now_us);
+                }
+            }
+            c->task_pos_w[t][k] = p;
+        }
+        c->task_kp_N_m[t] = s->task_kp[t];
+        c->task_kd_N_s_m[t] = s->task_kd[t];
+    }
+    if (any_task) {
+        c->set_mask |= CMD_SET_TASKS;
+    }
+}
+
+static int streaming(const op_script_t *s, int64_t now_us)
+{
+    if (s->ramp_t1_us > 0 && now_us < s->ramp_t1_us + 20000) {
+        return 1;
+    }
+    for (int t = 0; t < CB_MAX_TASKS; ++t) {
+        if (s->task_on[t]) {
+            return 1;
+        }
+    }
+    for (int i = 0; i < s->n_traj; ++i) {
+        if (now_us >= s->traj[i].t0_us && now_us <= s->traj[i].t1_us + 20000) {
+            return 1;
+        }
+    }
+    return 0;
 }
 
 int op_script_due(op_script_t *s, int64_t now_us, const wbc_output_t *out, cb_command_t *c)
@@ -187,6 +282,9 @@ int op_script_due(op_script_t *s, int64_t now_us, const wbc_output_t *out, cb_co
     memset(c, 0, sizeof *c);
     c->t_us = now_us;
     c->arm_key = CMD_ARM_KEY;
+    for (int t = 0; t < CB_MAX_TASKS; ++t) {
+        c->task_link[t] = -1;
+    }
     if (s->next < s->n_cmds && s->cmd[s->next].t_us <= now_us) {
         const op_cmd_t *e = &s->cmd[s->next++];
         c->seq = ++s->seq;
@@ -199,10 +297,55 @@ int op_script_due(op_script_t *s, int64_t now_us, const wbc_output_t *out, cb_co
             s->have_ref = 1;
         }
         if (e->has_offset) {
+            const double a = ramp(now_us, s->ramp_t0_us, s->ramp_t1_us);
+            for (int k = 0; k < 3; ++k) {
+                s->offset_from_m[k] += a * (s->offset_m[k] - s->offset_from_m[k]);
+            }
             memcpy(s->offset_m, e->offset_m, sizeof s->offset_m);
+            s->ramp_t0_us = now_us;
+            s->ramp_t1_us = now_us + llround(e->ramp_s * 1e6);
+        }
+        if (e->task >= 0) {
+            s->task_on[e->task] = 1;
+            memcpy(s->task_ref_w_m[e->task], out->task_w_m[e->task], sizeof s->task_ref_w_m[0]);
+            /* A reaching task on a sole lifts that foot (its contacts go inactive), and the
+             * origin of Σ_W moves to the centre of the remaining support (wbc.h): re-express
+             * the CoM reference and the task references in that frame. */
+            wbc_config_t d;
+            wbc_config_default(&d);
+            double ctr[2] = {0.0, 0.0};
+            int n = 0;
+            for (int i = 0; i < d.n_contacts; ++i) {
+                int swing = 0;
+                for (int t = 0; t < CB_MAX_TASKS; ++t) {
+                    swing |= s->task_on[t] && d.task[t].link == d.contact[i].link;
+                }
+                if (!swing) {
+                    ctr[0] += out->contact_w_m[i][0];
+                    ctr[1] += out->contact_w_m[i][1];
+                    n++;
+                }
+            }
+            int lifts = 0;
+            for (int i = 0; i < d.n_contacts; ++i) {
+                lifts |= d.contact[i].link == d.task[e->task].link;
+            }
+            if (lifts && n > 0) {
+                for (int k = 0; k < 2; ++k) {
+                    s->ref_w_m[k] -= ctr[k] / n;
+                    for (int t = 0; t < CB_MAX_TASKS; ++t) {
+                        s->task_ref_w_m[t][k] -= ctr[k] / n;
+                    }
+                }
+            }
+            memcpy(s->task_off_m[e->task], e->task_offset_m, sizeof s->task_off_m[0]);
+            s->task_t0_us[e->task] = now_us;
+            s->task_t1_us[e->task] = now_us + llround(e->ramp_s * 1e6);
+            s->task_kp[e->task] = e->task_kp_N_m;
+            s->task_kd[e->task] = e->task_kd_N_s_m;
         }
         if (s->have_ref && e->mode != CMD_MODE_GCOMP && e->mode != CMD_MODE_GCOMP_HUNG) {
-            com_command(s, now_us, c);
+            stream(s, now_us, c);
         }
         if (s->have_gains && actuating) {
             c->set_mask |= CMD_SET_GAINS;
@@ -217,17 +360,13 @@ int op_script_due(op_script_t *s, int64_t now_us, const wbc_output_t *out, cb_co
         }
         return 1;
     }
-    /* streaming CoM targets along active trajectories, every 10 ms */
-    for (int i = 0; i < s->n_traj; ++i) {
-        const op_traj_t *tr = &s->traj[i];
-        if (s->have_ref && now_us >= tr->t0_us && now_us <= tr->t1_us + 10000 &&
-            now_us - s->last_traj_us >= 10000) {
-            s->last_traj_us = now_us;
-            c->seq = ++s->seq;
-            c->mode = CMD_MODE_KEEP;
-            com_command(s, now_us, c);
-            return 1;
-        }
+    /* streaming setpoints (ramps, sines, tasks), every 10 ms */
+    if (s->have_ref && streaming(s, now_us) && now_us - s->last_traj_us >= 10000) {
+        s->last_traj_us = now_us;
+        c->seq = ++s->seq;
+        c->mode = CMD_MODE_KEEP;
+        stream(s, now_us, c);
+        return 1;
     }
     return 0;
 }

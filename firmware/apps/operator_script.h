@@ -23,11 +23,16 @@ typedef struct {
     int8_t mode;        /**< cmd_mode_t, CMD_MODE_KEEP = none */
     int has_offset;     /**< CoM target = reference + offset */
     double offset_m[3];
+    double ramp_s;      /**< move to the new offset linearly over this time (0 = step) */
+    int task;           /**< task slot (wbc_config_t.task) to start, -1 = none */
+    double task_offset_m[3]; /**< task target = task point at activation + offset (ramped) */
+    double task_kp_N_m, task_kd_N_s_m;
 } op_cmd_t;
 
 typedef struct {
     int64_t t0_us, t1_us;
-    double amplitude_m[3]; /**< CoM offset amplitude per axis */
+    int task;              /**< -1: CoM offset sine; else task slot whose target oscillates */
+    double amplitude_m[3]; /**< offset amplitude per axis */
     double freq_hz;
 } op_traj_t;
 
@@ -40,7 +45,14 @@ typedef struct {
     double kp_com_N_m[3], kd_com_N_s_m[3];
     int have_ref;
     double ref_w_m[3];  /**< CoM reference captured at the first actuating command */
-    double offset_m[3]; /**< current step offset */
+    double offset_m[3]; /**< current CoM offset (end of the ramp) */
+    double offset_from_m[3];
+    int64_t ramp_t0_us, ramp_t1_us;
+    int task_on[CB_MAX_TASKS];
+    double task_ref_w_m[CB_MAX_TASKS][3];  /**< task point when the task started */
+    double task_off_m[CB_MAX_TASKS][3];    /**< task target offset (end of the ramp) */
+    int64_t task_t0_us[CB_MAX_TASKS], task_t1_us[CB_MAX_TASKS];
+    double task_kp[CB_MAX_TASKS], task_kd[CB_MAX_TASKS];
     int32_t seq;
     int64_t last_traj_us;
     uint32_t wbc_flags; /**< "wbc_flags": WBC_CMD_* options of the run (wbc.h) */

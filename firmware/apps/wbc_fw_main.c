@@ -138,7 +138,29 @@ static void apply_setpoints(int64_t t_us)
         s_in.cmd.kp_com_z_N_m = sp->kp_com_N_m[2];
         s_in.cmd.kd_com_z_N_s_m = sp->kd_com_N_s_m[2];
     }
-    /* SET_DAMPING / SET_TASKS: not wired to the controller yet (docs/hil.md) */
+    if (sp->valid_mask & CMD_SET_TASKS) {
+        /* task slot t is the controller's task point t (wbc_config_t.task) */
+        for (int t = 0; t < CB_MAX_TASKS; ++t) {
+            wbc_task_cmd_t *tc = &s_in.cmd.task[t];
+            tc->active = sp->task_link[t] >= 0 && sp->task_link[t] == s_cfg.task[t].link;
+            for (int k = 0; k < 3; ++k) {
+                tc->target_w_m[k] = sp->task_pos_w[t][k];
+                tc->target_vel_w_m_s[k] = 0.0;
+                tc->kp_N_m[k] = sp->task_kp_N_m[t];
+                tc->kd_N_s_m[k] = sp->task_kd_N_s_m[t];
+                tc->ff_force_w_N[k] = sp->task_force_N[t][k];
+            }
+        }
+    }
+    /* P4: a foot under a reaching task is a swing foot, its preset contacts are inactive */
+    for (int i = 0; i < s_cfg.n_contacts; ++i) {
+        int swing = 0;
+        for (int t = 0; t < CB_MAX_TASKS; ++t) {
+            swing |= s_in.cmd.task[t].active && s_cfg.task[t].link == s_cfg.contact[i].link;
+        }
+        s_in.contact_active[i] = !swing;
+    }
+    /* SET_DAMPING: not wired to the controller (its damping is configuration) */
 }
 
 static void handle(const cb_command_t *c, int64_t t_us)
@@ -185,6 +207,13 @@ static void publish(int64_t t_us, uint32_t seq)
     }
     for (int j = 0; j < CB_N_JOINTS; ++j) {
         w.tau_cmd_Nm[j] = s_out.tau_Nm[j];
+    }
+    for (int t = 0; t < CB_MAX_TASKS && t < 4; ++t) {
+        w.task_active[t] = (int8_t)s_in.cmd.task[t].active;
+        for (int k = 0; k < 3; ++k) {
+            w.task_pos_w[t][k] = s_out.task_w_m[t][k];
+            w.task_des_w[t][k] = s_in.cmd.task[t].target_w_m[k];
+        }
     }
     tlm_push(&s_tlm, TLM_WBC, &w);
     if (s_rec != NULL) {

@@ -159,6 +159,22 @@ def evaluate(s, run_dir, short=False):
             m["com_rms_error_z_m"] = float(np.sqrt((e[:, 2] ** 2).mean())) if w.any() else float("nan")
             m["com_des_z_ptp_m"] = float(np.ptp(com_des[w, 2])) if w.any() else 0.0
             ck["com_tracking"] = bool(m["com_rms_error_m"] <= crit["com_rms_m"])
+        if "foot_rms_m" in crit and "task_active" in wbc.keys():
+            trj = [x for x in s.get("trajectories", []) if x.get("kind") == "task_sine"]
+            slot = {"r_hand_point": 0, "l_hand_point": 1, "r_sole_center": 2,
+                    "l_sole_center": 3}[trj[0]["frame"]] if trj else 2
+            w = (wbc["task_active"][:, slot] == 1)
+            if trj:
+                w &= tw >= trj[0]["t_s"] + 1.0
+            e = wbc["task_pos_w"][w, slot] - wbc["task_des_w"][w, slot]
+            m["foot_rms_error_m"] = float(np.sqrt((e ** 2).sum(axis=1).mean())) if w.any() else float("nan")
+            m["foot_rms_error_xyz_m"] = [float(x) for x in np.sqrt((e ** 2).mean(axis=0))] if w.any() else []
+            m["foot_target_ptp_m"] = [float(x) for x in np.ptp(wbc["task_des_w"][w, slot], axis=0)] if w.any() else []
+            ck["foot_tracks"] = bool(w.any() and m["foot_rms_error_m"] <= crit["foot_rms_m"])
+            if "com_over_support_m" in crit and w.any():
+                exy = np.hypot(com[w, 0], com[w, 1])  # Σ_W origin = support foot centre
+                m["com_from_support_centre_rms_m"] = float(np.sqrt((exy ** 2).mean()))
+                ck["com_over_support"] = bool(m["com_from_support_centre_rms_m"] <= crit["com_over_support_m"])
         if crit.get("cop_leads_com") and pushes:
             leads = []
             for p in pushes:

@@ -105,9 +105,85 @@ def overview(s, run_dir, w):
     return path
 
 
+def fig8(s, run_dir, w):
+    """Paper Fig. 8: swing-foot targets vs actual, CoM x, y (Σ_W: support-foot centre)."""
+    t = w.t_us * 1e-6
+    fig, ax = plt.subplots(4, 1, figsize=(9, 9), sharex=True)
+    for k, n in enumerate("xyz"):
+        ax[k].plot(t, w["task_des_w"][:, 2, k], "--", label=f"{n}_F,d (target)")
+        ax[k].plot(t, w["task_pos_w"][:, 2, k], label=f"{n}_F (right foot)")
+        ax[k].set_ylabel(f"{n} [m]")
+    ax[3].plot(t, w["com_w"][:, 0], label="x_C")
+    ax[3].plot(t, w["com_w"][:, 1], label="y_C")
+    ax[3].set_ylabel("CoM [m]")
+    ax[3].set_xlabel("t [s]")
+    for a in ax:
+        a.grid(alpha=0.3)
+        a.legend(loc="upper right", fontsize=8)
+    fig.suptitle(f"{s['name']}: paper {s['paper']} (swing-foot reaching while balancing)")
+    fig.tight_layout()
+    path = os.path.join(run_dir, "fig8.png")
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return path
+
+
+def fig6(s, run_dir, w):
+    """Paper Fig. 6: CoM (x, y, z) and desired CoP (x, y) with their desired values."""
+    t = w.t_us * 1e-6
+    fig, ax = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    for k, n in enumerate("xyz"):
+        ax[k].plot(t, w["com_w"][:, k], label=f"{n}_C")
+        ax[k].plot(t, w["com_des_w"][:, k], "--", label=f"{n}_C d")
+        if k < 2:
+            ax[k].plot(t, w["cop_des_w"][:, k], alpha=0.6, label=f"{n}_P (desired CoP)")
+        ax[k].set_ylabel(f"{n} [m]")
+        ax[k].grid(alpha=0.3)
+        ax[k].legend(loc="upper right", fontsize=8)
+    ax[2].set_xlabel("t [s]")
+    fig.suptitle(f"{s['name']}: paper {s['paper']} (balanced squat)")
+    fig.tight_layout()
+    path = os.path.join(run_dir, "fig6.png")
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return path
+
+
+def fig13(s, run_dir, w):
+    """Paper Fig. 13: lateral CoM and desired CoP; desired normal forces per sole; true
+    sole contact (lift-off)."""
+    t = w.t_us * 1e-6
+    tr = metrics.Truth(run_dir)
+    fz = w["f_S_des_N"][:, :, 2]
+    fig, ax = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    ax[0].plot(t, w["com_w"][:, 1], label="y_C")
+    ax[0].plot(t, w["cop_des_w"][:, 1], label="desired CoP y_P")
+    ax[0].set_ylabel("y [m]")
+    ax[1].plot(t, fz[:, :4].sum(axis=1), label="right sole Σ f_zS (desired)")
+    ax[1].plot(t, fz[:, 4:].sum(axis=1), label="left sole Σ f_zS (desired)")
+    ax[1].axhline(-MG, ls="--", c="k", lw=0.8)
+    ax[1].set_ylabel("[N]")
+    ax[2].plot(tr["t_s"], tr["sole_contact"][:, 0], label="right sole in contact (truth)")
+    ax[2].plot(tr["t_s"], tr["sole_contact"][:, 1] * 0.9, label="left sole in contact x0.9")
+    ax[2].set_xlabel("t [s]")
+    for a in ax:
+        a.grid(alpha=0.3)
+        a.legend(loc="upper right", fontsize=8)
+    fig.suptitle(f"{s['name']}: paper {s['paper']} (side push, one foot lifts off)")
+    fig.tight_layout()
+    path = os.path.join(run_dir, "fig13.png")
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return path
+
+
+FIGURES = {"fig10": fig10, "fig8": fig8, "fig6": fig6, "fig13": fig13}
+
+
 def render(s, run_dir):
+    """Overview for every scenario, plus the paper figure the scenario names ("figure")."""
     w = _wbc(run_dir)
     paths = [overview(s, run_dir, w)]
-    if w is not None and s.get("figure") == "fig10":
-        paths.append(fig10(s, run_dir, w))
+    if w is not None and s.get("figure") in FIGURES:
+        paths.append(FIGURES[s["figure"]](s, run_dir, w))
     return paths
