@@ -44,6 +44,18 @@ def test_push_back_short_passes(tmp_path):
     assert truth.shape[0] > 1000
 
 
+SCENARIOS = ["gcomp_hung", "side_push_liftoff", "push_torso", "push_hip", "push_knee",
+             "squat_torso", "leg_reach", "arm_shake", "uneven_ground", "uneven_slope"]
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_scenario_short_passes(tmp_path, name):
+    p, d = run_hil(tmp_path, name, "--no-plots")
+    assert p.returncode == 0, p.stdout + p.stderr
+    summary = json.loads((d / "summary.json").read_text())
+    assert summary["pass"] is True and summary["checks"], summary
+
+
 def test_two_runs_are_identical(tmp_path):
     a, da = run_hil(tmp_path / "a", "push_back")
     b, db = run_hil(tmp_path / "b", "push_back")
@@ -52,6 +64,8 @@ def test_two_runs_are_identical(tmp_path):
     ma = json.loads((da / "summary.json").read_text())
     mb = json.loads((db / "summary.json").read_text())
     assert ma["metrics"] == mb["metrics"] and ma["checks"] == mb["checks"]
+    for bus in ("r_leg", "l_leg", "torso_neck", "r_arm", "l_arm"):  # CAN traces, sim time
+        assert (da / f"{bus}.log").read_bytes() == (db / f"{bus}.log").read_bytes(), bus
 
 
 def _start_driver(tmp_path):

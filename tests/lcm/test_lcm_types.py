@@ -139,7 +139,8 @@ _JOINT_FIELDS = {"q_rad", "dq_rad_s", "tau_meas_Nm", "tau_cmd_Nm", "tau_des_Nm",
                  "fault_flags", "valve_current_A", "p_a_Pa", "p_b_Pa", "rx_frames",
                  "bad_frames", "age_us", "damping_Nm_s_rad"}
 _CONTACT_FIELDS = {"f_S_des_N", "contact_active", "contact_pos_w", "contact_force_N"}
-_TASK_FIELDS = {"task_link", "task_pos_w", "task_kp_N_m", "task_kd_N_s_m", "task_force_N"}
+_TASK_FIELDS = {"task_link", "task_pos_w", "task_kp_N_m", "task_kd_N_s_m", "task_force_N",
+                "task_active", "task_des_w"}
 _SOLE_FIELDS = {"sole_contact", "sole_force_N", "sole_cop_w"}
 
 
