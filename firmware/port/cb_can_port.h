@@ -94,12 +94,18 @@ int cb_can_port_open(cb_can_port_t *p, const char *backend, const char *ifname, 
 
 /** Sends one frame. FD frames are marked with CANFD_FDF in f->flags (or have len > 8);
  *  anything else is sent as a classic frame (len <= 8). t_us: sender's time (see file doc).
- *  @return CB_OK, CB_ERR_ARG (bad length), CB_ERR_IO (e.g. kernel queue full: counted). */
+ *  @return CB_OK, CB_ERR_ARG (not a CAN / CAN FD payload length), CB_ERR_IO (e.g. kernel
+ *  queue full: counted in stats.tx_errors, reason in errmsg). */
 int cb_can_port_send(cb_can_port_t *p, const struct canfd_frame *f, int64_t t_us);
 
 /** Non-blocking receive. FD frames come back with CANFD_FDF set in f->flags.
  *  @return 1 (a frame in *f, its time in *t_us), 0 (nothing pending), CB_ERR_IO. */
 int cb_can_port_recv(cb_can_port_t *p, struct canfd_frame *f, int64_t *t_us);
+
+/** Waits until at least one of `ports[0..n-1]` has a frame pending, or timeout_us passed
+ *  (0: just check). SocketCAN ports are poll(2)ed, vbus rings are checked every 50 us.
+ *  @return the number of ports with frames pending (> 0), 0 on timeout, CB_ERR_ARG/CB_ERR_IO. */
+int cb_can_port_wait(cb_can_port_t *const ports[], int n, int64_t timeout_us);
 
 /** Closes the port (idempotent). The vbus segment stays for the other processes. */
 void cb_can_port_close(cb_can_port_t *p);
@@ -119,6 +125,7 @@ void cb_can_socketcan_close(cb_can_port_t *p);
 int cb_can_vbus_open(cb_can_port_t *p, const char *ifname);
 int cb_can_vbus_send(cb_can_port_t *p, const struct canfd_frame *f, int64_t t_us);
 int cb_can_vbus_recv(cb_can_port_t *p, struct canfd_frame *f, int64_t *t_us);
+int cb_can_vbus_pending(const cb_can_port_t *p); /* 1 if a frame may be pending */
 void cb_can_vbus_close(cb_can_port_t *p);
 
 #endif /* CB_CAN_PORT_H */

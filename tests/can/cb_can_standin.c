@@ -2,7 +2,7 @@
  * in the real firmware images later). Both sides use the real codec, validator and port layer.
  *
  *   cb_can_standin -R wbc|boards [-b BACKEND] [-c CYCLES] [-p PERIOD_US] [-t T0_US] [-T]
- *                  [-i BUSES] [-w TIMEOUT_MS] [-x]
+ *                  [-i BUSES] [-w TIMEOUT_MS] [-a MAX_AGE_US] [-x]
  *
  *   -R wbc     sends one command frame per bus per cycle (seq = cycle & 0xff, every joint in
  *              TORQUE mode, tau_des = 0.1 effort sin(2 pi cycle / 500 + joint), q_des = middle
@@ -11,9 +11,12 @@
  *   -R boards  all 34 boards: each accepted command is answered by one state frame per joint
  *              on that bus (seq = command seq, mode = commanded mode, tau = tau_des,
  *              q = q_des, dq = dq_des, rod force = 20 tau_des), stamped command time + 200 us.
- *   -T         real-time pacing (clock_nanosleep, for SocketCAN); default lockstep: the WBC
- *              waits for all 34 answers of a cycle before the next (simulated time t0 + c P).
+ *   The WBC waits for all 34 answers of a cycle before the next (lockstep; frames stamped
+ *              with simulated time t0 + c P on the vbus).
+ *   -T         real-time pacing as well (1 kHz tick, clock_nanosleep, for SocketCAN): a cycle
+ *              whose answers are not in by the next tick slips the tick (counted: "slipped").
  *   -i         comma-separated interface names (default vcan0,...,vcan4)
+ *   -a         max frame age for the validators (us; default CB_CAN_DEFAULT_MAX_AGE_US)
  *   -x         inject bad frames at cycle 100 on bus 0: a duplicate command, an unknown ID
  *              (0x7F0) and a command with a wrong length; the boards must reject exactly these.
  *
@@ -39,10 +42,11 @@ static int64_t wall_us(void)
     return (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
 }
 
-static void sleep_until_mono(const struct timespec *t)
+static int64_t mono_us(void)
 {
-    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, t, NULL) != 0) {
-    }
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
 }
 
 static float tau_des_of(int joint, long cycle)
@@ -78,9 +82,12 @@ typedef struct {
     int64_t period_us, t0_us;
     int realtime, inject;
     long timeout_ms;
+    int64_t max_age_us;
 } opts_t;
 
 static cb_can_port_t ports[CB_CAN_N_BUSES];
+static cb_can_port_t *const port_list[CB_CAN_N_BUSES] = {&ports[0], &ports[1], &ports[2],
+                                                         &ports[3], &ports[4]};
 static cb_can_rx_t rxs[CB_CAN_N_BUSES];
 
 static int open_all(const opts_t *o, cb_can_role_t role)
@@ -95,17 +102,20 @@ static int open_all(const opts_t *o, cb_can_role_t role)
         }
         cb_can_rx_config_t cfg;
         cb_can_rx_default_config(&cfg, b, role);
+        if (o->max_age_us >= 0) {
+            cfg.max_age_us = o->max_age_us;
+        }
         cb_can_rx_init(&rxs[b], &cfg);
     }
     return 0;
 }
 
 static void print_stats(const char *role, long cycles, long expected, long accepted,
-                        long mismatches, int ok)
+                        long mismatches, long slipped, int ok)
 {
     printf("{\"role\": \"%s\", \"cycles\": %ld, \"expected\": %ld, \"accepted\": %ld, "
-           "\"mismatches\": %ld, \"ok\": %s, \"buses\": [",
-           role, cycles, expected, accepted, mismatches, ok ? "true" : "false");
+           "\"mismatches\": %ld, \"slipped\": %ld, \"ok\": %s, \"buses\": [",
+           role, cycles, expected, accepted, mismatches, slipped, ok ? "true" : "false");
     for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
         const cb_can_rx_stats_t *s = &rxs[b].stats;
         printf("%s{\"if\": \"%s\", \"accepted\": %u, \"ignored\": %u, \"lost\": %u, "
@@ -161,17 +171,16 @@ static int run_wbc(const opts_t *o)
     }
     long accepted = 0, mismatches = 0, missing_cycles = 0;
     long got_for[256] = {0};
-    struct timespec next;
-    clock_gettime(CLOCK_MONOTONIC, &next);
+    const int64_t t_start = mono_us();
+    int64_t next = t_start + o->period_us;
+    long slipped = 0;
     for (long c = 0; c < o->cycles; ++c) {
         const int64_t t = o->t0_us + c * o->period_us;
         if (o->realtime) {
-            next.tv_nsec += (long)(o->period_us * 1000);
-            while (next.tv_nsec >= 1000000000L) {
-                next.tv_nsec -= 1000000000L;
-                next.tv_sec++;
+            /* like a 1 kHz loop: sleep to the tick */
+            const struct timespec ts = {(time_t)(next / 1000000), (long)(next % 1000000) * 1000L};
+            while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) != 0) {
             }
-            sleep_until_mono(&next);
         }
         got_for[c & 0xFF] = 0;
         for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
@@ -193,31 +202,39 @@ static int run_wbc(const opts_t *o)
                 cb_can_port_send(&ports[b], &l, t);
             }
         }
-        if (!o->realtime) {
-            /* lockstep: all 34 answers of this cycle before the next one */
-            const long deadline = (long)(wall_us() / 1000) + o->timeout_ms;
-            while (got_for[c & 0xFF] < CB_N_JOINTS && wall_us() / 1000 < deadline) {
-                wbc_poll(o, c, &accepted, &mismatches, got_for);
-                if (got_for[c & 0xFF] < CB_N_JOINTS) {
-                    const struct timespec ts = {0, 20000};
-                    nanosleep(&ts, NULL);
-                }
+        /* lockstep: all 34 answers of this cycle before the next one. Real-time: sleep to the
+         * next tick and take what arrived (one wake-up per cycle, like a 1 kHz loop); answers
+         * still missing then are waited for: the cycle slips (counted) and the tick is
+         * re-based, so a slow machine stretches the period instead of dropping frames. */
+        if (o->realtime) {
+            const int64_t tick = next + o->period_us;
+            const struct timespec ts = {(time_t)(tick / 1000000), (long)(tick % 1000000) * 1000L};
+            while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) != 0) {
             }
-            missing_cycles += got_for[c & 0xFF] < CB_N_JOINTS;
-        } else {
             wbc_poll(o, c, &accepted, &mismatches, got_for);
         }
-    }
-    if (o->realtime) {
-        const int64_t end = wall_us() + 200000;
-        while (wall_us() < end) {
-            wbc_poll(o, o->cycles - 1, &accepted, &mismatches, got_for);
-            usleep(1000);
+        const long deadline = (long)(wall_us() / 1000) + o->timeout_ms;
+        while (got_for[c & 0xFF] < CB_N_JOINTS && wall_us() / 1000 < deadline) {
+            wbc_poll(o, c, &accepted, &mismatches, got_for);
+            if (got_for[c & 0xFF] < CB_N_JOINTS) {
+                cb_can_port_wait(port_list, CB_CAN_N_BUSES, 1000);
+            }
+        }
+        missing_cycles += got_for[c & 0xFF] < CB_N_JOINTS;
+        if (o->realtime) {
+            next += o->period_us;
+            const int64_t now = mono_us();
+            if (now > next + o->period_us / 10) {
+                slipped++;
+                next = now;
+            }
         }
     }
     const long expected = o->cycles * CB_N_JOINTS;
     const int ok = accepted == expected && mismatches == 0 && missing_cycles == 0;
-    print_stats("wbc", o->cycles, expected, accepted, mismatches, ok);
+    fprintf(stderr, "wbc: %ld cycles in %.3f s, %ld slipped, %ld incomplete\n", o->cycles,
+            1e-6 * (double)(mono_us() - t_start), slipped, missing_cycles);
+    print_stats("wbc", o->cycles, expected, accepted, mismatches, slipped, ok);
     return ok ? 0 : 1;
 }
 
@@ -279,26 +296,25 @@ static int run_boards(const opts_t *o)
             break;
         }
         if (!got) {
-            const struct timespec ts = {0, 20000};
-            nanosleep(&ts, NULL);
+            cb_can_port_wait(port_list, CB_CAN_N_BUSES, 10000);
         }
     }
     const long expected = o->cycles * CB_CAN_N_BUSES;
     const int ok = accepted == expected && !seen_mode_err;
-    print_stats("boards", o->cycles, expected, accepted, 0, ok);
+    print_stats("boards", o->cycles, expected, accepted, 0, 0, ok);
     return ok ? 0 : 1;
 }
 
 int main(int argc, char **argv)
 {
     opts_t o = {.backend = NULL, .cycles = 1000, .period_us = CB_WBC_PERIOD_US, .t0_us = 0,
-                .realtime = 0, .inject = 0, .timeout_ms = 2000};
+                .realtime = 0, .inject = 0, .timeout_ms = 2000, .max_age_us = -1};
     for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
         snprintf(o.ifs[b], sizeof(o.ifs[b]), "vcan%d", b);
     }
     const char *role = NULL;
     int opt;
-    while ((opt = getopt(argc, argv, "R:b:c:p:t:Ti:w:x")) != -1) {
+    while ((opt = getopt(argc, argv, "R:b:c:p:t:Ti:w:xa:")) != -1) {
         switch (opt) {
         case 'R': role = optarg; break;
         case 'b': o.backend = optarg; break;
@@ -308,6 +324,7 @@ int main(int argc, char **argv)
         case 'T': o.realtime = 1; break;
         case 'w': o.timeout_ms = atol(optarg); break;
         case 'x': o.inject = 1; break;
+        case 'a': o.max_age_us = atoll(optarg); break;
         case 'i': {
             char buf[256];
             snprintf(buf, sizeof(buf), "%s", optarg);

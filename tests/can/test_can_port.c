@@ -200,6 +200,25 @@ static void test_own_frames_only_when_asked(void **state)
     cb_can_port_close(&own);
 }
 
+/* Two writers, two readers reading as they go (a SocketCAN socket queue is finite, as is a real
+ * reader's patience): each reader gets every frame once, in per-sender order. */
+static void reader_take(cb_can_port_t *r, uint32_t next[2], int wait)
+{
+    struct canfd_frame g;
+    int64_t t;
+    while ((wait ? recv_wait(r, &g, &t) : cb_can_port_recv(r, &g, &t)) == 1) {
+        const int src = (int)(g.can_id - 0x300);
+        assert_true(src == 0 || src == 1);
+        uint32_t tag;
+        memcpy(&tag, g.data, 4);
+        assert_int_equal(tag, next[src]); /* per-sender order, nothing lost */
+        next[src]++;
+        if (wait) {
+            return;
+        }
+    }
+}
+
 static void test_every_reader_sees_every_frame(void **state)
 {
     (void)state;
@@ -209,37 +228,61 @@ static void test_every_reader_sees_every_frame(void **state)
     open_ok(&r2, if0, 0);
     open_ok(&w1, if0, 0);
     open_ok(&w2, if0, 0);
+    uint32_t next[2][2] = {{0, 0}, {0, 0}};
     for (uint32_t i = 0; i < N; ++i) {
         struct canfd_frame f = mk_fd(0x300, 12, i);
         assert_int_equal(cb_can_port_send(&w1, &f, i), CB_OK);
         f = mk_fd(0x301, 48, i);
         assert_int_equal(cb_can_port_send(&w2, &f, i), CB_OK);
-        if (i % 32 == 31) {
-            usleep(2000); /* stay below the kernel socket queue (SocketCAN) */
+        if (i % 16 == 15) {
+            usleep(1000);
+            reader_take(&r1, next[0], 0);
+            reader_take(&r2, next[1], 0);
         }
     }
     cb_can_port_t *readers[2] = {&r1, &r2};
     for (int r = 0; r < 2; ++r) {
-        uint32_t next[2] = {0, 0};
-        for (int i = 0; i < 2 * N; ++i) {
-            struct canfd_frame g;
-            int64_t t;
-            assert_int_equal(recv_wait(readers[r], &g, &t), 1);
-            const int src = (int)(g.can_id - 0x300);
-            assert_true(src == 0 || src == 1);
-            uint32_t tag;
-            memcpy(&tag, g.data, 4);
-            assert_int_equal(tag, next[src]); /* per-sender order, nothing lost */
-            next[src]++;
+        while (next[r][0] + next[r][1] < 2 * N) {
+            const uint32_t before = next[r][0] + next[r][1];
+            reader_take(readers[r], next[r], 1);
+            assert_int_equal(next[r][0] + next[r][1], before + 1);
         }
-        assert_int_equal(next[0], N);
-        assert_int_equal(next[1], N);
+        assert_int_equal(next[r][0], N);
+        assert_int_equal(next[r][1], N);
         assert_int_equal(readers[r]->stats.rx_overruns, 0);
+        assert_int_equal(readers[r]->stats.rx_frames, 2 * N);
     }
     cb_can_port_close(&w1);
     cb_can_port_close(&w2);
     cb_can_port_close(&r1);
     cb_can_port_close(&r2);
+}
+
+static void test_wait(void **state)
+{
+    (void)state;
+    cb_can_port_t a, b0, b1;
+    open_ok(&b0, if0, 0);
+    open_ok(&b1, if1, 0);
+    open_ok(&a, if1, 0);
+    drain(&b0);
+    drain(&b1);
+    cb_can_port_t *const list[2] = {&b0, &b1};
+    const int64_t t0 = now_us();
+    assert_int_equal(cb_can_port_wait(list, 2, 30000), 0); /* nothing: times out */
+    const int64_t dt = now_us() - t0;
+    assert_true(dt >= 29000 && dt < 1000000);
+    const struct canfd_frame f = mk_fd(0x77, 12, 1);
+    assert_int_equal(cb_can_port_send(&a, &f, 1), CB_OK);
+    assert_int_equal(cb_can_port_wait(list, 2, 2000000), 1); /* b1 has it */
+    struct canfd_frame g;
+    int64_t t;
+    assert_int_equal(cb_can_port_recv(&b1, &g, &t), 1);
+    assert_int_equal(cb_can_port_recv(&b0, &g, &t), 0);
+    assert_int_equal(cb_can_port_wait(list, 0, 0), CB_ERR_ARG);
+    cb_can_port_close(&a);
+    cb_can_port_close(&b0);
+    cb_can_port_close(&b1);
 }
 
 static void test_buses_are_separate(void **state)
@@ -648,6 +691,7 @@ int main(void)
         cmocka_unit_test(test_own_frames_only_when_asked),
         cmocka_unit_test(test_every_reader_sees_every_frame),
         cmocka_unit_test(test_buses_are_separate),
+        cmocka_unit_test(test_wait),
         cmocka_unit_test(test_between_processes),
         cmocka_unit_test(test_timestamps),
         cmocka_unit_test(test_codec_through_port),

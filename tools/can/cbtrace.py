@@ -141,13 +141,22 @@ def budget():
 
 
 def check_traffic(logs, db, cycles, period_us=L.CYCLE_US, lockstep=True, inject=False,
-                  period_tol_us=None):
+                  max_period_factor=1.25):
     """Checks the stand-in traffic (tests/can/cb_can_standin.c) in per-bus logs.
 
-    logs: {bus index: [Message]} (bus order = L.BUSES). Returns (problems, report)."""
+    logs: {bus index: [Message]} (bus order = L.BUSES). lockstep: simulated time stamps, every
+    period exact. Otherwise (kernel time stamps of a real-time run) the median period must lie
+    in [0.95, max_period_factor] x period (max_period_factor None: no upper bound, for a machine
+    too slow for real time). Every command sequence counter must follow its predecessor.
+    Returns (problems, report)."""
     problems, report = [], {}
     names = L.joint_names()
-    tol = period_tol_us if period_tol_us is not None else (0 if lockstep else 0.25 * period_us)
+
+    def period_ok(med):
+        if lockstep:
+            return abs(med - period_us) < 1e-3
+        return med >= 0.95 * period_us and (max_period_factor is None or
+                                            med <= max_period_factor * period_us)
     for b, msgs in logs.items():
         cid = L.cmd_id(b)
         own = {cid} | {L.state_id(j) for j in L.BUS_JOINTS[b]}
@@ -157,10 +166,10 @@ def check_traffic(logs, db, cycles, period_us=L.CYCLE_US, lockstep=True, inject=
             problems.append("bus %d: %d frames with foreign IDs (first 0x%X)"
                             % (b, len(stray), stray[0].arbitration_id))
         cmds = [m for m in msgs if m.arbitration_id == cid and len(m.data) == L.CMD_LEN]
-        # the injected duplicate has the same time stamp and data as its original
+        # the injected duplicate repeats its original's payload (sequence counter included)
         dedup = []
         for m in cmds:
-            if dedup and m.timestamp == dedup[-1].timestamp and m.data == dedup[-1].data:
+            if inject and dedup and m.data == dedup[-1].data:
                 continue
             dedup.append(m)
         cmds = dedup
@@ -172,7 +181,7 @@ def check_traffic(logs, db, cycles, period_us=L.CYCLE_US, lockstep=True, inject=
             med = statistics.median(periods)
             rep["cmd_period_median_us"] = med
             rep["cmd_period_max_us"] = max(periods)
-            if abs(med - period_us) > max(tol, 1e-6):
+            if not period_ok(med):
                 problems.append("bus %d: command period %.1f us, expected %d" % (b, med, period_us))
             if lockstep and any(abs(p - period_us) > 1e-3 for p in periods):
                 problems.append("bus %d: lockstep command periods not exact" % b)
@@ -180,6 +189,9 @@ def check_traffic(logs, db, cycles, period_us=L.CYCLE_US, lockstep=True, inject=
         cmd_t = [m.timestamp for m in cmds]
         cmd_dec = [db.decode_message(m.arbitration_id, m.data, decode_choices=False)
                    for m in cmds]
+        jumps = sum(1 for p, q in zip(cmd_dec, cmd_dec[1:]) if (q["Seq"] - p["Seq"]) % 256 != 1)
+        if jumps:
+            problems.append("bus %d: %d command sequence counter jumps" % (b, jumps))
         for j in L.BUS_JOINTS[b]:
             sid = L.state_id(j)
             sts = [m for m in msgs if m.arbitration_id == sid]
@@ -206,7 +218,7 @@ def check_traffic(logs, db, cycles, period_us=L.CYCLE_US, lockstep=True, inject=
                 problems.append("bus %d: %s: %d state frames inconsistent with the commands"
                                 % (b, names[j], bad))
             sp = [1e6 * (q.timestamp - p.timestamp) for p, q in zip(sts, sts[1:])]
-            if sp and abs(statistics.median(sp) - period_us) > max(tol, 1e-6):
+            if sp and not period_ok(statistics.median(sp)):
                 problems.append("bus %d: %s: state period %.1f us" % (b, names[j],
                                                                        statistics.median(sp)))
         if rep["load"]["load_worst"] >= 0.5 and lockstep:

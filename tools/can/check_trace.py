@@ -24,12 +24,15 @@ def main(argv=None):
     ap.add_argument("--period-us", type=float, default=L.CYCLE_US)
     ap.add_argument("--realtime", action="store_true", help="wall-clock stamps: period tolerance")
     ap.add_argument("--inject", action="store_true", help="the run injected bad frames (-x)")
+    ap.add_argument("--max-period-factor", type=float, default=1.25,
+                    help="real-time runs: upper bound of the median period (0: none)")
     ap.add_argument("--dbc", default=os.path.join(L.ROOT, "proto", "cb.dbc"))
     a = ap.parse_args(argv)
     db = cantools.database.load_file(a.dbc)
     logs = {b: cbtrace.read_log(p) for b, p in enumerate(a.logs)}
     problems, report = cbtrace.check_traffic(logs, db, a.cycles, a.period_us,
-                                             lockstep=not a.realtime, inject=a.inject)
+                                             lockstep=not a.realtime, inject=a.inject,
+                                             max_period_factor=a.max_period_factor or None)
     print(json.dumps(report, indent=1))
     for p in problems:
         print("PROBLEM:", p)

@@ -2,9 +2,12 @@
  * @file cb_can_port.c
  * @brief Backend selection and dispatch of the CAN port layer (cb_can_port.h).
  */
+#define _GNU_SOURCE /* ppoll */
 #include "port/cb_can_port.h"
 
+#include <poll.h>
 #include <stdio.h>
+#include <time.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -97,6 +100,67 @@ int cb_can_port_recv(cb_can_port_t *p, struct canfd_frame *f, int64_t *t_us)
     case CB_CAN_BACKEND_SOCKETCAN: return cb_can_socketcan_recv(p, f, t_us);
     case CB_CAN_BACKEND_VBUS: return cb_can_vbus_recv(p, f, t_us);
     default: return CB_ERR_STATE;
+    }
+}
+
+static int64_t mono_us(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
+}
+
+#define WAIT_MAX_PORTS 64
+#define WAIT_VBUS_STEP_US 50
+
+int cb_can_port_wait(cb_can_port_t *const ports[], int n, int64_t timeout_us)
+{
+    if (ports == NULL || n <= 0 || n > WAIT_MAX_PORTS) {
+        return CB_ERR_ARG;
+    }
+    struct pollfd pfd[WAIT_MAX_PORTS];
+    int nfd = 0, nvbus = 0;
+    for (int i = 0; i < n; ++i) {
+        if (ports[i] == NULL) {
+            return CB_ERR_ARG;
+        }
+        if (ports[i]->backend == CB_CAN_BACKEND_SOCKETCAN) {
+            pfd[nfd].fd = ports[i]->fd;
+            pfd[nfd].events = POLLIN;
+            pfd[nfd].revents = 0;
+            nfd++;
+        } else if (ports[i]->backend == CB_CAN_BACKEND_VBUS) {
+            nvbus++;
+        } else {
+            return CB_ERR_ARG;
+        }
+    }
+    const int64_t end = mono_us() + (timeout_us > 0 ? timeout_us : 0);
+    for (;;) {
+        int ready = 0;
+        for (int i = 0; i < n; ++i) {
+            ready += ports[i]->backend == CB_CAN_BACKEND_VBUS && cb_can_vbus_pending(ports[i]);
+        }
+        const int64_t left = end - mono_us();
+        struct timespec step = {0, 0};
+        if (ready == 0 && left > 0 && nvbus == 0) { /* only sockets: block in ppoll */
+            step.tv_sec = (time_t)(left / 1000000);
+            step.tv_nsec = (long)(left % 1000000) * 1000L;
+        }
+        if (nfd > 0) {
+            const int rc = ppoll(pfd, (nfds_t)nfd, &step, NULL);
+            if (rc < 0) {
+                return CB_ERR_IO;
+            }
+            ready += rc;
+        }
+        if (ready > 0 || mono_us() >= end) {
+            return ready;
+        }
+        if (nvbus > 0) {
+            const struct timespec ts = {0, WAIT_VBUS_STEP_US * 1000L};
+            nanosleep(&ts, NULL);
+        }
     }
 }
 

@@ -238,6 +238,12 @@ int cb_can_vbus_recv(cb_can_port_t *p, struct canfd_frame *f, int64_t *t_us)
     }
 }
 
+int cb_can_vbus_pending(const cb_can_port_t *p)
+{
+    const vbus_shm_t *h = p->shm;
+    return atomic_load_explicit(&((vbus_shm_t *)h)->head, memory_order_acquire) > p->rd;
+}
+
 void cb_can_vbus_close(cb_can_port_t *p)
 {
     if (p->shm != NULL) {

@@ -1,0 +1,64 @@
+#!/bin/busybox sh
+# /init of the test-vcan initramfs (tests/vcan/run.sh builds it). Runs inside QEMU on Debian's
+# kernel: loads the CAN modules, creates vcan0..vcan4 (CAN FD), runs the port-layer suite over
+# real SocketCAN, then the stand-in traffic recorded by can-utils candump -l, and sends the logs
+# base64-encoded over the second serial port (/dev/ttyS1) between markers.
+/bin/busybox --install -s /bin
+export PATH=/bin:/usr/bin LD_LIBRARY_PATH=/lib/x86_64-linux-gnu
+mount -t proc proc /proc
+mount -t sysfs sys /sys
+mount -t devtmpfs dev /dev
+mkdir -p /dev/shm /tmp && mount -t tmpfs tmpfs /dev/shm && mount -t tmpfs tmpfs /tmp
+CYCLES=$(sed -n 's/.*cb_cycles=\([0-9]*\).*/\1/p' /proc/cmdline)
+: "${CYCLES:=1000}"
+
+say() { echo "CBVCAN: $*"; }
+finish() {
+  say "DONE rc=$1"
+  sync
+  poweroff -f
+}
+
+for m in can-dev can can-raw vcan; do
+  insmod /lib/modules/$m.ko || { say "insmod $m failed"; finish 1; }
+done
+for i in 0 1 2 3 4; do
+  ip link add dev vcan$i type vcan && ip link set vcan$i mtu 72 && ip link set up vcan$i ||
+    { say "vcan$i setup failed"; finish 1; }
+done
+ip -d link show vcan0 | head -3
+
+say "PORT SUITE BEGIN"
+CB_TEST_CAN_BACKEND=socketcan CB_TEST_CAN_IF0=vcan0 CB_TEST_CAN_IF1=vcan1 /bin/test_can_port
+say "PORT SUITE RC=$?"
+
+say "TRAFFIC BEGIN cycles=$CYCLES"
+mkdir -p /tmp/out /tmp/rec
+# one candump process records all five buses (the host splits the log per bus)
+(cd /tmp/rec && exec candump -l vcan0 vcan1 vcan2 vcan3 vcan4) &
+CD=$!
+sleep 1
+export CB_CAN_BACKEND=socketcan
+# The validators' frame-age limit is raised from 5 ms to 2 s: a TCG guest on a shared host
+# can be descheduled for many milliseconds, real hardware is not.
+/bin/cb_can_standin -R boards -T -a 2000000 -w 10000 -c "$CYCLES" > /tmp/out/boards.json &
+BOARDS=$!
+sleep 0.5
+/bin/cb_can_standin -R wbc -T -x -a 2000000 -w 3000 -c "$CYCLES" > /tmp/out/wbc.json
+say "WBC RC=$?"
+wait $BOARDS
+say "BOARDS RC=$?"
+sleep 0.5
+kill -TERM $CD
+wait
+mv /tmp/rec/candump-*.log /tmp/out/candump.log
+cat /tmp/out/wbc.json /tmp/out/boards.json
+wc -l /tmp/out/*.log
+say "TRAFFIC END"
+
+{
+  echo "===CB-VCAN-LOGS-BEGIN==="
+  tar -czf - -C /tmp out | base64
+  echo "===CB-VCAN-LOGS-END==="
+} > /dev/ttyS1
+finish 0
