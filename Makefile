@@ -105,7 +105,7 @@ MODULE_MKS := $(sort $(wildcard firmware/*/module.mk firmware/port/*/module.mk h
 include $(sort $(wildcard proto/*/module.mk)) $(filter-out %/apps/module.mk,$(MODULE_MKS)) $(filter %/apps/module.mk,$(MODULE_MKS))
 
 # ---- top-level targets -----------------------------------------------------------------
-.PHONY: all setup test unit-tests run-unit-tests check-static pytest bench format lint clean hil run list
+.PHONY: all setup test unit-tests run-unit-tests check-static pytest bench format lint clean hil run list sweep
 
 all: $(STAMP_SETUP) $(ALL_BINS) $(UNIT_TESTS)
 
@@ -140,6 +140,10 @@ run: hil
 	.venv/bin/python tools/hil/run.py --scenario $(SCENARIO) $(if $(REALTIME),--realtime)
 list: hil
 	@.venv/bin/python tools/hil/run.py --list
+
+# push_sweep: largest survivable torso push per direction, by bisection (long: ~5 min)
+sweep: hil
+	.venv/bin/python tools/hil/sweep.py
 
 bench: $(STAMP_SETUP) all
 	@bash tools/run_bench.sh $(OUT)
