@@ -91,10 +91,12 @@ $(OUT)/obj/build/gen/%.o: $(GEN)/%.c $(GENERATED_HEADERS)
 
 # ---- compile rules ---------------------------------------------------------------------
 $(OUT)/obj/firmware/joint/%.o: CFLAGS += $(JOINT_CFLAGS)
-$(OUT)/obj/%.o: %.c $(GENERATED_HEADERS) | $(STAMP_SETUP)
+# Every object waits (order-only) for every generated header: a fresh clone has none, and
+# the .d files that record the real dependencies only exist after a first build.
+$(OUT)/obj/%.o: %.c $(GENERATED_HEADERS) | $(STAMP_SETUP) gen-headers
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) -c $< -o $@
-$(OUT)/obj/%.o: %.cpp $(GENERATED_HEADERS) | $(STAMP_SETUP)
+$(OUT)/obj/%.o: %.cpp $(GENERATED_HEADERS) | $(STAMP_SETUP) gen-headers
 	@mkdir -p $(@D)
 	$(CXX) $(CXXFLAGS) -c $< -o $@
 
@@ -103,6 +105,10 @@ $(eval $(call add_lib,cbmodel,build/gen/cb_model.c))
 MODULE_MKS := $(sort $(wildcard firmware/*/module.mk firmware/port/*/module.mk hil/module.mk hil/*/module.mk tools/*/module.mk tests/*/module.mk))
 # apps link many libraries: include them after every library is defined
 include $(sort $(wildcard proto/*/module.mk)) $(filter-out %/apps/module.mk,$(MODULE_MKS)) $(filter %/apps/module.mk,$(MODULE_MKS))
+
+# All generated headers, known once every module.mk has been read.
+.PHONY: gen-headers
+gen-headers: $(GENERATED_HEADERS) $(LCM_C_HDRS) $(GEN)/cb_linkage_poly.h
 
 # ---- top-level targets -----------------------------------------------------------------
 .PHONY: all setup test unit-tests run-unit-tests check-static pytest bench format lint clean hil run list sweep
