@@ -35,7 +35,7 @@ say "PORT SUITE RC=$?"
 say "TRAFFIC BEGIN cycles=$CYCLES"
 mkdir -p /tmp/out /tmp/rec
 # one candump process records all five buses (the host splits the log per bus)
-(cd /tmp/rec && exec candump -l vcan0 vcan1 vcan2 vcan3 vcan4) &
+(cd /tmp/rec && exec candump -l -r 8388608 vcan0 vcan1 vcan2 vcan3 vcan4) &
 CD=$!
 sleep 1
 export CB_CAN_BACKEND=socketcan

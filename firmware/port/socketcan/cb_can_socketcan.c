@@ -72,6 +72,12 @@ int cb_can_socketcan_open(cb_can_port_t *p, const char *ifname)
         return fail(p, fd, CB_ERR_IO, "SO_TIMESTAMP");
     }
     (void)setsockopt(fd, SOL_SOCKET, SO_RXQ_OVFL, &on, sizeof(on)); /* best effort */
+    /* a deeper receive queue (about 1000 CAN FD frames) for readers that drain once per tick;
+     * best effort: SO_RCVBUFFORCE needs CAP_NET_ADMIN, SO_RCVBUF is capped by rmem_max */
+    const int rcvbuf = 1 << 20;
+    if (setsockopt(fd, SOL_SOCKET, SO_RCVBUFFORCE, &rcvbuf, sizeof(rcvbuf)) < 0) {
+        (void)setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof(rcvbuf));
+    }
     const int fl = fcntl(fd, F_GETFL, 0);
     if (fl < 0 || fcntl(fd, F_SETFL, fl | O_NONBLOCK) < 0) {
         return fail(p, fd, CB_ERR_IO, "O_NONBLOCK");
