@@ -104,7 +104,8 @@ cb_status_t wbc_init(wbc_t *self, const wbc_config_t *cfg)
         }
     }
     for (int j = 0; j < CB_N_JOINTS; ++j) {
-        if (!(cfg->damping_Nm_s_rad[j] >= 0.0) || !(cfg->tau_limit_Nm[j] >= 0.0)) {
+        if (!(cfg->damping_Nm_s_rad[j] >= 0.0) || !(cfg->tau_limit_Nm[j] >= 0.0) ||
+            !(cfg->posture_kp_Nm_rad[j] >= 0.0)) {
             return CB_ERR_ARG;
         }
     }
@@ -174,7 +175,8 @@ static int input_finite(const wbc_input_t *in)
              isfinite(c->kd_com_z_N_s_m) && isfinite(c->heading_target_rad) &&
              isfinite(c->kp_yaw_Nm_rad) && isfinite(c->kd_yaw_Nm_s_rad) &&
              all_finite(c->orient_target_rp_rad, 2) && isfinite(c->kp_orient_Nm_rad) &&
-             isfinite(c->kd_orient_Nm_s_rad);
+             isfinite(c->kd_orient_Nm_s_rad) &&
+             (!(c->flags & WBC_CMD_POSTURE) || all_finite(c->q_ref_rad, CB_N_JOINTS));
     if (in->att_override) {
         ok = ok && all_finite(in->att_quat_wb, 4) && all_finite(in->att_w_b_rad_s, 3);
     }
@@ -259,7 +261,17 @@ static cb_status_t distribute(const contact_set_t *cs, double x_P, double y_P, c
         st = wbc_dist_horizontal(cs->n, cs->x, cs->y, winv, x_P, y_P, f_P[0], f_P[1], fx, fy);
     }
     if (st != CB_OK) {
-        return st;
+        /* the loaded contacts cannot carry (23)-(24) by min-norm (e.g. all share one x):
+         * horizontal force in proportion to the normal force satisfies (23)-(24) exactly
+         * (sum x f_x = f_xP sum x f_z / f_zP = x_P f_xP); no yaw moment then */
+        double fzP = 0.0;
+        for (int k = 0; k < cs->n; ++k) {
+            fzP += fz[k];
+        }
+        for (int k = 0; k < cs->n; ++k) {
+            fx[k] = f_P[0] * fz[k] / fzP;
+            fy[k] = f_P[1] * fz[k] / fzP;
+        }
     }
     for (int k = 0; k < cs->n; ++k) {
         f[k][0] = fx[k];
@@ -514,11 +526,15 @@ cb_status_t wbc_step(wbc_t *self, const wbc_input_t *in, wbc_output_t *out)
 
     double com_w[3], vcom_b[3], vrel_b[3], vjac_w[3];
     TO_W(k->com_b_m, com_w);
-    wbc_kin_com_vel_b(k, vcom_b);
-    for (int i = 0; i < 3; ++i) {
-        vrel_b[i] = vcom_b[i] - org_v_b[i];
+    if (cfg->com_vel_from_jacobian || !self->com_prev_valid) { /* J nu only when used */
+        wbc_kin_com_vel_b(k, vcom_b);
+        for (int i = 0; i < 3; ++i) {
+            vrel_b[i] = vcom_b[i] - org_v_b[i];
+        }
+        wbc_m3_mul_v(R_wb, vrel_b, vjac_w);
+    } else {
+        vjac_w[0] = vjac_w[1] = vjac_w[2] = 0.0;
     }
-    wbc_m3_mul_v(R_wb, vrel_b, vjac_w);
     /* CoM velocity: filtered differentiation (or filtered J q̇) */
     double alpha = dt / (dt + 1.0 / (TWO_PI * cfg->com_vel_cutoff_hz));
     if (!self->com_prev_valid || key != self->origin_key_prev) {
@@ -820,6 +836,9 @@ cb_status_t wbc_step(wbc_t *self, const wbc_input_t *in, wbc_output_t *out)
     /* (15) damping injection, P4 inactive joints, saturation */
     for (int j = 0; j < CB_N_JOINTS; ++j) {
         double t = tau[3 + j] - cfg->damping_Nm_s_rad[j] * in->dq_rad_s[j];
+        if (cmd->flags & WBC_CMD_POSTURE) {
+            t -= cfg->posture_kp_Nm_rad[j] * (in->q_rad[j] - cmd->q_ref_rad[j]);
+        }
         if (!in->joint_active[j]) {
             t = 0.0;
         }

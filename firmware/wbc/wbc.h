@@ -54,7 +54,15 @@ enum {
     WBC_CMD_ORIENT_CONTROL = 1u << 6,     /**< (42): roll/pitch of base or chest */
     WBC_CMD_HORIZ_WEIGHT_NORMAL = 1u << 7, /**< footnote 2 weighting of (25)-(26)/(39) by the
                                                normal force (friction follows load) */
+    WBC_CMD_POSTURE = 1u << 8,            /**< beyond the paper: weak joint springs
+                                               -cfg.posture_kp (q - cmd.q_ref) added to (28) */
 };
+
+/** Flag set recommended for standing in simulation / on the robot (docs/wbc.md): (35),
+ *  heading (40), base roll/pitch (42), load-weighted friction distribution. */
+#define WBC_CMD_RECOMMENDED                                                                       \
+    (WBC_CMD_TASK_GAF_COMP | WBC_CMD_YAW_CONTROL | WBC_CMD_ORIENT_CONTROL |                        \
+     WBC_CMD_HORIZ_WEIGHT_NORMAL)
 
 /** Output flags (wbc_output_t.flags), informational: status stays CB_OK. */
 enum {
@@ -97,6 +105,8 @@ typedef struct {
     double kp_task_N_m, kd_task_N_s_m;
     /* (15) damping per joint, N m s/rad */
     double damping_Nm_s_rad[CB_N_JOINTS];
+    /* WBC_CMD_POSTURE joint springs, N m/rad (default 0 everywhere = the paper) */
+    double posture_kp_Nm_rad[CB_N_JOINTS];
     /* limits */
     double tau_limit_Nm[CB_N_JOINTS]; /**< symmetric saturation, default URDF effort */
     double friction_mu;               /**< friction cone check */
@@ -129,6 +139,7 @@ typedef struct {
     double orient_target_rp_rad[2]; /**< roll, pitch target of cfg.orient_link (42) */
     double kp_orient_Nm_rad, kd_orient_Nm_s_rad;
     wbc_task_cmd_t task[CB_MAX_TASKS];
+    double q_ref_rad[CB_N_JOINTS];  /**< posture reference for WBC_CMD_POSTURE */
 } wbc_command_t;
 
 /** Everything one step needs. */

@@ -473,6 +473,16 @@ int wbc_hull_clamp(const wbc_hull_t *h, double margin_m, double *x, double *y)
         return moved;
     }
     if (margin_m > 0.0) {
+        /* fast exit: already at least margin_m inside every edge */
+        int inside = 1;
+        for (int e = 0; e < h->n && inside; ++e) {
+            int f = (e + 1) % h->n;
+            double ex = h->x[f] - h->x[e], ey = h->y[f] - h->y[e];
+            inside = cross3(h->x[e], h->y[e], h->x[f], h->y[f], *x, *y) >= margin_m * hypot(ex, ey);
+        }
+        if (inside) {
+            return 0;
+        }
         /* shrink: clip the hull by each edge's half-plane moved inward (Sutherland-Hodgman) */
         double ax[4 * CB_MAX_CONTACTS], ay[4 * CB_MAX_CONTACTS];
         double bx[4 * CB_MAX_CONTACTS], by[4 * CB_MAX_CONTACTS];

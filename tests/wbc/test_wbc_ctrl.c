@@ -390,6 +390,23 @@ static void test_damping_injection(void **state)
     assert_near(g_out.tau_Nm[CB_J_R_KNEE] - ref.tau_Nm[CB_J_R_KNEE], -2.0 * -1.0, 1e-9);
 }
 
+static void test_posture_spring(void **state)
+{
+    (void)state;
+    g_cfg.posture_kp_Nm_rad[CB_J_R_ELBOW] = 10.0;
+    assert_int_equal(wbc_init(&g_w, &g_cfg), CB_OK);
+    g_in.cmd.mode = WBC_MODE_GCOMP;
+    assert_int_equal(step(), CB_OK);
+    wbc_output_t ref = g_out;
+    g_in.cmd.flags = WBC_CMD_POSTURE;
+    g_in.cmd.q_ref_rad[CB_J_R_ELBOW] = g_in.q_rad[CB_J_R_ELBOW] + 0.2;
+    assert_int_equal(step(), CB_OK);
+    assert_near(g_out.tau_Nm[CB_J_R_ELBOW] - ref.tau_Nm[CB_J_R_ELBOW], 10.0 * 0.2, 1e-9);
+    assert_near(g_out.tau_Nm[CB_J_L_ELBOW], ref.tau_Nm[CB_J_L_ELBOW], 1e-12);
+    g_in.cmd.q_ref_rad[3] = NAN;
+    assert_int_equal(step(), CB_ERR_NAN);
+}
+
 static void test_task_force_and_gaf_compensation(void **state)
 {
     (void)state;
@@ -667,6 +684,7 @@ int main(void)
         cmocka_unit_test_setup(test_inactive_joint_and_contacts, setup),
         cmocka_unit_test_setup(test_torque_saturation_flag, setup),
         cmocka_unit_test_setup(test_damping_injection, setup),
+        cmocka_unit_test_setup(test_posture_spring, setup),
         cmocka_unit_test_setup(test_task_force_and_gaf_compensation, setup),
         cmocka_unit_test_setup(test_task_no_balance_removes_fu_from_limb, setup),
         cmocka_unit_test_setup(test_yaw_moment_heading_control, setup),

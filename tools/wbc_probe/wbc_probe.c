@@ -65,6 +65,7 @@ static const struct {
     {"task_comp", WBC_CMD_TASK_GAF_COMP},    {"task_no_balance", WBC_CMD_TASK_NO_BALANCE},
     {"yaw", WBC_CMD_YAW_CONTROL},            {"yaw_swing", WBC_CMD_YAW_SWING_COMP},
     {"orient", WBC_CMD_ORIENT_CONTROL},      {"weight_normal", WBC_CMD_HORIZ_WEIGHT_NORMAL},
+    {"posture", WBC_CMD_POSTURE},
 };
 
 static const char *k_modes[] = {"idle", "hung", "gcomp", "balance"};
@@ -113,6 +114,7 @@ static int apply_line(int root, char *err, size_t errn)
     read_vec(js_get(&g_doc, root, "com_vel_target"), c->com_vel_target_w_m_s, 3);
     read_vec(js_get(&g_doc, root, "com_acc_target"), c->com_acc_target_w_m_s2, 3);
     get_num(root, "heading_target", &c->heading_target_rad);
+    read_vec(js_get(&g_doc, root, "q_ref"), c->q_ref_rad, CB_N_JOINTS);
     read_vec(js_get(&g_doc, root, "orient_target"), c->orient_target_rp_rad, 2);
     int g = js_get(&g_doc, root, "gains");
     if (g >= 0) {
