@@ -1,7 +1,8 @@
 # CB balance firmware + HIL emulator. Plain GNU Make; outputs under build/ (make -j2 safe).
 #
 #   make            build everything (release variant)
-#   make test       unit + model + integration tests, then unit tests again under ASan+UBSan
+#   make test       unit + model + integration tests, unit tests again under ASan+UBSan, then
+#                   test-vcan (firmware over real SocketCAN in QEMU; VCAN=0 skips it)
 #   make hil run    run the default experiment in the emulator (SCENARIO=..., REALTIME=1)
 #   make bench      benchmarks (results go in docs/performance.md)
 #   make format / make lint
@@ -137,6 +138,7 @@ test: $(STAMP_SETUP)
 	$(MAKE) --no-print-directory VARIANT=rel run-unit-tests
 	$(MAKE) --no-print-directory VARIANT=rel pytest
 	$(MAKE) --no-print-directory VARIANT=san run-unit-tests
+	$(if $(filter 0,$(VCAN)),@echo "make test: VCAN=0: skipping test-vcan (real SocketCAN in QEMU)",$(MAKE) --no-print-directory test-vcan)
 	@echo "make test: all suites passed"
 
 # `make hil run [SCENARIO=name] [REALTIME=1]`, `make hil list` (docs/scenarios.md)

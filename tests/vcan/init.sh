@@ -22,9 +22,10 @@ finish() {
 for m in can-dev can can-raw vcan; do
   insmod /lib/modules/$m.ko || { say "insmod $m failed"; finish 1; }
 done
-for i in 0 1 2 3 4; do
-  ip link add dev vcan$i type vcan && ip link set vcan$i mtu 72 && ip link set up vcan$i ||
-    { say "vcan$i setup failed"; finish 1; }
+for i in 0 1 2 3 4 r_leg l_leg torso_neck r_arm l_arm; do
+  case $i in [0-9]) n=vcan$i ;; *) n=$i ;; esac
+  ip link add dev $n type vcan && ip link set $n mtu 72 && ip link set up $n ||
+    { say "$n setup failed"; finish 1; }
 done
 ip -d link show vcan0 | head -3
 
@@ -55,6 +56,30 @@ mv /tmp/rec/candump-*.log /tmp/out/candump.log
 cat /tmp/out/wbc.json /tmp/out/boards.json
 wc -l /tmp/out/*.log
 say "TRAFFIC END"
+
+# The real firmware images against the emulator over SocketCAN: the interfaces are named
+# after the buses (r_leg ...), the images open them as on the robot; LCM stays in-process.
+say "HIL BEGIN"
+mkdir -p /tmp/hil /tmp/hilrec
+(cd /tmp/hilrec && exec candump -l -r 8388608 r_leg l_leg torso_neck r_arm l_arm) &
+CD=$!
+sleep 1
+export CB_CAN_BACKEND=socketcan LCM_DEFAULT_URL=memq://
+/bin/cb_joint_fw --shm /cb_hil_vcan > /tmp/hil/cb_joint_fw.log 2>&1 &
+JF=$!
+/bin/cb_wbc_fw --shm /cb_hil_vcan --scenario /etc/vcan_hil.json --run-dir /tmp/hil > /tmp/hil/cb_wbc_fw.log 2>&1 &
+WF=$!
+/bin/cbsim --scenario /etc/vcan_hil.json --shm /cb_hil_vcan --run-dir /tmp/hil --peer-timeout-ms 60000 > /tmp/hil/emulator.out 2>&1
+say "HIL EMULATOR RC=$?"
+wait $JF; say "HIL JOINT RC=$?"
+wait $WF; say "HIL WBC RC=$?"
+sleep 0.5
+kill -TERM $CD
+wait
+mv /tmp/hilrec/candump-*.log /tmp/hil/candump.log
+tail -2 /tmp/hil/emulator.out /tmp/hil/cb_wbc_fw.log /tmp/hil/cb_joint_fw.log
+say "HIL END"
+mv /tmp/hil /tmp/out/hil
 
 {
   echo "===CB-VCAN-LOGS-BEGIN==="

@@ -61,14 +61,16 @@ MODS=$KDIR/lib/modules/$kver/kernel
 
 # ---- 2. programs and initramfs --------------------------------------------------------------
 make --no-print-directory -j2 VARIANT=rel build/rel/tests/test_can_port build/rel/bin/cb_can_standin \
-  build/rel/bin/cb_vbus_dump >/dev/null
+  build/rel/bin/cb_vbus_dump build/rel/bin/cbsim build/rel/bin/cb_joint_fw build/rel/bin/cb_wbc_fw >/dev/null
 ROOTFS=$W/rootfs
 rm -rf "$ROOTFS" && mkdir -p "$ROOTFS"/{bin,lib/modules,proc,sys,dev,tmp,etc}
 cp /bin/busybox "$ROOTFS/bin/busybox"
 cp tests/vcan/init.sh "$ROOTFS/init" && chmod +x "$ROOTFS/init"
 cp "$MODS/drivers/net/can/dev/can-dev.ko" "$MODS/net/can/can.ko" "$MODS/net/can/can-raw.ko" \
   "$MODS/drivers/net/can/vcan.ko" "$ROOTFS/lib/modules/"
-BINS=(build/rel/tests/test_can_port build/rel/bin/cb_can_standin "$(command -v candump)")
+cp tests/vcan/vcan_hil.json "$ROOTFS/etc/vcan_hil.json"
+BINS=(build/rel/tests/test_can_port build/rel/bin/cb_can_standin "$(command -v candump)"
+      build/rel/bin/cbsim build/rel/bin/cb_joint_fw build/rel/bin/cb_wbc_fw)
 for b in "${BINS[@]}"; do
   cp "$b" "$ROOTFS/bin/"
   for lib in $(ldd "$b" | awk '/=> \//{print $3} /^\s*\/lib/{print $1}'); do
@@ -144,6 +146,13 @@ for bus, r in rep.items():
              min(r["states"].values())))
 EOF
   "$PY" tools/can/busload.py "${logs[@]}" | sed 's/^/test-vcan:   /'
+  check "HIL emulator finished" "grep -q 'CBVCAN: HIL EMULATOR RC=0' '$OUT/console.txt'"
+  check "HIL firmware images stopped cleanly" "grep -q 'CBVCAN: HIL JOINT RC=0' '$OUT/console.txt' && grep -q 'CBVCAN: HIL WBC RC=0' '$OUT/console.txt'"
+  if "$PY" tests/vcan/check_hil.py "$OUT/out/hil" | sed 's/^/test-vcan:   /'; then
+    say "ok: firmware images over SocketCAN: traces decoded, consistent with the run"
+  else
+    say "FAIL: HIL over SocketCAN"; fail=1
+  fi
 else
   say "FAIL: no logs on ttyS1"; fail=1
 fi
