@@ -4,6 +4,7 @@
 #include "cb_lockstep.h"
 
 #include <errno.h>
+#include <sched.h>
 #include <fcntl.h>
 #include <stdio.h>
 #include <string.h>
@@ -11,6 +12,9 @@
 #include <sys/stat.h>
 #include <time.h>
 #include <unistd.h>
+
+/** Polls (with sched_yield) before sleeping on the semaphore; measured with bench_lockstep. */
+#define CB_LS_SPIN_POLLS 200
 
 static const char *const s_role_names[CB_LS_N_ROLES] = {"joint firmware", "wbc firmware"};
 
@@ -39,17 +43,19 @@ static struct timespec deadline_ms(int timeout_ms)
     return ts;
 }
 
-/* Wait on a semaphore; spin briefly first (the peer usually answers within microseconds,
- * and a futex sleep/wake costs more than that on a loaded 2-core machine). */
+/* Wait on a semaphore; poll briefly first, yielding the CPU between polls (the peer
+ * usually answers within microseconds, a futex sleep/wake costs more than that, and on a
+ * 2-core machine the peer may be waiting for this very core). */
 static int sem_wait_ms(sem_t *sem, volatile int32_t *stop, int timeout_ms)
 {
-    for (int i = 0; i < 2000; ++i) {
+    for (int i = 0; i < CB_LS_SPIN_POLLS; ++i) {
         if (sem_trywait(sem) == 0) {
             return 0;
         }
         if (*stop) {
             return -2;
         }
+        sched_yield();
     }
     struct timespec dl = deadline_ms(timeout_ms);
     for (;;) {
