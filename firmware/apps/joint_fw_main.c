@@ -98,8 +98,8 @@ static void drain_bus(int bus, int64_t now_us)
     }
     if (r < 0) {
         s_stop = 1;
-        fprintf(stderr, "cb_joint_fw: CAN receive failed on %s: %s\n",
-                cb_can_bus_name(bus), s_port[bus].errmsg);
+        fprintf(stderr, "cb_joint_fw: CAN receive failed on %s: %s\n", cb_can_bus_name(bus),
+                s_port[bus].errmsg);
     }
 }
 

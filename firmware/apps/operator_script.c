@@ -43,8 +43,8 @@ static int vec3(const cJSON *o, const char *key, double out[3])
 /* task slots are the WBC's default task points (wbc_config_default: cb_frames order) */
 static int task_slot(const char *frame)
 {
-    static const char *const names[CB_MAX_TASKS] = {"r_hand_point", "l_hand_point",
-                                                    "r_sole_center", "l_sole_center"};
+    static const char *const names[CB_MAX_TASKS] = {"r_hand_point", "l_hand_point", "r_sole_center",
+                                                    "l_sole_center"};
     for (int i = 0; frame != NULL && i < CB_MAX_TASKS; ++i) {
         if (strcmp(frame, names[i]) == 0) {
             return i;
@@ -95,7 +95,8 @@ cb_status_t op_script_load(op_script_t *s, const char *path, char *err, int err_
         }
         op_cmd_t *c = &tmp.cmd[tmp.n_cmds];
         double t = num(it, "t_s", NAN);
-        if (!isfinite(t) || t < 0 || (tmp.n_cmds && t * 1e6 < (double)tmp.cmd[tmp.n_cmds - 1].t_us)) {
+        if (!isfinite(t) || t < 0 ||
+            (tmp.n_cmds && t * 1e6 < (double)tmp.cmd[tmp.n_cmds - 1].t_us)) {
             snprintf(err, (size_t)err_len, "commands[%d].t_s missing, negative or out of order",
                      tmp.n_cmds);
             st = CB_ERR_RANGE;
@@ -117,7 +118,8 @@ cb_status_t op_script_load(op_script_t *s, const char *path, char *err, int err_
         c->task = -1;
         const cJSON *task = cJSON_GetObjectItemCaseSensitive(it, "task");
         if (task != NULL) {
-            c->task = task_slot(cJSON_GetStringValue(cJSON_GetObjectItemCaseSensitive(task, "frame")));
+            c->task =
+                task_slot(cJSON_GetStringValue(cJSON_GetObjectItemCaseSensitive(task, "frame")));
             if (c->task < 0 || vec3(task, "offset_m", c->task_offset_m) < 0) {
                 snprintf(err, (size_t)err_len, "commands[%d].task: unknown frame or bad offset_m",
                          tmp.n_cmds);
@@ -149,7 +151,8 @@ cb_status_t op_script_load(op_script_t *s, const char *path, char *err, int err_
         const char *kind = cJSON_GetStringValue(cJSON_GetObjectItemCaseSensitive(it, "kind"));
         int bad = kind == NULL;
         if (!bad && strcmp(kind, "task_sine") == 0) {
-            tr->task = task_slot(cJSON_GetStringValue(cJSON_GetObjectItemCaseSensitive(it, "frame")));
+            tr->task =
+                task_slot(cJSON_GetStringValue(cJSON_GetObjectItemCaseSensitive(it, "frame")));
             bad = tr->task < 0 || vec3(it, "amplitude_m", tr->amplitude_m) <= 0;
         } else if (!bad && strcmp(kind, "com_sine") == 0) {
             bad = vec3(it, "com_amplitude_m", tr->amplitude_m) <= 0;
@@ -165,10 +168,14 @@ cb_status_t op_script_load(op_script_t *s, const char *path, char *err, int err_
         const char *name;
         uint32_t bit;
     } flag_names[] = {
-        {"INERTIA_CORRECTION", WBC_CMD_INERTIA_CORRECTION}, {"COM_FEEDFORWARD", WBC_CMD_COM_FEEDFORWARD},
-        {"TASK_GAF_COMP", WBC_CMD_TASK_GAF_COMP},           {"TASK_NO_BALANCE", WBC_CMD_TASK_NO_BALANCE},
-        {"YAW_CONTROL", WBC_CMD_YAW_CONTROL},               {"YAW_SWING_COMP", WBC_CMD_YAW_SWING_COMP},
-        {"ORIENT_CONTROL", WBC_CMD_ORIENT_CONTROL},         {"HORIZ_WEIGHT_NORMAL", WBC_CMD_HORIZ_WEIGHT_NORMAL},
+        {"INERTIA_CORRECTION", WBC_CMD_INERTIA_CORRECTION},
+        {"COM_FEEDFORWARD", WBC_CMD_COM_FEEDFORWARD},
+        {"TASK_GAF_COMP", WBC_CMD_TASK_GAF_COMP},
+        {"TASK_NO_BALANCE", WBC_CMD_TASK_NO_BALANCE},
+        {"YAW_CONTROL", WBC_CMD_YAW_CONTROL},
+        {"YAW_SWING_COMP", WBC_CMD_YAW_SWING_COMP},
+        {"ORIENT_CONTROL", WBC_CMD_ORIENT_CONTROL},
+        {"HORIZ_WEIGHT_NORMAL", WBC_CMD_HORIZ_WEIGHT_NORMAL},
     };
     cJSON_ArrayForEach(it, cJSON_GetObjectItemCaseSensitive(root, "wbc_flags"))
     {

@@ -20,11 +20,11 @@
 
 typedef struct {
     int64_t t_us;
-    int8_t mode;        /**< cmd_mode_t, CMD_MODE_KEEP = none */
-    int has_offset;     /**< CoM target = reference + offset */
+    int8_t mode;    /**< cmd_mode_t, CMD_MODE_KEEP = none */
+    int has_offset; /**< CoM target = reference + offset */
     double offset_m[3];
-    double ramp_s;      /**< move to the new offset linearly over this time (0 = step) */
-    int task;           /**< task slot (wbc_config_t.task) to start, -1 = none */
+    double ramp_s;           /**< move to the new offset linearly over this time (0 = step) */
+    int task;                /**< task slot (wbc_config_t.task) to start, -1 = none */
     double task_offset_m[3]; /**< task target = task point at activation + offset (ramped) */
     double task_kp_N_m, task_kd_N_s_m;
 } op_cmd_t;
@@ -49,8 +49,8 @@ typedef struct {
     double offset_from_m[3];
     int64_t ramp_t0_us, ramp_t1_us;
     int task_on[CB_MAX_TASKS];
-    double task_ref_w_m[CB_MAX_TASKS][3];  /**< task point when the task started */
-    double task_off_m[CB_MAX_TASKS][3];    /**< task target offset (end of the ramp) */
+    double task_ref_w_m[CB_MAX_TASKS][3]; /**< task point when the task started */
+    double task_off_m[CB_MAX_TASKS][3];   /**< task target offset (end of the ramp) */
     int64_t task_t0_us[CB_MAX_TASKS], task_t1_us[CB_MAX_TASKS];
     double task_kp[CB_MAX_TASKS], task_kd[CB_MAX_TASKS];
     int32_t seq;

@@ -51,7 +51,7 @@ static op_script_t s_script;
 static cb_can_port_t s_port[CB_CAN_N_BUSES];
 static cb_can_rx_t s_rx[CB_CAN_N_BUSES];
 static uint8_t s_cmd_seq[CB_CAN_N_BUSES];
-static FILE *s_rec;              /* flight recorder (HIL port), NULL if none */
+static FILE *s_rec; /* flight recorder (HIL port), NULL if none */
 static uint8_t s_rec_buf[TLM_MAX_ENCODED];
 
 typedef struct {
@@ -67,8 +67,7 @@ static void drain_buses(int64_t now_us)
         int64_t t_us;
         while (cb_can_port_recv(&s_port[b], &f, &t_us) == 1) {
             cb_can_msg_t msg;
-            if (cb_can_rx_process(&s_rx[b], &f, t_us, now_us, &msg, NULL) ==
-                    CB_CAN_RX_ACCEPTED &&
+            if (cb_can_rx_process(&s_rx[b], &f, t_us, now_us, &msg, NULL) == CB_CAN_RX_ACCEPTED &&
                 msg.kind == CB_CAN_MSG_STATE) {
                 s_joint[msg.joint].t_us = now_us;
                 s_joint[msg.joint].st = msg.state;
@@ -177,8 +176,7 @@ static void handle(const cb_command_t *c, int64_t t_us)
     cmd_result_t r;
     cmd_sm_handle(&s_sm, c, &sup, t_us, &r);
     tlm_push_result(&s_tlm, &r, t_us);
-    fprintf(stderr, "cb_wbc_fw: t=%.3f s command seq %d: %s\n", t_us * 1e-6, (int)c->seq,
-            r.text);
+    fprintf(stderr, "cb_wbc_fw: t=%.3f s command seq %d: %s\n", t_us * 1e-6, (int)c->seq, r.text);
 }
 
 static void publish(int64_t t_us, uint32_t seq)

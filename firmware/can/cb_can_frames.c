@@ -14,16 +14,16 @@ static const int8_t bus_joints[CB_CAN_N_BUSES][CB_CAN_SLOTS_PER_BUS] = {
      CB_J_R_ANKLE_FLEX, CB_J_R_ANKLE_ABD},
     {CB_J_L_HIP_FLEX, CB_J_L_HIP_ABD, CB_J_L_HIP_ROT, CB_J_L_KNEE, CB_J_L_ANKLE_ROT,
      CB_J_L_ANKLE_FLEX, CB_J_L_ANKLE_ABD},
-    {CB_J_TORSO_FLEX, CB_J_TORSO_ABD, CB_J_TORSO_ROT, CB_J_NECK_FLEX, CB_J_NECK_ABD,
-     CB_J_NECK_ROT, -1},
-    {CB_J_R_SHOULDER_FLEX, CB_J_R_SHOULDER_ABD, CB_J_R_SHOULDER_ROT, CB_J_R_ELBOW,
-     CB_J_R_WRIST_ROT, CB_J_R_WRIST_FLEX, CB_J_R_WRIST_ABD},
-    {CB_J_L_SHOULDER_FLEX, CB_J_L_SHOULDER_ABD, CB_J_L_SHOULDER_ROT, CB_J_L_ELBOW,
-     CB_J_L_WRIST_ROT, CB_J_L_WRIST_FLEX, CB_J_L_WRIST_ABD},
+    {CB_J_TORSO_FLEX, CB_J_TORSO_ABD, CB_J_TORSO_ROT, CB_J_NECK_FLEX, CB_J_NECK_ABD, CB_J_NECK_ROT,
+     -1},
+    {CB_J_R_SHOULDER_FLEX, CB_J_R_SHOULDER_ABD, CB_J_R_SHOULDER_ROT, CB_J_R_ELBOW, CB_J_R_WRIST_ROT,
+     CB_J_R_WRIST_FLEX, CB_J_R_WRIST_ABD},
+    {CB_J_L_SHOULDER_FLEX, CB_J_L_SHOULDER_ABD, CB_J_L_SHOULDER_ROT, CB_J_L_ELBOW, CB_J_L_WRIST_ROT,
+     CB_J_L_WRIST_FLEX, CB_J_L_WRIST_ABD},
 };
 
 static const char *const bus_names[CB_CAN_N_BUSES] = {"r_leg", "l_leg", "torso_neck", "r_arm",
-                                                       "l_arm"};
+                                                      "l_arm"};
 
 /* Command layout: byte 0 seq, bits 8+4k mode of slot k, bits 36..39 reserved,
  * slot k at byte 5+6k: tau_des, q_des, dq_des (int16 each), byte 47 reserved. */
@@ -215,8 +215,8 @@ int cb_can_encode_cmd(int bus, const cb_can_cmd_t *cmd, struct canfd_frame *out)
 
 int cb_can_encode_state(int joint, const cb_can_state_t *st, struct canfd_frame *out)
 {
-    if (st == NULL || out == NULL || joint < 0 || joint >= CB_N_JOINTS ||
-        (int)st->mode < 0 || (int)st->mode >= CB_CAN_N_MODES || (st->faults & ~CB_CAN_FAULT_MASK)) {
+    if (st == NULL || out == NULL || joint < 0 || joint >= CB_N_JOINTS || (int)st->mode < 0 ||
+        (int)st->mode >= CB_CAN_N_MODES || (st->faults & ~CB_CAN_FAULT_MASK)) {
         return CB_ERR_ARG;
     }
     struct canfd_frame f;
@@ -303,8 +303,7 @@ int cb_can_decode_cmd(const struct canfd_frame *f, int *bus, cb_can_cmd_t *out,
         const uint32_t mode = get_bits(d, CMD_MODE_BIT(k), 4);
         bad_mode |= mode >= CB_CAN_N_MODES;
         c.slot[k].mode = (cb_can_mode_t)mode;
-        c.slot[k].tau_des_Nm =
-            (float)get_signed(d, 8 * byte, 16, &is_nan) * CB_CAN_TAU_SCALE_NM;
+        c.slot[k].tau_des_Nm = (float)get_signed(d, 8 * byte, 16, &is_nan) * CB_CAN_TAU_SCALE_NM;
         c.slot[k].q_des_rad =
             (float)get_signed(d, 8 * (byte + 2), 16, &is_nan) * CB_CAN_QDES_SCALE_RAD;
         c.slot[k].dq_des_rad_s =

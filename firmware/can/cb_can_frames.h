@@ -52,11 +52,11 @@ typedef enum {
 
 /* Wire scaling (physical = raw * scale). The most negative raw value of each signed field is
  * reserved for "not a number": the encoder never produces it, receivers reject it. */
-#define CB_CAN_TAU_SCALE_NM 0.05f    /**< int16, tau_des and measured tau */
-#define CB_CAN_QDES_SCALE_RAD 1e-4f  /**< int16, command q_des */
-#define CB_CAN_DQ_SCALE_RAD_S 1e-3f  /**< int16, command dq_des and measured dq */
-#define CB_CAN_Q_SCALE_RAD 1e-6f     /**< int24, measured q */
-#define CB_CAN_FORCE_SCALE_N 1.0f    /**< int16, measured rod force */
+#define CB_CAN_TAU_SCALE_NM 0.05f   /**< int16, tau_des and measured tau */
+#define CB_CAN_QDES_SCALE_RAD 1e-4f /**< int16, command q_des */
+#define CB_CAN_DQ_SCALE_RAD_S 1e-3f /**< int16, command dq_des and measured dq */
+#define CB_CAN_Q_SCALE_RAD 1e-6f    /**< int24, measured q */
+#define CB_CAN_FORCE_SCALE_N 1.0f   /**< int16, measured rod force */
 
 /** Joint control mode (4 bits on the wire; 5..15 are invalid). */
 typedef enum {

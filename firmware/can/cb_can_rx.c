@@ -22,8 +22,8 @@ int cb_can_rx_default_config(cb_can_rx_config_t *cfg, int bus, cb_can_role_t rol
     for (int j = 0; j < CB_N_JOINTS; ++j) {
         const cb_joint_desc_t *jd = &cb_joints[j];
         const float bore = (float)cb_actuators[j].bore_m;
-        const float fmax = CB_CAN_STATE_FORCE_FACTOR * (float)CB_SUPPLY_PA * PI_F * bore * bore /
-                           4.0f;
+        const float fmax =
+            CB_CAN_STATE_FORCE_FACTOR * (float)CB_SUPPLY_PA * PI_F * bore * bore / 4.0f;
         cb_can_joint_limits_t *c = &cfg->cmd_limits[j];
         c->q_min_rad = (float)jd->lower_rad;
         c->q_max_rad = (float)jd->upper_rad;
@@ -174,8 +174,8 @@ int cb_can_rx_process(cb_can_rx_t *rx, const struct canfd_frame *f, int64_t fram
     if (late_reason) {
         return count_reject(rx, f, now_us, r, why);
     }
-    const int ok = is_cmd ? cmd_values_ok(cfg, &m.cmd)
-                          : state_values_ok(&cfg->state_limits[joint], &m.state);
+    const int ok =
+        is_cmd ? cmd_values_ok(cfg, &m.cmd) : state_values_ok(&cfg->state_limits[joint], &m.state);
     if (!ok) {
         return count_reject(rx, f, now_us, CB_CAN_REJ_RANGE, why);
     }

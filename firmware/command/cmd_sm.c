@@ -24,40 +24,59 @@ static const unsigned char allowed[CMD_MODE_COUNT][CMD_MODE_COUNT] = {
 
 /* Which setpoint groups each (target) mode accepts. */
 static const int32_t groups_in_mode[CMD_MODE_COUNT] = {
-    0,                                                 /* KEEP (unused) */
-    CMD_SET_GAINS | CMD_SET_DAMPING,                   /* IDLE: configure before arming */
-    CMD_SET_GAINS | CMD_SET_DAMPING,                   /* GCOMP_HUNG */
-    CMD_SET_GAINS | CMD_SET_DAMPING,                   /* GCOMP */
-    CMD_SET_ALL,                                       /* BALANCE: CoM target, tasks */
-    0,                                                 /* FAULT: nothing until reset */
+    0,                               /* KEEP (unused) */
+    CMD_SET_GAINS | CMD_SET_DAMPING, /* IDLE: configure before arming */
+    CMD_SET_GAINS | CMD_SET_DAMPING, /* GCOMP_HUNG */
+    CMD_SET_GAINS | CMD_SET_DAMPING, /* GCOMP */
+    CMD_SET_ALL,                     /* BALANCE: CoM target, tasks */
+    0,                               /* FAULT: nothing until reset */
 };
 
 static const char *const mode_names[CMD_MODE_COUNT] = {"KEEP",  "IDLE",    "GCOMP_HUNG",
                                                        "GCOMP", "BALANCE", "FAULT"};
-static const char *const reason_names[CMD_REASON_COUNT] = {
-    "CMD_OK",           "CMD_REJ_EMPTY",      "CMD_REJ_NAN",        "CMD_REJ_RANGE",
-    "CMD_REJ_MODE_UNKNOWN", "CMD_REJ_MASK_UNKNOWN", "CMD_REJ_TRANSITION", "CMD_REJ_NOT_ARMED",
-    "CMD_REJ_NO_SUPPORT", "CMD_REJ_HULL",     "CMD_REJ_NOT_IN_MODE", "CMD_REJ_STALE_SEQ",
-    "CMD_REJ_STALE_TIME"};
-static const char *const reason_text[CMD_REASON_COUNT] = {
-    "accepted",
-    "empty command (no mode, nothing set)",
-    "NaN/Inf",
-    "out of range",
-    "unknown mode",
-    "unknown set_mask bits",
-    "transition not allowed",
-    "not armed (arm_key)",
-    "no support hull",
-    "CoM target outside support hull",
-    "not accepted in this mode",
-    "stale seq",
-    "stale t_us"};
-static const char *const field_names[CMD_FIELD_COUNT] = {
-    "t_us",          "seq",           "arm_key",         "mode",          "set_mask",
-    "com_target_w",  "kp_com_N_m",    "kd_com_N_s_m",    "kp_rot_Nm_rad", "kd_rot_Nm_s_rad",
-    "damping_Nm_s_rad", "task_link",  "task_pos_w",      "task_kp_N_m",   "task_kd_N_s_m",
-    "task_force_N",  "support"};
+static const char *const reason_names[CMD_REASON_COUNT] = {"CMD_OK",
+                                                           "CMD_REJ_EMPTY",
+                                                           "CMD_REJ_NAN",
+                                                           "CMD_REJ_RANGE",
+                                                           "CMD_REJ_MODE_UNKNOWN",
+                                                           "CMD_REJ_MASK_UNKNOWN",
+                                                           "CMD_REJ_TRANSITION",
+                                                           "CMD_REJ_NOT_ARMED",
+                                                           "CMD_REJ_NO_SUPPORT",
+                                                           "CMD_REJ_HULL",
+                                                           "CMD_REJ_NOT_IN_MODE",
+                                                           "CMD_REJ_STALE_SEQ",
+                                                           "CMD_REJ_STALE_TIME"};
+static const char *const reason_text[CMD_REASON_COUNT] = {"accepted",
+                                                          "empty command (no mode, nothing set)",
+                                                          "NaN/Inf",
+                                                          "out of range",
+                                                          "unknown mode",
+                                                          "unknown set_mask bits",
+                                                          "transition not allowed",
+                                                          "not armed (arm_key)",
+                                                          "no support hull",
+                                                          "CoM target outside support hull",
+                                                          "not accepted in this mode",
+                                                          "stale seq",
+                                                          "stale t_us"};
+static const char *const field_names[CMD_FIELD_COUNT] = {"t_us",
+                                                         "seq",
+                                                         "arm_key",
+                                                         "mode",
+                                                         "set_mask",
+                                                         "com_target_w",
+                                                         "kp_com_N_m",
+                                                         "kd_com_N_s_m",
+                                                         "kp_rot_Nm_rad",
+                                                         "kd_rot_Nm_s_rad",
+                                                         "damping_Nm_s_rad",
+                                                         "task_link",
+                                                         "task_pos_w",
+                                                         "task_kp_N_m",
+                                                         "task_kd_N_s_m",
+                                                         "task_force_N",
+                                                         "support"};
 
 const char *cmd_mode_name(int m)
 {
@@ -74,8 +93,10 @@ const char *cmd_field_name(int f)
 
 int cmd_transition_allowed(cmd_mode_t from, cmd_mode_t to)
 {
-    if ((int)from <= CMD_MODE_KEEP || from >= CMD_MODE_COUNT) return 0;
-    if ((int)to <= CMD_MODE_KEEP || to >= CMD_MODE_COUNT) return 0;
+    if ((int)from <= CMD_MODE_KEEP || from >= CMD_MODE_COUNT)
+        return 0;
+    if ((int)to <= CMD_MODE_KEEP || to >= CMD_MODE_COUNT)
+        return 0;
     return allowed[from][to];
 }
 
@@ -130,12 +151,14 @@ static void setpoints_default(cmd_setpoints_t *sp)
     /* (15): legs 2, torso 8 (arms and neck as legs) */
     for (int k = 0; k < CB_N_JOINTS; k++)
         sp->damping_Nm_s_rad[k] = cb_joints[k].cls == CB_JOINT_CLASS_TORSO ? 8.0 : 2.0;
-    for (int j = 0; j < CB_MAX_TASKS; j++) sp->task_link[j] = -1;
+    for (int j = 0; j < CB_MAX_TASKS; j++)
+        sp->task_link[j] = -1;
 }
 
 int cmd_sm_init(cmd_sm_t *self, const cmd_limits_t *lim, int64_t t_us)
 {
-    if (!self) return CB_ERR_ARG;
+    if (!self)
+        return CB_ERR_ARG;
     memset(self, 0, sizeof *self);
     if (lim) {
         if (!(lim->com_z_min_m <= lim->com_z_max_m) || !(lim->hull_margin_m >= 0.0) ||
@@ -153,7 +176,8 @@ int cmd_sm_init(cmd_sm_t *self, const cmd_limits_t *lim, int64_t t_us)
 
 int cmd_sm_fault(cmd_sm_t *self, int64_t t_us)
 {
-    if (!self) return CB_ERR_ARG;
+    if (!self)
+        return CB_ERR_ARG;
     if (self->mode != CMD_MODE_FAULT) {
         self->mode = CMD_MODE_FAULT;
         self->mode_since_us = t_us;
@@ -191,13 +215,15 @@ static int convex_hull(const cmd_support_t *s, double h[2 * CB_MAX_CONTACTS + 1]
     }
     int k = 0;
     for (int i = 0; i < n; i++) { /* lower */
-        while (k >= 2 && cross3(h[k - 2], h[k - 1], p[i]) <= 0.0) k--;
+        while (k >= 2 && cross3(h[k - 2], h[k - 1], p[i]) <= 0.0)
+            k--;
         h[k][0] = p[i][0];
         h[k][1] = p[i][1];
         k++;
     }
     for (int i = n - 2, t = k + 1; i >= 0; i--) { /* upper */
-        while (k >= t && cross3(h[k - 2], h[k - 1], p[i]) <= 0.0) k--;
+        while (k >= t && cross3(h[k - 2], h[k - 1], p[i]) <= 0.0)
+            k--;
         h[k][0] = p[i][0];
         h[k][1] = p[i][1];
         k++;
@@ -208,24 +234,29 @@ static int convex_hull(const cmd_support_t *s, double h[2 * CB_MAX_CONTACTS + 1]
 int cmd_point_in_support(const cmd_support_t *support, double x, double y, double margin_m,
                          double min_area_m2)
 {
-    if (!support || support->n < 3 || support->n > CB_MAX_CONTACTS) return -1;
+    if (!support || support->n < 3 || support->n > CB_MAX_CONTACTS)
+        return -1;
     for (int i = 0; i < support->n; i++)
-        if (!isfinite(support->xy_m[i][0]) || !isfinite(support->xy_m[i][1])) return -1;
+        if (!isfinite(support->xy_m[i][0]) || !isfinite(support->xy_m[i][1]))
+            return -1;
     double h[2 * CB_MAX_CONTACTS + 1][2];
     int m = convex_hull(support, h);
-    if (m < 3) return -1;
+    if (m < 3)
+        return -1;
     double area2 = 0.0;
     for (int i = 0; i < m; i++) {
         const double *a = h[i], *b = h[(i + 1) % m];
         area2 += a[0] * b[1] - a[1] * b[0];
     }
-    if (0.5 * area2 < min_area_m2) return -1;
+    if (0.5 * area2 < min_area_m2)
+        return -1;
     const double q[2] = {x, y};
     for (int i = 0; i < m; i++) {
         const double *a = h[i], *b = h[(i + 1) % m];
         double len = hypot(b[0] - a[0], b[1] - a[1]);
         /* signed distance of q to edge a->b, positive inside for a CCW hull */
-        if (cross3(a, b, q) / len < margin_m) return 0;
+        if (cross3(a, b, q) / len < margin_m)
+            return 0;
     }
     return 1;
 }
@@ -239,7 +270,8 @@ typedef struct {
 
 static void put_s(txt_t *t, const char *s)
 {
-    while (*s && t->len < CMD_TEXT_LEN - 1) t->buf[t->len++] = *s++;
+    while (*s && t->len < CMD_TEXT_LEN - 1)
+        t->buf[t->len++] = *s++;
     t->buf[t->len] = '\0';
 }
 
@@ -252,7 +284,8 @@ static void put_i(txt_t *t, long long v)
         tmp[n++] = (char)('0' + (int)(u % 10ULL));
         u /= 10ULL;
     } while (u && n < (int)sizeof tmp);
-    if (v < 0) put_s(t, "-");
+    if (v < 0)
+        put_s(t, "-");
     while (n > 0) {
         char c[2] = {tmp[--n], '\0'};
         put_s(t, c);
@@ -281,14 +314,16 @@ static int reject(verdict_t *v, cmd_reason_t r, int status, cmd_field_t f, int i
 static int first_nonfinite(const double *x, int n)
 {
     for (int i = 0; i < n; i++)
-        if (!isfinite(x[i])) return i;
+        if (!isfinite(x[i]))
+            return i;
     return -1;
 }
 
 static int first_outside(const double *x, int n, double lo, double hi)
 {
     for (int i = 0; i < n; i++)
-        if (!(x[i] >= lo && x[i] <= hi)) return i;
+        if (!(x[i] >= lo && x[i] <= hi))
+            return i;
     return -1;
 }
 
@@ -312,15 +347,17 @@ static int check_finite(const cb_command_t *c, verdict_t *v)
     };
     for (size_t a = 0; a < sizeof arrays / sizeof arrays[0]; a++) {
         int i = first_nonfinite(arrays[a].p, arrays[a].n);
-        if (i >= 0) return reject(v, CMD_REJ_NAN, CB_ERR_NAN, arrays[a].f, i);
+        if (i >= 0)
+            return reject(v, CMD_REJ_NAN, CB_ERR_NAN, arrays[a].f, i);
     }
     return 1;
 }
 
-#define RANGE(ptr, n, lo, hi, fld)                                                           \
-    do {                                                                                     \
-        int i_ = first_outside((ptr), (n), (lo), (hi));                                      \
-        if (i_ >= 0) return reject(v, CMD_REJ_RANGE, CB_ERR_RANGE, (fld), i_);               \
+#define RANGE(ptr, n, lo, hi, fld)                                                                 \
+    do {                                                                                           \
+        int i_ = first_outside((ptr), (n), (lo), (hi));                                            \
+        if (i_ >= 0)                                                                               \
+            return reject(v, CMD_REJ_RANGE, CB_ERR_RANGE, (fld), i_);                              \
     } while (0)
 
 static int check_ranges(const cmd_limits_t *L, const cb_command_t *c, verdict_t *v)
@@ -343,9 +380,11 @@ static int check_ranges(const cmd_limits_t *L, const cb_command_t *c, verdict_t 
             int link = c->task_link[j];
             if (link < -1 || link >= CB_N_LINKS)
                 return reject(v, CMD_REJ_RANGE, CB_ERR_RANGE, CMD_F_TASK_LINK, j);
-            if (link < 0) continue;
+            if (link < 0)
+                continue;
             int i = first_outside(c->task_pos_w[j], 3, -L->task_pos_max_m, L->task_pos_max_m);
-            if (i >= 0) return reject(v, CMD_REJ_RANGE, CB_ERR_RANGE, CMD_F_TASK_POS, 3 * j + i);
+            if (i >= 0)
+                return reject(v, CMD_REJ_RANGE, CB_ERR_RANGE, CMD_F_TASK_POS, 3 * j + i);
             if (!(c->task_kp_N_m[j] >= 0.0 && c->task_kp_N_m[j] <= L->task_kp_max_N_m))
                 return reject(v, CMD_REJ_RANGE, CB_ERR_RANGE, CMD_F_TASK_KP, j);
             if (!(c->task_kd_N_s_m[j] >= 0.0 && c->task_kd_N_s_m[j] <= L->task_kd_max_N_s_m))
@@ -377,21 +416,23 @@ static int validate(const cmd_sm_t *s, const cb_command_t *c, const cmd_support_
         return reject(v, CMD_REJ_EMPTY, CB_ERR_ARG, CMD_F_NONE, -1);
     *target = c->mode == CMD_MODE_KEEP ? s->mode : (cmd_mode_t)c->mode;
     /* a plain stop is always honoured */
-    if (*target == CMD_MODE_FAULT && c->set_mask == 0) return 1;
+    if (*target == CMD_MODE_FAULT && c->set_mask == 0)
+        return 1;
 
     if (L->max_cmd_age_us > 0 &&
         (c->t_us < t_us - L->max_cmd_age_us || c->t_us > t_us + L->max_cmd_age_us))
         return reject(v, CMD_REJ_STALE_TIME, CB_ERR_TIMEOUT, CMD_F_T_US, -1);
     if (cmd_mode_actuates(s->mode) && s->have_seq && c->seq <= s->last_seq)
         return reject(v, CMD_REJ_STALE_SEQ, CB_ERR_FRAME, CMD_F_SEQ, -1);
-    if (!check_finite(c, v)) return 0;
-    if (!check_ranges(L, c, v)) return 0;
+    if (!check_finite(c, v))
+        return 0;
+    if (!check_ranges(L, c, v))
+        return 0;
 
     if (*target != s->mode) {
         if (!cmd_transition_allowed(s->mode, *target))
             return reject(v, CMD_REJ_TRANSITION, CB_ERR_STATE, CMD_F_MODE, -1);
-        if (!cmd_mode_actuates(s->mode) && cmd_mode_actuates(*target) &&
-            c->arm_key != CMD_ARM_KEY)
+        if (!cmd_mode_actuates(s->mode) && cmd_mode_actuates(*target) && c->arm_key != CMD_ARM_KEY)
             return reject(v, CMD_REJ_NOT_ARMED, CB_ERR_STATE, CMD_F_ARM_KEY, -1);
         if ((*target == CMD_MODE_GCOMP || *target == CMD_MODE_BALANCE) && !has_support(s, sup))
             return reject(v, CMD_REJ_NO_SUPPORT, CB_ERR_STATE, CMD_F_SUPPORT, -1);
@@ -408,8 +449,10 @@ static int validate(const cmd_sm_t *s, const cb_command_t *c, const cmd_support_
         int in = sup ? cmd_point_in_support(sup, c->com_target_w[0], c->com_target_w[1],
                                             L->hull_margin_m, L->hull_min_area_m2)
                      : -1;
-        if (in < 0) return reject(v, CMD_REJ_NO_SUPPORT, CB_ERR_STATE, CMD_F_SUPPORT, -1);
-        if (in == 0) return reject(v, CMD_REJ_HULL, CB_ERR_RANGE, CMD_F_COM_TARGET, -1);
+        if (in < 0)
+            return reject(v, CMD_REJ_NO_SUPPORT, CB_ERR_STATE, CMD_F_SUPPORT, -1);
+        if (in == 0)
+            return reject(v, CMD_REJ_HULL, CB_ERR_RANGE, CMD_F_COM_TARGET, -1);
     }
     return 1;
 }
@@ -421,7 +464,8 @@ static void apply(cmd_sm_t *s, const cb_command_t *c, cmd_mode_t target, int64_t
         s->mode = target;
         s->mode_since_us = t_us;
     }
-    if (c->set_mask & CMD_SET_COM) memcpy(sp->com_target_w, c->com_target_w, sizeof sp->com_target_w);
+    if (c->set_mask & CMD_SET_COM)
+        memcpy(sp->com_target_w, c->com_target_w, sizeof sp->com_target_w);
     if (c->set_mask & CMD_SET_GAINS) {
         memcpy(sp->kp_com_N_m, c->kp_com_N_m, sizeof sp->kp_com_N_m);
         memcpy(sp->kd_com_N_s_m, c->kd_com_N_s_m, sizeof sp->kd_com_N_s_m);
@@ -442,7 +486,8 @@ static void apply(cmd_sm_t *s, const cb_command_t *c, cmd_mode_t target, int64_t
      * them again instead of jumping to an old goal */
     if (!cmd_mode_actuates(s->mode)) {
         sp->valid_mask &= ~(CMD_SET_COM | CMD_SET_TASKS);
-        for (int j = 0; j < CB_MAX_TASKS; j++) sp->task_link[j] = -1;
+        for (int j = 0; j < CB_MAX_TASKS; j++)
+            sp->task_link[j] = -1;
     }
     s->have_seq = 1;
     s->last_seq = c->seq;
@@ -451,7 +496,8 @@ static void apply(cmd_sm_t *s, const cb_command_t *c, cmd_mode_t target, int64_t
 int cmd_sm_handle(cmd_sm_t *self, const cb_command_t *in, const cmd_support_t *support,
                   int64_t t_us, cmd_result_t *out)
 {
-    if (!out) return CB_ERR_ARG;
+    if (!out)
+        return CB_ERR_ARG;
     memset(out, 0, sizeof *out);
     out->field = CMD_F_NONE;
     out->index = -1;

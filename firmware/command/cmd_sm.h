@@ -60,16 +60,16 @@ typedef enum { CMD_WBC_IDLE, CMD_WBC_GCOMP_HUNG, CMD_WBC_GCOMP, CMD_WBC_BALANCE 
 
 /** A command, pure-C mirror of cblcm.command (same fields, same units). */
 typedef struct {
-    int64_t t_us;      /**< sender's estimate of simulated time, us */
-    int32_t seq;       /**< sender sequence number */
-    int32_t arm_key;   /**< CMD_ARM_KEY to leave IDLE */
-    int8_t mode;       /**< cmd_mode_t, CMD_MODE_KEEP = no change */
-    int32_t set_mask;  /**< CMD_SET_* groups present */
-    double com_target_w[3];     /**< desired CoM bar r_C (29), world frame, m */
-    double kp_com_N_m[3];       /**< K_PC diagonal (29), N/m */
-    double kd_com_N_s_m[3];     /**< K_DC diagonal (29), N s/m */
-    double kp_rot_Nm_rad[3];    /**< base orientation stiffness (III-C), N m/rad */
-    double kd_rot_Nm_s_rad[3];  /**< base orientation damping, N m s/rad */
+    int64_t t_us;                         /**< sender's estimate of simulated time, us */
+    int32_t seq;                          /**< sender sequence number */
+    int32_t arm_key;                      /**< CMD_ARM_KEY to leave IDLE */
+    int8_t mode;                          /**< cmd_mode_t, CMD_MODE_KEEP = no change */
+    int32_t set_mask;                     /**< CMD_SET_* groups present */
+    double com_target_w[3];               /**< desired CoM bar r_C (29), world frame, m */
+    double kp_com_N_m[3];                 /**< K_PC diagonal (29), N/m */
+    double kd_com_N_s_m[3];               /**< K_DC diagonal (29), N s/m */
+    double kp_rot_Nm_rad[3];              /**< base orientation stiffness (III-C), N m/rad */
+    double kd_rot_Nm_s_rad[3];            /**< base orientation damping, N m s/rad */
     double damping_Nm_s_rad[CB_N_JOINTS]; /**< joint damping D (15), N m s/rad */
     int16_t task_link[CB_MAX_TASKS];      /**< task link index, -1 = slot unused */
     double task_pos_w[CB_MAX_TASKS][3];   /**< task target bar r_Fj (33), world, m */
@@ -86,17 +86,17 @@ typedef struct {
 
 /** Validation limits (inclusive). cmd_limits_default() gives the documented defaults. */
 typedef struct {
-    double com_xy_max_m;        /**< |x|, |y| of the CoM target (also bounded by the hull) */
+    double com_xy_max_m;             /**< |x|, |y| of the CoM target (also bounded by the hull) */
     double com_z_min_m, com_z_max_m; /**< CoM target height above ground */
-    double hull_margin_m;       /**< CoM target must be this far inside the hull edges */
-    double hull_min_area_m2;    /**< smaller hull = no support */
+    double hull_margin_m;            /**< CoM target must be this far inside the hull edges */
+    double hull_min_area_m2;         /**< smaller hull = no support */
     double kp_com_max_N_m, kd_com_max_N_s_m;
     double kp_rot_max_Nm_rad, kd_rot_max_Nm_s_rad;
     double damping_max_Nm_s_rad;
-    double task_pos_max_m;      /**< per component, world */
+    double task_pos_max_m; /**< per component, world */
     double task_kp_max_N_m, task_kd_max_N_s_m;
-    double task_force_max_N;    /**< per component */
-    int64_t max_cmd_age_us;     /**< |now - cmd.t_us| above this = stale; 0 disables */
+    double task_force_max_N; /**< per component */
+    int64_t max_cmd_age_us;  /**< |now - cmd.t_us| above this = stale; 0 disables */
 } cmd_limits_t;
 
 /** Latest accepted setpoints; valid_mask says which groups have been commanded. */
@@ -115,41 +115,54 @@ typedef struct {
 /** Why a command was rejected (= command_ack.reason). */
 typedef enum {
     CMD_OK = 0,
-    CMD_REJ_EMPTY,          /**< mode KEEP and nothing set */
-    CMD_REJ_NAN,            /**< NaN or Inf in any floating-point field */
-    CMD_REJ_RANGE,          /**< value outside cmd_limits_t */
-    CMD_REJ_MODE_UNKNOWN,   /**< mode not a cmd_mode_t */
-    CMD_REJ_MASK_UNKNOWN,   /**< set_mask has bits outside CMD_SET_ALL */
-    CMD_REJ_TRANSITION,     /**< transition not in the table above */
-    CMD_REJ_NOT_ARMED,      /**< leaving IDLE without CMD_ARM_KEY */
-    CMD_REJ_NO_SUPPORT,     /**< GCOMP/BALANCE/CoM target need >= 3 support points */
-    CMD_REJ_HULL,           /**< CoM target outside the support hull */
-    CMD_REJ_NOT_IN_MODE,    /**< this setpoint group is not accepted in the target mode */
-    CMD_REJ_STALE_SEQ,      /**< seq not newer than the last accepted one while actuating */
-    CMD_REJ_STALE_TIME,     /**< t_us too far from now */
+    CMD_REJ_EMPTY,        /**< mode KEEP and nothing set */
+    CMD_REJ_NAN,          /**< NaN or Inf in any floating-point field */
+    CMD_REJ_RANGE,        /**< value outside cmd_limits_t */
+    CMD_REJ_MODE_UNKNOWN, /**< mode not a cmd_mode_t */
+    CMD_REJ_MASK_UNKNOWN, /**< set_mask has bits outside CMD_SET_ALL */
+    CMD_REJ_TRANSITION,   /**< transition not in the table above */
+    CMD_REJ_NOT_ARMED,    /**< leaving IDLE without CMD_ARM_KEY */
+    CMD_REJ_NO_SUPPORT,   /**< GCOMP/BALANCE/CoM target need >= 3 support points */
+    CMD_REJ_HULL,         /**< CoM target outside the support hull */
+    CMD_REJ_NOT_IN_MODE,  /**< this setpoint group is not accepted in the target mode */
+    CMD_REJ_STALE_SEQ,    /**< seq not newer than the last accepted one while actuating */
+    CMD_REJ_STALE_TIME,   /**< t_us too far from now */
     CMD_REASON_COUNT
 } cmd_reason_t;
 
 /** Which field a rejection points at (= command_ack.field). */
 typedef enum {
     CMD_F_NONE = -1,
-    CMD_F_T_US = 0, CMD_F_SEQ, CMD_F_ARM_KEY, CMD_F_MODE, CMD_F_SET_MASK,
-    CMD_F_COM_TARGET, CMD_F_KP_COM, CMD_F_KD_COM, CMD_F_KP_ROT, CMD_F_KD_ROT, CMD_F_DAMPING,
-    CMD_F_TASK_LINK, CMD_F_TASK_POS, CMD_F_TASK_KP, CMD_F_TASK_KD, CMD_F_TASK_FORCE,
+    CMD_F_T_US = 0,
+    CMD_F_SEQ,
+    CMD_F_ARM_KEY,
+    CMD_F_MODE,
+    CMD_F_SET_MASK,
+    CMD_F_COM_TARGET,
+    CMD_F_KP_COM,
+    CMD_F_KD_COM,
+    CMD_F_KP_ROT,
+    CMD_F_KD_ROT,
+    CMD_F_DAMPING,
+    CMD_F_TASK_LINK,
+    CMD_F_TASK_POS,
+    CMD_F_TASK_KP,
+    CMD_F_TASK_KD,
+    CMD_F_TASK_FORCE,
     CMD_F_SUPPORT,
     CMD_FIELD_COUNT
 } cmd_field_t;
 
 /** Outcome of one cmd_sm_handle call (the CB_CMD_ACK content). */
 typedef struct {
-    int accepted;            /**< 1 applied whole, 0 rejected whole */
-    int status;              /**< cb_status_t */
+    int accepted; /**< 1 applied whole, 0 rejected whole */
+    int status;   /**< cb_status_t */
     cmd_reason_t reason;
     cmd_field_t field;
-    int index;               /**< element index in the field (flattened), -1 if none */
-    int32_t seq;             /**< echo of the command's seq */
+    int index;   /**< element index in the field (flattened), -1 if none */
+    int32_t seq; /**< echo of the command's seq */
     cmd_mode_t mode_before, mode_after;
-    int32_t applied_mask;    /**< CMD_SET_* groups this command changed (0 if rejected) */
+    int32_t applied_mask; /**< CMD_SET_* groups this command changed (0 if rejected) */
     int32_t n_accepted, n_rejected;
     char text[CMD_TEXT_LEN]; /**< "accepted ..." / "rejected: <why>: <field>[i]" */
 } cmd_result_t;
@@ -189,8 +202,14 @@ int cmd_mode_actuates(cmd_mode_t m);
 /** Mode the WBC should run; FAULT, KEEP and unknown values map to CMD_WBC_IDLE. */
 cmd_wbc_mode_t cmd_mode_to_wbc(cmd_mode_t m);
 
-static inline cmd_mode_t cmd_sm_mode(const cmd_sm_t *self) { return self->mode; }
-static inline const cmd_setpoints_t *cmd_sm_setpoints(const cmd_sm_t *self) { return &self->sp; }
+static inline cmd_mode_t cmd_sm_mode(const cmd_sm_t *self)
+{
+    return self->mode;
+}
+static inline const cmd_setpoints_t *cmd_sm_setpoints(const cmd_sm_t *self)
+{
+    return &self->sp;
+}
 
 /** Stable names for logs ("BALANCE", "CMD_REJ_HULL", "kp_com_N_m"); never NULL. */
 const char *cmd_mode_name(int m);

@@ -21,9 +21,9 @@
 #include "jctl_linkage.h"
 
 #define JCTL_TWO_PI 6.28318531f
-#define JCTL_MIN_ARM_M 1.0e-4f      /* guard for tau / r */
-#define JCTL_MIN_DROP_FRAC 0.05f    /* land drop floor in the flow inversion: x (ps - pt) */
-#define JCTL_MAX_GAP_US 20000       /* longer sample gaps restart the differentiator */
+#define JCTL_MIN_ARM_M 1.0e-4f   /* guard for tau / r */
+#define JCTL_MIN_DROP_FRAC 0.05f /* land drop floor in the flow inversion: x (ps - pt) */
+#define JCTL_MAX_GAP_US 20000    /* longer sample gaps restart the differentiator */
 
 cb_status_t jctl_config_default(jctl_config_t *cfg, int joint)
 {
@@ -61,9 +61,10 @@ cb_status_t jctl_config_default(jctl_config_t *cfg, int joint)
         /* lead = half of (first-order lag of the velocity filter + spool lag 2 zeta / w_n +
          * 1 tick): the full lag made the lightest links ring (docs/joint.md) */
         const cb_joint_hw_t *hw = &cb_joint_hw[joint];
-        cfg->vel_lead_s = 0.5f * (1.0f / (JCTL_TWO_PI * cfg->dq_filter_hz) +
-                                  2.0f * hw->valve_damping / (JCTL_TWO_PI * hw->valve_bandwidth_hz) +
-                                  (float)CB_JOINT_PERIOD_US * 1e-6f);
+        cfg->vel_lead_s =
+            0.5f * (1.0f / (JCTL_TWO_PI * cfg->dq_filter_hz) +
+                    2.0f * hw->valve_damping / (JCTL_TWO_PI * hw->valve_bandwidth_hz) +
+                    (float)CB_JOINT_PERIOD_US * 1e-6f);
     }
     cfg->q_range_margin_rad = 0.3f;
     cfg->force_max_N = 0.0f;
@@ -88,16 +89,17 @@ cb_status_t jctl_init(jctl_t *self, int joint, const jctl_config_t *cfg)
     }
     if (!in_range(cfg->force_bw_hz, 1.0f, 200.0f) || !in_range(cfg->force_ki_hz, 0.0f, 50.0f) ||
         !in_range(cfg->ref_bw_hz, 10.0f, 1000.0f) || !in_range(cfg->ref_ff, 0.0f, 1.5f) ||
-        !in_range(cfg->vel_comp, 0.0f, 1.5f) ||
-        !in_range(cfg->vel_lead_s, 0.0f, 0.02f) || !in_range(cfg->i_max_frac, 0.01f, 1.5f) ||
-        !in_range(cfg->leak_comp, 0.0f, 2.0f) ||
-        !in_range(cfg->pos_kp_Nm_rad, 0.0f, 1.0e6f) || !in_range(cfg->pos_kd_Nms_rad, 0.0f, 1.0e5f) ||
-        !in_range(cfg->safe_kd_Nms_rad, 0.0f, 1.0e5f) || !in_range(cfg->pos_vmax_frac, 0.01f, 1.0f) ||
+        !in_range(cfg->vel_comp, 0.0f, 1.5f) || !in_range(cfg->vel_lead_s, 0.0f, 0.02f) ||
+        !in_range(cfg->i_max_frac, 0.01f, 1.5f) || !in_range(cfg->leak_comp, 0.0f, 2.0f) ||
+        !in_range(cfg->pos_kp_Nm_rad, 0.0f, 1.0e6f) ||
+        !in_range(cfg->pos_kd_Nms_rad, 0.0f, 1.0e5f) ||
+        !in_range(cfg->safe_kd_Nms_rad, 0.0f, 1.0e5f) ||
+        !in_range(cfg->pos_vmax_frac, 0.01f, 1.0f) ||
         !in_range(cfg->soft_limit_margin_rad, 0.0f, 0.5f) ||
         !in_range(cfg->soft_limit_kp_Nm_rad, 0.0f, 1.0e6f) || cfg->encoder_counts_per_rev <= 0 ||
         !in_range(cfg->dq_filter_hz, 1.0f, 2000.0f) ||
-        !in_range(cfg->q_range_margin_rad, 0.0f, 3.0f) || !in_range(cfg->force_max_N, 0.0f, 1.0e7f) ||
-        cfg->cmd_timeout_us <= 0) {
+        !in_range(cfg->q_range_margin_rad, 0.0f, 3.0f) ||
+        !in_range(cfg->force_max_N, 0.0f, 1.0e7f) || cfg->cmd_timeout_us <= 0) {
         return CB_ERR_RANGE;
     }
     memset(self, 0, sizeof(*self));
@@ -251,8 +253,8 @@ cb_status_t jctl_step(jctl_t *s, const jctl_input_t *in, jctl_output_t *out)
     if (fabsf(r) < JCTL_MIN_ARM_M) {
         r = r < 0.0f ? -JCTL_MIN_ARM_M : JCTL_MIN_ARM_M;
     }
-    const float vL = r * s->dq_f;                  /* rod velocity dL/dt */
-    const float f_meas = in->rod_force_N;          /* L3: in-line load cell = actuator reaction */
+    const float vL = r * s->dq_f;         /* rod velocity dL/dt */
+    const float f_meas = in->rod_force_N; /* L3: in-line load cell = actuator reaction */
 
     out->q_rad = q;
     out->dq_rad_s = s->dq_f;
@@ -303,11 +305,8 @@ cb_status_t jctl_step(jctl_t *s, const jctl_input_t *in, jctl_output_t *out)
     case JCTL_ACTIVE_VELOCITY:
         f_des += s->kd_L_N_s_m * (clampf(r * c->dq_des_rad_s, -s->v_lim_m_s, s->v_lim_m_s) - vL);
         break;
-    case JCTL_ACTIVE_SAFE_DAMP:
-        f_des = -s->safe_kd_N_s_m * vL;
-        break;
-    default:
-        break;
+    case JCTL_ACTIVE_SAFE_DAMP: f_des = -s->safe_kd_N_s_m * vL; break;
+    default: break;
     }
     /* soft joint limits: actuator-space spring, plus damping while moving further in */
     if (q < s->q_soft_lo || q > s->q_soft_hi) {

@@ -70,14 +70,15 @@ typedef enum {
 #define JCTL_FAULT_CMD_INVALID 0x10u
 #define JCTL_FAULT_TIME 0x20u
 /** Faults that put the valve to null (the others select safe damping). */
-#define JCTL_FAULTS_NULL (JCTL_FAULT_ENCODER | JCTL_FAULT_FORCE | JCTL_FAULT_PRESSURE | JCTL_FAULT_TIME)
+#define JCTL_FAULTS_NULL                                                                           \
+    (JCTL_FAULT_ENCODER | JCTL_FAULT_FORCE | JCTL_FAULT_PRESSURE | JCTL_FAULT_TIME)
 
 /* Non-latched status flags (jctl_output_t.flags), valid for this tick only. */
-#define JCTL_FLAG_SOFT_LIMIT 0x01u   /**< soft joint-limit spring active */
-#define JCTL_FLAG_I_SAT 0x02u        /**< valve current saturated */
-#define JCTL_FLAG_TAU_LIMIT 0x04u    /**< tau_des clipped to the joint's effort limit */
-#define JCTL_FLAG_NO_COMMAND 0x08u   /**< no command received yet */
-#define JCTL_FLAG_CMD_STALE 0x10u    /**< command timed out (fault latched as well) */
+#define JCTL_FLAG_SOFT_LIMIT 0x01u /**< soft joint-limit spring active */
+#define JCTL_FLAG_I_SAT 0x02u      /**< valve current saturated */
+#define JCTL_FLAG_TAU_LIMIT 0x04u  /**< tau_des clipped to the joint's effort limit */
+#define JCTL_FLAG_NO_COMMAND 0x08u /**< no command received yet */
+#define JCTL_FLAG_CMD_STALE 0x10u  /**< command timed out (fault latched as well) */
 
 /** Command from the WBC (1 kHz over CAN); the latest one is passed to every jctl_step. */
 typedef struct {
@@ -116,22 +117,22 @@ typedef struct {
 /** Tuning (one table of parameters; units in the names). Defaults: jctl_config_default(). */
 typedef struct {
     /* L4 force loop, actuator space */
-    float force_bw_hz;      /**< force-loop crossover (Hz), default 40; range 5..80 */
-    float force_ki_hz;      /**< PI integral corner (Hz), default 5; 0 disables */
-    float ref_bw_hz;        /**< setpoint reference filter (Hz), default 150 */
-    float ref_ff;           /**< reference-derivative feed-forward fraction, default 1 */
-    float vel_comp;         /**< rod-velocity flow compensation fraction, default 1; 0..1.5 */
-    float vel_lead_s;       /**< velocity prediction horizon for it (s); default: filter lag +
-                                 spool lag + 1 tick (~2.4 ms) */
-    float i_max_frac;       /**< current limit as a fraction of rated current, default 1 */
-    float leak_comp;        /**< valve null-leakage feed-forward fraction (catalogue value), 1 */
-    float use_pressure;     /**< 1: use measured pressures in the valve-flow linearisation */
+    float force_bw_hz;  /**< force-loop crossover (Hz), default 40; range 5..80 */
+    float force_ki_hz;  /**< PI integral corner (Hz), default 5; 0 disables */
+    float ref_bw_hz;    /**< setpoint reference filter (Hz), default 150 */
+    float ref_ff;       /**< reference-derivative feed-forward fraction, default 1 */
+    float vel_comp;     /**< rod-velocity flow compensation fraction, default 1; 0..1.5 */
+    float vel_lead_s;   /**< velocity prediction horizon for it (s); default: filter lag +
+                             spool lag + 1 tick (~2.4 ms) */
+    float i_max_frac;   /**< current limit as a fraction of rated current, default 1 */
+    float leak_comp;    /**< valve null-leakage feed-forward fraction (catalogue value), 1 */
+    float use_pressure; /**< 1: use measured pressures in the valve-flow linearisation */
     /* outer loops, actuator space (joint-space values at mid range are converted at init) */
-    float pos_kp_Nm_rad;    /**< position stiffness at mid range (N m/rad) */
-    float pos_kd_Nms_rad;   /**< position / velocity damping at mid range (N m s/rad) */
-    float safe_kd_Nms_rad;  /**< safe-mode damping at mid range (N m s/rad) */
-    float pos_vmax_frac;    /**< position/velocity modes: rod-speed reference limit as a
-                                 fraction of the valve's speed at full opening, default 0.3 */
+    float pos_kp_Nm_rad;   /**< position stiffness at mid range (N m/rad) */
+    float pos_kd_Nms_rad;  /**< position / velocity damping at mid range (N m s/rad) */
+    float safe_kd_Nms_rad; /**< safe-mode damping at mid range (N m s/rad) */
+    float pos_vmax_frac;   /**< position/velocity modes: rod-speed reference limit as a
+                                fraction of the valve's speed at full opening, default 0.3 */
     /* soft limits */
     float soft_limit_margin_rad; /**< default 0.05 */
     float soft_limit_kp_Nm_rad;  /**< spring at mid range (N m/rad) */
@@ -142,7 +143,7 @@ typedef struct {
     float q_range_margin_rad;       /**< q outside limits +- this is a sensor fault, 0.3 */
     float force_max_N;              /**< |rod force| above this is a sensor fault; 0: 1.5 ps A */
     /* watchdog */
-    int32_t cmd_timeout_us;         /**< default 3000 */
+    int32_t cmd_timeout_us; /**< default 3000 */
 } jctl_config_t;
 
 /** Controller state: caller-owned, no pointers except into const tables. */
@@ -152,27 +153,27 @@ typedef struct {
     const cb_linkage_poly_t *lp;
     const cb_joint_hw_t *hw;
     /* derived (init) */
-    float omega_c;          /**< 2 pi force_bw_hz */
-    float omega_i;          /**< 2 pi force_ki_hz */
-    float omega_r;          /**< 2 pi ref_bw_hz */
+    float omega_c; /**< 2 pi force_bw_hz */
+    float omega_i; /**< 2 pi force_ki_hz */
+    float omega_r; /**< 2 pi ref_bw_hz */
     float kp_L_N_m, kd_L_N_s_m, safe_kd_N_s_m, lim_kp_N_m;
     float q_soft_lo, q_soft_hi, L_soft_lo, L_soft_hi;
-    float v_lim_m_s;        /**< rod-speed reference limit (position / velocity modes) */
+    float v_lim_m_s; /**< rod-speed reference limit (position / velocity modes) */
     float q_fault_lo, q_fault_hi;
-    float dq_alpha;         /**< velocity filter coefficient per nominal tick */
+    float dq_alpha; /**< velocity filter coefficient per nominal tick */
     float rad_per_count;
     float i_rated;
     /* run state */
     int64_t t_prev_us;
-    int64_t cmd_t_us;       /**< t_us of the last command seen */
+    int64_t cmd_t_us; /**< t_us of the last command seen */
     float q_prev;
     float dq_f;
-    float ddq_f;            /**< filtered joint acceleration (rad/s^2) */
-    float integ;            /**< PI integral state (N) */
-    float f_ref;            /**< filtered force setpoint (N) */
+    float ddq_f; /**< filtered joint acceleration (rad/s^2) */
+    float integ; /**< PI integral state (N) */
+    float f_ref; /**< filtered force setpoint (N) */
     uint32_t faults;
     uint8_t have_sample, have_cmd;
-    uint8_t prev_active;    /**< jctl_active_t of the last tick (integrator reset on change) */
+    uint8_t prev_active; /**< jctl_active_t of the last tick (integrator reset on change) */
 } jctl_t;
 
 /** Defaults for `joint` (gains per joint class, see docs/joint.md). */

@@ -91,14 +91,16 @@ int tlm_push_result(tlm_t *self, const cmd_result_t *r, int64_t t_us)
 
 int tlm_poll_cmd(tlm_t *self, cb_command_t *out)
 {
-    if (!tlm_queue_pop(&self->in_cmd, &self->poll)) return 0;
+    if (!tlm_queue_pop(&self->in_cmd, &self->poll))
+        return 0;
     tlm_cmd_from_lcm(&self->poll.u.cmd, out);
     return 1;
 }
 
 int tlm_poll_push(tlm_t *self, cblcm_push *out)
 {
-    if (!tlm_queue_pop(&self->in_push, &self->poll)) return 0;
+    if (!tlm_queue_pop(&self->in_push, &self->poll))
+        return 0;
     *out = self->poll.u.push;
     return 1;
 }
@@ -151,15 +153,18 @@ static void on_push(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
 static lcm_t *connect_lcm(tlm_t *self)
 {
     lcm_t *lcm = lcm_create(self->url);
-    if (!lcm) return NULL;
+    if (!lcm)
+        return NULL;
     /* liblcm 1.3.1's tcpq returns an instance with no socket when the hub is down (and
      * FD_SET(-1) aborts later in lcm_handle_timeout): treat that as not connected */
     if (lcm_get_fileno(lcm) < 0) {
         lcm_destroy(lcm);
         return NULL;
     }
-    if (self->flags & TLM_RX_CMD) lcm_subscribe(lcm, TLM_CH_CMD, on_cmd, self);
-    if (self->flags & TLM_RX_PUSH) lcm_subscribe(lcm, TLM_CH_PUSH, on_push, self);
+    if (self->flags & TLM_RX_CMD)
+        lcm_subscribe(lcm, TLM_CH_CMD, on_cmd, self);
+    if (self->flags & TLM_RX_PUSH)
+        lcm_subscribe(lcm, TLM_CH_PUSH, on_push, self);
     atomic_fetch_add(&self->connects, 1u);
     atomic_store(&self->connected, 1);
     return lcm;
@@ -168,8 +173,8 @@ static lcm_t *connect_lcm(tlm_t *self)
 static void log_ack(const cblcm_command_ack *a)
 {
     fprintf(stderr, "cb_tlm: t=%lld us CB_CMD seq %d %s (status %d reason %d): %s\n",
-            (long long)a->t_us, a->seq, a->accepted ? "ACCEPTED" : "REJECTED", a->status,
-            a->reason, (const char *)a->text);
+            (long long)a->t_us, a->seq, a->accepted ? "ACCEPTED" : "REJECTED", a->status, a->reason,
+            (const char *)a->text);
 }
 
 /* Publish (or count as unsent) everything in the out ring; returns messages handled. */
@@ -179,7 +184,8 @@ static int drain(tlm_t *self, lcm_t *lcm)
     while (tlm_queue_pop(&self->out, &self->pop)) {
         n++;
         tlm_kind_t k = (tlm_kind_t)self->pop.kind;
-        if (k == TLM_CMD_ACK && !(self->flags & TLM_QUIET)) log_ack(&self->pop.u.ack);
+        if (k == TLM_CMD_ACK && !(self->flags & TLM_QUIET))
+            log_ack(&self->pop.u.ack);
         if (!lcm) {
             atomic_fetch_add(&self->unsent, 1u);
             continue;
@@ -232,16 +238,20 @@ static void *side_thread(void *arg)
         }
     }
     drain(self, lcm); /* flush */
-    if (lcm) lcm_destroy(lcm);
+    if (lcm)
+        lcm_destroy(lcm);
     atomic_store(&self->connected, 0);
     return NULL;
 }
 
 int tlm_start(tlm_t *self, const char *url, unsigned flags)
 {
-    if (!self) return CB_ERR_ARG;
-    if (!url) url = tlm_default_url();
-    if (strlen(url) >= sizeof self->url) return CB_ERR_ARG;
+    if (!self)
+        return CB_ERR_ARG;
+    if (!url)
+        url = tlm_default_url();
+    if (strlen(url) >= sizeof self->url)
+        return CB_ERR_ARG;
     tlm_queue_init(&self->out);
     tlm_queue_init(&self->in_cmd);
     tlm_queue_init(&self->in_push);
@@ -267,7 +277,8 @@ int tlm_start(tlm_t *self, const char *url, unsigned flags)
 
 int tlm_stop(tlm_t *self)
 {
-    if (!self || !atomic_load(&self->started)) return CB_OK;
+    if (!self || !atomic_load(&self->started))
+        return CB_OK;
     atomic_store(&self->run, 0);
     atomic_store(&self->started, 0);
     /* bounded: a hub that stopped reading keeps the side thread blocked in send(); then we

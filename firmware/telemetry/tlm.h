@@ -42,20 +42,20 @@
 #define TLM_QUIET 4u   /**< do not log command acks to stderr */
 
 typedef struct {
-    uint32_t pushed;                 /**< accepted into the out ring */
-    uint32_t dropped;                /**< out ring full: dropped by tlm_push */
-    uint32_t published;              /**< lcm_publish returned 0 */
-    uint32_t publish_errors;         /**< lcm_publish failed */
-    uint32_t unsent;                 /**< popped while not connected (hub down) */
-    uint32_t received;               /**< inbound messages decoded and queued */
-    uint32_t rx_bad;                 /**< inbound messages that failed to decode */
-    uint32_t rx_dropped;             /**< inbound ring full */
-    uint32_t connects;               /**< successful lcm_create calls */
-    int connected;                   /**< 1 while an lcm_t exists */
+    uint32_t pushed;         /**< accepted into the out ring */
+    uint32_t dropped;        /**< out ring full: dropped by tlm_push */
+    uint32_t published;      /**< lcm_publish returned 0 */
+    uint32_t publish_errors; /**< lcm_publish failed */
+    uint32_t unsent;         /**< popped while not connected (hub down) */
+    uint32_t received;       /**< inbound messages decoded and queued */
+    uint32_t rx_bad;         /**< inbound messages that failed to decode */
+    uint32_t rx_dropped;     /**< inbound ring full */
+    uint32_t connects;       /**< successful lcm_create calls */
+    int connected;           /**< 1 while an lcm_t exists */
 } tlm_stats_t;
 
 typedef struct {
-    tlm_queue_t out; /**< loop -> side thread */
+    tlm_queue_t out;     /**< loop -> side thread */
     tlm_queue_t in_cmd;  /**< side thread -> loop: CB_CMD */
     tlm_queue_t in_push; /**< side thread -> loop: CB_PUSH */
     char url[TLM_URL_MAX];

@@ -55,7 +55,8 @@ uint32_t tlm_msg_size(tlm_kind_t kind)
 int tlm_queue_push(tlm_queue_t *q, tlm_kind_t kind, const void *msg)
 {
     uint32_t size = tlm_msg_size(kind);
-    if (!q || !msg || size == 0) return CB_ERR_ARG;
+    if (!q || !msg || size == 0)
+        return CB_ERR_ARG;
     uint32_t head = atomic_load_explicit(&q->head, memory_order_relaxed);
     uint32_t next = (head + 1u) & (TLM_QUEUE_LEN - 1u);
     if (next == atomic_load_explicit(&q->tail, memory_order_acquire)) {
@@ -73,7 +74,8 @@ int tlm_queue_push(tlm_queue_t *q, tlm_kind_t kind, const void *msg)
 int tlm_queue_pop(tlm_queue_t *q, tlm_msg_t *out)
 {
     uint32_t tail = atomic_load_explicit(&q->tail, memory_order_relaxed);
-    if (tail == atomic_load_explicit(&q->head, memory_order_acquire)) return 0;
+    if (tail == atomic_load_explicit(&q->head, memory_order_acquire))
+        return 0;
     const tlm_msg_t *s = &q->slot[tail];
     out->kind = s->kind;
     memcpy(&out->u, &s->u, tlm_msg_size((tlm_kind_t)s->kind));

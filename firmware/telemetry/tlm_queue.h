@@ -51,10 +51,10 @@ typedef struct {
 } tlm_msg_t;
 
 typedef struct {
-    _Alignas(64) _Atomic uint32_t head; /**< next slot the producer writes */
-    _Alignas(64) _Atomic uint32_t tail; /**< next slot the consumer reads */
-    _Alignas(64) _Atomic uint32_t pushed;  /**< accepted pushes (producer) */
-    _Atomic uint32_t dropped;              /**< pushes dropped because the ring was full */
+    _Alignas(64) _Atomic uint32_t head;   /**< next slot the producer writes */
+    _Alignas(64) _Atomic uint32_t tail;   /**< next slot the consumer reads */
+    _Alignas(64) _Atomic uint32_t pushed; /**< accepted pushes (producer) */
+    _Atomic uint32_t dropped;             /**< pushes dropped because the ring was full */
     tlm_msg_t slot[TLM_QUEUE_LEN];
 } tlm_queue_t;
 

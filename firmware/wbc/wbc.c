@@ -543,8 +543,8 @@ cb_status_t wbc_step(wbc_t *self, const wbc_input_t *in, wbc_output_t *out)
         }
     } else {
         for (int i = 0; i < 3; ++i) {
-            double raw = cfg->com_vel_from_jacobian ? vjac_w[i]
-                                                    : (com_w[i] - self->com_prev_w_m[i]) / dt;
+            double raw =
+                cfg->com_vel_from_jacobian ? vjac_w[i] : (com_w[i] - self->com_prev_w_m[i]) / dt;
             self->com_vel_w_m_s[i] += alpha * (raw - self->com_vel_w_m_s[i]);
         }
     }
@@ -628,8 +628,8 @@ cb_status_t wbc_step(wbc_t *self, const wbc_input_t *in, wbc_output_t *out)
         /* base fixed: tau_j = -(gravity torque of the subtree) + J^T f_F (absolute) */
         wbc_kin_gravity_comp(k, R_wb, gvec, tau);
         if (nt > 0) {
-            wbc_kin_jtf(k, R_wb, nt, link_t, (const double(*)[3])pt_b,
-                        (const double(*)[3])ft_w, 0, 1, tau);
+            wbc_kin_jtf(k, R_wb, nt, link_t, (const double(*)[3])pt_b, (const double(*)[3])ft_w, 0,
+                        1, tau);
         }
         memcpy(out->base_moment_Nm, tau, sizeof out->base_moment_Nm);
     } else {
@@ -799,8 +799,8 @@ cb_status_t wbc_step(wbc_t *self, const wbc_input_t *in, wbc_output_t *out)
         wbc_kin_jtf(k, R_wb, cs.n, link_c, (const double(*)[3])pc_b, (const double(*)[3])f, 1, 0,
                     tau);
         if (nt > 0) {
-            wbc_kin_jtf(k, R_wb, nt, link_t, (const double(*)[3])pt_b,
-                        (const double(*)[3])ft_w, 1, 1, tau);
+            wbc_kin_jtf(k, R_wb, nt, link_t, (const double(*)[3])pt_b, (const double(*)[3])ft_w, 1,
+                        1, tau);
         }
         memcpy(out->base_moment_Nm, tau, sizeof out->base_moment_Nm);
         /* §III-B: remove the balance contribution f_u from the limb joints of the tasks */
@@ -816,10 +816,10 @@ cb_status_t wbc_step(wbc_t *self, const wbc_input_t *in, wbc_output_t *out)
             int r2 = 0;
             if (distribute(&cs, gx, gy, fg_P, gx * fg_P[1] - gy * fg_P[0], 0, weight, fg, &r2) ==
                 CB_OK) {
-                wbc_kin_jtf(k, R_wb, cs.n, link_c, (const double(*)[3])pc_b,
-                            (const double(*)[3])fg, 1, 0, tau_g);
-                wbc_kin_jtf(k, R_wb, nt, link_t, (const double(*)[3])pt_b,
-                            (const double(*)[3])ft_w, 1, 1, tau_g);
+                wbc_kin_jtf(k, R_wb, cs.n, link_c, (const double(*)[3])pc_b, (const double(*)[3])fg,
+                            1, 0, tau_g);
+                wbc_kin_jtf(k, R_wb, nt, link_t, (const double(*)[3])pt_b, (const double(*)[3])ft_w,
+                            1, 1, tau_g);
                 for (int t = 0; t < CB_MAX_TASKS; ++t) {
                     if (!cmd->task[t].active) {
                         continue;

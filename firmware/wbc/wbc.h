@@ -43,64 +43,64 @@ typedef enum {
 
 /** Command flags (wbc_command_t.flags). */
 enum {
-    WBC_CMD_INERTIA_CORRECTION = 1u << 0, /**< use (8)-(9) instead of (11) */
-    WBC_CMD_COM_FEEDFORWARD = 1u << 1,    /**< add M r̈̄_C to (29) */
-    WBC_CMD_TASK_GAF_COMP = 1u << 2,      /**< (35): subtract task forces (and their moment
-                                               about the CoM) from the GAF in advance */
-    WBC_CMD_TASK_NO_BALANCE = 1u << 3,    /**< remove the f_u contribution from the limb
-                                               joints of active tasks (§III-B) */
-    WBC_CMD_YAW_CONTROL = 1u << 4,        /**< (36)-(40): heading control through contacts */
-    WBC_CMD_YAW_SWING_COMP = 1u << 5,     /**< (41): compensate the task forces' yaw moment */
-    WBC_CMD_ORIENT_CONTROL = 1u << 6,     /**< (42): roll/pitch of base or chest */
+    WBC_CMD_INERTIA_CORRECTION = 1u << 0,  /**< use (8)-(9) instead of (11) */
+    WBC_CMD_COM_FEEDFORWARD = 1u << 1,     /**< add M r̈̄_C to (29) */
+    WBC_CMD_TASK_GAF_COMP = 1u << 2,       /**< (35): subtract task forces (and their moment
+                                                about the CoM) from the GAF in advance */
+    WBC_CMD_TASK_NO_BALANCE = 1u << 3,     /**< remove the f_u contribution from the limb
+                                                joints of active tasks (§III-B) */
+    WBC_CMD_YAW_CONTROL = 1u << 4,         /**< (36)-(40): heading control through contacts */
+    WBC_CMD_YAW_SWING_COMP = 1u << 5,      /**< (41): compensate the task forces' yaw moment */
+    WBC_CMD_ORIENT_CONTROL = 1u << 6,      /**< (42): roll/pitch of base or chest */
     WBC_CMD_HORIZ_WEIGHT_NORMAL = 1u << 7, /**< footnote 2 weighting of (25)-(26)/(39) by the
                                                normal force (friction follows load) */
-    WBC_CMD_POSTURE = 1u << 8,            /**< beyond the paper: weak joint springs
-                                               -cfg.posture_kp (q - cmd.q_ref) added to (28) */
+    WBC_CMD_POSTURE = 1u << 8,             /**< beyond the paper: weak joint springs
+                                                -cfg.posture_kp (q - cmd.q_ref) added to (28) */
 };
 
 /** Flag set recommended for standing in simulation / on the robot (docs/wbc.md): (35),
  *  heading (40), base roll/pitch (42), load-weighted friction distribution. */
-#define WBC_CMD_RECOMMENDED                                                                       \
+#define WBC_CMD_RECOMMENDED                                                                        \
     (WBC_CMD_TASK_GAF_COMP | WBC_CMD_YAW_CONTROL | WBC_CMD_ORIENT_CONTROL |                        \
      WBC_CMD_HORIZ_WEIGHT_NORMAL)
 
 /** Output flags (wbc_output_t.flags), informational: status stays CB_OK. */
 enum {
-    WBC_OUT_COP_CLAMPED = 1u << 0,     /**< desired ZMP left the hull / CoP box: (32) */
-    WBC_OUT_REDISTRIBUTED = 1u << 1,   /**< (22) had pulling contacts; unilateral solution */
-    WBC_OUT_FUZ_LIMITED = 1u << 2,     /**< f_uz hit its bounds */
-    WBC_OUT_TAU_SATURATED = 1u << 3,   /**< at least one joint torque was clamped */
+    WBC_OUT_COP_CLAMPED = 1u << 0,       /**< desired ZMP left the hull / CoP box: (32) */
+    WBC_OUT_REDISTRIBUTED = 1u << 1,     /**< (22) had pulling contacts; unilateral solution */
+    WBC_OUT_FUZ_LIMITED = 1u << 2,       /**< f_uz hit its bounds */
+    WBC_OUT_TAU_SATURATED = 1u << 3,     /**< at least one joint torque was clamped */
     WBC_OUT_FRICTION_VIOLATED = 1u << 4, /**< at least one contact outside its cone */
-    WBC_OUT_INERTIA_FALLBACK = 1u << 5, /**< (8)-(9) singular: (11) used */
-    WBC_OUT_EST_NO_ACCEL = 1u << 6,    /**< accelerometer rejected this tick */
-    WBC_OUT_TIME_RESET = 1u << 7,      /**< dt invalid or too large: filters restarted */
-    WBC_OUT_ATT_OVERRIDE = 1u << 8,    /**< attitude came from the input override */
+    WBC_OUT_INERTIA_FALLBACK = 1u << 5,  /**< (8)-(9) singular: (11) used */
+    WBC_OUT_EST_NO_ACCEL = 1u << 6,      /**< accelerometer rejected this tick */
+    WBC_OUT_TIME_RESET = 1u << 7,        /**< dt invalid or too large: filters restarted */
+    WBC_OUT_ATT_OVERRIDE = 1u << 8,      /**< attitude came from the input override */
 };
 
 /** One reaching / force task point (§III-B). */
 typedef struct {
-    int link;           /**< link index (CB_L_*) */
+    int link;            /**< link index (CB_L_*) */
     double p_local_m[3]; /**< point in the link frame */
 } wbc_task_point_t;
 
 /** Static configuration (gains defaults, limits, filters). wbc_config_default() fills it. */
 typedef struct {
     /* contacts: preset ground contact points (P4), defaults = cb_contacts (Fig. 4(a)) */
-    int n_contacts;                          /**< <= CB_MAX_CONTACTS */
+    int n_contacts; /**< <= CB_MAX_CONTACTS */
     wbc_task_point_t contact[CB_MAX_CONTACTS];
-    int contact_sole[CB_MAX_CONTACTS];       /**< sole index (0 right, 1 left) or -1 */
+    int contact_sole[CB_MAX_CONTACTS]; /**< sole index (0 right, 1 left) or -1 */
     /* task points, defaults: r_hand_point, l_hand_point, r_sole_center, l_sole_center */
     wbc_task_point_t task[CB_MAX_TASKS];
     /* (29) default CoM gains (§III-D): vertical 5000/500, horizontal 100/50 */
     double kp_com_xy_N_m, kd_com_xy_N_s_m, kp_com_z_N_m, kd_com_z_N_s_m;
-    double fuz_min_N, fuz_max_N; /**< bounds on f_uz (lower bound of §III-A) */
+    double fuz_min_N, fuz_max_N;         /**< bounds on f_uz (lower bound of §III-A) */
     double cop_limit_x_m, cop_limit_y_m; /**< |desired CoP| box in Σ_W (Fig. 10: 0.135) */
-    double hull_margin_m;        /**< CoP kept this far inside the support hull */
-    double min_com_height_m;     /**< below this CoM height (Σ_W) (31) is refused */
+    double hull_margin_m;                /**< CoP kept this far inside the support hull */
+    double min_com_height_m;             /**< below this CoM height (Σ_W) (31) is refused */
     /* (40) heading, (42) orientation default gains (moments, N m/rad, N m s/rad) */
     double kp_yaw_Nm_rad, kd_yaw_Nm_s_rad;
     double kp_orient_Nm_rad, kd_orient_Nm_s_rad;
-    int orient_link;             /**< link whose roll/pitch (42) controls (CB_L_PELVIS) */
+    int orient_link; /**< link whose roll/pitch (42) controls (CB_L_PELVIS) */
     /* (33) default task gains (N/m, N s/m) */
     double kp_task_N_m, kd_task_N_s_m;
     /* (15) damping per joint, N m s/rad */
@@ -112,81 +112,81 @@ typedef struct {
     double friction_mu;               /**< friction cone check */
     /* estimator and filters */
     wbc_est_config_t est;
-    double com_vel_cutoff_hz;   /**< first-order filter on the differentiated CoM */
-    int com_vel_from_jacobian;  /**< 1: CoM velocity = J q̇ (filtered) instead of differences */
-    double dt_max_s;            /**< a step longer than this restarts the filters */
+    double com_vel_cutoff_hz;  /**< first-order filter on the differentiated CoM */
+    int com_vel_from_jacobian; /**< 1: CoM velocity = J q̇ (filtered) instead of differences */
+    double dt_max_s;           /**< a step longer than this restarts the filters */
 } wbc_config_t;
 
 /** Per-task command. */
 typedef struct {
-    uint8_t active;              /**< 0: no task force */
-    double target_w_m[3];        /**< r̄_F^W (world) */
-    double target_vel_w_m_s[3];  /**< ṙ̄_F^W */
+    uint8_t active;                /**< 0: no task force */
+    double target_w_m[3];          /**< r̄_F^W (world) */
+    double target_vel_w_m_s[3];    /**< ṙ̄_F^W */
     double kp_N_m[3], kd_N_s_m[3]; /**< K_PF, K_DF per world axis (33) */
-    double ff_force_w_N[3];      /**< feed-forward applied force added to (33) */
+    double ff_force_w_N[3];        /**< feed-forward applied force added to (33) */
 } wbc_task_cmd_t;
 
 /** Command part of the input. wbc_input_default() fills it from the config. */
 typedef struct {
     wbc_mode_t mode;
-    uint32_t flags;                 /**< WBC_CMD_* */
-    double com_target_w_m[3];       /**< r̄_C in Σ_W */
-    double com_vel_target_w_m_s[3]; /**< ṙ̄_C */
+    uint32_t flags;                  /**< WBC_CMD_* */
+    double com_target_w_m[3];        /**< r̄_C in Σ_W */
+    double com_vel_target_w_m_s[3];  /**< ṙ̄_C */
     double com_acc_target_w_m_s2[3]; /**< r̈̄_C (feed-forward, WBC_CMD_COM_FEEDFORWARD) */
     double kp_com_xy_N_m, kd_com_xy_N_s_m, kp_com_z_N_m, kd_com_z_N_s_m; /**< (29) */
-    double heading_target_rad;      /**< ē_3 of (40), base yaw relative to Σ_W */
+    double heading_target_rad; /**< ē_3 of (40), base yaw relative to Σ_W */
     double kp_yaw_Nm_rad, kd_yaw_Nm_s_rad;
     double orient_target_rp_rad[2]; /**< roll, pitch target of cfg.orient_link (42) */
     double kp_orient_Nm_rad, kd_orient_Nm_s_rad;
     wbc_task_cmd_t task[CB_MAX_TASKS];
-    double q_ref_rad[CB_N_JOINTS];  /**< posture reference for WBC_CMD_POSTURE */
+    double q_ref_rad[CB_N_JOINTS]; /**< posture reference for WBC_CMD_POSTURE */
 } wbc_command_t;
 
 /** Everything one step needs. */
 typedef struct {
-    int64_t t_us;                     /**< time of the sample, strictly increasing */
-    double q_rad[CB_N_JOINTS];        /**< joint angles (joint boards), firmware order */
-    double dq_rad_s[CB_N_JOINTS];     /**< joint velocities */
-    double gyro_rad_s[3];             /**< pelvis gyro, base frame */
-    double accel_m_s2[3];             /**< pelvis accelerometer (specific force), base frame */
-    uint8_t att_override;             /**< 1: use quat_wb / w_b below instead of the IMU */
-    double att_quat_wb[4];            /**< (w, x, y, z) base -> world (any yaw) */
-    double att_w_b_rad_s[3];          /**< base angular velocity, base frame */
+    int64_t t_us;                 /**< time of the sample, strictly increasing */
+    double q_rad[CB_N_JOINTS];    /**< joint angles (joint boards), firmware order */
+    double dq_rad_s[CB_N_JOINTS]; /**< joint velocities */
+    double gyro_rad_s[3];         /**< pelvis gyro, base frame */
+    double accel_m_s2[3];         /**< pelvis accelerometer (specific force), base frame */
+    uint8_t att_override;         /**< 1: use quat_wb / w_b below instead of the IMU */
+    double att_quat_wb[4];        /**< (w, x, y, z) base -> world (any yaw) */
+    double att_w_b_rad_s[3];      /**< base angular velocity, base frame */
     uint8_t contact_active[CB_MAX_CONTACTS]; /**< P4: ground contact points in use */
-    uint8_t joint_active[CB_N_JOINTS]; /**< P4: 0 = joint not torque-controlled by the WBC
-                                            (its tau is 0, it still counts in kinematics) */
+    uint8_t joint_active[CB_N_JOINTS];       /**< P4: 0 = joint not torque-controlled by the WBC
+                                                  (its tau is 0, it still counts in kinematics) */
     wbc_command_t cmd;
 } wbc_input_t;
 
 /** Output: torques and every intermediate a user debugs with. */
 typedef struct {
-    cb_status_t status;        /**< CB_OK or the reason for the safe output */
-    uint32_t flags;            /**< WBC_OUT_* */
-    wbc_mode_t mode;           /**< mode actually executed (IDLE on a failed step) */
+    cb_status_t status;         /**< CB_OK or the reason for the safe output */
+    uint32_t flags;             /**< WBC_OUT_* */
+    wbc_mode_t mode;            /**< mode actually executed (IDLE on a failed step) */
     double tau_Nm[CB_N_JOINTS]; /**< (28) + (34) + (15), saturated */
     uint8_t tau_saturated[CB_N_JOINTS];
-    double f_u_N[3];           /**< CoM force after bounds and (32) */
-    double f_P_N[3];           /**< desired GAF f̄_P (applied, world), as distributed */
-    double zmp_w_m[3];         /**< unclamped desired ZMP (31), Σ_W */
-    double cop_w_m[3];         /**< desired CoP (32) in Σ_W (z: ground height used) */
-    double T_z_Nm;             /**< yaw moment applied to the ground about the CoP */
-    double com_w_m[3];         /**< CoM estimate, Σ_W */
-    double com_vel_w_m_s[3];   /**< CoM velocity estimate (filtered), Σ_W */
+    double f_u_N[3];         /**< CoM force after bounds and (32) */
+    double f_P_N[3];         /**< desired GAF f̄_P (applied, world), as distributed */
+    double zmp_w_m[3];       /**< unclamped desired ZMP (31), Σ_W */
+    double cop_w_m[3];       /**< desired CoP (32) in Σ_W (z: ground height used) */
+    double T_z_Nm;           /**< yaw moment applied to the ground about the CoP */
+    double com_w_m[3];       /**< CoM estimate, Σ_W */
+    double com_vel_w_m_s[3]; /**< CoM velocity estimate (filtered), Σ_W */
     int n_contacts_active;
     double f_S_N[CB_MAX_CONTACTS][3]; /**< f̄_S per preset contact (0 when inactive), world */
     double contact_w_m[CB_MAX_CONTACTS][3]; /**< contact point positions, Σ_W */
     uint8_t contact_pushing[CB_MAX_CONTACTS];
     uint8_t contact_friction_ok[CB_MAX_CONTACTS];
-    double f_F_N[CB_MAX_TASKS][3];       /**< (33) task forces (applied, world) */
-    double task_w_m[CB_MAX_TASKS][3];    /**< task point positions, Σ_W */
-    double base_moment_Nm[3];  /**< unactuated base-attitude rows of J_S^T f̄_S (+J_F^T f̄_F):
-                                    the moment about the CoM, world (0 in statics) */
+    double f_F_N[CB_MAX_TASKS][3];    /**< (33) task forces (applied, world) */
+    double task_w_m[CB_MAX_TASKS][3]; /**< task point positions, Σ_W */
+    double base_moment_Nm[3]; /**< unactuated base-attitude rows of J_S^T f̄_S (+J_F^T f̄_F):
+                                   the moment about the CoM, world (0 in statics) */
     /* estimator state */
-    double quat_wb[4];         /**< estimator attitude (w, x, y, z), estimator frame */
+    double quat_wb[4]; /**< estimator attitude (w, x, y, z), estimator frame */
     double gyro_bias_rad_s[3];
-    double base_rpy_w_rad[3];  /**< base roll, pitch, yaw in Σ_W */
-    double world_yaw_rad;      /**< yaw of Σ_W in the estimator frame (feet heading) */
-    double origin_est_m[3];    /**< origin of Σ_W from the base origin, estimator frame */
+    double base_rpy_w_rad[3]; /**< base roll, pitch, yaw in Σ_W */
+    double world_yaw_rad;     /**< yaw of Σ_W in the estimator frame (feet heading) */
+    double origin_est_m[3];   /**< origin of Σ_W from the base origin, estimator frame */
 } wbc_output_t;
 
 /** Controller object (caller owned; treat as opaque). */

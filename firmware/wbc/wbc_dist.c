@@ -116,7 +116,7 @@ cb_status_t wbc_dist_horizontal(int n, const double x[], const double y[], const
     }
     double bx[2] = {x_P * f_xP, f_xP};
     cb_status_t st = wbc_minnorm(2, n, A, winv, bx, f_x); /* (25) */
-    for (int k = 0; k < n; ++k) { /* (24) A_y */
+    for (int k = 0; k < n; ++k) {                         /* (24) A_y */
         A[k] = y[k];
     }
     double by[2] = {y_P * f_yP, f_yP};
@@ -124,9 +124,9 @@ cb_status_t wbc_dist_horizontal(int n, const double x[], const double y[], const
     return st != CB_OK ? st : st2;
 }
 
-cb_status_t wbc_dist_yaw(int n, const double x[], const double y[], const double *winv,
-                         double x_P, double y_P, double f_xP, double f_yP, double T_z,
-                         double f_x[], double f_y[])
+cb_status_t wbc_dist_yaw(int n, const double x[], const double y[], const double *winv, double x_P,
+                         double y_P, double f_xP, double f_yP, double T_z, double f_x[],
+                         double f_y[])
 {
     double A[5 * 2 * CB_MAX_CONTACTS], w2[2 * CB_MAX_CONTACTS], f[2 * CB_MAX_CONTACTS];
     if (n < 1 || n > CB_MAX_CONTACTS) {
@@ -185,8 +185,7 @@ static void dual_residual(int n, const double x[], const double y[], const doubl
 }
 
 cb_status_t wbc_dist_normal_unilateral(int n, const double x[], const double y[], double x_P,
-                                       double y_P, double f_zP, double f_z[],
-                                       int *redistributed)
+                                       double y_P, double f_zP, double f_z[], int *redistributed)
 {
     if (redistributed) {
         *redistributed = 0;
@@ -315,7 +314,7 @@ static double cross3(double ox, double oy, double ax, double ay, double bx, doub
 
 void wbc_hull_build(wbc_hull_t *h, int n, const double x[], const double y[])
 {
-    double px[CB_MAX_CONTACTS], py[CB_MAX_CONTACTS];
+    double px[CB_MAX_CONTACTS] = {0.0}, py[CB_MAX_CONTACTS] = {0.0}; /* zeroed for cppcheck */
     if (n > CB_MAX_CONTACTS) {
         n = CB_MAX_CONTACTS;
     }
@@ -371,7 +370,7 @@ void wbc_hull_build(wbc_hull_t *h, int n, const double x[], const double y[])
         hy[k] = py[i];
         ++k;
     }
-    k -= 1; /* last point repeats the first */
+    k -= 1;      /* last point repeats the first */
     if (k < 2) { /* all collinear: keep the two extremes */
         h->x[0] = px[0];
         h->y[0] = py[0];

@@ -34,9 +34,9 @@ cb_status_t wbc_dist_horizontal(int n, const double x[], const double y[], const
 
 /** (38)-(39): horizontal forces that also produce the yaw moment T_z about the CoM
  *  (applied sense, T_z = sum x f_y - y f_x), with the matrix C = [A_x; A_y; B]. */
-cb_status_t wbc_dist_yaw(int n, const double x[], const double y[], const double *winv,
-                         double x_P, double y_P, double f_xP, double f_yP, double T_z,
-                         double f_x[], double f_y[]);
+cb_status_t wbc_dist_yaw(int n, const double x[], const double y[], const double *winv, double x_P,
+                         double y_P, double f_xP, double f_yP, double T_z, double f_x[],
+                         double f_y[]);
 
 /**
  * Unilateral normal distribution ("no pulling contacts"): the f_z of minimum norm with
@@ -47,8 +47,7 @@ cb_status_t wbc_dist_yaw(int n, const double x[], const double y[], const double
  * Returns CB_ERR_SINGULAR if the problem is infeasible or degenerate (result zeroed).
  */
 cb_status_t wbc_dist_normal_unilateral(int n, const double x[], const double y[], double x_P,
-                                       double y_P, double f_zP, double f_z[],
-                                       int *redistributed);
+                                       double y_P, double f_zP, double f_z[], int *redistributed);
 
 /** Convex hull of n <= CB_MAX_CONTACTS points (x, y), counter-clockwise, collinear points
  *  dropped. */

@@ -14,18 +14,18 @@
 #include "cb_status.h"
 
 typedef struct {
-    double kp_rad_s;         /**< tilt correction gain (1/s): time constant ~ 1/kp */
-    double ki_rad_s2;        /**< bias integral gain (1/s^2) */
-    double accel_gate;       /**< use the accelerometer only if | |a|/g - 1 | < gate */
-    double bias_max_rad_s;   /**< bias estimate clamp, per axis */
+    double kp_rad_s;       /**< tilt correction gain (1/s): time constant ~ 1/kp */
+    double ki_rad_s2;      /**< bias integral gain (1/s^2) */
+    double accel_gate;     /**< use the accelerometer only if | |a|/g - 1 | < gate */
+    double bias_max_rad_s; /**< bias estimate clamp, per axis */
 } wbc_est_config_t;
 
 typedef struct {
-    double q_wb[4];          /**< attitude quaternion (w, x, y, z), base -> estimator frame */
-    double bias_rad_s[3];    /**< gyro bias estimate, base frame */
-    double w_b_rad_s[3];     /**< last bias-corrected angular velocity, base frame */
-    int initialized;         /**< 0 until the first valid accelerometer sample */
-    int accel_used;          /**< 1 if the last update used the accelerometer */
+    double q_wb[4];       /**< attitude quaternion (w, x, y, z), base -> estimator frame */
+    double bias_rad_s[3]; /**< gyro bias estimate, base frame */
+    double w_b_rad_s[3];  /**< last bias-corrected angular velocity, base frame */
+    int initialized;      /**< 0 until the first valid accelerometer sample */
+    int accel_used;       /**< 1 if the last update used the accelerometer */
 } wbc_est_t;
 
 /** Zeroes the state; the next update initialises roll/pitch from the accelerometer. */

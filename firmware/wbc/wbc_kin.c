@@ -173,8 +173,8 @@ void wbc_kin_com_jacobian(const wbc_kin_t *k, const double R_wb[9], double J[3 *
     }
 }
 
-void wbc_kin_jacobian(const wbc_kin_t *k, const double R_wb[9], int link,
-                      const double p_local_m[3], int com_relative, double J[3 * WBC_NDOF])
+void wbc_kin_jacobian(const wbc_kin_t *k, const double R_wb[9], int link, const double p_local_m[3],
+                      int com_relative, double J[3 * WBC_NDOF])
 {
     double p_b[3], r_b[3], r_w[3];
     wbc_kin_point_b(k, link, p_local_m, p_b);
@@ -212,8 +212,8 @@ void wbc_kin_jacobian(const wbc_kin_t *k, const double R_wb[9], int link,
 }
 
 void wbc_kin_jtf(const wbc_kin_t *k, const double R_wb[9], int n, const int link[],
-                 const double p_b_m[][3], const double f_w_N[][3], int com_relative,
-                 int accumulate, double tau_out[WBC_NDOF])
+                 const double p_b_m[][3], const double f_w_N[][3], int com_relative, int accumulate,
+                 double tau_out[WBC_NDOF])
 {
     /* Per-link force F and moment N = sum p x f (about the base origin) of the points on it,
      * accumulated over subtrees; joint j then sees tau_j = a_j . (N - o_j x F) (the moment of
@@ -324,13 +324,14 @@ void wbc_kin_inertia(const wbc_kin_t *k, const double R_wb[9], int com_locked,
         double T[9];
         for (int r = 0; r < 3; ++r) { /* T = R Il */
             for (int s = 0; s < 3; ++s) {
-                T[3 * r + s] = R[3 * r] * Il[s] + R[3 * r + 1] * Il[3 + s] + R[3 * r + 2] * Il[6 + s];
+                T[3 * r + s] =
+                    R[3 * r] * Il[s] + R[3 * r + 1] * Il[3 + s] + R[3 * r + 2] * Il[6 + s];
             }
         }
         for (int r = 0; r < 3; ++r) { /* R Il R^T */
             for (int s = 0; s < 3; ++s) {
-                Io[l][3 * r + s] = T[3 * r] * R[3 * s] + T[3 * r + 1] * R[3 * s + 1] +
-                                   T[3 * r + 2] * R[3 * s + 2];
+                Io[l][3 * r + s] =
+                    T[3 * r] * R[3 * s] + T[3 * r + 1] * R[3 * s + 1] + T[3 * r + 2] * R[3 * s + 2];
             }
         }
         sym_add_point(Io[l], cb_links[l].mass_kg, k->c_b_m[l]);

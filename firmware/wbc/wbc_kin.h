@@ -22,13 +22,13 @@
 
 /** Forward kinematics and mass distribution of one posture, all in the base frame. */
 typedef struct {
-    double R_b[CB_N_LINKS][9];   /**< link orientation in the base frame */
-    double o_b_m[CB_N_LINKS][3]; /**< link frame origin (= its parent joint's origin) */
-    double a_b[CB_N_JOINTS][3];  /**< joint axis, unit, base frame */
-    double c_b_m[CB_N_LINKS][3]; /**< link CoM */
-    double msub_kg[CB_N_LINKS];  /**< mass of the subtree rooted at link l */
+    double R_b[CB_N_LINKS][9];    /**< link orientation in the base frame */
+    double o_b_m[CB_N_LINKS][3];  /**< link frame origin (= its parent joint's origin) */
+    double a_b[CB_N_JOINTS][3];   /**< joint axis, unit, base frame */
+    double c_b_m[CB_N_LINKS][3];  /**< link CoM */
+    double msub_kg[CB_N_LINKS];   /**< mass of the subtree rooted at link l */
     double ssub_b[CB_N_LINKS][3]; /**< sum of m * c over that subtree (kg m) */
-    double com_b_m[3];           /**< whole-body CoM */
+    double com_b_m[3];            /**< whole-body CoM */
     /* velocities (wbc_kin_vel), base origin taken as fixed */
     double w_b_rad_s[CB_N_LINKS][3]; /**< link angular velocity (base-frame coordinates) */
     double v_b_m_s[CB_N_LINKS][3];   /**< link origin velocity (base-frame coordinates) */
@@ -38,8 +38,7 @@ typedef struct {
 void wbc_kin_fk(wbc_kin_t *k, const double q_rad[CB_N_JOINTS]);
 
 /** Link velocities for base angular velocity w_base_b (base frame) and joint rates. */
-void wbc_kin_vel(wbc_kin_t *k, const double w_base_b_rad_s[3],
-                 const double dq_rad_s[CB_N_JOINTS]);
+void wbc_kin_vel(wbc_kin_t *k, const double w_base_b_rad_s[3], const double dq_rad_s[CB_N_JOINTS]);
 
 /** Position (base frame) of point p_local_m fixed in link `link`. */
 void wbc_kin_point_b(const wbc_kin_t *k, int link, const double p_local_m[3], double p_b_m[3]);
@@ -58,8 +57,8 @@ int wbc_kin_is_ancestor(int joint, int link);
  * Explicit Jacobian (3 x WBC_NDOF, row-major) of a point fixed in `link`, world frame.
  * com_relative = 1: d(r - r_C)/dnu (paper J_P / J_S / J_F); 0: d(r - r_base)/dnu.
  */
-void wbc_kin_jacobian(const wbc_kin_t *k, const double R_wb[9], int link,
-                      const double p_local_m[3], int com_relative, double J[3 * WBC_NDOF]);
+void wbc_kin_jacobian(const wbc_kin_t *k, const double R_wb[9], int link, const double p_local_m[3],
+                      int com_relative, double J[3 * WBC_NDOF]);
 
 /** CoM Jacobian d(r_C - r_base)/dnu, world frame, 3 x WBC_NDOF row-major. */
 void wbc_kin_com_jacobian(const wbc_kin_t *k, const double R_wb[9], double J[3 * WBC_NDOF]);
@@ -72,8 +71,8 @@ void wbc_kin_com_jacobian(const wbc_kin_t *k, const double R_wb[9], double J[3 *
  * if accumulate != 0, else overwrites.
  */
 void wbc_kin_jtf(const wbc_kin_t *k, const double R_wb[9], int n, const int link[],
-                 const double p_b_m[][3], const double f_w_N[][3], int com_relative,
-                 int accumulate, double tau_out[WBC_NDOF]);
+                 const double p_b_m[][3], const double f_w_N[][3], int com_relative, int accumulate,
+                 double tau_out[WBC_NDOF]);
 
 /** Adds -(gravity torque of each joint's subtree) to tau_out (G-comp with the base fixed,
  *  = com-relative J^T (M g) restricted to the joints). g_w is gravity in the world frame. */

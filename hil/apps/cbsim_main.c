@@ -42,11 +42,25 @@ typedef struct {
     int n;
 } col_t;
 static const col_t s_cols[] = {
-    {"t_s", 1},        {"com_w", 3},        {"com_vel_w", 3},   {"cop_w", 3},
-    {"sole_force_r_w", 3}, {"sole_force_l_w", 3}, {"sole_contact", 2}, {"base_pos_w", 3},
-    {"base_quat_w", 4}, {"ext_force_w", 3},  {"fallen", 1},     {"q_rad", CB_N_JOINTS},
-    {"dq_rad_s", CB_N_JOINTS}, {"tau_Nm", CB_N_JOINTS}, {"corner_fz_N", CB_N_CONTACTS},
-    {"hand_target_w", 3}, {"hand_point_w", 3}, {"push_point_w", 3}, {"valve_current_A", CB_N_JOINTS},
+    {"t_s", 1},
+    {"com_w", 3},
+    {"com_vel_w", 3},
+    {"cop_w", 3},
+    {"sole_force_r_w", 3},
+    {"sole_force_l_w", 3},
+    {"sole_contact", 2},
+    {"base_pos_w", 3},
+    {"base_quat_w", 4},
+    {"ext_force_w", 3},
+    {"fallen", 1},
+    {"q_rad", CB_N_JOINTS},
+    {"dq_rad_s", CB_N_JOINTS},
+    {"tau_Nm", CB_N_JOINTS},
+    {"corner_fz_N", CB_N_CONTACTS},
+    {"hand_target_w", 3},
+    {"hand_point_w", 3},
+    {"push_point_w", 3},
+    {"valve_current_A", CB_N_JOINTS},
     {"max_joint_error_m", 1},
 };
 #define N_COLS_MAX 256
@@ -54,11 +68,11 @@ static const col_t s_cols[] = {
 static int record_row(const cbsim_truth_t *t, const double *valve, double *row)
 {
     int k = 0;
-#define PUT(ptr, n)                                                                            \
-    do {                                                                                       \
-        for (int i_ = 0; i_ < (n); ++i_) {                                                     \
-            row[k++] = (double)(ptr)[i_];                                                      \
-        }                                                                                      \
+#define PUT(ptr, n)                                                                                \
+    do {                                                                                           \
+        for (int i_ = 0; i_ < (n); ++i_) {                                                         \
+            row[k++] = (double)(ptr)[i_];                                                          \
+        }                                                                                          \
     } while (0)
     row[k++] = t->t_s;
     PUT(t->com_w, 3);
@@ -169,8 +183,7 @@ int main(int argc, char **argv)
     fflush(stdout);
 
     int rc = 0;
-    if (cb_ls_wait_attached(&ls, (1 << CB_LS_ROLE_JOINT) | (1 << CB_LS_ROLE_WBC), 15000) !=
-        CB_OK) {
+    if (cb_ls_wait_attached(&ls, (1 << CB_LS_ROLE_JOINT) | (1 << CB_LS_ROLE_WBC), 15000) != CB_OK) {
         fprintf(stderr, "cbsim: %s\n", ls.shm->fault);
         rc = 3;
     }

@@ -124,9 +124,8 @@ int main(int argc, char **argv)
         double fz = truth.total_contact_force_w[2];
         if (f && k % CB_WBC_DIVISOR == 0) {
             fprintf(f, "%.4f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.2f,%d\n", truth.t_s,
-                    truth.com_w[0], truth.com_w[1], truth.com_w[2], out.cop_w_m[0],
-                    out.cop_w_m[1], out.com_w_m[0], out.com_w_m[1], out.com_w_m[2], fz,
-                    out.status);
+                    truth.com_w[0], truth.com_w[1], truth.com_w[2], out.cop_w_m[0], out.cop_w_m[1],
+                    out.com_w_m[0], out.com_w_m[1], out.com_w_m[2], fz, out.status);
         }
         if (k % 500 == 0) {
             printf("t=%6.3f com=(%+.4f %+.4f %.4f) est=(%+.4f %+.4f %.4f) cop_des=(%+.4f %+.4f) "

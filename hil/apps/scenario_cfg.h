@@ -11,8 +11,8 @@
 
 typedef struct {
     char name[64];
-    double duration_s;       /**< the run length actually used (full or short) */
-    int record_divisor;      /**< truth record every N physics ticks */
+    double duration_s;  /**< the run length actually used (full or short) */
+    int record_divisor; /**< truth record every N physics ticks */
     /** "gains": CoM PD of (29) {kp_xy, kd_xy, kp_z, kd_z}; NaN = controller default */
     double com_gains[4];
     cbsim_config_t sim;

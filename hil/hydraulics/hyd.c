@@ -23,7 +23,8 @@
 static void rotate(const double k[3], double q, const double v[3], double out[3])
 {
     double c = cos(q), s = sin(q);
-    double kxv[3] = {k[1] * v[2] - k[2] * v[1], k[2] * v[0] - k[0] * v[2], k[0] * v[1] - k[1] * v[0]};
+    double kxv[3] = {k[1] * v[2] - k[2] * v[1], k[2] * v[0] - k[0] * v[2],
+                     k[0] * v[1] - k[1] * v[0]};
     double kv = k[0] * v[0] + k[1] * v[1] + k[2] * v[2];
     for (int i = 0; i < 3; ++i) {
         out[i] = v[i] * c + kxv[i] * s + k[i] * kv * (1.0 - c);
@@ -92,7 +93,8 @@ double hyd_stiffness_N_m(const hyd_params_t *p, double rod_length_m)
 {
     double va, vb, x;
     chamber_volumes(p, rod_length_m, &va, &vb, &x);
-    return p->bulk_modulus_Pa * (p->area_a_m2 * p->area_a_m2 / va + p->area_b_m2 * p->area_b_m2 / vb);
+    return p->bulk_modulus_Pa *
+           (p->area_a_m2 * p->area_a_m2 / va + p->area_b_m2 * p->area_b_m2 / vb);
 }
 
 double hyd_reflected_inertia_kgm2(const hyd_params_t *p, double q_rad)
@@ -172,8 +174,9 @@ cb_status_t hyd_init(hyd_actuator_t *a, int joint, const hyd_params_t *p)
         !(p->tank_Pa >= 0.0 && p->tank_Pa < p->supply_Pa) || !pos_finite(p->rated_current_A) ||
         !pos_finite(p->rated_flow_m3_s) || !pos_finite(p->rated_dp_Pa) ||
         !pos_finite(p->spool_bandwidth_hz) || !pos_finite(p->spool_damping) ||
-        !(p->leakage_m3_s_Pa >= 0.0) || !pos_finite(p->spool_max) || !pos_finite(p->dp_laminar_Pa) ||
-        !(p->p_min_Pa >= 0.0) || !pos_finite(p->max_substep_s) || !isfinite(p->len_retracted_m)) {
+        !(p->leakage_m3_s_Pa >= 0.0) || !pos_finite(p->spool_max) ||
+        !pos_finite(p->dp_laminar_Pa) || !(p->p_min_Pa >= 0.0) || !pos_finite(p->max_substep_s) ||
+        !isfinite(p->len_retracted_m)) {
         return CB_ERR_RANGE;
     }
     memset(a, 0, sizeof(*a));

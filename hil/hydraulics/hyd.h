@@ -33,52 +33,52 @@ typedef struct {
     double parent_pin_m[3], child_pin_m[3];
     double q_lower_rad, q_upper_rad;
     /* cylinder */
-    double area_a_m2, area_b_m2;  /**< cap side (bore), rod side (annulus) */
+    double area_a_m2, area_b_m2; /**< cap side (bore), rod side (annulus) */
     double stroke_m;
-    double len_retracted_m;       /**< rod length at piston position x = 0 */
-    double hose_volume_m3;        /**< dead volume per chamber (hose + ports) */
-    double bulk_modulus_Pa;       /**< effective (oil + entrained air + hose compliance) */
+    double len_retracted_m; /**< rod length at piston position x = 0 */
+    double hose_volume_m3;  /**< dead volume per chamber (hose + ports) */
+    double bulk_modulus_Pa; /**< effective (oil + entrained air + hose compliance) */
     double viscous_N_s_m;
     double coulomb_N;
-    double coulomb_v_eps_m_s;     /**< Coulomb friction = coulomb_N tanh(v / v_eps) */
-    double piston_mass_kg;        /**< NOT in the torque; see hyd_reflected_inertia_kgm2 */
+    double coulomb_v_eps_m_s; /**< Coulomb friction = coulomb_N tanh(v / v_eps) */
+    double piston_mass_kg;    /**< NOT in the torque; see hyd_reflected_inertia_kgm2 */
     /* supply */
     double supply_Pa, tank_Pa;
     /* servo valve (flow control, critically centred 4 lands) */
     double rated_current_A;
-    double rated_flow_m3_s;       /**< at rated_dp_Pa total drop (two lands), full opening */
+    double rated_flow_m3_s; /**< at rated_dp_Pa total drop (two lands), full opening */
     double rated_dp_Pa;
-    double spool_bandwidth_hz;    /**< spool natural frequency */
+    double spool_bandwidth_hz; /**< spool natural frequency */
     double spool_damping;
-    double leakage_m3_s_Pa;       /**< laminar conductance of each land (null leakage P->T =
-                                       leakage * (ps - pt)) */
-    double spool_max;             /**< spool stop, in units of rated opening (1.0) */
+    double leakage_m3_s_Pa; /**< laminar conductance of each land (null leakage P->T =
+                                 leakage * (ps - pt)) */
+    double spool_max;       /**< spool stop, in units of rated opening (1.0) */
     /* numerics */
-    double dp_laminar_Pa;         /**< orifice law regularisation near zero drop */
-    double p_min_Pa;              /**< cavitation floor for the chamber pressures */
-    double max_substep_s;         /**< pressure/spool sub-step bound */
+    double dp_laminar_Pa; /**< orifice law regularisation near zero drop */
+    double p_min_Pa;      /**< cavitation floor for the chamber pressures */
+    double max_substep_s; /**< pressure/spool sub-step bound */
 } hyd_params_t;
 
 typedef struct {
     hyd_params_t p;
     int joint;
-    double kv;        /**< flow per land per sqrt(Pa) at full opening */
-    double spool;     /**< spool position / rated opening */
-    double spool_v;   /**< its rate (1/s) */
-    double p_a, p_b;  /**< chamber pressures (Pa) */
-    double phi[4];    /**< spool transition matrix for sub-step phi_h (cache) */
+    double kv;       /**< flow per land per sqrt(Pa) at full opening */
+    double spool;    /**< spool position / rated opening */
+    double spool_v;  /**< its rate (1/s) */
+    double p_a, p_b; /**< chamber pressures (Pa) */
+    double phi[4];   /**< spool transition matrix for sub-step phi_h (cache) */
     double phi_h;
 } hyd_actuator_t;
 
 typedef struct {
-    double tau_Nm;         /**< joint torque to apply over the next rigid-body step */
-    double rod_force_N;    /**< what the rod load cell reads: hydraulic force - friction */
-    double hyd_force_N;    /**< p_a A_a - p_b A_b */
+    double tau_Nm;      /**< joint torque to apply over the next rigid-body step */
+    double rod_force_N; /**< what the rod load cell reads: hydraulic force - friction */
+    double hyd_force_N; /**< p_a A_a - p_b A_b */
     double friction_N;
     double p_a_Pa, p_b_Pa;
-    double spool;          /**< spool position / rated opening */
-    double flow_a_m3_s;    /**< valve flow into chamber A (end of step) */
-    double flow_b_m3_s;    /**< valve flow into chamber B */
+    double spool;       /**< spool position / rated opening */
+    double flow_a_m3_s; /**< valve flow into chamber A (end of step) */
+    double flow_b_m3_s; /**< valve flow into chamber B */
     double rod_length_m, piston_pos_m, rod_vel_m_s;
     double moment_arm_m;
 } hyd_output_t;

@@ -69,8 +69,8 @@ static void make_cmd(int bus, long cycle, cb_can_cmd_t *c)
     for (int k = 0; k < CB_CAN_SLOTS_PER_BUS; ++k) {
         const int j = cb_can_joint_of_slot(bus, k);
         if (j >= 0) {
-            c->slot[k] = (cb_can_joint_cmd_t){CB_CAN_MODE_TORQUE, tau_des_of(j, cycle),
-                                              q_des_of(j), 0.0f};
+            c->slot[k] =
+                (cb_can_joint_cmd_t){CB_CAN_MODE_TORQUE, tau_des_of(j, cycle), q_des_of(j), 0.0f};
         }
     }
 }
@@ -86,8 +86,8 @@ typedef struct {
 } opts_t;
 
 static cb_can_port_t ports[CB_CAN_N_BUSES];
-static cb_can_port_t *const port_list[CB_CAN_N_BUSES] = {&ports[0], &ports[1], &ports[2],
-                                                         &ports[3], &ports[4]};
+static cb_can_port_t *const port_list[CB_CAN_N_BUSES] = {&ports[0], &ports[1], &ports[2], &ports[3],
+                                                         &ports[4]};
 static cb_can_rx_t rxs[CB_CAN_N_BUSES];
 
 static int open_all(const opts_t *o, cb_can_role_t role)
@@ -307,8 +307,14 @@ static int run_boards(const opts_t *o)
 
 int main(int argc, char **argv)
 {
-    opts_t o = {.backend = NULL, .cycles = 1000, .period_us = CB_WBC_PERIOD_US, .t0_us = 0,
-                .realtime = 0, .inject = 0, .timeout_ms = 2000, .max_age_us = -1};
+    opts_t o = {.backend = NULL,
+                .cycles = 1000,
+                .period_us = CB_WBC_PERIOD_US,
+                .t0_us = 0,
+                .realtime = 0,
+                .inject = 0,
+                .timeout_ms = 2000,
+                .max_age_us = -1};
     for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
         snprintf(o.ifs[b], sizeof(o.ifs[b]), "vcan%d", b);
     }
@@ -338,7 +344,10 @@ int main(int argc, char **argv)
             }
             break;
         }
-        default: role = NULL; optind = argc; break;
+        default:
+            role = NULL;
+            optind = argc;
+            break;
         }
     }
     if (role && strcmp(role, "wbc") == 0) {
@@ -347,8 +356,9 @@ int main(int argc, char **argv)
     if (role && strcmp(role, "boards") == 0) {
         return run_boards(&o);
     }
-    fprintf(stderr, "usage: %s -R wbc|boards [-b BACKEND] [-c CYCLES] [-p PERIOD_US] "
-                    "[-t T0_US] [-T] [-i IF0,..,IF4] [-w TIMEOUT_MS] [-x]\n",
+    fprintf(stderr,
+            "usage: %s -R wbc|boards [-b BACKEND] [-c CYCLES] [-p PERIOD_US] "
+            "[-t T0_US] [-T] [-i IF0,..,IF4] [-w TIMEOUT_MS] [-x]\n",
             argv[0]);
     return 2;
 }

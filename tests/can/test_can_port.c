@@ -597,7 +597,7 @@ static void test_vbus_concurrent_multi_producer(void **state)
         print_message("reader %d: %llu frames, %llu overruns, %llu bad\n", r,
                       (unsigned long long)res[0], (unsigned long long)res[1],
                       (unsigned long long)res[2]);
-        assert_int_equal(res[2], 0);                          /* no torn / reordered frame */
+        assert_int_equal(res[2], 0);                              /* no torn / reordered frame */
         assert_int_equal(res[0] + res[1], (uint64_t)WRITERS * N); /* all accounted for */
         assert_true(res[0] > 0);
         close(pipes[r][0]);

@@ -132,9 +132,9 @@ static void test_state_wire_bytes(void **state)
     const cb_can_state_t s = {.seq = 0x2A,
                               .mode = CB_CAN_MODE_TORQUE,
                               .faults = CB_CAN_FAULT_VALVE | CB_CAN_FAULT_LATCHED, /* 0x804 */
-                              .q_rad = 1.0f,        /* raw 1000000 = 0x0F4240 */
-                              .dq_rad_s = -0.5f,    /* raw -500 = 0xFE0C */
-                              .tau_Nm = -10.0f,     /* raw -200 = 0xFF38 */
+                              .q_rad = 1.0f,     /* raw 1000000 = 0x0F4240 */
+                              .dq_rad_s = -0.5f, /* raw -500 = 0xFE0C */
+                              .tau_Nm = -10.0f,  /* raw -200 = 0xFF38 */
                               .rod_force_N = 300.0f /* raw 300 = 0x012C */};
     struct canfd_frame f;
     assert_int_equal(cb_can_encode_state(CB_J_L_KNEE, &s, &f), CB_OK);

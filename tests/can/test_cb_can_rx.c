@@ -40,8 +40,8 @@ static int setup_board(void **state)
 
 static struct canfd_frame knee_state(uint8_t seq, float q)
 {
-    const cb_can_state_t s = {.seq = seq, .mode = CB_CAN_MODE_TORQUE, .q_rad = q,
-                              .tau_Nm = 40.0f, .rod_force_N = 900.0f};
+    const cb_can_state_t s = {
+        .seq = seq, .mode = CB_CAN_MODE_TORQUE, .q_rad = q, .tau_Nm = 40.0f, .rod_force_N = 900.0f};
     struct canfd_frame f;
     assert_int_equal(cb_can_encode_state(CB_J_L_KNEE, &s, &f), CB_OK);
     return f;

@@ -128,10 +128,14 @@ static void test_init_defaults(void **st)
 /* Spec table (docs/lcm.md), written independently of cmd_sm.c. */
 static int expect_allowed(cmd_mode_t from, cmd_mode_t to)
 {
-    if (from == to || to == CMD_MODE_FAULT || to == CMD_MODE_IDLE) return 1;
-    if (from == CMD_MODE_IDLE) return to == CMD_MODE_GCOMP || to == CMD_MODE_GCOMP_HUNG;
-    if (from == CMD_MODE_GCOMP) return to == CMD_MODE_BALANCE;
-    if (from == CMD_MODE_BALANCE) return to == CMD_MODE_GCOMP;
+    if (from == to || to == CMD_MODE_FAULT || to == CMD_MODE_IDLE)
+        return 1;
+    if (from == CMD_MODE_IDLE)
+        return to == CMD_MODE_GCOMP || to == CMD_MODE_GCOMP_HUNG;
+    if (from == CMD_MODE_GCOMP)
+        return to == CMD_MODE_BALANCE;
+    if (from == CMD_MODE_BALANCE)
+        return to == CMD_MODE_GCOMP;
     return 0;
 }
 
@@ -218,9 +222,12 @@ static void test_stray_commands_cannot_start_actuation(void **st)
     for (int k = 0; k < 20000; k++) {
         cb_command_t f;
         unsigned char *p = (unsigned char *)&f;
-        for (size_t i = 0; i < sizeof f; i++) p[i] = (unsigned char)rand();
-        if (k % 2) f.t_us = T0;                            /* half with a fresh time */
-        if (k % 4 == 1) f.mode = (int8_t)(rand() % 7 - 1); /* plausible modes */
+        for (size_t i = 0; i < sizeof f; i++)
+            p[i] = (unsigned char)rand();
+        if (k % 2)
+            f.t_us = T0; /* half with a fresh time */
+        if (k % 4 == 1)
+            f.mode = (int8_t)(rand() % 7 - 1); /* plausible modes */
         send(&sm, &f, &sup, &r);
         assert_false(cmd_mode_actuates(cmd_sm_mode(&sm)));
     }
@@ -268,7 +275,10 @@ typedef struct {
     double lo, hi; /* default limits */
 } fdesc_t;
 
-#define FD(m, n, f, g, lo, hi) {offsetof(cb_command_t, m), n, f, g, lo, hi}
+#define FD(m, n, f, g, lo, hi)                                                                     \
+    {                                                                                              \
+        offsetof(cb_command_t, m), n, f, g, lo, hi                                                 \
+    }
 static const fdesc_t fields[] = {
     FD(com_target_w, 2, CMD_F_COM_TARGET, CMD_SET_COM, -0.5, 0.5),
     FD(kp_com_N_m, 3, CMD_F_KP_COM, CMD_SET_GAINS, 0.0, 20000.0),
@@ -295,8 +305,10 @@ static cb_command_t good_all(int32_t seq)
         c.kp_rot_Nm_rad[i] = 400.0;
         c.kd_rot_Nm_s_rad[i] = 40.0;
     }
-    for (int k = 0; k < CB_N_JOINTS; k++) c.damping_Nm_s_rad[k] = 3.0;
-    for (int j = 0; j < CB_MAX_TASKS; j++) c.task_link[j] = -1;
+    for (int k = 0; k < CB_N_JOINTS; k++)
+        c.damping_Nm_s_rad[k] = 3.0;
+    for (int j = 0; j < CB_MAX_TASKS; j++)
+        c.task_link[j] = -1;
     c.task_link[0] = CB_L_R_HAND;
     c.task_pos_w[0][0] = 0.4;
     c.task_pos_w[0][2] = 1.0;
@@ -433,8 +445,10 @@ static int support_fn_inside(const cmd_support_t *s, double x, double y)
 {
     for (int k = 0; k < 3600; k++) {
         double a = 2.0 * M_PI * k / 3600.0, ux = cos(a), uy = sin(a), mx = -1e9;
-        for (int i = 0; i < s->n; i++) mx = fmax(mx, ux * s->xy_m[i][0] + uy * s->xy_m[i][1]);
-        if (ux * x + uy * y > mx + 1e-12) return 0;
+        for (int i = 0; i < s->n; i++)
+            mx = fmax(mx, ux * s->xy_m[i][0] + uy * s->xy_m[i][1]);
+        if (ux * x + uy * y > mx + 1e-12)
+            return 0;
     }
     return 1;
 }
@@ -460,7 +474,8 @@ static void test_com_target_outside_hull(void **st)
         /* skip points within 1 mm of the boundary (reference is sampled) */
         int ref_in = support_fn_inside(s, x + 1e-3, y) && support_fn_inside(s, x - 1e-3, y) &&
                      support_fn_inside(s, x, y + 1e-3) && support_fn_inside(s, x, y - 1e-3);
-        if (ref != ref_in) continue;
+        if (ref != ref_in)
+            continue;
         cb_command_t c = cmd(CMD_MODE_KEEP, seq++);
         c.set_mask = CMD_SET_COM;
         c.com_target_w[0] = x;
@@ -529,7 +544,7 @@ static void test_degenerate_support(void **st)
     cmd_support_t tri = {{{0, 0}, {1, 0}, {0, 1}, {0, 0}, {1, 0}, {0.2, 0.2}}, 6};
     assert_int_equal(cmd_point_in_support(&tri, 0.3, 0.3, 0, 1e-4), 1);
     assert_int_equal(cmd_point_in_support(&tri, 0.6, 0.6, 0, 1e-4), 0);
-    assert_int_equal(cmd_point_in_support(&tri, 0.3, 0.3, 0.1, 1e-4), 1);  /* dist 0.283 */
+    assert_int_equal(cmd_point_in_support(&tri, 0.3, 0.3, 0.1, 1e-4), 1); /* dist 0.283 */
     assert_int_equal(cmd_point_in_support(&tri, 0.3, 0.3, 0.3, 1e-4), 0);
 }
 
@@ -553,7 +568,8 @@ static void test_setpoints_allowed_per_mode(void **st)
     goto_mode(&sm, CMD_MODE_GCOMP, &sup);
     c = cmd(CMD_MODE_KEEP, 10);
     c.set_mask = CMD_SET_TASKS;
-    for (int j = 0; j < CB_MAX_TASKS; j++) c.task_link[j] = -1;
+    for (int j = 0; j < CB_MAX_TASKS; j++)
+        c.task_link[j] = -1;
     assert_int_equal(send(&sm, &c, &sup, &r), CB_ERR_STATE);
     /* mode change and CoM target in one message: checked against the target mode */
     c = cmd(CMD_MODE_BALANCE, 11);

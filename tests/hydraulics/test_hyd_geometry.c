@@ -86,7 +86,8 @@ static void test_instance_geometry_and_torque_mapping(void **state)
         assert_int_equal(hyd_step(&a, CB_JOINT_DT_S, 0.0, q, 0.0, &o), CB_OK);
         assert_rel_near(o.moment_arm_m, hyd_moment_arm_m(j, q), 1e-12, 1e-12);
         assert_rel_near(o.tau_Nm, o.moment_arm_m * o.rod_force_N, 1e-12, 1e-9);
-        assert_rel_near(o.hyd_force_N, o.p_a_Pa * p.area_a_m2 - o.p_b_Pa * p.area_b_m2, 1e-12, 1e-9);
+        assert_rel_near(o.hyd_force_N, o.p_a_Pa * p.area_a_m2 - o.p_b_Pa * p.area_b_m2, 1e-12,
+                        1e-9);
         /* one-to-one: the moment arm keeps its sign over the range */
         for (int k = 0; k <= 50; ++k) {
             assert_true(hyd_moment_arm_m(j, lo + (hi - lo) * k / 50.0) > 1e-3);

@@ -53,8 +53,9 @@ static void test_blocked_piston_pressure_step(void **state)
             worst = fmax(worst, fmax(ea, eb));
             ++checked;
         }
-        print_message("%s: blocked-piston step, %d samples, worst error %.3f %% of the initial drop\n",
-                      cb_joints[j].name, checked, 100 * worst);
+        print_message(
+            "%s: blocked-piston step, %d samples, worst error %.3f %% of the initial drop\n",
+            cb_joints[j].name, checked, 100 * worst);
         assert_true(checked > 10);
         assert_true(worst < 0.01);
     }

@@ -65,10 +65,13 @@ static void test_spool_bandwidth_matches_parameters(void **state)
         const cb_valve_desc_t *v = &cb_valves[cb_actuators[j].valve];
         double z = v->damping;
         double f90 = find_freq(j, 1), f3 = find_freq(j, 0);
-        /* 2nd order: phase -90 deg at fn; |H| = 1/sqrt 2 at fn sqrt(1 - 2z^2 + sqrt(4z^4 - 4z^2 + 2)) */
-        double f3_ref = v->bandwidth_hz * sqrt(1.0 - 2 * z * z + sqrt(4 * z * z * z * z - 4 * z * z + 2));
-        print_message("valve %s: -90 deg at %.1f Hz (param %.1f), -3 dB at %.1f Hz (2nd order %.1f)\n",
-                      v->name, f90, v->bandwidth_hz, f3, f3_ref);
+        /* 2nd order: phase -90 deg at fn; |H| = 1/sqrt 2 at fn sqrt(1 - 2z^2 + sqrt(4z^4 - 4z^2 +
+         * 2)) */
+        double f3_ref =
+            v->bandwidth_hz * sqrt(1.0 - 2 * z * z + sqrt(4 * z * z * z * z - 4 * z * z + 2));
+        print_message(
+            "valve %s: -90 deg at %.1f Hz (param %.1f), -3 dB at %.1f Hz (2nd order %.1f)\n",
+            v->name, f90, v->bandwidth_hz, f3, f3_ref);
         assert_rel_near(f90, v->bandwidth_hz, 0.10, 0.0);
         assert_rel_near(f3, f3_ref, 0.10, 0.0);
     }
@@ -117,8 +120,10 @@ static void test_orifice_law_and_leakage(void **state)
     hyd_set_pressures(&a, pa, pb);
     hyd_step(&a, 1e-9, 0.0, 0.0, 0.0, &o);
     double cl = p->leakage_m3_s_Pa;
-    assert_rel_near(o.flow_a_m3_s, cl * (p->supply_Pa - o.p_a_Pa) - cl * (o.p_a_Pa - p->tank_Pa), 1e-6, 0);
-    assert_rel_near(o.flow_b_m3_s, cl * (p->supply_Pa - o.p_b_Pa) - cl * (o.p_b_Pa - p->tank_Pa), 1e-6, 0);
+    assert_rel_near(o.flow_a_m3_s, cl * (p->supply_Pa - o.p_a_Pa) - cl * (o.p_a_Pa - p->tank_Pa),
+                    1e-6, 0);
+    assert_rel_near(o.flow_b_m3_s, cl * (p->supply_Pa - o.p_b_Pa) - cl * (o.p_b_Pa - p->tank_Pa),
+                    1e-6, 0);
     /* fully open at rated conditions: rated_dp split over two lands gives rated flow */
     for (int k = 0; k < 100; ++k) {
         hyd_step(&a, DT, p->rated_current_A, 0.0, 0.0, &o); /* open the spool */
@@ -129,8 +134,9 @@ static void test_orifice_law_and_leakage(void **state)
     hyd_step(&a, 1e-9, p->rated_current_A, 0.0, 0.0, &o);
     double leak_a = cl * (p->supply_Pa - o.p_a_Pa) - cl * (o.p_a_Pa - p->tank_Pa);
     assert_rel_near(o.flow_a_m3_s - leak_a, p->rated_flow_m3_s, 1e-3, 0);
-    assert_rel_near(-(o.flow_b_m3_s - (cl * (p->supply_Pa - o.p_b_Pa) - cl * (o.p_b_Pa - p->tank_Pa))),
-                    p->rated_flow_m3_s, 1e-3, 0);
+    assert_rel_near(
+        -(o.flow_b_m3_s - (cl * (p->supply_Pa - o.p_b_Pa) - cl * (o.p_b_Pa - p->tank_Pa))),
+        p->rated_flow_m3_s, 1e-3, 0);
 }
 
 int main(void)

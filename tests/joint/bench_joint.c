@@ -70,7 +70,8 @@ int main(void)
         double one = (now_s() - t0) / ticks;
         best_one = one < best_one ? one : best_one;
     }
-    printf("bench_joint: jctl_step (float, torque mode, pressures on), best of 3 x %d ticks\n", ticks);
+    printf("bench_joint: jctl_step (float, torque mode, pressures on), best of 3 x %d ticks\n",
+           ticks);
     printf("  one joint, one tick          : %.1f ns   (target <= 500 ns)\n", 1e9 * best_one);
     printf("  all %d joints, one tick      : %.2f us  (%.1f ns per joint; budget 200 us)\n",
            CB_N_JOINTS, 1e6 * best_all, 1e9 * best_all / CB_N_JOINTS);
@@ -94,7 +95,8 @@ int main(void)
         double all = (now_s() - t0) / hticks;
         best_hyd = all < best_hyd ? all : best_hyd;
     }
-    printf("  hyd_step, all %d actuators   : %.2f us  (%.2f us per actuator, 0.2 ms step in 2 sub-steps)\n",
+    printf("  hyd_step, all %d actuators   : %.2f us  (%.2f us per actuator, 0.2 ms step in 2 "
+           "sub-steps)\n",
            CB_N_JOINTS, 1e6 * best_hyd, 1e6 * best_hyd / CB_N_JOINTS);
     (void)sink;
     return 0;

@@ -18,11 +18,11 @@ typedef struct {
     int joint;
     jctl_t ctl;
     hyd_actuator_t hyd;
-    hyd_output_t ho;    /**< last actuator output (state at the current tick) */
-    jctl_output_t jo;   /**< last controller output */
+    hyd_output_t ho;  /**< last actuator output (state at the current tick) */
+    jctl_output_t jo; /**< last controller output */
     double inertia_kgm2;
-    double q, dq;       /**< joint state */
-    int blocked;        /**< 1: q held fixed (dq = 0) */
+    double q, dq; /**< joint state */
+    int blocked;  /**< 1: q held fixed (dq = 0) */
     /* environment torque: k_env (q_anchor - q) - c_env dq */
     double k_env, c_env, q_anchor;
     int64_t t_us;

@@ -89,13 +89,16 @@ static void test_blocked_step_rise_time_is_flat_over_the_range(void **state)
             double dev = fabs(tr[a] / mean - 1);
             worst = fmax(worst, dev);
             if (dev > 0.15) {
-                fail_msg("%s: rise times %.2f %.2f %.2f ms differ by more than 15 %% from their mean",
-                         cb_joints[j].name, 1e3 * tr[0], 1e3 * tr[1], 1e3 * tr[2]);
+                fail_msg(
+                    "%s: rise times %.2f %.2f %.2f ms differ by more than 15 %% from their mean",
+                    cb_joints[j].name, 1e3 * tr[0], 1e3 * tr[1], 1e3 * tr[2]);
             }
         }
-        if (j == CB_J_R_KNEE || j == CB_J_R_HIP_ROT || j == CB_J_R_ELBOW || j == CB_J_R_WRIST_FLEX) {
-            print_message("%-14s step %.1f N m: rise %.2f / %.2f / %.2f ms at 10/50/90 %% of range\n",
-                          cb_joints[j].name, tau, 1e3 * tr[0], 1e3 * tr[1], 1e3 * tr[2]);
+        if (j == CB_J_R_KNEE || j == CB_J_R_HIP_ROT || j == CB_J_R_ELBOW ||
+            j == CB_J_R_WRIST_FLEX) {
+            print_message(
+                "%-14s step %.1f N m: rise %.2f / %.2f / %.2f ms at 10/50/90 %% of range\n",
+                cb_joints[j].name, tau, 1e3 * tr[0], 1e3 * tr[1], 1e3 * tr[2]);
         }
     }
     print_message("largest deviation from the per-joint mean rise time: %.1f %%\n", 100 * worst);
@@ -162,7 +165,10 @@ static void test_torque_bandwidth_per_actuator_type(void **state)
 
 /* 5 Hz torque while the environment (spring to a moving anchor) swings the joint */
 static double g_amp, g_ft;
-static double tau_sine(double t_s) { return g_amp * sin(2 * M_PI * g_ft * t_s); }
+static double tau_sine(double t_s)
+{
+    return g_amp * sin(2 * M_PI * g_ft * t_s);
+}
 
 static double tracking_rms(int j, double *q_span, double *v_max)
 {
@@ -214,9 +220,10 @@ static void test_sinusoidal_torque_tracking_while_moving(void **state)
             worst = rms;
             worst_j = j;
         }
-        if (j == CB_J_R_KNEE || j == CB_J_R_HIP_ROT || j == CB_J_R_ELBOW || j == CB_J_R_WRIST_FLEX ||
-            j == CB_J_R_HIP_FLEX || j == CB_J_NECK_ROT) {
-            print_message("%-14s 5 Hz tracking while moving (%.2f rad span, %.2f rad/s peak): RMS error %.2f %%\n",
+        if (j == CB_J_R_KNEE || j == CB_J_R_HIP_ROT || j == CB_J_R_ELBOW ||
+            j == CB_J_R_WRIST_FLEX || j == CB_J_R_HIP_FLEX || j == CB_J_NECK_ROT) {
+            print_message("%-14s 5 Hz tracking while moving (%.2f rad span, %.2f rad/s peak): RMS "
+                          "error %.2f %%\n",
                           cb_joints[j].name, span, vmax, 100 * rms);
         }
         assert_true(span > 0.1 * (cb_joints[j].upper_rad - cb_joints[j].lower_rad));
@@ -231,7 +238,8 @@ static void test_sinusoidal_torque_tracking_while_moving(void **state)
 static void test_position_and_velocity_modes_converge(void **state)
 {
     (void)state;
-    const int joints[] = {CB_J_R_KNEE, CB_J_R_HIP_ROT, CB_J_R_ELBOW, CB_J_R_WRIST_FLEX, CB_J_NECK_FLEX};
+    const int joints[] = {CB_J_R_KNEE, CB_J_R_HIP_ROT, CB_J_R_ELBOW, CB_J_R_WRIST_FLEX,
+                          CB_J_NECK_FLEX};
     for (size_t k = 0; k < sizeof joints / sizeof joints[0]; ++k) {
         int j = joints[k];
         jl_plant_t pl;
@@ -276,7 +284,8 @@ static void test_light_links_stable_under_torque_control(void **state)
         }
         /* zero torque commanded: the residual torque stays small (no limit cycle) */
         if (!(tmax_late < 0.02 * cb_joints[j].effort_Nm)) {
-            fail_msg("%s: |tau| up to %.3g N m with zero torque commanded", cb_joints[j].name, tmax_late);
+            fail_msg("%s: |tau| up to %.3g N m with zero torque commanded", cb_joints[j].name,
+                     tmax_late);
         }
     }
 }

@@ -20,7 +20,10 @@ typedef struct {
     jctl_output_t out;
 } rig_t;
 
-static int32_t counts_of(double q) { return (int32_t)lround(q / (2 * M_PI) * 131072.0); }
+static int32_t counts_of(double q)
+{
+    return (int32_t)lround(q / (2 * M_PI) * 131072.0);
+}
 
 static void rig_init(rig_t *r)
 {

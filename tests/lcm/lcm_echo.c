@@ -17,20 +17,24 @@
 #define MAXBUF 65536
 static uint8_t in_buf[MAXBUF], out_buf[MAXBUF];
 
-#define ECHO_FN(T)                                                                           \
-    static int echo_##T(int n, int *out_n)                                                   \
-    {                                                                                        \
-        static cblcm_##T msg;                                                                \
-        memset(&msg, 0, sizeof msg);                                                         \
-        if (cblcm_##T##_decode(in_buf, 0, n, &msg) != n) return -1;                          \
-        *out_n = cblcm_##T##_encode(out_buf, 0, MAXBUF, &msg);                               \
-        return *out_n == cblcm_##T##_encoded_size(&msg) ? 0 : -1;                            \
-    }                                                                                        \
-    static int64_t hash_##T(void) { return __cblcm_##T##_get_hash(); }                         \
-    static int size_##T(void)                                                                \
-    {                                                                                        \
-        static cblcm_##T msg;                                                                \
-        return cblcm_##T##_encoded_size(&msg);                                               \
+#define ECHO_FN(T)                                                                                 \
+    static int echo_##T(int n, int *out_n)                                                         \
+    {                                                                                              \
+        static cblcm_##T msg;                                                                      \
+        memset(&msg, 0, sizeof msg);                                                               \
+        if (cblcm_##T##_decode(in_buf, 0, n, &msg) != n)                                           \
+            return -1;                                                                             \
+        *out_n = cblcm_##T##_encode(out_buf, 0, MAXBUF, &msg);                                     \
+        return *out_n == cblcm_##T##_encoded_size(&msg) ? 0 : -1;                                  \
+    }                                                                                              \
+    static int64_t hash_##T(void)                                                                  \
+    {                                                                                              \
+        return __cblcm_##T##_get_hash();                                                           \
+    }                                                                                              \
+    static int size_##T(void)                                                                      \
+    {                                                                                              \
+        static cblcm_##T msg;                                                                      \
+        return cblcm_##T##_encoded_size(&msg);                                                     \
     }
 
 ECHO_FN(command)
@@ -48,9 +52,12 @@ typedef struct {
     int (*size)(void);
 } type_entry_t;
 
-#define ENTRY(T) {#T, echo_##T, hash_##T, size_##T}
-static const type_entry_t types[] = {ENTRY(command),     ENTRY(command_ack), ENTRY(joint_status),
-                                     ENTRY(push),        ENTRY(robot_state), ENTRY(truth),
+#define ENTRY(T)                                                                                   \
+    {                                                                                              \
+#T, echo_##T, hash_##T, size_##T                                                           \
+    }
+static const type_entry_t types[] = {ENTRY(command),  ENTRY(command_ack), ENTRY(joint_status),
+                                     ENTRY(push),     ENTRY(robot_state), ENTRY(truth),
                                      ENTRY(wbc_state)};
 
 int main(int argc, char **argv)
@@ -62,7 +69,8 @@ int main(int argc, char **argv)
         return 2;
     }
     for (size_t i = 0; i < sizeof types / sizeof types[0]; i++) {
-        if (strcmp(types[i].name, name) != 0) continue;
+        if (strcmp(types[i].name, name) != 0)
+            continue;
         if (strcmp(mode, "--hash") == 0) {
             printf("%016" PRIx64 "\n", (uint64_t)types[i].hash());
             return 0;

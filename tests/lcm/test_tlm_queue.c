@@ -32,7 +32,8 @@ static void fill_wbc(cblcm_wbc_state *w, int32_t seq)
     memset(w, 0, sizeof *w);
     w->t_us = 1000LL * seq;
     w->seq = seq;
-    for (int k = 0; k < CB_N_JOINTS; k++) w->tau_cmd_Nm[k] = seq * 0.5 + k;
+    for (int k = 0; k < CB_N_JOINTS; k++)
+        w->tau_cmd_Nm[k] = seq * 0.5 + k;
     w->f_S_des_N[7][2] = -seq;
 }
 
@@ -47,7 +48,8 @@ static void test_fifo_and_drop_counter(void **st)
     for (int i = 0; i < 3 * TLM_QUEUE_LEN; i++) {
         fill_wbc(&w, i);
         int rc = tlm_queue_push(&q, TLM_WBC, &w);
-        if (rc == CB_OK) accepted++;
+        if (rc == CB_OK)
+            accepted++;
         else {
             assert_int_equal(rc, CB_ERR_RANGE);
             dropped++;
@@ -107,7 +109,8 @@ static void test_push_never_blocks_on_stalled_consumer(void **st)
         int64_t a = now_ns();
         tlm_queue_push(&q, TLM_JOINTS, &js);
         int64_t d = now_ns() - a;
-        if (d > worst) worst = d;
+        if (d > worst)
+            worst = d;
     }
     int64_t total = now_ns() - t0;
     assert_int_equal(tlm_queue_pushed(&q) + tlm_queue_dropped(&q), n);
@@ -115,8 +118,8 @@ static void test_push_never_blocks_on_stalled_consumer(void **st)
     /* loose bounds (shared 2-core machine): a blocked push would never return at all */
     assert_true(worst < 20 * 1000000LL);
     assert_true(total < 2 * 1000000000LL);
-    print_message("      stalled consumer: %d pushes in %.1f ms, worst %lld ns\n", n,
-                  total * 1e-6, (long long)worst);
+    print_message("      stalled consumer: %d pushes in %.1f ms, worst %lld ns\n", n, total * 1e-6,
+                  (long long)worst);
 }
 
 /* Producer and consumer threads: everything popped is in order and uncorrupted; pushed =
@@ -177,7 +180,8 @@ static void test_publisher_memq(void **st)
     int ok = 0;
     for (int i = 0; i < 500; i++) {
         s.seq = i;
-        if (tlm_push(&tlm, TLM_STATE, &s) == CB_OK) ok++;
+        if (tlm_push(&tlm, TLM_STATE, &s) == CB_OK)
+            ok++;
         usleep(100);
     }
     assert_int_equal(tlm_stop(&tlm), CB_OK);
@@ -224,8 +228,10 @@ static void test_publisher_file_log_round_trip(void **st)
     int sent = 0;
     for (int i = 0; i < 200; i++) {
         fill_wbc(&w, i);
-        if (tlm_push(&tlm, TLM_WBC, &w) == CB_OK) sent++;
-        if (i == 100) tlm_push_result(&tlm, &r, 4242);
+        if (tlm_push(&tlm, TLM_WBC, &w) == CB_OK)
+            sent++;
+        if (i == 100)
+            tlm_push_result(&tlm, &r, 4242);
         usleep(200);
     }
     assert_int_equal(tlm_stop(&tlm), CB_OK);
@@ -281,9 +287,10 @@ static void test_inbound_commands_from_log(void **st)
         c.task_link[3] = (int16_t)i;
         int len = tlm_encode(TLM_CMD, &c, buf, sizeof buf);
         assert_true(len > 0);
-        if (i == 2) buf[20] ^= 0xff, len -= 7; /* truncated: must not decode */
-        lcm_eventlog_event_t ev = {0, (int64_t)i * 1000, (int32_t)strlen("CB_CMD"),
-                                   (int32_t)len, (char *)"CB_CMD", buf};
+        if (i == 2)
+            buf[20] ^= 0xff, len -= 7; /* truncated: must not decode */
+        lcm_eventlog_event_t ev = {
+            0, (int64_t)i * 1000, (int32_t)strlen("CB_CMD"), (int32_t)len, (char *)"CB_CMD", buf};
         assert_int_equal(lcm_eventlog_write_event(log, &ev), 0);
     }
     lcm_eventlog_destroy(log);
@@ -293,7 +300,8 @@ static void test_inbound_commands_from_log(void **st)
     cb_command_t got[8];
     int n = 0;
     for (int t = 0; t < 2000 && n < 4; t++) {
-        while (n < 8 && tlm_poll_cmd(&tlm, &got[n])) n++;
+        while (n < 8 && tlm_poll_cmd(&tlm, &got[n]))
+            n++;
         usleep(1000);
     }
     tlm_stop(&tlm);

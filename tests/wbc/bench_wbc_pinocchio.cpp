@@ -1,8 +1,8 @@
 // bench_wbc_pinocchio: the peer a user would reach for. Pinocchio (PyPI `pin`, C++ API) on
 // the same URDF computes tau = sum_i (J_Si - J_C)^T f_Si over the 8 sole corners through its
 // frame Jacobians and CoM Jacobian (forwardKinematics + jacobianCenterOfMass, which fills
-// the joint Jacobians, + updateFramePlacements + getFrameJacobian x8 + products), and generalized gravity (RNEA);
-// the same run times the whole wbc_step and prints the ratios. Run by `make bench`.
+// the joint Jacobians, + updateFramePlacements + getFrameJacobian x8 + products), and generalized
+// gravity (RNEA); the same run times the whole wbc_step and prints the ratios. Run by `make bench`.
 #include <algorithm>
 #include <cstdio>
 #include <string>
@@ -19,7 +19,8 @@ extern "C" {
 #include "bench_wbc_common.h"
 }
 
-namespace {
+namespace
+{
 constexpr int kWarm = 2000, kRun = 20000;
 std::vector<double> g_t(kRun);
 
@@ -156,8 +157,9 @@ int main(int argc, char **argv)
                 jtf_med * 1e-3, jtf_p99 * 1e-3);
     std::printf("  firmware whole wbc_step (2 hand tasks)      median %6.2f us  p99 %6.2f us\n",
                 wbc_med * 1e-3, wbc_p99 * 1e-3);
-    std::printf("  ratio Pinocchio J^T f / whole wbc_step      %.2fx (target > 1, wbc_step <= 5 us: %s)\n",
-                pin_med / wbc_med, (pin_med > wbc_med && wbc_med <= 5000.0) ? "met" : "NOT met");
+    std::printf(
+        "  ratio Pinocchio J^T f / whole wbc_step      %.2fx (target > 1, wbc_step <= 5 us: %s)\n",
+        pin_med / wbc_med, (pin_med > wbc_med && wbc_med <= 5000.0) ? "met" : "NOT met");
     std::printf("  ratio Pinocchio J^T f / firmware J^T f      %.2fx\n", pin_med / jtf_med);
     (void)sink;
     return 0;

@@ -204,9 +204,9 @@ static void test_nan_inputs_give_damping(void **state)
     for (int j = 0; j < CB_N_JOINTS; ++j) {
         g_in.dq_rad_s[j] = 0.1 * (j + 1);
     }
-    double *fields[] = {&g_in.q_rad[5], &g_in.gyro_rad_s[1], &g_in.accel_m_s2[2],
-                        &g_in.cmd.com_target_w_m[0], &g_in.cmd.kp_com_z_N_m,
-                        &g_in.att_quat_wb[2]};
+    double *fields[] = {&g_in.q_rad[5],         &g_in.gyro_rad_s[1],
+                        &g_in.accel_m_s2[2],    &g_in.cmd.com_target_w_m[0],
+                        &g_in.cmd.kp_com_z_N_m, &g_in.att_quat_wb[2]};
     for (size_t f = 0; f < sizeof fields / sizeof fields[0]; ++f) {
         double keep = *fields[f];
         for (int v = 0; v < 2; ++v) {

@@ -21,11 +21,15 @@ extern "C" {
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
 
-namespace {
+namespace
+{
 
 std::mt19937_64 rng(12345);
 
-double uni(double a, double b) { return std::uniform_real_distribution<double>(a, b)(rng); }
+double uni(double a, double b)
+{
+    return std::uniform_real_distribution<double>(a, b)(rng);
+}
 
 struct Set {
     int n;
@@ -43,7 +47,10 @@ Set random_set(int n)
     return s;
 }
 
-VectorXd minnorm(const MatrixXd &A, const VectorXd &b) { return A.completeOrthogonalDecomposition().solve(b); }
+VectorXd minnorm(const MatrixXd &A, const VectorXd &b)
+{
+    return A.completeOrthogonalDecomposition().solve(b);
+}
 
 MatrixXd Az(const Set &s)
 {
@@ -88,7 +95,8 @@ void test_normal_matches_eigen_minnorm(void **)
         double xp, yp, fzP = -uni(100, 1500);
         interior_point(s, &xp, &yp);
         std::vector<double> fz(n);
-        assert_int_equal(wbc_dist_normal(n, s.x.data(), s.y.data(), nullptr, xp, yp, fzP, fz.data()), CB_OK);
+        assert_int_equal(
+            wbc_dist_normal(n, s.x.data(), s.y.data(), nullptr, xp, yp, fzP, fz.data()), CB_OK);
         VectorXd b(3);
         b << xp * fzP, yp * fzP, fzP;
         VectorXd ref = minnorm(Az(s), b);
@@ -117,7 +125,8 @@ void test_weighted_matches_eigen(void **)
         }
         double xp, yp, fzP = -800;
         interior_point(s, &xp, &yp);
-        assert_int_equal(wbc_dist_normal(n, s.x.data(), s.y.data(), winv.data(), xp, yp, fzP, fz.data()), CB_OK);
+        assert_int_equal(
+            wbc_dist_normal(n, s.x.data(), s.y.data(), winv.data(), xp, yp, fzP, fz.data()), CB_OK);
         // footnote 2: min f^T W f s.t. A f = b  <=>  f = W^-1/2 (A W^-1/2)^+ b
         VectorXd sq = Eigen::Map<VectorXd>(winv.data(), n).cwiseSqrt();
         VectorXd b(3);
@@ -135,7 +144,9 @@ void test_horizontal_and_yaw_match_eigen(void **)
         double xp, yp, fx = uni(-200, 200), fy = uni(-200, 200), Tz = uni(-50, 50);
         interior_point(s, &xp, &yp);
         std::vector<double> hx(n), hy(n);
-        assert_int_equal(wbc_dist_horizontal(n, s.x.data(), s.y.data(), nullptr, xp, yp, fx, fy, hx.data(), hy.data()), CB_OK);
+        assert_int_equal(wbc_dist_horizontal(n, s.x.data(), s.y.data(), nullptr, xp, yp, fx, fy,
+                                             hx.data(), hy.data()),
+                         CB_OK);
         MatrixXd Ax(2, n), Ay(2, n);
         for (int i = 0; i < n; ++i) {
             Ax(0, i) = s.x[i];
@@ -149,7 +160,9 @@ void test_horizontal_and_yaw_match_eigen(void **)
         expect_vec_rel(Eigen::Map<VectorXd>(hx.data(), n), minnorm(Ax, bx), 1e-10); // (25)
         expect_vec_rel(Eigen::Map<VectorXd>(hy.data(), n), minnorm(Ay, by), 1e-10); // (26)
         // (38)-(39)
-        assert_int_equal(wbc_dist_yaw(n, s.x.data(), s.y.data(), nullptr, xp, yp, fx, fy, Tz, hx.data(), hy.data()), CB_OK);
+        assert_int_equal(wbc_dist_yaw(n, s.x.data(), s.y.data(), nullptr, xp, yp, fx, fy, Tz,
+                                      hx.data(), hy.data()),
+                         CB_OK);
         MatrixXd C = MatrixXd::Zero(5, 2 * n);
         for (int i = 0; i < n; ++i) {
             C(0, i) = s.x[i];
@@ -228,7 +241,9 @@ void test_unilateral_matches_brute_force(void **)
         double fzP = -uni(200, 1200);
         std::vector<double> fz(n);
         int redis = 0;
-        assert_int_equal(wbc_dist_normal_unilateral(n, s.x.data(), s.y.data(), xp, yp, fzP, fz.data(), &redis), CB_OK);
+        assert_int_equal(
+            wbc_dist_normal_unilateral(n, s.x.data(), s.y.data(), xp, yp, fzP, fz.data(), &redis),
+            CB_OK);
         redistributed_cases += redis;
         VectorXd got = Eigen::Map<VectorXd>(fz.data(), n);
         assert_true(got.maxCoeff() <= 0.0); // every contact pushes (or is unloaded)
@@ -304,7 +319,8 @@ void test_hull_clamp_is_closest_point(void **)
             for (int e = 0; e < h.n; ++e) {
                 int f = (e + 1) % h.n;
                 double ex = h.x[f] - h.x[e], ey = h.y[f] - h.y[e];
-                dmin = std::min(dmin, (ex * (ay - h.y[e]) - ey * (ax - h.x[e])) / std::hypot(ex, ey));
+                dmin =
+                    std::min(dmin, (ex * (ay - h.y[e]) - ey * (ax - h.x[e])) / std::hypot(ex, ey));
             }
             return dmin;
         };

@@ -145,7 +145,8 @@ static void jtf_vs_explicit(int com_rel, unsigned seed)
     int link[NP];
     double pl[NP][3], pb[NP][3], f[NP][3];
     for (int i = 0; i < NP; ++i) {
-        const cb_point_desc_t *d = i < CB_N_CONTACTS ? &cb_contacts[i] : &cb_frames[i - CB_N_CONTACTS];
+        const cb_point_desc_t *d =
+            i < CB_N_CONTACTS ? &cb_contacts[i] : &cb_frames[i - CB_N_CONTACTS];
         link[i] = d->link;
         memcpy(pl[i], d->pos_m, sizeof pl[i]);
         wbc_kin_point_b(&k, link[i], pl[i], pb[i]);

@@ -51,10 +51,12 @@ static void run(const char *label, const char *url, double seconds, int fifo_rd)
         for (int i = 0; i < 4; i++) {
             int64_t b = now_ns();
             tlm_push(&tlm, kind[i], m[i]);
-            if (n < MAXS) ns[n++] = now_ns() - b;
+            if (n < MAXS)
+                ns[n++] = now_ns() - b;
         }
         int64_t tick_ns = now_ns() - a;
-        if (tick_ns > worst_tick) worst_tick = tick_ns;
+        if (tick_ns > worst_tick)
+            worst_tick = tick_ns;
         int64_t due = t0 + (int64_t)(k + 1) * CB_WBC_PERIOD_US * 1000;
         int64_t wait = due - now_ns();
         if (wait > 0) {
@@ -64,7 +66,8 @@ static void run(const char *label, const char *url, double seconds, int fifo_rd)
     }
     tlm_stats_t s;
     tlm_stats(&tlm, &s);
-    if (fifo_rd >= 0) close(fifo_rd); /* unblocks the writer (EPIPE) so stop can join */
+    if (fifo_rd >= 0)
+        close(fifo_rd); /* unblocks the writer (EPIPE) so stop can join */
     int stop_rc = tlm_stop(&tlm);
     qsort(ns, (size_t)n, sizeof ns[0], cmp);
     printf("bench_tlm_push %-34s pushes=%d p50=%lld ns p99=%lld ns p99.9=%lld ns max=%lld ns "
@@ -79,9 +82,11 @@ int main(int argc, char **argv)
 {
     double seconds = 1.0;
     for (int i = 1; i < argc; i++)
-        if (!strcmp(argv[i], "--seconds") && i + 1 < argc) seconds = atof(argv[++i]);
-    printf("bench_tlm_push: message sizes state=%zu wbc=%zu joints=%zu truth=%zu B, ring %d slots\n",
-           sizeof st, sizeof w, sizeof js, sizeof tr, TLM_QUEUE_LEN);
+        if (!strcmp(argv[i], "--seconds") && i + 1 < argc)
+            seconds = atof(argv[++i]);
+    printf(
+        "bench_tlm_push: message sizes state=%zu wbc=%zu joints=%zu truth=%zu B, ring %d slots\n",
+        sizeof st, sizeof w, sizeof js, sizeof tr, TLM_QUEUE_LEN);
     run("(a) memq:// (healthy)", "memq://", seconds, -1);
     run("(b) tcpq:// no hub", "tcpq://127.0.0.1:9", seconds, -1);
 

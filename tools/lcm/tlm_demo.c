@@ -43,7 +43,8 @@ static void timed_push(tlm_kind_t k, const void *msg)
     int64_t t0 = now_ns();
     tlm_push(&tlm, k, msg);
     int64_t dt = now_ns() - t0;
-    if (n_samples < MAX_SAMPLES) push_ns[n_samples++] = dt;
+    if (n_samples < MAX_SAMPLES)
+        push_ns[n_samples++] = dt;
 }
 
 static void support_two_feet(cmd_support_t *s)
@@ -65,19 +66,27 @@ int main(int argc, char **argv)
     int realtime = 0, div = 10;
     unsigned flags = TLM_RX_CMD;
     for (int i = 1; i < argc; i++) {
-        if (!strcmp(argv[i], "--url") && i + 1 < argc) url = argv[++i];
-        else if (!strcmp(argv[i], "--seconds") && i + 1 < argc) seconds = atof(argv[++i]);
-        else if (!strcmp(argv[i], "--div") && i + 1 < argc) div = atoi(argv[++i]);
-        else if (!strcmp(argv[i], "--realtime")) realtime = 1;
-        else if (!strcmp(argv[i], "--no-rx")) flags = 0;
+        if (!strcmp(argv[i], "--url") && i + 1 < argc)
+            url = argv[++i];
+        else if (!strcmp(argv[i], "--seconds") && i + 1 < argc)
+            seconds = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--div") && i + 1 < argc)
+            div = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--realtime"))
+            realtime = 1;
+        else if (!strcmp(argv[i], "--no-rx"))
+            flags = 0;
         else {
-            fprintf(stderr, "usage: %s [--url URL] [--seconds S] [--realtime] [--div N] [--no-rx]\n",
+            fprintf(stderr,
+                    "usage: %s [--url URL] [--seconds S] [--realtime] [--div N] [--no-rx]\n",
                     argv[0]);
             return 2;
         }
     }
-    if (div < 1) div = 1;
-    if (tlm_start(&tlm, url, flags) != CB_OK) return 1;
+    if (div < 1)
+        div = 1;
+    if (tlm_start(&tlm, url, flags) != CB_OK)
+        return 1;
     cmd_sm_init(&sm, NULL, 0);
     cmd_support_t sup;
     support_two_feet(&sup);
@@ -134,7 +143,8 @@ int main(int argc, char **argv)
                 w.contact_pos_w[j][1] = sup.xy_m[j][1];
                 w.f_S_des_N[j][2] = w.f_P_des_N[2] / CB_N_CONTACTS;
             }
-            for (int k = 0; k < CB_N_JOINTS; k++) w.tau_cmd_Nm[k] = st.tau_meas_Nm[k];
+            for (int k = 0; k < CB_N_JOINTS; k++)
+                w.tau_cmd_Nm[k] = st.tau_meas_Nm[k];
 
             memset(&js, 0, sizeof js);
             js.t_us = t_us;
@@ -186,12 +196,13 @@ int main(int argc, char **argv)
     int64_t p50 = n_samples ? push_ns[n_samples / 2] : 0;
     int64_t p99 = n_samples ? push_ns[(int)(0.99 * (n_samples - 1))] : 0;
     int64_t mx = n_samples ? push_ns[n_samples - 1] : 0;
-    printf("cb_tlm_demo: ticks=%lld seconds_wall=%.3f stop_s=%.3f stop=%s commands=%d mode=%s pushed=%u dropped=%u "
+    printf("cb_tlm_demo: ticks=%lld seconds_wall=%.3f stop_s=%.3f stop=%s commands=%d mode=%s "
+           "pushed=%u dropped=%u "
            "published=%u publish_errors=%u unsent=%u received=%u rx_bad=%u connects=%u "
            "push_samples=%d push_ns_p50=%lld push_ns_p99=%lld push_ns_max=%lld\n",
            (long long)(n_ticks), loop_wall_s, stop_s, cb_status_str(stop_rc), n_cmd,
            cmd_mode_name(cmd_sm_mode(&sm)), s.pushed, s.dropped, s.published, s.publish_errors,
-           s.unsent, s.received, s.rx_bad, s.connects, n_samples, (long long)p50,
-           (long long)p99, (long long)mx);
+           s.unsent, s.received, s.rx_bad, s.connects, n_samples, (long long)p50, (long long)p99,
+           (long long)mx);
     return 0;
 }

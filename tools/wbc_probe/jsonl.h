@@ -13,11 +13,11 @@ typedef enum { JS_NULL, JS_BOOL, JS_NUM, JS_STR, JS_ARR, JS_OBJ } js_type_t;
 
 typedef struct {
     js_type_t type;
-    double num;       /**< number, or 0/1 for booleans */
-    const char *str;  /**< string value (in the pool) */
-    const char *key;  /**< key when the node is an object member */
-    int first_child;  /**< index or -1 */
-    int next;         /**< next sibling or -1 */
+    double num;      /**< number, or 0/1 for booleans */
+    const char *str; /**< string value (in the pool) */
+    const char *key; /**< key when the node is an object member */
+    int first_child; /**< index or -1 */
+    int next;        /**< next sibling or -1 */
     int n_children;
 } js_node_t;
 

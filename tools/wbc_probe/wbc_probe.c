@@ -61,10 +61,14 @@ static const struct {
     const char *name;
     uint32_t bit;
 } k_flags[] = {
-    {"inertia", WBC_CMD_INERTIA_CORRECTION}, {"ff", WBC_CMD_COM_FEEDFORWARD},
-    {"task_comp", WBC_CMD_TASK_GAF_COMP},    {"task_no_balance", WBC_CMD_TASK_NO_BALANCE},
-    {"yaw", WBC_CMD_YAW_CONTROL},            {"yaw_swing", WBC_CMD_YAW_SWING_COMP},
-    {"orient", WBC_CMD_ORIENT_CONTROL},      {"weight_normal", WBC_CMD_HORIZ_WEIGHT_NORMAL},
+    {"inertia", WBC_CMD_INERTIA_CORRECTION},
+    {"ff", WBC_CMD_COM_FEEDFORWARD},
+    {"task_comp", WBC_CMD_TASK_GAF_COMP},
+    {"task_no_balance", WBC_CMD_TASK_NO_BALANCE},
+    {"yaw", WBC_CMD_YAW_CONTROL},
+    {"yaw_swing", WBC_CMD_YAW_SWING_COMP},
+    {"orient", WBC_CMD_ORIENT_CONTROL},
+    {"weight_normal", WBC_CMD_HORIZ_WEIGHT_NORMAL},
     {"posture", WBC_CMD_POSTURE},
 };
 

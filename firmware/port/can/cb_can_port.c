@@ -54,9 +54,8 @@ int cb_can_port_open(cb_can_port_t *p, const char *backend, const char *ifname, 
         snprintf(p->ifname, sizeof(p->ifname), "%s", ifname);
         rc = cb_can_vbus_open(p, ifname);
     } else {
-        snprintf(p->errmsg, sizeof(p->errmsg),
-                 "unknown CAN backend \"%.64s\" (%s=socketcan|vbus)", backend,
-                 CB_CAN_BACKEND_ENV);
+        snprintf(p->errmsg, sizeof(p->errmsg), "unknown CAN backend \"%.64s\" (%s=socketcan|vbus)",
+                 backend, CB_CAN_BACKEND_ENV);
         rc = CB_ERR_ARG;
     }
     if (!(flags & CB_CAN_PORT_QUIET)) {

@@ -219,9 +219,8 @@ cb_status_t cb_ls_wait_done(cb_ls_t *ls, cb_ls_role_t role, uint64_t tick, int t
     }
     __atomic_thread_fence(__ATOMIC_ACQUIRE);
     if (ls->shm->ack[role] != tick) {
-        snprintf(msg, sizeof msg, "%s acknowledged tick %llu, expected %llu",
-                 cb_ls_role_name(role), (unsigned long long)ls->shm->ack[role],
-                 (unsigned long long)tick);
+        snprintf(msg, sizeof msg, "%s acknowledged tick %llu, expected %llu", cb_ls_role_name(role),
+                 (unsigned long long)ls->shm->ack[role], (unsigned long long)tick);
         set_fault(ls->shm, msg);
         return CB_ERR_FRAME;
     }
