@@ -373,6 +373,10 @@ int main(int argc, char **argv)
         int actuate = cmd_mode_actuates(cmd_sm_mode(&s_sm));
         send_commands(actuate, now_us);
         publish(now_us, seq++);
+        ls.shm->wbc_mode = (int32_t)cmd_sm_mode(&s_sm);
+        ls.shm->wbc_com_err_m = sqrt(pow(s_out.com_w_m[0] - s_in.cmd.com_target_w_m[0], 2) +
+                                     pow(s_out.com_w_m[1] - s_in.cmd.com_target_w_m[1], 2) +
+                                     pow(s_out.com_w_m[2] - s_in.cmd.com_target_w_m[2], 2));
         if (cb_ls_done(&ls, CB_LS_ROLE_WBC, tick) != CB_OK) {
             rc = 3;
             break;

@@ -243,8 +243,9 @@ int main(int argc, char **argv)
         /* progress + optional real-time pacing */
         double el = wall_s() - t_wall0;
         if (truth.t_s >= next_progress) {
-            printf("progress t_s=%.3f rtf=%.2f fallen=%d com_z=%.3f\n", truth.t_s,
-                   el > 0 ? truth.t_s / el : 0.0, truth.fallen, truth.com_w[2]);
+            printf("progress t_s=%.3f rtf=%.2f fallen=%d com_z=%.3f mode=%d com_err=%.4f\n",
+                   truth.t_s, el > 0 ? truth.t_s / el : 0.0, truth.fallen, truth.com_w[2],
+                   (int)ls.shm->wbc_mode, ls.shm->wbc_com_err_m);
             fflush(stdout);
             next_progress += 0.25;
         }

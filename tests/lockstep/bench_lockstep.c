@@ -2,6 +2,7 @@
  * transport chosen for the 5 kHz wiring. Prints median and p99 round trip in microseconds. */
 #include <stdio.h>
 #include <stdlib.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
@@ -19,6 +20,49 @@ static int cmp(const void *a, const void *b)
 {
     double x = *(const double *)a, y = *(const double *)b;
     return (x > y) - (x < y);
+}
+
+/* The alternative transport for the wiring: an AF_UNIX socketpair carrying the same
+ * payload (sensors out, valve currents back) as one datagram each way per tick. */
+static void bench_unix(double *rt, int n)
+{
+    int sv[2];
+    if (socketpair(AF_UNIX, SOCK_SEQPACKET, 0, sv) != 0) {
+        perror("socketpair");
+        exit(1);
+    }
+    static cb_wire_joint_sensor_t sens[CB_N_JOINTS];
+    static double valve[CB_N_JOINTS];
+    pid_t pid = fork();
+    if (pid == 0) {
+        close(sv[0]);
+        static cb_wire_joint_sensor_t in[CB_N_JOINTS];
+        static double out[CB_N_JOINTS];
+        while (read(sv[1], in, sizeof in) == (ssize_t)sizeof in) {
+            for (int j = 0; j < CB_N_JOINTS; ++j) {
+                out[j] = in[j].rod_force_N * 1e-6;
+            }
+            if (write(sv[1], out, sizeof out) != (ssize_t)sizeof out) {
+                break;
+            }
+        }
+        _exit(0);
+    }
+    close(sv[1]);
+    for (int k = 0; k < n; ++k) {
+        double t0 = now_us();
+        for (int j = 0; j < CB_N_JOINTS; ++j) {
+            sens[j].rod_force_N = k;
+        }
+        if (write(sv[0], sens, sizeof sens) != (ssize_t)sizeof sens ||
+            read(sv[0], valve, sizeof valve) != (ssize_t)sizeof valve) {
+            perror("bench_lockstep: AF_UNIX");
+            exit(1);
+        }
+        rt[k] = now_us() - t0;
+    }
+    close(sv[0]);
+    waitpid(pid, NULL, 0);
 }
 
 int main(void)
@@ -64,5 +108,12 @@ int main(void)
     printf("lockstep wiring round trip (shm + semaphores, 34 joints, %d ticks): "
            "median %.2f us, p99 %.2f us, max %.1f us\n",
            N, rt[N / 2], rt[N * 99 / 100], rt[N - 1]);
+    const double shm_median = rt[N / 2];
+    bench_unix(rt, N);
+    qsort(rt, N, sizeof rt[0], cmp);
+    printf("AF_UNIX socketpair round trip (same payload, blocking read):  "
+           "median %.2f us, p99 %.2f us, max %.1f us\n",
+           rt[N / 2], rt[N * 99 / 100], rt[N - 1]);
+    printf("ratio AF_UNIX / shared memory (median): %.1fx\n", rt[N / 2] / shm_median);
     return 0;
 }

@@ -132,7 +132,9 @@ def bus_loads(run_dir, buses):
     return out
 
 
-PROGRESS = re.compile(r"progress t_s=([\d.]+) rtf=([\d.]+) fallen=(\d) com_z=([-\d.]+)")
+PROGRESS = re.compile(r"progress t_s=([\d.]+) rtf=([\d.]+) fallen=(\d) com_z=([-\d.]+)"
+                      r" mode=(\d+) com_err=([-\d.]+)")
+MODE_NAMES = {0: "KEEP", 1: "IDLE", 2: "GCOMP_HUNG", 3: "GCOMP", 4: "BALANCE", 5: "FAULT"}
 
 
 def run(args):
@@ -188,9 +190,11 @@ def run(args):
             if m:
                 t, rtf = float(m.group(1)), float(m.group(2))
                 last = line
-                if not args.quiet:
+                if not args.quiet and (sys.stdout.isatty() or abs(t - round(t)) < 1e-6):
                     pct = 100.0 * t / dur if dur else 100.0
+                    mode = MODE_NAMES.get(int(m.group(5)), m.group(5))
                     sup.progress_line(f"hil: t={t:6.2f}/{dur:g} s ({pct:5.1f} %) RTF {rtf:4.2f}"
+                                      f"  mode {mode:10s} CoM error {100 * float(m.group(6)):5.2f} cm"
                                       f"{'  FALLEN' if m.group(3) == '1' else ''}")
                 su.check()  # a dead firmware image stops the run at once
             elif line:
