@@ -148,9 +148,19 @@ cb_status_t op_script_load(op_script_t *s, const char *path, char *err, int err_
         tr->t1_us = llround(num(it, "t_stop_s", 1e3) * 1e6);
         tr->freq_hz = num(it, "freq_hz", 0.5);
         tr->task = -1;
+        tr->joint = -1;
         const char *kind = cJSON_GetStringValue(cJSON_GetObjectItemCaseSensitive(it, "kind"));
         int bad = kind == NULL;
-        if (!bad && strcmp(kind, "task_sine") == 0) {
+        if (!bad && strcmp(kind, "joint_sine") == 0) {
+            const char *jn = cJSON_GetStringValue(cJSON_GetObjectItemCaseSensitive(it, "joint"));
+            for (int j = 0; jn != NULL && j < CB_N_JOINTS; ++j) {
+                if (strcmp(jn, cb_joints[j].name) == 0) {
+                    tr->joint = j;
+                }
+            }
+            tr->amplitude_rad = num(it, "amplitude_rad", NAN);
+            bad = tr->joint < 0 || !isfinite(tr->amplitude_rad) || fabs(tr->amplitude_rad) > 1.0;
+        } else if (!bad && strcmp(kind, "task_sine") == 0) {
             tr->task =
                 task_slot(cJSON_GetStringValue(cJSON_GetObjectItemCaseSensitive(it, "frame")));
             bad = tr->task < 0 || vec3(it, "amplitude_m", tr->amplitude_m) <= 0;
@@ -232,7 +242,7 @@ static void stream(op_script_t *s, int64_t now_us, cb_command_t *c)
     for (int k = 0; k < 3; ++k) {
         double off = s->offset_from_m[k] + a * (s->offset_m[k] - s->offset_from_m[k]);
         for (int i = 0; i < s->n_traj; ++i) {
-            if (s->traj[i].task < 0) {
+            if (s->traj[i].task < 0 && s->traj[i].joint < 0) {
                 off += s->traj[i].amplitude_m[k] * sine_of(&s->traj[i], now_us);
             }
         }
@@ -277,11 +287,41 @@ static int streaming(const op_script_t *s, int64_t now_us)
         }
     }
     for (int i = 0; i < s->n_traj; ++i) {
-        if (now_us >= s->traj[i].t0_us && now_us <= s->traj[i].t1_us + 20000) {
+        if (s->traj[i].joint < 0 && now_us >= s->traj[i].t0_us &&
+            now_us <= s->traj[i].t1_us + 20000) {
             return 1;
         }
     }
     return 0;
+}
+
+int op_script_joint_targets(op_script_t *s, int64_t now_us, const double q_now[CB_N_JOINTS],
+                            uint8_t active[CB_N_JOINTS], double q_des[CB_N_JOINTS],
+                            double dq_des[CB_N_JOINTS])
+{
+    int n = 0;
+    memset(active, 0, CB_N_JOINTS);
+    for (int i = 0; i < s->n_traj; ++i) {
+        const op_traj_t *tr = &s->traj[i];
+        const int j = tr->joint;
+        if (j < 0 || now_us < tr->t0_us) {
+            continue;
+        }
+        if (!s->joint_started[j]) {
+            s->joint_started[j] = 1;
+            s->joint_ref_rad[j] = q_now[j];
+        }
+        const double w = 2.0 * M_PI * tr->freq_hz;
+        const double t = (double)(now_us - tr->t0_us) * 1e-6;
+        const int moving = now_us < tr->t1_us;
+        double q = s->joint_ref_rad[j] + (moving ? tr->amplitude_rad * sin(w * t) : 0.0);
+        const double lo = cb_joints[j].lower_rad + 0.05, hi = cb_joints[j].upper_rad - 0.05;
+        q_des[j] = q < lo ? lo : (q > hi ? hi : q);
+        dq_des[j] = moving ? tr->amplitude_rad * w * cos(w * t) : 0.0;
+        active[j] = 1;
+        n++;
+    }
+    return n;
 }
 
 int op_script_due(op_script_t *s, int64_t now_us, const wbc_output_t *out, cb_command_t *c)

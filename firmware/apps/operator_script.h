@@ -31,6 +31,8 @@ typedef struct {
 
 typedef struct {
     int64_t t0_us, t1_us;
+    int joint;             /**< >= 0: "joint_sine", joint under trajectory (position) control */
+    double amplitude_rad;
     int task;              /**< -1: CoM offset sine; else task slot whose target oscillates */
     double amplitude_m[3]; /**< offset amplitude per axis */
     double freq_hz;
@@ -56,6 +58,8 @@ typedef struct {
     int32_t seq;
     int64_t last_traj_us;
     uint32_t wbc_flags; /**< "wbc_flags": WBC_CMD_* options of the run (wbc.h) */
+    double joint_ref_rad[CB_N_JOINTS]; /**< angle of a trajectory joint when it started */
+    uint8_t joint_started[CB_N_JOINTS];
 } op_script_t;
 
 /** Load the timeline of `path` (NULL: empty script). CB_ERR_ARG / CB_ERR_RANGE / CB_ERR_IO
@@ -65,5 +69,13 @@ cb_status_t op_script_load(op_script_t *s, const char *path, char *err, int err_
 /** 1 and *c filled while a command is due at now_us (call repeatedly until 0). `out` is
  *  the controller's last output (CoM estimate for the reference). */
 int op_script_due(op_script_t *s, int64_t now_us, const wbc_output_t *out, cb_command_t *c);
+
+/** Joints under trajectory control (§II-D note 7) at now_us: from its start time on, a
+ *  "joint_sine" joint follows q_ref + A sin(2 pi f t) (holding q_ref after t_stop); its
+ *  board runs in position mode with the WBC's torque as feed-forward. q_now: current angles.
+ *  Returns the number of such joints; fills active[], q_des[], dq_des[] (limits enforced). */
+int op_script_joint_targets(op_script_t *s, int64_t now_us, const double q_now[CB_N_JOINTS],
+                            uint8_t active[CB_N_JOINTS], double q_des[CB_N_JOINTS],
+                            double dq_des[CB_N_JOINTS]);
 
 #endif /* OPERATOR_SCRIPT_H */

@@ -76,6 +76,10 @@ static void drain_buses(int64_t now_us)
     }
 }
 
+/* joints under trajectory control (operator script), position mode on their boards */
+static uint8_t s_traj_active[CB_N_JOINTS];
+static double s_traj_q[CB_N_JOINTS], s_traj_dq[CB_N_JOINTS];
+
 static void send_commands(int actuate, int64_t now_us)
 {
     for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
@@ -86,6 +90,12 @@ static void send_commands(int actuate, int64_t now_us)
             int j = cb_can_joint_of_slot(b, slot);
             c.slot[slot].mode = actuate ? CB_CAN_MODE_TORQUE : CB_CAN_MODE_OFF;
             c.slot[slot].tau_des_Nm = actuate ? (float)s_out.tau_Nm[j] : 0.0f;
+            if (actuate && s_traj_active[j]) { /* §II-D note 7: trajectory-controlled joint */
+                /* position mode on the board, the WBC's G-comp torque as feed-forward */
+                c.slot[slot].mode = CB_CAN_MODE_POSITION;
+                c.slot[slot].q_des_rad = (float)s_traj_q[j];
+                c.slot[slot].dq_des_rad_s = (float)s_traj_dq[j];
+            }
         }
         struct canfd_frame f;
         if (cb_can_encode_cmd(b, &c, &f) == CB_OK) {
@@ -367,6 +377,13 @@ int main(int argc, char **argv)
             }
         }
         apply_setpoints(now_us);
+        if (cmd_mode_actuates(cmd_sm_mode(&s_sm))) {
+            op_script_joint_targets(&s_script, now_us, s_in.q_rad, s_traj_active, s_traj_q,
+                                    s_traj_dq);
+        }
+        /* A trajectory joint keeps its column in J_S (P4 would remove it, note 7): the
+         * torque (28) computes for it is the static torque holding what lies beyond it,
+         * which the board adds as feed-forward to its position loop. */
         s_in.t_us = now_us + 1; /* strictly increasing from tick 0 */
         wbc_step(&s_wbc, &s_in, &s_out);
         /* while actuating, a failed step still sends its documented safe output (damping) */

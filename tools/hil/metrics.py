@@ -225,6 +225,21 @@ def evaluate(s, run_dir, short=False):
         m["leg_drift_after_1s_deg_s"] = float(np.degrees(drift.max()))
         ck["legs_stay_put"] = bool(m["leg_drift_after_1s_deg_s"] < crit.get("drift_deg_s", 1.0)
                                    and m["leg_displacement_by_push_deg"] > 1.0)
+    if "torso_rms_rad" in crit:
+        js = [x for x in s.get("trajectories", []) if x.get("kind") == "joint_sine"]
+        if js:
+            import xml.etree.ElementTree as ET
+            names = [j.get("name") for j in ET.parse(os.path.join(HERE, "..", "..", "proto", "model",
+                                                                    "cb.urdf")).getroot().findall("joint")]
+            jt = js[0]
+            j = names.index(jt["joint"])
+            q = tr["q_rad"][:, j]
+            i0 = int(np.argmax(t >= jt["t_s"]))
+            w = (t >= jt["t_s"] + 0.5) & (t < min(jt["t_stop_s"], t[-1]))
+            ref = q[i0] + jt["amplitude_rad"] * np.sin(2 * np.pi * jt["freq_hz"] * (t - jt["t_s"]))
+            m["joint_traj_rms_rad"] = float(np.sqrt(((q[w] - ref[w]) ** 2).mean())) if w.any() else float("nan")
+            m["joint_traj_ptp_rad"] = float(np.ptp(q[w])) if w.any() else 0.0
+            ck["torso_tracks"] = bool(m["joint_traj_rms_rad"] <= crit["torso_rms_rad"])
     if "arm_moves_m" in crit:
         hp = tr["hand_point_w"]
         act_ = np.linalg.norm(tr["ext_force_w"], axis=1) > 0
