@@ -137,15 +137,34 @@ PROGRESS = re.compile(r"progress t_s=([\d.]+) rtf=([\d.]+) fallen=(\d) com_z=([-
 MODE_NAMES = {0: "KEEP", 1: "IDLE", 2: "GCOMP_HUNG", 3: "GCOMP", 4: "BALANCE", 5: "FAULT"}
 
 
+def _show(path):
+    rel = os.path.relpath(path, ROOT)
+    return path if rel.startswith("..") else rel
+
+
+def _lock_buses():
+    """HIL runs on one machine share the named CAN buses (/dev/shm/cb_vbus_<bus>, like vcan0
+    on a laptop): one run at a time. Returns the held lock file (closed at exit)."""
+    import fcntl
+    f = open("/tmp/cb_hil.lock", "w")
+    try:
+        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        print("hil: another HIL run is using the CAN buses; waiting for it to finish", flush=True)
+        fcntl.flock(f, fcntl.LOCK_EX)
+    return f
+
+
 def run(args):
     s = scen.load(args.scenario)
+    lock = _lock_buses()  # noqa: F841  (held until the process exits)
     stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
     run_dir = args.run_dir or os.path.join(args.runs_dir, f"{stamp}-{s['name']}")
     os.makedirs(run_dir, exist_ok=True)
     shm = f"/cb_hil_{os.getpid()}"
     dur = s["short_duration_s"] if args.short else s["duration_s"]
     print(f"hil: scenario {s['name']} ({s['paper']}), {dur:g} s{' (short)' if args.short else ''}"
-          f", output {os.path.relpath(run_dir, ROOT)}")
+          f", output {_show(run_dir)}")
     scen_file = scen.path_of(s["name"]) if not args.scenario.endswith(".json") else args.scenario
     t0 = time.monotonic()
     result = {"scenario": s["name"], "paper": s["paper"], "short": bool(args.short),
