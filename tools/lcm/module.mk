@@ -8,12 +8,16 @@ LCM_URL ?= $(if $(LCM_DEFAULT_URL),$(LCM_DEFAULT_URL),tcpq://127.0.0.1:7700)
 JCHART2D_JAR = $(firstword $(wildcard /usr/share/java/jchart2d.jar .venv/lib/python3*/site-packages/share/java/jchart2d-*.jar))
 SPY_CP = $(LCM_JAR):$(JCHART2D_JAR):$(LCM_TYPES_JAR)
 
-.PHONY: spy spy-shot
+.PHONY: spy spy-shot spy-shot-demo
 spy: $(LCM_TYPES_JAR) | $(STAMP_SETUP)
 	java -Djava.net.preferIPv4Stack=true -Xmx256m -cp $(SPY_CP) lcm.spy.Spy -l $(LCM_URL)
 
-# Headless screenshot of lcm-spy decoding the project's channels -> docs/spy.png
-spy-shot: $(LCM_TYPES_JAR) $(LCM_PY) $(OUT)/bin/cb_tlm_demo | $(STAMP_SETUP)
+# Headless screenshot of lcm-spy decoding the project's channels of a live HIL run
+# (push_back, paced to real time) -> docs/spy.png; `make spy-shot-demo` uses the demo publisher.
+spy-shot: $(LCM_TYPES_JAR) $(LCM_PY) | $(STAMP_SETUP) hil
+	CB_SETUP_EXTRA=spy bash tools/setup.sh
+	SPY_CP="$(SPY_CP)" $(VENV_PY) tools/lcm/spy_shot.py tools/hil/run.py docs/spy.png
+spy-shot-demo: $(LCM_TYPES_JAR) $(LCM_PY) $(OUT)/bin/cb_tlm_demo | $(STAMP_SETUP)
 	CB_SETUP_EXTRA=spy bash tools/setup.sh
 	SPY_CP="$(SPY_CP)" $(VENV_PY) tools/lcm/spy_shot.py $(OUT)/bin/cb_tlm_demo docs/spy.png
 

@@ -50,8 +50,11 @@ def main():
                 break
             time.sleep(0.05)
         hub.start()
-        demo = subprocess.Popen([demo_bin, "--url", hub.url, "--seconds", "60", "--realtime"],
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        hil = demo_bin.endswith("run.py")  # the live HIL run instead of the demo publisher
+        argv = ([sys.executable, demo_bin, "--scenario", "push_back", "--realtime", "--quiet",
+                 "--no-plots", "--lcm-url", hub.url, "--run-dir", os.path.join(shot_dir, "run")]
+                if hil else [demo_bin, "--url", hub.url, "--seconds", "60", "--realtime"])
+        demo = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                                 start_new_session=True, preexec_fn=cbhub._die_with_parent)
         procs.append(demo)
         spy = subprocess.Popen(["java", "-Djava.net.preferIPv4Stack=true", "-Xmx256m",
@@ -74,10 +77,13 @@ def main():
                 pass
             return wbc[-1].t_us
 
-        for seq, (mode, arm, mask, com) in enumerate(
-                [(M.MODE_GCOMP, True, 0, [0, 0, 0]),
-                 (M.MODE_BALANCE, False, M.SET_COM, [0.02, 0.0, 0.85]),
-                 (M.MODE_KEEP, False, M.SET_COM, [0.30, 0.0, 0.85])], start=1):
+        script = [(M.MODE_GCOMP, True, 0, [0, 0, 0]),
+                  (M.MODE_BALANCE, False, M.SET_COM, [0.02, 0.0, 0.85]),
+                  (M.MODE_KEEP, False, M.SET_COM, [0.30, 0.0, 0.85])]
+        if hil:  # the scenario drives the modes; only show a rejected command and its ack
+            time.sleep(3)
+            script = script[2:]
+        for seq, (mode, arm, mask, com) in enumerate(script, start=1000 if hil else 1):
             c = M()
             c.t_us, c.seq, c.mode, c.set_mask = latest_t_us(), seq, mode, mask
             c.arm_key = M.ARM_KEY if arm else 0
