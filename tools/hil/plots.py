@@ -20,6 +20,20 @@ import metrics  # noqa: E402
 MG = 93.7 * 9.81
 
 
+def _finish(fig, axes, run_dir, name, title, dpi=80):
+    """Grid + legends on every axis, title, save as run_dir/name.png, close."""
+    for a in np.ravel(axes):
+        a.grid(alpha=0.3)
+        if a.get_legend_handles_labels()[0]:
+            a.legend(loc="upper right", fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    path = os.path.join(run_dir, name + ".png")
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
+
+
 def _wbc(run_dir):
     w = metrics.load_wbc(run_dir)
     if w is None or len(w.t_us) == 0:
@@ -39,8 +53,6 @@ def fig10(s, run_dir, w):
         a.axhline(lim, ls="--", c="k", lw=0.8)
         a.axhline(-lim, ls="--", c="k", lw=0.8)
         a.set_ylabel(f"{name} [m]")
-        a.legend(loc="upper right", fontsize=8)
-        a.grid(alpha=0.3)
     fz = fS[:, :, 2]
     fore = (fz[:, 0] + fz[:, 1], fz[:, 4] + fz[:, 5])
     rear = (fz[:, 2] + fz[:, 3], fz[:, 6] + fz[:, 7])
@@ -52,28 +64,18 @@ def fig10(s, run_dir, w):
         a.axhline(-MG / 2, ls=":", c="gray", lw=0.8)
         a.set_title(f"desired normal forces, {title} (22)", fontsize=9)
         a.set_ylabel("f_zS [N]")
-        a.legend(loc="upper right", fontsize=8)
-        a.grid(alpha=0.3)
     a = ax[2][0]
     a.plot(t, fz.sum(axis=1), label="sum of desired f_zSj")
     a.axhline(-MG, ls="--", c="k", lw=0.8, label="-mg")
     a.set_ylabel("[N]")
     a.set_xlabel("t [s]")
-    a.legend(fontsize=8)
-    a.grid(alpha=0.3)
     tr = metrics.Truth(run_dir)
     a = ax[2][1]
     a.plot(tr["t_s"], tr["ext_force_w"][:, 0], label="applied push F_x (truth)")
     a.set_ylabel("[N]")
     a.set_xlabel("t [s]")
-    a.legend(fontsize=8)
-    a.grid(alpha=0.3)
-    fig.suptitle(f"{s['name']}: paper {s['paper']} (CB HIL: ODE + hydraulics + firmware)")
-    fig.tight_layout()
-    path = os.path.join(run_dir, "fig10.png")
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    return _finish(fig, ax, run_dir, "fig10",
+                   f"{s['name']}: paper {s['paper']} (CB HIL: ODE + hydraulics + firmware)", dpi=90)
 
 
 def overview(s, run_dir, w):
@@ -94,15 +96,8 @@ def overview(s, run_dir, w):
     labels = ("CoM x, y [m]", "CoM z [m]", "normal force [N]", "external force [N]")
     for a, lab in zip(ax, labels):
         a.set_ylabel(lab)
-        a.grid(alpha=0.3)
-        a.legend(loc="upper right", fontsize=7)
     ax[-1].set_xlabel("t [s]")
-    fig.suptitle(f"{s['name']} ({s['paper']}): overview")
-    fig.tight_layout()
-    path = os.path.join(run_dir, "overview.png")
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
-    return path
+    return _finish(fig, ax, run_dir, "overview", f"{s['name']} ({s['paper']}): overview")
 
 
 def fig8(s, run_dir, w):
@@ -117,15 +112,8 @@ def fig8(s, run_dir, w):
     ax[3].plot(t, w["com_w"][:, 1], label="y_C")
     ax[3].set_ylabel("CoM [m]")
     ax[3].set_xlabel("t [s]")
-    for a in ax:
-        a.grid(alpha=0.3)
-        a.legend(loc="upper right", fontsize=8)
-    fig.suptitle(f"{s['name']}: paper {s['paper']} (swing-foot reaching while balancing)")
-    fig.tight_layout()
-    path = os.path.join(run_dir, "fig8.png")
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
-    return path
+    return _finish(fig, ax, run_dir, "fig8",
+                   f"{s['name']}: paper {s['paper']} (swing-foot reaching while balancing)")
 
 
 def fig6(s, run_dir, w):
@@ -138,19 +126,12 @@ def fig6(s, run_dir, w):
         if k < 2:
             ax[k].plot(t, w["cop_des_w"][:, k], alpha=0.6, label=f"{n}_P (desired CoP)")
         ax[k].set_ylabel(f"{n} [m]")
-        ax[k].grid(alpha=0.3)
-        ax[k].legend(loc="upper right", fontsize=8)
     tr = metrics.Truth(run_dir)
     a2 = ax[2].twinx()
     a2.plot(tr["t_s"], tr["q_rad"][:, 14], "g", alpha=0.5, label="torso_flex [rad] (right axis)")
     a2.legend(loc="lower right", fontsize=8)
     ax[2].set_xlabel("t [s]")
-    fig.suptitle(f"{s['name']}: paper {s['paper']} (balanced squat)")
-    fig.tight_layout()
-    path = os.path.join(run_dir, "fig6.png")
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
-    return path
+    return _finish(fig, ax, run_dir, "fig6", f"{s['name']}: paper {s['paper']} (balanced squat)")
 
 
 def fig13(s, run_dir, w):
@@ -170,15 +151,8 @@ def fig13(s, run_dir, w):
     ax[2].plot(tr["t_s"], tr["sole_contact"][:, 0], label="right sole in contact (truth)")
     ax[2].plot(tr["t_s"], tr["sole_contact"][:, 1] * 0.9, label="left sole in contact x0.9")
     ax[2].set_xlabel("t [s]")
-    for a in ax:
-        a.grid(alpha=0.3)
-        a.legend(loc="upper right", fontsize=8)
-    fig.suptitle(f"{s['name']}: paper {s['paper']} (side push, one foot lifts off)")
-    fig.tight_layout()
-    path = os.path.join(run_dir, "fig13.png")
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
-    return path
+    return _finish(fig, ax, run_dir, "fig13",
+                   f"{s['name']}: paper {s['paper']} (side push, one foot lifts off)")
 
 
 FIGURES = {"fig10": fig10, "fig8": fig8, "fig6": fig6, "fig13": fig13}
