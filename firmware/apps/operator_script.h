@@ -31,7 +31,7 @@ typedef struct {
 
 typedef struct {
     int64_t t0_us, t1_us;
-    int joint;             /**< >= 0: "joint_sine", joint under trajectory (position) control */
+    int joint; /**< >= 0: "joint_sine", joint under trajectory (position) control */
     double amplitude_rad;
     int task;              /**< -1: CoM offset sine; else task slot whose target oscillates */
     double amplitude_m[3]; /**< offset amplitude per axis */
@@ -57,7 +57,7 @@ typedef struct {
     double task_kp[CB_MAX_TASKS], task_kd[CB_MAX_TASKS];
     int32_t seq;
     int64_t last_traj_us;
-    uint32_t wbc_flags; /**< "wbc_flags": WBC_CMD_* options of the run (wbc.h) */
+    uint32_t wbc_flags;                /**< "wbc_flags": WBC_CMD_* options of the run (wbc.h) */
     double joint_ref_rad[CB_N_JOINTS]; /**< angle of a trajectory joint when it started */
     uint8_t joint_started[CB_N_JOINTS];
 } op_script_t;

@@ -59,8 +59,8 @@ typedef struct {
      *  would ask of a perfect actuator, applied directly; not used with hydraulic valves */
     double tau_ideal_Nm[CB_N_JOINTS];
     /* WBC -> emulator, for the progress display only (never read by control code) */
-    int32_t wbc_mode;       /**< cmd_mode_t of the WBC's mode machine */
-    double wbc_com_err_m;   /**< |CoM estimate - CoM target| (m) */
+    int32_t wbc_mode;     /**< cmd_mode_t of the WBC's mode machine */
+    double wbc_com_err_m; /**< |CoM estimate - CoM target| (m) */
     sem_t go[CB_LS_N_ROLES], done[CB_LS_N_ROLES];
     char fault[160]; /**< first fault message, "" if none */
 } cb_ls_shm_t;
