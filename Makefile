@@ -80,6 +80,16 @@ $(OUT)/tests/$(1): $(call objs,$(2)) $(foreach l,$(3),$$(LIB_$(l)))
 UNIT_TESTS += $(OUT)/tests/$(1)
 endef
 
+# $(call add_bin_link,NAME) -> build/bin/NAME, a link to the release build (names the issues use)
+define add_bin_link
+ifeq ($$(VARIANT),rel)
+build/bin/$(1): $$(OUT)/bin/$(1)
+	@mkdir -p $$(@D)
+	ln -sf ../rel/bin/$(1) $$@
+ALL_BINS += build/bin/$(1)
+endif
+endef
+
 # ---- generated robot tables ------------------------------------------------------------
 MODEL_SRC := proto/model/cb.urdf proto/model/cb_actuators.json
 $(GEN)/cb_model.c $(GEN)/cb_model.h &: $(MODEL_SRC) tools/model/gen_model_c.py

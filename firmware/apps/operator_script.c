@@ -62,6 +62,7 @@ static double num(const cJSON *o, const char *key, double def)
 cb_status_t op_script_load(op_script_t *s, const char *path, char *err, int err_len)
 {
     memset(s, 0, sizeof *s);
+    wbc_config_default(&s->wbc_defaults);
     if (path == NULL) {
         return CB_OK;
     }
@@ -84,6 +85,7 @@ cb_status_t op_script_load(op_script_t *s, const char *path, char *err, int err_
     }
     op_script_t tmp; /* filled completely, copied out only when valid */
     memset(&tmp, 0, sizeof tmp);
+    wbc_config_default(&tmp.wbc_defaults);
     cb_status_t st = CB_OK;
     const cJSON *it;
     cJSON_ArrayForEach(it, cJSON_GetObjectItemCaseSensitive(root, "commands"))
@@ -203,13 +205,12 @@ cb_status_t op_script_load(op_script_t *s, const char *path, char *err, int err_
     }
     const cJSON *g = cJSON_GetObjectItemCaseSensitive(root, "gains");
     if (g != NULL && st == CB_OK) {
-        wbc_config_t d;
-        wbc_config_default(&d);
+        const wbc_config_t *d = &tmp.wbc_defaults;
         tmp.have_gains = 1;
-        tmp.kp_com_N_m[0] = tmp.kp_com_N_m[1] = num(g, "kp_com_xy_N_m", d.kp_com_xy_N_m);
-        tmp.kd_com_N_s_m[0] = tmp.kd_com_N_s_m[1] = num(g, "kd_com_xy_N_s_m", d.kd_com_xy_N_s_m);
-        tmp.kp_com_N_m[2] = num(g, "kp_com_z_N_m", d.kp_com_z_N_m);
-        tmp.kd_com_N_s_m[2] = num(g, "kd_com_z_N_s_m", d.kd_com_z_N_s_m);
+        tmp.kp_com_N_m[0] = tmp.kp_com_N_m[1] = num(g, "kp_com_xy_N_m", d->kp_com_xy_N_m);
+        tmp.kd_com_N_s_m[0] = tmp.kd_com_N_s_m[1] = num(g, "kd_com_xy_N_s_m", d->kd_com_xy_N_s_m);
+        tmp.kp_com_N_m[2] = num(g, "kp_com_z_N_m", d->kp_com_z_N_m);
+        tmp.kd_com_N_s_m[2] = num(g, "kd_com_z_N_s_m", d->kd_com_z_N_s_m);
     }
     cJSON_Delete(root);
     if (st == CB_OK) {
@@ -255,9 +256,7 @@ static void stream(op_script_t *s, int64_t now_us, cb_command_t *c)
             continue;
         }
         any_task = 1;
-        wbc_config_t d;
-        wbc_config_default(&d);
-        c->task_link[t] = (int16_t)d.task[t].link;
+        c->task_link[t] = (int16_t)s->wbc_defaults.task[t].link;
         const double b = ramp(now_us, s->task_t0_us[t], s->task_t1_us[t]);
         for (int k = 0; k < 3; ++k) {
             double p = s->task_ref_w_m[t][k] + b * s->task_off_m[t][k];
@@ -358,14 +357,13 @@ int op_script_due(op_script_t *s, int64_t now_us, const wbc_output_t *out, cb_co
             /* A reaching task on a sole lifts that foot (its contacts go inactive), and the
              * origin of Σ_W moves to the centre of the remaining support (wbc.h): re-express
              * the CoM reference and the task references in that frame. */
-            wbc_config_t d;
-            wbc_config_default(&d);
+            const wbc_config_t *d = &s->wbc_defaults;
             double ctr[2] = {0.0, 0.0};
             int n = 0;
-            for (int i = 0; i < d.n_contacts; ++i) {
+            for (int i = 0; i < d->n_contacts; ++i) {
                 int swing = 0;
                 for (int t = 0; t < CB_MAX_TASKS; ++t) {
-                    swing |= s->task_on[t] && d.task[t].link == d.contact[i].link;
+                    swing |= s->task_on[t] && d->task[t].link == d->contact[i].link;
                 }
                 if (!swing) {
                     ctr[0] += out->contact_w_m[i][0];
@@ -374,8 +372,8 @@ int op_script_due(op_script_t *s, int64_t now_us, const wbc_output_t *out, cb_co
                 }
             }
             int lifts = 0;
-            for (int i = 0; i < d.n_contacts; ++i) {
-                lifts |= d.contact[i].link == d.task[e->task].link;
+            for (int i = 0; i < d->n_contacts; ++i) {
+                lifts |= d->contact[i].link == d->task[e->task].link;
             }
             if (lifts && n > 0) {
                 for (int k = 0; k < 2; ++k) {
@@ -398,11 +396,10 @@ int op_script_due(op_script_t *s, int64_t now_us, const wbc_output_t *out, cb_co
             c->set_mask |= CMD_SET_GAINS;
             memcpy(c->kp_com_N_m, s->kp_com_N_m, sizeof c->kp_com_N_m);
             memcpy(c->kd_com_N_s_m, s->kd_com_N_s_m, sizeof c->kd_com_N_s_m);
-            wbc_config_t d;
-            wbc_config_default(&d);
+            const wbc_config_t *d = &s->wbc_defaults;
             for (int k = 0; k < 3; ++k) {
-                c->kp_rot_Nm_rad[k] = d.kp_orient_Nm_rad;
-                c->kd_rot_Nm_s_rad[k] = d.kd_orient_Nm_s_rad;
+                c->kp_rot_Nm_rad[k] = d->kp_orient_Nm_rad;
+                c->kd_rot_Nm_s_rad[k] = d->kd_orient_Nm_s_rad;
             }
         }
         return 1;

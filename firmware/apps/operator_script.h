@@ -57,7 +57,9 @@ typedef struct {
     double task_kp[CB_MAX_TASKS], task_kd[CB_MAX_TASKS];
     int32_t seq;
     int64_t last_traj_us;
-    uint32_t wbc_flags;                /**< "wbc_flags": WBC_CMD_* options of the run (wbc.h) */
+    uint32_t wbc_flags; /**< "wbc_flags": WBC_CMD_* options of the run (wbc.h) */
+    wbc_config_t
+        wbc_defaults; /**< controller defaults (task/contact points, gains), read at load */
     double joint_ref_rad[CB_N_JOINTS]; /**< angle of a trajectory joint when it started */
     uint8_t joint_started[CB_N_JOINTS];
 } op_script_t;

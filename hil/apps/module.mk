@@ -3,10 +3,4 @@ $(OUT)/obj/hil/apps/%.o: CFLAGS += -Ihil/sim -Ihil/apps
 $(eval $(call add_prog,cbsim,hil/apps/cbsim_main.c hil/apps/scenario_cfg.c,cbportHil $(CBSIM_LIBS),$(CBSIM_LDLIBS) -lcjson -pthread -lrt))
 # Controller-development loop without transport (NOT the HIL): emulator + wbc by function call.
 $(eval $(call add_prog,cb_inproc,hil/apps/inproc_main.c hil/apps/scenario_cfg.c,cbwbc $(CBSIM_LIBS),$(CBSIM_LDLIBS) -lcjson))
-# The issue names build/bin/cbsim: a link to the release build.
-ifeq ($(VARIANT),rel)
-build/bin/cbsim: $(OUT)/bin/cbsim
-	@mkdir -p $(@D)
-	ln -sf ../rel/bin/cbsim $@
-ALL_BINS += build/bin/cbsim
-endif
+$(eval $(call add_bin_link,cbsim))  # the name the issue uses

@@ -98,10 +98,6 @@ def evaluate(s, run_dir, short=False):
     if crit.get("no_fall", True):
         ck["no_fall"] = not fallen
     total_mass = None
-    try:
-        sys.path.insert(0, os.path.join(HERE, "..", "model"))
-    except Exception:
-        pass
     wbc = load_recorder(run_dir)
     lcm_wbc = load_wbc(run_dir)
     m["wbc_cycles"] = int(len(wbc.t_us)) if wbc is not None else 0
