@@ -23,7 +23,7 @@ LCM_TYPES_JAR := $(LCM_GEN)/cblcm_types.jar
 # liblcm 1.3.1's pkg-config file needs glib's .pc files (libglib2.0-dev); link it directly.
 LCM_LDLIBS := -llcm -lpthread
 
-$(LCM_C_SRCS) $(LCM_C_HDRS) &: $(LCM_SRC)
+$(LCM_C_SRCS) $(LCM_C_HDRS) &: $(LCM_SRC) | $(STAMP_SETUP)
 	@rm -rf $(LCM_GEN)/c && mkdir -p $(LCM_GEN)/c
 	$(LCM_GEN_DEB) -c --c-no-pubsub --c-cpath $(LCM_GEN)/c --c-hpath $(LCM_GEN)/c $(LCM_SRC)
 
@@ -31,7 +31,7 @@ $(LCM_PY) &: $(LCM_SRC) | $(STAMP_SETUP)
 	@rm -rf $(LCM_GEN)/python && mkdir -p $(LCM_GEN)/python
 	$(LCM_GEN_PY) -p --ppath $(LCM_GEN)/python $(LCM_SRC)
 
-$(LCM_TYPES_JAR): $(LCM_SRC)
+$(LCM_TYPES_JAR): $(LCM_SRC) | $(STAMP_SETUP)
 	@rm -rf $(LCM_GEN)/java && mkdir -p $(LCM_GEN)/java/classes
 	$(LCM_GEN_DEB) -j --jpath $(LCM_GEN)/java $(LCM_SRC)
 	javac -nowarn -cp $(LCM_JAR) -d $(LCM_GEN)/java/classes $(LCM_GEN)/java/cblcm/*.java
