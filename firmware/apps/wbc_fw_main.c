@@ -391,9 +391,12 @@ int main(int argc, char **argv)
         send_commands(actuate, now_us);
         publish(now_us, seq++);
         ls.shm->wbc_mode = (int32_t)cmd_sm_mode(&s_sm);
-        ls.shm->wbc_com_err_m = sqrt(pow(s_out.com_w_m[0] - s_in.cmd.com_target_w_m[0], 2) +
-                                     pow(s_out.com_w_m[1] - s_in.cmd.com_target_w_m[1], 2) +
-                                     pow(s_out.com_w_m[2] - s_in.cmd.com_target_w_m[2], 2));
+        /* horizontal and height apart: with the height only damped (K_PC,z = 0, Fig. 10) the
+         * robot sinks a few cm, which is not a balance error */
+        ls.shm->wbc_com_err_xy_m = hypot(s_out.com_w_m[0] - s_in.cmd.com_target_w_m[0],
+                                         s_out.com_w_m[1] - s_in.cmd.com_target_w_m[1]);
+        ls.shm->wbc_com_err_z_m = s_out.com_w_m[2] - s_in.cmd.com_target_w_m[2];
+        ls.shm->wbc_height_ctrl = s_in.cmd.kp_com_z_N_m > 0.0;
         if (cb_ls_done(&ls, CB_LS_ROLE_WBC, tick) != CB_OK) {
             rc = 3;
             break;

@@ -62,6 +62,11 @@ static const col_t s_cols[] = {
     {"push_point_w", 3},
     {"valve_current_A", CB_N_JOINTS},
     {"max_joint_error_m", 1},
+    {"corner_pos_w", 3 * CB_N_CONTACTS},
+    {"sole_center_w", 3 * CB_N_SOLES},
+    {"sole_x_w", 3 * CB_N_SOLES},
+    {"push_force_w", 3},
+    {"hand_force_w", 3},
 };
 #define N_COLS_MAX 256
 
@@ -94,6 +99,11 @@ static int record_row(const cbsim_truth_t *t, const double *valve, double *row)
     PUT(t->push_point_w[0], 3);
     PUT(valve, CB_N_JOINTS);
     row[k++] = t->max_joint_error_m;
+    PUT((const double *)t->corner_pos_w, 3 * CB_N_CONTACTS);
+    PUT((const double *)t->sole_center_w, 3 * CB_N_SOLES);
+    PUT((const double *)t->sole_x_w, 3 * CB_N_SOLES);
+    PUT(t->push_force_w[0], 3);
+    PUT(t->hand_force_w[0], 3);
 #undef PUT
     return k;
 }
@@ -106,7 +116,13 @@ static void write_columns(const char *dir, int n_cols)
     if (f == NULL) {
         return;
     }
-    fprintf(f, "{\"dtype\": \"float64\", \"n_cols\": %d, \"columns\": [", n_cols);
+    /* the emulated robot's mass (Σ f_z = m g checks use the truth's mass, not the model's) */
+    double mass = 0.0;
+    for (int l = 0; l < CB_N_LINKS; ++l) {
+        mass += cb_links[l].mass_kg;
+    }
+    fprintf(f, "{\"dtype\": \"float64\", \"n_cols\": %d, \"mass_kg\": %.17g, \"columns\": [",
+            n_cols, mass);
     for (size_t i = 0; i < sizeof s_cols / sizeof s_cols[0]; ++i) {
         fprintf(f, "%s[\"%s\", %d]", i ? ", " : "", s_cols[i].name, s_cols[i].n);
     }
@@ -243,9 +259,11 @@ int main(int argc, char **argv)
         /* progress + optional real-time pacing */
         double el = wall_s() - t_wall0;
         if (truth.t_s >= next_progress) {
-            printf("progress t_s=%.3f rtf=%.2f fallen=%d com_z=%.3f mode=%d com_err=%.4f\n",
+            printf("progress t_s=%.3f rtf=%.2f fallen=%d com_z=%.3f mode=%d com_err_xy=%.4f "
+                   "com_err_z=%.4f z_ctrl=%d\n",
                    truth.t_s, el > 0 ? truth.t_s / el : 0.0, truth.fallen, truth.com_w[2],
-                   (int)ls.shm->wbc_mode, ls.shm->wbc_com_err_m);
+                   (int)ls.shm->wbc_mode, ls.shm->wbc_com_err_xy_m, ls.shm->wbc_com_err_z_m,
+                   (int)ls.shm->wbc_height_ctrl);
             fflush(stdout);
             next_progress += 0.25;
         }

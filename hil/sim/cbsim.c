@@ -664,6 +664,21 @@ static void fill_truth(struct cbsim_priv *p)
             r->depth_m = cg->depth;
         }
     }
+    /* where the preset corners and the soles really are: the metrics build the support
+     * polygon and the controller's frame Σ_W (§IV-B) from these, not from the WBC's estimate */
+    for (int k = 0; k < CB_N_CONTACTS; ++k) {
+        link_point_w(p, cb_contacts[k].link, cb_contacts[k].pos_m, t->corner_pos_w[k], NULL);
+    }
+    for (int s = 0; s < CB_N_SOLES; ++s) {
+        const cb_sole_desc_t *sd = &cb_soles[s];
+        double pl[3] = {sd->center_m[0], sd->center_m[1], sd->center_m[2] - 0.5 * sd->size_m[2]};
+        double Rs[9];
+        link_point_w(p, sd->link, pl, t->sole_center_w[s], NULL);
+        from_dmat(dBodyGetRotation(p->body[sd->link]), Rs);
+        t->sole_x_w[s][0] = Rs[0];
+        t->sole_x_w[s][1] = Rs[3];
+        t->sole_x_w[s][2] = Rs[6];
+    }
     for (int s = 0; s < CB_N_SOLES; ++s) {
         t->sole_in_contact[s] = sole_fn[s] > 0.0;
         for (int i = 0; i < 3 && sole_fn[s] > 0.0; ++i) {

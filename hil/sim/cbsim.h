@@ -225,6 +225,9 @@ typedef struct {
     double cop_w[3]; /**< total CoP (normal-force weighted contact points) */
     double total_contact_force_w[3];
     double corner_normal_force_N[CB_N_CONTACTS]; /**< per preset sole corner */
+    double corner_pos_w[CB_N_CONTACTS][3];       /**< preset sole corners (where they are) */
+    double sole_center_w[CB_N_SOLES][3]; /**< centre of each sole's bottom face (Σ_W origin) */
+    double sole_x_w[CB_N_SOLES][3];      /**< each sole's forward axis (Σ_W heading) */
     int32_t n_contacts;                          /**< ODE contacts this step (all) */
     int32_t n_contact_rec;                       /**< listed in contacts[] */
     cbsim_contact_rec_t contacts[CBSIM_MAX_CONTACT_REC];

@@ -484,10 +484,7 @@ static void test_backend_from_environment_is_printed(void **state)
 /* ---- [vbus] ------------------------------------------------------------------------------ */
 static void test_vbus_overrun_is_counted(void **state)
 {
-    (void)state;
-    if (!is_vbus) {
-        skip();
-    }
+    (void)state; /* vbus only: registered in vbus_tests[] */
     cb_can_port_t w, r;
     open_ok(&r, if1, 0);
     open_ok(&w, if1, 0);
@@ -520,10 +517,7 @@ static void test_vbus_overrun_is_counted(void **state)
  * exactly once in per-writer order, or counts what it missed; nothing is torn or duplicated. */
 static void test_vbus_concurrent_multi_producer(void **state)
 {
-    (void)state;
-    if (!is_vbus) {
-        skip();
-    }
+    (void)state; /* vbus only: registered in vbus_tests[] */
     enum { WRITERS = 3, N = 20000, READERS = 2 };
     int pipes[READERS][2];
     pid_t readers[READERS];
@@ -607,10 +601,7 @@ static void test_vbus_concurrent_multi_producer(void **state)
 
 static void test_vbus_simultaneous_creation(void **state)
 {
-    (void)state;
-    if (!is_vbus) {
-        skip();
-    }
+    (void)state; /* vbus only: registered in vbus_tests[] */
     char name[CB_CAN_IFNAME_MAX];
     snprintf(name, sizeof(name), "t%dc", (int)getpid() % 1000000);
     cb_can_vbus_unlink(name);
@@ -637,10 +628,7 @@ static void test_vbus_simultaneous_creation(void **state)
 
 static void test_vbus_rejects_foreign_segment(void **state)
 {
-    (void)state;
-    if (!is_vbus) {
-        skip();
-    }
+    (void)state; /* vbus only: registered in vbus_tests[] */
     char name[CB_CAN_IFNAME_MAX], path[64];
     snprintf(name, sizeof(name), "t%df", (int)getpid() % 1000000);
     snprintf(path, sizeof(path), "/dev/shm/cb_vbus_%s", name);
@@ -698,10 +686,21 @@ int main(void)
         cmocka_unit_test(test_open_errors),
         cmocka_unit_test(test_socketcan_availability_is_explicit),
         cmocka_unit_test(test_backend_from_environment_is_printed),
+    };
+    /* vbus internals (overrun counting, shm segments): a separate group, run only on the vbus
+     * backend; on SocketCAN they do not apply, so they are not registered rather than skipped */
+    const struct CMUnitTest vbus_tests[] = {
         cmocka_unit_test(test_vbus_overrun_is_counted),
         cmocka_unit_test(test_vbus_concurrent_multi_producer),
         cmocka_unit_test(test_vbus_simultaneous_creation),
         cmocka_unit_test(test_vbus_rejects_foreign_segment),
     };
-    return cmocka_run_group_tests(tests, NULL, teardown_all);
+    int rc = cmocka_run_group_tests(tests, NULL, is_vbus ? NULL : teardown_all);
+    if (is_vbus) {
+        rc += cmocka_run_group_tests(vbus_tests, NULL, teardown_all);
+    } else {
+        printf("port suite: %zu vbus-only tests not applicable to backend %s\n",
+               sizeof vbus_tests / sizeof vbus_tests[0], backend);
+    }
+    return rc;
 }

@@ -5,22 +5,12 @@ import json
 import os
 import signal
 import subprocess
-import sys
 import time
 
 import numpy as np
 import pytest
 
-ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-RUN = [sys.executable, os.path.join(ROOT, "tools", "hil", "run.py")]
-ENV = dict(os.environ, CB_FREE_PORT="1")
-
-
-def run_hil(tmp_path, name, *extra, timeout=300):
-    d = tmp_path / name
-    p = subprocess.run(RUN + ["--scenario", name, "--short", "--run-dir", str(d), "--quiet",
-                              *extra], capture_output=True, text=True, timeout=timeout, env=ENV)
-    return p, d
+from hilrun import ENV, RUN, run_hil
 
 
 def leftover(tag):
@@ -28,8 +18,8 @@ def leftover(tag):
     return [pid for pid in out if int(pid) != os.getpid()]
 
 
-def test_push_back_short_passes(tmp_path):
-    p, d = run_hil(tmp_path, "push_back")
+def test_push_back_short_passes(push_back_run):
+    p, d = push_back_run
     assert p.returncode == 0, p.stdout + p.stderr
     summary = json.loads((d / "summary.json").read_text())
     assert summary["pass"] is True
@@ -109,3 +99,16 @@ def test_bad_scenario_is_a_clear_error(tmp_path):
     p = subprocess.run(RUN + ["--scenario", str(bad)], capture_output=True, text=True, env=ENV)
     assert p.returncode == 2
     assert "mount must be 'ground' or 'hung'" in p.stderr
+
+
+def test_paper_horizontal_gains_fall(tmp_path):
+    """Issue 10 item 5 (docs/results.md, 'Paper gains'): §III-D's horizontal (100, 50) under
+    push_back's 23 N s push. The truth verdict must be a fall; if a change makes it survive,
+    the finding in the docs is out of date."""
+    scen = os.path.join(os.path.dirname(__file__), "scenarios", "push_back_paper_gains.json")
+    p, d = run_hil(tmp_path, scen, "--no-plots")
+    assert p.returncode == 1, p.stdout + p.stderr
+    s = json.loads((d / "summary.json").read_text())
+    assert s["checks"]["no_fall"] is False
+    assert "fall detector fired" in s["reasons"]["no_fall"]
+    assert s["reported"]["cop_des_max_abs_x_m"] <= 0.135 + 1e-9  # desired CoP clamped, as always

@@ -34,8 +34,8 @@ static double arm_fd(int j, double q)
 static void test_torque_mode_load_cell_is_tau_over_arm(void **state)
 {
     (void)state;
-    if (!cbsim_has_hydraulics()) {
-        skip();
+    if (!cbsim_has_hydraulics()) { /* a missing model is a failure, not a skip */
+        fail_msg("hydraulics model not linked (cbsim_hyd_stub.c): link hil/hydraulics");
     }
     cbsim_config_t cfg;
     cbsim_config_default(&cfg);
@@ -104,8 +104,8 @@ static uint64_t run_hung_valve(int steps, cbsim_truth_t *last, cbsim_sensors_t *
 static void test_valve_mode_holds_hung_posture_deterministically(void **state)
 {
     (void)state;
-    if (!cbsim_has_hydraulics()) {
-        skip();
+    if (!cbsim_has_hydraulics()) { /* a missing model is a failure, not a skip */
+        fail_msg("hydraulics model not linked (cbsim_hyd_stub.c): link hil/hydraulics");
     }
     cbsim_config_t cfg;
     cbsim_config_default(&cfg);

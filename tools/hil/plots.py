@@ -1,8 +1,9 @@
 """Plots of a HIL run (PNG into the run folder), drawn from the LCM log (what the firmware
 published) and the emulator's ground truth.
 
-- overview.png: every scenario: CoM (estimate and target), desired CoP, total normal force,
-  external force, fall flag.
+- overview.png: every scenario: true CoM and CoP (in Σ_W) beside the estimate, the target and
+  the desired CoP; true vs desired normal forces per sole; CoM estimate and CoP errors; joint
+  torque tracking per joint class; external force, fall flag.
 - fig10.png: the panels of the paper's Fig. 10: x and y of the CoM and desired CoP with the
   ±0.135 m limits; desired normal contact forces at the fore corners (S1+S2, S5+S6, sum) and
   rear corners (S3+S4, S7+S8, sum) with -mg.
@@ -35,7 +36,10 @@ def _finish(fig, axes, run_dir, name, title, dpi=80):
 
 
 def _wbc(run_dir):
-    w = metrics.load_wbc(run_dir)
+    """The WBC's messages: the flight recorder (every cycle), else the LCM log."""
+    w = metrics.load_recorder(run_dir)
+    if w is None:
+        w = metrics.load_wbc(run_dir)
     if w is None or len(w.t_us) == 0:
         return None
     return w
@@ -78,26 +82,58 @@ def fig10(s, run_dir, w):
                    f"{s['name']}: paper {s['paper']} (CB HIL: ODE + hydraulics + firmware)", dpi=90)
 
 
+def _rolling_rms(x, k):
+    return np.sqrt(np.convolve(np.square(x), np.ones(k) / k, mode="same"))
+
+
 def overview(s, run_dir, w):
+    """Truth beside the controller's desired and estimated numbers, and the closed-loop
+    quality metrics (actual vs desired) over time."""
     tr = metrics.Truth(run_dir)
-    fig, ax = plt.subplots(4, 1, figsize=(10, 9), sharex=True)
-    if w is not None:
-        t = w.t_us * 1e-6
+    run = metrics.Run(s, run_dir)
+    try:
+        rec = run.rec
+    except metrics.Unevaluable:
+        rec = None
+    fig, ax = plt.subplots(7, 1, figsize=(10, 15), sharex=True)
+    if rec is not None:
+        t = run.tw
+        com_t = run.com_true_sw()
+        cop_t = run.to_sw(run.at("cop_w"))
         for k, n in enumerate("xyz"):
-            ax[0 if k < 2 else 1].plot(t, w["com_w"][:, k], label=f"CoM {n} (estimate)")
-            ax[0 if k < 2 else 1].plot(t, w["com_des_w"][:, k], ls="--", label=f"target {n}")
-        ax[0].plot(t, w["cop_des_w"][:, 0], alpha=0.6, label="desired CoP x")
-        ax[2].plot(t, w["f_S_des_N"][:, :, 2].sum(axis=1), label="Σ desired f_zS")
-    ax[2].plot(tr["t_s"], -tr["sole_force_r_w"][:, 2] - tr["sole_force_l_w"][:, 2],
-               alpha=0.7, label="-(true ground reaction z)")
-    ax[2].axhline(-MG, ls=":", c="k")
-    ax[3].plot(tr["t_s"], tr["ext_force_w"], label=["F_ext x", "F_ext y", "F_ext z"])
-    ax[3].plot(tr["t_s"], 100 * tr["fallen"], "k", label="fallen x100")
-    labels = ("CoM x, y [m]", "CoM z [m]", "normal force [N]", "external force [N]")
+            a = ax[0 if k < 2 else 2]
+            a.plot(t, com_t[:, k], label=f"CoM {n} (truth)")
+            a.plot(t, rec["com_w"][:, k], ":", label=f"CoM {n} (estimate)")
+            a.plot(t, rec["com_des_w"][:, k], "--", lw=0.8, label=f"target {n}")
+        for k, n in enumerate("xy"):
+            ax[1].plot(t, cop_t[:, k], label=f"CoP {n} (truth)")
+            ax[1].plot(t, rec["cop_des_w"][:, k], "--", alpha=0.8, label=f"desired CoP {n}")
+        fz_des = -rec["f_S_des_N"][:, :, 2]
+        fz_act = run.at("corner_fz_N")
+        for side, sl in (("right", slice(0, 4)), ("left", slice(4, 8))):
+            ax[3].plot(t, fz_act[:, sl].sum(axis=1), label=f"{side} sole (truth)")
+            ax[3].plot(t, fz_des[:, sl].sum(axis=1), "--", label=f"{side} sole (desired)")
+        est = rec["com_w"] - com_t
+        ax[4].plot(t, 1000 * np.linalg.norm(est, axis=1), label="|CoM estimate - truth|")
+        ax[4].plot(t, 1000 * np.linalg.norm(cop_t[:, :2] - rec["cop_des_w"][:, :2], axis=1),
+                   alpha=0.7, label="|CoP truth - desired|")
+        tau_t = run.at("tau_Nm", lag_s=1e-3)
+        for cls, js in metrics.JOINT_CLASSES.items():
+            e = (tau_t[:, list(js)] - rec["tau_cmd_Nm"][:, list(js)])
+            ax[5].plot(t, _rolling_rms(np.sqrt(np.mean(e ** 2, axis=1)), 50), label=f"{cls}")
+        ax[5].set_yscale("log")
+    ax[3].plot(tr["t_s"], tr["sole_force_r_w"][:, 2] + tr["sole_force_l_w"][:, 2], "k",
+               alpha=0.5, lw=0.8, label="Σ (truth)")
+    ax[3].axhline(tr.mass_kg * metrics.G, ls=":", c="k", label="m g")
+    ax[6].plot(tr["t_s"], tr["ext_force_w"], label=["F_ext x", "F_ext y", "F_ext z"])
+    ax[6].plot(tr["t_s"], 100 * tr["fallen"], "k", label="fallen x100")
+    labels = ("CoM x, y in Σ_W [m]", "CoP x, y in Σ_W [m]", "CoM z [m]", "normal force [N]",
+              "error [mm]", "τ true - cmd,\nRMS 50 ms [N m]", "external force [N]")
     for a, lab in zip(ax, labels):
         a.set_ylabel(lab)
     ax[-1].set_xlabel("t [s]")
-    return _finish(fig, ax, run_dir, "overview", f"{s['name']} ({s['paper']}): overview")
+    return _finish(fig, ax, run_dir, "overview",
+                   f"{s['name']} ({s['paper']}): truth (solid) vs desired/estimate (dashed/dotted)")
 
 
 def fig8(s, run_dir, w):

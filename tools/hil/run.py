@@ -133,8 +133,17 @@ def bus_loads(run_dir, buses):
 
 
 PROGRESS = re.compile(r"progress t_s=([\d.]+) rtf=([\d.]+) fallen=(\d) com_z=([-\d.]+)"
-                      r" mode=(\d+) com_err=([-\d.]+)")
+                      r" mode=(\d+) com_err_xy=([-\d.]+) com_err_z=([-\d.]+) z_ctrl=(\d)")
 MODE_NAMES = {0: "KEEP", 1: "IDLE", 2: "GCOMP_HUNG", 3: "GCOMP", 4: "BALANCE", 5: "FAULT"}
+
+
+def _com_err_text(m):
+    """Horizontal CoM error (the balance error); the height apart, and only labelled as an
+    error when the height is under control (with K_PC,z = 0 the robot sinks a few cm)."""
+    xy, z = 100 * float(m.group(6)), 100 * float(m.group(7))
+    if m.group(8) == "1":
+        return f"CoM error {xy:5.2f} cm horiz, {z:+5.2f} cm height"
+    return f"CoM error {xy:5.2f} cm horiz (height uncontrolled, {z:+5.2f} cm)"
 
 
 def _show(path):
@@ -213,7 +222,7 @@ def run(args):
                     pct = 100.0 * t / dur if dur else 100.0
                     mode = MODE_NAMES.get(int(m.group(5)), m.group(5))
                     sup.progress_line(f"hil: t={t:6.2f}/{dur:g} s ({pct:5.1f} %) RTF {rtf:4.2f}"
-                                      f"  mode {mode:10s} CoM error {100 * float(m.group(6)):5.2f} cm"
+                                      f"  mode {mode:10s} {_com_err_text(m)}"
                                       f"{'  FALLEN' if m.group(3) == '1' else ''}")
                 su.check()  # a dead firmware image stops the run at once
             elif line:

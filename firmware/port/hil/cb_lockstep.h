@@ -60,7 +60,9 @@ typedef struct {
     double tau_ideal_Nm[CB_N_JOINTS];
     /* WBC -> emulator, for the progress display only (never read by control code) */
     int32_t wbc_mode;     /**< cmd_mode_t of the WBC's mode machine */
-    double wbc_com_err_m; /**< |CoM estimate - CoM target| (m) */
+    double wbc_com_err_xy_m;     /**< horizontal |CoM estimate - CoM target| (m) */
+    double wbc_com_err_z_m;      /**< CoM estimate - CoM target, height (m) */
+    int32_t wbc_height_ctrl;     /**< 1 if the CoM height is under PD control (K_PC,z > 0) */
     sem_t go[CB_LS_N_ROLES], done[CB_LS_N_ROLES];
     char fault[160]; /**< first fault message, "" if none */
 } cb_ls_shm_t;
