@@ -122,7 +122,7 @@ include $(sort $(wildcard proto/*/module.mk)) $(filter-out %/apps/module.mk,$(MO
 gen-headers: $(GENERATED_HEADERS) $(LCM_C_HDRS) $(GEN)/cb_linkage_poly.h
 
 # ---- top-level targets -----------------------------------------------------------------
-.PHONY: all setup test unit-tests run-unit-tests check-static pytest bench format lint clean hil run list sweep
+.PHONY: all setup test unit-tests run-unit-tests check-static pytest bench format lint clean hil run list sweep campaign
 
 all: $(STAMP_SETUP) $(ALL_BINS) $(UNIT_TESTS)
 
@@ -159,9 +159,15 @@ run: hil
 list: hil
 	@.venv/bin/python tools/hil/run.py --list
 
-# push_sweep: largest survivable torso push per direction, by bisection (long: ~5 min)
+# Campaigns of isolated HIL runs on Dask (docs/campaigns.md):
+#   make campaign CAMPAIGN=hil/campaigns/gain_map.yaml [WORKERS=2] [SCHEDULER=tcp://host:8786] [OUT=dir]
+CAMPAIGN ?= hil/campaigns/fragility_quick.yaml
+campaign: hil
+	.venv/bin/python tools/hil/campaign.py $(CAMPAIGN) $(if $(WORKERS),--workers $(WORKERS)) \
+	  $(if $(SCHEDULER),--scheduler $(SCHEDULER)) $(if $(OUT),--out $(OUT))
+# largest survivable chest push in 8 directions (the quick fragility campaign, ~7 min)
 sweep: hil
-	.venv/bin/python tools/hil/sweep.py
+	$(MAKE) --no-print-directory campaign CAMPAIGN=hil/campaigns/fragility_quick.yaml
 
 bench: $(STAMP_SETUP) all
 	@bash tools/run_bench.sh $(OUT)

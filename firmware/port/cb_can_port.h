@@ -35,6 +35,8 @@
 
 /** Environment variable naming the backend ("socketcan" | "vbus"). */
 #define CB_CAN_BACKEND_ENV "CB_CAN_BACKEND"
+/** vbus only: a namespace for the bus names (/dev/shm/cb_vbus_<ns>.<ifname>), one per run. */
+#define CB_CAN_NS_ENV "CB_CAN_NS"
 /** Backend used when neither the app nor CB_CAN_BACKEND names one. */
 #define CB_CAN_BACKEND_DEFAULT "vbus"
 /** Ring size of a vbus (frames, power of two): about 1 s of one bus's traffic (8 frames/ms). */

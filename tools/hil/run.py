@@ -11,6 +11,7 @@ scenario's pass criteria, writes runs/<timestamp>-<scenario>/summary.json and th
 Exit code: 0 pass, 1 criteria failed, 2 bad input, 3 a part failed, 130 interrupted.
 """
 import argparse
+import atexit
 import datetime
 import json
 import os
@@ -43,6 +44,12 @@ def parse_args(argv):
     ap.add_argument("--can-backend", default=os.environ.get("CB_CAN_BACKEND", "vbus"))
     ap.add_argument("--list", action="store_true", help="list the scenarios")
     ap.add_argument("--quiet", action="store_true", help="no progress lines")
+    ap.add_argument("--isolated", action="store_true",
+                    help="private CAN buses (CB_CAN_NS) even if the default ones are free")
+    ap.add_argument("--lean", action="store_true",
+                    help="campaign mode: isolated, no LCM hub/logger (memq://), no CAN traces "
+                         "unless --traces, no plots; keeps truth, wbc.rec and the verdict")
+    ap.add_argument("--traces", action="store_true", help="with --lean: record the CAN traces")
     return ap.parse_args(argv)
 
 
@@ -146,27 +153,42 @@ def _com_err_text(m):
     return f"CoM error {xy:5.2f} cm horiz (height uncontrolled, {z:+5.2f} cm)"
 
 
+def _unlink_buses(buses, ns):
+    for b in buses:
+        try:
+            os.unlink(f"/dev/shm/cb_vbus_{ns + '.' if ns else ''}{b}")
+        except FileNotFoundError:
+            pass
+
+
 def _show(path):
     rel = os.path.relpath(path, ROOT)
     return path if rel.startswith("..") else rel
 
 
-def _lock_buses():
-    """HIL runs on one machine share the named CAN buses (/dev/shm/cb_vbus_<bus>, like vcan0
-    on a laptop): one run at a time. Returns the held lock file (closed at exit)."""
+def _claim_buses(args):
+    """The CAN buses of this run. An interactive run takes the default names
+    (/dev/shm/cb_vbus_<bus>, like vcan0 on a laptop) when no other run holds them; otherwise,
+    and always with --isolated/--lean, it gets a private set (CB_CAN_NS=<ns>), so any number of
+    runs proceed at once. Returns (namespace or "", held lock file or None)."""
     import fcntl
-    f = open("/tmp/cb_hil.lock", "w")
-    try:
-        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
-        print("hil: another HIL run is using the CAN buses; waiting for it to finish", flush=True)
-        fcntl.flock(f, fcntl.LOCK_EX)
-    return f
+    if args.can_backend != "vbus":
+        return "", None  # SocketCAN: the interfaces named by the user
+    if not (args.isolated or args.lean):
+        f = open("/tmp/cb_hil.lock", "w")
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            return "", f
+        except BlockingIOError:
+            f.close()
+            print("hil: the default CAN buses are in use by another run; this run gets its own",
+                  flush=True)
+    return f"r{os.getpid()}", None
 
 
 def run(args):
     s = scen.load(args.scenario)
-    lock = _lock_buses()  # noqa: F841  (held until the process exits)
+    ns, lock = _claim_buses(args)  # noqa: F841  (the lock is held until the process exits)
     stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
     run_dir = args.run_dir or os.path.join(args.runs_dir, f"{stamp}-{s['name']}")
     os.makedirs(run_dir, exist_ok=True)
@@ -178,32 +200,38 @@ def run(args):
     t0 = time.monotonic()
     result = {"scenario": s["name"], "paper": s["paper"], "short": bool(args.short),
               "duration_s": dur, "realtime": bool(args.realtime)}
+    if ns:
+        result["can_namespace"] = ns
     with sup.Supervisor(run_dir) as su:
-        url = start_lcm(su, run_dir, args.lcm_url)
+        if args.lean:
+            url = "memq://"  # telemetry stays inside each process: no hub, no logger
+        else:
+            url = start_lcm(su, run_dir, args.lcm_url)
         env = {"LCM_DEFAULT_URL": url, "CB_CAN_BACKEND": args.can_backend,
-               "CB_RUN_DIR": run_dir, "CB_SHM": shm}
+               "CB_RUN_DIR": run_dir, "CB_SHM": shm, "CB_CAN_NS": ns}
         result["lcm_url"] = url
-        time.sleep(0.5)  # let lcm-logger subscribe before the first message
+        if not args.lean:
+            time.sleep(0.5)  # let lcm-logger subscribe before the first message
         common = ["--shm", shm, "--run-dir", run_dir, "--scenario", scen_file]
         if args.short:
             common.append("--short")
         # CAN traces: one candump -l log per bus, stamped in simulated time
         buses = can_buses()
         if args.can_backend == "vbus":
-            for b in buses:  # fresh buses for this run
-                try:
-                    os.unlink(f"/dev/shm/cb_vbus_{b}")
-                except FileNotFoundError:
-                    pass
-        ready = os.path.join(run_dir, ".can-recorder-ready")
-        su.start("can-recorder", [os.path.join(BIN, "cb_vbus_dump"), "-b", args.can_backend,
-                                  "-d", run_dir, "-r", ready] + buses, env=env)
-        t_wait = time.monotonic()
-        while not os.path.exists(ready):
-            su.check()
-            if time.monotonic() - t_wait > 10:
-                raise sup.PartFailed("can-recorder", "not ready", "cb_vbus_dump.log")
-            time.sleep(0.02)
+            _unlink_buses(buses, ns)  # fresh buses for this run
+            if ns:
+                atexit.register(_unlink_buses, buses, ns)  # a private set leaves nothing behind
+        record = not args.lean or args.traces
+        if record:
+            ready = os.path.join(run_dir, ".can-recorder-ready")
+            su.start("can-recorder", [os.path.join(BIN, "cb_vbus_dump"), "-b", args.can_backend,
+                                      "-d", run_dir, "-r", ready] + buses, env=env)
+            t_wait = time.monotonic()
+            while not os.path.exists(ready):
+                su.check()
+                if time.monotonic() - t_wait > 10:
+                    raise sup.PartFailed("can-recorder", "not ready", "cb_vbus_dump.log")
+                time.sleep(0.02)
         ideal = ["--ideal-torque"] if s.get("actuation") == "torque" else []
         su.start("joint firmware (cb_joint_fw)", [os.path.join(BIN, "cb_joint_fw")] + common + ideal, env=env)
         su.start("wbc firmware (cb_wbc_fw)", [os.path.join(BIN, "cb_wbc_fw")] + common, env=env)
@@ -247,7 +275,8 @@ def run(args):
             if su.wait(part, timeout=5) not in (0,):
                 raise sup.PartFailed(part, "non-zero exit", "see its log in the run folder")
         time.sleep(0.3)  # let the logger flush the last messages
-        su.mark_done("can-recorder")
+        if record:
+            su.mark_done("can-recorder")
         su.stop_all()  # the recorder drains on SIGTERM
     result["bus_load"] = bus_loads(run_dir, buses)
     result["wall_s"] = time.monotonic() - t0
@@ -255,7 +284,7 @@ def run(args):
     result.update(metrics.evaluate(s, run_dir, short=args.short))
     with open(os.path.join(run_dir, "summary.json"), "w") as f:
         json.dump(result, f, indent=1, sort_keys=True)
-    if not args.no_plots:
+    if not (args.no_plots or args.lean):
         import plots
         plots.render(s, run_dir)
     print(metrics.format_summary(result))

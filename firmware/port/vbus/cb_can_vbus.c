@@ -22,6 +22,7 @@
 #include <fcntl.h>
 #include <stdatomic.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <sys/mman.h>
 #include <sys/stat.h>
@@ -62,9 +63,29 @@ static size_t vbus_size(void)
     return sizeof(vbus_shm_t) + (size_t)CB_VBUS_SLOTS * sizeof(vbus_slot_t);
 }
 
-static void shm_name(char *buf, size_t n, const char *ifname)
+/* /cb_vbus_<ifname>, or /cb_vbus_<ns>.<ifname> with CB_CAN_NS=<ns>: a run's private set of
+ * buses, so that any number of HIL runs can share one machine (like network namespaces with
+ * their own vcan0). Returns 0, or -1 if the namespace is not [A-Za-z0-9_-]{1,24}. */
+static int shm_name(char *buf, size_t n, const char *ifname)
 {
-    snprintf(buf, n, "%s%s", VBUS_SHM_PREFIX, ifname);
+    const char *ns = getenv(CB_CAN_NS_ENV);
+    if (ns == NULL || ns[0] == '\0') {
+        snprintf(buf, n, "%s%s", VBUS_SHM_PREFIX, ifname);
+        return 0;
+    }
+    size_t len = strlen(ns);
+    if (len > 24) {
+        return -1;
+    }
+    for (size_t i = 0; i < len; ++i) {
+        char ch = ns[i];
+        if (!((ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') || (ch >= '0' && ch <= '9') ||
+              ch == '_' || ch == '-')) {
+            return -1;
+        }
+    }
+    snprintf(buf, n, "%s%s.%s", VBUS_SHM_PREFIX, ns, ifname);
+    return 0;
 }
 
 int cb_can_vbus_unlink(const char *ifname)
@@ -73,7 +94,9 @@ int cb_can_vbus_unlink(const char *ifname)
     if (ifname == NULL) {
         return CB_ERR_ARG;
     }
-    shm_name(name, sizeof(name), ifname);
+    if (shm_name(name, sizeof(name), ifname) != 0) {
+        return CB_ERR_ARG;
+    }
     return shm_unlink(name) == 0 ? CB_OK : CB_ERR_IO;
 }
 
@@ -86,7 +109,11 @@ static void sleep_ms(long ms)
 int cb_can_vbus_open(cb_can_port_t *p, const char *ifname)
 {
     char name[64];
-    shm_name(name, sizeof(name), ifname);
+    if (shm_name(name, sizeof(name), ifname) != 0) {
+        snprintf(p->errmsg, sizeof(p->errmsg),
+                 "vbus: %s must be 1-24 characters of [A-Za-z0-9_-]", CB_CAN_NS_ENV);
+        return CB_ERR_ARG;
+    }
     const size_t size = vbus_size();
     int created = 1;
     int fd = shm_open(name, O_RDWR | O_CREAT | O_EXCL, 0660);
