@@ -160,11 +160,11 @@ list: hil
 	@.venv/bin/python tools/hil/run.py --list
 
 # Campaigns of isolated HIL runs on Dask (docs/campaigns.md):
-#   make campaign CAMPAIGN=hil/campaigns/gain_map.yaml [WORKERS=2] [SCHEDULER=tcp://host:8786] [OUT=dir]
+#   make campaign CAMPAIGN=hil/campaigns/gain_map.yaml [WORKERS=2] [SCHEDULER=tcp://host:8786] [CAMPAIGN_OUT=dir]
 CAMPAIGN ?= hil/campaigns/fragility_quick.yaml
 campaign: hil
 	.venv/bin/python tools/hil/campaign.py $(CAMPAIGN) $(if $(WORKERS),--workers $(WORKERS)) \
-	  $(if $(SCHEDULER),--scheduler $(SCHEDULER)) $(if $(OUT),--out $(OUT))
+	  $(if $(SCHEDULER),--scheduler $(SCHEDULER)) $(if $(CAMPAIGN_OUT),--out $(CAMPAIGN_OUT))
 # largest survivable chest push in 8 directions (the quick fragility campaign, ~7 min)
 sweep: hil
 	$(MAKE) --no-print-directory campaign CAMPAIGN=hil/campaigns/fragility_quick.yaml
