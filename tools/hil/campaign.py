@@ -133,6 +133,16 @@ def load_campaign(path):
                                     f"{', '.join(sorted(GRID_PARAMS))})")
             if not isinstance(v, list) or not v:
                 raise CampaignError(f"{path}: grid.{k} must be a non-empty list")
+    try:  # every run's scenario goes through the one scenario schema: check one now
+        if c["kind"] == "fragility":
+            f = c["fragility"]
+            sample = push_scenario(c, f["directions_deg"][0], next(iter(f["points"])),
+                                   f["durations_s"][0], f["hi_N_s"])
+        else:
+            sample = next(grid_scenarios(c))[1]
+        scen.validate(sample, f"{path} (a run's scenario)")
+    except (KeyError, TypeError, StopIteration) as e:
+        raise CampaignError(f"{path}: malformed campaign: {e!r}") from None
     return c
 
 

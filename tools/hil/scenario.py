@@ -59,7 +59,55 @@ def validate(s, path="<scenario>"):
         _vec(p.get("point_m", [0, 0, 0]), 3, where + ".point_m")
         if p.get("profile", "half_sine") not in ("step", "half_sine"):
             raise ScenarioError(f"{where}.profile must be 'step' or 'half_sine'")
+    _validate_pass(s["pass"], f"{path}: pass")
     return s
+
+
+#: pass-block keys (docs/scenarios.md): flags, and bounds that must be finite numbers >= 0
+PASS_FLAGS = ("no_fall", "cop_leads_com", "foot_lifts_off", "ends_balanced",
+              "segment_yields_first", "legs_stay_put")
+PASS_BOUNDS = ("com_settle_m", "com_settle_s", "cop_margin_m", "cop_limit_m", "fz_sum_rel",
+               "com_rms_m", "foot_rms_m", "com_over_support_m", "torso_rms_rad", "arm_moves_m",
+               "drift_deg_s", "yield_threshold_m")
+QUALITY_BOUNDS = ("corner_fz_rms_N", "corner_fz_max_N", "cop_err_rms_m", "cop_err_max_m",
+                  "com_est_rms_m", "com_est_max_m")
+JOINT_CLASSES = ("leg", "torso", "arm", "neck")
+
+
+def _bound(v, where):
+    if _finite(v, where) < 0:
+        raise ScenarioError(f"{where}: must be >= 0, got {v!r}")
+
+
+def _validate_pass(p, where):
+    if not isinstance(p, dict):
+        raise ScenarioError(f"{where}: expected an object")
+    for k, v in p.items():
+        if k in PASS_FLAGS:
+            if not isinstance(v, bool):
+                raise ScenarioError(f"{where}.{k}: expected true or false, got {v!r}")
+        elif k in PASS_BOUNDS:
+            _bound(v, f"{where}.{k}")
+        elif k == "quality":
+            if not isinstance(v, dict):
+                raise ScenarioError(f"{where}.quality: expected an object")
+            for q, b in v.items():
+                if q == "tau_rms_Nm":
+                    if not isinstance(b, dict) or not b:
+                        raise ScenarioError(f"{where}.quality.tau_rms_Nm: expected "
+                                            f"{{class: bound}} with classes {JOINT_CLASSES}")
+                    for cls, x in b.items():
+                        if cls not in JOINT_CLASSES:
+                            raise ScenarioError(f"{where}.quality.tau_rms_Nm.{cls}: unknown joint "
+                                                f"class (known: {', '.join(JOINT_CLASSES)})")
+                        _bound(x, f"{where}.quality.tau_rms_Nm.{cls}")
+                elif q in QUALITY_BOUNDS:
+                    _bound(b, f"{where}.quality.{q}")
+                else:
+                    raise ScenarioError(f"{where}.quality.{q}: unknown quality metric (known: "
+                                        f"{', '.join(QUALITY_BOUNDS + ('tau_rms_Nm',))})")
+        else:
+            raise ScenarioError(f"{where}.{k}: unknown criterion (docs/scenarios.md lists them)")
 
 
 def path_of(name):

@@ -1,0 +1,49 @@
+"""One scenario schema (tools/hil/scenario.py) for the runner, the campaigns and the docs:
+every shipped scenario and campaign is valid, and each kind of bad field gets its own error."""
+import glob
+import json
+import os
+import sys
+
+import pytest
+
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+sys.path.insert(0, os.path.join(ROOT, "tools", "hil"))
+
+import campaign  # noqa: E402
+import scenario  # noqa: E402
+
+
+def test_shipped_scenarios_and_campaigns_are_valid():
+    for n in scenario.all_names():
+        scenario.load(n)
+    for f in glob.glob(os.path.join(ROOT, "tests", "hil", "scenarios", "*.json")):
+        scenario.load(f)
+    for f in glob.glob(os.path.join(ROOT, "hil", "campaigns", "*.yaml")):
+        campaign.load_campaign(f)
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda p: p.update(cop_margn_m=0.01), "pass.cop_margn_m: unknown criterion"),
+    (lambda p: p.update(no_fall="yes"), "pass.no_fall: expected true or false"),
+    (lambda p: p.update(com_settle_m=float("nan")), "pass.com_settle_m: expected a finite number"),
+    (lambda p: p.update(fz_sum_rel=-0.01), "pass.fz_sum_rel: must be >= 0"),
+    (lambda p: p["quality"].update(cop_err=1), "pass.quality.cop_err: unknown quality metric"),
+    (lambda p: p["quality"]["tau_rms_Nm"].update(legs=1), "tau_rms_Nm.legs: unknown joint class"),
+])
+def test_bad_pass_block_is_named(edit, message):
+    s = json.loads(json.dumps(scenario.load("push_back")))
+    edit(s["pass"])
+    with pytest.raises(scenario.ScenarioError, match=message.replace("(", r"\(")):
+        scenario.validate(s, "push_back")
+
+
+def test_bad_campaign_is_named(tmp_path):
+    f = tmp_path / "c.yaml"
+    f.write_text("name: x\nkind: grid\nscenario: push_back\ngrid: {kp_com_xy_N_m: [100]}\n"
+                 "pass: {no_fal: true}\n")
+    with pytest.raises(scenario.ScenarioError, match="pass.no_fal: unknown criterion"):
+        campaign.load_campaign(str(f))
+    f.write_text("name: x\nkind: spiral\nscenario: push_back\n")
+    with pytest.raises(campaign.CampaignError, match="kind must be"):
+        campaign.load_campaign(str(f))
