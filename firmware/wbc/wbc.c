@@ -404,18 +404,62 @@ static int inertia_correction(wbc_t *self, const double R_wb[9], const wbc_input
     return 1;
 }
 
-/* ---- the step ---------------------------------------------------------------------------- */
-cb_status_t wbc_step(wbc_t *self, const wbc_input_t *in, wbc_output_t *out)
+/* ---- the step: §II-D's procedure P1-P6 ---------------------------------------------------
+ * wbc_step() calls, in this order:
+ *   step_validate      input check, time step (a gap restarts the filters)
+ *   step_attitude      base attitude: part of q (§II-D note 1), override or wbc_est
+ *   p1_kinematics      P1: forward kinematics, Σ_W (§IV-B), CoM position and velocity
+ *   p4_contacts        P4: active preset contact points, in Σ_W relative to the CoM
+ *   tasks_33           (33) task forces (and their moment about the CoM, for (35))
+ *   gcomp_hung         hung mode: G-comp with the base fixed (no P2-P5)
+ *   p2_com_force       P2: (29) CoM force f_u, lower bound on f_uz (§III-A)
+ *   p3_gaf_cop         P3: (11) GAF f̄_P = M g - f_u (35); (30)-(31) ZMP; (32) CoP clamp
+ *   moment_orient_42   (42) roll/pitch moment as a CoP shift
+ *   moment_yaw_36_41   (36)-(41) yaw moment about the CoP (and about the CoM for (37))
+ *   p5_distribute      P5: (22)-(27)/(39) unilateral distribution, (8)-(9) correction
+ *   p6_torques         P6: (28) + (34) tau = J_S^T f̄_S + J_F^T f̄_F; §III-B task joints
+ *   step_output_15     (15) damping injection, posture springs, P4 inactive joints, limits
+ * The intermediates of one tick live in step_t (the caller's stack, no heap). */
+typedef struct {
+    double dt;
+    double R_est[9], R_wb[9]; /* estimator attitude; Σ_W attitude Rz(-psi) R_est */
+    double org_w[3];          /* Σ_W origin from the base origin, rotated into Σ_W */
+    double org_v_b[3];        /* velocity of the Σ_W origin, base frame */
+    uint32_t key;             /* feet in contact (bit per sole) defining Σ_W */
+    double com_w[3];
+    /* P4 */
+    contact_set_t cs;
+    int cidx[CB_MAX_CONTACTS], link_c[CB_MAX_CONTACTS];
+    double pc_b[CB_MAX_CONTACTS][3];
+    /* (33) */
+    int nt;
+    int link_t[CB_MAX_TASKS];
+    double pt_b[CB_MAX_TASKS][3], ft_w[CB_MAX_TASKS][3], ft_sum[3], mt_com[3];
+    /* P2-P3 */
+    double f_u[3], f_P[3];
+    int comp35;
+    double mFx, mFy; /* task moment about the CoM, balanced by the ZMP when (35) is on */
+    double x_P, y_P, z_P;
+    wbc_hull_t hull;
+    /* moments, P5 */
+    int use_yaw;
+    double T_cop, T_com;
+    double f[CB_MAX_CONTACTS][3];
+    double tau[WBC_NDOF];
+} step_t;
+
+/* base-frame point -> Σ_W */
+static void to_w(const step_t *s, const double pb[3], double pw[3])
 {
-    if (out == NULL) {
-        return CB_ERR_ARG;
-    }
-    memset(out, 0, sizeof *out);
-    out->quat_wb[0] = 1.0;
-    if (self == NULL || in == NULL) {
-        out->status = CB_ERR_ARG;
-        return CB_ERR_ARG;
-    }
+    wbc_m3_mul_v(s->R_wb, pb, pw);
+    pw[0] -= s->org_w[0];
+    pw[1] -= s->org_w[1];
+    pw[2] -= s->org_w[2];
+}
+
+/* Input check and time step. Returns CB_OK or the status of the safe output written. */
+static cb_status_t step_validate(wbc_t *self, const wbc_input_t *in, wbc_output_t *out, step_t *s)
+{
     const wbc_config_t *cfg = &self->cfg;
     const wbc_command_t *cmd = &in->cmd;
     memcpy(out->quat_wb, self->est.q_wb, sizeof out->quat_wb);
@@ -426,7 +470,6 @@ cb_status_t wbc_step(wbc_t *self, const wbc_input_t *in, wbc_output_t *out)
     if (cmd->mode < WBC_MODE_IDLE || cmd->mode > WBC_MODE_BALANCE) {
         return safe_output(self, in, out, CB_ERR_ARG);
     }
-    /* time */
     double dt = CB_WBC_DT_S;
     int restart = !self->started;
     if (self->started) {
@@ -448,13 +491,20 @@ cb_status_t wbc_step(wbc_t *self, const wbc_input_t *in, wbc_output_t *out)
     if (restart) {
         self->com_prev_valid = 0;
     }
+    s->dt = dt;
+    return CB_OK;
+}
 
-    /* attitude (§II-D note 1: the base attitude is part of q) */
+/* Base attitude (§II-D note 1: the base attitude is part of q): the override, or the
+ * estimator (wbc_est.h). Fills R_est. */
+static cb_status_t step_attitude(wbc_t *self, const wbc_input_t *in, wbc_output_t *out, step_t *s)
+{
     if (in->att_override) {
         wbc_est_set(&self->est, in->att_quat_wb, in->att_w_b_rad_s);
         out->flags |= WBC_OUT_ATT_OVERRIDE;
     } else {
-        cb_status_t est = wbc_est_update(&self->est, &cfg->est, in->gyro_rad_s, in->accel_m_s2, dt);
+        cb_status_t est =
+            wbc_est_update(&self->est, &self->cfg.est, in->gyro_rad_s, in->accel_m_s2, s->dt);
         if (est != CB_OK) {
             return safe_output(self, in, out, CB_ERR_STATE);
         }
@@ -464,15 +514,20 @@ cb_status_t wbc_step(wbc_t *self, const wbc_input_t *in, wbc_output_t *out)
     }
     memcpy(out->quat_wb, self->est.q_wb, sizeof out->quat_wb);
     memcpy(out->gyro_bias_rad_s, self->est.bias_rad_s, sizeof out->gyro_bias_rad_s);
-    double R_est[9], R_wb[9];
-    wbc_quat_to_R(self->est.q_wb, R_est);
+    wbc_quat_to_R(self->est.q_wb, s->R_est);
+    return CB_OK;
+}
 
-    /* P1: forward kinematics, CoM */
+/* P1: all forward kinematics; Σ_W (§IV-B): centre between the feet in contact, heading of
+ * those feet; CoM position in Σ_W and its velocity (filtered differences or filtered J ν). */
+static void p1_kinematics(wbc_t *self, const wbc_input_t *in, wbc_output_t *out, step_t *s)
+{
+    const wbc_config_t *cfg = &self->cfg;
     wbc_kin_t *k = &self->kin;
+    const double *R_est = s->R_est;
     wbc_kin_fk(k, in->q_rad);
     wbc_kin_vel(k, self->est.w_b_rad_s, in->dq_rad_s);
 
-    /* Σ_W (§IV-B): centre between the feet in contact, heading of those feet */
     int use_sole[CB_N_SOLES] = {0};
     for (int i = 0; i < cfg->n_contacts; ++i) {
         if (in->contact_active[i] && cfg->contact_sole[i] >= 0) {
@@ -481,24 +536,25 @@ cb_status_t wbc_step(wbc_t *self, const wbc_input_t *in, wbc_output_t *out)
     }
     uint32_t key = 0;
     int nsole = 0;
-    for (int s = 0; s < CB_N_SOLES; ++s) {
-        key |= (uint32_t)use_sole[s] << s;
-        nsole += use_sole[s];
+    for (int sl = 0; sl < CB_N_SOLES; ++sl) {
+        key |= (uint32_t)use_sole[sl] << sl;
+        nsole += use_sole[sl];
     }
     if (nsole == 0) {
-        for (int s = 0; s < CB_N_SOLES; ++s) {
-            use_sole[s] = 1;
+        for (int sl = 0; sl < CB_N_SOLES; ++sl) {
+            use_sole[sl] = 1;
         }
         nsole = CB_N_SOLES;
     }
-    double org_b[3] = {0, 0, 0}, org_v_b[3] = {0, 0, 0}, hx = 0.0, hy = 0.0;
-    for (int s = 0; s < CB_N_SOLES; ++s) {
-        if (!use_sole[s]) {
+    double org_b[3] = {0, 0, 0}, hx = 0.0, hy = 0.0;
+    s->org_v_b[0] = s->org_v_b[1] = s->org_v_b[2] = 0.0;
+    for (int sl = 0; sl < CB_N_SOLES; ++sl) {
+        if (!use_sole[sl]) {
             continue;
         }
-        int l = cb_soles[s].link;
-        double pl[3] = {cb_soles[s].center_m[0], cb_soles[s].center_m[1],
-                        cb_soles[s].center_m[2] - 0.5 * cb_soles[s].size_m[2]};
+        int l = cb_soles[sl].link;
+        double pl[3] = {cb_soles[sl].center_m[0], cb_soles[sl].center_m[1],
+                        cb_soles[sl].center_m[2] - 0.5 * cb_soles[sl].size_m[2]};
         double p[3], v[3], xa_b[3] = {k->R_b[l][0], k->R_b[l][3], k->R_b[l][6]}, xa[3];
         wbc_kin_point_b(k, l, pl, p);
         wbc_kin_point_vel_b(k, l, p, v);
@@ -507,36 +563,29 @@ cb_status_t wbc_step(wbc_t *self, const wbc_input_t *in, wbc_output_t *out)
         hy += xa[1];
         for (int i = 0; i < 3; ++i) {
             org_b[i] += p[i] / nsole;
-            org_v_b[i] += v[i] / nsole;
+            s->org_v_b[i] += v[i] / nsole;
         }
     }
     double psi = (hypot(hx, hy) > 1e-6) ? atan2(hy, hx) : atan2(R_est[3], R_est[0]);
-    rz_mul(-psi, R_est, R_wb); /* R_wb = Rz(-psi) R_est */
-    double org_w[3];
-    wbc_m3_mul_v(R_wb, org_b, org_w);
+    rz_mul(-psi, R_est, s->R_wb); /* R_wb = Rz(-psi) R_est */
+    wbc_m3_mul_v(s->R_wb, org_b, s->org_w);
     out->world_yaw_rad = psi;
     wbc_m3_mul_v(R_est, org_b, out->origin_est_m);
-#define TO_W(pb, pw)                                                                               \
-    do {                                                                                           \
-        wbc_m3_mul_v(R_wb, (pb), (pw));                                                            \
-        (pw)[0] -= org_w[0];                                                                       \
-        (pw)[1] -= org_w[1];                                                                       \
-        (pw)[2] -= org_w[2];                                                                       \
-    } while (0)
+    s->key = key;
 
-    double com_w[3], vcom_b[3], vrel_b[3], vjac_w[3];
-    TO_W(k->com_b_m, com_w);
+    double *com_w = s->com_w, vcom_b[3], vrel_b[3], vjac_w[3];
+    to_w(s, k->com_b_m, com_w);
     if (cfg->com_vel_from_jacobian || !self->com_prev_valid) { /* J nu only when used */
         wbc_kin_com_vel_b(k, vcom_b);
         for (int i = 0; i < 3; ++i) {
-            vrel_b[i] = vcom_b[i] - org_v_b[i];
+            vrel_b[i] = vcom_b[i] - s->org_v_b[i];
         }
-        wbc_m3_mul_v(R_wb, vrel_b, vjac_w);
+        wbc_m3_mul_v(s->R_wb, vrel_b, vjac_w);
     } else {
         vjac_w[0] = vjac_w[1] = vjac_w[2] = 0.0;
     }
     /* CoM velocity: filtered differentiation (or filtered J q̇) */
-    double alpha = dt / (dt + 1.0 / (TWO_PI * cfg->com_vel_cutoff_hz));
+    double alpha = s->dt / (s->dt + 1.0 / (TWO_PI * cfg->com_vel_cutoff_hz));
     if (!self->com_prev_valid || key != self->origin_key_prev) {
         if (!self->com_prev_valid) {
             memcpy(self->com_vel_w_m_s, vjac_w, sizeof vjac_w);
@@ -544,298 +593,352 @@ cb_status_t wbc_step(wbc_t *self, const wbc_input_t *in, wbc_output_t *out)
     } else {
         for (int i = 0; i < 3; ++i) {
             double raw =
-                cfg->com_vel_from_jacobian ? vjac_w[i] : (com_w[i] - self->com_prev_w_m[i]) / dt;
+                cfg->com_vel_from_jacobian ? vjac_w[i] : (com_w[i] - self->com_prev_w_m[i]) / s->dt;
             self->com_vel_w_m_s[i] += alpha * (raw - self->com_vel_w_m_s[i]);
         }
     }
-    memcpy(self->com_prev_w_m, com_w, sizeof com_w);
+    memcpy(self->com_prev_w_m, com_w, sizeof s->com_w);
     self->com_prev_valid = 1;
     self->origin_key_prev = key;
-    memcpy(out->com_w_m, com_w, sizeof com_w);
-    memcpy(out->com_vel_w_m_s, self->com_vel_w_m_s, sizeof com_w);
+    memcpy(out->com_w_m, com_w, sizeof s->com_w);
+    memcpy(out->com_vel_w_m_s, self->com_vel_w_m_s, sizeof s->com_w);
+    const double *R_wb = s->R_wb;
     out->base_rpy_w_rad[0] = atan2(R_wb[7], R_wb[8]);
     out->base_rpy_w_rad[1] = asin(clampd(-R_wb[6], -1.0, 1.0));
     out->base_rpy_w_rad[2] = atan2(R_wb[3], R_wb[0]);
+}
 
-    /* contact points in Σ_W */
-    int cidx[CB_MAX_CONTACTS], link_c[CB_MAX_CONTACTS];
-    double pc_b[CB_MAX_CONTACTS][3];
-    contact_set_t cs;
-    cs.n = 0;
+/* P4: the preset contact points r_Sj in Σ_W; the active ones form the contact set (rows of
+ * A_z (21) relative to the CoM). Inactive joints are handled in step_output_15 and (8)-(9). */
+static void p4_contacts(const wbc_t *self, const wbc_input_t *in, wbc_output_t *out, step_t *s)
+{
+    const wbc_config_t *cfg = &self->cfg;
+    s->cs.n = 0;
     for (int i = 0; i < cfg->n_contacts; ++i) {
         double pb[3];
-        wbc_kin_point_b(k, cfg->contact[i].link, cfg->contact[i].p_local_m, pb);
-        TO_W(pb, out->contact_w_m[i]);
+        wbc_kin_point_b(&self->kin, cfg->contact[i].link, cfg->contact[i].p_local_m, pb);
+        to_w(s, pb, out->contact_w_m[i]);
         if (in->contact_active[i]) {
-            int n = cs.n++;
-            cidx[n] = i;
-            link_c[n] = cfg->contact[i].link;
-            memcpy(pc_b[n], pb, sizeof pb);
-            cs.x[n] = out->contact_w_m[i][0] - com_w[0];
-            cs.y[n] = out->contact_w_m[i][1] - com_w[1];
+            int n = s->cs.n++;
+            s->cidx[n] = i;
+            s->link_c[n] = cfg->contact[i].link;
+            memcpy(s->pc_b[n], pb, sizeof pb);
+            s->cs.x[n] = out->contact_w_m[i][0] - s->com_w[0];
+            s->cs.y[n] = out->contact_w_m[i][1] - s->com_w[1];
         }
     }
-    out->n_contacts_active = cs.n;
+    out->n_contacts_active = s->cs.n;
+}
 
-    /* tasks (33): PD in the world frame */
-    int link_t[CB_MAX_TASKS], nt = 0;
-    double pt_b[CB_MAX_TASKS][3], ft_w[CB_MAX_TASKS][3], ft_sum[3] = {0, 0, 0};
-    double mt_com[3] = {0, 0, 0};
+/* (33): task forces f̄_F = -K_PF (r_F - r̄_F) - K_DF (ṙ_F - ṙ̄_F) + f_ff, world frame; their
+ * sum and moment about the CoM (for (35)). */
+static void tasks_33(const wbc_t *self, const wbc_input_t *in, wbc_output_t *out, step_t *s)
+{
+    const wbc_command_t *cmd = &in->cmd;
+    const wbc_kin_t *k = &self->kin;
+    s->nt = 0;
+    for (int i = 0; i < 3; ++i) {
+        s->ft_sum[i] = 0.0;
+        s->mt_com[i] = 0.0;
+    }
     for (int t = 0; t < CB_MAX_TASKS; ++t) {
-        const wbc_task_point_t *tp = &cfg->task[t];
+        const wbc_task_point_t *tp = &self->cfg.task[t];
         double pb[3], vb[3], vw[3], vrel[3];
         wbc_kin_point_b(k, tp->link, tp->p_local_m, pb);
-        TO_W(pb, out->task_w_m[t]);
+        to_w(s, pb, out->task_w_m[t]);
         const wbc_task_cmd_t *tc = &cmd->task[t];
         if (!tc->active || cmd->mode == WBC_MODE_IDLE) {
             continue;
         }
         wbc_kin_point_vel_b(k, tp->link, pb, vb);
         for (int i = 0; i < 3; ++i) {
-            vrel[i] = vb[i] - org_v_b[i];
+            vrel[i] = vb[i] - s->org_v_b[i];
         }
-        wbc_m3_mul_v(R_wb, vrel, vw);
+        wbc_m3_mul_v(s->R_wb, vrel, vw);
         for (int i = 0; i < 3; ++i) {
             out->f_F_N[t][i] = -tc->kp_N_m[i] * (out->task_w_m[t][i] - tc->target_w_m[i]) -
                                tc->kd_N_s_m[i] * (vw[i] - tc->target_vel_w_m_s[i]) +
                                tc->ff_force_w_N[i];
-            ft_w[nt][i] = out->f_F_N[t][i];
-            ft_sum[i] += out->f_F_N[t][i];
+            s->ft_w[s->nt][i] = out->f_F_N[t][i];
+            s->ft_sum[i] += out->f_F_N[t][i];
         }
         double r[3], m[3];
         for (int i = 0; i < 3; ++i) {
-            r[i] = out->task_w_m[t][i] - com_w[i];
+            r[i] = out->task_w_m[t][i] - s->com_w[i];
         }
         wbc_v3_cross(r, out->f_F_N[t], m);
         for (int i = 0; i < 3; ++i) {
-            mt_com[i] += m[i];
+            s->mt_com[i] += m[i];
         }
-        memcpy(pt_b[nt], pb, sizeof pb);
-        link_t[nt] = tp->link;
-        ++nt;
+        memcpy(s->pt_b[s->nt], pb, sizeof pb);
+        s->link_t[s->nt] = tp->link;
+        ++s->nt;
     }
+}
 
-    double tau[WBC_NDOF];
-    memset(tau, 0, sizeof tau);
-    const double Mg[3] = {0.0, 0.0, -k->msub_kg[0] * CB_GRAVITY_M_S2};
+/* Hung mode (supplementary video 1): base fixed, tau_j = -(gravity torque of the subtree)
+ * + J^T f̄_F with absolute Jacobians. */
+static void gcomp_hung(wbc_t *self, wbc_output_t *out, step_t *s)
+{
     const double gvec[3] = {0.0, 0.0, -CB_GRAVITY_M_S2};
-    if (cmd->mode == WBC_MODE_IDLE) {
-        out->mode = WBC_MODE_IDLE;
-        out->status = CB_OK;
-        return CB_OK; /* zero torque */
+    wbc_kin_gravity_comp(&self->kin, s->R_wb, gvec, s->tau);
+    if (s->nt > 0) {
+        wbc_kin_jtf(&self->kin, s->R_wb, s->nt, s->link_t, (const double(*)[3])s->pt_b,
+                    (const double(*)[3])s->ft_w, 0, 1, s->tau);
     }
-    if (cmd->mode == WBC_MODE_GCOMP_HUNG) {
-        /* base fixed: tau_j = -(gravity torque of the subtree) + J^T f_F (absolute) */
-        wbc_kin_gravity_comp(k, R_wb, gvec, tau);
-        if (nt > 0) {
-            wbc_kin_jtf(k, R_wb, nt, link_t, (const double(*)[3])pt_b, (const double(*)[3])ft_w, 0,
-                        1, tau);
-        }
-        memcpy(out->base_moment_Nm, tau, sizeof out->base_moment_Nm);
-    } else {
-        /* GCOMP / BALANCE: P2-P6 */
-        double mtot = k->msub_kg[0];
-        double z_C = com_w[2];
-        if (cs.n < 3) {
-            return safe_output(self, in, out, CB_ERR_SINGULAR);
-        }
-        wbc_hull_t hull;
-        wbc_hull_build(&hull, cs.n, cs.x, cs.y);
-        if (hull.n < 3 || hull.area_m2 < 1e-6) {
-            return safe_output(self, in, out, CB_ERR_SINGULAR); /* collinear: A_z A_z^T */
-        }
-        if (!(z_C > cfg->min_com_height_m)) {
-            return safe_output(self, in, out, CB_ERR_RANGE);
-        }
-        /* P2: (29) CoM PD with separate horizontal / vertical gains (+ M r̈̄_C) */
-        double f_u[3] = {0, 0, 0};
-        if (cmd->mode == WBC_MODE_BALANCE) {
-            const double kp[3] = {cmd->kp_com_xy_N_m, cmd->kp_com_xy_N_m, cmd->kp_com_z_N_m};
-            const double kd[3] = {cmd->kd_com_xy_N_s_m, cmd->kd_com_xy_N_s_m, cmd->kd_com_z_N_s_m};
-            for (int i = 0; i < 3; ++i) {
-                f_u[i] = -kp[i] * (com_w[i] - cmd->com_target_w_m[i]) -
-                         kd[i] * (self->com_vel_w_m_s[i] - cmd->com_vel_target_w_m_s[i]);
-                if (cmd->flags & WBC_CMD_COM_FEEDFORWARD) {
-                    f_u[i] += mtot * cmd->com_acc_target_w_m_s2[i];
-                }
-            }
-        }
-        /* lower bound on f̄_uz (§III-A) so the feet keep pushing */
-        if (f_u[2] < cfg->fuz_min_N || f_u[2] > cfg->fuz_max_N) {
-            f_u[2] = clampd(f_u[2], cfg->fuz_min_N, cfg->fuz_max_N);
-            out->flags |= WBC_OUT_FUZ_LIMITED;
-        }
-        int comp35 = (cmd->flags & WBC_CMD_TASK_GAF_COMP) && nt > 0;
-        /* P3 (11): f̄_P = M g - f_u; (35): minus the task forces */
-        double f_P[3];
-        for (int i = 0; i < 3; ++i) {
-            f_P[i] = Mg[i] - f_u[i] - (comp35 ? ft_sum[i] : 0.0);
-        }
-        const double mFx = comp35 ? mt_com[0] : 0.0, mFy = comp35 ? mt_com[1] : 0.0;
-        /* (30)-(31): simple ZMP, z_P = -z_C; with (35) the task moment is balanced too */
-        double z_P = -z_C;
-        double x_P = (z_P * f_P[0] + mFy) / f_P[2];
-        double y_P = (z_P * f_P[1] - mFx) / f_P[2];
-        out->zmp_w_m[0] = com_w[0] + x_P;
-        out->zmp_w_m[1] = com_w[1] + y_P;
-        /* (32): clamp into the CoP box and the support hull, modify the horizontal GAF */
-        double cx = com_w[0] + x_P, cy = com_w[1] + y_P;
-        int clamped = 0;
-        if (fabs(cx) > cfg->cop_limit_x_m || fabs(cy) > cfg->cop_limit_y_m) {
-            cx = clampd(cx, -cfg->cop_limit_x_m, cfg->cop_limit_x_m);
-            cy = clampd(cy, -cfg->cop_limit_y_m, cfg->cop_limit_y_m);
-            clamped = 1;
-        }
-        x_P = cx - com_w[0];
-        y_P = cy - com_w[1];
-        clamped |= wbc_hull_clamp(&hull, cfg->hull_margin_m, &x_P, &y_P);
-        if (clamped) {
-            out->flags |= WBC_OUT_COP_CLAMPED;
-            f_P[0] = (x_P * f_P[2] - mFy) / z_P;
-            f_P[1] = (y_P * f_P[2] + mFx) / z_P;
-            f_u[0] = Mg[0] - f_P[0] - (comp35 ? ft_sum[0] : 0.0);
-            f_u[1] = Mg[1] - f_P[1] - (comp35 ? ft_sum[1] : 0.0);
-        }
-        /* (42): roll/pitch of the base (or chest) by shifting the CoP, saturated by the hull */
-        if (cmd->flags & WBC_CMD_ORIENT_CONTROL) {
-            double Rl[9];
-            const double *Rb = k->R_b[cfg->orient_link];
-            for (int r = 0; r < 3; ++r) {
-                for (int c = 0; c < 3; ++c) {
-                    Rl[3 * r + c] = R_wb[3 * r] * Rb[c] + R_wb[3 * r + 1] * Rb[3 + c] +
-                                    R_wb[3 * r + 2] * Rb[6 + c];
-                }
-            }
-            double zc[3] = {Rl[2], Rl[5], Rl[8]};
-            double yaw = atan2(Rl[3], Rl[0]);
-            double rr = cmd->orient_target_rp_rad[0], pp = cmd->orient_target_rp_rad[1];
-            /* target z axis of Rz(yaw) Ry(pp) Rx(rr) */
-            double zt0[3] = {cos(rr) * sin(pp), -sin(rr), cos(rr) * cos(pp)};
-            double zt[3] = {cos(yaw) * zt0[0] - sin(yaw) * zt0[1],
-                            sin(yaw) * zt0[0] + cos(yaw) * zt0[1], zt0[2]};
-            double e[3], wl_w[3];
-            wbc_v3_cross(zc, zt, e);
-            wbc_m3_mul_v(R_wb, k->w_b_rad_s[cfg->orient_link], wl_w);
-            double To_x = cmd->kp_orient_Nm_rad * e[0] - cmd->kd_orient_Nm_s_rad * wl_w[0];
-            double To_y = cmd->kp_orient_Nm_rad * e[1] - cmd->kd_orient_Nm_s_rad * wl_w[1];
-            /* moment on the robot T_o <=> CoP shift (T_o,y, -T_o,x) / f_zP */
-            x_P += To_y / f_P[2];
-            y_P += -To_x / f_P[2];
-            if (wbc_hull_clamp(&hull, cfg->hull_margin_m, &x_P, &y_P)) {
-                out->flags |= WBC_OUT_COP_CLAMPED;
-            }
-        }
-        out->cop_w_m[0] = com_w[0] + x_P;
-        out->cop_w_m[1] = com_w[1] + y_P;
-        out->cop_w_m[2] = 0.0;
-        /* yaw moment (36)-(41), applied about the CoP */
-        int use_yaw = (cmd->flags & (WBC_CMD_YAW_CONTROL | WBC_CMD_YAW_SWING_COMP)) != 0;
-        double T_cop = 0.0;
-        if (cmd->flags & WBC_CMD_YAW_CONTROL) {
-            double wz_w[3];
-            wbc_m3_mul_v(R_wb, k->w_b_rad_s[0], wz_w);
-            double e3 = out->base_rpy_w_rad[2] - cmd->heading_target_rad;
-            e3 = atan2(sin(e3), cos(e3));
-            double Tz1 = -cmd->kp_yaw_Nm_rad * e3 - cmd->kd_yaw_Nm_s_rad * wz_w[2]; /* (40) */
-            T_cop += -Tz1; /* (40) acts on the robot; the ground receives the opposite */
-        }
-        if (cmd->flags & WBC_CMD_YAW_SWING_COMP) {
-            for (int t = 0; t < CB_MAX_TASKS; ++t) { /* (41) */
-                if (!cmd->task[t].active) {
-                    continue;
-                }
-                double dx = out->task_w_m[t][0] - out->cop_w_m[0];
-                double dy = out->task_w_m[t][1] - out->cop_w_m[1];
-                T_cop -= dx * out->f_F_N[t][1] - dy * out->f_F_N[t][0];
-            }
-        }
-        out->T_z_Nm = T_cop;
-        double T_com = T_cop + x_P * f_P[1] - y_P * f_P[0]; /* B of (37) is about the CoM */
+    memcpy(out->base_moment_Nm, s->tau, sizeof out->base_moment_Nm);
+}
 
-        /* (8)-(9) or (11), then P5: (27)/(39) with unilateral redistribution */
-        double f[CB_MAX_CONTACTS][3];
-        int redis = 0;
-        int weight = (cmd->flags & WBC_CMD_HORIZ_WEIGHT_NORMAL) != 0;
-        cb_status_t st = distribute(&cs, x_P, y_P, f_P, T_com, use_yaw, weight, f, &redis);
-        if (st != CB_OK) {
-            return safe_output(self, in, out, CB_ERR_SINGULAR);
+/* P2: (29) CoM PD f_u with separate horizontal / vertical gains (+ M r̈̄_C), 0 in GCOMP;
+ * lower bound on f̄_uz (§III-A) so the feet keep pushing. */
+static void p2_com_force(const wbc_t *self, const wbc_input_t *in, wbc_output_t *out, step_t *s)
+{
+    const wbc_config_t *cfg = &self->cfg;
+    const wbc_command_t *cmd = &in->cmd;
+    double mtot = self->kin.msub_kg[0];
+    double *f_u = s->f_u;
+    f_u[0] = f_u[1] = f_u[2] = 0.0;
+    if (cmd->mode == WBC_MODE_BALANCE) {
+        const double kp[3] = {cmd->kp_com_xy_N_m, cmd->kp_com_xy_N_m, cmd->kp_com_z_N_m};
+        const double kd[3] = {cmd->kd_com_xy_N_s_m, cmd->kd_com_xy_N_s_m, cmd->kd_com_z_N_s_m};
+        for (int i = 0; i < 3; ++i) {
+            f_u[i] = -kp[i] * (s->com_w[i] - cmd->com_target_w_m[i]) -
+                     kd[i] * (self->com_vel_w_m_s[i] - cmd->com_vel_target_w_m_s[i]);
+            if (cmd->flags & WBC_CMD_COM_FEEDFORWARD) {
+                f_u[i] += mtot * cmd->com_acc_target_w_m_s2[i];
+            }
         }
-        if ((cmd->flags & WBC_CMD_INERTIA_CORRECTION) && cmd->mode == WBC_MODE_BALANCE) {
-            double f_v[3];
-            if (inertia_correction(self, R_wb, in, cidx, cs.n, (const double(*)[3])f, f_u, f_v)) {
-                double fzP_new = Mg[2] - f_v[2] - (comp35 ? ft_sum[2] : 0.0);
-                if (fzP_new < 0.0) {
-                    for (int i = 0; i < 3; ++i) {
-                        f_P[i] = Mg[i] - f_v[i] - (comp35 ? ft_sum[i] : 0.0);
-                    }
-                    T_com = T_cop + x_P * f_P[1] - y_P * f_P[0];
-                    st = distribute(&cs, x_P, y_P, f_P, T_com, use_yaw, weight, f, &redis);
-                    if (st != CB_OK) {
-                        return safe_output(self, in, out, CB_ERR_SINGULAR);
-                    }
-                } else {
-                    out->flags |= WBC_OUT_INERTIA_FALLBACK;
+    }
+    if (f_u[2] < cfg->fuz_min_N || f_u[2] > cfg->fuz_max_N) {
+        f_u[2] = clampd(f_u[2], cfg->fuz_min_N, cfg->fuz_max_N);
+        out->flags |= WBC_OUT_FUZ_LIMITED;
+    }
+}
+
+/* P3: (11) desired GAF f̄_P = M g - f_u ((35): minus the task forces); (30)-(31) simple ZMP
+ * with z_P = -z_C (with (35) the task moment about the CoM is balanced too); (32) clamp
+ * into the CoP box and the support hull, the horizontal GAF (and f_u) modified so the
+ * clamped point is the ZMP. */
+static void p3_gaf_cop(const wbc_t *self, const wbc_input_t *in, wbc_output_t *out, step_t *s)
+{
+    const wbc_config_t *cfg = &self->cfg;
+    const double Mg[3] = {0.0, 0.0, -self->kin.msub_kg[0] * CB_GRAVITY_M_S2};
+    const double *com_w = s->com_w;
+    double *f_P = s->f_P, *f_u = s->f_u;
+    s->comp35 = (in->cmd.flags & WBC_CMD_TASK_GAF_COMP) && s->nt > 0;
+    const int comp35 = s->comp35;
+    for (int i = 0; i < 3; ++i) {
+        f_P[i] = Mg[i] - f_u[i] - (comp35 ? s->ft_sum[i] : 0.0);
+    }
+    const double mFx = comp35 ? s->mt_com[0] : 0.0, mFy = comp35 ? s->mt_com[1] : 0.0;
+    s->mFx = mFx;
+    s->mFy = mFy;
+    double z_P = -com_w[2];
+    double x_P = (z_P * f_P[0] + mFy) / f_P[2];
+    double y_P = (z_P * f_P[1] - mFx) / f_P[2];
+    out->zmp_w_m[0] = com_w[0] + x_P;
+    out->zmp_w_m[1] = com_w[1] + y_P;
+    double cx = com_w[0] + x_P, cy = com_w[1] + y_P;
+    int clamped = 0;
+    if (fabs(cx) > cfg->cop_limit_x_m || fabs(cy) > cfg->cop_limit_y_m) {
+        cx = clampd(cx, -cfg->cop_limit_x_m, cfg->cop_limit_x_m);
+        cy = clampd(cy, -cfg->cop_limit_y_m, cfg->cop_limit_y_m);
+        clamped = 1;
+    }
+    x_P = cx - com_w[0];
+    y_P = cy - com_w[1];
+    clamped |= wbc_hull_clamp(&s->hull, cfg->hull_margin_m, &x_P, &y_P);
+    if (clamped) {
+        out->flags |= WBC_OUT_COP_CLAMPED;
+        f_P[0] = (x_P * f_P[2] - mFy) / z_P;
+        f_P[1] = (y_P * f_P[2] + mFx) / z_P;
+        f_u[0] = Mg[0] - f_P[0] - (comp35 ? s->ft_sum[0] : 0.0);
+        f_u[1] = Mg[1] - f_P[1] - (comp35 ? s->ft_sum[1] : 0.0);
+    }
+    s->x_P = x_P;
+    s->y_P = y_P;
+    s->z_P = z_P;
+}
+
+/* (42): roll/pitch of cfg.orient_link by a PD moment T_o realised as a CoP shift
+ * (T_o,y, -T_o,x) / f_zP (adding A_z#[...] to f̄_S), re-clamped into the hull. */
+static void moment_orient_42(const wbc_t *self, const wbc_input_t *in, wbc_output_t *out, step_t *s)
+{
+    const wbc_config_t *cfg = &self->cfg;
+    const wbc_command_t *cmd = &in->cmd;
+    const wbc_kin_t *k = &self->kin;
+    const double *R_wb = s->R_wb;
+    double Rl[9];
+    const double *Rb = k->R_b[cfg->orient_link];
+    for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 3; ++c) {
+            Rl[3 * r + c] =
+                R_wb[3 * r] * Rb[c] + R_wb[3 * r + 1] * Rb[3 + c] + R_wb[3 * r + 2] * Rb[6 + c];
+        }
+    }
+    double zc[3] = {Rl[2], Rl[5], Rl[8]};
+    double yaw = atan2(Rl[3], Rl[0]);
+    double rr = cmd->orient_target_rp_rad[0], pp = cmd->orient_target_rp_rad[1];
+    /* target z axis of Rz(yaw) Ry(pp) Rx(rr) */
+    double zt0[3] = {cos(rr) * sin(pp), -sin(rr), cos(rr) * cos(pp)};
+    double zt[3] = {cos(yaw) * zt0[0] - sin(yaw) * zt0[1], sin(yaw) * zt0[0] + cos(yaw) * zt0[1],
+                    zt0[2]};
+    double e[3], wl_w[3];
+    wbc_v3_cross(zc, zt, e);
+    wbc_m3_mul_v(R_wb, k->w_b_rad_s[cfg->orient_link], wl_w);
+    double To_x = cmd->kp_orient_Nm_rad * e[0] - cmd->kd_orient_Nm_s_rad * wl_w[0];
+    double To_y = cmd->kp_orient_Nm_rad * e[1] - cmd->kd_orient_Nm_s_rad * wl_w[1];
+    s->x_P += To_y / s->f_P[2];
+    s->y_P += -To_x / s->f_P[2];
+    if (wbc_hull_clamp(&s->hull, cfg->hull_margin_m, &s->x_P, &s->y_P)) {
+        out->flags |= WBC_OUT_COP_CLAMPED;
+    }
+}
+
+/* (36)-(41): yaw moment applied to the ground about the CoP: (40) heading PD (acts on the
+ * robot, the ground receives the opposite) and (41) minus the task forces' yaw moment.
+ * T_com: the same about the CoM, the B row of (37)-(38). */
+static void moment_yaw_36_41(const wbc_t *self, const wbc_input_t *in, wbc_output_t *out, step_t *s)
+{
+    const wbc_command_t *cmd = &in->cmd;
+    s->use_yaw = (cmd->flags & (WBC_CMD_YAW_CONTROL | WBC_CMD_YAW_SWING_COMP)) != 0;
+    double T_cop = 0.0;
+    if (cmd->flags & WBC_CMD_YAW_CONTROL) {
+        double wz_w[3];
+        wbc_m3_mul_v(s->R_wb, self->kin.w_b_rad_s[0], wz_w);
+        double e3 = out->base_rpy_w_rad[2] - cmd->heading_target_rad;
+        e3 = atan2(sin(e3), cos(e3));
+        double Tz1 = -cmd->kp_yaw_Nm_rad * e3 - cmd->kd_yaw_Nm_s_rad * wz_w[2]; /* (40) */
+        T_cop += -Tz1;
+    }
+    if (cmd->flags & WBC_CMD_YAW_SWING_COMP) {
+        for (int t = 0; t < CB_MAX_TASKS; ++t) { /* (41) */
+            if (!cmd->task[t].active) {
+                continue;
+            }
+            double dx = out->task_w_m[t][0] - out->cop_w_m[0];
+            double dy = out->task_w_m[t][1] - out->cop_w_m[1];
+            T_cop -= dx * out->f_F_N[t][1] - dy * out->f_F_N[t][0];
+        }
+    }
+    out->T_z_Nm = T_cop;
+    s->T_cop = T_cop;
+    s->T_com = T_cop + s->x_P * s->f_P[1] - s->y_P * s->f_P[0]; /* B of (37) is about the CoM */
+}
+
+/* P5: (22)/(27) (unilateral) + (25)-(26)/(39) at the desired CoP; with (8)-(9) the GAF
+ * M g - f_v is distributed again. Writes f̄_S, f̄_P, f_u and the contact flags. */
+static cb_status_t p5_distribute(wbc_t *self, const wbc_input_t *in, wbc_output_t *out, step_t *s)
+{
+    const wbc_config_t *cfg = &self->cfg;
+    const wbc_command_t *cmd = &in->cmd;
+    const double Mg[3] = {0.0, 0.0, -self->kin.msub_kg[0] * CB_GRAVITY_M_S2};
+    double *f_P = s->f_P;
+    int redis = 0;
+    int weight = (cmd->flags & WBC_CMD_HORIZ_WEIGHT_NORMAL) != 0;
+    cb_status_t st =
+        distribute(&s->cs, s->x_P, s->y_P, f_P, s->T_com, s->use_yaw, weight, s->f, &redis);
+    if (st != CB_OK) {
+        return safe_output(self, in, out, CB_ERR_SINGULAR);
+    }
+    if ((cmd->flags & WBC_CMD_INERTIA_CORRECTION) && cmd->mode == WBC_MODE_BALANCE) {
+        double f_v[3];
+        if (inertia_correction(self, s->R_wb, in, s->cidx, s->cs.n, (const double(*)[3])s->f,
+                               s->f_u, f_v)) {
+            double fzP_new = Mg[2] - f_v[2] - (s->comp35 ? s->ft_sum[2] : 0.0);
+            if (fzP_new < 0.0) {
+                for (int i = 0; i < 3; ++i) {
+                    f_P[i] = Mg[i] - f_v[i] - (s->comp35 ? s->ft_sum[i] : 0.0);
+                }
+                s->T_com = s->T_cop + s->x_P * f_P[1] - s->y_P * f_P[0];
+                st = distribute(&s->cs, s->x_P, s->y_P, f_P, s->T_com, s->use_yaw, weight, s->f,
+                                &redis);
+                if (st != CB_OK) {
+                    return safe_output(self, in, out, CB_ERR_SINGULAR);
                 }
             } else {
                 out->flags |= WBC_OUT_INERTIA_FALLBACK;
             }
+        } else {
+            out->flags |= WBC_OUT_INERTIA_FALLBACK;
         }
-        if (redis) {
-            out->flags |= WBC_OUT_REDISTRIBUTED;
+    }
+    if (redis) {
+        out->flags |= WBC_OUT_REDISTRIBUTED;
+    }
+    memcpy(out->f_u_N, s->f_u, sizeof s->f_u);
+    memcpy(out->f_P_N, f_P, sizeof s->f_P);
+    for (int n = 0; n < s->cs.n; ++n) {
+        int i = s->cidx[n];
+        const double *f = s->f[n];
+        memcpy(out->f_S_N[i], f, sizeof s->f[n]);
+        out->contact_pushing[i] = f[2] < 0.0;
+        double fh = hypot(f[0], f[1]);
+        out->contact_friction_ok[i] = fh <= cfg->friction_mu * (-f[2]) + 1e-9;
+        if (!out->contact_friction_ok[i]) {
+            out->flags |= WBC_OUT_FRICTION_VIOLATED;
         }
-        memcpy(out->f_u_N, f_u, sizeof f_u);
-        memcpy(out->f_P_N, f_P, sizeof f_P);
-        for (int n = 0; n < cs.n; ++n) {
-            int i = cidx[n];
-            memcpy(out->f_S_N[i], f[n], sizeof f[n]);
-            out->contact_pushing[i] = f[n][2] < 0.0;
-            double fh = hypot(f[n][0], f[n][1]);
-            out->contact_friction_ok[i] = fh <= cfg->friction_mu * (-f[n][2]) + 1e-9;
-            if (!out->contact_friction_ok[i]) {
-                out->flags |= WBC_OUT_FRICTION_VIOLATED;
-            }
+    }
+    return CB_OK;
+}
+
+/* P6: (28) + (34) tau = J_S^T f̄_S + J_F^T f̄_F (O(n) products, CoM-relative Jacobians);
+ * §III-B option: the limb joints of active tasks get the G-comp-only distribution. */
+static void p6_torques(wbc_t *self, const wbc_input_t *in, wbc_output_t *out, step_t *s)
+{
+    const wbc_config_t *cfg = &self->cfg;
+    const wbc_command_t *cmd = &in->cmd;
+    const wbc_kin_t *k = &self->kin;
+    const double Mg[3] = {0.0, 0.0, -k->msub_kg[0] * CB_GRAVITY_M_S2};
+    const int nt = s->nt, comp35 = s->comp35;
+    wbc_kin_jtf(k, s->R_wb, s->cs.n, s->link_c, (const double(*)[3])s->pc_b,
+                (const double(*)[3])s->f, 1, 0, s->tau);
+    if (nt > 0) {
+        wbc_kin_jtf(k, s->R_wb, nt, s->link_t, (const double(*)[3])s->pt_b,
+                    (const double(*)[3])s->ft_w, 1, 1, s->tau);
+    }
+    memcpy(out->base_moment_Nm, s->tau, sizeof out->base_moment_Nm);
+    if ((cmd->flags & WBC_CMD_TASK_NO_BALANCE) && nt > 0 && cmd->mode == WBC_MODE_BALANCE) {
+        const double z_P = s->z_P, mFx = s->mFx, mFy = s->mFy;
+        int weight = (cmd->flags & WBC_CMD_HORIZ_WEIGHT_NORMAL) != 0;
+        double fg_P[3], fg[CB_MAX_CONTACTS][3], tau_g[WBC_NDOF];
+        for (int i = 0; i < 3; ++i) {
+            fg_P[i] = Mg[i] - (comp35 ? s->ft_sum[i] : 0.0);
         }
-        /* P6 (28) + (34): tau = J_S^T f̄_S + J_F^T f̄_F (O(n) products, CoM-relative) */
-        wbc_kin_jtf(k, R_wb, cs.n, link_c, (const double(*)[3])pc_b, (const double(*)[3])f, 1, 0,
-                    tau);
-        if (nt > 0) {
-            wbc_kin_jtf(k, R_wb, nt, link_t, (const double(*)[3])pt_b, (const double(*)[3])ft_w, 1,
-                        1, tau);
-        }
-        memcpy(out->base_moment_Nm, tau, sizeof out->base_moment_Nm);
-        /* §III-B: remove the balance contribution f_u from the limb joints of the tasks */
-        if ((cmd->flags & WBC_CMD_TASK_NO_BALANCE) && nt > 0 && cmd->mode == WBC_MODE_BALANCE) {
-            double fg_P[3], fg[CB_MAX_CONTACTS][3], tau_g[WBC_NDOF];
-            for (int i = 0; i < 3; ++i) {
-                fg_P[i] = Mg[i] - (comp35 ? ft_sum[i] : 0.0);
-            }
-            double gx = (z_P * fg_P[0] + mFy) / fg_P[2], gy = (z_P * fg_P[1] - mFx) / fg_P[2];
-            wbc_hull_clamp(&hull, cfg->hull_margin_m, &gx, &gy);
-            fg_P[0] = (gx * fg_P[2] - mFy) / z_P;
-            fg_P[1] = (gy * fg_P[2] + mFx) / z_P;
-            int r2 = 0;
-            if (distribute(&cs, gx, gy, fg_P, gx * fg_P[1] - gy * fg_P[0], 0, weight, fg, &r2) ==
-                CB_OK) {
-                wbc_kin_jtf(k, R_wb, cs.n, link_c, (const double(*)[3])pc_b, (const double(*)[3])fg,
-                            1, 0, tau_g);
-                wbc_kin_jtf(k, R_wb, nt, link_t, (const double(*)[3])pt_b, (const double(*)[3])ft_w,
-                            1, 1, tau_g);
-                for (int t = 0; t < CB_MAX_TASKS; ++t) {
-                    if (!cmd->task[t].active) {
-                        continue;
-                    }
-                    for (int j = 0; j < CB_N_JOINTS; ++j) {
-                        if (self->task_limb[t][j]) {
-                            tau[3 + j] = tau_g[3 + j];
-                        }
+        double gx = (z_P * fg_P[0] + mFy) / fg_P[2], gy = (z_P * fg_P[1] - mFx) / fg_P[2];
+        wbc_hull_clamp(&s->hull, cfg->hull_margin_m, &gx, &gy);
+        fg_P[0] = (gx * fg_P[2] - mFy) / z_P;
+        fg_P[1] = (gy * fg_P[2] + mFx) / z_P;
+        int r2 = 0;
+        if (distribute(&s->cs, gx, gy, fg_P, gx * fg_P[1] - gy * fg_P[0], 0, weight, fg, &r2) ==
+            CB_OK) {
+            wbc_kin_jtf(k, s->R_wb, s->cs.n, s->link_c, (const double(*)[3])s->pc_b,
+                        (const double(*)[3])fg, 1, 0, tau_g);
+            wbc_kin_jtf(k, s->R_wb, nt, s->link_t, (const double(*)[3])s->pt_b,
+                        (const double(*)[3])s->ft_w, 1, 1, tau_g);
+            for (int t = 0; t < CB_MAX_TASKS; ++t) {
+                if (!cmd->task[t].active) {
+                    continue;
+                }
+                for (int j = 0; j < CB_N_JOINTS; ++j) {
+                    if (self->task_limb[t][j]) {
+                        s->tau[3 + j] = tau_g[3 + j];
                     }
                 }
             }
         }
     }
-    /* (15) damping injection, P4 inactive joints, saturation */
+}
+
+/* (15) damping injection -D q̇, optional posture springs, P4 inactive joints (tau = 0),
+ * saturation at cfg.tau_limit_Nm; never emits NaN. */
+static cb_status_t step_output_15(const wbc_t *self, const wbc_input_t *in, wbc_output_t *out,
+                                  const step_t *s)
+{
+    const wbc_config_t *cfg = &self->cfg;
+    const wbc_command_t *cmd = &in->cmd;
     for (int j = 0; j < CB_N_JOINTS; ++j) {
-        double t = tau[3 + j] - cfg->damping_Nm_s_rad[j] * in->dq_rad_s[j];
+        double t = s->tau[3 + j] - cfg->damping_Nm_s_rad[j] * in->dq_rad_s[j];
         if (cmd->flags & WBC_CMD_POSTURE) {
             t -= cfg->posture_kp_Nm_rad[j] * (in->q_rad[j] - cmd->q_ref_rad[j]);
         }
@@ -857,5 +960,64 @@ cb_status_t wbc_step(wbc_t *self, const wbc_input_t *in, wbc_output_t *out)
     out->mode = cmd->mode;
     out->status = CB_OK;
     return CB_OK;
-#undef TO_W
+}
+
+cb_status_t wbc_step(wbc_t *self, const wbc_input_t *in, wbc_output_t *out)
+{
+    if (out == NULL) {
+        return CB_ERR_ARG;
+    }
+    memset(out, 0, sizeof *out);
+    out->quat_wb[0] = 1.0;
+    if (self == NULL || in == NULL) {
+        out->status = CB_ERR_ARG;
+        return CB_ERR_ARG;
+    }
+    const wbc_command_t *cmd = &in->cmd;
+    step_t s;
+    cb_status_t st = step_validate(self, in, out, &s);
+    if (st == CB_OK) {
+        st = step_attitude(self, in, out, &s);
+    }
+    if (st != CB_OK) {
+        return st;
+    }
+    p1_kinematics(self, in, out, &s);
+    p4_contacts(self, in, out, &s);
+    tasks_33(self, in, out, &s);
+    memset(s.tau, 0, sizeof s.tau);
+    if (cmd->mode == WBC_MODE_IDLE) {
+        out->mode = WBC_MODE_IDLE;
+        out->status = CB_OK;
+        return CB_OK; /* zero torque */
+    }
+    if (cmd->mode == WBC_MODE_GCOMP_HUNG) {
+        gcomp_hung(self, out, &s);
+    } else { /* GCOMP / BALANCE: P2-P6 */
+        if (s.cs.n < 3) {
+            return safe_output(self, in, out, CB_ERR_SINGULAR);
+        }
+        wbc_hull_build(&s.hull, s.cs.n, s.cs.x, s.cs.y);
+        if (s.hull.n < 3 || s.hull.area_m2 < 1e-6) {
+            return safe_output(self, in, out, CB_ERR_SINGULAR); /* collinear: A_z A_z^T */
+        }
+        if (!(s.com_w[2] > self->cfg.min_com_height_m)) {
+            return safe_output(self, in, out, CB_ERR_RANGE); /* (31) undefined */
+        }
+        p2_com_force(self, in, out, &s);
+        p3_gaf_cop(self, in, out, &s);
+        if (cmd->flags & WBC_CMD_ORIENT_CONTROL) {
+            moment_orient_42(self, in, out, &s);
+        }
+        out->cop_w_m[0] = s.com_w[0] + s.x_P;
+        out->cop_w_m[1] = s.com_w[1] + s.y_P;
+        out->cop_w_m[2] = 0.0;
+        moment_yaw_36_41(self, in, out, &s);
+        st = p5_distribute(self, in, out, &s);
+        if (st != CB_OK) {
+            return st;
+        }
+        p6_torques(self, in, out, &s);
+    }
+    return step_output_15(self, in, out, &s);
 }
