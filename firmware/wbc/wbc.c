@@ -413,10 +413,14 @@ static int inertia_correction(wbc_t *self, const double R_wb[9], const wbc_input
  *   tasks_33           (33) task forces (and their moment about the CoM, for (35))
  *   gcomp_hung         hung mode: G-comp with the base fixed (no P2-P5)
  *   p2_com_force       P2: (29) CoM force f_u, lower bound on f_uz (§III-A)
- *   p3_gaf_cop         P3: (11) GAF f̄_P = M g - f_u (35); (30)-(31) ZMP; (32) CoP clamp
- *   moment_orient_42   (42) roll/pitch moment as a CoP shift
- *   moment_yaw_36_41   (36)-(41) yaw moment about the CoP (and about the CoM for (37))
- *   p5_distribute      P5: (22)-(27)/(39) unilateral distribution, (8)-(9) correction
+ *   p3_gaf             P3: (11) GAF f̄_P = M g - f_u, (35) task forces
+ *   cop_and_moments    the CoP of that GAF and the moments about it:
+ *     zmp_cop_31_32      (30)-(31) ZMP, (32) CoP clamp (horizontal GAF modified)
+ *     moment_orient_42   (42) roll/pitch moment as a CoP shift
+ *     moment_yaw_36_41   (36)-(41) yaw moment about the CoP (and about the CoM for (37))
+ *   p5_distribute      P5: (22)-(27)/(39) unilateral distribution; with (8)-(9) the
+ *                      corrected GAF gets its own CoP (cop_and_moments again) and is
+ *                      distributed there
  *   p6_torques         P6: (28) + (34) tau = J_S^T f̄_S + J_F^T f̄_F; §III-B task joints
  *   step_output_15     (15) damping injection, posture springs, P4 inactive joints, limits
  * The intermediates of one tick live in step_t (the caller's stack, no heap). */
@@ -715,24 +719,31 @@ static void p2_com_force(const wbc_t *self, const wbc_input_t *in, wbc_output_t 
     }
 }
 
-/* P3: (11) desired GAF f̄_P = M g - f_u ((35): minus the task forces); (30)-(31) simple ZMP
- * with z_P = -z_C (with (35) the task moment about the CoM is balanced too); (32) clamp
- * into the CoP box and the support hull, the horizontal GAF (and f_u) modified so the
- * clamped point is the ZMP. */
-static void p3_gaf_cop(const wbc_t *self, const wbc_input_t *in, wbc_output_t *out, step_t *s)
+/* P3: (11) desired GAF f̄_P = M g - f_u ((35): minus the task forces and, for the ZMP,
+ * their moment about the CoM). */
+static void p3_gaf(const wbc_t *self, const wbc_input_t *in, step_t *s)
+{
+    const double Mg[3] = {0.0, 0.0, -self->kin.msub_kg[0] * CB_GRAVITY_M_S2};
+    s->comp35 = (in->cmd.flags & WBC_CMD_TASK_GAF_COMP) && s->nt > 0;
+    for (int i = 0; i < 3; ++i) {
+        s->f_P[i] = Mg[i] - s->f_u[i] - (s->comp35 ? s->ft_sum[i] : 0.0);
+    }
+    s->mFx = s->comp35 ? s->mt_com[0] : 0.0;
+    s->mFy = s->comp35 ? s->mt_com[1] : 0.0;
+}
+
+/* (30)-(31): simple ZMP of the GAF s->f_P, z_P = -z_C (with (35) the task moment about the
+ * CoM is balanced too); (32): clamp into the CoP box and the support hull and, if it moved,
+ * modify the horizontal GAF so the clamped point is the ZMP (and report f_u accordingly
+ * when update_fu). */
+static void zmp_cop_31_32(const wbc_t *self, wbc_output_t *out, step_t *s, int update_fu)
 {
     const wbc_config_t *cfg = &self->cfg;
     const double Mg[3] = {0.0, 0.0, -self->kin.msub_kg[0] * CB_GRAVITY_M_S2};
     const double *com_w = s->com_w;
     double *f_P = s->f_P, *f_u = s->f_u;
-    s->comp35 = (in->cmd.flags & WBC_CMD_TASK_GAF_COMP) && s->nt > 0;
     const int comp35 = s->comp35;
-    for (int i = 0; i < 3; ++i) {
-        f_P[i] = Mg[i] - f_u[i] - (comp35 ? s->ft_sum[i] : 0.0);
-    }
-    const double mFx = comp35 ? s->mt_com[0] : 0.0, mFy = comp35 ? s->mt_com[1] : 0.0;
-    s->mFx = mFx;
-    s->mFy = mFy;
+    const double mFx = s->mFx, mFy = s->mFy;
     double z_P = -com_w[2];
     double x_P = (z_P * f_P[0] + mFy) / f_P[2];
     double y_P = (z_P * f_P[1] - mFx) / f_P[2];
@@ -752,8 +763,10 @@ static void p3_gaf_cop(const wbc_t *self, const wbc_input_t *in, wbc_output_t *o
         out->flags |= WBC_OUT_COP_CLAMPED;
         f_P[0] = (x_P * f_P[2] - mFy) / z_P;
         f_P[1] = (y_P * f_P[2] + mFx) / z_P;
-        f_u[0] = Mg[0] - f_P[0] - (comp35 ? s->ft_sum[0] : 0.0);
-        f_u[1] = Mg[1] - f_P[1] - (comp35 ? s->ft_sum[1] : 0.0);
+        if (update_fu) {
+            f_u[0] = Mg[0] - f_P[0] - (comp35 ? s->ft_sum[0] : 0.0);
+            f_u[1] = Mg[1] - f_P[1] - (comp35 ? s->ft_sum[1] : 0.0);
+        }
     }
     s->x_P = x_P;
     s->y_P = y_P;
@@ -826,6 +839,22 @@ static void moment_yaw_36_41(const wbc_t *self, const wbc_input_t *in, wbc_outpu
     s->T_com = T_cop + s->x_P * s->f_P[1] - s->y_P * s->f_P[0]; /* B of (37) is about the CoM */
 }
 
+/* The desired CoP of the GAF s->f_P and the moments about it: (31)-(32), (42), (36)-(41).
+ * Run for the GAF of (11) and again for the corrected GAF of (8)-(9), so that the CoP the
+ * contact forces are distributed at is always the ZMP of the GAF they sum to. */
+static void cop_and_moments(const wbc_t *self, const wbc_input_t *in, wbc_output_t *out, step_t *s,
+                            int update_fu)
+{
+    zmp_cop_31_32(self, out, s, update_fu);
+    if (in->cmd.flags & WBC_CMD_ORIENT_CONTROL) {
+        moment_orient_42(self, in, out, s);
+    }
+    out->cop_w_m[0] = s->com_w[0] + s->x_P;
+    out->cop_w_m[1] = s->com_w[1] + s->y_P;
+    out->cop_w_m[2] = 0.0;
+    moment_yaw_36_41(self, in, out, s);
+}
+
 /* P5: (22)/(27) (unilateral) + (25)-(26)/(39) at the desired CoP; with (8)-(9) the GAF
  * M g - f_v is distributed again. Writes f̄_S, f̄_P, f_u and the contact flags. */
 static cb_status_t p5_distribute(wbc_t *self, const wbc_input_t *in, wbc_output_t *out, step_t *s)
@@ -850,7 +879,9 @@ static cb_status_t p5_distribute(wbc_t *self, const wbc_input_t *in, wbc_output_
                 for (int i = 0; i < 3; ++i) {
                     f_P[i] = Mg[i] - f_v[i] - (s->comp35 ? s->ft_sum[i] : 0.0);
                 }
-                s->T_com = s->T_cop + s->x_P * f_P[1] - s->y_P * f_P[0];
+                /* (8)-(9) with the corrected GAF: its own ZMP (31), re-clamped (32), so that
+                 * ZMP = CoP again (f_u keeps its (29)/(32) value) */
+                cop_and_moments(self, in, out, s, 0);
                 st = distribute(&s->cs, s->x_P, s->y_P, f_P, s->T_com, s->use_yaw, weight, s->f,
                                 &redis);
                 if (st != CB_OK) {
@@ -1005,14 +1036,8 @@ cb_status_t wbc_step(wbc_t *self, const wbc_input_t *in, wbc_output_t *out)
             return safe_output(self, in, out, CB_ERR_RANGE); /* (31) undefined */
         }
         p2_com_force(self, in, out, &s);
-        p3_gaf_cop(self, in, out, &s);
-        if (cmd->flags & WBC_CMD_ORIENT_CONTROL) {
-            moment_orient_42(self, in, out, &s);
-        }
-        out->cop_w_m[0] = s.com_w[0] + s.x_P;
-        out->cop_w_m[1] = s.com_w[1] + s.y_P;
-        out->cop_w_m[2] = 0.0;
-        moment_yaw_36_41(self, in, out, &s);
+        p3_gaf(self, in, &s);
+        cop_and_moments(self, in, out, &s, 1);
         st = p5_distribute(self, in, out, &s);
         if (st != CB_OK) {
             return st;

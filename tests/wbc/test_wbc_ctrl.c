@@ -7,6 +7,7 @@
 #include "cb_test.h"
 
 #include "wbc/wbc.h"
+#include "wbc/wbc_dist.h"
 
 static wbc_t g_w;
 static wbc_config_t g_cfg;
@@ -508,24 +509,103 @@ static void test_orientation_shifts_cop(void **state)
     (void)cy;
 }
 
-static void test_inertia_correction_changes_gaf_not_cop(void **state)
+/* ZMP (31) of a GAF about the CoM, Σ_W (no task moment) */
+static void zmp_of_gaf(const double f_P[3], const double com[3], double *x, double *y)
+{
+    *x = com[0] + (-com[2]) * f_P[0] / f_P[2];
+    *y = com[1] + (-com[2]) * f_P[1] / f_P[2];
+}
+
+static int cop_in_hull(double x, double y, double tol)
+{
+    wbc_hull_t h;
+    double cx[CB_MAX_CONTACTS], cy[CB_MAX_CONTACTS];
+    int n = 0;
+    for (int i = 0; i < g_cfg.n_contacts; ++i) {
+        if (g_in.contact_active[i]) {
+            cx[n] = g_out.contact_w_m[i][0];
+            cy[n++] = g_out.contact_w_m[i][1];
+        }
+    }
+    wbc_hull_build(&h, n, cx, cy);
+    return wbc_hull_contains(&h, x, y, tol);
+}
+
+/* (8)-(9): the corrected GAF M g - f_v gets its own ZMP (31), re-clamped (32), and is
+ * distributed there: CoP of f̄_S = ZMP of f̄_P, inside the hull, moment about the CoM zero
+ * (the invariant of the (11) path, test_balance_pd_signs_and_zmp). */
+static void test_inertia_correction_distributes_at_its_own_zmp(void **state)
 {
     (void)state;
     g_in.cmd.mode = WBC_MODE_BALANCE;
     assert_int_equal(step(), CB_OK);
     g_in.cmd.com_target_w_m[0] = g_out.com_w_m[0] - 0.02;
+    g_in.cmd.com_target_w_m[1] = g_out.com_w_m[1] + 0.01;
     g_in.cmd.com_target_w_m[2] = g_out.com_w_m[2] - 0.01;
     assert_int_equal(step(), CB_OK);
     wbc_output_t a = g_out;
     g_in.cmd.flags = WBC_CMD_INERTIA_CORRECTION;
     assert_int_equal(step(), CB_OK);
     assert_false(g_out.flags & WBC_OUT_INERTIA_FALLBACK);
+    assert_false(g_out.flags & WBC_OUT_COP_CLAMPED);
     /* (9): f_v = f_u + (J I^-1 J^T)^-1 M^-1 f_u is larger than f_u along it */
     double W = CB_TOTAL_MASS_KG * CB_GRAVITY_M_S2;
     assert_true(fabs(g_out.f_P_N[2] + W) > fabs(a.f_P_N[2] + W) + 1.0);
     assert_true((g_out.f_P_N[2] + W) * (a.f_P_N[2] + W) > 0.0);
-    assert_near(g_out.cop_w_m[0], a.cop_w_m[0], 1e-12);
+    /* the ZMP of the corrected GAF is not the old CoP: the fix matters here */
+    double zx, zy, cx, cy;
+    zmp_of_gaf(g_out.f_P_N, g_out.com_w_m, &zx, &zy);
+    assert_true(fabs(zx - a.cop_w_m[0]) > 1e-4);
+    assert_near(g_out.zmp_w_m[0], zx, 1e-12);
+    assert_near(g_out.zmp_w_m[1], zy, 1e-12);
+    /* desired CoP = ZMP (unclamped here), and the distributed forces realise it */
+    assert_near(g_out.cop_w_m[0], zx, 1e-12);
+    assert_near(g_out.cop_w_m[1], zy, 1e-12);
+    cop_of_forces(&cx, &cy);
+    assert_near(cx, zx, 1e-10);
+    assert_near(cy, zy, 1e-10);
+    assert_true(cop_in_hull(cx, cy, 1e-12));
+    double s[3];
+    sum_forces(s);
+    for (int i = 0; i < 3; ++i) {
+        assert_near(s[i], g_out.f_P_N[i], 1e-9); /* (20) */
+    }
+    /* moment about the CoM (base rows of J_S^T f̄_S) balances, as on the (11) path */
+    assert_near(a.base_moment_Nm[0], 0.0, 1e-9);
+    assert_near(a.base_moment_Nm[1], 0.0, 1e-9);
+    assert_near(g_out.base_moment_Nm[0], 0.0, 1e-9);
+    assert_near(g_out.base_moment_Nm[1], 0.0, 1e-9);
     assert_tau_finite();
+}
+
+/* (8)-(9) with a ZMP far outside: the corrected GAF is re-clamped (32) into the hull and
+ * its horizontal part modified so the clamped CoP is its ZMP. */
+static void test_inertia_correction_reclamps_cop(void **state)
+{
+    (void)state;
+    g_in.cmd.mode = WBC_MODE_BALANCE;
+    g_in.cmd.flags = WBC_CMD_INERTIA_CORRECTION;
+    g_in.cmd.com_target_w_m[0] = -2.0; /* ZMP far ahead of the support */
+    g_in.cmd.com_target_w_m[2] = 0.85;
+    assert_int_equal(step(), CB_OK);
+    assert_int_equal(step(), CB_OK);
+    assert_false(g_out.flags & WBC_OUT_INERTIA_FALLBACK);
+    assert_true(g_out.flags & WBC_OUT_COP_CLAMPED);
+    assert_true(g_out.zmp_w_m[0] > 0.135);
+    assert_true(g_out.cop_w_m[0] <= 0.135 - g_cfg.hull_margin_m + 1e-12);
+    double zx, zy, cx, cy;
+    zmp_of_gaf(g_out.f_P_N, g_out.com_w_m, &zx, &zy);
+    assert_near(zx, g_out.cop_w_m[0], 1e-10); /* clamped CoP is the ZMP of the GAF */
+    assert_near(zy, g_out.cop_w_m[1], 1e-10);
+    cop_of_forces(&cx, &cy);
+    assert_near(cx, g_out.cop_w_m[0], 1e-10);
+    assert_near(cy, g_out.cop_w_m[1], 1e-10);
+    assert_true(cop_in_hull(cx, cy, 1e-12));
+    assert_near(g_out.base_moment_Nm[0], 0.0, 1e-9);
+    assert_near(g_out.base_moment_Nm[1], 0.0, 1e-9);
+    for (int i = 0; i < CB_N_CONTACTS; ++i) {
+        assert_true(g_out.f_S_N[i][2] <= 0.0);
+    }
 }
 
 static void test_hung_mode_is_gravity_compensation(void **state)
@@ -689,7 +769,8 @@ int main(void)
         cmocka_unit_test_setup(test_task_no_balance_removes_fu_from_limb, setup),
         cmocka_unit_test_setup(test_yaw_moment_heading_control, setup),
         cmocka_unit_test_setup(test_orientation_shifts_cop, setup),
-        cmocka_unit_test_setup(test_inertia_correction_changes_gaf_not_cop, setup),
+        cmocka_unit_test_setup(test_inertia_correction_distributes_at_its_own_zmp, setup),
+        cmocka_unit_test_setup(test_inertia_correction_reclamps_cop, setup),
         cmocka_unit_test_setup(test_hung_mode_is_gravity_compensation, setup),
         cmocka_unit_test_setup(test_estimator_static_tilt_and_bias, setup),
         cmocka_unit_test_setup(test_estimator_tracks_known_rotations, setup),
