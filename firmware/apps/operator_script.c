@@ -188,6 +188,7 @@ cb_status_t op_script_load(op_script_t *s, const char *path, char *err, int err_
         {"YAW_SWING_COMP", WBC_CMD_YAW_SWING_COMP},
         {"ORIENT_CONTROL", WBC_CMD_ORIENT_CONTROL},
         {"HORIZ_WEIGHT_NORMAL", WBC_CMD_HORIZ_WEIGHT_NORMAL},
+        {"NORMAL_WEIGHT", WBC_CMD_NORMAL_WEIGHT},
     };
     cJSON_ArrayForEach(it, cJSON_GetObjectItemCaseSensitive(root, "wbc_flags"))
     {
@@ -202,6 +203,24 @@ cb_status_t op_script_load(op_script_t *s, const char *path, char *err, int err_
             break;
         }
         tmp.wbc_flags |= flag_names[k].bit;
+    }
+    /* footnote 2 weights W_jj of the preset contacts on (22) (used with NORMAL_WEIGHT) */
+    const cJSON *nw = cJSON_GetObjectItemCaseSensitive(root, "normal_weights");
+    if (nw != NULL && st == CB_OK) {
+        if (!cJSON_IsArray(nw) || cJSON_GetArraySize(nw) != tmp.wbc_defaults.n_contacts) {
+            snprintf(err, (size_t)err_len, "normal_weights: expected %d numbers (one per contact)",
+                     tmp.wbc_defaults.n_contacts);
+            st = CB_ERR_RANGE;
+        }
+        for (int i = 0; st == CB_OK && i < tmp.wbc_defaults.n_contacts; ++i) {
+            const cJSON *e = cJSON_GetArrayItem(nw, i);
+            if (!cJSON_IsNumber(e) || !isfinite(e->valuedouble) || !(e->valuedouble > 0.0)) {
+                snprintf(err, (size_t)err_len, "normal_weights[%d] must be a number > 0", i);
+                st = CB_ERR_RANGE;
+            } else {
+                tmp.wbc_defaults.normal_weight[i] = e->valuedouble;
+            }
+        }
     }
     const cJSON *g = cJSON_GetObjectItemCaseSensitive(root, "gains");
     if (g != NULL && st == CB_OK) {

@@ -284,6 +284,12 @@ int main(int argc, char **argv)
         return 2;
     }
     s_in.cmd.flags = s_script.wbc_flags;
+    /* the scenario's footnote-2 contact weights ("normal_weights") go into the config */
+    memcpy(s_cfg.normal_weight, s_script.wbc_defaults.normal_weight, sizeof s_cfg.normal_weight);
+    if (wbc_init(&s_wbc, &s_cfg) != CB_OK) {
+        fprintf(stderr, "cb_wbc_fw: controller init failed (normal_weights)\n");
+        return 2;
+    }
     for (int j = 0; j < CB_N_JOINTS; ++j) {
         s_joint[j].t_us = -1;
     }

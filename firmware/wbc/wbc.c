@@ -59,6 +59,9 @@ void wbc_config_default(wbc_config_t *cfg)
         cfg->tau_limit_Nm[j] = cb_joints[j].effort_Nm;
     }
     cfg->friction_mu = 0.8;
+    for (int i = 0; i < CB_MAX_CONTACTS; ++i) {
+        cfg->normal_weight[i] = 1.0; /* footnote 2: W = I, i.e. (22) */
+    }
     cfg->est.kp_rad_s = 1.0;
     cfg->est.ki_rad_s2 = 0.05;
     cfg->est.accel_gate = 0.1;
@@ -94,7 +97,8 @@ cb_status_t wbc_init(wbc_t *self, const wbc_config_t *cfg)
     }
     for (int i = 0; i < cfg->n_contacts; ++i) {
         if (cfg->contact[i].link < 0 || cfg->contact[i].link >= CB_N_LINKS ||
-            cfg->contact_sole[i] < -1 || cfg->contact_sole[i] >= CB_N_SOLES) {
+            cfg->contact_sole[i] < -1 || cfg->contact_sole[i] >= CB_N_SOLES ||
+            !(cfg->normal_weight[i] > 0.0) || !isfinite(cfg->normal_weight[i])) {
             return CB_ERR_ARG;
         }
     }
@@ -233,6 +237,8 @@ static double clampd(double v, double lo, double hi)
 typedef struct {
     int n;
     double x[CB_MAX_CONTACTS], y[CB_MAX_CONTACTS];
+    const double *winv_normal; /* footnote 2: W^-1 diagonal for (22), NULL = identity */
+    double winv[CB_MAX_CONTACTS];
 } contact_set_t;
 
 static cb_status_t distribute(const contact_set_t *cs, double x_P, double y_P, const double f_P[3],
@@ -240,8 +246,8 @@ static cb_status_t distribute(const contact_set_t *cs, double x_P, double y_P, c
                               double f[CB_MAX_CONTACTS][3], int *redistributed)
 {
     double fz[CB_MAX_CONTACTS], fx[CB_MAX_CONTACTS], fy[CB_MAX_CONTACTS];
-    cb_status_t st =
-        wbc_dist_normal_unilateral(cs->n, cs->x, cs->y, x_P, y_P, f_P[2], fz, redistributed);
+    cb_status_t st = wbc_dist_normal_unilateral_w(cs->n, cs->x, cs->y, cs->winv_normal, x_P, y_P,
+                                                  f_P[2], fz, redistributed);
     if (st != CB_OK) {
         return st;
     }
@@ -629,8 +635,10 @@ static void p4_contacts(const wbc_t *self, const wbc_input_t *in, wbc_output_t *
             memcpy(s->pc_b[n], pb, sizeof pb);
             s->cs.x[n] = out->contact_w_m[i][0] - s->com_w[0];
             s->cs.y[n] = out->contact_w_m[i][1] - s->com_w[1];
+            s->cs.winv[n] = 1.0 / cfg->normal_weight[i];
         }
     }
+    s->cs.winv_normal = (in->cmd.flags & WBC_CMD_NORMAL_WEIGHT) ? s->cs.winv : NULL;
     out->n_contacts_active = s->cs.n;
 }
 

@@ -52,10 +52,13 @@ enum {
     WBC_CMD_YAW_CONTROL = 1u << 4,         /**< (36)-(40): heading control through contacts */
     WBC_CMD_YAW_SWING_COMP = 1u << 5,      /**< (41): compensate the task forces' yaw moment */
     WBC_CMD_ORIENT_CONTROL = 1u << 6,      /**< (42): roll/pitch of base or chest */
-    WBC_CMD_HORIZ_WEIGHT_NORMAL = 1u << 7, /**< footnote 2 weighting of (25)-(26)/(39) by the
-                                               normal force (friction follows load) */
+    WBC_CMD_HORIZ_WEIGHT_NORMAL = 1u << 7, /**< footnote-2-style weighting of (25)-(26)/(39)
+                                               by the normal force (friction follows load) */
     WBC_CMD_POSTURE = 1u << 8,             /**< beyond the paper: weak joint springs
                                                 -cfg.posture_kp (q - cmd.q_ref) added to (28) */
+    WBC_CMD_NORMAL_WEIGHT = 1u << 9,       /**< footnote 2 on the normal forces (22):
+                                                A_z# = W^-1 A_z^T (A_z W^-1 A_z^T)^-1,
+                                                W = diag(cfg.normal_weight) per contact */
 };
 
 /** Flag set recommended for standing in simulation / on the robot (docs/wbc.md): (35),
@@ -110,6 +113,10 @@ typedef struct {
     /* limits */
     double tau_limit_Nm[CB_N_JOINTS]; /**< symmetric saturation, default URDF effort */
     double friction_mu;               /**< friction cone check */
+    /** footnote 2 weight W_jj of preset contact j on the normal forces (22), used with
+     *  WBC_CMD_NORMAL_WEIGHT; > 0, default 1 (= plain (22)). A larger weight takes load off
+     *  that contact ("reduce the load to some limbs"). */
+    double normal_weight[CB_MAX_CONTACTS];
     /* estimator and filters */
     wbc_est_config_t est;
     double com_vel_cutoff_hz;  /**< first-order filter on the differentiated CoM */

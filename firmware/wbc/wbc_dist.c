@@ -155,21 +155,23 @@ cb_status_t wbc_dist_yaw(int n, const double x[], const double y[], const double
 }
 
 /* ---- unilateral normal distribution --------------------------------------------------- */
-static double dual_obj(int n, const double x[], const double y[], const double c[3],
-                       const double lam[3])
+/* Dual of min 1/2 g^T W g, A_z g = c, g >= 0 (W = diag(1 / winv), winv NULL = identity):
+ * phi(lam) = c^T lam - 1/2 sum_k winv_k max(0, a_k^T lam)^2, primal g = winv max(0, A^T lam). */
+static double dual_obj(int n, const double x[], const double y[], const double *winv,
+                       const double c[3], const double lam[3])
 {
     double phi = c[0] * lam[0] + c[1] * lam[1] + c[2] * lam[2];
     for (int k = 0; k < n; ++k) {
         double g = x[k] * lam[0] + y[k] * lam[1] + lam[2];
         if (g > 0.0) {
-            phi -= 0.5 * g * g;
+            phi -= 0.5 * g * (winv ? winv[k] * g : g);
         }
     }
     return phi;
 }
 
-static void dual_residual(int n, const double x[], const double y[], const double c[3],
-                          const double lam[3], double r[3])
+static void dual_residual(int n, const double x[], const double y[], const double *winv,
+                          const double c[3], const double lam[3], double r[3])
 {
     r[0] = c[0];
     r[1] = c[1];
@@ -177,6 +179,9 @@ static void dual_residual(int n, const double x[], const double y[], const doubl
     for (int k = 0; k < n; ++k) {
         double g = x[k] * lam[0] + y[k] * lam[1] + lam[2];
         if (g > 0.0) {
+            if (winv) {
+                g *= winv[k];
+            }
             r[0] -= x[k] * g;
             r[1] -= y[k] * g;
             r[2] -= g;
@@ -186,6 +191,13 @@ static void dual_residual(int n, const double x[], const double y[], const doubl
 
 cb_status_t wbc_dist_normal_unilateral(int n, const double x[], const double y[], double x_P,
                                        double y_P, double f_zP, double f_z[], int *redistributed)
+{
+    return wbc_dist_normal_unilateral_w(n, x, y, NULL, x_P, y_P, f_zP, f_z, redistributed);
+}
+
+cb_status_t wbc_dist_normal_unilateral_w(int n, const double x[], const double y[],
+                                         const double *winv, double x_P, double y_P, double f_zP,
+                                         double f_z[], int *redistributed)
 {
     if (redistributed) {
         *redistributed = 0;
@@ -198,6 +210,12 @@ cb_status_t wbc_dist_normal_unilateral(int n, const double x[], const double y[]
         memset(f_z, 0, (size_t)n * sizeof *f_z);
         return CB_ERR_RANGE;
     }
+    for (int k = 0; winv && k < n; ++k) {
+        if (!(winv[k] >= 0.0) || !isfinite(winv[k])) {
+            memset(f_z, 0, (size_t)n * sizeof *f_z);
+            return CB_ERR_ARG;
+        }
+    }
     /* Coordinates centred at the desired CoP (a row operation on A_z: same solution, better
      * conditioned): then c = [0, 0, F]. */
     double xs[CB_MAX_CONTACTS], ys[CB_MAX_CONTACTS];
@@ -209,15 +227,27 @@ cb_status_t wbc_dist_normal_unilateral(int n, const double x[], const double y[]
     y = ys;
     double c[3] = {0.0, 0.0, F};
     double G[MAXR][MAXR], b[MAXR], lam[MAXR];
-    double sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
-    for (int k = 0; k < n; ++k) {
-        sx += x[k];
-        sy += y[k];
-        sxx += x[k] * x[k];
-        syy += y[k] * y[k];
-        sxy += x[k] * y[k];
+    double sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0, sw = (double)n; /* A_z W^-1 A_z^T */
+    if (winv) {
+        sw = 0.0;
+        for (int k = 0; k < n; ++k) {
+            sx += winv[k] * x[k];
+            sy += winv[k] * y[k];
+            sxx += winv[k] * x[k] * x[k];
+            syy += winv[k] * y[k] * y[k];
+            sxy += winv[k] * x[k] * y[k];
+            sw += winv[k];
+        }
+    } else {
+        for (int k = 0; k < n; ++k) {
+            sx += x[k];
+            sy += y[k];
+            sxx += x[k] * x[k];
+            syy += y[k] * y[k];
+            sxy += x[k] * y[k];
+        }
     }
-    double G0[3][3] = {{sxx, sxy, sx}, {sxy, syy, sy}, {sx, sy, (double)n}};
+    double G0[3][3] = {{sxx, sxy, sx}, {sxy, syy, sy}, {sx, sy, sw}};
     for (int i = 0; i < 3; ++i) {
         for (int j = 0; j < 3; ++j) {
             G[i][j] = G0[i][j];
@@ -230,27 +260,27 @@ cb_status_t wbc_dist_normal_unilateral(int n, const double x[], const double y[]
     }
     int pulling = 0;
     for (int k = 0; k < n; ++k) {
-        if (x[k] * lam[0] + y[k] * lam[1] + lam[2] < 0.0) {
+        if ((!winv || winv[k] > 0.0) && x[k] * lam[0] + y[k] * lam[1] + lam[2] < 0.0) {
             pulling = 1;
         }
     }
     if (pulling) {
         /* semismooth Newton on the dual gradient r(lam) = c - A max(0, A^T lam) */
-        double xsc = 1.0 + sqrt(fmax(sxx, syy) / (double)n);
+        double xsc = 1.0 + sqrt(fmax(sxx, syy) / sw);
         double tol_goal = 1e-14 * F * xsc, tol_ok = 1e-10 * F * xsc;
-        double reg = 1e-14 * (sxx + syy + (double)n);
+        double reg = 1e-14 * (sxx + syy + sw);
         double r[3];
-        dual_residual(n, x, y, c, lam, r);
+        dual_residual(n, x, y, winv, c, lam, r);
         double rn = fabs(r[0]) + fabs(r[1]) + fabs(r[2]);
         for (int it = 0; it < 60 && rn > tol_goal; ++it) {
             double H[3][3] = {{reg, 0, 0}, {0, reg, 0}, {0, 0, reg}};
             for (int k = 0; k < n; ++k) {
                 double g = x[k] * lam[0] + y[k] * lam[1] + lam[2];
                 if (g > 0.0) {
-                    double a[3] = {x[k], y[k], 1.0};
+                    double a[3] = {x[k], y[k], 1.0}, wk = winv ? winv[k] : 1.0;
                     for (int i = 0; i < 3; ++i) {
                         for (int j = 0; j < 3; ++j) {
-                            H[i][j] += a[i] * a[j];
+                            H[i][j] += wk * a[i] * a[j];
                         }
                     }
                 }
@@ -268,7 +298,7 @@ cb_status_t wbc_dist_normal_unilateral(int n, const double x[], const double y[]
                 d[2] = r[2];
             }
             /* backtracking: accept when the dual objective rises or the residual falls */
-            double phi0 = dual_obj(n, x, y, c, lam);
+            double phi0 = dual_obj(n, x, y, winv, c, lam);
             double slope = r[0] * d[0] + r[1] * d[1] + r[2] * d[2];
             double t = 1.0, ltry[3], rt[3], rtn = rn;
             int accepted = 0;
@@ -276,9 +306,9 @@ cb_status_t wbc_dist_normal_unilateral(int n, const double x[], const double y[]
                 for (int i = 0; i < 3; ++i) {
                     ltry[i] = lam[i] + t * d[i];
                 }
-                dual_residual(n, x, y, c, ltry, rt);
+                dual_residual(n, x, y, winv, c, ltry, rt);
                 rtn = fabs(rt[0]) + fabs(rt[1]) + fabs(rt[2]);
-                if (rtn < rn || dual_obj(n, x, y, c, ltry) >= phi0 + 1e-4 * t * slope) {
+                if (rtn < rn || dual_obj(n, x, y, winv, c, ltry) >= phi0 + 1e-4 * t * slope) {
                     accepted = 1;
                     break;
                 }
@@ -302,6 +332,9 @@ cb_status_t wbc_dist_normal_unilateral(int n, const double x[], const double y[]
     for (int k = 0; k < n; ++k) {
         double g = x[k] * lam[0] + y[k] * lam[1] + lam[2];
         f_z[k] = pulling ? -fmax(0.0, g) : -g;
+        if (winv) {
+            f_z[k] *= winv[k];
+        }
     }
     return CB_OK;
 }

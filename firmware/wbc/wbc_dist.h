@@ -49,6 +49,17 @@ cb_status_t wbc_dist_yaw(int n, const double x[], const double y[], const double
 cb_status_t wbc_dist_normal_unilateral(int n, const double x[], const double y[], double x_P,
                                        double y_P, double f_zP, double f_z[], int *redistributed);
 
+/**
+ * The same with the weight of footnote 2: minimises f_z^T W f_z (W = diag(1 / winv)), so the
+ * unconstrained solution is (22) with A_z# = W^-1 A_z^T (A_z W^-1 A_z^T)^-1 (= wbc_dist_normal
+ * with winv) and the unilateral one its exact f_z <= 0 counterpart. A larger weight W_k
+ * (smaller winv_k) takes load off contact k; winv_k = 0 unloads it completely. winv NULL is
+ * wbc_dist_normal_unilateral (bitwise). CB_ERR_ARG if a winv_k is negative or not finite.
+ */
+cb_status_t wbc_dist_normal_unilateral_w(int n, const double x[], const double y[],
+                                         const double *winv, double x_P, double y_P, double f_zP,
+                                         double f_z[], int *redistributed);
+
 /** Convex hull of n <= CB_MAX_CONTACTS points (x, y), counter-clockwise, collinear points
  *  dropped. */
 typedef struct {

@@ -162,6 +162,42 @@ static void test_cop_clamp_modifies_gaf_consistently(void **state)
     }
 }
 
+/* Footnote 2 on (22) (WBC_CMD_NORMAL_WEIGHT): a 10x weight on contact 0 takes load off it;
+ * Σ f̄_S = f̄_P and the CoP stay exact, the moment about the CoM stays zero; without the
+ * flag the weights are ignored (plain (22), the default). */
+static void test_normal_weight_footnote2(void **state)
+{
+    (void)state;
+    g_in.cmd.mode = WBC_MODE_GCOMP;
+    assert_int_equal(step(), CB_OK);
+    wbc_output_t a = g_out;
+    g_cfg.normal_weight[0] = 10.0;
+    assert_int_equal(wbc_init(&g_w, &g_cfg), CB_OK);
+    assert_int_equal(step(), CB_OK);
+    for (int i = 0; i < CB_N_CONTACTS; ++i) { /* flag off: weights ignored */
+        for (int c = 0; c < 3; ++c) {
+            assert_true(g_out.f_S_N[i][c] == a.f_S_N[i][c]);
+        }
+    }
+    g_in.cmd.flags = WBC_CMD_NORMAL_WEIGHT;
+    assert_int_equal(step(), CB_OK);
+    assert_true(-g_out.f_S_N[0][2] < 0.8 * -a.f_S_N[0][2]); /* clearly less load */
+    assert_true(-g_out.f_S_N[0][2] >= 0.0);
+    double s[3], cx, cy, W = CB_TOTAL_MASS_KG * CB_GRAVITY_M_S2;
+    sum_forces(s);
+    assert_near(s[2], -W, 1e-10 * W);
+    cop_of_forces(&cx, &cy);
+    assert_near(cx, g_out.cop_w_m[0], 1e-10);
+    assert_near(cy, g_out.cop_w_m[1], 1e-10);
+    assert_near(cx, a.cop_w_m[0], 1e-10); /* same CoP (under the CoM) as unweighted */
+    for (int i = 0; i < 3; ++i) {
+        assert_near(g_out.base_moment_Nm[i], 0.0, 1e-9);
+    }
+    /* a weight <= 0 is a bad config */
+    g_cfg.normal_weight[2] = 0.0;
+    assert_int_equal(wbc_init(&g_w, &g_cfg), CB_ERR_ARG);
+}
+
 static void test_unilateral_redistribution_reported(void **state)
 {
     (void)state;
@@ -756,6 +792,7 @@ int main(void)
         cmocka_unit_test_setup(test_gcomp_distributes_weight_under_com, setup),
         cmocka_unit_test_setup(test_balance_pd_signs_and_zmp, setup),
         cmocka_unit_test_setup(test_cop_clamp_modifies_gaf_consistently, setup),
+        cmocka_unit_test_setup(test_normal_weight_footnote2, setup),
         cmocka_unit_test_setup(test_unilateral_redistribution_reported, setup),
         cmocka_unit_test_setup(test_fuz_lower_bound, setup),
         cmocka_unit_test_setup(test_nan_inputs_give_damping, setup),

@@ -4,7 +4,8 @@
 //    (complete orthogonal decomposition) to 1e-10 relative;
 //  - sum f_S = f_P and the CoP (19) of the result equals the desired CoP to 1e-10;
 //  - the unilateral solution equals the best feasible subset solution found by brute force
-//    (every subset, Eigen min-norm on each) and satisfies the KKT conditions;
+//    (every subset, Eigen min-norm on each) and satisfies the KKT conditions; the same with the
+//    footnote-2 weight, which takes load off the weighted contact (sum and CoP exact);
 //  - hull clamping returns the closest point of the hull (checked against sampled points of
 //    the hull) and respects the margin.
 #include <Eigen/Dense>
@@ -273,6 +274,139 @@ void test_unilateral_matches_brute_force(void **)
     assert_true(redistributed_cases > 10); // the interesting case was exercised
 }
 
+// footnote 2 with the unilateral constraint: brute force over subsets of min f^T W f
+// (W = diag(1 / winv)), each subset by f = W^-1/2 (A W^-1/2)^+ b
+VectorXd brute_unilateral_w(const Set &s, const std::vector<double> &winv, double xp, double yp,
+                            double fzP)
+{
+    double best = INFINITY;
+    VectorXd bestf;
+    for (unsigned mask = 1; mask < (1u << s.n); ++mask) {
+        std::vector<int> idx;
+        for (int i = 0; i < s.n; ++i) {
+            if (mask & (1u << i)) {
+                idx.push_back(i);
+            }
+        }
+        MatrixXd A(3, idx.size());
+        VectorXd sq(idx.size());
+        for (size_t k = 0; k < idx.size(); ++k) {
+            A(0, k) = s.x[idx[k]];
+            A(1, k) = s.y[idx[k]];
+            A(2, k) = 1;
+            sq[k] = std::sqrt(winv[idx[k]]);
+        }
+        VectorXd b(3);
+        b << xp * fzP, yp * fzP, fzP;
+        VectorXd f = sq.asDiagonal() * minnorm(A * sq.asDiagonal(), b);
+        if ((A * f - b).norm() > 1e-9 * std::fabs(fzP) || f.maxCoeff() > 1e-12 * std::fabs(fzP)) {
+            continue;
+        }
+        double cost = 0;
+        for (size_t k = 0; k < idx.size(); ++k) {
+            cost += f[k] * f[k] / winv[idx[k]];
+        }
+        if (cost < best) {
+            best = cost;
+            bestf = VectorXd::Zero(s.n);
+            for (size_t k = 0; k < idx.size(); ++k) {
+                bestf[idx[k]] = f[k];
+            }
+        }
+    }
+    return bestf;
+}
+
+// Footnote 2 on the normal forces (WBC_CMD_NORMAL_WEIGHT): the weighted unilateral solution
+// equals the weighted brute force (and the weighted (22) when that pushes everywhere); sum
+// and CoP stay exact; raising the weight of one contact never raises its load, and lowers it
+// on the interior cases (f1^T W f1 <= f2^T W f2 and f2^T W' f2 <= f1^T W' f1 give
+// (W'_k - W_k) f2_k^2 <= (W'_k - W_k) f1_k^2).
+void test_weighted_unilateral_footnote2(void **)
+{
+    int redis_cases = 0, reduced_cases = 0, eligible = 0;
+    for (int trial = 0; trial < 150; ++trial) {
+        int n = 3 + trial % 8;
+        Set s = random_set(n);
+        wbc_hull_t h;
+        wbc_hull_build(&h, n, s.x.data(), s.y.data());
+        if (h.area_m2 < 1e-4) {
+            continue;
+        }
+        double xp = uni(-0.3, 0.3), yp = uni(-0.25, 0.25);
+        wbc_hull_clamp(&h, 1e-3, &xp, &yp);
+        double fzP = -uni(200, 1200);
+        std::vector<double> winv(n), fz(n), f22(n);
+        for (auto &w : winv) {
+            w = uni(0.2, 3.0);
+        }
+        int redis = 0;
+        assert_int_equal(wbc_dist_normal_unilateral_w(n, s.x.data(), s.y.data(), winv.data(), xp,
+                                                      yp, fzP, fz.data(), &redis),
+                         CB_OK);
+        redis_cases += redis;
+        VectorXd got = Eigen::Map<VectorXd>(fz.data(), n);
+        assert_true(got.maxCoeff() <= 0.0);
+        double sum = got.sum(), mx = 0, my = 0;
+        for (int i = 0; i < n; ++i) {
+            mx += s.x[i] * fz[i];
+            my += s.y[i] * fz[i];
+        }
+        assert_rel_near(sum, fzP, 1e-10, 1e-9); // (20)
+        assert_near(mx / sum, xp, 1e-10);       // (19)
+        assert_near(my / sum, yp, 1e-10);
+        expect_vec_rel(got, brute_unilateral_w(s, winv, xp, yp, fzP), 1e-7);
+        wbc_dist_normal(n, s.x.data(), s.y.data(), winv.data(), xp, yp, fzP, f22.data());
+        if (*std::max_element(f22.begin(), f22.end()) <= 0) {
+            assert_int_equal(redis, 0);
+            expect_vec_rel(got, Eigen::Map<VectorXd>(f22.data(), n), 1e-12);
+        }
+        // 10x the weight on one contact: its load does not rise, sum and CoP still exact
+        int k = trial % n;
+        std::vector<double> winv2 = winv, fz2(n);
+        winv2[k] *= 0.1;
+        assert_int_equal(wbc_dist_normal_unilateral_w(n, s.x.data(), s.y.data(), winv2.data(), xp,
+                                                      yp, fzP, fz2.data(), &redis),
+                         CB_OK);
+        assert_true(-fz2[k] <= -fz[k] + 1e-9 * std::fabs(fzP));
+        int loaded = 0;
+        for (int i = 0; i < n; ++i) {
+            loaded += -fz[i] > 1e-6 * std::fabs(fzP);
+        }
+        // k loaded, and more than 3 loaded contacts ((19)-(20) do not fix the forces)
+        if (loaded > 3 && -fz[k] > 1e-3 * std::fabs(fzP)) {
+            ++eligible;
+            reduced_cases += -fz2[k] < -fz[k] - 1e-6 * std::fabs(fzP);
+        }
+        double sum2 = 0, mx2 = 0, my2 = 0;
+        for (int i = 0; i < n; ++i) {
+            sum2 += fz2[i];
+            mx2 += s.x[i] * fz2[i];
+            my2 += s.y[i] * fz2[i];
+        }
+        assert_rel_near(sum2, fzP, 1e-10, 1e-9);
+        assert_near(mx2 / sum2, xp, 1e-10);
+        assert_near(my2 / sum2, yp, 1e-10);
+    }
+    assert_true(redis_cases > 10);
+    assert_true(eligible > 20);                   // 27 of the 150 trials with this seed
+    assert_true(reduced_cases >= 0.9 * eligible); // the weight did take load off
+    // NULL weights are the unweighted function, bit for bit; a negative weight is refused
+    Set s = random_set(8);
+    std::vector<double> a(8), b(8), bad(8, 1.0);
+    int r1, r2;
+    wbc_dist_normal_unilateral(8, s.x.data(), s.y.data(), 0.01, 0.0, -900, a.data(), &r1);
+    wbc_dist_normal_unilateral_w(8, s.x.data(), s.y.data(), nullptr, 0.01, 0.0, -900, b.data(),
+                                 &r2);
+    for (int i = 0; i < 8; ++i) {
+        assert_true(a[i] == b[i]);
+    }
+    bad[3] = -1.0;
+    assert_int_equal(wbc_dist_normal_unilateral_w(8, s.x.data(), s.y.data(), bad.data(), 0.01, 0.0,
+                                                  -900, b.data(), &r2),
+                     CB_ERR_ARG);
+}
+
 void test_unilateral_rejects_outside_and_pulling_gaf(void **)
 {
     double x[4] = {-0.1, 0.1, 0.1, -0.1}, y[4] = {-0.05, -0.05, 0.05, 0.05}, f[4];
@@ -351,6 +485,7 @@ int main()
         cmocka_unit_test(test_weighted_matches_eigen),
         cmocka_unit_test(test_horizontal_and_yaw_match_eigen),
         cmocka_unit_test(test_unilateral_matches_brute_force),
+        cmocka_unit_test(test_weighted_unilateral_footnote2),
         cmocka_unit_test(test_unilateral_rejects_outside_and_pulling_gaf),
         cmocka_unit_test(test_hull_clamp_is_closest_point),
     };

@@ -59,6 +59,10 @@ def validate(s, path="<scenario>"):
         _vec(p.get("point_m", [0, 0, 0]), 3, where + ".point_m")
         if p.get("profile", "half_sine") not in ("step", "half_sine"):
             raise ScenarioError(f"{where}.profile must be 'step' or 'half_sine'")
+    if "normal_weights" in s:
+        w = _vec(s["normal_weights"], 8, f"{path}: normal_weights")
+        if min(w) <= 0:
+            raise ScenarioError(f"{path}: normal_weights must all be > 0")
     return s
 
 
