@@ -389,7 +389,9 @@ int main(int argc, char **argv)
         }
         /* A trajectory joint keeps its column in J_S (P4 would remove it, note 7): the
          * torque (28) computes for it is the static torque holding what lies beyond it,
-         * which the board adds as feed-forward to its position loop. */
+         * which the board adds as feed-forward to its position loop -- without the (15)
+         * damping -D q̇, which would fight the commanded motion (joint_traj). */
+        memcpy(s_in.joint_traj, s_traj_active, sizeof s_in.joint_traj);
         s_in.t_us = now_us + 1; /* strictly increasing from tick 0 */
         wbc_step(&s_wbc, &s_in, &s_out);
         /* while actuating, a failed step still sends its documented safe output (damping) */

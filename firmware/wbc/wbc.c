@@ -969,17 +969,21 @@ static void p6_torques(wbc_t *self, const wbc_input_t *in, wbc_output_t *out, st
     }
 }
 
-/* (15) damping injection -D q̇, optional posture springs, P4 inactive joints (tau = 0),
- * saturation at cfg.tau_limit_Nm; never emits NaN. */
+/* (15) damping injection -D q̇, optional posture springs (neither on trajectory joints,
+ * whose torque is a feed-forward to their boards' position loops), P4 inactive joints
+ * (tau = 0), saturation at cfg.tau_limit_Nm; never emits NaN. */
 static cb_status_t step_output_15(const wbc_t *self, const wbc_input_t *in, wbc_output_t *out,
                                   const step_t *s)
 {
     const wbc_config_t *cfg = &self->cfg;
     const wbc_command_t *cmd = &in->cmd;
     for (int j = 0; j < CB_N_JOINTS; ++j) {
-        double t = s->tau[3 + j] - cfg->damping_Nm_s_rad[j] * in->dq_rad_s[j];
-        if (cmd->flags & WBC_CMD_POSTURE) {
-            t -= cfg->posture_kp_Nm_rad[j] * (in->q_rad[j] - cmd->q_ref_rad[j]);
+        double t = s->tau[3 + j];
+        if (!in->joint_traj[j]) { /* trajectory joints: feed-forward (28)+(34) only */
+            t -= cfg->damping_Nm_s_rad[j] * in->dq_rad_s[j];
+            if (cmd->flags & WBC_CMD_POSTURE) {
+                t -= cfg->posture_kp_Nm_rad[j] * (in->q_rad[j] - cmd->q_ref_rad[j]);
+            }
         }
         if (!in->joint_active[j]) {
             t = 0.0;

@@ -162,6 +162,11 @@ typedef struct {
     uint8_t contact_active[CB_MAX_CONTACTS]; /**< P4: ground contact points in use */
     uint8_t joint_active[CB_N_JOINTS];       /**< P4: 0 = joint not torque-controlled by the WBC
                                                   (its tau is 0, it still counts in kinematics) */
+    uint8_t joint_traj[CB_N_JOINTS]; /**< 1 = joint under trajectory (position) control on its
+                                          board (§II-D note 7): it keeps its J_S column and its
+                                          tau is the (28)+(34) feed-forward without the (15)
+                                          damping and posture spring, which would fight the
+                                          commanded motion (the board's loop damps it) */
     wbc_command_t cmd;
 } wbc_input_t;
 

@@ -427,6 +427,40 @@ static void test_damping_injection(void **state)
     assert_near(g_out.tau_Nm[CB_J_R_KNEE] - ref.tau_Nm[CB_J_R_KNEE], -2.0 * -1.0, 1e-9);
 }
 
+/* A joint under trajectory (position) control gets the (28) torque as feed-forward without
+ * the (15) damping (nor the posture spring): moving it at 0.5 rad/s leaves its torque as at
+ * rest, while a torque-controlled joint moving at the same time is still damped. */
+static void test_trajectory_joint_feedforward_has_no_damping(void **state)
+{
+    (void)state;
+    g_in.cmd.mode = WBC_MODE_BALANCE;
+    g_in.cmd.flags = WBC_CMD_POSTURE;
+    g_cfg.posture_kp_Nm_rad[CB_J_TORSO_FLEX] = 50.0;
+    assert_int_equal(wbc_init(&g_w, &g_cfg), CB_OK);
+    g_in.cmd.q_ref_rad[CB_J_TORSO_FLEX] = 0.1; /* the spring adds -50 (0 - 0.1) = +5 N m */
+    assert_int_equal(step(), CB_OK);
+    wbc_t w0 = g_w; /* state after one tick at rest */
+    assert_int_equal(step(), CB_OK);
+    wbc_output_t rest = g_out;
+    /* the same second tick, moving: torso_flex (trajectory joint) and the right knee; q is
+     * unchanged, so the CoM velocity (differences) and (28) are those of the resting tick */
+    g_w = w0;
+    g_in.t_us -= CB_WBC_PERIOD_US;
+    g_in.dq_rad_s[CB_J_TORSO_FLEX] = 0.5;
+    g_in.dq_rad_s[CB_J_R_KNEE] = -1.0;
+    g_in.joint_traj[CB_J_TORSO_FLEX] = 1;
+    assert_int_equal(step(), CB_OK);
+    const double spring = -50.0 * (0.0 - 0.1);
+    assert_near(g_out.tau_Nm[CB_J_TORSO_FLEX], rest.tau_Nm[CB_J_TORSO_FLEX] - spring, 1e-12);
+    assert_near(g_out.tau_Nm[CB_J_R_KNEE], rest.tau_Nm[CB_J_R_KNEE] - 2.0 * -1.0, 1e-12);
+    /* without the trajectory flag the same joint is damped and sprung (15) */
+    g_w = w0;
+    g_in.t_us -= CB_WBC_PERIOD_US;
+    g_in.joint_traj[CB_J_TORSO_FLEX] = 0;
+    assert_int_equal(step(), CB_OK);
+    assert_near(g_out.tau_Nm[CB_J_TORSO_FLEX], rest.tau_Nm[CB_J_TORSO_FLEX] - 8.0 * 0.5, 1e-12);
+}
+
 static void test_posture_spring(void **state)
 {
     (void)state;
@@ -802,6 +836,7 @@ int main(void)
         cmocka_unit_test_setup(test_torque_saturation_flag, setup),
         cmocka_unit_test_setup(test_damping_injection, setup),
         cmocka_unit_test_setup(test_posture_spring, setup),
+        cmocka_unit_test_setup(test_trajectory_joint_feedforward_has_no_damping, setup),
         cmocka_unit_test_setup(test_task_force_and_gaf_compensation, setup),
         cmocka_unit_test_setup(test_task_no_balance_removes_fu_from_limb, setup),
         cmocka_unit_test_setup(test_yaw_moment_heading_control, setup),
