@@ -66,6 +66,7 @@ void wbc_config_default(wbc_config_t *cfg)
     cfg->est.ki_rad_s2 = 0.05;
     cfg->est.accel_gate = 0.1;
     cfg->est.bias_max_rad_s = 0.1;
+    cfg->est.kin_acc_cutoff_hz = 3.0; /* kinematic acceleration aid (wbc_est.h) */
     cfg->com_vel_cutoff_hz = 30.0;
     cfg->com_vel_from_jacobian = 0;
     cfg->dt_max_s = 0.05;
@@ -413,8 +414,10 @@ static int inertia_correction(wbc_t *self, const double R_wb[9], const wbc_input
 /* ---- the step: §II-D's procedure P1-P6 ---------------------------------------------------
  * wbc_step() calls, in this order:
  *   step_validate      input check, time step (a gap restarts the filters)
+ *   p1_fk_stance       P1: forward kinematics; origin of Σ_W (§IV-B) = stance point
  *   step_attitude      base attitude: part of q (§II-D note 1), override or wbc_est
- *   p1_kinematics      P1: forward kinematics, Σ_W (§IV-B), CoM position and velocity
+ *                      (aided by the stance-leg kinematics when standing)
+ *   p1_kinematics      P1: velocities, Σ_W (§IV-B), CoM position and velocity
  *   p4_contacts        P4: active preset contact points, in Σ_W relative to the CoM
  *   tasks_33           (33) task forces (and their moment about the CoM, for (35))
  *   gcomp_hung         hung mode: G-comp with the base fixed (no P2-P5)
@@ -433,9 +436,12 @@ static int inertia_correction(wbc_t *self, const double R_wb[9], const wbc_input
 typedef struct {
     double dt;
     double R_est[9], R_wb[9]; /* estimator attitude; Σ_W attitude Rz(-psi) R_est */
-    double org_w[3];          /* Σ_W origin from the base origin, rotated into Σ_W */
-    double org_v_b[3];        /* velocity of the Σ_W origin, base frame */
-    uint32_t key;             /* feet in contact (bit per sole) defining Σ_W */
+    double org_b[3];          /* Σ_W origin (stance-feet centre), base frame */
+    double sole_b[CB_N_SOLES][3];
+    int use_sole[CB_N_SOLES], nsole, stance; /* stance: a foot has an active contact */
+    double org_w[3];   /* Σ_W origin from the base origin, rotated into Σ_W */
+    double org_v_b[3]; /* velocity of the Σ_W origin, base frame */
+    uint32_t key;      /* feet in contact (bit per sole) defining Σ_W */
     double com_w[3];
     /* P4 */
     contact_set_t cs;
@@ -505,16 +511,70 @@ static cb_status_t step_validate(wbc_t *self, const wbc_input_t *in, wbc_output_
     return CB_OK;
 }
 
+/* P1, first part (no attitude needed): forward kinematics in the base frame and the origin
+ * of Σ_W (§IV-B) -- the mean sole centre of the feet with an active contact (both if none),
+ * base frame. That point is also the world-fixed stance point of the estimator's kinematic
+ * acceleration aid. */
+static void p1_fk_stance(wbc_t *self, const wbc_input_t *in, step_t *s)
+{
+    const wbc_config_t *cfg = &self->cfg;
+    wbc_kin_t *k = &self->kin;
+    wbc_kin_fk(k, in->q_rad);
+    int *use_sole = s->use_sole;
+    for (int sl = 0; sl < CB_N_SOLES; ++sl) {
+        use_sole[sl] = 0;
+    }
+    for (int i = 0; i < cfg->n_contacts; ++i) {
+        if (in->contact_active[i] && cfg->contact_sole[i] >= 0) {
+            use_sole[cfg->contact_sole[i]] = 1;
+        }
+    }
+    uint32_t key = 0;
+    int nsole = 0;
+    for (int sl = 0; sl < CB_N_SOLES; ++sl) {
+        key |= (uint32_t)use_sole[sl] << sl;
+        nsole += use_sole[sl];
+    }
+    s->stance = nsole > 0;
+    if (nsole == 0) {
+        for (int sl = 0; sl < CB_N_SOLES; ++sl) {
+            use_sole[sl] = 1;
+        }
+        nsole = CB_N_SOLES;
+    }
+    s->org_b[0] = s->org_b[1] = s->org_b[2] = 0.0;
+    for (int sl = 0; sl < CB_N_SOLES; ++sl) {
+        if (!use_sole[sl]) {
+            continue;
+        }
+        int l = cb_soles[sl].link;
+        double pl[3] = {cb_soles[sl].center_m[0], cb_soles[sl].center_m[1],
+                        cb_soles[sl].center_m[2] - 0.5 * cb_soles[sl].size_m[2]};
+        wbc_kin_point_b(k, l, pl, s->sole_b[sl]);
+        for (int i = 0; i < 3; ++i) {
+            s->org_b[i] += s->sole_b[sl][i] / nsole;
+        }
+    }
+    s->key = key;
+    s->nsole = nsole;
+}
+
 /* Base attitude (§II-D note 1: the base attitude is part of q): the override, or the
- * estimator (wbc_est.h). Fills R_est. */
+ * estimator (wbc_est.h). Standing (GCOMP / BALANCE with a foot in contact) the estimator is
+ * aided by the stance-leg kinematics: the feet do not move, so the base acceleration is
+ * known and is taken out of the accelerometer before it serves as the gravity direction.
+ * Fills R_est. */
 static cb_status_t step_attitude(wbc_t *self, const wbc_input_t *in, wbc_output_t *out, step_t *s)
 {
     if (in->att_override) {
         wbc_est_set(&self->est, in->att_quat_wb, in->att_w_b_rad_s);
         out->flags |= WBC_OUT_ATT_OVERRIDE;
     } else {
+        int aid = s->stance && (in->cmd.mode == WBC_MODE_GCOMP || in->cmd.mode == WBC_MODE_BALANCE);
         cb_status_t est =
-            wbc_est_update(&self->est, &self->cfg.est, in->gyro_rad_s, in->accel_m_s2, s->dt);
+            wbc_est_update_aided(&self->est, &self->cfg.est, in->gyro_rad_s, in->accel_m_s2,
+                                 aid ? s->org_b : NULL, s->key != self->est_key_prev, s->dt);
+        self->est_key_prev = s->key;
         if (est != CB_OK) {
             return safe_output(self, in, out, CB_ERR_STATE);
         }
@@ -535,45 +595,24 @@ static void p1_kinematics(wbc_t *self, const wbc_input_t *in, wbc_output_t *out,
     const wbc_config_t *cfg = &self->cfg;
     wbc_kin_t *k = &self->kin;
     const double *R_est = s->R_est;
-    wbc_kin_fk(k, in->q_rad);
+    const double *org_b = s->org_b;
+    const uint32_t key = s->key;
     wbc_kin_vel(k, self->est.w_b_rad_s, in->dq_rad_s);
 
-    int use_sole[CB_N_SOLES] = {0};
-    for (int i = 0; i < cfg->n_contacts; ++i) {
-        if (in->contact_active[i] && cfg->contact_sole[i] >= 0) {
-            use_sole[cfg->contact_sole[i]] = 1;
-        }
-    }
-    uint32_t key = 0;
-    int nsole = 0;
-    for (int sl = 0; sl < CB_N_SOLES; ++sl) {
-        key |= (uint32_t)use_sole[sl] << sl;
-        nsole += use_sole[sl];
-    }
-    if (nsole == 0) {
-        for (int sl = 0; sl < CB_N_SOLES; ++sl) {
-            use_sole[sl] = 1;
-        }
-        nsole = CB_N_SOLES;
-    }
-    double org_b[3] = {0, 0, 0}, hx = 0.0, hy = 0.0;
+    double hx = 0.0, hy = 0.0;
     s->org_v_b[0] = s->org_v_b[1] = s->org_v_b[2] = 0.0;
     for (int sl = 0; sl < CB_N_SOLES; ++sl) {
-        if (!use_sole[sl]) {
+        if (!s->use_sole[sl]) {
             continue;
         }
         int l = cb_soles[sl].link;
-        double pl[3] = {cb_soles[sl].center_m[0], cb_soles[sl].center_m[1],
-                        cb_soles[sl].center_m[2] - 0.5 * cb_soles[sl].size_m[2]};
-        double p[3], v[3], xa_b[3] = {k->R_b[l][0], k->R_b[l][3], k->R_b[l][6]}, xa[3];
-        wbc_kin_point_b(k, l, pl, p);
-        wbc_kin_point_vel_b(k, l, p, v);
+        double v[3], xa_b[3] = {k->R_b[l][0], k->R_b[l][3], k->R_b[l][6]}, xa[3];
+        wbc_kin_point_vel_b(k, l, s->sole_b[sl], v);
         wbc_m3_mul_v(R_est, xa_b, xa);
         hx += xa[0];
         hy += xa[1];
         for (int i = 0; i < 3; ++i) {
-            org_b[i] += p[i] / nsole;
-            s->org_v_b[i] += v[i] / nsole;
+            s->org_v_b[i] += v[i] / s->nsole;
         }
     }
     double psi = (hypot(hx, hy) > 1e-6) ? atan2(hy, hx) : atan2(R_est[3], R_est[0]);
@@ -581,7 +620,6 @@ static void p1_kinematics(wbc_t *self, const wbc_input_t *in, wbc_output_t *out,
     wbc_m3_mul_v(s->R_wb, org_b, s->org_w);
     out->world_yaw_rad = psi;
     wbc_m3_mul_v(R_est, org_b, out->origin_est_m);
-    s->key = key;
 
     double *com_w = s->com_w, vcom_b[3], vrel_b[3], vjac_w[3];
     to_w(s, k->com_b_m, com_w);
@@ -1019,9 +1057,11 @@ cb_status_t wbc_step(wbc_t *self, const wbc_input_t *in, wbc_output_t *out)
     const wbc_command_t *cmd = &in->cmd;
     step_t s;
     cb_status_t st = step_validate(self, in, out, &s);
-    if (st == CB_OK) {
-        st = step_attitude(self, in, out, &s);
+    if (st != CB_OK) {
+        return st;
     }
+    p1_fk_stance(self, in, &s);
+    st = step_attitude(self, in, out, &s);
     if (st != CB_OK) {
         return st;
     }

@@ -211,6 +211,7 @@ typedef struct {
     double com_prev_w_m[3];
     double com_vel_w_m_s[3];
     uint32_t origin_key_prev;
+    uint32_t est_key_prev; /* stance feet of the estimator's last kinematic aid */
     int com_prev_valid;
     uint8_t task_limb[CB_MAX_TASKS][CB_N_JOINTS];
     double work_H[WBC_NDOF * WBC_NDOF]; /* scratch of (8)-(9) */

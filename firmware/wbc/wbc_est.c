@@ -37,8 +37,73 @@ void wbc_est_set(wbc_est_t *e, const double q_wb[4], const double w_b_rad_s[3])
 cb_status_t wbc_est_update(wbc_est_t *e, const wbc_est_config_t *cfg, const double gyro_rad_s[3],
                            const double accel_m_s2[3], double dt_s)
 {
+    return wbc_est_update_aided(e, cfg, gyro_rad_s, accel_m_s2, NULL, 0, dt_s);
+}
+
+/* R (base -> estimator frame) of a unit quaternion (w, x, y, z) */
+static void quat_R(const double q[4], double R[9])
+{
+    R[0] = 1 - 2 * (q[2] * q[2] + q[3] * q[3]);
+    R[1] = 2 * (q[1] * q[2] - q[0] * q[3]);
+    R[2] = 2 * (q[1] * q[3] + q[0] * q[2]);
+    R[3] = 2 * (q[1] * q[2] + q[0] * q[3]);
+    R[4] = 1 - 2 * (q[1] * q[1] + q[3] * q[3]);
+    R[5] = 2 * (q[2] * q[3] - q[0] * q[1]);
+    R[6] = 2 * (q[1] * q[3] - q[0] * q[2]);
+    R[7] = 2 * (q[2] * q[3] + q[0] * q[1]);
+    R[8] = 1 - 2 * (q[1] * q[1] + q[2] * q[2]);
+}
+
+/* Kinematic aid: gravity ("up" specific force) seen from the base, g_b = R^T H (R f - s^2 p),
+ * p = -R stance_b. H = (w / (s + w))^2 in backward Euler on p and on f alike, so
+ * w^2 (p - 2 x1 + x2) is exactly H applied to the backward second difference of p: the two
+ * filtered signals have the same delay, and a constant base acceleration cancels exactly. */
+static void kin_gravity(wbc_est_t *e, const wbc_est_config_t *cfg, const double f_b[3],
+                        const double stance_b[3], int stance_changed, double dt_s, double g_b[3])
+{
+    double R[9], p[3], f[3];
+    quat_R(e->q_wb, R);
     for (int i = 0; i < 3; ++i) {
-        if (!isfinite(gyro_rad_s[i]) || !isfinite(accel_m_s2[i])) {
+        p[i] = -(R[3 * i] * stance_b[0] + R[3 * i + 1] * stance_b[1] + R[3 * i + 2] * stance_b[2]);
+        f[i] = R[3 * i] * f_b[0] + R[3 * i + 1] * f_b[1] + R[3 * i + 2] * f_b[2];
+    }
+    if (!e->kin_on) { /* start at rest: no acceleration, f filtered from its current value */
+        for (int i = 0; i < 3; ++i) {
+            e->kin_x[0][i] = e->kin_x[1][i] = p[i];
+            e->kin_y[0][i] = e->kin_y[1][i] = f[i];
+        }
+        e->kin_on = 1;
+    } else if (stance_changed) { /* the reference point jumped: shift the position filter */
+        for (int i = 0; i < 3; ++i) {
+            double d = p[i] - e->kin_p_prev[i];
+            e->kin_x[0][i] += d;
+            e->kin_x[1][i] += d;
+        }
+    }
+    const double w = 6.283185307179586 * cfg->kin_acc_cutoff_hz;
+    const double al = w * dt_s / (1.0 + w * dt_s);
+    double gw[3];
+    for (int i = 0; i < 3; ++i) {
+        e->kin_x[0][i] += al * (p[i] - e->kin_x[0][i]);
+        e->kin_x[1][i] += al * (e->kin_x[0][i] - e->kin_x[1][i]);
+        e->kin_y[0][i] += al * (f[i] - e->kin_y[0][i]);
+        e->kin_y[1][i] += al * (e->kin_y[0][i] - e->kin_y[1][i]);
+        e->kin_acc[i] = w * w * (p[i] - 2.0 * e->kin_x[0][i] + e->kin_x[1][i]);
+        gw[i] = e->kin_y[1][i] - e->kin_acc[i];
+        e->kin_p_prev[i] = p[i];
+    }
+    for (int i = 0; i < 3; ++i) { /* back to the base frame with the same R */
+        g_b[i] = R[i] * gw[0] + R[3 + i] * gw[1] + R[6 + i] * gw[2];
+    }
+}
+
+cb_status_t wbc_est_update_aided(wbc_est_t *e, const wbc_est_config_t *cfg,
+                                 const double gyro_rad_s[3], const double accel_m_s2[3],
+                                 const double *stance_b_m, int stance_changed, double dt_s)
+{
+    for (int i = 0; i < 3; ++i) {
+        if (!isfinite(gyro_rad_s[i]) || !isfinite(accel_m_s2[i]) ||
+            (stance_b_m != NULL && !isfinite(stance_b_m[i]))) {
             return CB_ERR_NAN;
         }
     }
@@ -64,13 +129,21 @@ cb_status_t wbc_est_update(wbc_est_t *e, const wbc_est_config_t *cfg, const doub
         e->initialized = 1;
     }
     const double *q = e->q_wb;
+    double g_b[3] = {accel_m_s2[0], accel_m_s2[1], accel_m_s2[2]}; /* measured "up" */
+    if (stance_b_m != NULL && cfg->kin_acc_cutoff_hz > 0.0) {
+        kin_gravity(e, cfg, accel_m_s2, stance_b_m, stance_changed, dt_s, g_b);
+        an = sqrt(g_b[0] * g_b[0] + g_b[1] * g_b[1] + g_b[2] * g_b[2]);
+        accel_ok = an > 0.0 && fabs(an / CB_GRAVITY_M_S2 - 1.0) < cfg->accel_gate;
+    } else {
+        e->kin_on = 0;
+    }
     /* estimated "up" in the base frame: v = R^T e_z (third row of R) */
     double v[3] = {2 * (q[1] * q[3] - q[0] * q[2]), 2 * (q[2] * q[3] + q[0] * q[1]),
                    1 - 2 * (q[1] * q[1] + q[2] * q[2])};
     double err[3] = {0, 0, 0};
     e->accel_used = accel_ok;
     if (accel_ok) {
-        double a[3] = {accel_m_s2[0] / an, accel_m_s2[1] / an, accel_m_s2[2] / an};
+        double a[3] = {g_b[0] / an, g_b[1] / an, g_b[2] / an};
         err[0] = a[1] * v[2] - a[2] * v[1]; /* err = a_meas x v_est */
         err[1] = a[2] * v[0] - a[0] * v[2];
         err[2] = a[0] * v[1] - a[1] * v[0];

@@ -770,6 +770,51 @@ static void test_estimator_tracks_known_rotations(void **state)
     assert_int_equal(wbc_est_update(&e, &c, wx, big, 0.0), CB_ERR_ARG);
 }
 
+/* Constant horizontal acceleration with the true attitude level (issue: the |a| ~ g gate
+ * passes 1 m/s^2, tilting the gravity estimate by atan(1 / 9.81) = 0.10 rad). 1 s at rest,
+ * then 10 s at a_x = 1 m/s^2: specific force (1, 0, g), gyro 0. Unaided the estimate tilts
+ * to ~0.1 rad; aided by the stance-leg kinematics (feet fixed 0.8 m below, the base moving
+ * p = a t^2 / 2) it stays level within 1e-3 rad throughout. */
+static void run_accel(wbc_est_t *e, const wbc_est_config_t *c, int aided, double *tilt_max)
+{
+    const double dt = 1e-3, acc = 1.0, foot_w[3] = {0.1, -0.05, -0.8};
+    const double w0[3] = {0, 0, 0};
+    wbc_est_reset(e);
+    *tilt_max = 0.0;
+    for (int i = 0; i < 11000; ++i) {
+        double t = (i - 1000) * dt, ax = i < 1000 ? 0.0 : acc;
+        double px = i < 1000 ? 0.0 : 0.5 * acc * t * t;
+        double f[3] = {ax, 0.0, CB_GRAVITY_M_S2};
+        double stance_b[3] = {foot_w[0] - px, foot_w[1], foot_w[2]}; /* level: R = I */
+        assert_int_equal(wbc_est_update_aided(e, c, w0, f, aided ? stance_b : NULL, 0, dt), CB_OK);
+        double r, p;
+        quat_to_rp(e->q_wb, &r, &p);
+        *tilt_max = fmax(*tilt_max, hypot(r, p));
+    }
+}
+
+static void test_estimator_horizontal_acceleration(void **state)
+{
+    (void)state;
+    wbc_est_t e;
+    wbc_est_config_t c = g_cfg.est;
+    assert_true(c.kin_acc_cutoff_hz > 0.0); /* the aid is on by default */
+    double tilt, r, p;
+    run_accel(&e, &c, 0, &tilt);
+    quat_to_rp(e.q_wb, &r, &p);
+    assert_int_equal(e.accel_used, 1);                       /* the gate lets it through */
+    assert_near(fabs(p), atan(1.0 / CB_GRAVITY_M_S2), 5e-3); /* 1 - e^-10 of 0.1016 */
+    run_accel(&e, &c, 1, &tilt);
+    assert_true(tilt < 1e-3);
+    assert_int_equal(e.accel_used, 1);
+    assert_near(e.kin_acc[0], 1.0, 1e-6); /* the matched filter sees the 1 m/s^2 */
+    /* cutoff 0 turns the aid off: the old behaviour */
+    c.kin_acc_cutoff_hz = 0.0;
+    run_accel(&e, &c, 1, &tilt);
+    quat_to_rp(e.q_wb, &r, &p);
+    assert_near(fabs(p), atan(1.0 / CB_GRAVITY_M_S2), 5e-3);
+}
+
 static void test_com_velocity_filtered_differentiation(void **state)
 {
     (void)state;
@@ -846,6 +891,7 @@ int main(void)
         cmocka_unit_test_setup(test_hung_mode_is_gravity_compensation, setup),
         cmocka_unit_test_setup(test_estimator_static_tilt_and_bias, setup),
         cmocka_unit_test_setup(test_estimator_tracks_known_rotations, setup),
+        cmocka_unit_test_setup(test_estimator_horizontal_acceleration, setup),
         cmocka_unit_test_setup(test_com_velocity_filtered_differentiation, setup),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
