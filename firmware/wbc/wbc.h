@@ -52,10 +52,13 @@ enum {
     WBC_CMD_YAW_CONTROL = 1u << 4,         /**< (36)-(40): heading control through contacts */
     WBC_CMD_YAW_SWING_COMP = 1u << 5,      /**< (41): compensate the task forces' yaw moment */
     WBC_CMD_ORIENT_CONTROL = 1u << 6,      /**< (42): roll/pitch of base or chest */
-    WBC_CMD_HORIZ_WEIGHT_NORMAL = 1u << 7, /**< footnote 2 weighting of (25)-(26)/(39) by the
-                                               normal force (friction follows load) */
+    WBC_CMD_HORIZ_WEIGHT_NORMAL = 1u << 7, /**< footnote-2-style weighting of (25)-(26)/(39)
+                                               by the normal force (friction follows load) */
     WBC_CMD_POSTURE = 1u << 8,             /**< beyond the paper: weak joint springs
                                                 -cfg.posture_kp (q - cmd.q_ref) added to (28) */
+    WBC_CMD_NORMAL_WEIGHT = 1u << 9,       /**< footnote 2 on the normal forces (22):
+                                                A_z# = W^-1 A_z^T (A_z W^-1 A_z^T)^-1,
+                                                W = diag(cfg.normal_weight) per contact */
 };
 
 /** Flag set recommended for standing in simulation / on the robot (docs/wbc.md): (35),
@@ -110,6 +113,10 @@ typedef struct {
     /* limits */
     double tau_limit_Nm[CB_N_JOINTS]; /**< symmetric saturation, default URDF effort */
     double friction_mu;               /**< friction cone check */
+    /** footnote 2 weight W_jj of preset contact j on the normal forces (22), used with
+     *  WBC_CMD_NORMAL_WEIGHT; > 0, default 1 (= plain (22)). A larger weight takes load off
+     *  that contact ("reduce the load to some limbs"). */
+    double normal_weight[CB_MAX_CONTACTS];
     /* estimator and filters */
     wbc_est_config_t est;
     double com_vel_cutoff_hz;  /**< first-order filter on the differentiated CoM */
@@ -155,6 +162,11 @@ typedef struct {
     uint8_t contact_active[CB_MAX_CONTACTS]; /**< P4: ground contact points in use */
     uint8_t joint_active[CB_N_JOINTS];       /**< P4: 0 = joint not torque-controlled by the WBC
                                                   (its tau is 0, it still counts in kinematics) */
+    uint8_t joint_traj[CB_N_JOINTS]; /**< 1 = joint under trajectory (position) control on its
+                                          board (§II-D note 7): it keeps its J_S column and its
+                                          tau is the (28)+(34) feed-forward without the (15)
+                                          damping and posture spring, which would fight the
+                                          commanded motion (the board's loop damps it) */
     wbc_command_t cmd;
 } wbc_input_t;
 
@@ -199,6 +211,7 @@ typedef struct {
     double com_prev_w_m[3];
     double com_vel_w_m_s[3];
     uint32_t origin_key_prev;
+    uint32_t est_key_prev; /* stance feet of the estimator's last kinematic aid */
     int com_prev_valid;
     uint8_t task_limb[CB_MAX_TASKS][CB_N_JOINTS];
     double work_H[WBC_NDOF * WBC_NDOF]; /* scratch of (8)-(9) */

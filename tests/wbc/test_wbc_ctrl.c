@@ -7,6 +7,7 @@
 #include "cb_test.h"
 
 #include "wbc/wbc.h"
+#include "wbc/wbc_dist.h"
 
 static wbc_t g_w;
 static wbc_config_t g_cfg;
@@ -159,6 +160,42 @@ static void test_cop_clamp_modifies_gaf_consistently(void **state)
     for (int i = 0; i < CB_N_CONTACTS; ++i) {
         assert_true(g_out.f_S_N[i][2] <= 0.0);
     }
+}
+
+/* Footnote 2 on (22) (WBC_CMD_NORMAL_WEIGHT): a 10x weight on contact 0 takes load off it;
+ * Σ f̄_S = f̄_P and the CoP stay exact, the moment about the CoM stays zero; without the
+ * flag the weights are ignored (plain (22), the default). */
+static void test_normal_weight_footnote2(void **state)
+{
+    (void)state;
+    g_in.cmd.mode = WBC_MODE_GCOMP;
+    assert_int_equal(step(), CB_OK);
+    wbc_output_t a = g_out;
+    g_cfg.normal_weight[0] = 10.0;
+    assert_int_equal(wbc_init(&g_w, &g_cfg), CB_OK);
+    assert_int_equal(step(), CB_OK);
+    for (int i = 0; i < CB_N_CONTACTS; ++i) { /* flag off: weights ignored */
+        for (int c = 0; c < 3; ++c) {
+            assert_true(g_out.f_S_N[i][c] == a.f_S_N[i][c]);
+        }
+    }
+    g_in.cmd.flags = WBC_CMD_NORMAL_WEIGHT;
+    assert_int_equal(step(), CB_OK);
+    assert_true(-g_out.f_S_N[0][2] < 0.8 * -a.f_S_N[0][2]); /* clearly less load */
+    assert_true(-g_out.f_S_N[0][2] >= 0.0);
+    double s[3], cx, cy, W = CB_TOTAL_MASS_KG * CB_GRAVITY_M_S2;
+    sum_forces(s);
+    assert_near(s[2], -W, 1e-10 * W);
+    cop_of_forces(&cx, &cy);
+    assert_near(cx, g_out.cop_w_m[0], 1e-10);
+    assert_near(cy, g_out.cop_w_m[1], 1e-10);
+    assert_near(cx, a.cop_w_m[0], 1e-10); /* same CoP (under the CoM) as unweighted */
+    for (int i = 0; i < 3; ++i) {
+        assert_near(g_out.base_moment_Nm[i], 0.0, 1e-9);
+    }
+    /* a weight <= 0 is a bad config */
+    g_cfg.normal_weight[2] = 0.0;
+    assert_int_equal(wbc_init(&g_w, &g_cfg), CB_ERR_ARG);
 }
 
 static void test_unilateral_redistribution_reported(void **state)
@@ -390,6 +427,40 @@ static void test_damping_injection(void **state)
     assert_near(g_out.tau_Nm[CB_J_R_KNEE] - ref.tau_Nm[CB_J_R_KNEE], -2.0 * -1.0, 1e-9);
 }
 
+/* A joint under trajectory (position) control gets the (28) torque as feed-forward without
+ * the (15) damping (nor the posture spring): moving it at 0.5 rad/s leaves its torque as at
+ * rest, while a torque-controlled joint moving at the same time is still damped. */
+static void test_trajectory_joint_feedforward_has_no_damping(void **state)
+{
+    (void)state;
+    g_in.cmd.mode = WBC_MODE_BALANCE;
+    g_in.cmd.flags = WBC_CMD_POSTURE;
+    g_cfg.posture_kp_Nm_rad[CB_J_TORSO_FLEX] = 50.0;
+    assert_int_equal(wbc_init(&g_w, &g_cfg), CB_OK);
+    g_in.cmd.q_ref_rad[CB_J_TORSO_FLEX] = 0.1; /* the spring adds -50 (0 - 0.1) = +5 N m */
+    assert_int_equal(step(), CB_OK);
+    wbc_t w0 = g_w; /* state after one tick at rest */
+    assert_int_equal(step(), CB_OK);
+    wbc_output_t rest = g_out;
+    /* the same second tick, moving: torso_flex (trajectory joint) and the right knee; q is
+     * unchanged, so the CoM velocity (differences) and (28) are those of the resting tick */
+    g_w = w0;
+    g_in.t_us -= CB_WBC_PERIOD_US;
+    g_in.dq_rad_s[CB_J_TORSO_FLEX] = 0.5;
+    g_in.dq_rad_s[CB_J_R_KNEE] = -1.0;
+    g_in.joint_traj[CB_J_TORSO_FLEX] = 1;
+    assert_int_equal(step(), CB_OK);
+    const double spring = -50.0 * (0.0 - 0.1);
+    assert_near(g_out.tau_Nm[CB_J_TORSO_FLEX], rest.tau_Nm[CB_J_TORSO_FLEX] - spring, 1e-12);
+    assert_near(g_out.tau_Nm[CB_J_R_KNEE], rest.tau_Nm[CB_J_R_KNEE] - 2.0 * -1.0, 1e-12);
+    /* without the trajectory flag the same joint is damped and sprung (15) */
+    g_w = w0;
+    g_in.t_us -= CB_WBC_PERIOD_US;
+    g_in.joint_traj[CB_J_TORSO_FLEX] = 0;
+    assert_int_equal(step(), CB_OK);
+    assert_near(g_out.tau_Nm[CB_J_TORSO_FLEX], rest.tau_Nm[CB_J_TORSO_FLEX] - 8.0 * 0.5, 1e-12);
+}
+
 static void test_posture_spring(void **state)
 {
     (void)state;
@@ -508,24 +579,103 @@ static void test_orientation_shifts_cop(void **state)
     (void)cy;
 }
 
-static void test_inertia_correction_changes_gaf_not_cop(void **state)
+/* ZMP (31) of a GAF about the CoM, Σ_W (no task moment) */
+static void zmp_of_gaf(const double f_P[3], const double com[3], double *x, double *y)
+{
+    *x = com[0] + (-com[2]) * f_P[0] / f_P[2];
+    *y = com[1] + (-com[2]) * f_P[1] / f_P[2];
+}
+
+static int cop_in_hull(double x, double y, double tol)
+{
+    wbc_hull_t h;
+    double cx[CB_MAX_CONTACTS], cy[CB_MAX_CONTACTS];
+    int n = 0;
+    for (int i = 0; i < g_cfg.n_contacts; ++i) {
+        if (g_in.contact_active[i]) {
+            cx[n] = g_out.contact_w_m[i][0];
+            cy[n++] = g_out.contact_w_m[i][1];
+        }
+    }
+    wbc_hull_build(&h, n, cx, cy);
+    return wbc_hull_contains(&h, x, y, tol);
+}
+
+/* (8)-(9): the corrected GAF M g - f_v gets its own ZMP (31), re-clamped (32), and is
+ * distributed there: CoP of f̄_S = ZMP of f̄_P, inside the hull, moment about the CoM zero
+ * (the invariant of the (11) path, test_balance_pd_signs_and_zmp). */
+static void test_inertia_correction_distributes_at_its_own_zmp(void **state)
 {
     (void)state;
     g_in.cmd.mode = WBC_MODE_BALANCE;
     assert_int_equal(step(), CB_OK);
     g_in.cmd.com_target_w_m[0] = g_out.com_w_m[0] - 0.02;
+    g_in.cmd.com_target_w_m[1] = g_out.com_w_m[1] + 0.01;
     g_in.cmd.com_target_w_m[2] = g_out.com_w_m[2] - 0.01;
     assert_int_equal(step(), CB_OK);
     wbc_output_t a = g_out;
     g_in.cmd.flags = WBC_CMD_INERTIA_CORRECTION;
     assert_int_equal(step(), CB_OK);
     assert_false(g_out.flags & WBC_OUT_INERTIA_FALLBACK);
+    assert_false(g_out.flags & WBC_OUT_COP_CLAMPED);
     /* (9): f_v = f_u + (J I^-1 J^T)^-1 M^-1 f_u is larger than f_u along it */
     double W = CB_TOTAL_MASS_KG * CB_GRAVITY_M_S2;
     assert_true(fabs(g_out.f_P_N[2] + W) > fabs(a.f_P_N[2] + W) + 1.0);
     assert_true((g_out.f_P_N[2] + W) * (a.f_P_N[2] + W) > 0.0);
-    assert_near(g_out.cop_w_m[0], a.cop_w_m[0], 1e-12);
+    /* the ZMP of the corrected GAF is not the old CoP: the fix matters here */
+    double zx, zy, cx, cy;
+    zmp_of_gaf(g_out.f_P_N, g_out.com_w_m, &zx, &zy);
+    assert_true(fabs(zx - a.cop_w_m[0]) > 1e-4);
+    assert_near(g_out.zmp_w_m[0], zx, 1e-12);
+    assert_near(g_out.zmp_w_m[1], zy, 1e-12);
+    /* desired CoP = ZMP (unclamped here), and the distributed forces realise it */
+    assert_near(g_out.cop_w_m[0], zx, 1e-12);
+    assert_near(g_out.cop_w_m[1], zy, 1e-12);
+    cop_of_forces(&cx, &cy);
+    assert_near(cx, zx, 1e-10);
+    assert_near(cy, zy, 1e-10);
+    assert_true(cop_in_hull(cx, cy, 1e-12));
+    double s[3];
+    sum_forces(s);
+    for (int i = 0; i < 3; ++i) {
+        assert_near(s[i], g_out.f_P_N[i], 1e-9); /* (20) */
+    }
+    /* moment about the CoM (base rows of J_S^T f̄_S) balances, as on the (11) path */
+    assert_near(a.base_moment_Nm[0], 0.0, 1e-9);
+    assert_near(a.base_moment_Nm[1], 0.0, 1e-9);
+    assert_near(g_out.base_moment_Nm[0], 0.0, 1e-9);
+    assert_near(g_out.base_moment_Nm[1], 0.0, 1e-9);
     assert_tau_finite();
+}
+
+/* (8)-(9) with a ZMP far outside: the corrected GAF is re-clamped (32) into the hull and
+ * its horizontal part modified so the clamped CoP is its ZMP. */
+static void test_inertia_correction_reclamps_cop(void **state)
+{
+    (void)state;
+    g_in.cmd.mode = WBC_MODE_BALANCE;
+    g_in.cmd.flags = WBC_CMD_INERTIA_CORRECTION;
+    g_in.cmd.com_target_w_m[0] = -2.0; /* ZMP far ahead of the support */
+    g_in.cmd.com_target_w_m[2] = 0.85;
+    assert_int_equal(step(), CB_OK);
+    assert_int_equal(step(), CB_OK);
+    assert_false(g_out.flags & WBC_OUT_INERTIA_FALLBACK);
+    assert_true(g_out.flags & WBC_OUT_COP_CLAMPED);
+    assert_true(g_out.zmp_w_m[0] > 0.135);
+    assert_true(g_out.cop_w_m[0] <= 0.135 - g_cfg.hull_margin_m + 1e-12);
+    double zx, zy, cx, cy;
+    zmp_of_gaf(g_out.f_P_N, g_out.com_w_m, &zx, &zy);
+    assert_near(zx, g_out.cop_w_m[0], 1e-10); /* clamped CoP is the ZMP of the GAF */
+    assert_near(zy, g_out.cop_w_m[1], 1e-10);
+    cop_of_forces(&cx, &cy);
+    assert_near(cx, g_out.cop_w_m[0], 1e-10);
+    assert_near(cy, g_out.cop_w_m[1], 1e-10);
+    assert_true(cop_in_hull(cx, cy, 1e-12));
+    assert_near(g_out.base_moment_Nm[0], 0.0, 1e-9);
+    assert_near(g_out.base_moment_Nm[1], 0.0, 1e-9);
+    for (int i = 0; i < CB_N_CONTACTS; ++i) {
+        assert_true(g_out.f_S_N[i][2] <= 0.0);
+    }
 }
 
 static void test_hung_mode_is_gravity_compensation(void **state)
@@ -620,6 +770,51 @@ static void test_estimator_tracks_known_rotations(void **state)
     assert_int_equal(wbc_est_update(&e, &c, wx, big, 0.0), CB_ERR_ARG);
 }
 
+/* Constant horizontal acceleration with the true attitude level (issue: the |a| ~ g gate
+ * passes 1 m/s^2, tilting the gravity estimate by atan(1 / 9.81) = 0.10 rad). 1 s at rest,
+ * then 10 s at a_x = 1 m/s^2: specific force (1, 0, g), gyro 0. Unaided the estimate tilts
+ * to ~0.1 rad; aided by the stance-leg kinematics (feet fixed 0.8 m below, the base moving
+ * p = a t^2 / 2) it stays level within 1e-3 rad throughout. */
+static void run_accel(wbc_est_t *e, const wbc_est_config_t *c, int aided, double *tilt_max)
+{
+    const double dt = 1e-3, acc = 1.0, foot_w[3] = {0.1, -0.05, -0.8};
+    const double w0[3] = {0, 0, 0};
+    wbc_est_reset(e);
+    *tilt_max = 0.0;
+    for (int i = 0; i < 11000; ++i) {
+        double t = (i - 1000) * dt, ax = i < 1000 ? 0.0 : acc;
+        double px = i < 1000 ? 0.0 : 0.5 * acc * t * t;
+        double f[3] = {ax, 0.0, CB_GRAVITY_M_S2};
+        double stance_b[3] = {foot_w[0] - px, foot_w[1], foot_w[2]}; /* level: R = I */
+        assert_int_equal(wbc_est_update_aided(e, c, w0, f, aided ? stance_b : NULL, 0, dt), CB_OK);
+        double r, p;
+        quat_to_rp(e->q_wb, &r, &p);
+        *tilt_max = fmax(*tilt_max, hypot(r, p));
+    }
+}
+
+static void test_estimator_horizontal_acceleration(void **state)
+{
+    (void)state;
+    wbc_est_t e;
+    wbc_est_config_t c = g_cfg.est;
+    assert_true(c.kin_acc_cutoff_hz > 0.0); /* the aid is on by default */
+    double tilt, r, p;
+    run_accel(&e, &c, 0, &tilt);
+    quat_to_rp(e.q_wb, &r, &p);
+    assert_int_equal(e.accel_used, 1);                       /* the gate lets it through */
+    assert_near(fabs(p), atan(1.0 / CB_GRAVITY_M_S2), 5e-3); /* 1 - e^-10 of 0.1016 */
+    run_accel(&e, &c, 1, &tilt);
+    assert_true(tilt < 1e-3);
+    assert_int_equal(e.accel_used, 1);
+    assert_near(e.kin_acc[0], 1.0, 1e-6); /* the matched filter sees the 1 m/s^2 */
+    /* cutoff 0 turns the aid off: the old behaviour */
+    c.kin_acc_cutoff_hz = 0.0;
+    run_accel(&e, &c, 1, &tilt);
+    quat_to_rp(e.q_wb, &r, &p);
+    assert_near(fabs(p), atan(1.0 / CB_GRAVITY_M_S2), 5e-3);
+}
+
 static void test_com_velocity_filtered_differentiation(void **state)
 {
     (void)state;
@@ -676,6 +871,7 @@ int main(void)
         cmocka_unit_test_setup(test_gcomp_distributes_weight_under_com, setup),
         cmocka_unit_test_setup(test_balance_pd_signs_and_zmp, setup),
         cmocka_unit_test_setup(test_cop_clamp_modifies_gaf_consistently, setup),
+        cmocka_unit_test_setup(test_normal_weight_footnote2, setup),
         cmocka_unit_test_setup(test_unilateral_redistribution_reported, setup),
         cmocka_unit_test_setup(test_fuz_lower_bound, setup),
         cmocka_unit_test_setup(test_nan_inputs_give_damping, setup),
@@ -685,14 +881,17 @@ int main(void)
         cmocka_unit_test_setup(test_torque_saturation_flag, setup),
         cmocka_unit_test_setup(test_damping_injection, setup),
         cmocka_unit_test_setup(test_posture_spring, setup),
+        cmocka_unit_test_setup(test_trajectory_joint_feedforward_has_no_damping, setup),
         cmocka_unit_test_setup(test_task_force_and_gaf_compensation, setup),
         cmocka_unit_test_setup(test_task_no_balance_removes_fu_from_limb, setup),
         cmocka_unit_test_setup(test_yaw_moment_heading_control, setup),
         cmocka_unit_test_setup(test_orientation_shifts_cop, setup),
-        cmocka_unit_test_setup(test_inertia_correction_changes_gaf_not_cop, setup),
+        cmocka_unit_test_setup(test_inertia_correction_distributes_at_its_own_zmp, setup),
+        cmocka_unit_test_setup(test_inertia_correction_reclamps_cop, setup),
         cmocka_unit_test_setup(test_hung_mode_is_gravity_compensation, setup),
         cmocka_unit_test_setup(test_estimator_static_tilt_and_bias, setup),
         cmocka_unit_test_setup(test_estimator_tracks_known_rotations, setup),
+        cmocka_unit_test_setup(test_estimator_horizontal_acceleration, setup),
         cmocka_unit_test_setup(test_com_velocity_filtered_differentiation, setup),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
