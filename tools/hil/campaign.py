@@ -11,9 +11,9 @@ cluster.
 
 - A `LocalCluster` with one single-threaded worker per core by default; `--scheduler` (or
   SCHEDULER=...) uses an existing cluster whose workers see this checkout at the same path.
-- Resumable: a run's folder is named by a hash of its scenario, and a folder with a
-  summary.json is reused, so an interrupted campaign given the same --out reruns only what is
-  missing.
+- Resumable: a run's folder is named by a hash of its scenario and of the binaries (firmware
+  images, emulator), and a folder with a summary.json is reused, so an interrupted campaign
+  given the same --out reruns only what is missing (a rebuilt tree reruns everything).
 - Every run folder keeps the scenario it ran (scenario.json): `make hil run SCENARIO=<that
   file>` reproduces it alone.
 - Output: DIR/results.csv (one row per run), DIR/report.md, plots; progress on stdout.
@@ -39,6 +39,7 @@ sys.path.insert(0, HERE)
 import scenario as scen  # noqa: E402
 
 G = 9.81
+BUILD = ""  # build_id() of this checkout, set in main()
 
 
 class CampaignError(ValueError):
@@ -47,16 +48,26 @@ class CampaignError(ValueError):
 
 # ---- the task: one isolated HIL run ---------------------------------------------------------
 
-def run_one(root, s, out_dir, timeout_s=900):
-    """Run scenario dict `s` in out_dir/runs/<hash>/ (reused if already finished). Pure
-    function of its arguments, shipped to the Dask workers."""
+def build_id(root):
+    """Hash of the binaries a run executes: a cached result is reused only for the same
+    firmware images and emulator (a rebuilt tree reruns everything)."""
+    h = hashlib.sha256()
+    for b in ("cbsim", "cb_joint_fw", "cb_wbc_fw"):
+        with open(os.path.join(root, "build", os.environ.get("VARIANT", "rel"), "bin", b), "rb") as f:
+            h.update(hashlib.sha256(f.read()).digest())
+    return h.hexdigest()[:16]
+
+
+def run_one(root, s, out_dir, build, timeout_s=900):
+    """Run scenario dict `s` in out_dir/runs/<hash>/ (reused if already finished with the same
+    build). Pure function of its arguments, shipped to the Dask workers."""
     import hashlib as _h
     import json as _j
     import os as _o
     import subprocess as _sp
     import sys as _sys
     import time as _t
-    key = _h.sha256(_j.dumps(s, sort_keys=True).encode()).hexdigest()[:16]
+    key = _h.sha256((_j.dumps(s, sort_keys=True) + build).encode()).hexdigest()[:16]
     d = _o.path.join(out_dir, "runs", key)
     summ = _o.path.join(d, "summary.json")
     if _o.path.exists(summ):
@@ -269,7 +280,7 @@ def run_fragility(c, client, out, prog):
         lo, hi = state[cs]
         mid = round(0.5 * (lo + hi), 6)
         s = push_scenario(c, cs[0], cs[1], cs[2], mid)
-        fu = client.submit(run_one, ROOT, s, out, pure=False)
+        fu = client.submit(run_one, ROOT, s, out, BUILD, pure=False)
         fu.case, fu.impulse = cs, mid
         futs.add(fu)
 
@@ -294,7 +305,7 @@ def run_grid(c, client, out, prog):
     prog.total = len(items)
     futs = []
     for params, s in items:
-        fu = client.submit(run_one, ROOT, s, out, pure=False)
+        fu = client.submit(run_one, ROOT, s, out, BUILD, pure=False)
         fu.params = params
         futs.append(fu)
     rows = []
@@ -410,6 +421,8 @@ def main(argv):
                                dashboard_address=None)
         client, workers = Client(cluster), args.workers
         print(f"campaign: {c['name']} on a LocalCluster of {workers} workers, output {out}")
+    global BUILD
+    BUILD = build_id(ROOT)
     prog = Progress(0)
     t0 = time.monotonic()
     try:
