@@ -66,6 +66,41 @@ double hyd_moment_arm_m(int joint, double q_rad)
     return r;
 }
 
+static double sensor_gain(int kind, const double axis[3], const double pp[3], const double cp[3],
+                          const double n0[3], double q)
+{
+    if (kind == CB_SENSOR_ROD_LOAD_CELL) {
+        return 1.0;
+    }
+    double rc[3], n[3];
+    rotate(axis, q, cp, rc);
+    if (kind == CB_SENSOR_ROD_END_LOAD_PIN) {
+        rotate(axis, q, n0, n); /* fixed in the child link */
+    } else {
+        n[0] = n0[0];
+        n[1] = n0[1];
+        n[2] = n0[2];
+    }
+    double d[3] = {rc[0] - pp[0], rc[1] - pp[1], rc[2] - pp[2]};
+    double L = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    return (d[0] * n[0] + d[1] * n[1] + d[2] * n[2]) / L;
+}
+
+double hyd_sensor_gain(int joint, double q_rad)
+{
+    if (joint < 0 || joint >= CB_N_JOINTS) {
+        return NAN;
+    }
+    const cb_actuator_desc_t *a = &cb_actuators[joint];
+    return sensor_gain(a->sensor, cb_joints[joint].axis, a->parent_pin_m, a->child_pin_m,
+                       a->sensor_axis, q_rad);
+}
+
+double hyd_params_sensor_gain(const hyd_params_t *p, double q_rad)
+{
+    return sensor_gain(p->sensor, p->axis, p->parent_pin_m, p->child_pin_m, p->sensor_axis, q_rad);
+}
+
 double hyd_params_rod_length_m(const hyd_params_t *p, double q_rad)
 {
     double L, r;
@@ -116,7 +151,9 @@ cb_status_t hyd_params_default(int joint, hyd_params_t *p)
         p->axis[i] = j->axis[i];
         p->parent_pin_m[i] = a->parent_pin_m[i];
         p->child_pin_m[i] = a->child_pin_m[i];
+        p->sensor_axis[i] = a->sensor_axis[i];
     }
+    p->sensor = a->sensor;
     p->q_lower_rad = j->lower_rad;
     p->q_upper_rad = j->upper_rad;
     p->area_a_m2 = 0.25 * HYD_PI * a->bore_m * a->bore_m;
@@ -176,8 +213,22 @@ cb_status_t hyd_init(hyd_actuator_t *a, int joint, const hyd_params_t *p)
         !pos_finite(p->spool_bandwidth_hz) || !pos_finite(p->spool_damping) ||
         !(p->leakage_m3_s_Pa >= 0.0) || !pos_finite(p->spool_max) ||
         !pos_finite(p->dp_laminar_Pa) || !(p->p_min_Pa >= 0.0) || !pos_finite(p->max_substep_s) ||
-        !isfinite(p->len_retracted_m)) {
+        !isfinite(p->len_retracted_m) ||
+        !(p->sensor >= CB_SENSOR_ROD_LOAD_CELL && p->sensor <= CB_SENSOR_ROD_END_LOAD_PIN)) {
         return CB_ERR_RANGE;
+    }
+    if (p->sensor != CB_SENSOR_ROD_LOAD_CELL) {
+        /* a load pin must keep a usable sensitivity (L3 divides by it) over the range */
+        const double *n = p->sensor_axis;
+        if (!(fabs(n[0] * n[0] + n[1] * n[1] + n[2] * n[2] - 1.0) < 1e-6)) {
+            return CB_ERR_RANGE;
+        }
+        for (int k = 0; k <= 100; ++k) {
+            double q = p->q_lower_rad + (p->q_upper_rad - p->q_lower_rad) * k / 100.0;
+            if (!(hyd_params_sensor_gain(p, q) >= 0.1)) {
+                return CB_ERR_RANGE;
+            }
+        }
     }
     memset(a, 0, sizeof(*a));
     a->p = *p;
@@ -315,6 +366,8 @@ cb_status_t hyd_step(hyd_actuator_t *a, double dt_s, double valve_current_A, dou
     out->friction_N = p->viscous_N_s_m * v + p->coulomb_N * tanh(v / p->coulomb_v_eps_m_s);
     out->rod_force_N = out->hyd_force_N - out->friction_N;
     out->tau_Nm = r0 * out->rod_force_N;
+    /* the sensor at the same angle as the torque (L2/L3 kinematics of the joint) */
+    out->sensor_force_N = out->rod_force_N * hyd_params_sensor_gain(p, q_rad);
     out->p_a_Pa = a->p_a;
     out->p_b_Pa = a->p_b;
     out->spool = xs;

@@ -32,6 +32,9 @@ typedef struct {
     double axis[3];
     double parent_pin_m[3], child_pin_m[3];
     double q_lower_rad, q_upper_rad;
+    /* force sensor (CB_SENSOR_* of cb_model.h): reading = rod force * hyd_params_sensor_gain */
+    int sensor;
+    double sensor_axis[3];
     /* cylinder */
     double area_a_m2, area_b_m2; /**< cap side (bore), rod side (annulus) */
     double stroke_m;
@@ -71,9 +74,12 @@ typedef struct {
 } hyd_actuator_t;
 
 typedef struct {
-    double tau_Nm;      /**< joint torque to apply over the next rigid-body step */
-    double rod_force_N; /**< what the rod load cell reads: hydraulic force - friction */
-    double hyd_force_N; /**< p_a A_a - p_b A_b */
+    double tau_Nm;         /**< joint torque to apply over the next rigid-body step */
+    double rod_force_N;    /**< force the rod passes to the linkage: hydraulic force - friction
+                                (what an in-line rod load cell reads) */
+    double sensor_force_N; /**< what the joint's force sensor reads: rod_force_N * g(q)
+                                (hyd_sensor_gain; = rod_force_N for an in-line rod cell) */
+    double hyd_force_N;    /**< p_a A_a - p_b A_b */
     double friction_N;
     double p_a_Pa, p_b_Pa;
     double spool;       /**< spool position / rated opening */
@@ -103,7 +109,12 @@ cb_status_t hyd_step(hyd_actuator_t *a, double dt_s, double valve_current_A, dou
 double hyd_rod_length_m(int joint, double q_rad);
 /** Exact moment arm dL/dq (m/rad) of the model's joint. */
 double hyd_moment_arm_m(int joint, double q_rad);
+/** Exact force-sensor gain g(q) = F_sensor / F_rod of the model's joint (paper §IV-A L2/L3):
+ *  1 for an in-line rod load cell; u(q) . n(q) for a load pin (u: unit vector from the base
+ *  pin to the rod-end pin, n: the pin's sensitive axis, fixed in the parent or child link). */
+double hyd_sensor_gain(int joint, double q_rad);
 /** Same for an arbitrary parameter set (the instance's geometry). */
+double hyd_params_sensor_gain(const hyd_params_t *p, double q_rad);
 double hyd_params_rod_length_m(const hyd_params_t *p, double q_rad);
 double hyd_params_moment_arm_m(const hyd_params_t *p, double q_rad);
 

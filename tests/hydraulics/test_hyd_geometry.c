@@ -95,6 +95,68 @@ static void test_instance_geometry_and_torque_mapping(void **state)
     }
 }
 
+/* Force-sensor gain g(q) = F_sensor / F_rod (paper §IV-A L2/L3) by an independent route: a
+ * load pin reads the cylinder force along its axis n, and the cylinder force is along the rod,
+ * so g = u . n is the rate of change of the rod length when the pivot it sits in moves along n:
+ * a central difference of hyd_params_rod_length_m with a displaced pin (base pin moved by -n,
+ * or rod-end pin moved by +n in the child frame). */
+static void test_sensor_gain_is_rod_length_sensitivity_to_the_pin(void **state)
+{
+    (void)state;
+    int n_pins = 0;
+    for (int j = 0; j < CB_N_JOINTS; ++j) {
+        hyd_params_t p;
+        assert_int_equal(hyd_params_default(j, &p), CB_OK);
+        double lo = cb_joints[j].lower_rad, hi = cb_joints[j].upper_rad, gmax = 0.0;
+        for (int k = 0; k <= 40; ++k) {
+            double q = lo + (hi - lo) * k / 40.0;
+            double g = hyd_sensor_gain(j, q);
+            assert_rel_near(hyd_params_sensor_gain(&p, q), g, 1e-15, 0.0);
+            if (p.sensor == CB_SENSOR_ROD_LOAD_CELL) {
+                assert_true(g == 1.0);
+                continue;
+            }
+            const double h = 1e-6;
+            hyd_params_t pp = p, pm = p;
+            double *xp = p.sensor == CB_SENSOR_BASE_LOAD_PIN ? pp.parent_pin_m : pp.child_pin_m;
+            double *xm = p.sensor == CB_SENSOR_BASE_LOAD_PIN ? pm.parent_pin_m : pm.child_pin_m;
+            double sgn = p.sensor == CB_SENSOR_BASE_LOAD_PIN ? -1.0 : 1.0;
+            for (int i = 0; i < 3; ++i) {
+                xp[i] += sgn * h * p.sensor_axis[i];
+                xm[i] -= sgn * h * p.sensor_axis[i];
+            }
+            double fd =
+                (hyd_params_rod_length_m(&pp, q) - hyd_params_rod_length_m(&pm, q)) / (2.0 * h);
+            assert_rel_near(g, fd, 1e-8, 1e-10);
+            assert_true(g >= 0.1 && g <= 1.0 + 1e-12);
+            gmax = fmax(gmax, g);
+        }
+        if (p.sensor != CB_SENSOR_ROD_LOAD_CELL) {
+            ++n_pins;
+            assert_true(gmax > 0.999); /* axis inside the rod's swing */
+            /* the step output reads the rod force through g at the step's angle */
+            hyd_actuator_t a;
+            hyd_output_t o;
+            double q = lo + 0.8 * (hi - lo);
+            assert_int_equal(hyd_init(&a, j, &p), CB_OK);
+            assert_int_equal(hyd_set_pressures(&a, 12e6, 6e6), CB_OK);
+            assert_int_equal(hyd_step(&a, CB_JOINT_DT_S, 0.0, q, 0.0, &o), CB_OK);
+            assert_rel_near(o.sensor_force_N, hyd_sensor_gain(j, q) * o.rod_force_N, 1e-12, 1e-9);
+            assert_true(fabs(o.sensor_force_N) < 0.99 * fabs(o.rod_force_N));
+            /* a pin whose axis is across the rod cannot be inverted (L3): refused */
+            hyd_params_t bad = p;
+            bad.sensor_axis[0] = p.sensor_axis[2];
+            bad.sensor_axis[2] = -p.sensor_axis[0];
+            assert_int_equal(hyd_init(&a, j, &bad), CB_ERR_RANGE);
+            bad = p;
+            bad.sensor_axis[0] *= 2.0; /* not a unit vector */
+            assert_int_equal(hyd_init(&a, j, &bad), CB_ERR_RANGE);
+        }
+    }
+    print_message("%d joints with a non-collocated load pin\n", n_pins);
+    assert_true(n_pins >= 6);
+}
+
 static void test_bad_arguments(void **state)
 {
     (void)state;
@@ -119,6 +181,7 @@ int main(void)
         cmocka_unit_test(test_moment_arm_matches_analytic_crank),
         cmocka_unit_test(test_moment_arm_is_derivative_of_rod_length),
         cmocka_unit_test(test_instance_geometry_and_torque_mapping),
+        cmocka_unit_test(test_sensor_gain_is_rod_length_sensitivity_to_the_pin),
         cmocka_unit_test(test_bad_arguments),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

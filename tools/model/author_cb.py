@@ -204,6 +204,41 @@ def actuator_size(name):
     return 0.016, 0.008, 0.030, 0.12   # wrists, neck
 
 
+# ---- force sensors (paper §IV-A: "most joints are not collocated with the force sensors") --
+# Default: an in-line load cell on the rod (sensor reading = rod force; L2/L3 identity).
+# The leg pitch joints (hip flexion, knee, ankle flexion) instead carry a load pin: the
+# strain-gauged clevis pin of the cylinder's base pivot, on the parent link. It reads the
+# component of the cylinder force along its sensitive axis, fixed in the parent link, while
+# the cylinder swings with the joint (by about the joint's range: 2.3 / 2.2 / 1.4 rad), so
+#   F_sensor = F_rod * (u(q) . n),  u(q) = (R(axis, q) child_pin - parent_pin) / L(q),
+# a one-to-one trigonometric function of q bounded by the range of motion (the cosine of the
+# cylinder's angle from the pin axis). The axis n is the direction of the middle of the
+# cylinder's angular swing, which maximises the worst-case sensitivity over the range.
+# These are the joints whose cylinders swing most relative to the link carrying the base
+# pivot, and the ones balance depends on; the narrow-range joints keep rod load cells.
+NON_COLLOCATED = ("hip_flex", "knee", "ankle_flex")
+
+
+def base_load_pin(j, pa, pb):
+    """Sensitive axis of a base load pin (unit vector, joint frame = parent-fixed)."""
+    ax = j["axis"]
+    u_, v_ = unit_perp(ax)
+    angles = []
+    for k in range(401):
+        th = j["lower"] + (j["upper"] - j["lower"]) * k / 400.0
+        c, s = math.cos(th), math.sin(th)
+        kc = (ax[1] * pb[2] - ax[2] * pb[1], ax[2] * pb[0] - ax[0] * pb[2],
+              ax[0] * pb[1] - ax[1] * pb[0])
+        kp = sum(ax[i] * pb[i] for i in range(3))
+        rc = [pb[i] * c + kc[i] * s + ax[i] * kp * (1.0 - c) for i in range(3)]
+        d = [rc[i] - pa[i] for i in range(3)]
+        angles.append(math.atan2(sum(d[i] * v_[i] for i in range(3)),
+                                 sum(d[i] * u_[i] for i in range(3))))
+    mid = 0.5 * (min(angles) + max(angles))
+    n = [math.cos(mid) * u_[i] + math.sin(mid) * v_[i] for i in range(3)]
+    return {"sensor": "base_load_pin", "sensor_axis": [round(x, 9) for x in n]}
+
+
 for j in joints:
     bore, rod, a, b = actuator_size(j["name"])
     mid = 0.5 * (j["lower"] + j["upper"])
@@ -230,6 +265,8 @@ for j in joints:
         "valve": "moog_e024" if bore >= 0.025 else "moog_e024_small",
         "sensor": "rod_load_cell",
     })
+    if any(k in j["name"] for k in NON_COLLOCATED):
+        actuators[-1].update(base_load_pin(j, pa, pb))
 
 VALVES = {
     # Moog E024-series-like 2-stage flow control valve (Moog E024 catalog: 100 Hz-class

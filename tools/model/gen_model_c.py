@@ -118,6 +118,26 @@ def class_of(name):
     return "CB_JOINT_CLASS_ARM"
 
 
+SENSORS = {"rod_load_cell": 0, "base_load_pin": 1, "rod_end_load_pin": 2}
+
+
+def sensor_of(name, a):
+    """C initialiser 'kind, {axis}' of an actuator's force sensor (validated)."""
+    kind = a.get("sensor", "rod_load_cell")
+    if kind not in SENSORS:
+        fail(f"actuator {name}: unknown sensor {kind!r} (one of {sorted(SENSORS)})")
+    if SENSORS[kind] == 0:
+        if "sensor_axis" in a:
+            fail(f"actuator {name}: a rod_load_cell has no sensor_axis")
+        return "0, {0.0, 0.0, 0.0}"
+    n = a.get("sensor_axis")
+    if not (isinstance(n, list) and len(n) == 3 and all(isinstance(x, (int, float)) for x in n)):
+        fail(f"actuator {name}: sensor {kind} needs sensor_axis [x, y, z]")
+    if abs(math.sqrt(sum(x * x for x in n)) - 1.0) > 1e-6:
+        fail(f"actuator {name}: sensor_axis {n} is not a unit vector")
+    return f"{SENSORS[kind]}, {arr(n)}"
+
+
 def main(argv):
     if len(argv) != 4:
         raise SystemExit("usage: gen_model_c.py URDF ACTUATORS_JSON OUT_DIR")
@@ -225,7 +245,18 @@ typedef struct {
     double viscous_friction_N_s_m;
     double coulomb_friction_N;
     int valve; /**< index into cb_valves */
+    /** Force sensor (paper §IV-A L2/L3). Reading F_s = F_rod * g(q), g = u(q) . n(q),
+     *  u = (R(axis, q) child_pin - parent_pin) / L: CB_SENSOR_ROD_LOAD_CELL in line with the
+     *  rod (g = 1); CB_SENSOR_BASE_LOAD_PIN: load pin of the base pivot, sensitive axis n =
+     *  sensor_axis fixed in the parent link; CB_SENSOR_ROD_END_LOAD_PIN: load pin of the
+     *  rod-end pivot, n = R(axis, q) sensor_axis fixed in the child link. */
+    int sensor;
+    double sensor_axis[3]; /**< unit vector, joint frame, zero posture (0 for the rod cell) */
 } cb_actuator_desc_t;
+
+#define CB_SENSOR_ROD_LOAD_CELL 0
+#define CB_SENSOR_BASE_LOAD_PIN 1
+#define CB_SENSOR_ROD_END_LOAD_PIN 2
 """)
     h.append(f"#define CB_SUPPLY_PA {f17(hyd['supply_Pa'])}")
     h.append(f"#define CB_TANK_PA {f17(hyd['tank_Pa'])}")
@@ -278,7 +309,8 @@ typedef struct {
                  f'{f17(a["stroke_m"])}, {arr(a["parent_pin_m"])}, {arr(a["child_pin_m"])}, '
                  f'{f17(a["piston_mass_kg"])}, {f17(a["hose_volume_m3"])}, '
                  f'{f17(a["viscous_friction_N_s_m"])}, {f17(a["coulomb_friction_N"])}, '
-                 f'{valve_names.index(a["valve"])}}}, /* {j["name"]} */')
+                 f'{valve_names.index(a["valve"])}, {sensor_of(j["name"], a)}}}, '
+                 f'/* {j["name"]} */')
     c.append("};")
 
     os.makedirs(argv[3], exist_ok=True)
