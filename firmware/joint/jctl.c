@@ -7,10 +7,11 @@
  *   dF/dt = beta (A_a/V_a Q_a - A_b/V_b Q_b) - beta (A_a^2/V_a + A_b^2/V_b) dL/dt.
  * The loop asks for dF/dt = dF_ref/dt + omega_c (e + omega_i int e), e = F_ref - F, with
  * F_ref the setpoint through a first-order reference filter, and inverts the valve orifice law
- * Q = kv x sqrt(land drop) for the spool position x. Scheduling on x and on the land drops
- * makes the actuator-space force response the same at every joint angle (the paper's "flat
- * actuator response irrespective of the joint configuration"); the second term is the
- * rod-velocity flow compensation.
+ * Q = kv x sqrt(land drop) for the spool position x. F is the actuator reaction recovered from
+ * the force sensor by L3 (F = h(q) F_s, the sensor's own kinematics, docs/joint.md). Scheduling on
+ * x and on the land drops makes the actuator-space force response the same at every joint angle
+ * (the paper's "flat actuator response irrespective of the joint configuration"); the second term
+ * is the rod-velocity flow compensation.
  */
 #include "jctl.h"
 
@@ -21,9 +22,10 @@
 #include "jctl_linkage.h"
 
 #define JCTL_TWO_PI 6.28318531f
-#define JCTL_MIN_ARM_M 1.0e-4f   /* guard for tau / r */
-#define JCTL_MIN_DROP_FRAC 0.05f /* land drop floor in the flow inversion: x (ps - pt) */
-#define JCTL_MAX_GAP_US 20000    /* longer sample gaps restart the differentiator */
+#define JCTL_MIN_ARM_M 1.0e-4f    /* guard for tau / r */
+#define JCTL_MIN_DROP_FRAC 0.05f  /* land drop floor in the flow inversion: x (ps - pt) */
+#define JCTL_MAX_GAP_US 20000     /* longer sample gaps restart the differentiator */
+#define JCTL_MIN_SENSOR_GAIN 0.1f /* the model refuses load pins below it (fit_linkage.py) */
 
 cb_status_t jctl_config_default(jctl_config_t *cfg, int joint)
 {
@@ -39,6 +41,7 @@ cb_status_t jctl_config_default(jctl_config_t *cfg, int joint)
     cfg->i_max_frac = 1.0f;
     cfg->leak_comp = 1.0f;
     cfg->use_pressure = 1.0f;
+    cfg->sensor_comp = 1.0f;
     /* joint-space position gains at mid range, by actuator class (32/25/20/16 mm bore),
      * soft enough for the light links each class drives */
     static const float kp[4] = {800.0f, 100.0f, 150.0f, 8.0f};
@@ -91,7 +94,7 @@ cb_status_t jctl_init(jctl_t *self, int joint, const jctl_config_t *cfg)
         !in_range(cfg->ref_bw_hz, 10.0f, 1000.0f) || !in_range(cfg->ref_ff, 0.0f, 1.5f) ||
         !in_range(cfg->vel_comp, 0.0f, 1.5f) || !in_range(cfg->vel_lead_s, 0.0f, 0.02f) ||
         !in_range(cfg->i_max_frac, 0.01f, 1.5f) || !in_range(cfg->leak_comp, 0.0f, 2.0f) ||
-        !in_range(cfg->pos_kp_Nm_rad, 0.0f, 1.0e6f) ||
+        !in_range(cfg->sensor_comp, 0.0f, 1.0f) || !in_range(cfg->pos_kp_Nm_rad, 0.0f, 1.0e6f) ||
         !in_range(cfg->pos_kd_Nms_rad, 0.0f, 1.0e5f) ||
         !in_range(cfg->safe_kd_Nms_rad, 0.0f, 1.0e5f) ||
         !in_range(cfg->pos_vmax_frac, 0.01f, 1.0f) ||
@@ -247,14 +250,22 @@ cb_status_t jctl_step(jctl_t *s, const jctl_input_t *in, jctl_output_t *out)
         flags |= JCTL_FLAG_CMD_STALE;
     }
 
-    /* actuator-space kinematics (polynomials, §IV-A) */
-    float L, r;
-    jlink_eval(s->lp, q, &L, &r);
+    /* actuator-space and sensor kinematics (polynomials, §IV-A) */
+    float L, r, g_s, h_s;
+    jlink_eval_all(s->lp, q, &L, &r, &g_s, &h_s);
     if (fabsf(r) < JCTL_MIN_ARM_M) {
         r = r < 0.0f ? -JCTL_MIN_ARM_M : JCTL_MIN_ARM_M;
     }
-    const float vL = r * s->dq_f;         /* rod velocity dL/dt */
-    const float f_meas = in->rod_force_N; /* L3: in-line load cell = actuator reaction */
+    if (s->cfg.sensor_comp < 0.5f) { /* comparison only: sensor reading taken as rod force */
+        g_s = 1.0f;
+        h_s = 1.0f;
+    }
+    /* the tables keep g in [0.42, 1] over the range; guard the extrapolation beyond it */
+    g_s = clampf(g_s, JCTL_MIN_SENSOR_GAIN, 1.5f);
+    h_s = clampf(h_s, 1.0f / 1.5f, 1.0f / JCTL_MIN_SENSOR_GAIN);
+    const float vL = r * s->dq_f; /* rod velocity dL/dt */
+    /* L3: sensor reading -> actuator reaction force, F = h(q) F_s */
+    const float f_meas = h_s * in->rod_force_N;
 
     out->q_rad = q;
     out->dq_rad_s = s->dq_f;
@@ -320,15 +331,17 @@ cb_status_t jctl_step(jctl_t *s, const jctl_input_t *in, jctl_output_t *out)
     const float f_cap_ext = CB_HW_SUPPLY_PA * hw->area_a_m2;
     const float f_cap_ret = CB_HW_SUPPLY_PA * hw->area_b_m2;
     f_des = clampf(f_des, -f_cap_ret, f_cap_ext);
-    /* L2: desired reaction on the in-line rod load cell equals the actuator force */
-    const float fs_des = f_des;
+    /* L2: desired reaction on the force sensor, F_s,des = g(q) F_des. The loop below tracks
+     * the L3 actuator reaction to the L1 actuator force (§IV-A step iv) in actuator space,
+     * which keeps the response flat; fs_des is what the sensor reads at perfect tracking. */
+    const float fs_des = g_s * f_des;
 
     /* L4: force loop in actuator space */
     /* 2-DOF loop: the setpoint (1 kHz staircase from the WBC) goes through a first-order
      * reference filter at ref_bw_hz; its derivative is fed forward, so the nominal response
      * follows f_ref without the integrator-loop lag, and feedback acts on f_ref - F. */
     const float wr_dt = s->omega_r * dt_s;
-    const float df_ref = s->omega_r * (fs_des - s->f_ref) / (1.0f + wr_dt); /* dF_ref/dt */
+    const float df_ref = s->omega_r * (f_des - s->f_ref) / (1.0f + wr_dt); /* dF_ref/dt */
     s->f_ref += df_ref * dt_s;
     const float e = s->f_ref - f_meas;
     const float x = clampf(L - hw->len_retracted_m, 0.0f, hw->stroke_m);
@@ -390,7 +403,8 @@ cb_status_t jctl_step(jctl_t *s, const jctl_input_t *in, jctl_output_t *out)
         flags |= JCTL_FLAG_I_SAT;
     }
     out->valve_current_A = spool * s->i_rated;
-    out->force_des_N = fs_des;
+    out->force_des_N = f_des;
+    out->sensor_des_N = fs_des;
     out->flags = flags;
     return s->faults ? CB_ERR_FAULT : CB_OK;
 }

@@ -6,15 +6,18 @@
  * Every feedback computation is done in actuator space (rod length L, rod velocity dL/dt,
  * rod force F) through the polynomial linkage kinematics of jctl_linkage.h:
  *   L1  desired joint torque -> desired actuator force    F_des = tau_des / r(q)
- *   L2  desired reaction on the rod load cell              F_s,des = F_des
- *   L3  load-cell reading -> actuator reaction force       F_meas = F_s, tau_meas = r(q) F_s
+ *   L2  desired reaction on the force sensor               F_s,des = g(q) F_des
+ *   L3  sensor reading -> actuator reaction force          F_meas = h(q) F_s, tau_meas = r F_meas
  *   L4  force feedback in actuator space -> valve current  (PI on F_des - F_meas, valve-flow
  *       linearisation with chamber volumes and optional pressures, rod-velocity flow
  *       compensation, saturation with anti-windup)
- * The load cell sits on the rod, in line with it, between the piston and the linkage: piston
- * friction and inertia act upstream of it, so the force it reads is the force the linkage
- * turns into joint torque (L2 and L3 are the identity map on this hardware; they stay
- * separate steps so a board with an offset or angled cell only changes them).
+ * g(q) = F_sensor / F_rod and h(q) ~ 1 / g(q) are the sensor's own kinematics, each a piecewise
+ * cubic of its own (generated tables, cb_linkage_poly_t.sens_gain / sens_inv): on the leg
+ * pitch joints the sensor is a load pin in the cylinder's base pivot, its sensitive axis
+ * fixed in the parent link while the cylinder swings with the joint (g = cos of the angle
+ * between the two, 0.42..1 on hip flexion); on the other joints an in-line rod load cell
+ * (g = h = 1 exactly). Friction and piston inertia act upstream of either sensor, so the
+ * force L3 recovers is the force the linkage turns into joint torque (docs/joint.md).
  * Position and velocity modes wrap an actuator-space PD around the same force loop.
  *
  * Calling rules: jctl_config_default() then jctl_init() once; jctl_step() every
@@ -96,7 +99,9 @@ typedef struct {
 typedef struct {
     int64_t t_us;           /**< sample time, board clock (strictly increasing) */
     int32_t encoder_counts; /**< joint encoder, cfg.encoder_counts_per_rev per revolution */
-    float rod_force_N;      /**< rod load cell, > 0 pushes the rod out (extends) */
+    float rod_force_N;      /**< force-sensor reading (N): the rod load cell, or the joint's
+                                 load pin (cb_joint_hw_t.sensor); > 0 with the rod pushing
+                                 out (extending) */
     float p_a_Pa, p_b_Pa;   /**< cap-side / rod-side chamber pressures (absolute) */
     uint8_t has_pressure;   /**< 1 if p_a_Pa, p_b_Pa are measured */
     jctl_command_t cmd;
@@ -107,8 +112,9 @@ typedef struct {
     float q_rad;           /**< joint angle (encoder) */
     float dq_rad_s;        /**< filtered differentiation of q */
     float tau_meas_Nm;     /**< measured joint torque r(q) * F_meas (L3) */
-    float force_des_N;     /**< actuator-space force setpoint after limits (L1/L2) */
-    float force_meas_N;    /**< actuator reaction force from the load cell (L3) */
+    float force_des_N;     /**< actuator-space force setpoint after limits (L1) */
+    float sensor_des_N;    /**< desired reaction on the force sensor, g(q) force_des_N (L2) */
+    float force_meas_N;    /**< actuator reaction force from the force sensor (L3) */
     uint32_t faults;       /**< latched JCTL_FAULT_* bits */
     uint32_t flags;        /**< JCTL_FLAG_* bits of this tick */
     uint8_t active;        /**< jctl_active_t */
@@ -127,6 +133,9 @@ typedef struct {
     float i_max_frac;   /**< current limit as a fraction of rated current, default 1 */
     float leak_comp;    /**< valve null-leakage feed-forward fraction (catalogue value), 1 */
     float use_pressure; /**< 1: use measured pressures in the valve-flow linearisation */
+    float sensor_comp;  /**< 1 (default): L2/L3 through the sensor kinematics g(q), h(q);
+                             0: ignore them, take the reading as the rod force (for the
+                             comparison in tests/joint and docs/joint.md only) */
     /* outer loops, actuator space (joint-space values at mid range are converted at init) */
     float pos_kp_Nm_rad;   /**< position stiffness at mid range (N m/rad) */
     float pos_kd_Nms_rad;  /**< position / velocity damping at mid range (N m s/rad) */

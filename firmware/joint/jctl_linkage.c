@@ -46,3 +46,28 @@ void jlink_eval(const cb_linkage_poly_t *lp, float q_rad, float *len_m, float *a
     *len_m = horner(lp->len_m[k], t);
     *arm_m = horner(lp->arm_m[k], t);
 }
+
+float jlink_sensor_gain(const cb_linkage_poly_t *lp, float q_rad)
+{
+    float t;
+    int k = seg_of(lp, q_rad, &t);
+    return horner(lp->sens_gain[k], t);
+}
+
+float jlink_sensor_inv(const cb_linkage_poly_t *lp, float q_rad)
+{
+    float t;
+    int k = seg_of(lp, q_rad, &t);
+    return horner(lp->sens_inv[k], t);
+}
+
+void jlink_eval_all(const cb_linkage_poly_t *lp, float q_rad, float *len_m, float *arm_m,
+                    float *gain, float *inv)
+{
+    float t;
+    int k = seg_of(lp, q_rad, &t);
+    *len_m = horner(lp->len_m[k], t);
+    *arm_m = horner(lp->arm_m[k], t);
+    *gain = horner(lp->sens_gain[k], t);
+    *inv = horner(lp->sens_inv[k], t);
+}

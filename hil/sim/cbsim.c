@@ -737,12 +737,12 @@ static void fill_sensors(struct cbsim_priv *p)
         s->q_rad[k] = quantise(t->q_rad[k], res);
         double f = 0.0;
         if (hyd) {
-            f = p->hyd_out[k].rod_force_N;
+            f = p->hyd_out[k].sensor_force_N; /* rod cell or load pin (L2/L3, §IV-A) */
             s->p_a_Pa[k] = p->hyd_out[k].p_a_Pa;
             s->p_b_Pa[k] = p->hyd_out[k].p_b_Pa;
         } else {
             s->p_a_Pa[k] = s->p_b_Pa[k] = 0.0;
-            if (cbsim_hyd_rod_force(k, t->q_rad[k], p->tau[k], &f) != 0) {
+            if (cbsim_hyd_sensor_force(k, t->q_rad[k], p->tau[k], &f) != 0) {
                 s->rod_force_valid = 0;
                 f = 0.0;
             }

@@ -176,8 +176,10 @@ typedef struct {
 typedef struct {
     int64_t t_us;
     double q_rad[CB_N_JOINTS]; /**< encoder angle, quantised */
-    /** actuator load-cell rod force (N, + extends the rod). Valve mode: from cbhyd. Torque
-     *  mode: tau / (dL/dq) when cbhyd's geometry is linked in, else 0. */
+    /** joint force-sensor reading (N, + with the rod extending): the in-line rod load cell,
+     *  or on the leg pitch joints the base load pin, reading rod force * g(q) (cb_model.h
+     *  CB_SENSOR_*, docs/joint.md). Valve mode: from cbhyd. Torque mode: tau / (dL/dq) g(q)
+     *  when cbhyd's geometry is linked in, else 0. */
     double rod_force_N[CB_N_JOINTS];
     int32_t rod_force_valid;    /**< 0 when rod_force_N is not modelled in this build/mode */
     int32_t pressures_valid;    /**< 0 in torque mode */

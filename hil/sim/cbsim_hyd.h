@@ -14,6 +14,7 @@ typedef struct cbsim_hydbank cbsim_hydbank_t;
 typedef struct {
     double tau_Nm; /**< joint torque */
     double rod_force_N;
+    double sensor_force_N; /**< the joint's force sensor: rod force * sensor gain g(q) */
     double p_a_Pa, p_b_Pa;
 } cbsim_hyd_out_t;
 
@@ -27,6 +28,9 @@ int cbsim_hyd_step(cbsim_hydbank_t *bank, int j, double dt_s, double i_A, double
                    double dq_rad_s, cbsim_hyd_out_t *out);
 /** Rod force that produces joint torque tau at angle q (tau / (dL/dq)); 0 if unavailable. */
 int cbsim_hyd_rod_force(int j, double q_rad, double tau_Nm, double *rod_force_N);
+/** Force-sensor reading (rod load cell or load pin, paper §IV-A L2/L3) for the joint torque
+ *  tau at angle q: (tau / (dL/dq)) g(q); 0 and -1 if unavailable. */
+int cbsim_hyd_sensor_force(int j, double q_rad, double tau_Nm, double *sensor_N);
 /** dL/dq (m/rad) of actuator j at q; returns 0 on success, -1 if unavailable. */
 int cbsim_hyd_moment_arm(int j, double q_rad, double *dL_dq_m);
 

@@ -48,6 +48,7 @@ int cbsim_hyd_step(cbsim_hydbank_t *bank, int j, double dt_s, double i_A, double
     }
     out->tau_Nm = o.tau_Nm;
     out->rod_force_N = o.rod_force_N;
+    out->sensor_force_N = o.sensor_force_N;
     out->p_a_Pa = o.p_a_Pa;
     out->p_b_Pa = o.p_b_Pa;
     return 0;
@@ -63,6 +64,14 @@ int cbsim_hyd_rod_force(int j, double q_rad, double tau_Nm, double *rod_force_N)
     }
     *rod_force_N = tau_Nm / arm;
     return 0;
+}
+
+int cbsim_hyd_sensor_force(int j, double q_rad, double tau_Nm, double *sensor_N)
+{
+    double f;
+    int rc = cbsim_hyd_rod_force(j, q_rad, tau_Nm, &f);
+    *sensor_N = rc == 0 ? f * hyd_sensor_gain(j, q_rad) : 0.0;
+    return rc;
 }
 
 int cbsim_hyd_moment_arm(int j, double q_rad, double *dL_dq_m)

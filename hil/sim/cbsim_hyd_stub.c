@@ -30,6 +30,12 @@ int cbsim_hyd_rod_force(int j, double q_rad, double tau_Nm, double *rod_force_N)
     *rod_force_N = 0.0;
     return -1;
 }
+int cbsim_hyd_sensor_force(int j, double q_rad, double tau_Nm, double *sensor_N)
+{
+    (void)j, (void)q_rad, (void)tau_Nm;
+    *sensor_N = 0.0;
+    return -1;
+}
 int cbsim_hyd_moment_arm(int j, double q_rad, double *dL_dq_m)
 {
     (void)j, (void)q_rad;

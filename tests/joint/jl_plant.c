@@ -83,7 +83,7 @@ int jl_tick(jl_plant_t *pl)
     memset(&in, 0, sizeof(in));
     in.t_us = pl->t_us;
     in.encoder_counts = (int32_t)lround(pl->q / (2.0 * M_PI) * pl->ctl.cfg.encoder_counts_per_rev);
-    in.rod_force_N = (float)pl->ho.rod_force_N;
+    in.rod_force_N = (float)pl->ho.sensor_force_N; /* rod cell or load pin, as the emulator */
     in.p_a_Pa = (float)pl->ho.p_a_Pa;
     in.p_b_Pa = (float)pl->ho.p_b_Pa;
     in.has_pressure = (uint8_t)pl->use_pressure_sensors;

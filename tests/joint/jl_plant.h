@@ -3,8 +3,9 @@
  * @brief Test rig for the joint image: one joint controller (jctl, float) driving the
  *        emulator's actuator model (cbhyd, double) on a 1-DoF rigid joint, coupled exactly as
  *        the emulator does it (sensors of tick k -> jctl_step -> hyd_step over [k, k+1] ->
- *        semi-implicit Euler of the joint inertia). Sensors: 17-bit encoder, rod load cell,
- *        chamber pressures.
+ *        semi-implicit Euler of the joint inertia). Sensors: 17-bit encoder, the joint's force
+ *        sensor (rod load cell, or load pin reading rod force * g(q): hyd_output_t
+ *        .sensor_force_N, as the emulator wires it), chamber pressures.
  */
 #ifndef JL_PLANT_H
 #define JL_PLANT_H

@@ -79,13 +79,23 @@ static void test_torque_command_drives_valve_in_the_right_direction(void **state
     /* positive torque, zero measured force: open towards extension */
     assert_true(r.out.valve_current_A > 0.0f);
     assert_true(r.out.force_des_N > 0.0f);
-    /* measured torque is r(q) * rod force */
+    /* measured torque is r(q) h(q) * sensor reading (L3; h = 1 for an in-line rod cell) */
     r.in.rod_force_N = 1000.0f;
+    r.in.encoder_counts = counts_of(0.2); /* knee load pin 0.8 rad off its axis: g ~ 0.7 */
     fresh_cmd(&r, JCTL_MODE_TORQUE, 100.0f, 0);
     tick(&r);
+    assert_true(jlink_sensor_inv(r.c.lp, r.out.q_rad) > 1.2f);
+    const float h = jlink_sensor_inv(r.c.lp, r.out.q_rad),
+                g = jlink_sensor_gain(r.c.lp, r.out.q_rad);
+    assert_rel_near(r.out.force_meas_N, 1000.0 * h, 1e-6, 0);
+    assert_rel_near(r.out.tau_meas_Nm, 1000.0 * h * jlink_moment_arm_m(r.c.lp, r.out.q_rad), 1e-6,
+                    0);
     /* L1 and L3 use the same moment arm: tau_meas / F_meas = tau_des / F_des */
-    assert_rel_near(r.out.tau_meas_Nm, 1000.0 * 100.0 / r.out.force_des_N, 1e-5, 0);
-    assert_rel_near(r.out.tau_meas_Nm, 1000.0 * jlink_moment_arm_m(r.c.lp, r.out.q_rad), 1e-6, 0);
+    assert_rel_near(r.out.tau_meas_Nm, r.out.force_meas_N * 100.0 / r.out.force_des_N, 1e-5, 0);
+    /* L2 is the sensor-space image of the L1 set-point; L2 and L3 are inverse maps within the
+     * fit tolerance of the two independent cubics (0.25 % each) */
+    assert_rel_near(r.out.sensor_des_N, g * r.out.force_des_N, 1e-6, 0);
+    assert_rel_near((double)g * (double)h, 1.0, 5e-3, 0);
 }
 
 static void test_command_timeout_enters_safe_damping_and_latches(void **state)
@@ -266,6 +276,9 @@ static void test_config_validation_and_instances(void **state)
     assert_int_equal(jctl_step(NULL, NULL, NULL), CB_ERR_ARG);
     assert_int_equal(jctl_config_default(&cfg, 0), CB_OK);
     cfg.force_bw_hz = NAN;
+    assert_int_equal(jctl_init(&c, 0, &cfg), CB_ERR_RANGE);
+    assert_int_equal(jctl_config_default(&cfg, 0), CB_OK);
+    cfg.sensor_comp = 2.0f; /* L2/L3 on (1) or off (0) only */
     assert_int_equal(jctl_init(&c, 0, &cfg), CB_ERR_RANGE);
     assert_int_equal(jctl_config_default(&cfg, 0), CB_OK);
     cfg.cmd_timeout_us = 0;

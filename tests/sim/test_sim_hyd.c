@@ -1,7 +1,9 @@
 /* cbsim with the hydraulic actuators (cbhyd): the load-cell path in torque mode against an
  * independent linkage geometry (rod length from the actuator pins of cb_model.h, derivative by
  * central differences), and the valve path end to end (hung robot held by the valve-current
- * stand-in, pressures physical, identical bytes on a rerun). Skipped in builds without cbhyd. */
+ * stand-in, pressures physical, identical bytes on a rerun). The force sensor is the rod load
+ * cell or, on the leg pitch joints, a base load pin (gain g(q) recomputed here). Skipped in
+ * builds without cbhyd. */
 #include <math.h>
 #include <string.h>
 
@@ -31,6 +33,36 @@ static double arm_fd(int j, double q)
     return (rod_length(j, q + e) - rod_length(j, q - e)) / (2.0 * e);
 }
 
+/* Force-sensor gain (docs/joint.md, L2/L3): 1 for the in-line rod load cell; for a load pin
+ * the cosine between the rod and the pin's sensitive axis, recomputed here from the pins. */
+static double sensor_gain(int j, double q)
+{
+    const cb_actuator_desc_t *a = &cb_actuators[j];
+    if (a->sensor == CB_SENSOR_ROD_LOAD_CELL) {
+        return 1.0;
+    }
+    const double *u = cb_joints[a->joint].axis, *c = a->child_pin_m, *p = a->parent_pin_m;
+    double cs = cos(q), sn = sin(q);
+    double rc[3], n[3], d[3], dd = 0.0, dn = 0.0;
+    for (int pass = 0; pass < 2; ++pass) { /* rotate the child pin, then (child-fixed) n */
+        const double *v = pass == 0 ? c : a->sensor_axis;
+        double *o = pass == 0 ? rc : n;
+        double ud = u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
+        double x[3] = {u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2],
+                       u[0] * v[1] - u[1] * v[0]};
+        for (int i = 0; i < 3; ++i) {
+            o[i] = v[i] * cs + x[i] * sn + u[i] * ud * (1.0 - cs);
+        }
+    }
+    const double *ax = a->sensor == CB_SENSOR_BASE_LOAD_PIN ? a->sensor_axis : n;
+    for (int i = 0; i < 3; ++i) {
+        d[i] = rc[i] - p[i];
+        dd += d[i] * d[i];
+        dn += d[i] * ax[i];
+    }
+    return dn / sqrt(dd);
+}
+
 static void test_torque_mode_load_cell_is_tau_over_arm(void **state)
 {
     (void)state;
@@ -53,7 +85,7 @@ static void test_torque_mode_load_cell_is_tau_over_arm(void **state)
     assert_int_equal(s.rod_force_valid, 1);
     for (int k = 0; k < CB_N_JOINTS; ++k) {
         /* the sensor uses the angle at the end of the step, like the encoder */
-        double f_ref = in.tau_Nm[k] / arm_fd(k, t.q_rad[k]);
+        double f_ref = in.tau_Nm[k] / arm_fd(k, t.q_rad[k]) * sensor_gain(k, t.q_rad[k]);
         assert_rel_near(s.rod_force_N[k], f_ref, 1e-6, 1e-9);
     }
     cbsim_destroy(&sim);
@@ -119,10 +151,11 @@ static void test_valve_mode_holds_hung_posture_deterministically(void **state)
         assert_near(t1.q_rad[k], cfg.q0_rad[k], 0.05); /* the servo holds the posture */
         assert_true(fabs(t1.dq_rad_s[k]) < 0.5);
     }
-    /* the applied joint torque is the load-cell force through the linkage (tau = F dL/dq);
+    /* the applied joint torque is the sensor's force through the linkage (tau = F_s / g dL/dq);
      * the arm is taken at the end-of-step angle, |dq| h < 1e-4 rad away from hyd's */
     for (int k = 0; k < CB_N_JOINTS; ++k) {
-        assert_rel_near(t1.tau_Nm[k], s1.rod_force_N[k] * arm_fd(k, t1.q_rad[k]), 2e-3, 1e-3);
+        double g = sensor_gain(k, t1.q_rad[k]);
+        assert_rel_near(t1.tau_Nm[k], s1.rod_force_N[k] / g * arm_fd(k, t1.q_rad[k]), 2e-3, 1e-3);
     }
 }
 
