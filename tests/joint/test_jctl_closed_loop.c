@@ -8,7 +8,11 @@
  *   - 5 Hz sinusoidal torque (10 % of the effort limit) tracked while the environment (a
  *     spring-damper to an anchor swinging over 30 % of the range at 0.5 Hz) moves the joint:
  *     RMS error <= 5 % of the amplitude;
- *   - position and velocity modes converge; light links stay stable under torque control.
+ *   - position and velocity modes converge; light links stay stable under torque control;
+ *   - non-collocated force sensors (paper §IV-A L2/L3; load pins on the leg pitch joints): the
+ *     static torque error at five angles and the 5 Hz tracking error with L2/L3 against a
+ *     controller that ignores them (sensor reading taken as the rod force), which must be
+ *     measurably worse; the sensor reading at steady state equals the L2 set-point.
  * The torque checked is the true one applied to the joint (hyd_output_t.tau_Nm, exact
  * geometry), not the controller's own estimate. The WBC command is refreshed at 1 kHz.
  */
@@ -170,7 +174,7 @@ static double tau_sine(double t_s)
     return g_amp * sin(2 * M_PI * g_ft * t_s);
 }
 
-static double tracking_rms(int j, double *q_span, double *v_max)
+static double tracking_rms_cfg(int j, double *q_span, double *v_max, const jctl_config_t *cfg)
 {
     jl_plant_t pl;
     double I = jl_subtree_inertia(j);
@@ -178,7 +182,7 @@ static double tracking_rms(int j, double *q_span, double *v_max)
     double qa = 0.15 * range;
     g_amp = 0.1 * cb_joints[j].effort_Nm;
     g_ft = 5.0;
-    assert_int_equal(jl_init(&pl, j, q0, I, NULL), 0);
+    assert_int_equal(jl_init(&pl, j, q0, I, cfg), 0);
     /* environment stiff enough that it, not the 5 Hz torque, sets the motion (a limb moved
      * by the body or by a person): the 5 Hz torque alone would move it 2 % of qa */
     pl.k_env = 50.0 * g_amp / qa;
@@ -208,6 +212,11 @@ static double tracking_rms(int j, double *q_span, double *v_max)
     return sqrt(se / n) / g_amp;
 }
 
+static double tracking_rms(int j, double *q_span, double *v_max)
+{
+    return tracking_rms_cfg(j, q_span, v_max, NULL);
+}
+
 static void test_sinusoidal_torque_tracking_while_moving(void **state)
 {
     (void)state;
@@ -221,7 +230,8 @@ static void test_sinusoidal_torque_tracking_while_moving(void **state)
             worst_j = j;
         }
         if (j == CB_J_R_KNEE || j == CB_J_R_HIP_ROT || j == CB_J_R_ELBOW ||
-            j == CB_J_R_WRIST_FLEX || j == CB_J_R_HIP_FLEX || j == CB_J_NECK_ROT) {
+            j == CB_J_R_WRIST_FLEX || j == CB_J_R_HIP_FLEX || j == CB_J_NECK_ROT ||
+            j == CB_J_R_ANKLE_FLEX) {
             print_message("%-14s 5 Hz tracking while moving (%.2f rad span, %.2f rad/s peak): RMS "
                           "error %.2f %%\n",
                           cb_joints[j].name, span, vmax, 100 * rms);
@@ -290,6 +300,83 @@ static void test_light_links_stable_under_torque_control(void **state)
     }
 }
 
+/* Blocked joint at angle q, constant torque tau: true torque after settling (relative error),
+ * and the sensor reading vs the controller's L2 set-point (relative). */
+static double static_torque_error(int j, double q, double tau, int sensor_comp, double *l2_err)
+{
+    jctl_config_t cfg;
+    assert_int_equal(jctl_config_default(&cfg, j), CB_OK);
+    cfg.sensor_comp = (float)sensor_comp;
+    jl_plant_t pl;
+    assert_int_equal(jl_init(&pl, j, q, 1.0, &cfg), 0);
+    pl.blocked = 1;
+    jl_command(&pl, JCTL_MODE_TORQUE, tau, q, 0.0);
+    run(&pl, (int)(0.3 / DT));
+    double e = 0.0, s = 0.0, sd = 0.0;
+    const int n = 250;
+    for (int k = 0; k < n; ++k) {
+        run(&pl, 1);
+        e += pl.ho.tau_Nm / n;
+        s += pl.ho.sensor_force_N / n;
+        sd += pl.jo.sensor_des_N / n;
+    }
+    *l2_err = fabs(s / sd - 1.0);
+    return fabs(e / tau - 1.0);
+}
+
+static void test_non_collocated_sensor_l2_l3_vs_ignoring_them(void **state)
+{
+    (void)state;
+    const int joints[] = {CB_J_R_HIP_FLEX, CB_J_R_KNEE, CB_J_R_ANKLE_FLEX, CB_J_L_KNEE};
+    const double fr[] = {0.05, 0.25, 0.5, 0.75, 0.95};
+    double worst_on = 0.0, worst_off = 0.0, worst_l2 = 0.0;
+    for (size_t a = 0; a < sizeof joints / sizeof joints[0]; ++a) {
+        int j = joints[a];
+        assert_true(cb_joint_hw[j].sensor != CB_SENSOR_ROD_LOAD_CELL);
+        double tau = 0.5 * step_torque(j), on[5], off[5], l2;
+        for (int k = 0; k < 5; ++k) {
+            double q = q_at(j, fr[k]);
+            on[k] = static_torque_error(j, q, tau, 1, &l2);
+            worst_l2 = fmax(worst_l2, l2);
+            off[k] = static_torque_error(j, q, tau, 0, &l2);
+            worst_on = fmax(worst_on, on[k]);
+            worst_off = fmax(worst_off, off[k]);
+            /* with L2/L3 the static torque is right to the fit tolerance at every angle */
+            if (!(on[k] <= 0.005)) {
+                fail_msg("%s q=%.2f: static torque error %.2f %% with L2/L3", cb_joints[j].name, q,
+                         100 * on[k]);
+            }
+            /* ignoring them, the error is 1/g - 1 (the sensor under-reads the rod force) */
+            double g = hyd_sensor_gain(j, q);
+            assert_true(fabs(off[k] - (1.0 / g - 1.0)) <= 0.005 + 0.01 * (1.0 / g - 1.0));
+        }
+        print_message("%-13s static torque error at 5/25/50/75/95 %% of range: with L2/L3 "
+                      "%.2f/%.2f/%.2f/%.2f/%.2f %%, ignoring them %.1f/%.1f/%.1f/%.1f/%.1f %%\n",
+                      cb_joints[j].name, 100 * on[0], 100 * on[1], 100 * on[2], 100 * on[3],
+                      100 * on[4], 100 * off[0], 100 * off[1], 100 * off[2], 100 * off[3],
+                      100 * off[4]);
+    }
+    print_message("worst static torque error: with L2/L3 %.2f %%, ignoring them %.1f %%; sensor "
+                  "reading vs L2 set-point within %.2f %%\n",
+                  100 * worst_on, 100 * worst_off, 100 * worst_l2);
+    assert_true(worst_l2 <= 0.005);
+    assert_true(worst_off >= 0.2 && worst_off >= 10.0 * worst_on);
+
+    /* 5 Hz tracking while moving (the swing covers the middle 30 % of the range) */
+    jctl_config_t off_cfg;
+    for (size_t a = 0; a < 3; ++a) {
+        int j = joints[a];
+        double span, vmax;
+        double rms_on = tracking_rms(j, &span, &vmax);
+        assert_int_equal(jctl_config_default(&off_cfg, j), CB_OK);
+        off_cfg.sensor_comp = 0.0f;
+        double rms_off = tracking_rms_cfg(j, &span, &vmax, &off_cfg);
+        print_message("%-13s 5 Hz tracking RMS error: with L2/L3 %.2f %%, ignoring them %.2f %%\n",
+                      cb_joints[j].name, 100 * rms_on, 100 * rms_off);
+        assert_true(rms_off > 1.25 * rms_on);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -298,6 +385,7 @@ int main(void)
         cmocka_unit_test(test_sinusoidal_torque_tracking_while_moving),
         cmocka_unit_test(test_position_and_velocity_modes_converge),
         cmocka_unit_test(test_light_links_stable_under_torque_control),
+        cmocka_unit_test(test_non_collocated_sensor_l2_l3_vs_ignoring_them),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
