@@ -26,6 +26,11 @@
 #define JCTL_MIN_DROP_FRAC 0.05f  /* land drop floor in the flow inversion: x (ps - pt) */
 #define JCTL_MAX_GAP_US 20000     /* longer sample gaps restart the differentiator */
 #define JCTL_MIN_SENSOR_GAIN 0.1f /* the model refuses load pins below it (fit_linkage.py) */
+/* L2/L3 on by default; a build with -DJCTL_SENSOR_COMP_DEFAULT=0.0f ignores them everywhere
+ * (only for the comparison run of docs/results/fidelity_l2l3.md: `make l2l3-compare`) */
+#ifndef JCTL_SENSOR_COMP_DEFAULT
+#define JCTL_SENSOR_COMP_DEFAULT 1.0f
+#endif
 
 cb_status_t jctl_config_default(jctl_config_t *cfg, int joint)
 {
@@ -41,7 +46,7 @@ cb_status_t jctl_config_default(jctl_config_t *cfg, int joint)
     cfg->i_max_frac = 1.0f;
     cfg->leak_comp = 1.0f;
     cfg->use_pressure = 1.0f;
-    cfg->sensor_comp = 1.0f;
+    cfg->sensor_comp = JCTL_SENSOR_COMP_DEFAULT;
     /* joint-space position gains at mid range, by actuator class (32/25/20/16 mm bore),
      * soft enough for the light links each class drives */
     static const float kp[4] = {800.0f, 100.0f, 150.0f, 8.0f};
