@@ -12,7 +12,8 @@
  *   - non-collocated force sensors (paper §IV-A L2/L3; load pins on the leg pitch joints): the
  *     static torque error at five angles and the 5 Hz tracking error with L2/L3 against a
  *     controller that ignores them (sensor reading taken as the rod force), which must be
- *     measurably worse; the sensor reading at steady state equals the L2 set-point.
+ *     measurably worse; the sensor reading at steady state equals the L2 set-point; the
+ *     torque bandwidth where the pin reads least stays within 15 % of mid range.
  * The torque checked is the true one applied to the joint (hyd_output_t.tau_Nm, exact
  * geometry), not the controller's own estimate. The WBC command is refreshed at 1 kHz.
  */
@@ -109,10 +110,11 @@ static void test_blocked_step_rise_time_is_flat_over_the_range(void **state)
 }
 
 /* blocked-joint closed-loop torque gain at f_hz */
+static double g_bw_frac = 0.5; /* where in the range the bandwidth is measured */
 static double torque_gain(int j, double f_hz)
 {
     jl_plant_t pl;
-    double q = q_at(j, 0.5), amp = 0.5 * step_torque(j);
+    double q = q_at(j, g_bw_frac), amp = 0.5 * step_torque(j);
     assert_int_equal(jl_init(&pl, j, q, 1.0, NULL), 0);
     pl.blocked = 1;
     jl_command(&pl, JCTL_MODE_TORQUE, 0.0, q, 0.0);
@@ -361,6 +363,20 @@ static void test_non_collocated_sensor_l2_l3_vs_ignoring_them(void **state)
                   100 * worst_on, 100 * worst_off, 100 * worst_l2);
     assert_true(worst_l2 <= 0.005);
     assert_true(worst_off >= 0.2 && worst_off >= 10.0 * worst_on);
+
+    /* torque bandwidth where the load pin reads least (5 % of the range) vs mid range */
+    for (size_t a = 0; a < 2; ++a) {
+        int j = joints[a];
+        double bw_mid = bandwidth_hz(j);
+        g_bw_frac = 0.05;
+        double bw_end = bandwidth_hz(j);
+        g_bw_frac = 0.5;
+        print_message("%-13s torque bandwidth (-3 dB, blocked): %.1f Hz at mid range (g = %.2f), "
+                      "%.1f Hz at 5 %% of range (g = %.2f)\n",
+                      cb_joints[j].name, bw_mid, hyd_sensor_gain(j, q_at(j, 0.5)), bw_end,
+                      hyd_sensor_gain(j, q_at(j, 0.05)));
+        assert_true(bw_end >= 30.0 && fabs(bw_end / bw_mid - 1.0) <= 0.15);
+    }
 
     /* 5 Hz tracking while moving (the swing covers the middle 30 % of the range) */
     jctl_config_t off_cfg;
