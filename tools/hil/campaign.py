@@ -388,9 +388,44 @@ def report_grid(c, out, rows, wall_s, workers):
         lines.append("| " + " | ".join(f"{r[k]:g}" for k in keys) +
                      f" | {'PASS' if r['passed'] else 'FAIL'} | {r['fallen']} | "
                      f"{r['com_max_error_m'] if r['com_max_error_m'] is None else round(r['com_max_error_m'], 4)} | "
-                     f"{r['com_settle_s']} | {r['reasons'][:120]} |")
+                     f"{_fmt_s(r['com_settle_s'])} | {r['reasons'][:120]} |")
+    png = grid_plot(c, out, rows) if len(keys) == 2 else None
     with open(os.path.join(out, "report.md"), "w") as fh:
-        fh.write("\n".join(lines) + "\n")
+        fh.write("\n".join(lines) + "\n" + (f"\n![grid]({png})\n" if png else ""))
+
+
+def _fmt_s(v):
+    return "–" if v is None else ("never" if v == math.inf else f"{v:.2f}")
+
+
+def grid_plot(c, out, rows):
+    """Two-parameter grid: fell / up but not settled / passed, with the settling time."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    kx, ky = list(c["grid"])
+    xs, ys = sorted(c["grid"][kx]), sorted(c["grid"][ky])
+    fig, ax = plt.subplots(figsize=(7, 5))
+    for r in rows:
+        i, j = xs.index(r[kx]), ys.index(r[ky])
+        col = "tab:red" if r["fallen"] else ("tab:green" if r["passed"] else "tab:orange")
+        ax.add_patch(plt.Rectangle((i - 0.45, j - 0.45), 0.9, 0.9, color=col, alpha=0.7))
+        st = r["com_settle_s"]
+        txt = "fell" if r["fallen"] else ("up, not settled" if st in (None, math.inf)
+                                          else f"{st:.2f} s")
+        ax.text(i, j, txt, ha="center", va="center", fontsize=8)
+    ax.set_xticks(range(len(xs)), [f"{x:g}" for x in xs])
+    ax.set_yticks(range(len(ys)), [f"{y:g}" for y in ys])
+    ax.set_xlim(-0.5, len(xs) - 0.5)
+    ax.set_ylim(-0.5, len(ys) - 0.5)
+    ax.set_xlabel(kx)
+    ax.set_ylabel(ky)
+    ax.set_title(f"{c['name']}: red fell, orange up but not settled, green passed (settling time)",
+                 fontsize=9)
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "grid.png"), dpi=90)
+    plt.close(fig)
+    return "grid.png"
 
 
 def main(argv):
