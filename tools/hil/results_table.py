@@ -4,7 +4,8 @@
 
     tools/hil/results_table.py RUN_DIR...      (each a `make hil run` output folder)
 
-Reads each run's summary.json and the bounds from its scenario file; prints to stdout.
+Judges each run again with its scenario file as it is now (bounds and criteria), keeps the
+run's own summary.json for the rest; prints to stdout.
 """
 import json
 import os
@@ -61,10 +62,13 @@ def row_quality(r, bounds):
 
 
 def main(argv):
+    import metrics
     runs = []
-    for d in argv:
+    for d in argv:  # judged again with the scenario files as they are now
         with open(os.path.join(d, "summary.json")) as f:
-            runs.append(json.load(f))
+            r = json.load(f)
+        r.update(metrics.evaluate(scen.load(r["scenario"]), d, short=r.get("short", False)))
+        runs.append(r)
     print("| scenario | verdict (truth) | true CoM settles [s] | estimate settles [s] | "
           "true CoP margin min [mm] | desired CoP max \\|x\\| [mm] | Σ true f_z − mg max [%] | "
           "Σ desired f_z + mg max [%] |")
