@@ -76,7 +76,7 @@ static uint16_t faults_to_can(uint32_t f)
 
 static void drain_bus(int bus, int64_t now_us)
 {
-    struct canfd_frame f;
+    cb_can_frame_t f;
     int64_t t_us;
     int r;
     while ((r = cb_can_port_recv(&s_port[bus], &f, &t_us)) == 1) {
@@ -115,7 +115,7 @@ static void send_states(int64_t now_us)
             .tau_Nm = s_out[j].tau_meas_Nm,
             .rod_force_N = s_out[j].force_meas_N,
         };
-        struct canfd_frame f;
+        cb_can_frame_t f;
         if (cb_can_encode_state(j, &st, &f) != CB_OK) {
             continue; /* out-of-range value: the codec refuses, the WBC sees a gap */
         }

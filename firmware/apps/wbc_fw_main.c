@@ -63,7 +63,7 @@ static joint_rx_t s_joint[CB_N_JOINTS];
 static void drain_buses(int64_t now_us)
 {
     for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
-        struct canfd_frame f;
+        cb_can_frame_t f;
         int64_t t_us;
         while (cb_can_port_recv(&s_port[b], &f, &t_us) == 1) {
             cb_can_msg_t msg;
@@ -97,7 +97,7 @@ static void send_commands(int actuate, int64_t now_us)
                 c.slot[slot].dq_des_rad_s = (float)s_traj_dq[j];
             }
         }
-        struct canfd_frame f;
+        cb_can_frame_t f;
         if (cb_can_encode_cmd(b, &c, &f) == CB_OK) {
             cb_can_port_send(&s_port[b], &f, now_us);
         }

@@ -167,21 +167,21 @@ static int put_phys(uint8_t *d, int start, int len, float v, float scale)
     return rc;
 }
 
-static void frame_init(struct canfd_frame *f, uint32_t id, uint8_t len)
+static void frame_init(cb_can_frame_t *f, uint32_t id, uint8_t len)
 {
     memset(f, 0, sizeof(*f));
     f->can_id = id;
     f->len = len;
-    f->flags = CANFD_BRS | CANFD_FDF;
+    f->flags = CB_CAN_FL_BRS | CB_CAN_FL_FDF;
 }
 
 /* ---- encode ----------------------------------------------------------------------------- */
-int cb_can_encode_cmd(int bus, const cb_can_cmd_t *cmd, struct canfd_frame *out)
+int cb_can_encode_cmd(int bus, const cb_can_cmd_t *cmd, cb_can_frame_t *out)
 {
     if (cmd == NULL || out == NULL || bus < 0 || bus >= CB_CAN_N_BUSES) {
         return CB_ERR_ARG;
     }
-    struct canfd_frame f;
+    cb_can_frame_t f;
     frame_init(&f, cb_can_cmd_id(bus), CB_CAN_CMD_LEN);
     f.data[0] = cmd->seq;
     for (int k = 0; k < CB_CAN_SLOTS_PER_BUS; ++k) {
@@ -213,13 +213,13 @@ int cb_can_encode_cmd(int bus, const cb_can_cmd_t *cmd, struct canfd_frame *out)
     return CB_OK;
 }
 
-int cb_can_encode_state(int joint, const cb_can_state_t *st, struct canfd_frame *out)
+int cb_can_encode_state(int joint, const cb_can_state_t *st, cb_can_frame_t *out)
 {
     if (st == NULL || out == NULL || joint < 0 || joint >= CB_N_JOINTS || (int)st->mode < 0 ||
         (int)st->mode >= CB_CAN_N_MODES || (st->faults & ~CB_CAN_FAULT_MASK)) {
         return CB_ERR_ARG;
     }
-    struct canfd_frame f;
+    cb_can_frame_t f;
     frame_init(&f, cb_can_state_id(joint), CB_CAN_STATE_LEN);
     f.data[0] = st->seq;
     put_bits(f.data, 8, 4, (uint32_t)st->mode);
@@ -251,21 +251,20 @@ static int reject(cb_can_reject_t *why, cb_can_reject_t r)
 }
 
 /* Common header checks; returns the 11-bit ID or -1 with *r set. */
-static int check_header(const struct canfd_frame *f, cb_can_reject_t *r)
+static int check_header(const cb_can_frame_t *f, cb_can_reject_t *r)
 {
-    if (f->can_id & CAN_EFF_FLAG) {
+    if (f->can_id & CB_CAN_EFF_FLAG) {
         *r = CB_CAN_REJ_UNKNOWN_ID;
         return -1;
     }
-    if ((f->can_id & (CAN_RTR_FLAG | CAN_ERR_FLAG)) || !(f->flags & CANFD_FDF)) {
+    if ((f->can_id & (CB_CAN_RTR_FLAG | CB_CAN_ERR_FLAG)) || !(f->flags & CB_CAN_FL_FDF)) {
         *r = CB_CAN_REJ_FORMAT;
         return -1;
     }
-    return (int)(f->can_id & CAN_SFF_MASK);
+    return (int)(f->can_id & CB_CAN_SFF_MASK);
 }
 
-int cb_can_decode_cmd(const struct canfd_frame *f, int *bus, cb_can_cmd_t *out,
-                      cb_can_reject_t *why)
+int cb_can_decode_cmd(const cb_can_frame_t *f, int *bus, cb_can_cmd_t *out, cb_can_reject_t *why)
 {
     if (f == NULL || bus == NULL || out == NULL) {
         return CB_ERR_ARG;
@@ -320,7 +319,7 @@ int cb_can_decode_cmd(const struct canfd_frame *f, int *bus, cb_can_cmd_t *out,
     return CB_OK;
 }
 
-int cb_can_decode_state(const struct canfd_frame *f, int *joint, cb_can_state_t *out,
+int cb_can_decode_state(const cb_can_frame_t *f, int *joint, cb_can_state_t *out,
                         cb_can_reject_t *why)
 {
     if (f == NULL || joint == NULL || out == NULL) {

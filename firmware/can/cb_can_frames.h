@@ -3,8 +3,9 @@
  * @brief CB robot CAN FD network: bus map, IDs and the codec of the command and state frames
  *        (layout in docs/can.md, machine-readable in proto/cb.dbc).
  *
- * Pure C: no heap, no I/O, no clock. Frames are Linux `struct canfd_frame` (a userspace
- * definition from <linux/can.h>, used as the wire record everywhere, also by the vbus).
+ * Pure C: no heap, no I/O, no clock, no OS header. Frames are the project's own cb_can_frame_t
+ * (below): the wire record of the codec, the vbus ring and the MCU mailbox. It has the field
+ * layout of Linux `cb_can_frame_t`; port/socketcan converts between the two.
  *
  * Network: 5 buses (one per limb, torso and neck share one), CAN FD 1 Mbit/s arbitration /
  * 8 Mbit/s data, every frame every CB_WBC_PERIOD_US:
@@ -21,14 +22,32 @@
 
 #include <stdint.h>
 
-#include <linux/can.h>
-
 #include "cb_config.h"
 #include "cb_status.h"
 
-#ifndef CANFD_FDF
-#define CANFD_FDF 0x04 /* marks a CAN FD frame in struct canfd_frame.flags (Linux >= 6.2) */
-#endif
+/* ---- the frame record ------------------------------------------------------------------- */
+/** can_id bits (the values SocketCAN uses, so traces and candump read the same). */
+#define CB_CAN_EFF_FLAG 0x80000000u /**< extended (29-bit) identifier */
+#define CB_CAN_RTR_FLAG 0x40000000u /**< remote transmission request */
+#define CB_CAN_ERR_FLAG 0x20000000u /**< error frame */
+#define CB_CAN_SFF_MASK 0x000007FFu /**< standard (11-bit) identifier */
+#define CB_CAN_EFF_MASK 0x1FFFFFFFu /**< extended (29-bit) identifier */
+#define CB_CAN_ERR_MASK 0x1FFFFFFFu /**< error class bits of an error frame */
+/** flags bits */
+#define CB_CAN_FL_BRS 0x01u   /**< CAN FD bit-rate switch */
+#define CB_CAN_FL_ESI 0x02u   /**< CAN FD error state indicator */
+#define CB_CAN_FL_FDF 0x04u   /**< CAN FD frame (set on every FD frame the ports hand out) */
+#define CB_CAN_MAX_DLEN 8     /**< classic CAN payload */
+#define CB_CAN_FD_MAX_DLEN 64 /**< CAN FD payload */
+
+/** One CAN / CAN FD frame. Payload bytes past `len` are zero in frames the codec writes. */
+typedef struct {
+    uint32_t can_id; /**< identifier | CB_CAN_EFF_FLAG / _RTR_FLAG / _ERR_FLAG */
+    uint8_t len;     /**< payload length in bytes, 0..64 */
+    uint8_t flags;   /**< CB_CAN_FL_* */
+    uint8_t res0, res1;
+    uint8_t data[CB_CAN_FD_MAX_DLEN];
+} cb_can_frame_t;
 
 /** Buses, in index order. Default interface names are "vcan0".."vcan4". */
 typedef enum {
@@ -147,17 +166,16 @@ const char *cb_can_reject_str(int reason);
  *  @return CB_OK; CB_ERR_ARG (bad bus/mode, NULL, unused slot not zero); CB_ERR_NAN (a NaN
  *  or Inf value); CB_ERR_RANGE (a value not representable on the wire). *out is written only
  *  on CB_OK. No limit check here: limits belong to the receiver (cb_can_rx.h). */
-int cb_can_encode_cmd(int bus, const cb_can_cmd_t *cmd, struct canfd_frame *out);
+int cb_can_encode_cmd(int bus, const cb_can_cmd_t *cmd, cb_can_frame_t *out);
 /** Encodes the state frame of `joint` (FD + BRS, 12 bytes). Same return codes. */
-int cb_can_encode_state(int joint, const cb_can_state_t *st, struct canfd_frame *out);
+int cb_can_encode_state(int joint, const cb_can_state_t *st, cb_can_frame_t *out);
 
 /** Decodes a command frame (structure only: ID, FD flag, length, reserved bits, NaN raw
  *  values, mode range). @return CB_OK with *bus and *out set, or CB_ERR_FRAME with *why set
  *  (out untouched). `why` may be NULL. */
-int cb_can_decode_cmd(const struct canfd_frame *f, int *bus, cb_can_cmd_t *out,
-                      cb_can_reject_t *why);
+int cb_can_decode_cmd(const cb_can_frame_t *f, int *bus, cb_can_cmd_t *out, cb_can_reject_t *why);
 /** Decodes a state frame. @return CB_OK with *joint and *out set, or CB_ERR_FRAME + *why. */
-int cb_can_decode_state(const struct canfd_frame *f, int *joint, cb_can_state_t *out,
+int cb_can_decode_state(const cb_can_frame_t *f, int *joint, cb_can_state_t *out,
                         cb_can_reject_t *why);
 
 #endif /* CB_CAN_FRAMES_H */

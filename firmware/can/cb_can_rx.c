@@ -62,8 +62,8 @@ int cb_can_rx_init(cb_can_rx_t *rx, const cb_can_rx_config_t *cfg)
     return CB_OK;
 }
 
-static int count_reject(cb_can_rx_t *rx, const struct canfd_frame *f, int64_t now_us,
-                        cb_can_reject_t r, cb_can_reject_t *why)
+static int count_reject(cb_can_rx_t *rx, const cb_can_frame_t *f, int64_t now_us, cb_can_reject_t r,
+                        cb_can_reject_t *why)
 {
     rx->stats.rejected[r]++;
     rx->stats.rejected_total++;
@@ -107,16 +107,16 @@ static int state_values_ok(const cb_can_joint_limits_t *l, const cb_can_state_t 
            in_range(s->rod_force_N, -l->rod_force_max_N, l->rod_force_max_N);
 }
 
-int cb_can_rx_process(cb_can_rx_t *rx, const struct canfd_frame *f, int64_t frame_t_us,
-                      int64_t now_us, cb_can_msg_t *out, cb_can_reject_t *why)
+int cb_can_rx_process(cb_can_rx_t *rx, const cb_can_frame_t *f, int64_t frame_t_us, int64_t now_us,
+                      cb_can_msg_t *out, cb_can_reject_t *why)
 {
     if (rx == NULL || f == NULL || out == NULL) {
         return CB_ERR_ARG;
     }
     const cb_can_rx_config_t *cfg = &rx->cfg;
     /* 1. classify the ID for this bus and role */
-    const uint32_t id = f->can_id & CAN_SFF_MASK;
-    const int ext = (f->can_id & CAN_EFF_FLAG) != 0;
+    const uint32_t id = f->can_id & CB_CAN_SFF_MASK;
+    const int ext = (f->can_id & CB_CAN_EFF_FLAG) != 0;
     const int is_cmd = !ext && id == cb_can_cmd_id(cfg->bus);
     int joint = -1;
     if (!ext && id >= CB_CAN_STATE_ID_BASE && id < CB_CAN_STATE_ID_BASE + CB_N_JOINTS &&
@@ -126,7 +126,7 @@ int cb_can_rx_process(cb_can_rx_t *rx, const struct canfd_frame *f, int64_t fram
     const int consumed = cfg->role == CB_CAN_ROLE_WBC ? joint >= 0 : is_cmd;
     const int seen = cfg->role == CB_CAN_ROLE_WBC ? is_cmd : joint >= 0;
     if (!consumed) {
-        if (seen && !(f->can_id & (CAN_RTR_FLAG | CAN_ERR_FLAG))) {
+        if (seen && !(f->can_id & (CB_CAN_RTR_FLAG | CB_CAN_ERR_FLAG))) {
             rx->stats.ignored++;
             return CB_CAN_RX_IGNORED;
         }

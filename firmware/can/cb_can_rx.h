@@ -107,7 +107,7 @@ int cb_can_rx_init(cb_can_rx_t *rx, const cb_can_rx_config_t *cfg);
  *  @return CB_CAN_RX_ACCEPTED (1, *out written), CB_CAN_RX_IGNORED (0), CB_ERR_FRAME (the
  *  frame was rejected; reason in rx->stats.last_reason and *why when not NULL; *out untouched),
  *  CB_ERR_ARG. */
-int cb_can_rx_process(cb_can_rx_t *rx, const struct canfd_frame *f, int64_t frame_t_us,
-                      int64_t now_us, cb_can_msg_t *out, cb_can_reject_t *why);
+int cb_can_rx_process(cb_can_rx_t *rx, const cb_can_frame_t *f, int64_t frame_t_us, int64_t now_us,
+                      cb_can_msg_t *out, cb_can_reject_t *why);
 
 #endif /* CB_CAN_RX_H */

@@ -6,7 +6,7 @@
  *    robot. Asking for it on a kernel without AF_CAN fails with CB_ERR_UNSUPPORTED and a
  *    message; there is no silent fallback.
  *  - "vbus": userspace virtual bus for kernels without AF_CAN: a broadcast ring of
- *    `struct canfd_frame` records in POSIX shared memory (/dev/shm/cb_vbus_<ifname>), shared by
+ *    `cb_can_frame_t` records in POSIX shared memory (/dev/shm/cb_vbus_<ifname>), shared by
  *    processes on the host. Multi-producer safe, every reader sees every frame (except its own,
  *    like SocketCAN, unless CB_CAN_PORT_RECV_OWN), a reader that falls behind by more than
  *    CB_VBUS_SLOTS frames loses the oldest ones and counts them (stats.rx_overruns).
@@ -25,13 +25,8 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include <linux/can.h>
-
+#include "can/cb_can_frames.h"
 #include "cb_status.h"
-
-#ifndef CANFD_FDF
-#define CANFD_FDF 0x04
-#endif
 
 /** Environment variable naming the backend ("socketcan" | "vbus"). */
 #define CB_CAN_BACKEND_ENV "CB_CAN_BACKEND"
@@ -92,15 +87,15 @@ const char *cb_can_backend_configured(void);
  *  kernel without AF_CAN); CB_ERR_IO (no such interface, shm failure). p->errmsg says why. */
 int cb_can_port_open(cb_can_port_t *p, const char *backend, const char *ifname, unsigned flags);
 
-/** Sends one frame. FD frames are marked with CANFD_FDF in f->flags (or have len > 8);
+/** Sends one frame. FD frames are marked with CB_CAN_FL_FDF in f->flags (or have len > 8);
  *  anything else is sent as a classic frame (len <= 8). t_us: sender's time (see file doc).
  *  @return CB_OK, CB_ERR_ARG (not a CAN / CAN FD payload length), CB_ERR_IO (e.g. kernel
  *  queue full: counted in stats.tx_errors, reason in errmsg). */
-int cb_can_port_send(cb_can_port_t *p, const struct canfd_frame *f, int64_t t_us);
+int cb_can_port_send(cb_can_port_t *p, const cb_can_frame_t *f, int64_t t_us);
 
-/** Non-blocking receive. FD frames come back with CANFD_FDF set in f->flags.
+/** Non-blocking receive. FD frames come back with CB_CAN_FL_FDF set in f->flags.
  *  @return 1 (a frame in *f, its time in *t_us), 0 (nothing pending), CB_ERR_IO. */
-int cb_can_port_recv(cb_can_port_t *p, struct canfd_frame *f, int64_t *t_us);
+int cb_can_port_recv(cb_can_port_t *p, cb_can_frame_t *f, int64_t *t_us);
 
 /** Waits until at least one of `ports[0..n-1]` has a frame pending, or timeout_us passed
  *  (0: just check). SocketCAN ports are poll(2)ed, vbus rings are checked every 50 us.
@@ -119,12 +114,12 @@ int cb_can_vbus_unlink(const char *ifname);
 
 /* Backends (called through cb_can_port_open; exposed for the backend tests). */
 int cb_can_socketcan_open(cb_can_port_t *p, const char *ifname);
-int cb_can_socketcan_send(cb_can_port_t *p, const struct canfd_frame *f, int64_t t_us);
-int cb_can_socketcan_recv(cb_can_port_t *p, struct canfd_frame *f, int64_t *t_us);
+int cb_can_socketcan_send(cb_can_port_t *p, const cb_can_frame_t *f, int64_t t_us);
+int cb_can_socketcan_recv(cb_can_port_t *p, cb_can_frame_t *f, int64_t *t_us);
 void cb_can_socketcan_close(cb_can_port_t *p);
 int cb_can_vbus_open(cb_can_port_t *p, const char *ifname);
-int cb_can_vbus_send(cb_can_port_t *p, const struct canfd_frame *f, int64_t t_us);
-int cb_can_vbus_recv(cb_can_port_t *p, struct canfd_frame *f, int64_t *t_us);
+int cb_can_vbus_send(cb_can_port_t *p, const cb_can_frame_t *f, int64_t t_us);
+int cb_can_vbus_recv(cb_can_port_t *p, cb_can_frame_t *f, int64_t *t_us);
 int cb_can_vbus_pending(const cb_can_port_t *p); /* 1 if a frame may be pending */
 void cb_can_vbus_close(cb_can_port_t *p);
 

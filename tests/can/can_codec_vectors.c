@@ -19,14 +19,14 @@ static float urand(float lo, float hi)
     return lo + (hi - lo) * (float)(rng >> 8) / 16777216.0f;
 }
 
-static void print_hex(const struct canfd_frame *f)
+static void print_hex(const cb_can_frame_t *f)
 {
     for (int i = 0; i < f->len; ++i) {
         printf("%02x", f->data[i]);
     }
 }
 
-static void print_cmd(int bus, const struct canfd_frame *f, const cb_can_cmd_t *c)
+static void print_cmd(int bus, const cb_can_frame_t *f, const cb_can_cmd_t *c)
 {
     printf("C %d ", bus);
     print_hex(f);
@@ -38,7 +38,7 @@ static void print_cmd(int bus, const struct canfd_frame *f, const cb_can_cmd_t *
     printf("\n");
 }
 
-static void print_state(int j, const struct canfd_frame *f, const cb_can_state_t *s)
+static void print_state(int j, const cb_can_frame_t *f, const cb_can_state_t *s)
 {
     printf("S %d ", j);
     print_hex(f);
@@ -74,7 +74,7 @@ static int encode(int n)
                 c.slot[k].q_des_rad = val(3.2767f, ex);
                 c.slot[k].dq_des_rad_s = val(32.767f, ex);
             }
-            struct canfd_frame f;
+            cb_can_frame_t f;
             if (cb_can_encode_cmd(b, &c, &f) != CB_OK) {
                 fprintf(stderr, "encode_cmd failed\n");
                 return 1;
@@ -89,7 +89,7 @@ static int encode(int n)
                                 .dq_rad_s = val(32.767f, ex),
                                 .tau_Nm = val(1638.35f, ex),
                                 .rod_force_N = val(32767.0f, ex)};
-            struct canfd_frame f;
+            cb_can_frame_t f;
             if (cb_can_encode_state(j, &s, &f) != CB_OK) {
                 fprintf(stderr, "encode_state failed\n");
                 return 1;
@@ -109,13 +109,13 @@ static int decode(void)
         if (sscanf(line, "%x %255s", &id, hex) != 2) {
             continue;
         }
-        struct canfd_frame f;
+        cb_can_frame_t f;
         memset(&f, 0, sizeof(f));
         f.can_id = id;
-        f.flags = CANFD_FDF | CANFD_BRS;
+        f.flags = CB_CAN_FL_FDF | CB_CAN_FL_BRS;
         const size_t n = strlen(hex) / 2;
         f.len = (uint8_t)n;
-        for (size_t i = 0; i < n && i < CANFD_MAX_DLEN; ++i) {
+        for (size_t i = 0; i < n && i < CB_CAN_FD_MAX_DLEN; ++i) {
             unsigned v;
             sscanf(hex + 2 * i, "%2x", &v);
             f.data[i] = (uint8_t)v;

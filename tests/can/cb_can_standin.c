@@ -140,7 +140,7 @@ static void wbc_poll(const opts_t *o, long cycle_now, long *accepted, long *mism
                      long got_for[256])
 {
     for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
-        struct canfd_frame f;
+        cb_can_frame_t f;
         int64_t t;
         while (cb_can_port_recv(&ports[b], &f, &t) == 1) {
             const int64_t now = (cb_can_port_caps(&ports[b]) & CB_CAN_CAP_SENDER_TIME)
@@ -186,17 +186,17 @@ static int run_wbc(const opts_t *o)
         for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
             cb_can_cmd_t cmd;
             make_cmd(b, c, &cmd);
-            struct canfd_frame f;
+            cb_can_frame_t f;
             cb_can_encode_cmd(b, &cmd, &f);
             if (cb_can_port_send(&ports[b], &f, t) != CB_OK) {
                 fprintf(stderr, "wbc: send: %s\n", ports[b].errmsg);
             }
             if (o->inject && c == INJECT_CYCLE && b == 0) {
                 cb_can_port_send(&ports[b], &f, t); /* duplicate */
-                struct canfd_frame u = f;
+                cb_can_frame_t u = f;
                 u.can_id = 0x7F0; /* unknown */
                 cb_can_port_send(&ports[b], &u, t);
-                struct canfd_frame l = f;
+                cb_can_frame_t l = f;
                 l.len = 32; /* wrong length */
                 l.data[0] = (uint8_t)(f.data[0] + 1);
                 cb_can_port_send(&ports[b], &l, t);
@@ -251,7 +251,7 @@ static int run_boards(const opts_t *o)
     for (;;) {
         int got = 0, done = 1;
         for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
-            struct canfd_frame f;
+            cb_can_frame_t f;
             int64_t t;
             while (cb_can_port_recv(&ports[b], &f, &t) == 1) {
                 got = 1;
@@ -276,7 +276,7 @@ static int run_boards(const opts_t *o)
                                               .dq_rad_s = c->dq_des_rad_s,
                                               .tau_Nm = c->tau_des_Nm,
                                               .rod_force_N = 20.0f * c->tau_des_Nm};
-                    struct canfd_frame out;
+                    cb_can_frame_t out;
                     if (cb_can_encode_state(j, &s, &out) != CB_OK ||
                         cb_can_port_send(&ports[b], &out, t + BOARD_DELAY_US) != CB_OK) {
                         seen_mode_err = 1;

@@ -18,6 +18,8 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <linux/can.h>
+
 #include "can/cb_can_rx.h"
 #include "port/cb_can_port.h"
 
@@ -33,13 +35,13 @@ static void open_ok(cb_can_port_t *p, const char *ifname, unsigned flags)
     }
 }
 
-static struct canfd_frame mk_fd(uint32_t id, uint8_t len, uint32_t tag)
+static cb_can_frame_t mk_fd(uint32_t id, uint8_t len, uint32_t tag)
 {
-    struct canfd_frame f;
+    cb_can_frame_t f;
     memset(&f, 0, sizeof(f));
     f.can_id = id;
     f.len = len;
-    f.flags = CANFD_FDF | CANFD_BRS;
+    f.flags = CB_CAN_FL_FDF | CB_CAN_FL_BRS;
     for (int i = 0; i < len; ++i) {
         f.data[i] = (uint8_t)(tag * 31u + (uint32_t)i);
     }
@@ -57,7 +59,7 @@ static int64_t now_us(void)
 }
 
 /* Receives one frame, polling up to 2 s (the kernel path is asynchronous). */
-static int recv_wait(cb_can_port_t *p, struct canfd_frame *f, int64_t *t)
+static int recv_wait(cb_can_port_t *p, cb_can_frame_t *f, int64_t *t)
 {
     for (int i = 0; i < 20000; ++i) {
         const int rc = cb_can_port_recv(p, f, t);
@@ -73,20 +75,20 @@ static int recv_wait(cb_can_port_t *p, struct canfd_frame *f, int64_t *t)
 
 static void drain(cb_can_port_t *p)
 {
-    struct canfd_frame f;
+    cb_can_frame_t f;
     int64_t t;
     usleep(20000);
     while (cb_can_port_recv(p, &f, &t) == 1) {
     }
 }
 
-static void assert_frame_eq(const struct canfd_frame *a, const struct canfd_frame *b)
+static void assert_frame_eq(const cb_can_frame_t *a, const cb_can_frame_t *b)
 {
     assert_int_equal(a->can_id, b->can_id);
     assert_int_equal(a->len, b->len);
-    assert_int_equal(a->flags & CANFD_FDF, b->flags & CANFD_FDF);
-    if (a->flags & CANFD_FDF) {
-        assert_int_equal(a->flags & CANFD_BRS, b->flags & CANFD_BRS);
+    assert_int_equal(a->flags & CB_CAN_FL_FDF, b->flags & CB_CAN_FL_FDF);
+    if (a->flags & CB_CAN_FL_FDF) {
+        assert_int_equal(a->flags & CB_CAN_FL_BRS, b->flags & CB_CAN_FL_BRS);
     }
     assert_memory_equal(a->data, b->data, a->len);
 }
@@ -112,14 +114,14 @@ static void test_fd_round_trip(void **state)
     open_ok(&a, if0, 0);
     const uint8_t lens[] = {0, 1, 8, 12, 48, 64};
     for (size_t i = 0; i < sizeof(lens); ++i) {
-        const struct canfd_frame f = mk_fd(0x100u + (uint32_t)i, lens[i], (uint32_t)i);
+        const cb_can_frame_t f = mk_fd(0x100u + (uint32_t)i, lens[i], (uint32_t)i);
         assert_int_equal(cb_can_port_send(&a, &f, 1000 + (int64_t)i), CB_OK);
     }
     for (size_t i = 0; i < sizeof(lens); ++i) {
-        struct canfd_frame g;
+        cb_can_frame_t g;
         int64_t t = -1;
         assert_int_equal(recv_wait(&b, &g, &t), 1);
-        const struct canfd_frame f = mk_fd(0x100u + (uint32_t)i, lens[i], (uint32_t)i);
+        const cb_can_frame_t f = mk_fd(0x100u + (uint32_t)i, lens[i], (uint32_t)i);
         assert_frame_eq(&g, &f);
         if (cb_can_port_caps(&b) & CB_CAN_CAP_SENDER_TIME) {
             assert_int_equal(t, 1000 + (int64_t)i);
@@ -137,21 +139,21 @@ static void test_classic_and_extended_frames(void **state)
     cb_can_port_t a, b;
     open_ok(&b, if0, 0);
     open_ok(&a, if0, 0);
-    struct canfd_frame f;
+    cb_can_frame_t f;
     memset(&f, 0, sizeof(f));
     f.can_id = 0x123;
     f.len = 8;
     memcpy(f.data, "\x11\x22\x33\x44\x55\x66\x77\x88", 8);
-    struct canfd_frame e = f;
-    e.can_id = 0x1ABCDEF0u | CAN_EFF_FLAG;
+    cb_can_frame_t e = f;
+    e.can_id = 0x1ABCDEF0u | CB_CAN_EFF_FLAG;
     e.len = 3;
     assert_int_equal(cb_can_port_send(&a, &f, 1), CB_OK);
     assert_int_equal(cb_can_port_send(&a, &e, 2), CB_OK);
-    struct canfd_frame g;
+    cb_can_frame_t g;
     int64_t t;
     assert_int_equal(recv_wait(&b, &g, &t), 1);
     assert_frame_eq(&g, &f);
-    assert_int_equal(g.flags & CANFD_FDF, 0);
+    assert_int_equal(g.flags & CB_CAN_FL_FDF, 0);
     assert_int_equal(recv_wait(&b, &g, &t), 1);
     assert_frame_eq(&g, &e);
     cb_can_port_close(&a);
@@ -164,10 +166,10 @@ static void test_recv_empty_and_bad_lengths(void **state)
     cb_can_port_t a;
     open_ok(&a, if0, 0);
     drain(&a);
-    struct canfd_frame g;
+    cb_can_frame_t g;
     int64_t t;
     assert_int_equal(cb_can_port_recv(&a, &g, &t), 0);
-    struct canfd_frame f = mk_fd(0x10, 8, 1);
+    cb_can_frame_t f = mk_fd(0x10, 8, 1);
     f.len = 9; /* not a CAN FD length */
     assert_int_equal(cb_can_port_send(&a, &f, 0), CB_ERR_ARG);
     f.len = 65;
@@ -184,10 +186,10 @@ static void test_own_frames_only_when_asked(void **state)
     open_ok(&own, if0, CB_CAN_PORT_RECV_OWN);
     drain(&a);
     drain(&own);
-    const struct canfd_frame f = mk_fd(0x200, 12, 7);
+    const cb_can_frame_t f = mk_fd(0x200, 12, 7);
     assert_int_equal(cb_can_port_send(&a, &f, 5), CB_OK);
     assert_int_equal(cb_can_port_send(&own, &f, 6), CB_OK);
-    struct canfd_frame g;
+    cb_can_frame_t g;
     int64_t t;
     /* a sees own's frame only; own sees both */
     assert_int_equal(recv_wait(&a, &g, &t), 1);
@@ -204,7 +206,7 @@ static void test_own_frames_only_when_asked(void **state)
  * reader's patience): each reader gets every frame once, in per-sender order. */
 static void reader_take(cb_can_port_t *r, uint32_t next[2], int wait)
 {
-    struct canfd_frame g;
+    cb_can_frame_t g;
     int64_t t;
     while ((wait ? recv_wait(r, &g, &t) : cb_can_port_recv(r, &g, &t)) == 1) {
         const int src = (int)(g.can_id - 0x300);
@@ -230,7 +232,7 @@ static void test_every_reader_sees_every_frame(void **state)
     open_ok(&w2, if0, 0);
     uint32_t next[2][2] = {{0, 0}, {0, 0}};
     for (uint32_t i = 0; i < N; ++i) {
-        struct canfd_frame f = mk_fd(0x300, 12, i);
+        cb_can_frame_t f = mk_fd(0x300, 12, i);
         assert_int_equal(cb_can_port_send(&w1, &f, i), CB_OK);
         f = mk_fd(0x301, 48, i);
         assert_int_equal(cb_can_port_send(&w2, &f, i), CB_OK);
@@ -272,10 +274,10 @@ static void test_wait(void **state)
     assert_int_equal(cb_can_port_wait(list, 2, 30000), 0); /* nothing: times out */
     const int64_t dt = now_us() - t0;
     assert_true(dt >= 29000 && dt < 1000000);
-    const struct canfd_frame f = mk_fd(0x77, 12, 1);
+    const cb_can_frame_t f = mk_fd(0x77, 12, 1);
     assert_int_equal(cb_can_port_send(&a, &f, 1), CB_OK);
     assert_int_equal(cb_can_port_wait(list, 2, 2000000), 1); /* b1 has it */
-    struct canfd_frame g;
+    cb_can_frame_t g;
     int64_t t;
     assert_int_equal(cb_can_port_recv(&b1, &g, &t), 1);
     assert_int_equal(cb_can_port_recv(&b0, &g, &t), 0);
@@ -292,10 +294,10 @@ static void test_buses_are_separate(void **state)
     open_ok(&b1, if1, 0);
     open_ok(&a0, if0, 0);
     drain(&b1);
-    const struct canfd_frame f = mk_fd(0x55, 12, 9);
+    const cb_can_frame_t f = mk_fd(0x55, 12, 9);
     assert_int_equal(cb_can_port_send(&a0, &f, 1), CB_OK);
     usleep(20000);
-    struct canfd_frame g;
+    cb_can_frame_t g;
     int64_t t;
     assert_int_equal(cb_can_port_recv(&b1, &g, &t), 0);
     cb_can_port_close(&a0);
@@ -317,7 +319,7 @@ static void test_between_processes(void **state)
             _exit(2);
         }
         for (uint32_t i = 0; i < N; ++i) {
-            const struct canfd_frame f = mk_fd(0x400, 64, i);
+            const cb_can_frame_t f = mk_fd(0x400, 64, i);
             if (cb_can_port_send(&w, &f, 10 * (int64_t)i) != CB_OK) {
                 _exit(3);
             }
@@ -329,10 +331,10 @@ static void test_between_processes(void **state)
         _exit(0);
     }
     for (uint32_t i = 0; i < N; ++i) {
-        struct canfd_frame g;
+        cb_can_frame_t g;
         int64_t t;
         assert_int_equal(recv_wait(&r, &g, &t), 1);
-        const struct canfd_frame f = mk_fd(0x400, 64, i);
+        const cb_can_frame_t f = mk_fd(0x400, 64, i);
         assert_frame_eq(&g, &f);
         if (cb_can_port_caps(&r) & CB_CAN_CAP_SENDER_TIME) {
             assert_int_equal(t, 10 * (int64_t)i);
@@ -354,9 +356,9 @@ static void test_timestamps(void **state)
     const int64_t t0 = now_us();
     int64_t last = 0;
     for (int i = 0; i < 10; ++i) {
-        const struct canfd_frame f = mk_fd(0x66, 12, (uint32_t)i);
+        const cb_can_frame_t f = mk_fd(0x66, 12, (uint32_t)i);
         assert_int_equal(cb_can_port_send(&a, &f, 123456789 + i), CB_OK);
-        struct canfd_frame g;
+        cb_can_frame_t g;
         int64_t t;
         assert_int_equal(recv_wait(&b, &g, &t), 1);
         if (cb_can_port_caps(&b) & CB_CAN_CAP_SENDER_TIME) {
@@ -389,10 +391,10 @@ static void test_codec_through_port(void **state)
         memset(&cmd, 0, sizeof(cmd));
         cmd.seq = (uint8_t)c;
         cmd.slot[3] = (cb_can_joint_cmd_t){CB_CAN_MODE_TORQUE, 12.5f * (float)c, 1.0f, 0.0f};
-        struct canfd_frame f;
+        cb_can_frame_t f;
         assert_int_equal(cb_can_encode_cmd(CB_CAN_BUS_R_LEG, &cmd, &f), CB_OK);
         assert_int_equal(cb_can_port_send(&wbc, &f, 1000 * c), CB_OK);
-        struct canfd_frame g;
+        cb_can_frame_t g;
         int64_t t;
         assert_int_equal(recv_wait(&board, &g, &t), 1);
         cb_can_msg_t m;
@@ -414,7 +416,7 @@ static void test_open_errors(void **state)
     assert_int_equal(cb_can_port_open(&p, backend, "", CB_CAN_PORT_QUIET), CB_ERR_ARG);
     assert_int_equal(cb_can_port_open(&p, backend, "abcdefghijklmnop", CB_CAN_PORT_QUIET),
                      CB_ERR_ARG);
-    struct canfd_frame f = mk_fd(1, 8, 1);
+    cb_can_frame_t f = mk_fd(1, 8, 1);
     int64_t t;
     assert_int_equal(cb_can_port_send(&p, &f, 0), CB_ERR_STATE); /* not open */
     assert_int_equal(cb_can_port_recv(&p, &f, &t), CB_ERR_STATE);
@@ -493,10 +495,10 @@ static void test_vbus_overrun_is_counted(void **state)
     open_ok(&w, if1, 0);
     const uint32_t extra = 100;
     for (uint32_t i = 0; i < CB_VBUS_SLOTS + extra; ++i) {
-        const struct canfd_frame f = mk_fd(0x7, 8, i);
+        const cb_can_frame_t f = mk_fd(0x7, 8, i);
         assert_int_equal(cb_can_port_send(&w, &f, i), CB_OK);
     }
-    struct canfd_frame g;
+    cb_can_frame_t g;
     int64_t t;
     uint32_t n = 0;
     uint32_t first = 0;
@@ -541,7 +543,7 @@ static void test_vbus_concurrent_multi_producer(void **state)
             uint64_t got = 0, bad = 0;
             const int64_t deadline = now_us() + 20000000;
             while (got + p.stats.rx_overruns < (uint64_t)WRITERS * N && now_us() < deadline) {
-                struct canfd_frame g;
+                cb_can_frame_t g;
                 int64_t t;
                 if (cb_can_port_recv(&p, &g, &t) != 1) {
                     continue;
@@ -549,7 +551,7 @@ static void test_vbus_concurrent_multi_producer(void **state)
                 const uint32_t wi = g.can_id - 0x500;
                 uint32_t tag;
                 memcpy(&tag, g.data, 4);
-                const struct canfd_frame ref = mk_fd(g.can_id, 64, tag);
+                const cb_can_frame_t ref = mk_fd(g.can_id, 64, tag);
                 if (wi >= WRITERS || tag < next[wi] || t != (int64_t)tag ||
                     memcmp(ref.data, g.data, 64) != 0) {
                     bad++;
@@ -575,7 +577,7 @@ static void test_vbus_concurrent_multi_producer(void **state)
                 _exit(2);
             }
             for (uint32_t i = 0; i < N; ++i) {
-                const struct canfd_frame f = mk_fd(0x500u + (uint32_t)wi, 64, i);
+                const cb_can_frame_t f = mk_fd(0x500u + (uint32_t)wi, 64, i);
                 cb_can_port_send(&p, &f, i);
                 if (i % 256 == 255) {
                     usleep(200); /* bursts, so the readers mostly keep up */

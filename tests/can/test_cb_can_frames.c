@@ -74,12 +74,12 @@ static void test_cmd_round_trip(void **state)
         const int bus = it % CB_CAN_N_BUSES;
         cb_can_cmd_t in, out;
         random_cmd(bus, &in);
-        struct canfd_frame f;
+        cb_can_frame_t f;
         assert_int_equal(cb_can_encode_cmd(bus, &in, &f), CB_OK);
         assert_int_equal(f.can_id, 0x100u + (uint32_t)bus);
         assert_int_equal(f.len, 48);
-        assert_true(f.flags & CANFD_FDF);
-        assert_true(f.flags & CANFD_BRS);
+        assert_true(f.flags & CB_CAN_FL_FDF);
+        assert_true(f.flags & CB_CAN_FL_BRS);
         int b = -1;
         cb_can_reject_t why = CB_CAN_REJ_COUNT;
         assert_int_equal(cb_can_decode_cmd(&f, &b, &out, &why), CB_OK);
@@ -108,7 +108,7 @@ static void test_state_round_trip(void **state)
                              .tau_Nm = urand(-1600.0f, 1600.0f),
                              .rod_force_N = urand(-32000.0f, 32000.0f)};
         cb_can_state_t out;
-        struct canfd_frame f;
+        cb_can_frame_t f;
         assert_int_equal(cb_can_encode_state(j, &in, &f), CB_OK);
         assert_int_equal(f.can_id, 0x200u + (uint32_t)j);
         assert_int_equal(f.len, 12);
@@ -136,7 +136,7 @@ static void test_state_wire_bytes(void **state)
                               .dq_rad_s = -0.5f, /* raw -500 = 0xFE0C */
                               .tau_Nm = -10.0f,  /* raw -200 = 0xFF38 */
                               .rod_force_N = 300.0f /* raw 300 = 0x012C */};
-    struct canfd_frame f;
+    cb_can_frame_t f;
     assert_int_equal(cb_can_encode_state(CB_J_L_KNEE, &s, &f), CB_OK);
     const uint8_t expect[12] = {0x2A, 0x41, 0x80, 0x40, 0x42, 0x0F,
                                 0x0C, 0xFE, 0x38, 0xFF, 0x2C, 0x01};
@@ -152,7 +152,7 @@ static void test_cmd_wire_bytes(void **state)
     c.seq = 7;
     c.slot[0] = (cb_can_joint_cmd_t){CB_CAN_MODE_TORQUE, 12.5f, 0.1f, -0.002f};
     c.slot[6] = (cb_can_joint_cmd_t){CB_CAN_MODE_CLEAR_FAULTS, -0.05f, -1.0f, 0.0f};
-    struct canfd_frame f;
+    cb_can_frame_t f;
     assert_int_equal(cb_can_encode_cmd(CB_CAN_BUS_R_ARM, &c, &f), CB_OK);
     uint8_t expect[48] = {0};
     expect[0] = 7;
@@ -175,7 +175,7 @@ static void test_encode_refuses_nan_and_range(void **state)
     (void)state;
     cb_can_cmd_t c;
     memset(&c, 0, sizeof(c));
-    struct canfd_frame f, before;
+    cb_can_frame_t f, before;
     memset(&f, 0x5A, sizeof(f));
     before = f;
     c.slot[2].tau_des_Nm = NAN;
@@ -212,7 +212,7 @@ static void test_decode_structure_errors(void **state)
 {
     (void)state;
     cb_can_state_t s = {.q_rad = 0.5f};
-    struct canfd_frame f, g;
+    cb_can_frame_t f, g;
     assert_int_equal(cb_can_encode_state(5, &s, &f), CB_OK);
     cb_can_state_t out;
     memset(&out, 0xA5, sizeof(out));
@@ -232,7 +232,7 @@ static void test_decode_structure_errors(void **state)
     assert_int_equal(cb_can_decode_state(&g, &j, &out, &why), CB_ERR_FRAME);
     assert_int_equal(why, CB_CAN_REJ_UNKNOWN_ID);
     g = f;
-    g.can_id |= CAN_EFF_FLAG;
+    g.can_id |= CB_CAN_EFF_FLAG;
     assert_int_equal(cb_can_decode_state(&g, &j, &out, &why), CB_ERR_FRAME);
     assert_int_equal(why, CB_CAN_REJ_UNKNOWN_ID);
     g = f;
@@ -271,7 +271,7 @@ static void test_decode_structure_errors(void **state)
     assert_int_equal(cb_can_decode_cmd(&g, &b, &cout, &why), CB_ERR_FRAME);
     assert_int_equal(why, CB_CAN_REJ_UNKNOWN_ID);
     g = f;
-    g.can_id |= CAN_RTR_FLAG;
+    g.can_id |= CB_CAN_RTR_FLAG;
     assert_int_equal(cb_can_decode_cmd(&g, &b, &cout, &why), CB_ERR_FRAME);
     assert_int_equal(why, CB_CAN_REJ_FORMAT);
 }

@@ -38,29 +38,29 @@ static int setup_board(void **state)
     return 0;
 }
 
-static struct canfd_frame knee_state(uint8_t seq, float q)
+static cb_can_frame_t knee_state(uint8_t seq, float q)
 {
     const cb_can_state_t s = {
         .seq = seq, .mode = CB_CAN_MODE_TORQUE, .q_rad = q, .tau_Nm = 40.0f, .rod_force_N = 900.0f};
-    struct canfd_frame f;
+    cb_can_frame_t f;
     assert_int_equal(cb_can_encode_state(CB_J_L_KNEE, &s, &f), CB_OK);
     return f;
 }
 
-static struct canfd_frame arm_cmd(uint8_t seq, float tau_elbow)
+static cb_can_frame_t arm_cmd(uint8_t seq, float tau_elbow)
 {
     cb_can_cmd_t c;
     memset(&c, 0, sizeof(c));
     c.seq = seq;
     const int k = cb_can_slot_of_joint(CB_J_R_ELBOW);
     c.slot[k] = (cb_can_joint_cmd_t){CB_CAN_MODE_TORQUE, tau_elbow, -1.0f, 0.5f};
-    struct canfd_frame f;
+    cb_can_frame_t f;
     assert_int_equal(cb_can_encode_cmd(CB_CAN_BUS_R_ARM, &c, &f), CB_OK);
     return f;
 }
 
 /* Expects a rejection for `reason`, nothing applied, exactly one more count. */
-static void expect_reject(fx_t *fx, const struct canfd_frame *f, int64_t t, int64_t now,
+static void expect_reject(fx_t *fx, const cb_can_frame_t *f, int64_t t, int64_t now,
                           cb_can_reject_t reason)
 {
     const uint32_t before = fx->rx.stats.rejected[reason];
@@ -77,7 +77,7 @@ static void expect_reject(fx_t *fx, const struct canfd_frame *f, int64_t t, int6
     assert_memory_equal(&fx->out, &fx->untouched, sizeof(fx->out));
 }
 
-static void expect_accept(fx_t *fx, const struct canfd_frame *f, int64_t t, int64_t now)
+static void expect_accept(fx_t *fx, const cb_can_frame_t *f, int64_t t, int64_t now)
 {
     cb_can_msg_t m;
     assert_int_equal(cb_can_rx_process(&fx->rx, f, t, now, &m, NULL), CB_CAN_RX_ACCEPTED);
@@ -86,7 +86,7 @@ static void expect_accept(fx_t *fx, const struct canfd_frame *f, int64_t t, int6
 static void test_accepts_valid_state(void **state)
 {
     fx_t *fx = *state;
-    const struct canfd_frame f = knee_state(10, 1.2f);
+    const cb_can_frame_t f = knee_state(10, 1.2f);
     cb_can_msg_t m;
     assert_int_equal(cb_can_rx_process(&fx->rx, &f, T0, T0 + 100, &m, NULL), CB_CAN_RX_ACCEPTED);
     assert_int_equal(m.kind, CB_CAN_MSG_STATE);
@@ -102,14 +102,14 @@ static void test_accepts_valid_state(void **state)
 static void test_unknown_id(void **state)
 {
     fx_t *fx = *state;
-    struct canfd_frame f = knee_state(1, 0.5f);
+    cb_can_frame_t f = knee_state(1, 0.5f);
     f.can_id = 0x123; /* not a CB ID */
     expect_reject(fx, &f, T0, T0, CB_CAN_REJ_UNKNOWN_ID);
     f = knee_state(1, 0.5f);
     f.can_id = cb_can_state_id(CB_J_R_KNEE); /* a valid joint, but on another bus */
     expect_reject(fx, &f, T0, T0, CB_CAN_REJ_UNKNOWN_ID);
     f = knee_state(1, 0.5f);
-    f.can_id |= CAN_EFF_FLAG; /* 29-bit ID */
+    f.can_id |= CB_CAN_EFF_FLAG; /* 29-bit ID */
     expect_reject(fx, &f, T0, T0, CB_CAN_REJ_UNKNOWN_ID);
     f.can_id = cb_can_cmd_id(CB_CAN_BUS_R_LEG); /* a command of another bus */
     expect_reject(fx, &f, T0, T0, CB_CAN_REJ_UNKNOWN_ID);
@@ -120,7 +120,7 @@ static void test_own_bus_command_is_ignored_by_wbc(void **state)
     fx_t *fx = *state;
     cb_can_cmd_t c;
     memset(&c, 0, sizeof(c));
-    struct canfd_frame f;
+    cb_can_frame_t f;
     assert_int_equal(cb_can_encode_cmd(CB_CAN_BUS_L_LEG, &c, &f), CB_OK);
     assert_int_equal(cb_can_rx_process(&fx->rx, &f, T0, T0, &fx->out, NULL), CB_CAN_RX_IGNORED);
     assert_int_equal(fx->rx.stats.ignored, 1);
@@ -133,7 +133,7 @@ static void test_wrong_length(void **state)
     fx_t *fx = *state;
     const uint8_t lens[] = {0, 8, 11, 16, 64};
     for (size_t i = 0; i < sizeof(lens); ++i) {
-        struct canfd_frame f = knee_state(1, 0.5f);
+        cb_can_frame_t f = knee_state(1, 0.5f);
         f.len = lens[i];
         expect_reject(fx, &f, T0, T0, CB_CAN_REJ_LENGTH);
     }
@@ -142,19 +142,19 @@ static void test_wrong_length(void **state)
 static void test_format(void **state)
 {
     fx_t *fx = *state;
-    struct canfd_frame f = knee_state(1, 0.5f);
+    cb_can_frame_t f = knee_state(1, 0.5f);
     f.flags = 0; /* a classic CAN frame with the right ID */
     f.len = 8;
     expect_reject(fx, &f, T0, T0, CB_CAN_REJ_FORMAT);
     f = knee_state(1, 0.5f);
-    f.can_id |= CAN_RTR_FLAG;
+    f.can_id |= CB_CAN_RTR_FLAG;
     expect_reject(fx, &f, T0, T0, CB_CAN_REJ_FORMAT);
 }
 
 static void test_stale(void **state)
 {
     fx_t *fx = *state;
-    const struct canfd_frame f = knee_state(1, 0.5f);
+    const cb_can_frame_t f = knee_state(1, 0.5f);
     const int64_t age = fx->rx.cfg.max_age_us + 1;
     expect_reject(fx, &f, T0, T0 + age, CB_CAN_REJ_STALE);
     expect_accept(fx, &f, T0, T0 + age - 1); /* same frame, fresh enough: accepted */
@@ -163,7 +163,7 @@ static void test_stale(void **state)
 static void test_duplicate_and_out_of_order(void **state)
 {
     fx_t *fx = *state;
-    struct canfd_frame f = knee_state(200, 0.5f);
+    cb_can_frame_t f = knee_state(200, 0.5f);
     expect_accept(fx, &f, T0, T0);
     expect_reject(fx, &f, T0 + 1000, T0 + 1000, CB_CAN_REJ_DUPLICATE);
     f = knee_state(199, 0.5f);
@@ -178,7 +178,7 @@ static void test_duplicate_and_out_of_order(void **state)
     assert_int_equal(fx->rx.stats.lost, 54 + 2);
     /* other boards have their own counters */
     const cb_can_state_t s = {.seq = 2, .q_rad = 0.1f};
-    struct canfd_frame g;
+    cb_can_frame_t g;
     assert_int_equal(cb_can_encode_state(CB_J_L_HIP_FLEX, &s, &g), CB_OK);
     expect_accept(fx, &g, T0 + 3000, T0 + 3000);
 }
@@ -186,7 +186,7 @@ static void test_duplicate_and_out_of_order(void **state)
 static void test_resync_after_silence(void **state)
 {
     fx_t *fx = *state;
-    struct canfd_frame f = knee_state(50, 0.5f);
+    cb_can_frame_t f = knee_state(50, 0.5f);
     expect_accept(fx, &f, T0, T0);
     f = knee_state(10, 0.5f); /* the board rebooted: counter restarted */
     expect_reject(fx, &f, T0 + 1000, T0 + 1000, CB_CAN_REJ_OUT_OF_ORDER);
@@ -198,7 +198,7 @@ static void test_resync_after_silence(void **state)
 static void test_nan_raw_value(void **state)
 {
     fx_t *fx = *state;
-    struct canfd_frame f = knee_state(1, 0.5f);
+    cb_can_frame_t f = knee_state(1, 0.5f);
     f.data[8] = 0x00, f.data[9] = 0x80; /* tau raw -32768 */
     expect_reject(fx, &f, T0, T0, CB_CAN_REJ_NAN);
 }
@@ -207,7 +207,7 @@ static void test_out_of_range_state(void **state)
 {
     fx_t *fx = *state;
     const float qmax = (float)cb_joints[CB_J_L_KNEE].upper_rad + CB_CAN_STATE_Q_MARGIN_RAD;
-    struct canfd_frame f = knee_state(1, qmax + 0.01f);
+    cb_can_frame_t f = knee_state(1, qmax + 0.01f);
     expect_reject(fx, &f, T0, T0, CB_CAN_REJ_RANGE);
     f = knee_state(1, (float)cb_joints[CB_J_L_KNEE].lower_rad - 0.3f);
     expect_reject(fx, &f, T0, T0, CB_CAN_REJ_RANGE);
@@ -225,7 +225,7 @@ static void test_out_of_range_state(void **state)
 static void test_counters_per_reason(void **state)
 {
     fx_t *fx = *state;
-    struct canfd_frame f = knee_state(1, 0.5f);
+    cb_can_frame_t f = knee_state(1, 0.5f);
     f.len = 8;
     cb_can_msg_t m;
     for (int i = 0; i < 3; ++i) {
@@ -244,7 +244,7 @@ static void test_counters_per_reason(void **state)
 static void test_board_accepts_cmd_ignores_states(void **state)
 {
     fx_t *fx = *state;
-    const struct canfd_frame f = arm_cmd(3, 50.0f);
+    const cb_can_frame_t f = arm_cmd(3, 50.0f);
     cb_can_msg_t m;
     assert_int_equal(cb_can_rx_process(&fx->rx, &f, T0, T0, &m, NULL), CB_CAN_RX_ACCEPTED);
     assert_int_equal(m.kind, CB_CAN_MSG_CMD);
@@ -254,7 +254,7 @@ static void test_board_accepts_cmd_ignores_states(void **state)
     assert_near(m.cmd.slot[k].q_des_rad, -1.0, 1e-4);
     /* another board's state frame on the same bus is normal traffic: ignored */
     const cb_can_state_t s = {.seq = 1};
-    struct canfd_frame g;
+    cb_can_frame_t g;
     assert_int_equal(cb_can_encode_state(CB_J_R_WRIST_ROT, &s, &g), CB_OK);
     assert_int_equal(cb_can_rx_process(&fx->rx, &g, T0, T0, &m, NULL), CB_CAN_RX_IGNORED);
     /* a state from another bus is not */
@@ -265,7 +265,7 @@ static void test_board_accepts_cmd_ignores_states(void **state)
 static void test_board_rejects_bad_commands(void **state)
 {
     fx_t *fx = *state;
-    struct canfd_frame f = arm_cmd(3, 50.0f);
+    cb_can_frame_t f = arm_cmd(3, 50.0f);
     expect_accept(fx, &f, T0, T0);
     expect_reject(fx, &f, T0 + 1000, T0 + 1000, CB_CAN_REJ_DUPLICATE);
     /* tau_des beyond the elbow's effort limit (100 N.m): the whole frame is rejected */

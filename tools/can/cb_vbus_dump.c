@@ -27,21 +27,21 @@ static void on_signal(int sig)
     stop = 1;
 }
 
-static void write_line(FILE *out, const char *ifname, const struct canfd_frame *f, int64_t t)
+static void write_line(FILE *out, const char *ifname, const cb_can_frame_t *f, int64_t t)
 {
     const long long sec = (long long)(t / 1000000), usec = (long long)(t % 1000000);
     char id[16];
-    if (f->can_id & CAN_EFF_FLAG) {
-        snprintf(id, sizeof(id), "%08X", f->can_id & (CAN_EFF_MASK | CAN_ERR_FLAG));
-    } else if (f->can_id & CAN_ERR_FLAG) {
-        snprintf(id, sizeof(id), "%08X", f->can_id & (CAN_ERR_MASK | CAN_ERR_FLAG));
+    if (f->can_id & CB_CAN_EFF_FLAG) {
+        snprintf(id, sizeof(id), "%08X", f->can_id & (CB_CAN_EFF_MASK | CB_CAN_ERR_FLAG));
+    } else if (f->can_id & CB_CAN_ERR_FLAG) {
+        snprintf(id, sizeof(id), "%08X", f->can_id & (CB_CAN_ERR_MASK | CB_CAN_ERR_FLAG));
     } else {
-        snprintf(id, sizeof(id), "%03X", f->can_id & CAN_SFF_MASK);
+        snprintf(id, sizeof(id), "%03X", f->can_id & CB_CAN_SFF_MASK);
     }
     fprintf(out, "(%010lld.%06lld) %s %s", sec, usec, ifname, id);
-    if (f->flags & CANFD_FDF) {
-        fprintf(out, "##%X", f->flags & (CANFD_BRS | CANFD_ESI));
-    } else if (f->can_id & CAN_RTR_FLAG) {
+    if (f->flags & CB_CAN_FL_FDF) {
+        fprintf(out, "##%X", f->flags & (CB_CAN_FL_BRS | CB_CAN_FL_ESI));
+    } else if (f->can_id & CB_CAN_RTR_FLAG) {
         fprintf(out, "#R\n");
         return;
     } else {
@@ -114,7 +114,7 @@ int main(int argc, char **argv)
     for (;;) {
         int got = 0;
         for (int i = 0; i < nb; ++i) {
-            struct canfd_frame f;
+            cb_can_frame_t f;
             int64_t t;
             int rc;
             while ((rc = cb_can_port_recv(&ports[i], &f, &t)) == 1) {

@@ -71,7 +71,7 @@ int cb_can_port_open(cb_can_port_t *p, const char *backend, const char *ifname, 
     return rc;
 }
 
-int cb_can_port_send(cb_can_port_t *p, const struct canfd_frame *f, int64_t t_us)
+int cb_can_port_send(cb_can_port_t *p, const cb_can_frame_t *f, int64_t t_us)
 {
     if (p == NULL || f == NULL) {
         return CB_ERR_ARG;
@@ -79,7 +79,7 @@ int cb_can_port_send(cb_can_port_t *p, const struct canfd_frame *f, int64_t t_us
     /* valid payload lengths: 0..8 (classic or FD), 12, 16, 20, 24, 32, 48, 64 (FD) */
     const int fd_len = f->len == 12 || f->len == 16 || f->len == 20 || f->len == 24 ||
                        f->len == 32 || f->len == 48 || f->len == 64;
-    if (f->len > CAN_MAX_DLEN && !fd_len) {
+    if (f->len > CB_CAN_MAX_DLEN && !fd_len) {
         p->stats.tx_errors++;
         return CB_ERR_ARG;
     }
@@ -90,7 +90,7 @@ int cb_can_port_send(cb_can_port_t *p, const struct canfd_frame *f, int64_t t_us
     }
 }
 
-int cb_can_port_recv(cb_can_port_t *p, struct canfd_frame *f, int64_t *t_us)
+int cb_can_port_recv(cb_can_port_t *p, cb_can_frame_t *f, int64_t *t_us)
 {
     if (p == NULL || f == NULL || t_us == NULL) {
         return CB_ERR_ARG;

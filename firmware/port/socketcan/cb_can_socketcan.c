@@ -16,7 +16,27 @@
 #include <sys/uio.h>
 #include <unistd.h>
 
+#include <linux/can.h>
 #include <linux/can/raw.h>
+
+#ifndef CANFD_FDF
+#define CANFD_FDF 0x04 /* struct canfd_frame.flags, Linux >= 6.2 */
+#endif
+
+/* The project's frame (cb_can_frame_t) and Linux's use the same ID and flag bits. */
+_Static_assert(CB_CAN_EFF_FLAG == CAN_EFF_FLAG && CB_CAN_RTR_FLAG == CAN_RTR_FLAG &&
+                   CB_CAN_ERR_FLAG == CAN_ERR_FLAG && CB_CAN_FL_BRS == CANFD_BRS &&
+                   CB_CAN_FL_ESI == CANFD_ESI && CB_CAN_FL_FDF == CANFD_FDF,
+               "cb_can_frame_t bits differ from <linux/can.h>");
+
+static void to_linux(const cb_can_frame_t *f, struct canfd_frame *g)
+{
+    memset(g, 0, sizeof(*g));
+    g->can_id = f->can_id;
+    g->len = f->len > CANFD_MAX_DLEN ? CANFD_MAX_DLEN : f->len;
+    g->flags = (uint8_t)(f->flags & (CANFD_BRS | CANFD_ESI)); /* FDF is implied by the MTU */
+    memcpy(g->data, f->data, g->len);
+}
 
 #ifndef SO_RXQ_OVFL
 #define SO_RXQ_OVFL 40
@@ -97,14 +117,14 @@ int cb_can_socketcan_open(cb_can_port_t *p, const char *ifname)
     return CB_OK;
 }
 
-int cb_can_socketcan_send(cb_can_port_t *p, const struct canfd_frame *f, int64_t t_us)
+int cb_can_socketcan_send(cb_can_port_t *p, const cb_can_frame_t *f, int64_t t_us)
 {
     (void)t_us; /* SocketCAN cannot carry the sender's time */
-    const int fd_frame = (f->flags & CANFD_FDF) || f->len > CAN_MAX_DLEN;
+    const int fd_frame = (f->flags & CB_CAN_FL_FDF) || f->len > CAN_MAX_DLEN;
     ssize_t n;
     if (fd_frame) {
-        struct canfd_frame g = *f;
-        g.flags &= (uint8_t)(CANFD_BRS | CANFD_ESI); /* FDF is implied by the MTU size */
+        struct canfd_frame g;
+        to_linux(f, &g);
         n = write(p->fd, &g, CANFD_MTU);
         if (n == CANFD_MTU) {
             p->stats.tx_frames++;
@@ -134,7 +154,7 @@ int cb_can_socketcan_send(cb_can_port_t *p, const struct canfd_frame *f, int64_t
     return CB_ERR_IO;
 }
 
-int cb_can_socketcan_recv(cb_can_port_t *p, struct canfd_frame *f, int64_t *t_us)
+int cb_can_socketcan_recv(cb_can_port_t *p, cb_can_frame_t *f, int64_t *t_us)
 {
     struct canfd_frame g;
     struct iovec iov = {.iov_base = &g, .iov_len = sizeof(g)};
@@ -179,8 +199,10 @@ int cb_can_socketcan_recv(cb_can_port_t *p, struct canfd_frame *f, int64_t *t_us
     }
     memset(f, 0, sizeof(*f));
     if (n == CANFD_MTU) {
-        *f = g;
-        f->flags |= CANFD_FDF;
+        f->can_id = g.can_id;
+        f->len = g.len > CANFD_MAX_DLEN ? CANFD_MAX_DLEN : g.len;
+        f->flags = (uint8_t)((g.flags & (CANFD_BRS | CANFD_ESI)) | CB_CAN_FL_FDF);
+        memcpy(f->data, g.data, f->len);
     } else {
         const struct can_frame *c = (const struct can_frame *)&g;
         f->can_id = c->can_id;

@@ -4,7 +4,7 @@
  *
  * Layout of /dev/shm/cb_vbus_<ifname>: a header (magic, version, geometry, the ticket counter
  * `head`, the port-id counter) followed by CB_VBUS_SLOTS slots. A record is 11 64-bit words:
- * the sender's t_us, the sender's port id, and the 72-byte `struct canfd_frame`.
+ * the sender's t_us, the sender's port id, and the 72-byte `cb_can_frame_t`.
  *
  * Writers (any number of processes): take a ticket t = head++ (atomic), then write slot
  * t % N as a seqlock: seq = 2t+1 (busy), words, seq = 2t+2 (done, release).
@@ -34,7 +34,7 @@
 #define VBUS_SHM_PREFIX "/cb_vbus_"
 
 _Static_assert((CB_VBUS_SLOTS & (CB_VBUS_SLOTS - 1u)) == 0, "CB_VBUS_SLOTS: power of two");
-_Static_assert(sizeof(struct canfd_frame) == 72, "struct canfd_frame is 72 bytes");
+_Static_assert(sizeof(cb_can_frame_t) == 72, "cb_can_frame_t is 72 bytes");
 
 typedef struct {
     _Atomic uint64_t seq;
@@ -163,17 +163,17 @@ int cb_can_vbus_open(cb_can_port_t *p, const char *ifname)
     return CB_OK;
 }
 
-int cb_can_vbus_send(cb_can_port_t *p, const struct canfd_frame *f, int64_t t_us)
+int cb_can_vbus_send(cb_can_port_t *p, const cb_can_frame_t *f, int64_t t_us)
 {
     vbus_shm_t *h = p->shm;
     uint64_t w[VBUS_WORDS];
-    struct canfd_frame g;
+    cb_can_frame_t g;
     memset(&g, 0, sizeof(g));
     g.can_id = f->can_id;
     g.len = f->len;
     g.flags = f->flags;
-    if ((f->flags & CANFD_FDF) || f->len > CAN_MAX_DLEN) {
-        g.flags |= CANFD_FDF;
+    if ((f->flags & CB_CAN_FL_FDF) || f->len > CB_CAN_MAX_DLEN) {
+        g.flags |= CB_CAN_FL_FDF;
     } else {
         g.flags = 0; /* classic frame: no FD flags */
     }
@@ -193,7 +193,7 @@ int cb_can_vbus_send(cb_can_port_t *p, const struct canfd_frame *f, int64_t t_us
     return CB_OK;
 }
 
-int cb_can_vbus_recv(cb_can_port_t *p, struct canfd_frame *f, int64_t *t_us)
+int cb_can_vbus_recv(cb_can_port_t *p, cb_can_frame_t *f, int64_t *t_us)
 {
     vbus_shm_t *h = p->shm;
     for (;;) {
