@@ -1,8 +1,10 @@
 # CB balance firmware + HIL emulator. Plain GNU Make; outputs under build/ (make -j2 safe).
 #
 #   make            build everything (release variant)
-#   make test       unit + model + integration tests, unit tests again under ASan+UBSan, then
+#   make test       unit + model + integration tests, unit tests again under ASan+UBSan, lint,
+#                   test-mcu (bare-metal images in QEMU against host golden vectors), then
 #                   test-vcan (firmware over real SocketCAN in QEMU; VCAN=0 skips it)
+#   make mcu        the bare-metal Cortex-M images (docs/mcu.md); make test-mcu checks them
 #   make hil run    run the default experiment in the emulator (SCENARIO=..., REALTIME=1)
 #   make bench      benchmarks (results go in docs/performance.md)
 #   make format / make lint
@@ -148,6 +150,8 @@ test: $(STAMP_SETUP)
 	$(MAKE) --no-print-directory VARIANT=rel run-unit-tests
 	$(MAKE) --no-print-directory VARIANT=rel pytest
 	$(MAKE) --no-print-directory VARIANT=san run-unit-tests
+	$(MAKE) --no-print-directory lint
+	$(MAKE) --no-print-directory test-mcu
 	$(if $(filter 0,$(VCAN)),@echo "make test: VCAN=0: skipping test-vcan (real SocketCAN in QEMU)",$(MAKE) --no-print-directory test-vcan)
 	@echo "make test: all suites passed"
 

@@ -17,6 +17,9 @@ case "${CB_SETUP_EXTRA:-}" in
   *vcan*) DEB_PACKAGES+=(qemu-system-x86 busybox-static cpio kmod) ;;
 esac
 case "${CB_SETUP_EXTRA:-}" in
+  *mcu*) DEB_PACKAGES+=(gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm gcc-aarch64-linux-gnu qemu-user) ;;
+esac
+case "${CB_SETUP_EXTRA:-}" in
   *spy*) DEB_PACKAGES+=(xvfb x11-apps imagemagick) ;;
 esac
 

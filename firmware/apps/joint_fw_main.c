@@ -21,7 +21,7 @@
 
 #include "can/cb_can_frames.h"
 #include "can/cb_can_rx.h"
-#include "joint/jctl.h"
+#include "joint/jboard.h"
 #include "port/cb_can_port.h"
 #include "port/hil/cb_lockstep.h"
 
@@ -32,47 +32,10 @@ static void on_signal(int sig)
     s_stop = 1;
 }
 
-/* All board state is file-scope static: static allocation, as on the boards. */
-static jctl_t s_board[CB_N_JOINTS];
-static jctl_command_t s_cmd[CB_N_JOINTS];
-static uint8_t s_state_seq[CB_N_JOINTS];
+/* All board state is file-scope static: static allocation, as on the boards. Each board runs
+ * the same jboard logic (firmware/joint/jboard.h) as the bare-metal image (docs/mcu.md). */
+static jboard_t s_board[CB_N_JOINTS];
 static cb_can_port_t s_port[CB_CAN_N_BUSES];
-static cb_can_rx_t s_rx[CB_CAN_N_BUSES];
-static jctl_output_t s_out[CB_N_JOINTS];
-
-static jctl_mode_t mode_from_can(cb_can_mode_t m)
-{
-    switch (m) {
-    case CB_CAN_MODE_TORQUE: return JCTL_MODE_TORQUE;
-    case CB_CAN_MODE_POSITION: return JCTL_MODE_POSITION;
-    case CB_CAN_MODE_VELOCITY: return JCTL_MODE_VELOCITY;
-    default: return JCTL_MODE_OFF;
-    }
-}
-
-static cb_can_mode_t mode_to_can(uint8_t active)
-{
-    switch (active) {
-    case JCTL_ACTIVE_TORQUE: return CB_CAN_MODE_TORQUE;
-    case JCTL_ACTIVE_POSITION: return CB_CAN_MODE_POSITION;
-    case JCTL_ACTIVE_VELOCITY: return CB_CAN_MODE_VELOCITY;
-    default: return CB_CAN_MODE_OFF;
-    }
-}
-
-/* jctl fault bits -> the CAN fault bits of proto/cb.dbc */
-static uint16_t faults_to_can(uint32_t f)
-{
-    uint16_t c = 0;
-    c |= (f & JCTL_FAULT_CMD_TIMEOUT) ? CB_CAN_FAULT_CMD_TIMEOUT : 0;
-    c |= (f & JCTL_FAULT_ENCODER) ? CB_CAN_FAULT_ENCODER : 0;
-    c |= (f & JCTL_FAULT_FORCE) ? CB_CAN_FAULT_FORCE_SENSOR : 0;
-    c |= (f & JCTL_FAULT_PRESSURE) ? CB_CAN_FAULT_SUPPLY_PRESSURE : 0;
-    c |= (f & JCTL_FAULT_CMD_INVALID) ? CB_CAN_FAULT_CMD_INVALID : 0;
-    c |= (f & JCTL_FAULT_TIME) ? CB_CAN_FAULT_WATCHDOG : 0;
-    c |= f ? CB_CAN_FAULT_LATCHED : 0;
-    return c;
-}
 
 static void drain_bus(int bus, int64_t now_us)
 {
@@ -80,20 +43,8 @@ static void drain_bus(int bus, int64_t now_us)
     int64_t t_us;
     int r;
     while ((r = cb_can_port_recv(&s_port[bus], &f, &t_us)) == 1) {
-        cb_can_msg_t msg;
-        if (cb_can_rx_process(&s_rx[bus], &f, t_us, now_us, &msg, NULL) != CB_CAN_RX_ACCEPTED ||
-            msg.kind != CB_CAN_MSG_CMD) {
-            continue; /* rejected frames are counted by the validator, never applied */
-        }
         for (int slot = 0; slot < cb_can_bus_n_joints(bus); ++slot) {
-            int j = cb_can_joint_of_slot(bus, slot);
-            const cb_can_joint_cmd_t *c = &msg.cmd.slot[slot];
-            s_cmd[j].t_us = now_us; /* board clock: stamped on reception */
-            s_cmd[j].clear_faults = c->mode == CB_CAN_MODE_CLEAR_FAULTS;
-            s_cmd[j].mode = (uint8_t)mode_from_can(c->mode);
-            s_cmd[j].tau_des_Nm = c->tau_des_Nm;
-            s_cmd[j].q_des_rad = c->q_des_rad;
-            s_cmd[j].dq_des_rad_s = c->dq_des_rad_s;
+            jboard_on_frame(&s_board[cb_can_joint_of_slot(bus, slot)], &f, t_us, now_us);
         }
     }
     if (r < 0) {
@@ -106,17 +57,8 @@ static void drain_bus(int bus, int64_t now_us)
 static void send_states(int64_t now_us)
 {
     for (int j = 0; j < CB_N_JOINTS; ++j) {
-        cb_can_state_t st = {
-            .seq = s_state_seq[j]++,
-            .mode = mode_to_can(s_out[j].active),
-            .faults = faults_to_can(s_out[j].faults),
-            .q_rad = s_out[j].q_rad,
-            .dq_rad_s = s_out[j].dq_rad_s,
-            .tau_Nm = s_out[j].tau_meas_Nm,
-            .rod_force_N = s_out[j].force_meas_N,
-        };
         cb_can_frame_t f;
-        if (cb_can_encode_state(j, &st, &f) != CB_OK) {
+        if (jboard_state_frame(&s_board[j], &f) != CB_OK) {
             continue; /* out-of-range value: the codec refuses, the WBC sees a gap */
         }
         cb_can_port_send(&s_port[cb_can_bus_of_joint(j)], &f, now_us);
@@ -148,15 +90,12 @@ int main(int argc, char **argv)
     signal(SIGINT, on_signal);
     signal(SIGTERM, on_signal);
     for (int j = 0; j < CB_N_JOINTS; ++j) {
-        if (jctl_init(&s_board[j], j, NULL) != CB_OK) {
-            fprintf(stderr, "cb_joint_fw: jctl_init failed for %s\n", cb_joints[j].name);
+        if (jboard_init(&s_board[j], j) != CB_OK) {
+            fprintf(stderr, "cb_joint_fw: jboard_init failed for %s\n", cb_joints[j].name);
             return 2;
         }
     }
     for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
-        cb_can_rx_config_t rc;
-        cb_can_rx_default_config(&rc, b, CB_CAN_ROLE_BOARD);
-        cb_can_rx_init(&s_rx[b], &rc);
         unsigned flags = b == 0 ? 0u : CB_CAN_PORT_QUIET; /* say the backend once */
         if (cb_can_port_open(&s_port[b], NULL, cb_can_bus_name(b), flags) != CB_OK) {
             fprintf(stderr, "cb_joint_fw: cannot open CAN bus %s: %s\n", cb_can_bus_name(b),
@@ -189,19 +128,18 @@ int main(int argc, char **argv)
         }
         for (int j = 0; j < CB_N_JOINTS; ++j) {
             const cb_wire_joint_sensor_t *w = &ls.shm->joint[j];
-            jctl_input_t in = {
-                .t_us = now_us,
+            const jboard_sensors_t sens = {
                 .encoder_counts = w->encoder_counts,
                 .rod_force_N = (float)w->rod_force_N,
                 .p_a_Pa = (float)w->p_a_Pa,
                 .p_b_Pa = (float)w->p_b_Pa,
                 .has_pressure = w->p_a_Pa > 0.0,
-                .cmd = s_cmd[j],
             };
-            jctl_step(&s_board[j], &in, &s_out[j]);
-            ls.shm->valve_current_A[j] = s_out[j].valve_current_A;
+            jboard_step(&s_board[j], &sens, now_us, NULL);
+            const jctl_command_t *c = &s_board[j].cmd;
+            ls.shm->valve_current_A[j] = s_board[j].out.valve_current_A;
             ls.shm->tau_ideal_Nm[j] =
-                (ideal_torque && s_cmd[j].mode == JCTL_MODE_TORQUE) ? s_cmd[j].tau_des_Nm : 0.0;
+                (ideal_torque && c->mode == JCTL_MODE_TORQUE) ? c->tau_des_Nm : 0.0;
         }
         if (tick % CB_WBC_DIVISOR == 0) {
             send_states(now_us);
@@ -213,7 +151,8 @@ int main(int argc, char **argv)
     }
     uint32_t rej = 0;
     for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
-        rej += s_rx[b].stats.rejected_total;
+        /* every board of a bus sees the same frames: count the bus's first board */
+        rej += s_board[cb_can_joint_of_slot(b, 0)].rx.stats.rejected_total;
         cb_can_port_close(&s_port[b]);
     }
     fprintf(stderr, "cb_joint_fw: stopped (%u CAN frames rejected)\n", rej);

@@ -193,7 +193,7 @@ int cb_can_encode_cmd(int bus, const cb_can_cmd_t *cmd, cb_can_frame_t *out)
             }
             continue;
         }
-        if ((int)c->mode < 0 || (int)c->mode >= CB_CAN_N_MODES) {
+        if ((unsigned)c->mode >= (unsigned)CB_CAN_N_MODES) {
             return CB_ERR_ARG;
         }
         put_bits(f.data, CMD_MODE_BIT(k), 4, (uint32_t)c->mode);
@@ -215,8 +215,8 @@ int cb_can_encode_cmd(int bus, const cb_can_cmd_t *cmd, cb_can_frame_t *out)
 
 int cb_can_encode_state(int joint, const cb_can_state_t *st, cb_can_frame_t *out)
 {
-    if (st == NULL || out == NULL || joint < 0 || joint >= CB_N_JOINTS || (int)st->mode < 0 ||
-        (int)st->mode >= CB_CAN_N_MODES || (st->faults & ~CB_CAN_FAULT_MASK)) {
+    if (st == NULL || out == NULL || joint < 0 || joint >= CB_N_JOINTS ||
+        (unsigned)st->mode >= (unsigned)CB_CAN_N_MODES || (st->faults & ~CB_CAN_FAULT_MASK)) {
         return CB_ERR_ARG;
     }
     cb_can_frame_t f;

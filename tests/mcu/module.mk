@@ -1,0 +1,14 @@
+# make test-mcu (docs/mcu.md): bare-metal images cross-built (firmware/port/mcu/module.mk),
+# golden vectors recorded on the host, replayed on the host and in QEMU, compared field by
+# field; sizes, stack and instruction counts checked against the budgets (tests/mcu/run.sh).
+$(OUT)/obj/tests/mcu/%.o: CFLAGS += -Ihil/hydraulics -Itests/joint -Ifirmware/joint
+$(OUT)/obj/tests/mcu/%.o: $(GEN)/cb_linkage_poly.h
+$(eval $(call add_prog,jgolden_gen,tests/mcu/jgolden_gen.c tests/joint/jl_plant.c,cbjoint cbcan cbhyd cbmodel cbcommon,))
+$(eval $(call add_prog,jgolden_cmp,tests/mcu/jgolden_cmp.c,,))
+# The joint board app and the replay board built for the host (same sources as the M4F image).
+$(OUT)/obj/firmware/apps/joint_board_main.o: CFLAGS += -Dmain=cb_app_main
+$(eval $(call add_prog,cb_joint_replay_host,firmware/apps/joint_board_main.c firmware/port/mcu/board_replay.c firmware/port/mcu/cm_can_mailbox.c tests/mcu/cm_hostio_posix.c,cbjoint cbcan cbmodel cbcommon,))
+
+.PHONY: test-mcu
+test-mcu: $(STAMP_SETUP)
+	bash tests/mcu/run.sh
