@@ -24,28 +24,30 @@ int main(void)
     while (cb_board_wait_tick() != 0) {
         jboard_sensors_t sens;
         int64_t now_us;
-        const uint32_t c0 = cb_board_cycles();
+        uint32_t c0 = cb_board_cycles();
         cb_can_frame_t f;
         int64_t t_us;
         const int64_t rx_now = cb_board_now_us();
         while (cb_board_can_recv(&f, &t_us) == 1) {
             (void)jboard_on_frame(&s_board, &f, t_us, rx_now);
         }
-        const uint32_t c1 = cb_board_cycles();
+        const uint32_t d_rx = cb_board_cycles_since(c0);
+        c0 = cb_board_cycles();
         cb_status_t st = CB_ERR_IO;
         if (cb_board_joint_sample(&sens, &now_us) == CB_OK) {
             st = jboard_step(&s_board, &sens, now_us, NULL);
         }
-        const uint32_t c2 = cb_board_cycles();
+        const uint32_t d_step = cb_board_cycles_since(c0);
+        c0 = cb_board_cycles();
         if (tick % CB_WBC_DIVISOR == 0 && jboard_state_frame(&s_board, &f) == CB_OK) {
             (void)cb_board_can_send(&f);
         }
-        const uint32_t c3 = cb_board_cycles();
+        const uint32_t d_tx = cb_board_cycles_since(c0);
         cb_board_joint_output(&s_board, st);
-        cb_board_cost("can_rx", c1 - c0);
-        cb_board_cost("jctl_step", c2 - c1);
-        cb_board_cost("state_tx", c3 - c2);
-        cb_board_cost("tick", c3 - c0);
+        cb_board_cost("can_rx", d_rx);
+        cb_board_cost("jctl_step", d_step);
+        cb_board_cost("state_tx", d_tx);
+        cb_board_cost("tick", d_rx + d_step + d_tx);
         ++tick;
     }
     cb_board_halt(0);

@@ -29,9 +29,10 @@ uint32_t cb_board_wait_tick(void);
 /** Board clock (us), strictly increasing between ticks on a healthy board. */
 int64_t cb_board_now_us(void);
 
-/** Free-running cost counter (cycles on a real core: DWT CYCCNT; instructions on QEMU run
- *  with -icount shift=0). Wraps at 2^32. */
+/** Cost counter (cycles on a real core: DWT CYCCNT; instructions on QEMU run with
+ *  -icount shift=0) and the count since a reading, valid for sections shorter than one tick. */
 uint32_t cb_board_cycles(void);
+uint32_t cb_board_cycles_since(uint32_t start);
 
 /** CAN peripheral: non-blocking. recv: 1 with a frame and its receive time, 0 if none.
  *  send: CB_OK or CB_ERR_IO (transmit mailbox full: the frame is dropped and counted). */

@@ -353,7 +353,7 @@ static int inertia_correction(wbc_t *self, const double R_wb[9], const wbc_input
             }
         }
     }
-    wbc_kin_inertia(k, R_wb, 1, Ifull);
+    wbc_kin_inertia(k, R_wb, 1, Ifull, I); /* work_I is free until the reduction below */
     int map[WBC_NDOF], m = 0;
     for (int d = 0; d < WBC_NDOF; ++d) {
         if (d < 3 || in->joint_active[d - 3]) {

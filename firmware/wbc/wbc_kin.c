@@ -313,10 +313,10 @@ static void sym_add_point(double I[9], double m, const double c[3])
 }
 
 void wbc_kin_inertia(const wbc_kin_t *k, const double R_wb[9], int com_locked,
-                     double H[WBC_NDOF * WBC_NDOF])
+                     double H[WBC_NDOF * WBC_NDOF], double work[WBC_KIN_INERTIA_WORK])
 {
-    /* composite inertia of each subtree about the base origin, base frame */
-    double Io[CB_N_LINKS][9];
+    /* composite inertia of each subtree about the base origin, base frame (caller's work) */
+    double(*Io)[9] = (double(*)[9])work;
     for (int l = 0; l < CB_N_LINKS; ++l) {
         const double *in = cb_links[l].inertia_kgm2; /* ixx iyy izz ixy ixz iyz */
         double Il[9] = {in[0], in[3], in[4], in[3], in[1], in[5], in[4], in[5], in[2]};
@@ -348,8 +348,10 @@ void wbc_kin_inertia(const wbc_kin_t *k, const double R_wb[9], int com_locked,
      * written with the subtree's momentum about the origin for unit rate of dof d:
      *   P = m_e u_d x (cc_e - o_d),  L_0 = Io_e u_d - m_e o_d x (u_d x cc_e) ...
      * computed below as the angular momentum about o_e of subtree e moving with dof d. */
-    double Hb[WBC_NDOF * WBC_NDOF];
-    memset(Hb, 0, sizeof Hb);
+    /* H_b is built in place in the caller's H (no 11 KB stack local: the WBC stack budget of
+     * the bare-metal images, docs/mcu.md); the frame change at the end works in place. */
+    double *Hb = H;
+    memset(Hb, 0, sizeof(double) * WBC_NDOF * WBC_NDOF);
     for (int e = 0; e < WBC_NDOF; ++e) {
         int Le = e < 3 ? 0 : e - 3 + 1;
         double ue[3] = {0, 0, 0};
@@ -397,7 +399,7 @@ void wbc_kin_inertia(const wbc_kin_t *k, const double R_wb[9], int com_locked,
     }
     if (com_locked) {
         /* I(q) = H - m Jc^T Jc, Jc = d r_C / d nu (base origin fixed), base frame */
-        double Jc[3][WBC_NDOF];
+        double(*Jc)[WBC_NDOF] = (double(*)[WBC_NDOF])(work + CB_N_LINKS * 9);
         for (int d = 0; d < 3; ++d) {
             double u[3] = {0, 0, 0}, col[3];
             u[d] = 1.0;
@@ -423,8 +425,8 @@ void wbc_kin_inertia(const wbc_kin_t *k, const double R_wb[9], int com_locked,
     }
     /* base columns from base-frame axes to world-frame angular velocity:
      * omega_b = R^T omega_w, so H_w = T^T H_b T with T = diag(R^T, I). */
-    memcpy(H, Hb, sizeof Hb);
-    for (int a = 0; a < WBC_NDOF; ++a) { /* columns 0..2: H[:,0:3] = Hb[:,0:3] R^T */
+    for (int a = 0; a < WBC_NDOF; ++a) { /* columns 0..2: H[:,0:3] = Hb[:,0:3] R^T (row a
+                                          * read before it is written: in place is exact) */
         double row[3];
         for (int c = 0; c < 3; ++c) {
             row[c] = Hb[a * WBC_NDOF] * R_wb[3 * c] + Hb[a * WBC_NDOF + 1] * R_wb[3 * c + 1] +

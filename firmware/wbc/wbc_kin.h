@@ -79,12 +79,17 @@ void wbc_kin_jtf(const wbc_kin_t *k, const double R_wb[9], int n, const int link
 void wbc_kin_gravity_comp(const wbc_kin_t *k, const double R_wb[9], const double g_w_m_s2[3],
                           double tau_out[WBC_NDOF]);
 
+/** Scratch of wbc_kin_inertia (doubles): subtree inertias and the CoM Jacobian. */
+#define WBC_KIN_INERTIA_WORK (CB_N_LINKS * 9 + 3 * WBC_NDOF)
+
 /**
  * Joint-space inertia over nu with the base origin fixed (H, WBC_NDOF^2 row-major), or, with
- * com_locked = 1, the CoM-decoupled inertia I(q) = H - m Jc^T Jc of paper (3).
+ * com_locked = 1, the CoM-decoupled inertia I(q) = H - m Jc^T Jc of paper (3). `work` is
+ * caller-owned scratch of WBC_KIN_INERTIA_WORK doubles (not aliasing H): nothing large on the
+ * stack (the bare-metal WBC image's 8 KB stack budget, docs/mcu.md).
  */
 void wbc_kin_inertia(const wbc_kin_t *k, const double R_wb[9], int com_locked,
-                     double H[WBC_NDOF * WBC_NDOF]);
+                     double H[WBC_NDOF * WBC_NDOF], double work[WBC_KIN_INERTIA_WORK]);
 
 /* --- small 3-D helpers shared by the WBC sources ------------------------------------ */
 static inline void wbc_v3_cross(const double a[3], const double b[3], double out[3])

@@ -7,6 +7,8 @@
 
 #include "port/mcu/cm_hostio.h"
 
+#undef main /* builds that compile everything with -Dmain=cb_app_main in one command */
+
 int cb_app_main(void);
 
 #define MAX_FILES 8
@@ -90,6 +92,11 @@ uint32_t cm_timer_wait(void)
 }
 uint32_t cm_timer_cycles(void)
 {
+    return 0u;
+}
+uint32_t cm_timer_since(uint32_t start)
+{
+    (void)start;
     return 0u;
 }
 

@@ -12,3 +12,7 @@ $(eval $(call add_prog,cb_joint_replay_host,firmware/apps/joint_board_main.c fir
 .PHONY: test-mcu
 test-mcu: $(STAMP_SETUP)
 	bash tests/mcu/run.sh
+# wbc_step golden run on the host (the reference of the M7 and AArch64 runs) and its comparator.
+$(OUT)/obj/tests/mcu/wbc_replay.o: CFLAGS += -Dmain=cb_app_main
+$(eval $(call add_prog,cb_wbc_replay_host,tests/mcu/wbc_replay.c tests/mcu/cm_hostio_posix.c,cbwbc cbmodel cbcommon,))
+$(eval $(call add_prog,wgolden_cmp,tests/mcu/wgolden_cmp.c,,))

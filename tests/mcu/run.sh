@@ -9,7 +9,9 @@
 #     app on the host and in QEMU (SysTick 5 kHz, in-memory CAN peripheral, semihosting),
 #     outputs compared bitwise field by field (tests/mcu/jgolden_cmp.c); the comparator is
 #     checked to catch a one-bit change.
-#  4. Instruction counts per tick (QEMU -icount shift=0 + SysTick, calibrated) against the
+#  4. WBC (Cortex-M7 with double FPU on QEMU mps2-an500; AArch64 Linux on qemu-aarch64): the
+#     same wbc_step golden run as on the host, compared field by field within a stated bound.
+#  5. Instruction counts per tick (QEMU -icount shift=0 + SysTick, calibrated) against the
 #     targets; size, RAM, libraries and worst-case stack against the budgets
 #     (tools/mcu/check_image.py).
 # Any failed step fails the target. Summary in build/mcu/report.txt.
@@ -20,9 +22,10 @@ t0=$(date +%s)
 CB_SETUP_EXTRA=mcu bash tools/setup.sh | sed 's/^/test-mcu: /'
 mkdir -p build && touch build/.setup-mcu-stamp
 BIN=build/rel/bin
-make --no-print-directory -j2 VARIANT=rel $BIN/jgolden_gen $BIN/jgolden_cmp $BIN/cb_joint_replay_host mcu \
+make --no-print-directory -j2 VARIANT=rel $BIN/jgolden_gen $BIN/jgolden_cmp $BIN/cb_joint_replay_host \
+  $BIN/cb_wbc_replay_host $BIN/wgolden_cmp mcu \
   | grep -v '^\(gcc\|arm-none-eabi-gcc\|ar\) ' || true
-test -x $BIN/jgolden_gen && test -f build/mcu/cb_joint_m4.elf
+test -x $BIN/jgolden_gen && test -f build/mcu/cb_joint_m4.elf && test -f build/mcu/cb_wbc_m7.elf
 G=build/mcu/golden
 REPORT=build/mcu/report.txt
 mkdir -p $G
@@ -63,14 +66,41 @@ say "comparator self-check: a 1-ulp change in one tick is reported and fails"
 
 # ---- cost per tick (instructions) -------------------------------------------------------------
 val() { awk -v k="$1" '$0 ~ "^"k" " {print $NF}' $G/joint_m4.log | tail -1; }
-calib=$(val "calib: insn_loop_200000")
+calib=$(val "calib: insn_loop_100000")
 jmax=$(val "cost: jctl_step max"); jmean=$(val "cost: jctl_step mean")
 tmax=$(val "cost: tick max"); tmean=$(val "cost: tick mean")
 rxmax=$(val "cost: can_rx max"); overruns=$(val "replay: overruns")
-log "joint-m4 cost (instructions, QEMU -icount shift=0, SysTick resolution 40): jctl_step max $jmax mean $jmean (target <= 3000); whole tick max $tmax mean $tmean (CAN receive max $rxmax); calibration loop 200000 -> $calib; SysTick overruns $overruns"
-if ((calib < 198000 || calib > 202000)); then say "FAIL: cost counter calibration off ($calib)"; exit 1; fi
+log "joint-m4 cost (instructions, QEMU -icount shift=0, SysTick resolution 40): jctl_step max $jmax mean $jmean (target <= 3000); whole tick max $tmax mean $tmean (CAN receive max $rxmax); calibration loop 100000 -> $calib; SysTick overruns $overruns"
+if ((calib < 99000 || calib > 101000)); then say "FAIL: cost counter calibration off ($calib)"; exit 1; fi
 if ((jmax > 3000)); then say "FAIL: jctl_step max $jmax instructions > 3000"; exit 1; fi
 if ((overruns != 0)); then say "FAIL: the 5 kHz loop overran $overruns times"; exit 1; fi
+
+# ---- WBC: wbc_step golden run on M7 and AArch64 against the host ------------------------------
+# Bound: relative 1e-9 of each field's scale. The arithmetic is IEEE binary64 everywhere
+# without fused multiply-add (-std=c11: -ffp-contract=off), but the transcendental functions
+# (sin, cos, atan2, asin, hypot of the estimator and kinematics) come from different libms
+# (newlib's fdlibm on the M7, glibc on x86-64 and AArch64) and may differ by an ulp; the
+# estimator and filters carry such differences forward (measured: <= 1.2e-12 relative).
+build/rel/bin/cb_wbc_replay_host $G/wbc_host.bin >/dev/null
+say "QEMU mps2-an500 (Cortex-M7, double FPU): wbc_step golden run"
+set +e
+timeout 300 qemu-system-arm -M mps2-an500 -cpu cortex-m7 -nographic -monitor none -serial none \
+  -icount shift=0,sleep=off -semihosting-config enable=on,target=native,arg=cb_wbc_m7,arg=$G/wbc_m7.bin \
+  -kernel build/mcu/cb_wbc_m7.elf >$G/wbc_m7.log 2>&1
+rc=$?
+set -e
+((rc == 0)) || { cat $G/wbc_m7.log; say "FAIL: the M7 image exited with $rc"; exit 1; }
+build/rel/bin/wgolden_cmp $G/wbc_host.bin $G/wbc_m7.bin --rel 1e-9 --label wbc-m7 | tee -a $REPORT
+say "qemu-aarch64: wbc_step golden run (static AArch64 Linux build)"
+qemu-aarch64 build/mcu/cb_wbc_a64 $G/wbc_a64.bin >$G/wbc_a64.log 2>&1 || { cat $G/wbc_a64.log; exit 1; }
+build/rel/bin/wgolden_cmp $G/wbc_host.bin $G/wbc_a64.bin --rel 1e-9 --label wbc-a64 | tee -a $REPORT
+wval() { awk -v k="$1" '$0 ~ "^"k" " {print $NF}' $G/wbc_m7.log | tail -1; }
+wcal=$(wval "calib: insn_loop_100000")
+wmax=$(wval "cost: wbc_step max"); wmean=$(wval "cost: wbc_step mean")
+wic=$(wval "cost: wbc_step inertia-corrected max"); wicm=$(wval "cost: wbc_step inertia-corrected mean")
+log "wbc-m7 cost (instructions): wbc_step max $wmax mean $wmean (target <= 200000); inertia-corrected (8)-(9) max $wic mean $wicm (reported; target 200000 not met: an O(n) composite-rigid-body recursion is the fix, docs/mcu.md); calibration loop 100000 -> $wcal"
+if ((wcal < 99000 || wcal > 101000)); then say "FAIL: M7 cost counter calibration off ($wcal)"; exit 1; fi
+if ((wmax > 200000)); then say "FAIL: wbc_step max $wmax instructions > 200000"; exit 1; fi
 
 # ---- size, RAM, libraries, stack -------------------------------------------------------------
 check() { # ELF OBJDIR FLASH_MAX RAM_MAX [extra args]
@@ -81,4 +111,6 @@ check() { # ELF OBJDIR FLASH_MAX RAM_MAX [extra args]
 }
 check build/mcu/cb_joint_m4.elf --objdir build/mcu/m4/obj --flash-max 65536 --ram-max 16384 \
   --isr cm_systick_isr
+check build/mcu/cb_wbc_m7.elf --objdir build/mcu/m7/obj --flash-max 524288 --ram-max 262144 \
+  --stack-max 8192 --isr cm_systick_isr
 say "all checks passed in $(($(date +%s) - t0)) s (summary: $REPORT)"

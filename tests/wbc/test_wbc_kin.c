@@ -289,8 +289,9 @@ static void test_inertia_is_kinetic_energy(void **state)
                             in[4] * wl[0] + in[5] * wl[1] + in[2] * wl[2]};
             T += 0.5 * cb_links[l].mass_kg * wbc_v3_dot(v, v) + 0.5 * wbc_v3_dot(wl, Iw);
         }
-        wbc_kin_inertia(&k, R, 0, H);
-        wbc_kin_inertia(&k, R, 1, Ic);
+        static double work[WBC_KIN_INERTIA_WORK];
+        wbc_kin_inertia(&k, R, 0, H, work);
+        wbc_kin_inertia(&k, R, 1, Ic, work);
         double TH = 0, TI = 0;
         for (int a = 0; a < WBC_NDOF; ++a) {
             for (int b = 0; b < WBC_NDOF; ++b) {

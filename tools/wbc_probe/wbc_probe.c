@@ -254,13 +254,13 @@ static void print_output(const wbc_output_t *o, int dump_inertia, int dump_jac)
     pvec("origin_est", o->origin_est_m, 3);
     if (dump_inertia || dump_jac) {
         /* debug dumps in the estimator frame (base attitude = quat, no yaw change) */
-        static double H[WBC_NDOF * WBC_NDOF], J[3 * WBC_NDOF];
+        static double H[WBC_NDOF * WBC_NDOF], J[3 * WBC_NDOF], work[WBC_KIN_INERTIA_WORK];
         double R[9];
         wbc_quat_to_R(g_wbc.est.q_wb, R);
         if (dump_inertia) {
-            wbc_kin_inertia(&g_wbc.kin, R, 0, H);
+            wbc_kin_inertia(&g_wbc.kin, R, 0, H, work);
             pvec("H", H, WBC_NDOF * WBC_NDOF);
-            wbc_kin_inertia(&g_wbc.kin, R, 1, H);
+            wbc_kin_inertia(&g_wbc.kin, R, 1, H, work);
             pvec("I_com", H, WBC_NDOF * WBC_NDOF);
         }
         if (dump_jac) {

@@ -146,11 +146,11 @@ int cb_board_init(uint32_t tick_period_us)
     cm_can_mb_init(&s_mb);
     const int rc = cm_timer_start(tick_period_us);
 #if defined(__arm__)
-    /* calibration of the cost counter: a loop of exactly 2 x 100000 instructions */
+    /* calibration of the cost counter: a loop of exactly 2 x 50000 instructions */
     const uint32_t c0 = cm_timer_cycles();
-    uint32_t n = 100000u;
+    uint32_t n = 50000u;
     __asm__ volatile("1: subs %0, %0, #1\n\tbne 1b" : "+r"(n) : : "cc");
-    put_kv("calib: insn_loop_200000", (int64_t)(cm_timer_cycles() - c0));
+    put_kv("calib: insn_loop_100000", (int64_t)cm_timer_since(c0));
 #endif
     return rc;
 }
@@ -185,6 +185,10 @@ int64_t cb_board_now_us(void)
 uint32_t cb_board_cycles(void)
 {
     return cm_timer_cycles();
+}
+uint32_t cb_board_cycles_since(uint32_t start)
+{
+    return cm_timer_since(start);
 }
 
 int cb_board_can_recv(cb_can_frame_t *f, int64_t *t_us)

@@ -31,7 +31,11 @@ __attribute__((noreturn)) void cm_io_exit(int code);
 int cm_timer_start(uint32_t period_us);
 /** Sleeps until the next tick; @return ticks since the previous call (>= 1). */
 uint32_t cm_timer_wait(void);
-/** Cost counter: instructions under QEMU -icount shift=0 (ARM), 0 on the host build. */
+/** Cost counter: instructions under QEMU -icount shift=0 (ARM), 0 on the host build; it
+ *  restarts every tick period. */
 uint32_t cm_timer_cycles(void);
+/** Instructions since cm_timer_cycles() returned `start`, for sections shorter than one
+ *  tick period. */
+uint32_t cm_timer_since(uint32_t start);
 
 #endif /* CM_HOSTIO_H */

@@ -11,6 +11,8 @@
 
 #define CM_REG(addr) (*(volatile uint32_t *)(addr))
 
+#define CM_SCB_ICSR CM_REG(0xE000ED04u)
+#define CM_SCB_ICSR_PENDSTSET (1u << 26) /**< SysTick exception pending */
 #define CM_SCB_VTOR CM_REG(0xE000ED08u)
 #define CM_SCB_SHPR3 CM_REG(0xE000ED20u) /**< SysTick priority in bits 31..24 */
 #define CM_SCB_CFSR CM_REG(0xE000ED28u)
@@ -23,7 +25,8 @@
 #define CM_SYST_CVR CM_REG(0xE000E018u)
 #define CM_SYST_CSR_ENABLE 0x1u
 #define CM_SYST_CSR_TICKINT 0x2u
-#define CM_SYST_CSR_CLKSOURCE 0x4u /**< 1: processor clock */
+#define CM_SYST_CSR_CLKSOURCE 0x4u       /**< 1: processor clock */
+#define CM_SYST_CSR_COUNTFLAG (1u << 16) /**< counter reached 0 since the last read */
 
 static inline void cm_dsb(void)
 {

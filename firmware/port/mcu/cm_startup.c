@@ -84,3 +84,13 @@ __attribute__((optimize("no-tree-loop-distribute-patterns"))) void cm_reset_hand
     }
     cm_io_exit(main());
 }
+
+/* errno of the math library (newlib's libm wrappers report domain errors through __errno()):
+ * one plain int here instead of newlib's reentrancy structure (_impure_ptr, about 1 KB of
+ * .data), so nothing of libc beyond string.h / math.h is linked (tools/mcu/check_image.py). */
+int *__errno(void);
+int *__errno(void)
+{
+    static int e;
+    return &e;
+}

@@ -32,7 +32,10 @@ int cm_timer_start(uint32_t period_us)
     CM_SYST_CVR = 0u;
     CM_SCB_SHPR3 = (CM_SCB_SHPR3 & 0x00FFFFFFu) | (0x80u << 24);
     CM_SYST_CSR = CM_SYST_CSR_ENABLE | CM_SYST_CSR_TICKINT | CM_SYST_CSR_CLKSOURCE;
+    /* start on a tick edge (QEMU raises the first SysTick right at enable, when the counter
+     * loads from 0: without this the first period would be short and miscounted) */
     s_seen = s_ticks;
+    (void)cm_timer_wait();
     return 0;
 }
 
@@ -47,13 +50,18 @@ uint32_t cm_timer_wait(void)
     return n;
 }
 
+/* The position inside the current tick period, in instructions. QEMU takes the SysTick
+ * interrupt only at the end of a translation block, so a tick count read next to the counter
+ * can be one period stale; elapsed times therefore use only the down-counter, modulo one
+ * period (every measured section is shorter than a period: a tick overrun is counted apart). */
 uint32_t cm_timer_cycles(void)
 {
-    uint32_t t0, cvr, t1;
-    do {
-        t0 = s_ticks;
-        cvr = CM_SYST_CVR;
-        t1 = s_ticks;
-    } while (t0 != t1);
-    return (t0 * (s_reload + 1u) + (s_reload - cvr)) * CM_INSN_PER_COUNT;
+    return (s_reload - CM_SYST_CVR) * CM_INSN_PER_COUNT;
+}
+
+uint32_t cm_timer_since(uint32_t start)
+{
+    const uint32_t period = (s_reload + 1u) * CM_INSN_PER_COUNT;
+    const uint32_t now = cm_timer_cycles();
+    return now >= start ? now - start : now + period - start;
 }

@@ -4,13 +4,13 @@
 MCU_OUT := build/mcu
 MCU_CC := arm-none-eabi-gcc
 STAMP_MCU := build/.setup-mcu-stamp
-MCU_CFLAGS := -std=c11 $(WARN) -g -O2 -MMD -MP -ffunction-sections -fdata-sections -fno-common \
+MCU_CFLAGS := -std=c11 $(WARN) -g -O2 -MMD -MP -ffunction-sections -fdata-sections -fno-common -fno-short-enums \
   -fno-math-errno -fstack-usage -fcallgraph-info=su -I$(GEN) -Ifirmware -Ifirmware/common
 M4_CPU := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
 # Largest stack frame allowed per function in the joint image (the whole-path budget is
 # checked by tools/mcu/check_image.py from the -fcallgraph-info graph).
 M4_FRAME_MAX := 512
-MCU_LDLIBS := -Wl,--start-group -lc -lm -lgcc -Wl,--end-group
+MCU_LDLIBS := -Wl,--no-enum-size-warning -Wl,--start-group -lc -lm -lgcc -Wl,--end-group
 
 # Joint board image: jboard (jctl + linkage polynomials + CAN codec/validation + watchdog) on
 # the replay board (QEMU mps2-an386: SysTick tick, in-memory CAN peripheral, semihosting).
@@ -38,3 +38,29 @@ $(MCU_OUT)/cb_joint_m4.elf: $(JOINT_M4_OBJS) firmware/port/mcu/joint_m4.ld firmw
 mcu: $(MCU_OUT)/cb_joint_m4.elf
 
 -include $(shell find $(MCU_OUT) -name '*.d' 2>/dev/null)
+
+# WBC image: wbc_step (double) with the golden-run driver tests/mcu/wbc_replay.c, Cortex-M7
+# with the double-precision FPU, QEMU mps2-an500.
+M7_CPU := -mcpu=cortex-m7 -mthumb -mfpu=fpv5-d16 -mfloat-abi=hard
+M7_FRAME_MAX := 4096
+WBC_CORE_SRCS := firmware/wbc/wbc.c firmware/wbc/wbc_kin.c firmware/wbc/wbc_dist.c firmware/wbc/wbc_est.c
+WBC_M7_SRCS := tests/mcu/wbc_replay.c $(WBC_CORE_SRCS) firmware/common/cb_status.c build/gen/cb_model.c \
+  firmware/port/mcu/cm_semihost.c firmware/port/mcu/cm_startup.c firmware/port/mcu/cm_systick.c
+WBC_M7_OBJS := $(patsubst %.c,$(MCU_OUT)/m7/obj/%.o,$(WBC_M7_SRCS))
+$(MCU_OUT)/m7/obj/%.o: %.c $(GENERATED_HEADERS) | $(STAMP_MCU) gen-headers
+	@mkdir -p $(@D)
+	$(MCU_CC) $(MCU_CFLAGS) $(M7_CPU) -fconserve-stack -Wstack-usage=$(M7_FRAME_MAX) -Itests/mcu -c $< -o $@
+$(MCU_OUT)/cb_wbc_m7.elf: $(WBC_M7_OBJS) firmware/port/mcu/wbc_m7.ld firmware/port/mcu/cm_sections.ld
+	$(MCU_CC) $(M7_CPU) -nostdlib -nostartfiles -T firmware/port/mcu/wbc_m7.ld -Lfirmware/port/mcu \
+	  -Wl,--gc-sections -Wl,-Map=$(@:.elf=.map) -o $@ $(WBC_M7_OBJS) $(MCU_LDLIBS)
+
+# WBC for a Cortex-A central computer: AArch64 Linux, static, run with qemu-aarch64.
+A64_CC := aarch64-linux-gnu-gcc
+WBC_A64_SRCS := tests/mcu/wbc_replay.c $(WBC_CORE_SRCS) firmware/common/cb_status.c build/gen/cb_model.c \
+  tests/mcu/cm_hostio_posix.c
+$(MCU_OUT)/cb_wbc_a64: $(WBC_A64_SRCS) $(GENERATED_HEADERS) | $(STAMP_MCU) gen-headers
+	@mkdir -p $(@D)
+	$(A64_CC) -std=c11 $(WARN) -O2 -D_DEFAULT_SOURCE -fno-math-errno -I$(GEN) -Ifirmware -Ifirmware/common \
+	  -Itests/mcu -Dmain=cb_app_main -static -o $@ $(filter %.c,$^) -lm
+
+mcu: $(MCU_OUT)/cb_wbc_m7.elf $(MCU_OUT)/cb_wbc_a64
