@@ -177,6 +177,7 @@ lint: $(STAMP_SETUP) $(GENERATED_HEADERS)
 	clang-format --dry-run --Werror $(C_SOURCES)
 	cppcheck --quiet --error-exitcode=1 --std=c11 --enable=warning,performance,portability \
 	  --inline-suppr --suppress=missingIncludeSystem -I$(GEN) -Ifirmware firmware
+	bash tools/mcu/check_core_headers.sh
 
 clean:
 	rm -rf build

@@ -27,7 +27,8 @@
 #include "command/cmd_sm.h"
 #include "port/cb_can_port.h"
 #include "port/hil/cb_lockstep.h"
-#include "telemetry/tlm.h"
+#include "port/linux/cb_recorder.h"
+#include "port/linux/tlm.h"
 #include "wbc/wbc.h"
 
 /** A board silent for this many WBC ticks is a fault (3 ms, the boards' own timeout). */
@@ -51,8 +52,7 @@ static op_script_t s_script;
 static cb_can_port_t s_port[CB_CAN_N_BUSES];
 static cb_can_rx_t s_rx[CB_CAN_N_BUSES];
 static uint8_t s_cmd_seq[CB_CAN_N_BUSES];
-static FILE *s_rec; /* flight recorder (HIL port), NULL if none */
-static uint8_t s_rec_buf[TLM_MAX_ENCODED];
+static cb_rec_t s_rec; /* flight recorder (HIL port): writer thread, started if --run-dir */
 
 typedef struct {
     int64_t t_us; /**< when the last valid state arrived (-1: never) */
@@ -224,13 +224,8 @@ static void publish(int64_t t_us, uint32_t seq)
         }
     }
     tlm_push(&s_tlm, TLM_WBC, &w);
-    if (s_rec != NULL) {
-        int n = tlm_encode(TLM_WBC, &w, s_rec_buf, (int)sizeof s_rec_buf);
-        if (n > 0) {
-            uint32_t len = (uint32_t)n;
-            fwrite(&len, sizeof len, 1, s_rec);
-            fwrite(s_rec_buf, 1, (size_t)n, s_rec);
-        }
+    if (s_rec.started) {
+        cb_rec_push(&s_rec, TLM_WBC, &w); /* wait-free: the file write is on the writer thread */
     }
     static cblcm_robot_state rs;
     rs.t_us = t_us;
@@ -314,8 +309,7 @@ int main(int argc, char **argv)
     if (run_dir != NULL) {
         char path[512];
         snprintf(path, sizeof path, "%s/wbc.rec", run_dir);
-        s_rec = fopen(path, "wb");
-        if (s_rec == NULL) {
+        if (cb_rec_start(&s_rec, path) != CB_OK) {
             fprintf(stderr, "cb_wbc_fw: cannot write %s\n", path);
             return 2;
         }
@@ -407,8 +401,10 @@ int main(int argc, char **argv)
         cb_can_port_close(&s_port[b]);
     }
     tlm_stop(&s_tlm);
-    if (s_rec != NULL) {
-        fclose(s_rec);
+    cb_rec_stats_t rec_st = {0, 0, 0};
+    if (cb_rec_stop(&s_rec, &rec_st) != CB_OK || rec_st.dropped) {
+        fprintf(stderr, "cb_wbc_fw: flight recorder: %u records, %u dropped, %u errors\n",
+                rec_st.written, rec_st.dropped, rec_st.errors);
     }
     fprintf(stderr,
             "cb_wbc_fw: stopped after %u cycles; LCM pushed %u dropped %u published %u; "

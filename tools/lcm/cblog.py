@@ -30,7 +30,7 @@ if GEN_PY not in sys.path:
 import lcm  # noqa: E402
 import cblcm  # noqa: E402  (generated; `make` builds it)
 
-#: Channel name -> LCM type (class). Same names as firmware/telemetry/tlm_channels.h
+#: Channel name -> LCM type (class). Same names as firmware/port/linux/tlm_channels.h
 #: (tests/lcm checks that the two lists agree).
 CHANNELS = {
     "CB_STATE": cblcm.robot_state,

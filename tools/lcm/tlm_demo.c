@@ -16,7 +16,7 @@
 
 #include "cb_status.h"
 #include "command/cmd_sm.h"
-#include "telemetry/tlm.h"
+#include "port/linux/tlm.h"
 
 static tlm_t tlm;
 static cmd_sm_t sm;
