@@ -12,6 +12,11 @@
  * Per tick: drain CAN -> validated commands; jctl_step (L1-L4) on the wiring's sensors;
  * valve currents back to the wiring; every CB_WBC_DIVISOR ticks each board sends its state.
  * Exit: 0 when the emulator stops the run, 3 on a lockstep/CAN failure (message on stderr).
+ *
+ * --record-board JOINT (index or name): golden vectors for the bare-metal image (docs/mcu.md).
+ * That board's inputs (wiring sample, frames delivered) and outputs per tick go into static
+ * buffers in the replay format (firmware/port/mcu/cm_replay.h), written to
+ * <run-dir>/joint_<name>_in.bin and _hil.bin when the run ends (no file I/O in the loop).
  */
 #include <math.h>
 #include <signal.h>
@@ -24,6 +29,7 @@
 #include "joint/jboard.h"
 #include "port/cb_can_port.h"
 #include "port/hil/cb_lockstep.h"
+#include "port/mcu/cm_replay.h"
 
 static volatile sig_atomic_t s_stop;
 static void on_signal(int sig)
@@ -37,12 +43,87 @@ static void on_signal(int sig)
 static jboard_t s_board[CB_N_JOINTS];
 static cb_can_port_t s_port[CB_CAN_N_BUSES];
 
+/* --record-board: one board's replay streams, in memory until the end of the run */
+#define REC_IN_MAX (16u << 20)
+#define REC_OUT_MAX (8u << 20)
+static struct {
+    int joint; /* -1: off */
+    int on;    /* recording (starts on a state-frame tick, stops when a buffer is full) */
+    int truncated;
+    cm_replay_in_t in;
+    cb_can_frame_t state;
+    int state_sent;
+    cb_status_t status;
+    uint32_t in_len, out_len, ticks;
+    uint8_t in_buf[REC_IN_MAX];
+    uint8_t out_buf[REC_OUT_MAX];
+} s_rec = {.joint = -1};
+
+static void rec_header(uint8_t *p, const char *magic, int joint)
+{
+    memset(p, 0, CM_REPLAY_HDR_LEN);
+    memcpy(p, magic, 8);
+    const uint32_t j = (uint32_t)joint;
+    memcpy(p + 8, &j, 4);
+}
+
+static void rec_tick_end(cb_status_t st)
+{
+    if (!s_rec.on) {
+        return;
+    }
+    if (s_rec.in_len + CM_REPLAY_IN_MAX > REC_IN_MAX ||
+        s_rec.out_len + CM_REPLAY_OUT_LEN > REC_OUT_MAX) {
+        s_rec.on = 0;
+        s_rec.truncated = 1;
+        return;
+    }
+    s_rec.in_len += cm_replay_pack_in(&s_rec.in, s_rec.in_buf + s_rec.in_len);
+    cm_replay_out_t o;
+    cm_replay_out_fill(&o, &s_board[s_rec.joint], st, s_rec.state_sent ? &s_rec.state : NULL);
+    cm_replay_pack_out(&o, s_rec.out_buf + s_rec.out_len);
+    s_rec.out_len += CM_REPLAY_OUT_LEN;
+    s_rec.ticks++;
+}
+
+static int rec_write(const char *dir)
+{
+    if (s_rec.joint < 0 || dir == NULL) {
+        return 0;
+    }
+    const char *name = cb_joints[s_rec.joint].name;
+    char path[600];
+    const char *suffix[2] = {"in", "hil"};
+    const uint8_t *buf[2] = {s_rec.in_buf, s_rec.out_buf};
+    const uint32_t len[2] = {s_rec.in_len, s_rec.out_len};
+    for (int k = 0; k < 2; ++k) {
+        snprintf(path, sizeof path, "%s/joint_%s_%s.bin", dir, name, suffix[k]);
+        FILE *f = fopen(path, "wb");
+        if (f == NULL || fwrite(buf[k], 1, len[k], f) != len[k] || fclose(f) != 0) {
+            fprintf(stderr, "cb_joint_fw: cannot write %s\n", path);
+            return -1;
+        }
+    }
+    fprintf(stderr, "cb_joint_fw: recorded board %s: %u ticks%s -> %s/joint_%s_{in,hil}.bin\n",
+            name, s_rec.ticks, s_rec.truncated ? " (buffer full: truncated)" : "", dir, name);
+    return 0;
+}
+
 static void drain_bus(int bus, int64_t now_us)
 {
     cb_can_frame_t f;
     int64_t t_us;
     int r;
     while ((r = cb_can_port_recv(&s_port[bus], &f, &t_us)) == 1) {
+        if (s_rec.on && s_board[s_rec.joint].bus == bus) {
+            if (s_rec.in.n_frames < CM_REPLAY_MAX_FRAMES) {
+                s_rec.in.frame[s_rec.in.n_frames] = f;
+                s_rec.in.frame_t_us[s_rec.in.n_frames++] = t_us;
+            } else {
+                s_rec.on = 0; /* more frames in one tick than the format holds */
+                s_rec.truncated = 1;
+            }
+        }
         for (int slot = 0; slot < cb_can_bus_n_joints(bus); ++slot) {
             jboard_on_frame(&s_board[cb_can_joint_of_slot(bus, slot)], &f, t_us, now_us);
         }
@@ -61,22 +142,39 @@ static void send_states(int64_t now_us)
         if (jboard_state_frame(&s_board[j], &f) != CB_OK) {
             continue; /* out-of-range value: the codec refuses, the WBC sees a gap */
         }
+        if (j == s_rec.joint) {
+            s_rec.state = f;
+            s_rec.state_sent = 1;
+        }
         cb_can_port_send(&s_port[cb_can_bus_of_joint(j)], &f, now_us);
     }
 }
 
 int main(int argc, char **argv)
 {
-    const char *shm = NULL;
+    const char *shm = NULL, *run_dir = NULL;
     int ideal_torque = 0;
     for (int i = 1; i < argc; ++i) {
         if (!strcmp(argv[i], "--shm") && i + 1 < argc) {
             shm = argv[++i];
         } else if (!strcmp(argv[i], "--ideal-torque")) {
             ideal_torque = 1;
-        } else if ((!strcmp(argv[i], "--scenario") || !strcmp(argv[i], "--run-dir")) &&
-                   i + 1 < argc) {
-            ++i; /* accepted for a uniform command line; the boards need neither */
+        } else if (!strcmp(argv[i], "--run-dir") && i + 1 < argc) {
+            run_dir = argv[++i];
+        } else if (!strcmp(argv[i], "--record-board") && i + 1 < argc) {
+            const char *a = argv[++i];
+            char *end;
+            const long v = strtol(a, &end, 10);
+            s_rec.joint = *a && !*end ? (int)v : -1;
+            for (int j = 0; j < CB_N_JOINTS && *end; ++j) {
+                s_rec.joint = strcmp(cb_joints[j].name, a) ? s_rec.joint : j;
+            }
+            if (s_rec.joint < 0 || s_rec.joint >= CB_N_JOINTS) {
+                fprintf(stderr, "cb_joint_fw: --record-board %s: no such joint\n", a);
+                return 2;
+            }
+        } else if (!strcmp(argv[i], "--scenario") && i + 1 < argc) {
+            ++i; /* accepted for a uniform command line; the boards do not need it */
         } else if (!strcmp(argv[i], "--short")) {
         } else {
             fprintf(stderr, "usage: cb_joint_fw --shm /NAME [--ideal-torque]\n");
@@ -123,6 +221,14 @@ int main(int argc, char **argv)
             break;
         }
         const int64_t now_us = ls.shm->t_us;
+        if (s_rec.joint >= 0 && !s_rec.on && !s_rec.truncated && tick % CB_WBC_DIVISOR == 0) {
+            s_rec.on = 1; /* the replay app sends states on its ticks 0, 5, 10, ... */
+            rec_header(s_rec.in_buf, CM_REPLAY_MAGIC_IN, s_rec.joint);
+            rec_header(s_rec.out_buf, CM_REPLAY_MAGIC_OUT, s_rec.joint);
+            s_rec.in_len = s_rec.out_len = CM_REPLAY_HDR_LEN;
+        }
+        memset(&s_rec.in, 0, sizeof s_rec.in);
+        s_rec.state_sent = 0;
         for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
             drain_bus(b, now_us);
         }
@@ -135,7 +241,16 @@ int main(int argc, char **argv)
                 .p_b_Pa = (float)w->p_b_Pa,
                 .has_pressure = w->p_a_Pa > 0.0,
             };
-            jboard_step(&s_board[j], &sens, now_us, NULL);
+            const cb_status_t jst = jboard_step(&s_board[j], &sens, now_us, NULL);
+            if (j == s_rec.joint) {
+                s_rec.in.t_us = now_us;
+                s_rec.in.encoder_counts = sens.encoder_counts;
+                s_rec.in.rod_force_N = sens.rod_force_N;
+                s_rec.in.p_a_Pa = sens.p_a_Pa;
+                s_rec.in.p_b_Pa = sens.p_b_Pa;
+                s_rec.in.has_pressure = sens.has_pressure;
+                s_rec.status = jst;
+            }
             const jctl_command_t *c = &s_board[j].cmd;
             ls.shm->valve_current_A[j] = s_board[j].out.valve_current_A;
             ls.shm->tau_ideal_Nm[j] =
@@ -144,6 +259,7 @@ int main(int argc, char **argv)
         if (tick % CB_WBC_DIVISOR == 0) {
             send_states(now_us);
         }
+        rec_tick_end(s_rec.status);
         if (cb_ls_done(&ls, CB_LS_ROLE_JOINT, tick) != CB_OK) {
             rc = 3;
             break;
@@ -156,6 +272,9 @@ int main(int argc, char **argv)
         cb_can_port_close(&s_port[b]);
     }
     fprintf(stderr, "cb_joint_fw: stopped (%u CAN frames rejected)\n", rej);
+    if (rec_write(run_dir) != 0) {
+        rc = 3;
+    }
     cb_ls_close(&ls);
     return rc;
 }

@@ -218,26 +218,9 @@ int main(int argc, char **argv)
                                     r.has_pressure};
         const cb_status_t st = jboard_step(&b, &s, t_us, NULL);
         cm_replay_out_t o;
-        memset(&o, 0, sizeof(o));
         cb_can_frame_t sf;
-        if (k % CB_WBC_DIVISOR == 0 && jboard_state_frame(&b, &sf) == CB_OK) {
-            o.state_sent = 1;
-            o.state_id = sf.can_id;
-            memcpy(o.state_data, sf.data, CB_CAN_STATE_LEN);
-        }
-        o.valve_current_A = b.out.valve_current_A;
-        o.q_rad = b.out.q_rad;
-        o.dq_rad_s = b.out.dq_rad_s;
-        o.tau_meas_Nm = b.out.tau_meas_Nm;
-        o.force_des_N = b.out.force_des_N;
-        o.force_meas_N = b.out.force_meas_N;
-        o.faults = b.out.faults;
-        o.flags = b.out.flags;
-        o.active = b.out.active;
-        o.status = (int8_t)st;
-        o.rx_accepted = b.rx.stats.accepted;
-        o.rx_rejected = b.rx.stats.rejected_total;
-        o.rx_ignored = b.rx.stats.ignored;
+        const int sent = k % CB_WBC_DIVISOR == 0 && jboard_state_frame(&b, &sf) == CB_OK;
+        cm_replay_out_fill(&o, &b, st, sent ? &sf : NULL);
         uint8_t buf[CM_REPLAY_IN_MAX];
         fwrite(buf, 1, cm_replay_pack_in(&r, buf), fi);
         cm_replay_pack_out(&o, buf);

@@ -16,3 +16,8 @@ test-mcu: $(STAMP_SETUP)
 $(OUT)/obj/tests/mcu/wbc_replay.o: CFLAGS += -Dmain=cb_app_main
 $(eval $(call add_prog,cb_wbc_replay_host,tests/mcu/wbc_replay.c tests/mcu/cm_hostio_posix.c,cbwbc cbmodel cbcommon,))
 $(eval $(call add_prog,wgolden_cmp,tests/mcu/wgolden_cmp.c,,))
+
+# Golden vectors from a push_back HIL run (one board, JOINT=name; ~2 min, not in make test).
+.PHONY: test-mcu-hil
+test-mcu-hil: $(STAMP_SETUP)
+	bash tests/mcu/run_hil.sh

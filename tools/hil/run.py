@@ -36,6 +36,9 @@ def parse_args(argv):
     ap.add_argument("--scenario", default="push_back")
     ap.add_argument("--realtime", action="store_true", help="pace the emulator to wall time")
     ap.add_argument("--short", action="store_true", help="short version (as in make test)")
+    ap.add_argument("--record-board", metavar="JOINT",
+                    help="cb_joint_fw records this board's inputs and outputs for the bare-metal "
+                         "replay (joint_<name>_in.bin / _hil.bin in the run dir, docs/mcu.md)")
     ap.add_argument("--runs-dir", default=os.path.join(ROOT, "runs"))
     ap.add_argument("--run-dir", default=None, help="exact output folder (overrides --runs-dir)")
     ap.add_argument("--no-plots", action="store_true")
@@ -196,6 +199,8 @@ def run(args):
                 raise sup.PartFailed("can-recorder", "not ready", "cb_vbus_dump.log")
             time.sleep(0.02)
         ideal = ["--ideal-torque"] if s.get("actuation") == "torque" else []
+        if args.record_board:
+            ideal += ["--record-board", args.record_board]
         su.start("joint firmware (cb_joint_fw)", [os.path.join(BIN, "cb_joint_fw")] + common + ideal, env=env)
         su.start("wbc firmware (cb_wbc_fw)", [os.path.join(BIN, "cb_wbc_fw")] + common, env=env)
         sim_argv = [os.path.join(BIN, "cbsim")] + common + (["--realtime"] if args.realtime else [])

@@ -220,27 +220,14 @@ int cb_board_joint_sample(jboard_sensors_t *s, int64_t *t_us)
 void cb_board_joint_output(const jboard_t *b, cb_status_t status)
 {
     cm_replay_out_t o;
-    memset(&o, 0, sizeof(o));
-    o.valve_current_A = b->out.valve_current_A;
-    o.q_rad = b->out.q_rad;
-    o.dq_rad_s = b->out.dq_rad_s;
-    o.tau_meas_Nm = b->out.tau_meas_Nm;
-    o.force_des_N = b->out.force_des_N;
-    o.force_meas_N = b->out.force_meas_N;
-    o.faults = b->out.faults;
-    o.flags = b->out.flags;
-    o.active = b->out.active;
-    o.status = (int8_t)status;
-    o.rx_accepted = b->rx.stats.accepted;
-    o.rx_rejected = b->rx.stats.rejected_total;
-    o.rx_ignored = b->rx.stats.ignored;
-    cb_can_frame_t f;
+    cb_can_frame_t f, sent;
     int64_t t;
+    int n_sent = 0;
     while (cm_can_mb_tx_pop(&s_mb, &f, &t) == 1) { /* on the wire */
-        o.state_sent = 1;
-        o.state_id = f.can_id;
-        memcpy(o.state_data, f.data, CB_CAN_STATE_LEN);
+        sent = f;
+        n_sent++;
     }
+    cm_replay_out_fill(&o, b, status, n_sent ? &sent : NULL);
     if (s_out_len + CM_REPLAY_OUT_LEN > OUT_BUF) {
         out_flush();
     }

@@ -13,6 +13,7 @@
 #include <string.h>
 
 #include "can/cb_can_frames.h"
+#include "joint/jboard.h"
 
 #define CM_REPLAY_MAGIC_IN "CBJGIN01"
 #define CM_REPLAY_MAGIC_OUT "CBJGOUT1"
@@ -150,6 +151,32 @@ static inline void cm_replay_unpack_out(const uint8_t *p, cm_replay_out_t *r)
     cm_get(p, &o, &r->rx_ignored, 4);
     cm_get(p, &o, &r->state_id, 4);
     cm_get(p, &o, r->state_data, CB_CAN_STATE_LEN);
+}
+
+/** The output record of one tick of board b (status of jboard_step; state frame sf if one
+ *  was sent this tick, else NULL). */
+static inline void cm_replay_out_fill(cm_replay_out_t *o, const jboard_t *b, cb_status_t status,
+                                      const cb_can_frame_t *sf)
+{
+    memset(o, 0, sizeof(*o));
+    o->valve_current_A = b->out.valve_current_A;
+    o->q_rad = b->out.q_rad;
+    o->dq_rad_s = b->out.dq_rad_s;
+    o->tau_meas_Nm = b->out.tau_meas_Nm;
+    o->force_des_N = b->out.force_des_N;
+    o->force_meas_N = b->out.force_meas_N;
+    o->faults = b->out.faults;
+    o->flags = b->out.flags;
+    o->active = b->out.active;
+    o->status = (int8_t)status;
+    o->rx_accepted = b->rx.stats.accepted;
+    o->rx_rejected = b->rx.stats.rejected_total;
+    o->rx_ignored = b->rx.stats.ignored;
+    if (sf != NULL) {
+        o->state_sent = 1;
+        o->state_id = sf->can_id;
+        memcpy(o->state_data, sf->data, CB_CAN_STATE_LEN);
+    }
 }
 
 #endif /* CM_REPLAY_H */
