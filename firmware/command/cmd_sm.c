@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "cb_status.h"
+#include "wbc/wbc_dist.h"
 
 /* ---- tables ------------------------------------------------------------------------------ */
 
@@ -186,76 +187,32 @@ int cmd_sm_fault(cmd_sm_t *self, int64_t t_us)
 }
 
 /* ---- support hull ------------------------------------------------------------------------ */
-
-static double cross3(const double o[2], const double a[2], const double b[2])
-{
-    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]);
-}
-
-/* Andrew's monotone chain; writes the CCW hull into h, returns its vertex count. */
-static int convex_hull(const cmd_support_t *s, double h[2 * CB_MAX_CONTACTS + 1][2])
-{
-    double p[CB_MAX_CONTACTS][2];
-    int n = s->n;
-    for (int i = 0; i < n; i++) {
-        p[i][0] = s->xy_m[i][0];
-        p[i][1] = s->xy_m[i][1];
-    }
-    /* insertion sort by (x, y): n <= CB_MAX_CONTACTS */
-    for (int i = 1; i < n; i++) {
-        double x = p[i][0], y = p[i][1];
-        int j = i - 1;
-        while (j >= 0 && (p[j][0] > x || (p[j][0] == x && p[j][1] > y))) {
-            p[j + 1][0] = p[j][0];
-            p[j + 1][1] = p[j][1];
-            j--;
-        }
-        p[j + 1][0] = x;
-        p[j + 1][1] = y;
-    }
-    int k = 0;
-    for (int i = 0; i < n; i++) { /* lower */
-        while (k >= 2 && cross3(h[k - 2], h[k - 1], p[i]) <= 0.0)
-            k--;
-        h[k][0] = p[i][0];
-        h[k][1] = p[i][1];
-        k++;
-    }
-    for (int i = n - 2, t = k + 1; i >= 0; i--) { /* upper */
-        while (k >= t && cross3(h[k - 2], h[k - 1], p[i]) <= 0.0)
-            k--;
-        h[k][0] = p[i][0];
-        h[k][1] = p[i][1];
-        k++;
-    }
-    return k > 1 ? k - 1 : k; /* last point repeats the first */
-}
+/* The one convex hull of the project: wbc_hull_build (firmware/wbc/wbc_dist.h), the hull the
+ * WBC clamps the CoP into, so a CoM target is judged against exactly that polygon (Andrew's
+ * monotone chain, CCW, duplicates and collinear points dropped: no zero-length edge). */
 
 int cmd_point_in_support(const cmd_support_t *support, double x, double y, double margin_m,
                          double min_area_m2)
 {
     if (!support || support->n < 3 || support->n > CB_MAX_CONTACTS)
         return -1;
-    for (int i = 0; i < support->n; i++)
+    double px[CB_MAX_CONTACTS], py[CB_MAX_CONTACTS];
+    for (int i = 0; i < support->n; i++) {
         if (!isfinite(support->xy_m[i][0]) || !isfinite(support->xy_m[i][1]))
             return -1;
-    double h[2 * CB_MAX_CONTACTS + 1][2];
-    int m = convex_hull(support, h);
-    if (m < 3)
-        return -1;
-    double area2 = 0.0;
-    for (int i = 0; i < m; i++) {
-        const double *a = h[i], *b = h[(i + 1) % m];
-        area2 += a[0] * b[1] - a[1] * b[0];
+        px[i] = support->xy_m[i][0];
+        py[i] = support->xy_m[i][1];
     }
-    if (0.5 * area2 < min_area_m2)
+    wbc_hull_t h;
+    wbc_hull_build(&h, support->n, px, py);
+    if (h.n < 3 || h.area_m2 < min_area_m2)
         return -1;
-    const double q[2] = {x, y};
-    for (int i = 0; i < m; i++) {
-        const double *a = h[i], *b = h[(i + 1) % m];
-        double len = hypot(b[0] - a[0], b[1] - a[1]);
-        /* signed distance of q to edge a->b, positive inside for a CCW hull */
-        if (cross3(a, b, q) / len < margin_m)
+    for (int i = 0; i < h.n; i++) {
+        const int j = (i + 1) % h.n;
+        const double ex = h.x[j] - h.x[i], ey = h.y[j] - h.y[i];
+        /* signed distance of (x, y) to edge i->j, positive inside for a CCW hull */
+        const double d = (ex * (y - h.y[i]) - ey * (x - h.x[i])) / hypot(ex, ey);
+        if (d < margin_m)
             return 0;
     }
     return 1;

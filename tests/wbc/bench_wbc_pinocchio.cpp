@@ -3,6 +3,9 @@
 // frame Jacobians and CoM Jacobian (forwardKinematics + jacobianCenterOfMass, which fills
 // the joint Jacobians, + updateFramePlacements + getFrameJacobian x8 + products), and generalized
 // gravity (RNEA); the same run times the whole wbc_step and prints the ratios. Run by `make bench`.
+// The headline ratio (Pinocchio J^T f / whole wbc_step) is measured pairwise so it holds on a
+// noisy machine: the two alternate in small blocks (A B A B ...), each pair gives one ratio
+// of block medians, and the median (and quartiles) of those ratios is reported.
 #include <algorithm>
 #include <cstdio>
 #include <string>
@@ -22,6 +25,7 @@ extern "C" {
 namespace
 {
 constexpr int kWarm = 2000, kRun = 20000;
+constexpr int kPairs = 200, kBlock = 100; // pairwise A/B: 200 pairs of 100-call blocks
 std::vector<double> g_t(kRun);
 
 double med_p99(std::vector<double> &v, double *p99)
@@ -63,7 +67,7 @@ int main(int argc, char **argv)
     volatile double sink = 0;
 
     // --- Pinocchio: tau = sum (J_Si - J_C)^T f_Si, 8 sole corners ----------------------------
-    for (int i = 0; i < kWarm + kRun; ++i) {
+    auto pin_jtf = [&](int i) {
         bench_posture(fw, i);
         for (int j = 0; j < CB_N_JOINTS; ++j) {
             q[qidx[j]] = fw[j];
@@ -85,6 +89,10 @@ int main(int argc, char **argv)
         tau.noalias() -= data.Jcom.transpose() * fsum;
         double dt = bench_now_ns() - t0;
         sink = sink + tau[6];
+        return dt;
+    };
+    for (int i = 0; i < kWarm + kRun; ++i) {
+        double dt = pin_jtf(i);
         if (i >= kWarm) {
             g_t[i - kWarm] = dt;
         }
@@ -113,12 +121,17 @@ int main(int argc, char **argv)
     wbc_input_t in;
     wbc_output_t out;
     bench_setup(&w, &cfg, &in, 0);
-    for (int i = 0; i < kWarm + kRun; ++i) {
-        bench_tick(&in, i);
+    int wi = 0;
+    auto wbc_one = [&]() {
+        bench_tick(&in, wi++);
         double t0 = bench_now_ns();
         wbc_step(&w, &in, &out);
         double dt = bench_now_ns() - t0;
         sink = sink + out.tau_Nm[3];
+        return dt;
+    };
+    for (int i = 0; i < kWarm + kRun; ++i) {
+        double dt = wbc_one();
         if (i >= kWarm) {
             g_t[i - kWarm] = dt;
         }
@@ -161,6 +174,26 @@ int main(int argc, char **argv)
         "  ratio Pinocchio J^T f / whole wbc_step      %.2fx (target > 1, wbc_step <= 5 us: %s)\n",
         pin_med / wbc_med, (pin_med > wbc_med && wbc_med <= 5000.0) ? "met" : "NOT met");
     std::printf("  ratio Pinocchio J^T f / firmware J^T f      %.2fx\n", pin_med / jtf_med);
+
+    // --- pairwise: Pinocchio J^T f block, wbc_step block, alternating ---------------------
+    std::vector<double> ratio(kPairs), ba(kBlock), bb(kBlock);
+    int pi = kWarm + kRun;
+    for (int p = 0; p < kPairs; ++p) {
+        for (int k = 0; k < kBlock; ++k) {
+            ba[k] = pin_jtf(pi++);
+        }
+        for (int k = 0; k < kBlock; ++k) {
+            bb[k] = wbc_one();
+        }
+        double dummy, ma = med_p99(ba, &dummy), mb = med_p99(bb, &dummy);
+        ratio[p] = ma / mb;
+    }
+    std::sort(ratio.begin(), ratio.end());
+    const double r25 = ratio[kPairs / 4], r50 = ratio[kPairs / 2], r75 = ratio[3 * kPairs / 4];
+    std::printf("  pairwise (%d pairs of %d-call blocks, A B A B ...): Pinocchio J^T f / whole "
+                "wbc_step median %.2fx (quartiles %.2f-%.2f, min %.2f, max %.2f; goal >= 2x: %s)\n",
+                kPairs, kBlock, r50, r25, r75, ratio.front(), ratio.back(),
+                r50 >= 2.0 ? "met" : "NOT met");
     (void)sink;
     return 0;
 }

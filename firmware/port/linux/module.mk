@@ -1,7 +1,7 @@
 # Linux port: LCM telemetry, a wait-free SPSC ring (tlm_queue, pure C11) + publisher side
 # thread (tlm, LCM + pthreads), and the flight recorder (cb_recorder: the same ring, a writer
 # thread: no file I/O on the 1 kHz loop).
-# Link: cbtelemetry cbcommand cblcmtypes cbmodel cbcommon, LDLIBS $(LCM_LDLIBS).
+# Link: cbtelemetry cbcommand cbwbc cblcmtypes cbmodel cbcommon, LDLIBS $(LCM_LDLIBS).
 TLM_SRCS := firmware/port/linux/tlm_queue.c firmware/port/linux/tlm.c firmware/port/linux/cb_recorder.c
 $(call objs,$(TLM_SRCS)): $(LCM_C_HDRS)
 $(eval $(call add_lib,cbtelemetry,$(TLM_SRCS)))
