@@ -8,29 +8,16 @@
 #include <math.h>
 #include <string.h>
 
-/* Joints of each bus in slot order; -1 = unused slot. One table, everything derives from it. */
-static const int8_t bus_joints[CB_CAN_N_BUSES][CB_CAN_SLOTS_PER_BUS] = {
-    {CB_J_R_HIP_FLEX, CB_J_R_HIP_ABD, CB_J_R_HIP_ROT, CB_J_R_KNEE, CB_J_R_ANKLE_ROT,
-     CB_J_R_ANKLE_FLEX, CB_J_R_ANKLE_ABD},
-    {CB_J_L_HIP_FLEX, CB_J_L_HIP_ABD, CB_J_L_HIP_ROT, CB_J_L_KNEE, CB_J_L_ANKLE_ROT,
-     CB_J_L_ANKLE_FLEX, CB_J_L_ANKLE_ABD},
-    {CB_J_TORSO_FLEX, CB_J_TORSO_ABD, CB_J_TORSO_ROT, CB_J_NECK_FLEX, CB_J_NECK_ABD, CB_J_NECK_ROT,
-     -1},
-    {CB_J_R_SHOULDER_FLEX, CB_J_R_SHOULDER_ABD, CB_J_R_SHOULDER_ROT, CB_J_R_ELBOW, CB_J_R_WRIST_ROT,
-     CB_J_R_WRIST_FLEX, CB_J_R_WRIST_ABD},
-    {CB_J_L_SHOULDER_FLEX, CB_J_L_SHOULDER_ABD, CB_J_L_SHOULDER_ROT, CB_J_L_ELBOW, CB_J_L_WRIST_ROT,
-     CB_J_L_WRIST_FLEX, CB_J_L_WRIST_ABD},
-};
+/* Joints of each bus in slot order; -1 = unused slot. One table (generated from
+ * tools/can/cb_can_layout.py), everything derives from it. */
+static const int8_t bus_joints[CB_CAN_N_BUSES][CB_CAN_SLOTS_PER_BUS] = CB_CAN_BUS_JOINTS_INIT;
 
-static const char *const bus_names[CB_CAN_N_BUSES] = {"r_leg", "l_leg", "torso_neck", "r_arm",
-                                                      "l_arm"};
+static const char *const bus_names[CB_CAN_N_BUSES] = CB_CAN_BUS_NAMES_INIT;
 
-/* Command layout: byte 0 seq, bits 8+4k mode of slot k, bits 36..39 reserved,
- * slot k at byte 5+6k: tau_des, q_des, dq_des (int16 each), byte 47 reserved. */
-#define CMD_MODE_BIT(k) (8 + 4 * (k))
-#define CMD_SLOT_BYTE(k) (5 + 6 * (k))
-/* State layout: byte 0 seq, bits 8..11 mode, bits 12..23 faults, q int24 at byte 3,
- * dq int16 at byte 6, tau int16 at byte 8, rod force int16 at byte 10. */
+/* Signal positions and scales: build/gen/cb_can_layout.h. Slot k's field F starts at
+ * CB_CAN_CMD_SLOT_F_START + k * CB_CAN_CMD_SLOT_F_STRIDE. */
+#define SLOT(F, k) (CB_CAN_CMD_SLOT_##F##_START + (k)*CB_CAN_CMD_SLOT_##F##_STRIDE)
+#define SIG(F) CB_CAN_STATE_##F##_START, CB_CAN_STATE_##F##_LEN
 
 int cb_can_bus_of_joint(int joint)
 {
@@ -183,7 +170,7 @@ int cb_can_encode_cmd(int bus, const cb_can_cmd_t *cmd, cb_can_frame_t *out)
     }
     cb_can_frame_t f;
     frame_init(&f, cb_can_cmd_id(bus), CB_CAN_CMD_LEN);
-    f.data[0] = cmd->seq;
+    put_bits(f.data, CB_CAN_CMD_SEQ_START, CB_CAN_CMD_SEQ_LEN, cmd->seq);
     for (int k = 0; k < CB_CAN_SLOTS_PER_BUS; ++k) {
         const cb_can_joint_cmd_t *c = &cmd->slot[k];
         if (cb_can_joint_of_slot(bus, k) < 0) {
@@ -196,14 +183,16 @@ int cb_can_encode_cmd(int bus, const cb_can_cmd_t *cmd, cb_can_frame_t *out)
         if ((unsigned)c->mode >= (unsigned)CB_CAN_N_MODES) {
             return CB_ERR_ARG;
         }
-        put_bits(f.data, CMD_MODE_BIT(k), 4, (uint32_t)c->mode);
-        const int byte = CMD_SLOT_BYTE(k);
-        int rc = put_phys(f.data, 8 * byte, 16, c->tau_des_Nm, CB_CAN_TAU_SCALE_NM);
+        put_bits(f.data, SLOT(MODE, k), CB_CAN_CMD_SLOT_MODE_LEN, (uint32_t)c->mode);
+        int rc = put_phys(f.data, SLOT(TAUDES, k), CB_CAN_CMD_SLOT_TAUDES_LEN, c->tau_des_Nm,
+                          CB_CAN_CMD_SLOT_TAUDES_SCALE);
         if (rc == CB_OK) {
-            rc = put_phys(f.data, 8 * (byte + 2), 16, c->q_des_rad, CB_CAN_QDES_SCALE_RAD);
+            rc = put_phys(f.data, SLOT(QDES, k), CB_CAN_CMD_SLOT_QDES_LEN, c->q_des_rad,
+                          CB_CAN_CMD_SLOT_QDES_SCALE);
         }
         if (rc == CB_OK) {
-            rc = put_phys(f.data, 8 * (byte + 4), 16, c->dq_des_rad_s, CB_CAN_DQ_SCALE_RAD_S);
+            rc = put_phys(f.data, SLOT(DQDES, k), CB_CAN_CMD_SLOT_DQDES_LEN, c->dq_des_rad_s,
+                          CB_CAN_CMD_SLOT_DQDES_SCALE);
         }
         if (rc != CB_OK) {
             return rc;
@@ -221,18 +210,18 @@ int cb_can_encode_state(int joint, const cb_can_state_t *st, cb_can_frame_t *out
     }
     cb_can_frame_t f;
     frame_init(&f, cb_can_state_id(joint), CB_CAN_STATE_LEN);
-    f.data[0] = st->seq;
-    put_bits(f.data, 8, 4, (uint32_t)st->mode);
-    put_bits(f.data, 12, 12, st->faults);
-    int rc = put_phys(f.data, 24, 24, st->q_rad, CB_CAN_Q_SCALE_RAD);
+    put_bits(f.data, SIG(SEQ), st->seq);
+    put_bits(f.data, SIG(MODE), (uint32_t)st->mode);
+    put_bits(f.data, CB_CAN_STATE_FAULTS_START, CB_CAN_STATE_FAULTS_LEN, st->faults);
+    int rc = put_phys(f.data, SIG(Q), st->q_rad, CB_CAN_STATE_Q_SCALE);
     if (rc == CB_OK) {
-        rc = put_phys(f.data, 48, 16, st->dq_rad_s, CB_CAN_DQ_SCALE_RAD_S);
+        rc = put_phys(f.data, SIG(DQ), st->dq_rad_s, CB_CAN_STATE_DQ_SCALE);
     }
     if (rc == CB_OK) {
-        rc = put_phys(f.data, 64, 16, st->tau_Nm, CB_CAN_TAU_SCALE_NM);
+        rc = put_phys(f.data, SIG(TAU), st->tau_Nm, CB_CAN_STATE_TAU_SCALE);
     }
     if (rc == CB_OK) {
-        rc = put_phys(f.data, 80, 16, st->rod_force_N, CB_CAN_FORCE_SCALE_N);
+        rc = put_phys(f.data, SIG(RODFORCE), st->rod_force_N, CB_CAN_STATE_RODFORCE_SCALE);
     }
     if (rc != CB_OK) {
         return rc;
@@ -282,31 +271,37 @@ int cb_can_decode_cmd(const cb_can_frame_t *f, int *bus, cb_can_cmd_t *out, cb_c
         return reject(why, CB_CAN_REJ_LENGTH);
     }
     const uint8_t *d = f->data;
-    if (get_bits(d, 36, 4) != 0 || d[47] != 0) {
+    if (get_bits(d, CB_CAN_CMD_RSV_A_START, CB_CAN_CMD_RSV_A_LEN) != 0 ||
+        get_bits(d, CB_CAN_CMD_RSV_B_START, CB_CAN_CMD_RSV_B_LEN) != 0) {
         return reject(why, CB_CAN_REJ_FORMAT);
     }
     cb_can_cmd_t c;
     memset(&c, 0, sizeof(c));
-    c.seq = d[0];
+    c.seq = (uint8_t)get_bits(d, CB_CAN_CMD_SEQ_START, CB_CAN_CMD_SEQ_LEN);
     int is_nan = 0;
     int bad_mode = 0;
     for (int k = 0; k < CB_CAN_SLOTS_PER_BUS; ++k) {
-        const int byte = CMD_SLOT_BYTE(k);
-        if (cb_can_joint_of_slot(b, k) < 0) {
-            if (get_bits(d, CMD_MODE_BIT(k), 4) != 0 || get_bits(d, 8 * byte, 32) != 0 ||
-                get_bits(d, 8 * (byte + 4), 16) != 0) {
+        if (cb_can_joint_of_slot(b, k) < 0) { /* unused slot: all zero */
+            if (get_bits(d, SLOT(MODE, k), CB_CAN_CMD_SLOT_MODE_LEN) != 0 ||
+                get_bits(d, SLOT(TAUDES, k), CB_CAN_CMD_SLOT_TAUDES_LEN) != 0 ||
+                get_bits(d, SLOT(QDES, k), CB_CAN_CMD_SLOT_QDES_LEN) != 0 ||
+                get_bits(d, SLOT(DQDES, k), CB_CAN_CMD_SLOT_DQDES_LEN) != 0) {
                 return reject(why, CB_CAN_REJ_FORMAT);
             }
             continue;
         }
-        const uint32_t mode = get_bits(d, CMD_MODE_BIT(k), 4);
+        const uint32_t mode = get_bits(d, SLOT(MODE, k), CB_CAN_CMD_SLOT_MODE_LEN);
         bad_mode |= mode >= CB_CAN_N_MODES;
         c.slot[k].mode = (cb_can_mode_t)mode;
-        c.slot[k].tau_des_Nm = (float)get_signed(d, 8 * byte, 16, &is_nan) * CB_CAN_TAU_SCALE_NM;
+        c.slot[k].tau_des_Nm =
+            (float)get_signed(d, SLOT(TAUDES, k), CB_CAN_CMD_SLOT_TAUDES_LEN, &is_nan) *
+            CB_CAN_CMD_SLOT_TAUDES_SCALE;
         c.slot[k].q_des_rad =
-            (float)get_signed(d, 8 * (byte + 2), 16, &is_nan) * CB_CAN_QDES_SCALE_RAD;
+            (float)get_signed(d, SLOT(QDES, k), CB_CAN_CMD_SLOT_QDES_LEN, &is_nan) *
+            CB_CAN_CMD_SLOT_QDES_SCALE;
         c.slot[k].dq_des_rad_s =
-            (float)get_signed(d, 8 * (byte + 4), 16, &is_nan) * CB_CAN_DQ_SCALE_RAD_S;
+            (float)get_signed(d, SLOT(DQDES, k), CB_CAN_CMD_SLOT_DQDES_LEN, &is_nan) *
+            CB_CAN_CMD_SLOT_DQDES_SCALE;
     }
     if (is_nan) {
         return reject(why, CB_CAN_REJ_NAN);
@@ -341,14 +336,14 @@ int cb_can_decode_state(const cb_can_frame_t *f, int *joint, cb_can_state_t *out
     cb_can_state_t s;
     memset(&s, 0, sizeof(s));
     int is_nan = 0;
-    s.seq = d[0];
-    const uint32_t mode = get_bits(d, 8, 4);
+    s.seq = (uint8_t)get_bits(d, SIG(SEQ));
+    const uint32_t mode = get_bits(d, SIG(MODE));
     s.mode = (cb_can_mode_t)mode;
-    s.faults = (uint16_t)get_bits(d, 12, 12);
-    s.q_rad = (float)get_signed(d, 24, 24, &is_nan) * CB_CAN_Q_SCALE_RAD;
-    s.dq_rad_s = (float)get_signed(d, 48, 16, &is_nan) * CB_CAN_DQ_SCALE_RAD_S;
-    s.tau_Nm = (float)get_signed(d, 64, 16, &is_nan) * CB_CAN_TAU_SCALE_NM;
-    s.rod_force_N = (float)get_signed(d, 80, 16, &is_nan) * CB_CAN_FORCE_SCALE_N;
+    s.faults = (uint16_t)get_bits(d, CB_CAN_STATE_FAULTS_START, CB_CAN_STATE_FAULTS_LEN);
+    s.q_rad = (float)get_signed(d, SIG(Q), &is_nan) * CB_CAN_STATE_Q_SCALE;
+    s.dq_rad_s = (float)get_signed(d, SIG(DQ), &is_nan) * CB_CAN_STATE_DQ_SCALE;
+    s.tau_Nm = (float)get_signed(d, SIG(TAU), &is_nan) * CB_CAN_STATE_TAU_SCALE;
+    s.rod_force_N = (float)get_signed(d, SIG(RODFORCE), &is_nan) * CB_CAN_STATE_RODFORCE_SCALE;
     if (is_nan) {
         return reject(why, CB_CAN_REJ_NAN);
     }

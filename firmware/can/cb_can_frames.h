@@ -57,25 +57,19 @@ typedef enum {
     CB_CAN_BUS_R_ARM = 3,
     CB_CAN_BUS_L_ARM = 4,
 } cb_can_bus_t;
-#define CB_CAN_N_BUSES 5
-/** Joint slots in one command frame (the largest limb has 7 joints). */
-#define CB_CAN_SLOTS_PER_BUS 7
-
-#define CB_CAN_CMD_ID_BASE 0x100u   /**< command frame of bus b: 0x100 + b */
-#define CB_CAN_STATE_ID_BASE 0x200u /**< state frame of joint j: 0x200 + j */
-#define CB_CAN_CMD_LEN 48           /**< command frame payload (CAN FD DLC 13) */
-#define CB_CAN_STATE_LEN 12         /**< state frame payload (CAN FD DLC 9) */
-/** Nominal (arbitration) and data-phase bit rates (docs/can.md budget). */
-#define CB_CAN_NOMINAL_BITRATE 1000000
-#define CB_CAN_DATA_BITRATE 8000000
+/* Bus count, slots per bus, IDs (command frame of bus b: CB_CAN_CMD_ID_BASE + b, state frame
+ * of joint j: CB_CAN_STATE_ID_BASE + j), payload lengths, bit rates, every signal's start
+ * bit, length and scale, and the bus map: generated from the one description of the network,
+ * tools/can/cb_can_layout.py (which also generates proto/cb.dbc), into build/gen. */
+#include "cb_can_layout.h"
 
 /* Wire scaling (physical = raw * scale). The most negative raw value of each signed field is
  * reserved for "not a number": the encoder never produces it, receivers reject it. */
-#define CB_CAN_TAU_SCALE_NM 0.05f   /**< int16, tau_des and measured tau */
-#define CB_CAN_QDES_SCALE_RAD 1e-4f /**< int16, command q_des */
-#define CB_CAN_DQ_SCALE_RAD_S 1e-3f /**< int16, command dq_des and measured dq */
-#define CB_CAN_Q_SCALE_RAD 1e-6f    /**< int24, measured q */
-#define CB_CAN_FORCE_SCALE_N 1.0f   /**< int16, measured rod force */
+#define CB_CAN_TAU_SCALE_NM CB_CAN_CMD_SLOT_TAUDES_SCALE  /**< int16, tau_des and measured tau */
+#define CB_CAN_QDES_SCALE_RAD CB_CAN_CMD_SLOT_QDES_SCALE  /**< int16, command q_des */
+#define CB_CAN_DQ_SCALE_RAD_S CB_CAN_CMD_SLOT_DQDES_SCALE /**< int16, dq_des and measured dq */
+#define CB_CAN_Q_SCALE_RAD CB_CAN_STATE_Q_SCALE           /**< int24, measured q */
+#define CB_CAN_FORCE_SCALE_N CB_CAN_STATE_RODFORCE_SCALE  /**< int16, measured rod force */
 
 /** Joint control mode (4 bits on the wire; 5..15 are invalid). */
 typedef enum {
@@ -85,7 +79,6 @@ typedef enum {
     CB_CAN_MODE_VELOCITY = 3,     /**< track dq_des */
     CB_CAN_MODE_CLEAR_FAULTS = 4, /**< clear latched faults, then OFF */
 } cb_can_mode_t;
-#define CB_CAN_N_MODES 5
 
 /** State frame fault bits (12 bits on the wire). */
 enum {

@@ -1,9 +1,10 @@
 """CB robot CAN network layout: buses, IDs, frames and signals (docs/can.md).
 
-This is the Python description the DBC generator (gen_dbc.py) and the bus-load budget
-(busload.py) read. The C codec (firmware/can/cb_can_frames.c) is written by hand from the same
-table in docs/can.md; tests/can/test_can_dbc.py checks both against each other through
-cantools (an independent decoder), so a drift between them fails `make test`.
+This is the one description of the network: the DBC generator (gen_dbc.py -> proto/cb.dbc),
+the C layout generator (gen_can_layout_c.py -> build/gen/cb_can_layout.h: IDs, lengths,
+signal bits and scales, bus map, which the C codec firmware/can/cb_can_frames.c uses) and the
+bus-load budget (busload.py) all read it; tests/can/test_can_dbc.py checks the C codec
+against the DBC through cantools (an independent decoder).
 """
 import os
 import re
