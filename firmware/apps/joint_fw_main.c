@@ -12,6 +12,11 @@
  * Per tick: drain CAN -> validated commands; jctl_step (L1-L4) on the wiring's sensors;
  * valve currents back to the wiring; every CB_WBC_DIVISOR ticks each board sends its state.
  * Exit: 0 when the emulator stops the run, 3 on a lockstep/CAN failure (message on stderr).
+ *
+ * --record-board JOINT (index or name): golden vectors for the bare-metal image (docs/mcu.md).
+ * That board's inputs (wiring sample, frames delivered) and outputs per tick go into static
+ * buffers in the replay format (firmware/port/mcu/cm_replay.h), written to
+ * <run-dir>/joint_<name>_in.bin and _hil.bin when the run ends (no file I/O in the loop).
  */
 #include <math.h>
 #include <signal.h>
@@ -21,9 +26,10 @@
 
 #include "can/cb_can_frames.h"
 #include "can/cb_can_rx.h"
-#include "joint/jctl.h"
+#include "joint/jboard.h"
 #include "port/cb_can_port.h"
 #include "port/hil/cb_lockstep.h"
+#include "port/mcu/cm_replay.h"
 
 static volatile sig_atomic_t s_stop;
 static void on_signal(int sig)
@@ -32,68 +38,94 @@ static void on_signal(int sig)
     s_stop = 1;
 }
 
-/* All board state is file-scope static: static allocation, as on the boards. */
-static jctl_t s_board[CB_N_JOINTS];
-static jctl_command_t s_cmd[CB_N_JOINTS];
-static uint8_t s_state_seq[CB_N_JOINTS];
+/* All board state is file-scope static: static allocation, as on the boards. Each board runs
+ * the same jboard logic (firmware/joint/jboard.h) as the bare-metal image (docs/mcu.md). */
+static jboard_t s_board[CB_N_JOINTS];
 static cb_can_port_t s_port[CB_CAN_N_BUSES];
-static cb_can_rx_t s_rx[CB_CAN_N_BUSES];
-static jctl_output_t s_out[CB_N_JOINTS];
 
-static jctl_mode_t mode_from_can(cb_can_mode_t m)
+/* --record-board: one board's replay streams, in memory until the end of the run */
+#define REC_IN_MAX (16u << 20)
+#define REC_OUT_MAX (8u << 20)
+static struct {
+    int joint; /* -1: off */
+    int on;    /* recording (starts on a state-frame tick, stops when a buffer is full) */
+    int truncated;
+    cm_replay_in_t in;
+    cb_can_frame_t state;
+    int state_sent;
+    cb_status_t status;
+    uint32_t in_len, out_len, ticks;
+    uint8_t in_buf[REC_IN_MAX];
+    uint8_t out_buf[REC_OUT_MAX];
+} s_rec = {.joint = -1};
+
+static void rec_header(uint8_t *p, const char *magic, int joint)
 {
-    switch (m) {
-    case CB_CAN_MODE_TORQUE: return JCTL_MODE_TORQUE;
-    case CB_CAN_MODE_POSITION: return JCTL_MODE_POSITION;
-    case CB_CAN_MODE_VELOCITY: return JCTL_MODE_VELOCITY;
-    default: return JCTL_MODE_OFF;
-    }
+    memset(p, 0, CM_REPLAY_HDR_LEN);
+    memcpy(p, magic, 8);
+    const uint32_t j = (uint32_t)joint;
+    memcpy(p + 8, &j, 4);
 }
 
-static cb_can_mode_t mode_to_can(uint8_t active)
+static void rec_tick_end(cb_status_t st)
 {
-    switch (active) {
-    case JCTL_ACTIVE_TORQUE: return CB_CAN_MODE_TORQUE;
-    case JCTL_ACTIVE_POSITION: return CB_CAN_MODE_POSITION;
-    case JCTL_ACTIVE_VELOCITY: return CB_CAN_MODE_VELOCITY;
-    default: return CB_CAN_MODE_OFF;
+    if (!s_rec.on) {
+        return;
     }
+    if (s_rec.in_len + CM_REPLAY_IN_MAX > REC_IN_MAX ||
+        s_rec.out_len + CM_REPLAY_OUT_LEN > REC_OUT_MAX) {
+        s_rec.on = 0;
+        s_rec.truncated = 1;
+        return;
+    }
+    s_rec.in_len += cm_replay_pack_in(&s_rec.in, s_rec.in_buf + s_rec.in_len);
+    cm_replay_out_t o;
+    cm_replay_out_fill(&o, &s_board[s_rec.joint], st, s_rec.state_sent ? &s_rec.state : NULL);
+    cm_replay_pack_out(&o, s_rec.out_buf + s_rec.out_len);
+    s_rec.out_len += CM_REPLAY_OUT_LEN;
+    s_rec.ticks++;
 }
 
-/* jctl fault bits -> the CAN fault bits of proto/cb.dbc */
-static uint16_t faults_to_can(uint32_t f)
+static int rec_write(const char *dir)
 {
-    uint16_t c = 0;
-    c |= (f & JCTL_FAULT_CMD_TIMEOUT) ? CB_CAN_FAULT_CMD_TIMEOUT : 0;
-    c |= (f & JCTL_FAULT_ENCODER) ? CB_CAN_FAULT_ENCODER : 0;
-    c |= (f & JCTL_FAULT_FORCE) ? CB_CAN_FAULT_FORCE_SENSOR : 0;
-    c |= (f & JCTL_FAULT_PRESSURE) ? CB_CAN_FAULT_SUPPLY_PRESSURE : 0;
-    c |= (f & JCTL_FAULT_CMD_INVALID) ? CB_CAN_FAULT_CMD_INVALID : 0;
-    c |= (f & JCTL_FAULT_TIME) ? CB_CAN_FAULT_WATCHDOG : 0;
-    c |= f ? CB_CAN_FAULT_LATCHED : 0;
-    return c;
+    if (s_rec.joint < 0 || dir == NULL) {
+        return 0;
+    }
+    const char *name = cb_joints[s_rec.joint].name;
+    char path[600];
+    const char *suffix[2] = {"in", "hil"};
+    const uint8_t *buf[2] = {s_rec.in_buf, s_rec.out_buf};
+    const uint32_t len[2] = {s_rec.in_len, s_rec.out_len};
+    for (int k = 0; k < 2; ++k) {
+        snprintf(path, sizeof path, "%s/joint_%s_%s.bin", dir, name, suffix[k]);
+        FILE *f = fopen(path, "wb");
+        if (f == NULL || fwrite(buf[k], 1, len[k], f) != len[k] || fclose(f) != 0) {
+            fprintf(stderr, "cb_joint_fw: cannot write %s\n", path);
+            return -1;
+        }
+    }
+    fprintf(stderr, "cb_joint_fw: recorded board %s: %u ticks%s -> %s/joint_%s_{in,hil}.bin\n",
+            name, s_rec.ticks, s_rec.truncated ? " (buffer full: truncated)" : "", dir, name);
+    return 0;
 }
 
 static void drain_bus(int bus, int64_t now_us)
 {
-    struct canfd_frame f;
+    cb_can_frame_t f;
     int64_t t_us;
     int r;
     while ((r = cb_can_port_recv(&s_port[bus], &f, &t_us)) == 1) {
-        cb_can_msg_t msg;
-        if (cb_can_rx_process(&s_rx[bus], &f, t_us, now_us, &msg, NULL) != CB_CAN_RX_ACCEPTED ||
-            msg.kind != CB_CAN_MSG_CMD) {
-            continue; /* rejected frames are counted by the validator, never applied */
+        if (s_rec.on && s_board[s_rec.joint].bus == bus) {
+            if (s_rec.in.n_frames < CM_REPLAY_MAX_FRAMES) {
+                s_rec.in.frame[s_rec.in.n_frames] = f;
+                s_rec.in.frame_t_us[s_rec.in.n_frames++] = t_us;
+            } else {
+                s_rec.on = 0; /* more frames in one tick than the format holds */
+                s_rec.truncated = 1;
+            }
         }
         for (int slot = 0; slot < cb_can_bus_n_joints(bus); ++slot) {
-            int j = cb_can_joint_of_slot(bus, slot);
-            const cb_can_joint_cmd_t *c = &msg.cmd.slot[slot];
-            s_cmd[j].t_us = now_us; /* board clock: stamped on reception */
-            s_cmd[j].clear_faults = c->mode == CB_CAN_MODE_CLEAR_FAULTS;
-            s_cmd[j].mode = (uint8_t)mode_from_can(c->mode);
-            s_cmd[j].tau_des_Nm = c->tau_des_Nm;
-            s_cmd[j].q_des_rad = c->q_des_rad;
-            s_cmd[j].dq_des_rad_s = c->dq_des_rad_s;
+            jboard_on_frame(&s_board[cb_can_joint_of_slot(bus, slot)], &f, t_us, now_us);
         }
     }
     if (r < 0) {
@@ -106,18 +138,13 @@ static void drain_bus(int bus, int64_t now_us)
 static void send_states(int64_t now_us)
 {
     for (int j = 0; j < CB_N_JOINTS; ++j) {
-        cb_can_state_t st = {
-            .seq = s_state_seq[j]++,
-            .mode = mode_to_can(s_out[j].active),
-            .faults = faults_to_can(s_out[j].faults),
-            .q_rad = s_out[j].q_rad,
-            .dq_rad_s = s_out[j].dq_rad_s,
-            .tau_Nm = s_out[j].tau_meas_Nm,
-            .rod_force_N = s_out[j].force_meas_N,
-        };
-        struct canfd_frame f;
-        if (cb_can_encode_state(j, &st, &f) != CB_OK) {
+        cb_can_frame_t f;
+        if (jboard_state_frame(&s_board[j], &f) != CB_OK) {
             continue; /* out-of-range value: the codec refuses, the WBC sees a gap */
+        }
+        if (j == s_rec.joint) {
+            s_rec.state = f;
+            s_rec.state_sent = 1;
         }
         cb_can_port_send(&s_port[cb_can_bus_of_joint(j)], &f, now_us);
     }
@@ -125,16 +152,29 @@ static void send_states(int64_t now_us)
 
 int main(int argc, char **argv)
 {
-    const char *shm = NULL;
+    const char *shm = NULL, *run_dir = NULL;
     int ideal_torque = 0;
     for (int i = 1; i < argc; ++i) {
         if (!strcmp(argv[i], "--shm") && i + 1 < argc) {
             shm = argv[++i];
         } else if (!strcmp(argv[i], "--ideal-torque")) {
             ideal_torque = 1;
-        } else if ((!strcmp(argv[i], "--scenario") || !strcmp(argv[i], "--run-dir")) &&
-                   i + 1 < argc) {
-            ++i; /* accepted for a uniform command line; the boards need neither */
+        } else if (!strcmp(argv[i], "--run-dir") && i + 1 < argc) {
+            run_dir = argv[++i];
+        } else if (!strcmp(argv[i], "--record-board") && i + 1 < argc) {
+            const char *a = argv[++i];
+            char *end;
+            const long v = strtol(a, &end, 10);
+            s_rec.joint = *a && !*end ? (int)v : -1;
+            for (int j = 0; j < CB_N_JOINTS && *end; ++j) {
+                s_rec.joint = strcmp(cb_joints[j].name, a) ? s_rec.joint : j;
+            }
+            if (s_rec.joint < 0 || s_rec.joint >= CB_N_JOINTS) {
+                fprintf(stderr, "cb_joint_fw: --record-board %s: no such joint\n", a);
+                return 2;
+            }
+        } else if (!strcmp(argv[i], "--scenario") && i + 1 < argc) {
+            ++i; /* accepted for a uniform command line; the boards do not need it */
         } else if (!strcmp(argv[i], "--short")) {
         } else {
             fprintf(stderr, "usage: cb_joint_fw --shm /NAME [--ideal-torque]\n");
@@ -148,15 +188,12 @@ int main(int argc, char **argv)
     signal(SIGINT, on_signal);
     signal(SIGTERM, on_signal);
     for (int j = 0; j < CB_N_JOINTS; ++j) {
-        if (jctl_init(&s_board[j], j, NULL) != CB_OK) {
-            fprintf(stderr, "cb_joint_fw: jctl_init failed for %s\n", cb_joints[j].name);
+        if (jboard_init(&s_board[j], j) != CB_OK) {
+            fprintf(stderr, "cb_joint_fw: jboard_init failed for %s\n", cb_joints[j].name);
             return 2;
         }
     }
     for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
-        cb_can_rx_config_t rc;
-        cb_can_rx_default_config(&rc, b, CB_CAN_ROLE_BOARD);
-        cb_can_rx_init(&s_rx[b], &rc);
         unsigned flags = b == 0 ? 0u : CB_CAN_PORT_QUIET; /* say the backend once */
         if (cb_can_port_open(&s_port[b], NULL, cb_can_bus_name(b), flags) != CB_OK) {
             fprintf(stderr, "cb_joint_fw: cannot open CAN bus %s: %s\n", cb_can_bus_name(b),
@@ -184,28 +221,45 @@ int main(int argc, char **argv)
             break;
         }
         const int64_t now_us = ls.shm->t_us;
+        if (s_rec.joint >= 0 && !s_rec.on && !s_rec.truncated && tick % CB_WBC_DIVISOR == 0) {
+            s_rec.on = 1; /* the replay app sends states on its ticks 0, 5, 10, ... */
+            rec_header(s_rec.in_buf, CM_REPLAY_MAGIC_IN, s_rec.joint);
+            rec_header(s_rec.out_buf, CM_REPLAY_MAGIC_OUT, s_rec.joint);
+            s_rec.in_len = s_rec.out_len = CM_REPLAY_HDR_LEN;
+        }
+        memset(&s_rec.in, 0, sizeof s_rec.in);
+        s_rec.state_sent = 0;
         for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
             drain_bus(b, now_us);
         }
         for (int j = 0; j < CB_N_JOINTS; ++j) {
             const cb_wire_joint_sensor_t *w = &ls.shm->joint[j];
-            jctl_input_t in = {
-                .t_us = now_us,
+            const jboard_sensors_t sens = {
                 .encoder_counts = w->encoder_counts,
                 .rod_force_N = (float)w->rod_force_N,
                 .p_a_Pa = (float)w->p_a_Pa,
                 .p_b_Pa = (float)w->p_b_Pa,
                 .has_pressure = w->p_a_Pa > 0.0,
-                .cmd = s_cmd[j],
             };
-            jctl_step(&s_board[j], &in, &s_out[j]);
-            ls.shm->valve_current_A[j] = s_out[j].valve_current_A;
+            const cb_status_t jst = jboard_step(&s_board[j], &sens, now_us, NULL);
+            if (j == s_rec.joint) {
+                s_rec.in.t_us = now_us;
+                s_rec.in.encoder_counts = sens.encoder_counts;
+                s_rec.in.rod_force_N = sens.rod_force_N;
+                s_rec.in.p_a_Pa = sens.p_a_Pa;
+                s_rec.in.p_b_Pa = sens.p_b_Pa;
+                s_rec.in.has_pressure = sens.has_pressure;
+                s_rec.status = jst;
+            }
+            const jctl_command_t *c = &s_board[j].cmd;
+            ls.shm->valve_current_A[j] = s_board[j].out.valve_current_A;
             ls.shm->tau_ideal_Nm[j] =
-                (ideal_torque && s_cmd[j].mode == JCTL_MODE_TORQUE) ? s_cmd[j].tau_des_Nm : 0.0;
+                (ideal_torque && c->mode == JCTL_MODE_TORQUE) ? c->tau_des_Nm : 0.0;
         }
         if (tick % CB_WBC_DIVISOR == 0) {
             send_states(now_us);
         }
+        rec_tick_end(s_rec.status);
         if (cb_ls_done(&ls, CB_LS_ROLE_JOINT, tick) != CB_OK) {
             rc = 3;
             break;
@@ -213,10 +267,14 @@ int main(int argc, char **argv)
     }
     uint32_t rej = 0;
     for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
-        rej += s_rx[b].stats.rejected_total;
+        /* every board of a bus sees the same frames: count the bus's first board */
+        rej += s_board[cb_can_joint_of_slot(b, 0)].rx.stats.rejected_total;
         cb_can_port_close(&s_port[b]);
     }
     fprintf(stderr, "cb_joint_fw: stopped (%u CAN frames rejected)\n", rej);
+    if (rec_write(run_dir) != 0) {
+        rc = 3;
+    }
     cb_ls_close(&ls);
     return rc;
 }

@@ -1,0 +1,116 @@
+#!/usr/bin/env bash
+# make test-mcu (docs/mcu.md): the firmware on its processor classes.
+#
+#  1. Toolchain: tools/setup.sh with CB_SETUP_EXTRA=mcu (gcc-arm-none-eabi, newlib,
+#     qemu-system-arm, gcc-aarch64-linux-gnu, qemu-user; Debian packages only).
+#  2. Builds the host tools (golden recorder, comparator, host replay) and the bare-metal images.
+#  3. Joint board (Cortex-M4F, QEMU mps2-an386): golden vectors recorded on the host
+#     (tests/mcu/jgolden_gen.c: 16000 ticks, every mode and fault path), replayed by the same
+#     app on the host and in QEMU (SysTick 5 kHz, in-memory CAN peripheral, semihosting),
+#     outputs compared bitwise field by field (tests/mcu/jgolden_cmp.c); the comparator is
+#     checked to catch a one-bit change.
+#  4. WBC (Cortex-M7 with double FPU on QEMU mps2-an500; AArch64 Linux on qemu-aarch64): the
+#     same wbc_step golden run as on the host, compared field by field within a stated bound.
+#  5. Instruction counts per tick (QEMU -icount shift=0 + SysTick, calibrated) against the
+#     targets; size, RAM, libraries and worst-case stack against the budgets
+#     (tools/mcu/check_image.py).
+# Any failed step fails the target. Summary in build/mcu/report.txt.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+say() { printf 'test-mcu: %s\n' "$*"; }
+t0=$(date +%s)
+CB_SETUP_EXTRA=mcu bash tools/setup.sh | sed 's/^/test-mcu: /'
+mkdir -p build && touch build/.setup-mcu-stamp
+BIN=build/rel/bin
+make --no-print-directory -j2 VARIANT=rel $BIN/jgolden_gen $BIN/jgolden_cmp $BIN/cb_joint_replay_host \
+  $BIN/cb_wbc_replay_host $BIN/wgolden_cmp mcu \
+  | grep -v '^\(gcc\|arm-none-eabi-gcc\|ar\) ' || true
+test -x $BIN/jgolden_gen && test -f build/mcu/cb_joint_m4.elf && test -f build/mcu/cb_wbc_m7.elf
+G=build/mcu/golden
+REPORT=build/mcu/report.txt
+mkdir -p $G
+: >$REPORT
+log() { printf '%s\n' "$*" | tee -a $REPORT; }
+
+# ---- joint board: golden vectors ------------------------------------------------------------
+log "$($BIN/jgolden_gen $G/joint_in.bin $G/joint_expect.bin)"
+$BIN/cb_joint_replay_host $G/joint_in.bin $G/joint_host.bin >$G/joint_host.log
+$BIN/jgolden_cmp $G/joint_expect.bin $G/joint_host.bin --label joint-host | tee -a $REPORT | tail -1
+say "QEMU mps2-an386 (Cortex-M4F): replaying $(stat -c %s $G/joint_in.bin) bytes of input"
+set +e
+timeout 300 qemu-system-arm -M mps2-an386 -cpu cortex-m4 -nographic -monitor none -serial none \
+  -icount shift=0,sleep=off \
+  -semihosting-config enable=on,target=native,arg=cb_joint_m4,arg=$G/joint_in.bin,arg=$G/joint_m4.bin \
+  -kernel build/mcu/cb_joint_m4.elf >$G/joint_m4.log 2>&1
+rc=$?
+set -e
+if ((rc != 0)); then
+  cat $G/joint_m4.log
+  say "FAIL: the M4F image exited with $rc"
+  exit 1
+fi
+$BIN/jgolden_cmp $G/joint_expect.bin $G/joint_m4.bin --label joint-m4 | tee -a $REPORT
+# the comparator must see a one-bit change in one float of one tick
+python3 - "$G/joint_m4.bin" "$G/joint_flip.bin" <<'PY'
+import sys
+d = bytearray(open(sys.argv[1], 'rb').read())
+d[16 + 64 * 7000 + 4] ^= 1  # tick 7000, q_rad, lowest mantissa bit
+open(sys.argv[2], 'wb').write(d)
+PY
+if $BIN/jgolden_cmp $G/joint_expect.bin $G/joint_flip.bin --label flip >$G/joint_flip.log; then
+  say "FAIL: the comparator accepted a trace with one flipped bit"
+  exit 1
+fi
+grep -q 'q_rad .* 1 ticks differ, max 1 ulp' $G/joint_flip.log || { cat $G/joint_flip.log; exit 1; }
+say "comparator self-check: a 1-ulp change in one tick is reported and fails"
+
+# ---- cost per tick (instructions) -------------------------------------------------------------
+val() { awk -v k="$1" '$0 ~ "^"k" " {print $NF}' $G/joint_m4.log | tail -1; }
+calib=$(val "calib: insn_loop_100000")
+jmax=$(val "cost: jctl_step max"); jmean=$(val "cost: jctl_step mean")
+tmax=$(val "cost: tick max"); tmean=$(val "cost: tick mean")
+rxmax=$(val "cost: can_rx max"); overruns=$(val "replay: overruns")
+log "joint-m4 cost (instructions, QEMU -icount shift=0, SysTick resolution 40): jctl_step max $jmax mean $jmean (target <= 3000); whole tick max $tmax mean $tmean (CAN receive max $rxmax); calibration loop 100000 -> $calib; SysTick overruns $overruns"
+if ((calib < 99000 || calib > 101000)); then say "FAIL: cost counter calibration off ($calib)"; exit 1; fi
+if ((jmax > 3000)); then say "FAIL: jctl_step max $jmax instructions > 3000"; exit 1; fi
+if ((overruns != 0)); then say "FAIL: the 5 kHz loop overran $overruns times"; exit 1; fi
+
+# ---- WBC: wbc_step golden run on M7 and AArch64 against the host ------------------------------
+# Bound: relative 1e-9 of each field's scale. The arithmetic is IEEE binary64 everywhere
+# without fused multiply-add (-std=c11: -ffp-contract=off), but the transcendental functions
+# (sin, cos, atan2, asin, hypot of the estimator and kinematics) come from different libms
+# (newlib's fdlibm on the M7, glibc on x86-64 and AArch64) and may differ by an ulp; the
+# estimator and filters carry such differences forward (measured: <= 1.2e-12 relative).
+build/rel/bin/cb_wbc_replay_host $G/wbc_host.bin >/dev/null
+say "QEMU mps2-an500 (Cortex-M7, double FPU): wbc_step golden run"
+set +e
+timeout 300 qemu-system-arm -M mps2-an500 -cpu cortex-m7 -nographic -monitor none -serial none \
+  -icount shift=0,sleep=off -semihosting-config enable=on,target=native,arg=cb_wbc_m7,arg=$G/wbc_m7.bin \
+  -kernel build/mcu/cb_wbc_m7.elf >$G/wbc_m7.log 2>&1
+rc=$?
+set -e
+((rc == 0)) || { cat $G/wbc_m7.log; say "FAIL: the M7 image exited with $rc"; exit 1; }
+build/rel/bin/wgolden_cmp $G/wbc_host.bin $G/wbc_m7.bin --rel 1e-9 --label wbc-m7 | tee -a $REPORT
+say "qemu-aarch64: wbc_step golden run (static AArch64 Linux build)"
+qemu-aarch64 build/mcu/cb_wbc_a64 $G/wbc_a64.bin >$G/wbc_a64.log 2>&1 || { cat $G/wbc_a64.log; exit 1; }
+build/rel/bin/wgolden_cmp $G/wbc_host.bin $G/wbc_a64.bin --rel 1e-9 --label wbc-a64 | tee -a $REPORT
+wval() { awk -v k="$1" '$0 ~ "^"k" " {print $NF}' $G/wbc_m7.log | tail -1; }
+wcal=$(wval "calib: insn_loop_100000")
+wmax=$(wval "cost: wbc_step max"); wmean=$(wval "cost: wbc_step mean")
+wic=$(wval "cost: wbc_step inertia-corrected max"); wicm=$(wval "cost: wbc_step inertia-corrected mean")
+log "wbc-m7 cost (instructions): wbc_step max $wmax mean $wmean (target <= 200000); inertia-corrected (8)-(9) max $wic mean $wicm (reported; target 200000 not met: an O(n) composite-rigid-body recursion is the fix, docs/mcu.md); calibration loop 100000 -> $wcal"
+if ((wcal < 99000 || wcal > 101000)); then say "FAIL: M7 cost counter calibration off ($wcal)"; exit 1; fi
+if ((wmax > 200000)); then say "FAIL: wbc_step max $wmax instructions > 200000"; exit 1; fi
+
+# ---- size, RAM, libraries, stack -------------------------------------------------------------
+check() { # ELF OBJDIR FLASH_MAX RAM_MAX [extra args]
+  local rc=0
+  python3 tools/mcu/check_image.py "$@" >build/mcu/check.log || rc=$?
+  tee -a $REPORT <build/mcu/check.log
+  ((rc == 0)) || { say "FAIL: image budget ($1)"; exit 1; }
+}
+check build/mcu/cb_joint_m4.elf --objdir build/mcu/m4/obj --flash-max 65536 --ram-max 16384 \
+  --isr cm_systick_isr
+check build/mcu/cb_wbc_m7.elf --objdir build/mcu/m7/obj --flash-max 524288 --ram-max 262144 \
+  --stack-max 8192 --isr cm_systick_isr
+say "all checks passed in $(($(date +%s) - t0)) s (summary: $REPORT)"
