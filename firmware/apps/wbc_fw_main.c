@@ -13,6 +13,11 @@
  * frame per bus (torque mode while actuating, OFF otherwise); telemetry; acknowledge the tick.
  * A joint board that reports a fault or stops reporting for CB_WBC_STATE_TIMEOUT_TICKS ticks
  * moves the mode machine to FAULT (all boards OFF). Exit 0 when the emulator ends the run.
+ *
+ * Telemetry (docs/lcm.md): CB_WBC and CB_STATE every tick, CB_JOINTS every
+ * $CB_JOINTS_DIVISOR ticks (default 10 = 100 Hz). The time wbc_step takes is measured here
+ * (CLOCK_MONOTONIC, app layer) into cycle_time_ns and a histogram written to DIR/timing.json
+ * at exit.
  */
 #include <math.h>
 #include <signal.h>
@@ -57,6 +62,8 @@ static uint8_t s_rec_buf[TLM_MAX_ENCODED];
 typedef struct {
     int64_t t_us; /**< when the last valid state arrived (-1: never) */
     cb_can_state_t st;
+    int32_t rx_frames; /**< accepted state frames (CB_JOINTS counter) */
+    float tau_sent_Nm; /**< torque last commanded (CB_JOINTS) */
 } joint_rx_t;
 static joint_rx_t s_joint[CB_N_JOINTS];
 
@@ -71,6 +78,7 @@ static void drain_buses(int64_t now_us)
                 msg.kind == CB_CAN_MSG_STATE) {
                 s_joint[msg.joint].t_us = now_us;
                 s_joint[msg.joint].st = msg.state;
+                s_joint[msg.joint].rx_frames++;
             }
         }
     }
@@ -90,6 +98,7 @@ static void send_commands(int actuate, int64_t now_us)
             int j = cb_can_joint_of_slot(b, slot);
             c.slot[slot].mode = actuate ? CB_CAN_MODE_TORQUE : CB_CAN_MODE_OFF;
             c.slot[slot].tau_des_Nm = actuate ? (float)s_out.tau_Nm[j] : 0.0f;
+            s_joint[j].tau_sent_Nm = c.slot[slot].tau_des_Nm;
             if (actuate && s_traj_active[j]) { /* §II-D note 7: trajectory-controlled joint */
                 /* position mode on the board, the WBC's G-comp torque as feed-forward */
                 c.slot[slot].mode = CB_CAN_MODE_POSITION;
@@ -189,7 +198,7 @@ static void handle(const cb_command_t *c, int64_t t_us)
     fprintf(stderr, "cb_wbc_fw: t=%.3f s command seq %d: %s\n", t_us * 1e-6, (int)c->seq, r.text);
 }
 
-static void publish(int64_t t_us, uint32_t seq)
+static void publish(int64_t t_us, uint32_t seq, int32_t cycle_time_ns)
 {
     static cblcm_wbc_state w;
     memset(&w, 0, sizeof w);
@@ -223,7 +232,10 @@ static void publish(int64_t t_us, uint32_t seq)
             w.task_des_w[t][k] = s_in.cmd.task[t].target_w_m[k];
         }
     }
+    /* the flight recorder keeps cycle_time_ns = 0: wbc.rec stays bit-for-bit reproducible */
+    w.cycle_time_ns = cycle_time_ns;
     tlm_push(&s_tlm, TLM_WBC, &w);
+    w.cycle_time_ns = 0;
     if (s_rec != NULL) {
         int n = tlm_encode(TLM_WBC, &w, s_rec_buf, (int)sizeof s_rec_buf);
         if (n > 0) {
@@ -244,6 +256,115 @@ static void publish(int64_t t_us, uint32_t seq)
     memcpy(rs.gyro_b_rad_s, s_in.gyro_rad_s, sizeof rs.gyro_b_rad_s);
     memcpy(rs.accel_b_m_s2, s_in.accel_m_s2, sizeof rs.accel_b_m_s2);
     tlm_push(&s_tlm, TLM_STATE, &rs);
+}
+
+/* ---- telemetry: CB_JOINTS and loop timing (app layer; separate from the control path) ---- */
+
+/** CB_JOINTS: what the WBC knows of each board. HIL port: valve current and chamber pressures
+ *  are not in the CAN state frame, so they come from the lockstep wiring (the emulator's
+ *  sensor values / the boards' outputs), as a board's diagnostic frame would carry them. */
+static void publish_joints(const cb_ls_t *ls, int64_t now_us, int32_t seq)
+{
+    static cblcm_joint_status m;
+    memset(&m, 0, sizeof m);
+    m.t_us = now_us;
+    m.seq = seq;
+    for (int j = 0; j < CB_N_JOINTS; ++j) {
+        const joint_rx_t *r = &s_joint[j];
+        const int seen = r->t_us >= 0;
+        const int run = r->st.mode == CB_CAN_MODE_TORQUE || r->st.mode == CB_CAN_MODE_POSITION ||
+                        r->st.mode == CB_CAN_MODE_VELOCITY;
+        m.state[j] = !seen                                   ? CBLCM_JOINT_STATUS_STATE_OFF
+                     : (r->st.faults & CB_CAN_FAULT_LATCHED) ? CBLCM_JOINT_STATUS_STATE_FAULT
+                     : run                                   ? CBLCM_JOINT_STATUS_STATE_RUN
+                                                             : CBLCM_JOINT_STATUS_STATE_IDLE;
+        m.fault_flags[j] = (int32_t)r->st.faults;
+        m.tau_des_Nm[j] = r->tau_sent_Nm;
+        m.tau_meas_Nm[j] = r->st.tau_Nm;
+        m.valve_current_A[j] = (float)ls->shm->valve_current_A[j];
+        m.p_a_Pa[j] = (float)ls->shm->joint[j].p_a_Pa;
+        m.p_b_Pa[j] = (float)ls->shm->joint[j].p_b_Pa;
+        m.rx_frames[j] = r->rx_frames;
+        const int b = cb_can_bus_of_joint(j);
+        m.bad_frames[j] = b >= 0 ? (int32_t)s_rx[b].stats.rejected_total : 0;
+        m.age_us[j] = seen ? (int32_t)(now_us - r->t_us) : -1;
+    }
+    tlm_push(&s_tlm, TLM_JOINTS, &m);
+}
+
+/** Histogram of a loop time, 1 us bins up to TIMING_BINS us (the rest counted as overflow). */
+#define TIMING_BINS 20000
+typedef struct {
+    uint32_t bin[TIMING_BINS];
+    uint64_t n, overflow, overruns;
+    int64_t max_ns;
+    double sum_ns;
+} timing_hist_t;
+static timing_hist_t s_t_step; /* wbc_step alone */
+static timing_hist_t s_t_tick; /* whole tick: go -> done (drain, commands, step, send, publish) */
+
+static int64_t mono_ns(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (int64_t)ts.tv_sec * 1000000000LL + ts.tv_nsec;
+}
+
+static void timing_add(timing_hist_t *h, int64_t ns)
+{
+    const int64_t us = ns / 1000;
+    if (us < TIMING_BINS) {
+        h->bin[us]++;
+    } else {
+        h->overflow++;
+    }
+    h->n++;
+    h->overruns += ns > (int64_t)CB_WBC_PERIOD_US * 1000;
+    h->max_ns = ns > h->max_ns ? ns : h->max_ns;
+    h->sum_ns += (double)ns;
+}
+
+/* upper edge (us) of the bin holding quantile q */
+static double timing_quantile_us(const timing_hist_t *h, double q)
+{
+    const uint64_t want = (uint64_t)ceil(q * (double)h->n);
+    uint64_t acc = 0;
+    for (int i = 0; i < TIMING_BINS; ++i) {
+        acc += h->bin[i];
+        if (acc >= want && want > 0) {
+            return i + 1.0;
+        }
+    }
+    return h->max_ns * 1e-3;
+}
+
+static void timing_json(FILE *f, const char *name, const timing_hist_t *h, int last)
+{
+    fprintf(f,
+            "  \"%s\": {\"n\": %llu, \"mean_us\": %.3f, \"p50_us\": %.0f, \"p99_us\": %.0f, "
+            "\"p999_us\": %.0f, \"max_us\": %.3f, \"overruns\": %llu, \"budget_us\": %d}%s\n",
+            name, (unsigned long long)h->n, h->n ? h->sum_ns * 1e-3 / (double)h->n : 0.0,
+            timing_quantile_us(h, 0.5), timing_quantile_us(h, 0.99), timing_quantile_us(h, 0.999),
+            h->max_ns * 1e-3, (unsigned long long)h->overruns, CB_WBC_PERIOD_US, last ? "" : ",");
+}
+
+static void timing_write(const char *run_dir)
+{
+    if (run_dir == NULL) {
+        return;
+    }
+    char path[512];
+    snprintf(path, sizeof path, "%s/timing.json", run_dir);
+    FILE *f = fopen(path, "w");
+    if (f == NULL) {
+        fprintf(stderr, "cb_wbc_fw: cannot write %s\n", path);
+        return;
+    }
+    fprintf(f, "{\n  \"clock\": \"CLOCK_MONOTONIC, 1 us bins (p = upper bin edge)\",\n");
+    timing_json(f, "wbc_step", &s_t_step, 0);
+    timing_json(f, "wbc_tick", &s_t_tick, 1);
+    fprintf(f, "}\n");
+    fclose(f);
 }
 
 int main(int argc, char **argv)
@@ -331,6 +452,19 @@ int main(int argc, char **argv)
     int rc = 0;
     uint32_t seq = 0;
     int fault_reported = 0;
+    int joints_div = 10; /* CB_JOINTS every 10 ticks = 100 Hz */
+    const char *jd = getenv("CB_JOINTS_DIVISOR");
+    if (jd != NULL && *jd) {
+        char *end = NULL;
+        long v = strtol(jd, &end, 10);
+        if (*end != '\0' || v < 0 || v > 100000) {
+            fprintf(stderr, "cb_wbc_fw: CB_JOINTS_DIVISOR: expected 0 (off) .. 100000, got '%s'\n",
+                    jd);
+            return 2;
+        }
+        joints_div = (int)v;
+    }
+    int32_t joints_seq = 0;
     while (!s_stop) {
         uint64_t tick;
         cb_status_t st = cb_ls_wait_go(&ls, CB_LS_ROLE_WBC, &tick, 10000);
@@ -343,6 +477,7 @@ int main(int argc, char **argv)
             break;
         }
         const int64_t now_us = ls.shm->t_us;
+        const int64_t t_tick0 = mono_ns();
         drain_buses(now_us);
         /* joint state -> controller input; a silent or faulted board stops actuation */
         int bad_joint = -1;
@@ -385,15 +520,22 @@ int main(int argc, char **argv)
          * torque (28) computes for it is the static torque holding what lies beyond it,
          * which the board adds as feed-forward to its position loop. */
         s_in.t_us = now_us + 1; /* strictly increasing from tick 0 */
+        const int64_t t_step0 = mono_ns();
         wbc_step(&s_wbc, &s_in, &s_out);
+        const int64_t step_ns = mono_ns() - t_step0;
+        timing_add(&s_t_step, step_ns);
         /* while actuating, a failed step still sends its documented safe output (damping) */
         int actuate = cmd_mode_actuates(cmd_sm_mode(&s_sm));
         send_commands(actuate, now_us);
-        publish(now_us, seq++);
+        publish(now_us, seq++, (int32_t)(step_ns < INT32_MAX ? step_ns : INT32_MAX));
+        if (joints_div > 0 && (seq - 1) % (uint32_t)joints_div == 0) {
+            publish_joints(&ls, now_us, joints_seq++);
+        }
         ls.shm->wbc_mode = (int32_t)cmd_sm_mode(&s_sm);
         ls.shm->wbc_com_err_m = sqrt(pow(s_out.com_w_m[0] - s_in.cmd.com_target_w_m[0], 2) +
                                      pow(s_out.com_w_m[1] - s_in.cmd.com_target_w_m[1], 2) +
                                      pow(s_out.com_w_m[2] - s_in.cmd.com_target_w_m[2], 2));
+        timing_add(&s_t_tick, mono_ns() - t_tick0);
         if (cb_ls_done(&ls, CB_LS_ROLE_WBC, tick) != CB_OK) {
             rc = 3;
             break;
@@ -410,6 +552,7 @@ int main(int argc, char **argv)
     if (s_rec != NULL) {
         fclose(s_rec);
     }
+    timing_write(run_dir);
     fprintf(stderr,
             "cb_wbc_fw: stopped after %u cycles; LCM pushed %u dropped %u published %u; "
             "%u CAN frames rejected; commands %d accepted %d rejected\n",

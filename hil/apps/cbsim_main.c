@@ -1,11 +1,16 @@
 /* cbsim: the emulator process of a HIL run and the time master of the lockstep.
  *
- *   cbsim --scenario FILE --shm /NAME --run-dir DIR [--short] [--realtime]
+ *   cbsim --scenario FILE --shm /NAME --run-dir DIR [--short] [--realtime] [--forever]
+ *         [--truth-hz HZ] [--no-lcm]
  *
  * Each 0.2 ms tick: sample sensors -> wiring (shared memory) -> joint boards answer with valve
  * currents -> every 5th tick the WBC runs (in parallel with the physics step) -> step ODE.
  * Writes DIR/truth.bin (float64 records, columns in DIR/truth.json) for the metrics, and
- * prints progress lines "progress t_s=... rtf=..." on stdout. Exit codes: 0 finished,
+ * prints progress lines "progress t_s=... rtf=..." on stdout. LCM (docs/lcm.md): publishes
+ * CB_TRUTH at --truth-hz (default 200, 0 = off) and applies live CB_PUSH messages at the next
+ * step boundary (logged to DIR/live_pushes.jsonl); both go through the telemetry side thread's
+ * wait-free rings, so the physics never waits for LCM. --forever runs until SIGINT/SIGTERM
+ * (interactive sessions). Exit codes: 0 finished,
  * 2 bad arguments or scenario, 3 a firmware peer failed (message on stderr), 4 emulator error.
  */
 #define _GNU_SOURCE
@@ -21,6 +26,7 @@
 #include "cbsim.h"
 #include "port/hil/cb_lockstep.h"
 #include "scenario_cfg.h"
+#include "telemetry/tlm.h"
 
 static volatile sig_atomic_t s_stop;
 static void on_signal(int sig)
@@ -114,16 +120,166 @@ static void write_columns(const char *dir, int n_cols)
     fclose(f);
 }
 
+/* ---- LCM side (CB_TRUTH out, CB_PUSH in) --------------------------------------------------
+ * Only the telemetry rings are touched here: tlm_push / tlm_poll_push never block. Without
+ * live pushes nothing below changes the physics, so scripted runs stay bit-for-bit the same. */
+static tlm_t s_tlm;
+static int s_lcm_on;
+static FILE *s_push_log; /* DIR/live_pushes.jsonl, opened on the first live push */
+static cbsim_push_t s_slot[CBSIM_MAX_PUSHES]; /* what each push slot holds (scripted + live) */
+
+static void lcm_side_start(const scenario_cfg_t *sc)
+{
+    memcpy(s_slot, sc->sim.pushes, sizeof s_slot);
+    if (tlm_start(&s_tlm, NULL, TLM_RX_PUSH | TLM_QUIET) != CB_OK) {
+        fprintf(stderr, "cbsim: LCM telemetry could not start: no CB_TRUTH, no live pushes\n");
+        return;
+    }
+    s_lcm_on = 1;
+    for (int i = 0; i < 300; ++i) { /* start once connected: the run's log has every truth */
+        tlm_stats_t st;
+        tlm_stats(&s_tlm, &st);
+        if (st.connected) {
+            return;
+        }
+        struct timespec ts10 = {0, 10000000};
+        nanosleep(&ts10, NULL);
+    }
+    fprintf(stderr, "cbsim: LCM hub %s not reachable yet (CB_TRUTH counted as unsent)\n",
+            tlm_default_url());
+}
+
+/* Live CB_PUSH messages -> the emulator, at the step boundary before tick `now_us`. */
+static void lcm_poll_pushes(cbsim_t *sim, int64_t now_us, const char *run_dir)
+{
+    cblcm_push m;
+    while (s_lcm_on && tlm_poll_push(&s_tlm, &m)) {
+        cbsim_push_t u;
+        memset(&u, 0, sizeof u);
+        u.link = m.link;
+        memcpy(u.point_l, m.point_link_m, sizeof u.point_l);
+        memcpy(u.force_w, m.force_w_N, sizeof u.force_w);
+        u.t_start_s = (m.t_us > now_us ? (double)m.t_us : (double)now_us) * 1e-6;
+        u.duration_s = (double)m.duration_us * 1e-6;
+        u.profile = m.profile == CBLCM_PUSH_PROFILE_HALF_SINE ? CBSIM_PROFILE_HALF_SINE
+                                                              : CBSIM_PROFILE_STEP;
+        int slot = -1;
+        cb_status_t st =
+            m.profile == CBLCM_PUSH_PROFILE_STEP || m.profile == CBLCM_PUSH_PROFILE_HALF_SINE
+                ? cbsim_add_push(sim, &u, &slot)
+                : CB_ERR_ARG;
+        if (st != CB_OK) {
+            fprintf(stderr,
+                    "cbsim: t=%.4f s CB_PUSH seq %d REJECTED (%s): link %d, duration %lld us, "
+                    "profile %d\n",
+                    now_us * 1e-6, m.seq, cb_status_str(st), m.link, (long long)m.duration_us,
+                    m.profile);
+            continue;
+        }
+        s_slot[slot] = u;
+        u.t_start_s = fmax(u.t_start_s, now_us * 1e-6);
+        printf("push: seq %d link %s force [%.1f %.1f %.1f] N from t=%.4f s for %.3f s (%s)\n",
+               m.seq, cb_links[u.link].name, u.force_w[0], u.force_w[1], u.force_w[2], u.t_start_s,
+               u.duration_s, u.profile ? "half-sine" : "step");
+        fflush(stdout);
+        if (s_push_log == NULL) {
+            char path[512];
+            snprintf(path, sizeof path, "%s/live_pushes.jsonl", run_dir);
+            s_push_log = fopen(path, "w");
+        }
+        if (s_push_log != NULL) {
+            fprintf(s_push_log,
+                    "{\"seq\": %d, \"received_t_s\": %.6f, \"link\": %d, \"link_name\": "
+                    "\"%s\", \"point_m\": [%.9g, %.9g, %.9g], \"force_N\": [%.9g, %.9g, %.9g], "
+                    "\"t_s\": %.6f, \"duration_s\": %.6f, \"profile\": \"%s\", "
+                    "\"slot\": %d}\n",
+                    m.seq, now_us * 1e-6, u.link, cb_links[u.link].name, u.point_l[0], u.point_l[1],
+                    u.point_l[2], u.force_w[0], u.force_w[1], u.force_w[2], u.t_start_s,
+                    u.duration_s, u.profile ? "half_sine" : "step", slot);
+            fflush(s_push_log);
+        }
+    }
+}
+
+/* cbsim_truth_t -> CB_TRUTH (proto/lcm/truth.lcm). */
+static void lcm_publish_truth(const cbsim_truth_t *t, int n_push_slots, int32_t seq)
+{
+    static cblcm_truth m;
+    memset(&m, 0, sizeof m);
+    m.t_us = t->t_us;
+    m.seq = seq;
+    memcpy(m.base_pos_w, t->base_pos_w, sizeof m.base_pos_w);
+    memcpy(m.base_quat_wb, t->base_quat_w, sizeof m.base_quat_wb);
+    memcpy(m.base_vel_w, t->base_vel_w, sizeof m.base_vel_w);
+    memcpy(m.base_omega_w, t->base_omega_w, sizeof m.base_omega_w);
+    memcpy(m.q_rad, t->q_rad, sizeof m.q_rad);
+    memcpy(m.dq_rad_s, t->dq_rad_s, sizeof m.dq_rad_s);
+    memcpy(m.com_w, t->com_w, sizeof m.com_w);
+    memcpy(m.dcom_w, t->com_vel_w, sizeof m.dcom_w);
+    memcpy(m.grf_total_N, t->total_contact_force_w, sizeof m.grf_total_N);
+    const double fz = t->sole_force_w[0][2] + t->sole_force_w[1][2];
+    for (int k = 0; k < 3; ++k) {
+        m.cop_w[k] = fz > 0.0 ? t->cop_w[k] : NAN;
+    }
+    for (int s = 0; s < 2; ++s) {
+        m.sole_contact[s] = (int8_t)(t->sole_in_contact[s] != 0);
+        for (int k = 0; k < 3; ++k) {
+            m.sole_force_N[s][k] = t->sole_force_w[s][k];
+            m.sole_cop_w[s][k] = t->sole_in_contact[s] ? t->sole_cop_w[s][k] : NAN;
+        }
+    }
+    /* per preset corner: the individual ODE contacts mapped to it (force on the robot) */
+    for (int c = 0; c < t->n_contact_rec; ++c) {
+        const cbsim_contact_rec_t *r = &t->contacts[c];
+        if (r->corner >= 0 && r->corner < CB_N_CONTACTS) {
+            for (int k = 0; k < 3; ++k) {
+                m.contact_force_N[r->corner][k] += r->force_w[k];
+            }
+        }
+    }
+    m.push_link = -1;
+    for (int i = 0; i < n_push_slots; ++i) {
+        const double *f = t->push_force_w[i];
+        if (f[0] != 0.0 || f[1] != 0.0 || f[2] != 0.0) {
+            m.push_active = 1;
+            if (m.push_link < 0) {
+                m.push_link = s_slot[i].link;
+                memcpy(m.ext_point_w, t->push_point_w[i], sizeof m.ext_point_w);
+            }
+            for (int k = 0; k < 3; ++k) {
+                m.ext_force_N[k] += f[k];
+            }
+        }
+    }
+    tlm_push(&s_tlm, TLM_TRUTH, &m);
+}
+
+static void lcm_side_stop(void)
+{
+    if (s_lcm_on) {
+        tlm_stats_t st;
+        tlm_stop(&s_tlm); /* flushes the ring first */
+        tlm_stats(&s_tlm, &st);
+        fprintf(stderr,
+                "cbsim: LCM pushed %u dropped %u published %u unsent %u; %u CB_PUSH received\n",
+                st.pushed, st.dropped, st.published, st.unsent, st.received);
+    }
+    if (s_push_log != NULL) {
+        fclose(s_push_log);
+    }
+}
+
 static void usage(void)
 {
     fprintf(stderr, "usage: cbsim --scenario FILE --shm /NAME --run-dir DIR [--short] "
-                    "[--realtime] [--peer-timeout-ms N]\n");
+                    "[--realtime] [--forever] [--truth-hz HZ] [--no-lcm] [--peer-timeout-ms N]\n");
 }
 
 int main(int argc, char **argv)
 {
     const char *scen_path = NULL, *shm_name = NULL, *run_dir = NULL;
-    int short_run = 0, realtime = 0, peer_timeout_ms = 5000;
+    int short_run = 0, realtime = 0, peer_timeout_ms = 5000, forever = 0, use_lcm = 1;
+    double truth_hz = 200.0;
     for (int i = 1; i < argc; ++i) {
         if (!strcmp(argv[i], "--scenario") && i + 1 < argc) {
             scen_path = argv[++i];
@@ -135,6 +291,17 @@ int main(int argc, char **argv)
             short_run = 1;
         } else if (!strcmp(argv[i], "--realtime")) {
             realtime = 1;
+        } else if (!strcmp(argv[i], "--forever")) {
+            forever = 1;
+        } else if (!strcmp(argv[i], "--no-lcm")) {
+            use_lcm = 0;
+        } else if (!strcmp(argv[i], "--truth-hz") && i + 1 < argc) {
+            char *end = NULL;
+            truth_hz = strtod(argv[++i], &end);
+            if (end == argv[i] || *end != '\0' || !(truth_hz >= 0.0 && truth_hz <= 5000.0)) {
+                fprintf(stderr, "cbsim: --truth-hz: expected 0..5000 (Hz), got '%s'\n", argv[i]);
+                return 2;
+            }
         } else if (!strcmp(argv[i], "--peer-timeout-ms") && i + 1 < argc) {
             peer_timeout_ms = atoi(argv[++i]);
         } else {
@@ -182,6 +349,13 @@ int main(int argc, char **argv)
            sc.sim.actuation == CBSIM_ACT_VALVE ? "hydraulic valves" : "ideal torque", shm_name);
     fflush(stdout);
 
+    if (use_lcm) {
+        lcm_side_start(&sc);
+    }
+    /* CB_TRUTH every truth_div ticks (200 Hz -> 25); 0 = off */
+    const uint64_t truth_div =
+        truth_hz > 0.0 ? (uint64_t)fmax(1.0, llround(1e6 / (truth_hz * CB_JOINT_PERIOD_US))) : 0;
+    int32_t truth_seq = 0;
     int rc = 0;
     if (cb_ls_wait_attached(&ls, (1 << CB_LS_ROLE_JOINT) | (1 << CB_LS_ROLE_WBC), 15000) != CB_OK) {
         fprintf(stderr, "cbsim: %s\n", ls.shm->fault);
@@ -193,11 +367,14 @@ int main(int argc, char **argv)
     static cbsim_actuation_t act;
     static double row[N_COLS_MAX];
     cbsim_observe(&sim, &sens, &truth);
-    const uint64_t n_ticks = (uint64_t)llround(sc.duration_s * 1e6 / CB_JOINT_PERIOD_US);
+    const uint64_t n_ticks =
+        forever ? UINT64_MAX : (uint64_t)llround(sc.duration_s * 1e6 / CB_JOINT_PERIOD_US);
     const double t_wall0 = wall_s();
     double next_progress = 0.0;
     int n_cols = 0;
     for (uint64_t k = 0; rc == 0 && k < n_ticks && !s_stop; ++k) {
+        /* 0. step boundary: live pushes (LCM) act from this tick on */
+        lcm_poll_pushes(&sim, (int64_t)(k * CB_JOINT_PERIOD_US), run_dir);
         /* 1. the wiring: sensors of tick k to the boards and the IMU to the WBC */
         for (int j = 0; j < CB_N_JOINTS; ++j) {
             ls.shm->joint[j].encoder_counts =
@@ -236,6 +413,9 @@ int main(int argc, char **argv)
             rc = 3;
             break;
         }
+        if (s_lcm_on && truth_div > 0 && (k + 1) % truth_div == 0) {
+            lcm_publish_truth(&truth, CBSIM_MAX_PUSHES, truth_seq++);
+        }
         if (k % (uint64_t)sc.record_divisor == 0) {
             n_cols = record_row(&truth, act.valve_current_A, row);
             fwrite(row, sizeof row[0], (size_t)n_cols, rec);
@@ -264,6 +444,7 @@ int main(int argc, char **argv)
     write_columns(run_dir, n_cols);
     cb_ls_stop(&ls, rc == 0 ? (s_stop ? "emulator interrupted" : "run complete") : NULL);
     cb_ls_close(&ls);
+    lcm_side_stop();
     cbsim_destroy(&sim);
     return rc ? rc : (s_stop ? 130 : 0);
 }

@@ -1045,3 +1045,44 @@ dJointID cbsim_phys_joint(const cbsim_t *sim, int joint)
 {
     return sim->p->joint[joint];
 }
+
+/* ---- live pushes (CB_PUSH, added while running) ------------------------------------------ */
+
+cb_status_t cbsim_add_push(cbsim_t *sim, const cbsim_push_t *push, int *slot)
+{
+    if (sim == NULL || sim->p == NULL || push == NULL) {
+        return CB_ERR_ARG;
+    }
+    struct cbsim_priv *p = sim->p;
+    if (push->link < 0 || push->link >= CB_N_LINKS || !(push->duration_s > 0.0) ||
+        !(push->t_start_s >= 0.0) || !finite_arr(push->force_w, 3) ||
+        !finite_arr(push->point_l, 3) ||
+        (push->profile != CBSIM_PROFILE_STEP && push->profile != CBSIM_PROFILE_HALF_SINE)) {
+        return CB_ERR_ARG;
+    }
+    /* the next step evaluates forces at the current time: a start in the past starts now */
+    const double now = (double)(p->step * CB_JOINT_PERIOD_US) * 1e-6;
+    int k = -1;
+    if (p->cfg.n_pushes < CBSIM_MAX_PUSHES) {
+        k = p->cfg.n_pushes++;
+    } else {
+        /* reuse a slot whose push is over (it would never act again) */
+        for (int i = 0; i < CBSIM_MAX_PUSHES && k < 0; ++i) {
+            const cbsim_push_t *u = &p->cfg.pushes[i];
+            if (now >= u->t_start_s + u->duration_s) {
+                k = i;
+            }
+        }
+        if (k < 0) {
+            return CB_ERR_RANGE;
+        }
+    }
+    p->cfg.pushes[k] = *push;
+    if (p->cfg.pushes[k].t_start_s < now) {
+        p->cfg.pushes[k].t_start_s = now;
+    }
+    if (slot != NULL) {
+        *slot = k;
+    }
+    return CB_OK;
+}

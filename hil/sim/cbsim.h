@@ -282,6 +282,13 @@ cb_status_t cbsim_observe(const cbsim_t *sim, cbsim_sensors_t *sens, cbsim_truth
 
 cb_status_t cbsim_get_profile(const cbsim_t *sim, cbsim_profile_t *prof);
 
+/** Adds a push while running (live CB_PUSH). Acts from max(push->t_start_s, now) for
+ *  duration_s; fills a free slot of cfg.pushes or reuses one whose push is over. The slot
+ *  index goes to *slot (may be NULL). CB_ERR_ARG for a bad link/value/profile or a duration
+ *  <= 0, CB_ERR_RANGE when all CBSIM_MAX_PUSHES slots are still active. Nothing changes on
+ *  error. Scripted runs without live pushes never call it (determinism unchanged). */
+cb_status_t cbsim_add_push(cbsim_t *sim, const cbsim_push_t *push, int *slot);
+
 /** Releases everything; safe on a zeroed or already destroyed object. */
 void cbsim_destroy(cbsim_t *sim);
 

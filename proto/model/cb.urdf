@@ -8,6 +8,11 @@
       <mass value="10.46629"/>
       <inertia ixx="0.100825260333" ixy="0" ixz="0" iyy="0.064542121667" iyz="0" izz="0.120711211333"/>
     </inertial>
+    <visual name="pelvis_sphere_0">
+      <origin xyz="0.0 0.0 0.05" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.125938571666"/></geometry>
+      <material name="trunk"><color rgba="0.55 0.6 0.7 1.0"/></material>
+    </visual>
   </link>
   <link name="waist_1">
     <inertial>
@@ -15,6 +20,11 @@
       <mass value="0.8"/>
       <inertia ixx="0.000853333333" ixy="0" ixz="0" iyy="0.000853333333" iyz="0" izz="0.000853333333"/>
     </inertial>
+    <visual name="waist_1_sphere_0">
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.035"/></geometry>
+      <material name="connector"><color rgba="0.85 0.55 0.2 1.0"/></material>
+    </visual>
   </link>
   <link name="waist_2">
     <inertial>
@@ -22,6 +32,11 @@
       <mass value="0.8"/>
       <inertia ixx="0.000853333333" ixy="0" ixz="0" iyy="0.000853333333" iyz="0" izz="0.000853333333"/>
     </inertial>
+    <visual name="waist_2_sphere_0">
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.035"/></geometry>
+      <material name="connector"><color rgba="0.85 0.55 0.2 1.0"/></material>
+    </visual>
   </link>
   <link name="chest">
     <inertial>
@@ -29,6 +44,21 @@
       <mass value="28.65573"/>
       <inertia ixx="0.771794328" ixy="0" ixz="0" iyy="0.599859948" iyz="0" izz="0.447029388"/>
     </inertial>
+    <visual name="chest_cylinder_0">
+      <origin xyz="0.0 0.0 0.22" rpy="0.0 0.0 0.0"/>
+      <geometry><cylinder radius="0.176635217327" length="0.086729565347"/></geometry>
+      <material name="trunk"><color rgba="0.55 0.6 0.7 1.0"/></material>
+    </visual>
+    <visual name="chest_sphere_1">
+      <origin xyz="0.0 0.0 0.176635217327" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.176635217327"/></geometry>
+      <material name="trunk"><color rgba="0.55 0.6 0.7 1.0"/></material>
+    </visual>
+    <visual name="chest_sphere_2">
+      <origin xyz="0.0 0.0 0.263364782673" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.176635217327"/></geometry>
+      <material name="trunk"><color rgba="0.55 0.6 0.7 1.0"/></material>
+    </visual>
   </link>
   <link name="neck_1">
     <inertial>
@@ -36,6 +66,11 @@
       <mass value="0.3"/>
       <inertia ixx="0.00032" ixy="0" ixz="0" iyy="0.00032" iyz="0" izz="0.00032"/>
     </inertial>
+    <visual name="neck_1_sphere_0">
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.035"/></geometry>
+      <material name="connector"><color rgba="0.85 0.55 0.2 1.0"/></material>
+    </visual>
   </link>
   <link name="neck_2">
     <inertial>
@@ -43,6 +78,11 @@
       <mass value="0.3"/>
       <inertia ixx="0.00032" ixy="0" ixz="0" iyy="0.00032" iyz="0" izz="0.00032"/>
     </inertial>
+    <visual name="neck_2_sphere_0">
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.035"/></geometry>
+      <material name="connector"><color rgba="0.85 0.55 0.2 1.0"/></material>
+    </visual>
   </link>
   <link name="head">
     <inertial>
@@ -50,6 +90,11 @@
       <mass value="5.90278"/>
       <inertia ixx="0.033736512701" ixy="0" ixz="0" iyy="0.031215071752" iyz="0" izz="0.023161148719"/>
     </inertial>
+    <visual name="head_sphere_0">
+      <origin xyz="0.0 0.0 0.12" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.111532237492"/></geometry>
+      <material name="head"><color rgba="0.8 0.75 0.6 1.0"/></material>
+    </visual>
   </link>
   <link name="r_hip_1">
     <inertial>
@@ -57,6 +102,11 @@
       <mass value="0.6"/>
       <inertia ixx="0.00064" ixy="0" ixz="0" iyy="0.00064" iyz="0" izz="0.00064"/>
     </inertial>
+    <visual name="r_hip_1_sphere_0">
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.035"/></geometry>
+      <material name="connector"><color rgba="0.85 0.55 0.2 1.0"/></material>
+    </visual>
   </link>
   <link name="r_hip_2">
     <inertial>
@@ -64,6 +114,11 @@
       <mass value="0.6"/>
       <inertia ixx="0.00064" ixy="0" ixz="0" iyy="0.00064" iyz="0" izz="0.00064"/>
     </inertial>
+    <visual name="r_hip_2_sphere_0">
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.035"/></geometry>
+      <material name="connector"><color rgba="0.85 0.55 0.2 1.0"/></material>
+    </visual>
   </link>
   <link name="r_thigh">
     <inertial>
@@ -71,6 +126,21 @@
       <mass value="12.06792"/>
       <inertia ixx="0.188621594427" ixy="0" ixz="0" iyy="0.188621594427" iyz="0" izz="0.038687632393"/>
     </inertial>
+    <visual name="r_thigh_cylinder_0">
+      <origin xyz="0.0 0.0 -0.19" rpy="0.0 3.14159265359 0.0"/>
+      <geometry><cylinder radius="0.080072771902" length="0.219854456197"/></geometry>
+      <material name="leg"><color rgba="0.3 0.45 0.7 1.0"/></material>
+    </visual>
+    <visual name="r_thigh_sphere_1">
+      <origin xyz="0.0 0.0 -0.080072771902" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.080072771902"/></geometry>
+      <material name="leg"><color rgba="0.3 0.45 0.7 1.0"/></material>
+    </visual>
+    <visual name="r_thigh_sphere_2">
+      <origin xyz="0.0 0.0 -0.299927228098" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.080072771902"/></geometry>
+      <material name="leg"><color rgba="0.3 0.45 0.7 1.0"/></material>
+    </visual>
   </link>
   <link name="r_shank">
     <inertial>
@@ -78,6 +148,21 @@
       <mass value="3.25721"/>
       <inertia ixx="0.02764699295" ixy="0" ixz="0" iyy="0.028995430986" iyz="0" izz="0.004730680928"/>
     </inertial>
+    <visual name="r_shank_cylinder_0">
+      <origin xyz="0.0 0.0 -0.185" rpy="0.0 3.14159265359 0.0"/>
+      <geometry><cylinder radius="0.053895678862" length="0.262208642276"/></geometry>
+      <material name="leg"><color rgba="0.3 0.45 0.7 1.0"/></material>
+    </visual>
+    <visual name="r_shank_sphere_1">
+      <origin xyz="0.0 0.0 -0.053895678862" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.053895678862"/></geometry>
+      <material name="leg"><color rgba="0.3 0.45 0.7 1.0"/></material>
+    </visual>
+    <visual name="r_shank_sphere_2">
+      <origin xyz="0.0 0.0 -0.316104321138" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.053895678862"/></geometry>
+      <material name="leg"><color rgba="0.3 0.45 0.7 1.0"/></material>
+    </visual>
   </link>
   <link name="r_ankle_1">
     <inertial>
@@ -85,6 +170,11 @@
       <mass value="0.4"/>
       <inertia ixx="0.000426666667" ixy="0" ixz="0" iyy="0.000426666667" iyz="0" izz="0.000426666667"/>
     </inertial>
+    <visual name="r_ankle_1_sphere_0">
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.035"/></geometry>
+      <material name="connector"><color rgba="0.85 0.55 0.2 1.0"/></material>
+    </visual>
   </link>
   <link name="r_ankle_2">
     <inertial>
@@ -92,6 +182,11 @@
       <mass value="0.4"/>
       <inertia ixx="0.000426666667" ixy="0" ixz="0" iyy="0.000426666667" iyz="0" izz="0.000426666667"/>
     </inertial>
+    <visual name="r_ankle_2_sphere_0">
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.035"/></geometry>
+      <material name="connector"><color rgba="0.85 0.55 0.2 1.0"/></material>
+    </visual>
   </link>
   <link name="r_foot">
     <inertial>
@@ -99,6 +194,11 @@
       <mass value="1.28369"/>
       <inertia ixx="0.001925535" ixy="0" ixz="0" iyy="0.00818352375" iyz="0" izz="0.00933884475"/>
     </inertial>
+    <visual name="r_foot_box_0">
+      <origin xyz="0.0 0.0 -0.06" rpy="0.0 0.0 0.0"/>
+      <geometry><box size="0.27 0.12 0.02"/></geometry>
+      <material name="foot"><color rgba="0.25 0.25 0.3 1.0"/></material>
+    </visual>
     <collision name="sole">
       <origin xyz="0.0 0.0 -0.06" rpy="0 0 0"/>
       <geometry><box size="0.27 0.12 0.02"/></geometry>
@@ -110,6 +210,11 @@
       <mass value="0.6"/>
       <inertia ixx="0.00064" ixy="0" ixz="0" iyy="0.00064" iyz="0" izz="0.00064"/>
     </inertial>
+    <visual name="l_hip_1_sphere_0">
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.035"/></geometry>
+      <material name="connector"><color rgba="0.85 0.55 0.2 1.0"/></material>
+    </visual>
   </link>
   <link name="l_hip_2">
     <inertial>
@@ -117,6 +222,11 @@
       <mass value="0.6"/>
       <inertia ixx="0.00064" ixy="0" ixz="0" iyy="0.00064" iyz="0" izz="0.00064"/>
     </inertial>
+    <visual name="l_hip_2_sphere_0">
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.035"/></geometry>
+      <material name="connector"><color rgba="0.85 0.55 0.2 1.0"/></material>
+    </visual>
   </link>
   <link name="l_thigh">
     <inertial>
@@ -124,6 +234,21 @@
       <mass value="12.06792"/>
       <inertia ixx="0.188621594427" ixy="0" ixz="0" iyy="0.188621594427" iyz="0" izz="0.038687632393"/>
     </inertial>
+    <visual name="l_thigh_cylinder_0">
+      <origin xyz="0.0 0.0 -0.19" rpy="0.0 3.14159265359 0.0"/>
+      <geometry><cylinder radius="0.080072771902" length="0.219854456197"/></geometry>
+      <material name="leg"><color rgba="0.3 0.45 0.7 1.0"/></material>
+    </visual>
+    <visual name="l_thigh_sphere_1">
+      <origin xyz="0.0 0.0 -0.080072771902" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.080072771902"/></geometry>
+      <material name="leg"><color rgba="0.3 0.45 0.7 1.0"/></material>
+    </visual>
+    <visual name="l_thigh_sphere_2">
+      <origin xyz="0.0 0.0 -0.299927228098" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.080072771902"/></geometry>
+      <material name="leg"><color rgba="0.3 0.45 0.7 1.0"/></material>
+    </visual>
   </link>
   <link name="l_shank">
     <inertial>
@@ -131,6 +256,21 @@
       <mass value="3.25721"/>
       <inertia ixx="0.02764699295" ixy="0" ixz="0" iyy="0.028995430986" iyz="0" izz="0.004730680928"/>
     </inertial>
+    <visual name="l_shank_cylinder_0">
+      <origin xyz="0.0 0.0 -0.185" rpy="0.0 3.14159265359 0.0"/>
+      <geometry><cylinder radius="0.053895678862" length="0.262208642276"/></geometry>
+      <material name="leg"><color rgba="0.3 0.45 0.7 1.0"/></material>
+    </visual>
+    <visual name="l_shank_sphere_1">
+      <origin xyz="0.0 0.0 -0.053895678862" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.053895678862"/></geometry>
+      <material name="leg"><color rgba="0.3 0.45 0.7 1.0"/></material>
+    </visual>
+    <visual name="l_shank_sphere_2">
+      <origin xyz="0.0 0.0 -0.316104321138" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.053895678862"/></geometry>
+      <material name="leg"><color rgba="0.3 0.45 0.7 1.0"/></material>
+    </visual>
   </link>
   <link name="l_ankle_1">
     <inertial>
@@ -138,6 +278,11 @@
       <mass value="0.4"/>
       <inertia ixx="0.000426666667" ixy="0" ixz="0" iyy="0.000426666667" iyz="0" izz="0.000426666667"/>
     </inertial>
+    <visual name="l_ankle_1_sphere_0">
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.035"/></geometry>
+      <material name="connector"><color rgba="0.85 0.55 0.2 1.0"/></material>
+    </visual>
   </link>
   <link name="l_ankle_2">
     <inertial>
@@ -145,6 +290,11 @@
       <mass value="0.4"/>
       <inertia ixx="0.000426666667" ixy="0" ixz="0" iyy="0.000426666667" iyz="0" izz="0.000426666667"/>
     </inertial>
+    <visual name="l_ankle_2_sphere_0">
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.035"/></geometry>
+      <material name="connector"><color rgba="0.85 0.55 0.2 1.0"/></material>
+    </visual>
   </link>
   <link name="l_foot">
     <inertial>
@@ -152,6 +302,11 @@
       <mass value="1.28369"/>
       <inertia ixx="0.001925535" ixy="0" ixz="0" iyy="0.00818352375" iyz="0" izz="0.00933884475"/>
     </inertial>
+    <visual name="l_foot_box_0">
+      <origin xyz="0.0 0.0 -0.06" rpy="0.0 0.0 0.0"/>
+      <geometry><box size="0.27 0.12 0.02"/></geometry>
+      <material name="foot"><color rgba="0.25 0.25 0.3 1.0"/></material>
+    </visual>
     <collision name="sole">
       <origin xyz="0.0 0.0 -0.06" rpy="0 0 0"/>
       <geometry><box size="0.27 0.12 0.02"/></geometry>
@@ -163,6 +318,11 @@
       <mass value="0.3"/>
       <inertia ixx="0.00032" ixy="0" ixz="0" iyy="0.00032" iyz="0" izz="0.00032"/>
     </inertial>
+    <visual name="r_shoulder_1_sphere_0">
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.035"/></geometry>
+      <material name="connector"><color rgba="0.85 0.55 0.2 1.0"/></material>
+    </visual>
   </link>
   <link name="r_shoulder_2">
     <inertial>
@@ -170,6 +330,11 @@
       <mass value="0.3"/>
       <inertia ixx="0.00032" ixy="0" ixz="0" iyy="0.00032" iyz="0" izz="0.00032"/>
     </inertial>
+    <visual name="r_shoulder_2_sphere_0">
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.035"/></geometry>
+      <material name="connector"><color rgba="0.85 0.55 0.2 1.0"/></material>
+    </visual>
   </link>
   <link name="r_upper_arm">
     <inertial>
@@ -177,6 +342,21 @@
       <mass value="1.93927"/>
       <inertia ixx="0.011001677291" ixy="0" ixz="0" iyy="0.012349348931" iyz="0" izz="0.003795495804"/>
     </inertial>
+    <visual name="r_upper_arm_cylinder_0">
+      <origin xyz="0.0 0.0 -0.14" rpy="0.0 3.14159265359 0.0"/>
+      <geometry><cylinder radius="0.062564807999" length="0.154870384001"/></geometry>
+      <material name="arm"><color rgba="0.35 0.6 0.45 1.0"/></material>
+    </visual>
+    <visual name="r_upper_arm_sphere_1">
+      <origin xyz="0.0 0.0 -0.062564807999" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.062564807999"/></geometry>
+      <material name="arm"><color rgba="0.35 0.6 0.45 1.0"/></material>
+    </visual>
+    <visual name="r_upper_arm_sphere_2">
+      <origin xyz="0.0 0.0 -0.217435192001" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.062564807999"/></geometry>
+      <material name="arm"><color rgba="0.35 0.6 0.45 1.0"/></material>
+    </visual>
   </link>
   <link name="r_forearm">
     <inertial>
@@ -184,6 +364,21 @@
       <mass value="1.31794"/>
       <inertia ixx="0.006256537947" ixy="0" ixz="0" iyy="0.006786728867" iyz="0" izz="0.001304406865"/>
     </inertial>
+    <visual name="r_forearm_cylinder_0">
+      <origin xyz="0.0 0.0 -0.13" rpy="0.0 3.14159265359 0.0"/>
+      <geometry><cylinder radius="0.044491158672" length="0.171017682655"/></geometry>
+      <material name="arm"><color rgba="0.35 0.6 0.45 1.0"/></material>
+    </visual>
+    <visual name="r_forearm_sphere_1">
+      <origin xyz="0.0 0.0 -0.044491158672" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.044491158672"/></geometry>
+      <material name="arm"><color rgba="0.35 0.6 0.45 1.0"/></material>
+    </visual>
+    <visual name="r_forearm_sphere_2">
+      <origin xyz="0.0 0.0 -0.215508841328" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.044491158672"/></geometry>
+      <material name="arm"><color rgba="0.35 0.6 0.45 1.0"/></material>
+    </visual>
   </link>
   <link name="r_wrist_1">
     <inertial>
@@ -191,6 +386,11 @@
       <mass value="0.1"/>
       <inertia ixx="0.000106666667" ixy="0" ixz="0" iyy="0.000106666667" iyz="0" izz="0.000106666667"/>
     </inertial>
+    <visual name="r_wrist_1_sphere_0">
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.035"/></geometry>
+      <material name="connector"><color rgba="0.85 0.55 0.2 1.0"/></material>
+    </visual>
   </link>
   <link name="r_wrist_2">
     <inertial>
@@ -198,6 +398,11 @@
       <mass value="0.1"/>
       <inertia ixx="0.000106666667" ixy="0" ixz="0" iyy="0.000106666667" iyz="0" izz="0.000106666667"/>
     </inertial>
+    <visual name="r_wrist_2_sphere_0">
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.035"/></geometry>
+      <material name="connector"><color rgba="0.85 0.55 0.2 1.0"/></material>
+    </visual>
   </link>
   <link name="r_hand">
     <inertial>
@@ -205,6 +410,11 @@
       <mass value="0.57157"/>
       <inertia ixx="0.001218397993" ixy="0" ixz="0" iyy="0.001825886309" iyz="0" izz="0.000744463123"/>
     </inertial>
+    <visual name="r_hand_sphere_0">
+      <origin xyz="0.0 0.0 -0.07" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.07432287333"/></geometry>
+      <material name="arm"><color rgba="0.35 0.6 0.45 1.0"/></material>
+    </visual>
   </link>
   <link name="l_shoulder_1">
     <inertial>
@@ -212,6 +422,11 @@
       <mass value="0.3"/>
       <inertia ixx="0.00032" ixy="0" ixz="0" iyy="0.00032" iyz="0" izz="0.00032"/>
     </inertial>
+    <visual name="l_shoulder_1_sphere_0">
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.035"/></geometry>
+      <material name="connector"><color rgba="0.85 0.55 0.2 1.0"/></material>
+    </visual>
   </link>
   <link name="l_shoulder_2">
     <inertial>
@@ -219,6 +434,11 @@
       <mass value="0.3"/>
       <inertia ixx="0.00032" ixy="0" ixz="0" iyy="0.00032" iyz="0" izz="0.00032"/>
     </inertial>
+    <visual name="l_shoulder_2_sphere_0">
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.035"/></geometry>
+      <material name="connector"><color rgba="0.85 0.55 0.2 1.0"/></material>
+    </visual>
   </link>
   <link name="l_upper_arm">
     <inertial>
@@ -226,6 +446,21 @@
       <mass value="1.93927"/>
       <inertia ixx="0.011001677291" ixy="0" ixz="0" iyy="0.012349348931" iyz="0" izz="0.003795495804"/>
     </inertial>
+    <visual name="l_upper_arm_cylinder_0">
+      <origin xyz="0.0 0.0 -0.14" rpy="0.0 3.14159265359 0.0"/>
+      <geometry><cylinder radius="0.062564807999" length="0.154870384001"/></geometry>
+      <material name="arm"><color rgba="0.35 0.6 0.45 1.0"/></material>
+    </visual>
+    <visual name="l_upper_arm_sphere_1">
+      <origin xyz="0.0 0.0 -0.062564807999" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.062564807999"/></geometry>
+      <material name="arm"><color rgba="0.35 0.6 0.45 1.0"/></material>
+    </visual>
+    <visual name="l_upper_arm_sphere_2">
+      <origin xyz="0.0 0.0 -0.217435192001" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.062564807999"/></geometry>
+      <material name="arm"><color rgba="0.35 0.6 0.45 1.0"/></material>
+    </visual>
   </link>
   <link name="l_forearm">
     <inertial>
@@ -233,6 +468,21 @@
       <mass value="1.31794"/>
       <inertia ixx="0.006256537947" ixy="0" ixz="0" iyy="0.006786728867" iyz="0" izz="0.001304406865"/>
     </inertial>
+    <visual name="l_forearm_cylinder_0">
+      <origin xyz="0.0 0.0 -0.13" rpy="0.0 3.14159265359 0.0"/>
+      <geometry><cylinder radius="0.044491158672" length="0.171017682655"/></geometry>
+      <material name="arm"><color rgba="0.35 0.6 0.45 1.0"/></material>
+    </visual>
+    <visual name="l_forearm_sphere_1">
+      <origin xyz="0.0 0.0 -0.044491158672" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.044491158672"/></geometry>
+      <material name="arm"><color rgba="0.35 0.6 0.45 1.0"/></material>
+    </visual>
+    <visual name="l_forearm_sphere_2">
+      <origin xyz="0.0 0.0 -0.215508841328" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.044491158672"/></geometry>
+      <material name="arm"><color rgba="0.35 0.6 0.45 1.0"/></material>
+    </visual>
   </link>
   <link name="l_wrist_1">
     <inertial>
@@ -240,6 +490,11 @@
       <mass value="0.1"/>
       <inertia ixx="0.000106666667" ixy="0" ixz="0" iyy="0.000106666667" iyz="0" izz="0.000106666667"/>
     </inertial>
+    <visual name="l_wrist_1_sphere_0">
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.035"/></geometry>
+      <material name="connector"><color rgba="0.85 0.55 0.2 1.0"/></material>
+    </visual>
   </link>
   <link name="l_wrist_2">
     <inertial>
@@ -247,6 +502,11 @@
       <mass value="0.1"/>
       <inertia ixx="0.000106666667" ixy="0" ixz="0" iyy="0.000106666667" iyz="0" izz="0.000106666667"/>
     </inertial>
+    <visual name="l_wrist_2_sphere_0">
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.035"/></geometry>
+      <material name="connector"><color rgba="0.85 0.55 0.2 1.0"/></material>
+    </visual>
   </link>
   <link name="l_hand">
     <inertial>
@@ -254,6 +514,11 @@
       <mass value="0.57157"/>
       <inertia ixx="0.001218397993" ixy="0" ixz="0" iyy="0.001825886309" iyz="0" izz="0.000744463123"/>
     </inertial>
+    <visual name="l_hand_sphere_0">
+      <origin xyz="0.0 0.0 -0.07" rpy="0.0 0.0 0.0"/>
+      <geometry><sphere radius="0.07432287333"/></geometry>
+      <material name="arm"><color rgba="0.35 0.6 0.45 1.0"/></material>
+    </visual>
   </link>
   <joint name="r_hip_flex" type="revolute">
     <parent link="pelvis"/>

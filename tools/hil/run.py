@@ -155,6 +155,15 @@ def _lock_buses():
     return f
 
 
+def _timing(run_dir):
+    """The WBC's loop-timing histogram summary (timing.json, written by cb_wbc_fw at exit)."""
+    path = os.path.join(run_dir, "timing.json")
+    if not os.path.exists(path):
+        return {}
+    with open(path) as f:
+        return {"wbc_timing": json.load(f)}
+
+
 def run(args):
     s = scen.load(args.scenario)
     lock = _lock_buses()  # noqa: F841  (held until the process exits)
@@ -244,6 +253,7 @@ def run(args):
     result["wall_s"] = time.monotonic() - t0
     import metrics
     result.update(metrics.evaluate(s, run_dir, short=args.short))
+    result.update(_timing(run_dir))
     with open(os.path.join(run_dir, "summary.json"), "w") as f:
         json.dump(result, f, indent=1, sort_keys=True)
     if not args.no_plots:

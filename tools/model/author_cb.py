@@ -253,6 +253,93 @@ def v3(t):
     return " ".join(fmt(x) for x in t)
 
 
+# ---- visual geometry ------------------------------------------------------------------
+# The same coarse shapes the emulator collides with (hil/sim/cbsim.c, add_body_geoms), so the
+# 3-D views show what touches the ground: feet = the sole box; a link with child joints away
+# from its origin = a capsule from the origin to its farthest child joint, radius from the
+# axial inertia of a solid cylinder (I = m r^2 / 2), ends pulled in by r (URDF has no capsule:
+# a cylinder plus two end spheres); leaf links (head, hands) = a sphere at the CoM with
+# I = 2/5 m r^2 (mean of the three axes). Connector links between coincident joint axes have
+# no collision shape in the emulator; they get a small visual-only sphere (the joint housing).
+CONNECTOR_VISUAL_R = 0.035
+COLORS = {"trunk": (0.55, 0.60, 0.70, 1.0), "leg": (0.30, 0.45, 0.70, 1.0),
+          "arm": (0.35, 0.60, 0.45, 1.0), "head": (0.80, 0.75, 0.60, 1.0),
+          "foot": (0.25, 0.25, 0.30, 1.0), "connector": (0.85, 0.55, 0.20, 1.0)}
+
+
+def _color_of(name, connector):
+    if connector:
+        return "connector"
+    if name.endswith("_foot"):
+        return "foot"
+    if name == "head":
+        return "head"
+    if any(k in name for k in ("thigh", "shank")):
+        return "leg"
+    if any(k in name for k in ("arm", "hand")):
+        return "arm"
+    return "trunk"
+
+
+def _rpy_from_z(u):
+    """rpy (URDF fixed-axis X-Y-Z) of a rotation taking +z onto the unit vector u."""
+    ux, uy, uz = u
+    pitch = math.atan2(math.hypot(ux, uy), uz)
+    if math.hypot(ux, uy) < 1e-12:
+        return (0.0, 0.0 if uz > 0 else math.pi, 0.0)
+    yaw = math.atan2(uy, ux)
+    return (0.0, pitch, yaw)
+
+
+def visual_shapes(L):
+    """[(kind, params, xyz, rpy)] for link L, kind in box / cylinder / sphere."""
+    name = L["name"]
+    if name.endswith("_foot"):
+        return [("box", SOLE, (0.0, 0.0, -ANKLE_H + SOLE[2] / 2), (0.0, 0.0, 0.0))]
+    kids = [j for j in joints if j["parent"] == name]
+    far = max(kids, key=lambda j: math.sqrt(sum(x * x for x in j["xyz"])), default=None)
+    dn = math.sqrt(sum(x * x for x in far["xyz"])) if far else 0.0
+    ixx, iyy, izz = L["inertia"]
+    m = L["mass"]
+    if kids and dn <= 1e-6:
+        return [("sphere", (CONNECTOR_VISUAL_R,), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))]
+    if kids:
+        u = tuple(x / dn for x in far["xyz"])
+        iu = ixx * u[0] ** 2 + iyy * u[1] ** 2 + izz * u[2] ** 2
+        r = math.sqrt(2.0 * iu / m)
+        mid = tuple(0.5 * x for x in far["xyz"])
+        length = dn - 2.0 * r
+        if length <= 0.0:
+            return [("sphere", (0.5 * dn + 0.5 * r,), mid, (0.0, 0.0, 0.0))]
+        ends = [tuple(c + sg * 0.5 * length * ui for c, ui in zip(mid, u)) for sg in (-1, 1)]
+        return ([("cylinder", (r, length), mid, _rpy_from_z(u))]
+                + [("sphere", (r,), e, (0.0, 0.0, 0.0)) for e in ends])
+    r = math.sqrt(2.5 * (ixx + iyy + izz) / 3.0 / m)
+    return [("sphere", (r,), L["com"], (0.0, 0.0, 0.0))]
+
+
+def visual_xml(L):
+    shapes = visual_shapes(L)
+    connector = len(shapes) == 1 and shapes[0][0] == "sphere" and \
+        shapes[0][1][0] == CONNECTOR_VISUAL_R and shapes[0][2] == (0.0, 0.0, 0.0)
+    cname = _color_of(L["name"], connector)
+    rgba = " ".join(fmt(x) for x in COLORS[cname])
+    out = []
+    for i, (kind, par, xyz, rpy) in enumerate(shapes):
+        if kind == "box":
+            geo = f'<box size="{v3(par)}"/>'
+        elif kind == "cylinder":
+            geo = f'<cylinder radius="{fmt(par[0])}" length="{fmt(par[1])}"/>'
+        else:
+            geo = f'<sphere radius="{fmt(par[0])}"/>'
+        out += [f'    <visual name="{L["name"]}_{kind}_{i}">',
+                f'      <origin xyz="{v3(xyz)}" rpy="{v3(rpy)}"/>',
+                f"      <geometry>{geo}</geometry>",
+                f'      <material name="{cname}"><color rgba="{rgba}"/></material>',
+                "    </visual>"]
+    return out
+
+
 def write_urdf(path):
     out = ['<?xml version="1.0"?>',
            "<!-- CB humanoid (Hyon, Hale & Cheng, IEEE T-RO 2007). Written by",
@@ -265,6 +352,7 @@ def write_urdf(path):
                 f'      <mass value="{fmt(L["mass"])}"/>',
                 f'      <inertia ixx="{fmt(ixx)}" ixy="0" ixz="0" iyy="{fmt(iyy)}" iyz="0" '
                 f'izz="{fmt(izz)}"/>', "    </inertial>"]
+        out += visual_xml(L)
         if L["name"].endswith("_foot"):
             c = (0.0, 0.0, -ANKLE_H + SOLE[2] / 2)
             out += ['    <collision name="sole">', f'      <origin xyz="{v3(c)}" rpy="0 0 0"/>',
