@@ -139,7 +139,12 @@ run-unit-tests: $(UNIT_TESTS) $(ALL_BINS)
 check-static: $(FIRMWARE_OBJS)
 	@bash tools/check_static_alloc.sh $(FIRMWARE_OBJS)
 
-pytest: all
+# tests/viz opens the 3-D replay in headless chromium: its package set is pulled in here
+STAMP_VIZ := build/.setup-viz-stamp
+$(STAMP_VIZ): tools/setup.sh tools/requirements.txt
+	CB_SETUP_EXTRA=viz bash tools/setup.sh
+	@mkdir -p $(@D) && touch $@
+pytest: all $(STAMP_VIZ)
 	@bash tools/run_pytest.sh tests
 
 test: $(STAMP_SETUP)

@@ -19,6 +19,9 @@ esac
 case "${CB_SETUP_EXTRA:-}" in
   *spy*) DEB_PACKAGES+=(xvfb x11-apps imagemagick) ;;
 esac
+case "${CB_SETUP_EXTRA:-}" in
+  *viz*) DEB_PACKAGES+=(chromium) ;;  # headless check of the 3-D replay (tests/viz)
+esac
 
 say() { printf 'setup: %s\n' "$*"; }
 

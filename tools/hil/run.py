@@ -164,6 +164,16 @@ def _timing(run_dir):
         return {"wbc_timing": json.load(f)}
 
 
+def _replay(s, run_dir):
+    """runs/<ts>/replay.html, the offline 3-D replay (tools/hil/replay.py). A failure here is
+    reported but does not change the run's verdict."""
+    try:
+        import replay
+        print(f"hil: 3-D replay {_show(replay.write(run_dir, s))} (open it in a browser)")
+    except Exception as e:  # noqa: BLE001 - the run itself is done; say what went wrong
+        print(f"hil: WARNING: no 3-D replay: {type(e).__name__}: {e}", file=sys.stderr)
+
+
 def run(args):
     s = scen.load(args.scenario)
     lock = _lock_buses()  # noqa: F841  (held until the process exits)
@@ -259,6 +269,7 @@ def run(args):
     if not args.no_plots:
         import plots
         plots.render(s, run_dir)
+    _replay(s, run_dir)
     print(metrics.format_summary(result))
     return 0 if result.get("pass") else 1
 
