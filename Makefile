@@ -3,7 +3,9 @@
 #   make            build everything (release variant)
 #   make test       unit + model + integration tests, unit tests again under ASan+UBSan, then
 #                   test-vcan (firmware over real SocketCAN in QEMU; VCAN=0 skips it)
-#   make hil run    run the default experiment in the emulator (SCENARIO=..., REALTIME=1)
+#   make hil run    run the default experiment in the emulator (SCENARIO=..., REALTIME=1, VIEW=1)
+#   make hil view   live 3-D view of a running run; make push AT=chest DIR=back IMPULSE=20;
+#                   make cmd ARGS="mode BALANCE" (docs/viewer.md)
 #   make bench      benchmarks (results go in docs/performance.md)
 #   make format / make lint
 #
@@ -122,7 +124,7 @@ include $(sort $(wildcard proto/*/module.mk)) $(filter-out %/apps/module.mk,$(MO
 gen-headers: $(GENERATED_HEADERS) $(LCM_C_HDRS) $(GEN)/cb_linkage_poly.h
 
 # ---- top-level targets -----------------------------------------------------------------
-.PHONY: all setup test unit-tests run-unit-tests check-static pytest bench format lint clean hil run list sweep
+.PHONY: all setup test unit-tests run-unit-tests check-static pytest bench format lint clean hil run list sweep view push cmd
 
 all: $(STAMP_SETUP) $(ALL_BINS) $(UNIT_TESTS)
 
@@ -160,7 +162,18 @@ test: $(STAMP_SETUP)
 SCENARIO ?= push_back
 hil: $(STAMP_SETUP) all
 run: hil
-	.venv/bin/python tools/hil/run.py --scenario $(SCENARIO) $(if $(REALTIME),--realtime)
+	.venv/bin/python tools/hil/run.py --scenario $(SCENARIO) $(if $(REALTIME),--realtime) $(if $(VIEW),--view)
+# live 3-D view / pushes / commands next to a running REALTIME run (docs/viewer.md);
+# LCM_URL=... for a run on another hub (default $$LCM_DEFAULT_URL or the 7700 hub)
+AT ?= chest
+DIR ?= back
+IMPULSE ?= 20
+view: hil
+	.venv/bin/python tools/hil/view.py $(if $(LCM_URL),--url $(LCM_URL))
+push: $(STAMP_SETUP) gen-headers
+	.venv/bin/python tools/hil/push.py --at $(AT) --dir $(DIR) --impulse $(IMPULSE) $(if $(DURATION),--duration $(DURATION)) $(if $(LCM_URL),--url $(LCM_URL))
+cmd: $(STAMP_SETUP) gen-headers
+	.venv/bin/python tools/hil/cmd.py $(ARGS) $(if $(LCM_URL),--url $(LCM_URL))
 list: hil
 	@.venv/bin/python tools/hil/run.py --list
 

@@ -43,6 +43,7 @@ def parse_args(argv):
     ap.add_argument("--can-backend", default=os.environ.get("CB_CAN_BACKEND", "vbus"))
     ap.add_argument("--list", action="store_true", help="list the scenarios")
     ap.add_argument("--quiet", action="store_true", help="no progress lines")
+    ap.add_argument("--view", action="store_true", help="live 3-D view (tools/hil/view.py)")
     return ap.parse_args(argv)
 
 
@@ -174,8 +175,27 @@ def _replay(s, run_dir):
         print(f"hil: WARNING: no 3-D replay: {type(e).__name__}: {e}", file=sys.stderr)
 
 
+def _forward_ctrl_c(sim):
+    """Interactive sessions: the first Ctrl-C goes to the emulator, which ends the lockstep
+    (the firmware exits 0, truth.bin is complete); its output ends and the run finishes as
+    usual. A second Ctrl-C aborts the run (every part stopped)."""
+    import signal
+
+    def abort(signum, frame):
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    def on_int(signum, frame):
+        signal.signal(signal.SIGINT, abort)
+        print("\nhil: Ctrl-C: ending the interactive session (summary and replay follow)",
+              flush=True)
+        sim.send_signal(signal.SIGINT)
+    signal.signal(signal.SIGINT, on_int)
+
+
 def run(args):
     s = scen.load(args.scenario)
+    interactive = bool(s.get("interactive")) and not args.short  # until Ctrl-C, real time
+    args.realtime = args.realtime or interactive
     lock = _lock_buses()  # noqa: F841  (held until the process exits)
     stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
     run_dir = args.run_dir or os.path.join(args.runs_dir, f"{stamp}-{s['name']}")
@@ -218,10 +238,19 @@ def run(args):
         su.start("joint firmware (cb_joint_fw)", [os.path.join(BIN, "cb_joint_fw")] + common + ideal, env=env)
         su.start("wbc firmware (cb_wbc_fw)", [os.path.join(BIN, "cb_wbc_fw")] + common, env=env)
         sim_argv = [os.path.join(BIN, "cbsim")] + common + (["--realtime"] if args.realtime else [])
+        if interactive:
+            sim_argv.append("--forever")
+            print("hil: interactive: balancing until Ctrl-C; push with `make push`, command with"
+                  f" `make cmd` (LCM {url})", flush=True)
+        if args.view:
+            su.start("viewer", [sys.executable, os.path.join(HERE, "view.py"), "--url", url],
+                     env=env, essential=False)
         import subprocess
         # the emulator ends the run: its exit is handled below, not by su.check()
         sim = su.start("emulator", sim_argv, env=env, stdout=subprocess.PIPE, essential=False)
         last = None
+        if interactive:  # Ctrl-C ends the session like the end of a scripted run
+            _forward_ctrl_c(sim)
         for raw in sim.stdout:
             line = raw.decode(errors="replace").rstrip()
             m = PROGRESS.match(line)
@@ -241,6 +270,9 @@ def run(args):
                 if line.startswith("done"):
                     result["emulator_done"] = line
         rc = sim.wait()
+        if interactive and rc == 130:
+            rc = 0  # stopped by the user: a normal end of an interactive session
+            result["interrupted_by_user"] = True
         if not args.quiet and last:
             sup.progress_line("hil: emulator finished", final=True)
         su.mark_done("emulator")

@@ -1,0 +1,127 @@
+"""Live interaction with a running HIL (docs/viewer.md): a CB_PUSH published by an outside LCM
+client during a short REALTIME run acts in the emulator at the commanded time (the truth
+shows the force from that step on, +-1 emulator step), a CB_CMD from the command CLI is
+answered, and the run's LCM log holds every channel at its documented rate."""
+import json
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+sys.path.insert(0, os.path.join(ROOT, "tools", "lcm"))
+sys.path.insert(0, os.path.join(ROOT, "tools", "hil"))
+import cbhub  # noqa: E402
+import cblog  # noqa: E402
+import live  # noqa: E402
+
+H_S = 0.0002  # emulator step (CB_JOINT_PERIOD_US)
+DURATION_S = 4.0
+RATES = {"CB_STATE": 1000.0, "CB_WBC": 1000.0, "CB_JOINTS": 100.0, "CB_TRUTH": 200.0}
+
+
+def truth_cols(d):
+    meta = json.loads((d / "truth.json").read_text())
+    raw = np.fromfile(d / "truth.bin").reshape(-1, meta["n_cols"])
+    cols, i = {}, 0
+    for name, k in meta["columns"]:
+        cols[name] = raw[:, i:i + k]
+        i += k
+    return cols
+
+
+@pytest.fixture(scope="module")
+def session(tmp_path_factory):
+    """A 4 s REALTIME run of the interactive scenario (every tick recorded), with one live
+    push and one live command sent from this process."""
+    tmp = tmp_path_factory.mktemp("live")
+    scen = json.loads(open(os.path.join(ROOT, "hil", "scenarios", "interactive.json")).read())
+    scen.update({"short_duration_s": DURATION_S, "record_divisor": 1})
+    sp = tmp / "interactive_rec1.json"
+    sp.write_text(json.dumps(scen))
+    d = tmp / "run"
+    with cbhub.Hub() as hub:
+        proc = subprocess.Popen(
+            [sys.executable, os.path.join(ROOT, "tools", "hil", "run.py"), "--scenario", str(sp),
+             "--short", "--realtime", "--run-dir", str(d), "--quiet", "--no-plots",
+             "--lcm-url", hub.url], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        try:
+            from cblcm import truth
+            lc = live.connect(hub.url)
+            first = None
+            deadline = time.monotonic() + 900  # may wait for other HIL runs (one at a time)
+            while first is None and time.monotonic() < deadline and proc.poll() is None:
+                first = live.wait_for(lc, "CB_TRUTH", truth.decode,
+                                      pred=lambda m: m.t_us >= 1_000_000, timeout=1.0)
+            assert first is not None, "no CB_TRUTH from the run"
+            # newest simulated time seen (the hub may deliver late on a loaded machine)
+            newest = [first.t_us]
+            sub = lc.subscribe("CB_TRUTH", lambda ch, b: newest.append(truth.decode(b).t_us))
+            live.handle_for(lc, 0.3)
+            lc.unsubscribe(sub)
+            # commanded start: 1.5 s ahead of it, on a step boundary
+            t_push = round((max(newest) * 1e-6 + 1.5) / H_S) * H_S
+            import push as pushtool
+            args = pushtool.parse_args(["--at", "chest", "--dir", "back", "--force", "80",
+                                        "--duration", "0.3", "--profile", "step",
+                                        "--t", f"{t_push:.4f}"])
+            plan = pushtool.plan(args)
+            pushtool.send(lc, plan, seq=7)
+            cmd = subprocess.run([sys.executable, os.path.join(ROOT, "tools", "hil", "cmd.py"),
+                                  "gains", "400", "300", "5000", "500", "--url", hub.url],
+                                 capture_output=True, text=True, timeout=30)
+            out, _ = proc.communicate(timeout=300)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+    return {"dir": d, "rc": proc.returncode, "out": out, "t_push": t_push, "plan": plan,
+            "cmd": cmd}
+
+
+def test_run_passes_with_live_input(session):
+    assert session["rc"] == 0, session["out"]
+    assert session["cmd"].returncode == 0, session["cmd"].stdout + session["cmd"].stderr
+    assert "ACCEPTED" in session["cmd"].stdout
+
+
+def test_live_push_acts_at_the_commanded_time(session):
+    d, t0 = session["dir"], session["t_push"]
+    tr = truth_cols(d)
+    t = tr["t_s"][:, 0]
+    f = tr["ext_force_w"]
+    on = np.nonzero(np.linalg.norm(f, axis=1) > 1e-9)[0]
+    assert on.size, "the push never appeared in the truth"
+    # row t holds the force that acted during the step [t - h, t)
+    t_first, t_last = t[on[0]] - H_S, t[on[-1]] - H_S
+    assert abs(t_first - t0) <= H_S + 1e-9, (t_first, t0)
+    assert abs(t_last - (t0 + 0.3 - H_S)) <= H_S + 1e-9, (t_last, t0)
+    np.testing.assert_allclose(f[on[1]], session["plan"]["force"], atol=1e-9)  # step profile
+    rec = [json.loads(x) for x in (d / "live_pushes.jsonl").read_text().splitlines()]
+    assert rec[0]["received_t_s"] <= t0, "arrived after its start time: the test's margin"
+    assert len(rec) == 1 and rec[0]["link_name"] == "chest" and rec[0]["profile"] == "step"
+
+
+def test_lcm_log_has_every_channel_at_its_rate(session):
+    log = cblog.load(str(session["dir"] / "lcm.log"))
+    for ch in ("CB_STATE", "CB_WBC", "CB_JOINTS", "CB_TRUTH", "CB_CMD_ACK", "CB_PUSH", "CB_CMD"):
+        assert ch in log, f"{ch} missing from the LCM log ({log.keys()})"
+    for ch, hz in RATES.items():
+        t = log[ch].t_us * 1e-6
+        rate = (len(t) - 1) / (t[-1] - t[0])
+        assert abs(rate - hz) / hz < 0.01, (ch, rate)
+        assert len(t) >= 0.98 * hz * DURATION_S, (ch, len(t))  # (nearly) none lost
+    truth = log["CB_TRUTH"]
+    active = truth.push_active.astype(bool)
+    assert active.any() and (truth.push_link[active] == session["plan"]["link"]).all()
+    wbc = log["CB_WBC"]
+    assert (wbc.cycle_time_ns > 0).all() and np.median(wbc.cycle_time_ns) < 1_000_000
+
+
+def test_summary_has_loop_timing(session):
+    s = json.loads((session["dir"] / "summary.json").read_text())
+    tm = s["wbc_timing"]["wbc_step"]
+    assert tm["n"] == 1000 * DURATION_S and 0 < tm["p50_us"] <= tm["p99_us"] <= tm["max_us"] + 1
+    assert (session["dir"] / "replay.html").exists()

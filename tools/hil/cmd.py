@@ -1,0 +1,124 @@
+#!/usr/bin/env python3
+"""Command the WBC of a running HIL (CB_CMD over LCM; validated whole by the firmware,
+docs/lcm.md) and print its CB_CMD_ACK.
+
+    tools/hil/cmd.py mode BALANCE          (IDLE, GCOMP_HUNG, GCOMP, BALANCE, FAULT)
+    tools/hil/cmd.py com X Y Z             CoM target, world frame, m (BALANCE)
+    tools/hil/cmd.py gains KP_XY KD_XY KP_Z KD_Z     CoM gains of (29): N/m, N s/m
+    make cmd ARGS="com 0.02 0 0.78"
+
+The same ranges as the firmware are checked here first, so a typo is refused before anything
+is sent; the firmware then checks everything again (support hull, transitions, arming) and
+either applies the whole command or nothing. Exit 0 accepted, 1 rejected / no answer,
+2 bad arguments / no run.
+"""
+import argparse
+import math
+import os
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+import live  # noqa: E402
+
+MODES = {"IDLE": 1, "GCOMP_HUNG": 2, "GCOMP": 3, "BALANCE": 4, "FAULT": 5}
+# docs/lcm.md "Commands", cmd_limits_default
+LIMITS = {"com_xy": 0.5, "com_z": (0.40, 1.00), "kp": (0.0, 20000.0), "kd": (0.0, 2000.0)}
+
+
+def num(text, what):
+    try:
+        v = float(text)
+    except ValueError:
+        raise ValueError(f"{what}: {text!r} is not a number") from None
+    if not math.isfinite(v):
+        raise ValueError(f"{what}: must be finite, got {text!r}")
+    return v
+
+
+def build(a):
+    """(mode, set_mask, com[3], kp[3], kd[3]) from the arguments, all checked."""
+    from cblcm import command as C
+    com, kp, kd = [0.0] * 3, [0.0] * 3, [0.0] * 3
+    if a.what == "mode":
+        if len(a.args) != 1 or a.args[0].upper() not in MODES:
+            raise ValueError(f"mode: one of {', '.join(MODES)}")
+        return MODES[a.args[0].upper()], 0, com, kp, kd
+    if a.what == "com":
+        if len(a.args) != 3:
+            raise ValueError("com: three numbers X Y Z (world frame, m)")
+        com = [num(x, f"com {'xyz'[i]}") for i, x in enumerate(a.args)]
+        if max(abs(com[0]), abs(com[1])) > LIMITS["com_xy"]:
+            raise ValueError(f"com: |x|, |y| must be <= {LIMITS['com_xy']} m")
+        lo, hi = LIMITS["com_z"]
+        if not lo <= com[2] <= hi:
+            raise ValueError(f"com: z must be within [{lo}, {hi}] m")
+        return C.MODE_KEEP, C.SET_COM, com, kp, kd
+    if a.what == "gains":
+        if len(a.args) != 4:
+            raise ValueError("gains: four numbers KP_XY KD_XY KP_Z KD_Z (N/m, N s/m, N/m, N s/m)")
+        kp_xy, kd_xy, kp_z, kd_z = (num(x, n) for x, n in
+                                    zip(a.args, ("KP_XY", "KD_XY", "KP_Z", "KD_Z")))
+        for v, n, (lo, hi) in ((kp_xy, "KP_XY", LIMITS["kp"]), (kp_z, "KP_Z", LIMITS["kp"]),
+                               (kd_xy, "KD_XY", LIMITS["kd"]), (kd_z, "KD_Z", LIMITS["kd"])):
+            if not lo <= v <= hi:
+                raise ValueError(f"gains: {n} = {v:g} outside [{lo:g}, {hi:g}]")
+        return C.MODE_KEEP, C.SET_GAINS, com, [kp_xy, kp_xy, kp_z], [kd_xy, kd_xy, kd_z]
+    raise ValueError(f"unknown command {a.what!r}: mode, com or gains")
+
+
+def main(argv):
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("what", help="mode | com | gains")
+    ap.add_argument("args", nargs="*")
+    ap.add_argument("--url", default=None)
+    ap.add_argument("--timeout", type=float, default=3.0)
+    a = ap.parse_args(argv)
+    try:
+        mode, mask, com, kp, kd = build(a)
+    except ValueError as e:
+        print(f"cmd: {e}", file=sys.stderr)
+        return 2
+    from cblcm import command, command_ack, wbc_state
+    try:
+        lc = live.connect(a.url)
+    except live.LiveError as e:
+        print(f"cmd: {e}", file=sys.stderr)
+        return 2
+    w = live.wait_for(lc, "CB_WBC", wbc_state.decode, timeout=3.0)
+    if w is None:
+        print(f"cmd: no CB_WBC on {live.url_of(a.url)} within 3 s: no WBC running there",
+              file=sys.stderr)
+        return 2
+    m = command()
+    m.t_us = w.t_us  # the firmware rejects commands stamped > 2 s away from its time
+    m.seq = int(time.time() * 1000) % 2_000_000_000  # increases across invocations
+    m.arm_key = command.ARM_KEY
+    m.mode = mode
+    m.set_mask = mask
+    m.com_target_w = com
+    m.kp_com_N_m, m.kd_com_N_s_m = kp, kd
+    m.task_link = [-1] * 4
+    got = []
+    sub = lc.subscribe("CB_CMD_ACK", lambda ch, d: got.append(command_ack.decode(d)))
+    lc.publish("CB_CMD", m.encode())
+    deadline = time.time() + a.timeout
+    while time.time() < deadline and not any(x.seq == m.seq for x in got):
+        live.handle_for(lc, 0.05)
+    lc.unsubscribe(sub)
+    ack = next((x for x in got if x.seq == m.seq), None)
+    if ack is None:
+        print(f"cmd: no CB_CMD_ACK for seq {m.seq} within {a.timeout:g} s", file=sys.stderr)
+        return 1
+    text = bytes(ack.text).split(b"\0")[0].decode(errors="replace")
+    names = {v: k for k, v in MODES.items()}
+    print(f"cmd: {'ACCEPTED' if ack.accepted else 'REJECTED'} (mode "
+          f"{names.get(ack.mode_before, ack.mode_before)} -> "
+          f"{names.get(ack.mode_after, ack.mode_after)}): {text}")
+    return 0 if ack.accepted else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
