@@ -229,6 +229,53 @@ def _scene_commands(kin, scenario):
 
 
 # ---- frames ----------------------------------------------------------------------------------
+# One frame = these arrays (float32), in this order; the live view (view.py) streams exactly
+# this layout, one binary websocket message per frame.
+FRAME_KEYS = ("t", "links", "com", "cop", "cop_des", "push", "hand", "corner", "fz", "f_des",
+              "poly")
+
+
+def frame_of(kin, st):
+    """One frame from a state dict: t, base_pos, base_quat_wxyz, q (firmware order), com,
+    cop (NaN if none), corner_fz[8], push (point, force) or None, hand (point, target) or
+    None, wbc (dict cop_des, contact_active[8], contact_pos[8][3], f_S[8][3]) or None."""
+    nj = kin.model.njoints - 1
+    kin.update(kin.config(st["base_pos"], st["base_quat_wxyz"], st["q"]))
+    fr = {"t": np.array([st["t"]]), "links": np.zeros((nj, 7)),
+          "com": np.asarray(st["com"], float), "cop": np.full(3, np.nan),
+          "cop_des": np.full(3, np.nan), "push": np.zeros(6), "hand": np.zeros(6),
+          "fz": np.asarray(st["corner_fz"], float), "f_des": np.zeros((8, 6)),
+          "poly": np.full((8, 3), np.nan)}
+    for j, (p, qx) in enumerate(kin.joint_poses()):
+        fr["links"][j, :3], fr["links"][j, 3:] = p, qx
+    c = kin.corners()
+    fr["corner"] = c
+    if fr["fz"].sum() > 1.0:
+        fr["cop"] = np.asarray(st["cop"], float)
+    loaded = [tuple(c[m, :2]) for m in range(8) if fr["fz"][m] > 1.0]
+    zg = float(np.mean(c[:, 2]))
+    for m, v in enumerate((hull2d(loaded) if loaded else [])[:8]):
+        fr["poly"][m] = (v[0], v[1], zg + 0.002)
+    if st.get("push") is not None:
+        fr["push"][:3], fr["push"][3:] = st["push"]
+    if st.get("hand") is not None:
+        fr["hand"][:3], fr["hand"][3:] = st["hand"]
+    w = st.get("wbc")
+    if w is not None:
+        fr["cop_des"] = np.asarray(w["cop_des"], float)
+        for m in range(8):
+            if w["contact_active"][m]:
+                # f_S is what the robot applies to the ground (27): the ground reaction it
+                # asks for is -f_S, comparable with the truth's
+                fr["f_des"][m, :3] = w["contact_pos"][m]
+                fr["f_des"][m, 3:] = -np.asarray(w["f_S"][m], float)
+    return fr
+
+
+def frame_bytes(fr):
+    return b"".join(np.ascontiguousarray(fr[k], np.float32).tobytes() for k in FRAME_KEYS)
+
+
 def build_frames(run_dir, scenario, hz):
     tr = load_truth(run_dir)
     wbc = load_wbc_rec(run_dir)
@@ -243,67 +290,54 @@ def build_frames(run_dir, scenario, hz):
     if sel[-1] != len(t_all) - 1:
         sel.append(len(t_all) - 1)
     pushes = pushes_of(run_dir, scenario)
-    nj = kin.model.njoints - 1
-    F = len(sel)
-    links = np.zeros((F, nj, 7), np.float32)
-    com = np.zeros((F, 3), np.float32)
-    cop = np.full((F, 3), np.nan, np.float32)
-    cop_des = np.full((F, 3), np.nan, np.float32)
-    push = np.zeros((F, 6), np.float32)      # point, force
-    hand = np.zeros((F, 6), np.float32)      # point, target
-    corner = np.zeros((F, 8, 3), np.float32)
-    fz = np.zeros((F, 8), np.float32)
-    f_des = np.zeros((F, 8, 6), np.float32)  # point, force
-    poly = np.full((F, 8, 3), np.nan, np.float32)
     has_hand = bool((scenario or {}).get("hands"))
-    for k, i in enumerate(sel):
+    frames = []
+    for i in sel:
         t = t_all[i]
-        kin.update(kin.config(tr["base_pos_w"][i], tr["base_quat_w"][i], tr["q_rad"][i]))
-        for j, (p, qx) in enumerate(kin.joint_poses()):
-            links[k, j, :3], links[k, j, 3:] = p, qx
-        com[k] = tr["com_w"][i]
-        c = kin.corners()
-        corner[k] = c
-        fz[k] = tr["corner_fz_N"][i]
-        if fz[k].sum() > 1.0:
-            cop[k] = tr["cop_w"][i]
-        loaded = [tuple(c[m, :2]) for m in range(8) if fz[k, m] > 1.0]
-        h = hull2d(loaded) if loaded else []
-        zg = float(np.mean(c[:, 2])) if len(c) else 0.0
-        for m, v in enumerate(h[:8]):
-            poly[k, m] = (v[0], v[1], zg + 0.002)
+        st = {"t": t, "base_pos": tr["base_pos_w"][i], "base_quat_wxyz": tr["base_quat_w"][i],
+              "q": tr["q_rad"][i], "com": tr["com_w"][i], "cop": tr["cop_w"][i],
+              "corner_fz": tr["corner_fz_N"][i], "push": None, "wbc": None,
+              "hand": (tr["hand_point_w"][i], tr["hand_target_w"][i]) if has_hand else None}
+        kin.update(kin.config(st["base_pos"], st["base_quat_wxyz"], st["q"]))
         for p in pushes:
             s = push_force(p, t)
             if s != 0.0:
-                push[k, :3] = kin.link_point(p["link"], p["point_m"])
-                push[k, 3:] = s * np.asarray(p["force_N"], float)
+                st["push"] = (kin.link_point(p["link"], p["point_m"]),
+                              s * np.asarray(p["force_N"], float))
                 break
-        if has_hand:
-            hand[k, :3] = tr["hand_point_w"][i]
-            hand[k, 3:] = tr["hand_target_w"][i]
         if wbc is not None:
             w = min(np.searchsorted(wbc["t_s"], t - 1e-9), len(wbc["t_s"]) - 1)
             if wbc["mode"][w] in (3, 4):  # GCOMP / BALANCE: the controller is actuating
-                cop_des[k] = wbc["cop_des_w"][w]
-                for m in range(8):
-                    if wbc["contact_active"][w][m]:
-                        f_des[k, m, :3] = wbc["contact_pos_w"][w][m]
-                        # f_S is what the robot applies to the ground (27): the
-                        # ground reaction it asks for is -f_S, comparable with the truth's
-                        f_des[k, m, 3:] = -wbc["f_S_des_N"][w][m]
-    return kin, {
-        "t": np.asarray(t_all[sel], np.float32), "links": links, "com": com, "cop": cop,
-        "cop_des": cop_des, "push": push, "hand": hand, "corner": corner, "fz": fz,
-        "f_des": f_des, "poly": poly}
+                st["wbc"] = {"cop_des": wbc["cop_des_w"][w],
+                             "contact_active": wbc["contact_active"][w],
+                             "contact_pos": wbc["contact_pos_w"][w], "f_S": wbc["f_S_des_N"][w]}
+        frames.append(frame_of(kin, st))
+    return kin, {k: np.stack([f[k] for f in frames]).astype(np.float32) for k in FRAME_KEYS}
 
 
 def _b64(a):
     return base64.b64encode(np.ascontiguousarray(a, np.float32).tobytes()).decode()
 
 
+def page(kin, scenario, fr, title, live_ws=None):
+    """The HTML page: the scene, the frames (fr: FRAME_KEYS -> stacked float32 arrays) and
+    the player; live_ws: a websocket path streaming frames instead (view.py)."""
+    import meshcat
+    cmds, joint_names = _scene_commands(kin, scenario)
+    js = open(os.path.join(os.path.dirname(meshcat.__file__), "viewer", "dist",
+                           "main.min.js")).read()
+    data = {k: _b64(v) for k, v in fr.items()}
+    meta = {"n_frames": int(len(fr["t"])), "joints": joint_names, "title": title,
+            "contact_n_per_m": CONTACT_N_PER_M, "push_n_per_m": PUSH_N_PER_M,
+            "keys": list(FRAME_KEYS), "live_ws": live_ws}
+    return (PAGE.replace("@@MESHCAT_JS@@", js.replace("</script", "<\\/script"))
+            .replace("@@COMMANDS@@", json.dumps(cmds))
+            .replace("@@DATA@@", json.dumps(data))
+            .replace("@@META@@", json.dumps(meta)))
+
+
 def write(run_dir, scenario=None, hz=40.0, out=None):
     """Write run_dir/replay.html (or out); returns its path."""
-    import meshcat
     if scenario is None:
         summ = os.path.join(run_dir, "summary.json")
         name = json.load(open(summ)).get("scenario") if os.path.exists(summ) else None
@@ -315,17 +349,8 @@ def write(run_dir, scenario=None, hz=40.0, out=None):
             except scen.ScenarioError:
                 scenario = None
     kin, fr = build_frames(run_dir, scenario, hz)
-    cmds, joint_names = _scene_commands(kin, scenario)
-    js = open(os.path.join(os.path.dirname(meshcat.__file__), "viewer", "dist",
-                           "main.min.js")).read()
-    data = {k: _b64(v) for k, v in fr.items()}
-    meta = {"n_frames": int(len(fr["t"])), "joints": joint_names,
-            "title": f"{(scenario or {}).get('name', os.path.basename(run_dir))}",
-            "contact_n_per_m": CONTACT_N_PER_M, "push_n_per_m": PUSH_N_PER_M}
-    html = (PAGE.replace("@@MESHCAT_JS@@", js.replace("</script", "<\\/script"))
-            .replace("@@COMMANDS@@", json.dumps(cmds))
-            .replace("@@DATA@@", json.dumps(data))
-            .replace("@@META@@", json.dumps(meta)))
+    title = (scenario or {}).get("name", os.path.basename(run_dir))
+    html = page(kin, scenario, fr, title)
     out = out or os.path.join(run_dir, "replay.html")
     with open(out, "w") as f:
         f.write(html)
@@ -458,6 +483,21 @@ window.addEventListener("error", e => console.error("CB_REPLAY_ERROR " + e.messa
       if (i >= NF - 1) speed = 0;
     } else { last = null; }
     requestAnimationFrame(tick);
+  }
+  if (META.live_ws) {  // live view (tools/hil/view.py): one binary frame per message
+    document.getElementById("title").textContent = "CB live: " + META.title;
+    for (const id of ["p1", "p025", "p01", "pause", "slider"]) document.getElementById(id).style.display = "none";
+    let n = 0, t0 = performance.now();
+    const ws = new WebSocket("ws://" + location.host + META.live_ws);
+    ws.binaryType = "arraybuffer";
+    ws.onmessage = (ev) => {
+      const f = new Float32Array(ev.data); let o = 0;
+      for (const k of META.keys) { const len = D[k].length; D[k].set(f.subarray(o, o + len)); o += len; }
+      show(0); ++n;
+      const now = performance.now();
+      if (now - t0 >= 2000) { console.log("CB_LIVE_FPS " + (1000 * n / (now - t0)).toFixed(1)); n = 0; t0 = now; }
+    };
+    ws.onclose = () => { document.getElementById("time").textContent += " (run ended)"; };
   }
   const m = location.hash.match(/t=([0-9.]+)/);
   if (m) { const t = +m[1]; let i = 0; while (i < NF - 1 && D.t[i + 1] <= t) ++i; show(i); simT = D.t[i]; }
