@@ -5,7 +5,7 @@
  *        thread encodes them into a static buffer and lcm_publish()es them, and feeds incoming
  *        CB_CMD / CB_PUSH messages into a second ring that the loop polls.
  *
- *     static tlm_t tlm;                          // ~250 kB (3 rings x 64 x 1.3 kB), static
+ *     static tlm_t tlm;                          // ~1 MB (3 rings x 256 x 1.3 kB), static
  *     tlm_start(&tlm, NULL, TLM_RX_CMD);         // NULL: $LCM_DEFAULT_URL or tcpq://127.0.0.1:7700
  *     ... every WBC tick (1 ms):
  *         tlm_push(&tlm, TLM_WBC, &wbc_msg);     // wait-free, O(message size) memcpy

@@ -22,8 +22,9 @@
 #include "lcm/c/cblcm_truth.h"
 #include "lcm/c/cblcm_wbc_state.h"
 
-/** Slots per ring (power of two); one slot stays empty, so TLM_QUEUE_LEN - 1 are usable. */
-#define TLM_QUEUE_LEN 64
+/** Slots per ring (power of two); one slot stays empty, so TLM_QUEUE_LEN - 1 are usable.
+ *  256: about 128 ms of the WBC's 1 kHz CB_WBC + CB_STATE (+ CB_JOINTS) while the hub stalls. */
+#define TLM_QUEUE_LEN 256
 
 /** Message kinds = channels. */
 typedef enum {
