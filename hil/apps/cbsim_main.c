@@ -260,9 +260,10 @@ static void lcm_side_stop(void)
         tlm_stats_t st;
         tlm_stop(&s_tlm); /* flushes the ring first */
         tlm_stats(&s_tlm, &st);
-        fprintf(stderr,
-                "cbsim: LCM pushed %u dropped %u published %u unsent %u; %u CB_PUSH received\n",
-                st.pushed, st.dropped, st.published, st.unsent, st.received);
+        /* stdout (emulator.out): stderr's last line stays the reason of a failed run */
+        printf("cbsim: LCM pushed %u dropped %u published %u unsent %u; %u CB_PUSH received\n",
+               st.pushed, st.dropped, st.published, st.unsent, st.received);
+        fflush(stdout);
     }
     if (s_push_log != NULL) {
         fclose(s_push_log);
