@@ -5,7 +5,9 @@
 #                   test-mcu (bare-metal images in QEMU against host golden vectors), then
 #                   test-vcan (firmware over real SocketCAN in QEMU; VCAN=0 skips it)
 #   make mcu        the bare-metal Cortex-M images (docs/mcu.md); make test-mcu checks them
-#   make hil run    run the default experiment in the emulator (SCENARIO=..., REALTIME=1)
+#   make hil run    run the default experiment in the emulator (SCENARIO=..., REALTIME=1, VIEW=1)
+#   make hil view   live 3-D view of a running run; make push AT=chest DIR=back IMPULSE=20;
+#                   make cmd ARGS="mode BALANCE" (docs/viewer.md)
 #   make bench      benchmarks (results go in docs/performance.md)
 #   make format / make lint
 #
@@ -124,7 +126,7 @@ include $(sort $(wildcard proto/*/module.mk)) $(filter-out %/apps/module.mk,$(MO
 gen-headers: $(GENERATED_HEADERS) $(LCM_C_HDRS) $(GEN)/cb_linkage_poly.h
 
 # ---- top-level targets -----------------------------------------------------------------
-.PHONY: all setup test unit-tests run-unit-tests check-static pytest bench format lint clean hil run list sweep campaign
+.PHONY: all setup test unit-tests run-unit-tests check-static pytest bench format lint clean hil run list sweep campaign view push cmd
 
 all: $(STAMP_SETUP) $(ALL_BINS) $(UNIT_TESTS)
 
@@ -141,7 +143,12 @@ run-unit-tests: $(UNIT_TESTS) $(ALL_BINS)
 check-static: $(FIRMWARE_OBJS)
 	@bash tools/check_static_alloc.sh $(FIRMWARE_OBJS)
 
-pytest: all
+# tests/viz opens the 3-D replay in headless chromium: its package set is pulled in here
+STAMP_VIZ := build/.setup-viz-stamp
+$(STAMP_VIZ): tools/setup.sh tools/requirements.txt
+	CB_SETUP_EXTRA=viz bash tools/setup.sh
+	@mkdir -p $(@D) && touch $@
+pytest: all $(STAMP_VIZ)
 	@bash tools/run_pytest.sh tests
 
 test: $(STAMP_SETUP)
@@ -159,7 +166,18 @@ test: $(STAMP_SETUP)
 SCENARIO ?= push_back
 hil: $(STAMP_SETUP) all
 run: hil
-	.venv/bin/python tools/hil/run.py --scenario $(SCENARIO) $(if $(REALTIME),--realtime)
+	.venv/bin/python tools/hil/run.py --scenario $(SCENARIO) $(if $(REALTIME),--realtime) $(if $(VIEW),--view)
+# live 3-D view / pushes / commands next to a running REALTIME run (docs/viewer.md);
+# LCM_URL=... for a run on another hub (default $$LCM_DEFAULT_URL or the 7700 hub)
+AT ?= chest
+DIR ?= back
+IMPULSE ?= 20
+view: hil
+	.venv/bin/python tools/hil/view.py $(if $(LCM_URL),--url $(LCM_URL))
+push: $(STAMP_SETUP) gen-headers
+	.venv/bin/python tools/hil/push.py --at $(AT) --dir $(DIR) --impulse $(IMPULSE) $(if $(DURATION),--duration $(DURATION)) $(if $(LCM_URL),--url $(LCM_URL))
+cmd: $(STAMP_SETUP) gen-headers
+	.venv/bin/python tools/hil/cmd.py $(ARGS) $(if $(LCM_URL),--url $(LCM_URL))
 list: hil
 	@.venv/bin/python tools/hil/run.py --list
 

@@ -53,6 +53,7 @@ def parse_args(argv):
                     help="campaign mode: isolated, no LCM hub/logger (memq://), no CAN traces "
                          "unless --traces, no plots; keeps truth, wbc.rec and the verdict")
     ap.add_argument("--traces", action="store_true", help="with --lean: record the CAN traces")
+    ap.add_argument("--view", action="store_true", help="live 3-D view (tools/hil/view.py)")
     return ap.parse_args(argv)
 
 
@@ -189,8 +190,46 @@ def _claim_buses(args):
     return f"r{os.getpid()}", None
 
 
+def _timing(run_dir):
+    """The WBC's loop-timing histogram summary (timing.json, written by cb_wbc_fw at exit)."""
+    path = os.path.join(run_dir, "timing.json")
+    if not os.path.exists(path):
+        return {}
+    with open(path) as f:
+        return {"wbc_timing": json.load(f)}
+
+
+def _replay(s, run_dir):
+    """runs/<ts>/replay.html, the offline 3-D replay (tools/hil/replay.py). A failure here is
+    reported but does not change the run's verdict."""
+    try:
+        import replay
+        print(f"hil: 3-D replay {_show(replay.write(run_dir, s))} (open it in a browser)")
+    except Exception as e:  # noqa: BLE001 - the run itself is done; say what went wrong
+        print(f"hil: WARNING: no 3-D replay: {type(e).__name__}: {e}", file=sys.stderr)
+
+
+def _forward_ctrl_c(sim):
+    """Interactive sessions: the first Ctrl-C goes to the emulator, which ends the lockstep
+    (the firmware exits 0, truth.bin is complete); its output ends and the run finishes as
+    usual. A second Ctrl-C aborts the run (every part stopped)."""
+    import signal
+
+    def abort(signum, frame):
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    def on_int(signum, frame):
+        signal.signal(signal.SIGINT, abort)
+        print("\nhil: Ctrl-C: ending the interactive session (summary and replay follow)",
+              flush=True)
+        sim.send_signal(signal.SIGINT)
+    signal.signal(signal.SIGINT, on_int)
+
+
 def run(args):
     s = scen.load(args.scenario)
+    interactive = bool(s.get("interactive")) and not args.short  # until Ctrl-C, real time
+    args.realtime = args.realtime or interactive
     ns, lock = _claim_buses(args)  # noqa: F841  (the lock is held until the process exits)
     stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
     run_dir = args.run_dir or os.path.join(args.runs_dir, f"{stamp}-{s['name']}")
@@ -241,10 +280,19 @@ def run(args):
         su.start("joint firmware (cb_joint_fw)", [os.path.join(BIN, "cb_joint_fw")] + common + ideal, env=env)
         su.start("wbc firmware (cb_wbc_fw)", [os.path.join(BIN, "cb_wbc_fw")] + common, env=env)
         sim_argv = [os.path.join(BIN, "cbsim")] + common + (["--realtime"] if args.realtime else [])
+        if interactive:
+            sim_argv.append("--forever")
+            print("hil: interactive: balancing until Ctrl-C; push with `make push`, command with"
+                  f" `make cmd` (LCM {url})", flush=True)
+        if args.view:
+            su.start("viewer", [sys.executable, os.path.join(HERE, "view.py"), "--url", url],
+                     env=env, essential=False)
         import subprocess
         # the emulator ends the run: its exit is handled below, not by su.check()
         sim = su.start("emulator", sim_argv, env=env, stdout=subprocess.PIPE, essential=False)
         last = None
+        if interactive:  # Ctrl-C ends the session like the end of a scripted run
+            _forward_ctrl_c(sim)
         for raw in sim.stdout:
             line = raw.decode(errors="replace").rstrip()
             m = PROGRESS.match(line)
@@ -264,6 +312,9 @@ def run(args):
                 if line.startswith("done"):
                     result["emulator_done"] = line
         rc = sim.wait()
+        if interactive and rc == 130:
+            rc = 0  # stopped by the user: a normal end of an interactive session
+            result["interrupted_by_user"] = True
         if not args.quiet and last:
             sup.progress_line("hil: emulator finished", final=True)
         su.mark_done("emulator")
@@ -287,11 +338,14 @@ def run(args):
     result["wall_s"] = time.monotonic() - t0
     import metrics
     result.update(metrics.evaluate(s, run_dir, short=args.short))
+    result.update(_timing(run_dir))
     with open(os.path.join(run_dir, "summary.json"), "w") as f:
         json.dump(result, f, indent=1, sort_keys=True)
     if not (args.no_plots or args.lean):
         import plots
         plots.render(s, run_dir)
+    if not args.lean:
+        _replay(s, run_dir)
     print(metrics.format_summary(result))
     return 0 if result.get("pass") else 1
 
