@@ -26,7 +26,7 @@
 #include "cbsim.h"
 #include "port/hil/cb_lockstep.h"
 #include "scenario_cfg.h"
-#include "telemetry/tlm.h"
+#include "port/linux/tlm.h"
 
 static volatile sig_atomic_t s_stop;
 static void on_signal(int sig)
