@@ -230,8 +230,8 @@ typedef struct {
     double corner_pos_w[CB_N_CONTACTS][3];       /**< preset sole corners (where they are) */
     double sole_center_w[CB_N_SOLES][3]; /**< centre of each sole's bottom face (Σ_W origin) */
     double sole_x_w[CB_N_SOLES][3];      /**< each sole's forward axis (Σ_W heading) */
-    int32_t n_contacts;                          /**< ODE contacts this step (all) */
-    int32_t n_contact_rec;                       /**< listed in contacts[] */
+    int32_t n_contacts;                  /**< ODE contacts this step (all) */
+    int32_t n_contact_rec;               /**< listed in contacts[] */
     cbsim_contact_rec_t contacts[CBSIM_MAX_CONTACT_REC];
     double hanger_force_w[3]; /**< HUNG: force of the fixture on the pelvis */
     double hanger_torque_w[3];

@@ -59,10 +59,10 @@ typedef struct {
      *  would ask of a perfect actuator, applied directly; not used with hydraulic valves */
     double tau_ideal_Nm[CB_N_JOINTS];
     /* WBC -> emulator, for the progress display only (never read by control code) */
-    int32_t wbc_mode;     /**< cmd_mode_t of the WBC's mode machine */
-    double wbc_com_err_xy_m;     /**< horizontal |CoM estimate - CoM target| (m) */
-    double wbc_com_err_z_m;      /**< CoM estimate - CoM target, height (m) */
-    int32_t wbc_height_ctrl;     /**< 1 if the CoM height is under PD control (K_PC,z > 0) */
+    int32_t wbc_mode;        /**< cmd_mode_t of the WBC's mode machine */
+    double wbc_com_err_xy_m; /**< horizontal |CoM estimate - CoM target| (m) */
+    double wbc_com_err_z_m;  /**< CoM estimate - CoM target, height (m) */
+    int32_t wbc_height_ctrl; /**< 1 if the CoM height is under PD control (K_PC,z > 0) */
     sem_t go[CB_LS_N_ROLES], done[CB_LS_N_ROLES];
     char fault[160]; /**< first fault message, "" if none */
 } cb_ls_shm_t;

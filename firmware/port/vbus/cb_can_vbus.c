@@ -110,8 +110,8 @@ int cb_can_vbus_open(cb_can_port_t *p, const char *ifname)
 {
     char name[64];
     if (shm_name(name, sizeof(name), ifname) != 0) {
-        snprintf(p->errmsg, sizeof(p->errmsg),
-                 "vbus: %s must be 1-24 characters of [A-Za-z0-9_-]", CB_CAN_NS_ENV);
+        snprintf(p->errmsg, sizeof(p->errmsg), "vbus: %s must be 1-24 characters of [A-Za-z0-9_-]",
+                 CB_CAN_NS_ENV);
         return CB_ERR_ARG;
     }
     const size_t size = vbus_size();
