@@ -43,13 +43,16 @@ mcu: $(MCU_OUT)/cb_joint_m4.elf
 # with the double-precision FPU, QEMU mps2-an500.
 M7_CPU := -mcpu=cortex-m7 -mthumb -mfpu=fpv5-d16 -mfloat-abi=hard
 M7_FRAME_MAX := 4096
+# wbc_step is a sequence of static step functions, one per §II-D step, each called once: inlined
+# they would share one 5.8 KB frame; kept apart, the deepest path stays within the 8 KB budget.
 WBC_CORE_SRCS := firmware/wbc/wbc.c firmware/wbc/wbc_kin.c firmware/wbc/wbc_dist.c firmware/wbc/wbc_est.c
 WBC_M7_SRCS := tests/mcu/wbc_replay.c $(WBC_CORE_SRCS) firmware/common/cb_status.c build/gen/cb_model.c \
   firmware/port/mcu/cm_semihost.c firmware/port/mcu/cm_startup.c firmware/port/mcu/cm_systick.c
 WBC_M7_OBJS := $(patsubst %.c,$(MCU_OUT)/m7/obj/%.o,$(WBC_M7_SRCS))
 $(MCU_OUT)/m7/obj/%.o: %.c $(GENERATED_HEADERS) | $(STAMP_MCU) gen-headers
 	@mkdir -p $(@D)
-	$(MCU_CC) $(MCU_CFLAGS) $(M7_CPU) -fconserve-stack -Wstack-usage=$(M7_FRAME_MAX) -Itests/mcu -c $< -o $@
+	$(MCU_CC) $(MCU_CFLAGS) $(M7_CPU) -fconserve-stack -fno-inline-functions-called-once \
+	  -Wstack-usage=$(M7_FRAME_MAX) -Itests/mcu -c $< -o $@
 $(MCU_OUT)/cb_wbc_m7.elf: $(WBC_M7_OBJS) firmware/port/mcu/wbc_m7.ld firmware/port/mcu/cm_sections.ld
 	$(MCU_CC) $(M7_CPU) -nostdlib -nostartfiles -T firmware/port/mcu/wbc_m7.ld -Lfirmware/port/mcu \
 	  -Wl,--gc-sections -Wl,-Map=$(@:.elf=.map) -o $@ $(WBC_M7_OBJS) $(MCU_LDLIBS)
