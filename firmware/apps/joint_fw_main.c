@@ -271,6 +271,7 @@ int main(int argc, char **argv)
         rej += s_board[cb_can_joint_of_slot(b, 0)].rx.stats.rejected_total;
         cb_can_port_close(&s_port[b]);
     }
+    fprintf(stderr, "cb_joint_fw: cpu_s=%.3f\n", cb_ls_cpu_s());
     fprintf(stderr, "cb_joint_fw: stopped (%u CAN frames rejected)\n", rej);
     if (rec_write(run_dir) != 0) {
         rc = 3;

@@ -560,6 +560,7 @@ int main(int argc, char **argv)
                 rec_st.written, rec_st.dropped, rec_st.errors);
     }
     timing_write(run_dir);
+    fprintf(stderr, "cb_wbc_fw: cpu_s=%.3f\n", cb_ls_cpu_s());
     fprintf(stderr,
             "cb_wbc_fw: stopped after %u cycles; LCM pushed %u dropped %u published %u; "
             "%u CAN frames rejected; commands %d accepted %d rejected\n",

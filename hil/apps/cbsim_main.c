@@ -456,8 +456,8 @@ int main(int argc, char **argv)
     if (rc == 3) {
         fprintf(stderr, "cbsim: lockstep fault: %s\n", ls.shm->fault);
     }
-    printf("done t_s=%.3f wall_s=%.3f rtf=%.3f fallen=%d rc=%d\n", truth.t_s, el,
-           el > 0 ? truth.t_s / el : 0.0, truth.fallen, rc);
+    printf("done t_s=%.3f wall_s=%.3f rtf=%.3f fallen=%d rc=%d cpu_s=%.3f\n", truth.t_s, el,
+           el > 0 ? truth.t_s / el : 0.0, truth.fallen, rc, cb_ls_cpu_s());
     fflush(stdout);
     fclose(rec);
     write_columns(run_dir, n_cols);

@@ -262,7 +262,21 @@ def _row(key, params, r):
                 com_max_error_m=(m.get("com_max_error_m") or [None])[0],
                 com_settle_s=(m.get("com_settle_s") or [None])[0],
                 cop_margin_min_m=m.get("cop_margin_min_m"), rtf=r.get("rtf"),
+                **{f"cpu_{k}_s": v for k, v in r.get("cpu_s", {}).items()},
                 reasons="; ".join(f"{k}: {v}" for k, v in r.get("reasons", {}).items()))
+
+
+def cost_line(rows):
+    """Mean wall and CPU time per run, by part (the runs that really ran, not reused ones)."""
+    parts = ("emulator", "joint_fw", "wbc_fw", "io_other", "driver")
+    ran = [r for r in rows if r.get("cpu_emulator_s") is not None]
+    if not ran:
+        return "Where the time goes: no run measured its CPU time."
+    mean = {p: sum(r.get(f"cpu_{p}_s") or 0.0 for r in ran) / len(ran) for p in parts}
+    wall = sum(r["wall_s"] for r in ran) / len(ran)
+    return ("Where the time goes, mean per run (CPU s): " +
+            ", ".join(f"{p} {mean[p]:.1f}" for p in parts) +
+            f"; wall {wall:.1f} s per run (runs overlap on the workers).")
 
 
 def run_fragility(c, client, out, prog):
@@ -343,6 +357,7 @@ def report_fragility(c, out, rows, brackets, wall_s, workers):
              f"(emulator truth); bisection to ±{f['tol_N_s'] / 2:g} N·s in "
              f"[{f['lo_N_s']:g}, {f['hi_N_s']:g}] N·s. {len(rows)} runs on {workers} workers in "
              f"{wall_s / 60:.1f} min ({len(rows) / (wall_s / 3600):.0f} runs/hour).", "",
+             cost_line(rows), "",
              "| push point | duration [s] | direction [deg] | survived up to [N·s] | fell from [N·s] | LIP bound [N·s] |",
              "|---|---|---|---|---|---|"]
     poly = support_polygon()
@@ -381,7 +396,7 @@ def report_grid(c, out, rows, wall_s, workers):
     lines = [f"# Campaign {c['name']}: grid", "", f"{c.get('description', '')}", "",
              f"Base scenario `{c['scenario']}`, {c['duration_s']:g} s runs, {len(rows)} runs on "
              f"{workers} workers in {wall_s / 60:.1f} min "
-             f"({len(rows) / max(wall_s / 3600, 1e-9):.0f} runs/hour).", "",
+             f"({len(rows) / max(wall_s / 3600, 1e-9):.0f} runs/hour).", "", cost_line(rows), "",
              "| " + " | ".join(keys) + " | verdict (truth) | fell | true CoM max error [m] | settles [s] | reasons |",
              "|" + "---|" * (len(keys) + 5)]
     for r in sorted(rows, key=lambda r: [r[k] for k in keys]):

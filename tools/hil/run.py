@@ -157,6 +157,29 @@ def _com_err_text(m):
     return f"CoM error {xy:5.2f} cm horiz (height uncontrolled, {z:+5.2f} cm)"
 
 
+def cpu_split(run_dir, done_line):
+    """Where a run's CPU time went (s): the emulator, the 34 joint boards, the WBC (each
+    reports its own at exit), the rest of the children (CAN recorder, LCM hub and logger), and
+    this driver so far."""
+    import resource
+    out = {}
+    m = re.search(r"cpu_s=([\d.]+)", done_line)
+    if m:
+        out["emulator"] = float(m.group(1))
+    for key, log in (("joint_fw", "cb_joint_fw.log"), ("wbc_fw", "cb_wbc_fw.log")):
+        try:
+            m = re.search(r"cpu_s=([\d.]+)", open(os.path.join(run_dir, log)).read())
+        except OSError:
+            m = None
+        if m:
+            out[key] = float(m.group(1))
+    ch = resource.getrusage(resource.RUSAGE_CHILDREN)
+    me = resource.getrusage(resource.RUSAGE_SELF)
+    out["io_other"] = round(max(ch.ru_utime + ch.ru_stime - sum(out.values()), 0.0), 3)
+    out["driver"] = round(me.ru_utime + me.ru_stime, 3)
+    return out
+
+
 def _unlink_buses(buses, ns):
     for b in buses:
         try:
@@ -335,6 +358,7 @@ def run(args):
             su.mark_done("can-recorder")
         su.stop_all()  # the recorder drains on SIGTERM
     result["bus_load"] = bus_loads(run_dir, buses)
+    result["cpu_s"] = cpu_split(run_dir, result.get("emulator_done", ""))
     result["wall_s"] = time.monotonic() - t0
     import metrics
     result.update(metrics.evaluate(s, run_dir, short=args.short))

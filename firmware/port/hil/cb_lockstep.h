@@ -80,6 +80,10 @@ cb_status_t cb_ls_attach(cb_ls_t *ls, const char *name, cb_ls_role_t role, int t
 /** Detach; the owner also unlinks the segment. */
 void cb_ls_close(cb_ls_t *ls);
 
+/** CPU time (user + system) this process has used so far, s: each HIL process reports it at
+ *  exit, so a run's cost splits into emulator, joint boards and WBC (campaign reports). */
+double cb_ls_cpu_s(void);
+
 /** Emulator: wait until all roles in `role_mask` have attached. */
 cb_status_t cb_ls_wait_attached(cb_ls_t *ls, int role_mask, int timeout_ms);
 /** Emulator: hand tick `tick` to `role`. */
