@@ -274,6 +274,8 @@ def run(args):
             url = start_lcm(su, run_dir, args.lcm_url)
         env = {"LCM_DEFAULT_URL": url, "CB_CAN_BACKEND": args.can_backend,
                "CB_RUN_DIR": run_dir, "CB_SHM": shm, "CB_CAN_NS": ns}
+        if args.lean:  # campaign runs share the cores: waiting processes sleep, not poll
+            env["CB_LS_SPIN"] = os.environ.get("CB_LS_SPIN", "0")
         result["lcm_url"] = url
         if not args.lean:
             time.sleep(0.5)  # let lcm-logger subscribe before the first message

@@ -7,6 +7,7 @@
 #include <sched.h>
 #include <fcntl.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <sys/mman.h>
 #include <sys/resource.h>
@@ -14,8 +15,23 @@
 #include <time.h>
 #include <unistd.h>
 
-/** Polls (with sched_yield) before sleeping on the semaphore; measured with bench_lockstep. */
+/** Polls (with sched_yield) before sleeping on the semaphore; measured with bench_lockstep.
+ *  CB_LS_SPIN=<n> overrides it (0: sleep at once): one run alone is fastest polling, several
+ *  runs sharing the cores (campaigns) go further when the waiting processes sleep. */
 #define CB_LS_SPIN_POLLS 200
+#define CB_LS_SPIN_ENV "CB_LS_SPIN"
+
+static int spin_polls(void)
+{
+    static int n = -1;
+    if (n < 0) {
+        const char *e = getenv(CB_LS_SPIN_ENV);
+        char *end = NULL;
+        long v = e ? strtol(e, &end, 10) : -1;
+        n = (e && *e && end && *end == '\0' && v >= 0 && v <= 1000000) ? (int)v : CB_LS_SPIN_POLLS;
+    }
+    return n;
+}
 
 static const char *const s_role_names[CB_LS_N_ROLES] = {"joint firmware", "wbc firmware"};
 
@@ -49,7 +65,8 @@ static struct timespec deadline_ms(int timeout_ms)
  * 2-core machine the peer may be waiting for this very core). */
 static int sem_wait_ms(sem_t *sem, volatile int32_t *stop, int timeout_ms)
 {
-    for (int i = 0; i < CB_LS_SPIN_POLLS; ++i) {
+    const int polls = spin_polls();
+    for (int i = 0; i < polls; ++i) {
         if (sem_trywait(sem) == 0) {
             return 0;
         }
