@@ -358,7 +358,7 @@ def report_fragility(c, out, rows, brackets, wall_s, workers):
              f"[{f['lo_N_s']:g}, {f['hi_N_s']:g}] N·s. {len(rows)} runs on {workers} workers in "
              f"{wall_s / 60:.1f} min ({len(rows) / (wall_s / 3600):.0f} runs/hour).", "",
              cost_line(rows), "",
-             "| push point | duration [s] | direction [deg] | survived up to [N·s] | fell from [N·s] | LIP bound [N·s] |",
+             "| push point | duration [s] | direction [deg] | survived up to [N·s] | failed from [N·s] (fell or did not settle) | LIP bound [N·s] |",
              "|---|---|---|---|---|---|"]
     poly = support_polygon()
     z = f.get("com_height_m", 0.85)
