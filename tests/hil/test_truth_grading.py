@@ -148,3 +148,20 @@ def test_hull_margin_against_known_geometry():
     assert metrics.hull_margin(sq, np.array([0.5, 0.5])) == pytest.approx(0.5)
     assert metrics.hull_margin(sq, np.array([0.9, 0.5])) == pytest.approx(0.1)
     assert metrics.hull_margin(sq, np.array([1.2, 0.5])) == pytest.approx(-0.2)
+
+
+def test_quality_bounds_tool_covers_the_run(run_copy):
+    """tools/hil/quality_bounds.py proposes bounds that the run it came from meets, with the
+    stated margin, and that the scenario schema accepts."""
+    import quality_bounds
+    s = scenario.load("push_back")
+    b = quality_bounds.propose(s, [str(run_copy)], margin=1.5)
+    s["pass"]["quality"] = b
+    scenario.validate(s, "push_back")
+    r = metrics.evaluate(s, str(run_copy), short=True)
+    for k, v in b.items():
+        assert r["checks"][f"quality.{k}"] is True
+        if k != "tau_rms_Nm":
+            assert v >= 1.5 * r["quality"][k] - 1e-12
+            assert v <= 1.5 * r["quality"][k] * 1.1 + 1e-9  # rounded up to 2 digits, not more
+    assert quality_bounds.round_up(0.00443, 1.5) == 0.0067
