@@ -44,6 +44,13 @@ TASK_SLOTS = {"r_hand_point": 0, "l_hand_point": 1, "r_sole_center": 2, "l_sole_
 MODE_SETTLE_S = 0.2
 
 
+def joint_index(name):
+    """Index of a joint in cb_model.h's order (the URDF's joint order)."""
+    import xml.etree.ElementTree as ET
+    urdf = os.path.join(HERE, "..", "..", "proto", "model", "cb.urdf")
+    return [j.get("name") for j in ET.parse(urdf).getroot().findall("joint")].index(name)
+
+
 class Unevaluable(Exception):
     """A named criterion has no data to be judged on: the run fails with this reason."""
 
@@ -538,11 +545,8 @@ def c_torso_tracks(r, crit, m, rep):
     js = [x for x in r.s.get("trajectories", []) if x.get("kind") == "joint_sine"]
     if not js:
         raise Unevaluable("torso_tracks: the scenario has no joint_sine trajectory")
-    import xml.etree.ElementTree as ET
-    names = [j.get("name") for j in ET.parse(os.path.join(HERE, "..", "..", "proto", "model",
-                                                            "cb.urdf")).getroot().findall("joint")]
     jt = js[0]
-    j = names.index(jt["joint"])
+    j = joint_index(jt["joint"])
     q = tr["q_rad"][:, j]
     i0 = int(np.argmax(t >= jt["t_s"]))
     w = (t >= jt["t_s"] + 0.5) & (t < min(jt["t_stop_s"], t[-1]))
@@ -619,10 +623,7 @@ def q_tau(r, q):
     skip = set()
     for x in r.s.get("trajectories", []):
         if x.get("kind") == "joint_sine":
-            import xml.etree.ElementTree as ET
-            names = [j.get("name") for j in ET.parse(os.path.join(
-                HERE, "..", "..", "proto", "model", "cb.urdf")).getroot().findall("joint")]
-            skip.add(names.index(x["joint"]))
+            skip.add(joint_index(x["joint"]))
     out = {}
     for cls, js in JOINT_CLASSES.items():
         js = [j for j in js if j not in skip]

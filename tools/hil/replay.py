@@ -159,23 +159,9 @@ class Kin:
 
 
 def hull2d(pts):
-    """Convex hull (counter-clockwise) of 2-D points, Andrew's monotone chain."""
-    pts = sorted(set(map(tuple, pts)))
-    if len(pts) <= 2:
-        return pts
-
-    def cross(o, a, b):
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-    lo, hi = [], []
-    for p in pts:
-        while len(lo) >= 2 and cross(lo[-2], lo[-1], p) <= 0:
-            lo.pop()
-        lo.append(p)
-    for p in reversed(pts):
-        while len(hi) >= 2 and cross(hi[-2], hi[-1], p) <= 0:
-            hi.pop()
-        hi.append(p)
-    return lo[:-1] + hi[:-1]
+    """Convex hull (counter-clockwise) of 2-D points: the one the metrics judge the CoP on."""
+    import metrics  # tools/hil, beside this file
+    return [tuple(v) for v in metrics.hull_ccw(np.asarray(pts, float))]
 
 
 # ---- scene (meshcat commands) ----------------------------------------------------------------
