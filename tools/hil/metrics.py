@@ -166,7 +166,8 @@ class Run:
 
     def __init__(self, s, run_dir, short=False):
         self.s, self.dir, self.short = s, run_dir, short
-        self._truth = self._rec = self._idx = self._frame = None
+        self._truth = self._rec = self._frame = None
+        self._windows = {}
 
     @property
     def truth(self):
@@ -214,7 +215,14 @@ class Run:
         return inside
 
     def window(self, modes=(MODE_BALANCE,), what="this criterion"):
-        """WBC ticks in one of `modes`, MODE_SETTLE_S after entering it."""
+        """WBC ticks in one of `modes`, MODE_SETTLE_S after entering it (a fresh copy: the
+        criteria narrow it in place)."""
+        key = tuple(modes)
+        if key not in self._windows:
+            self._windows[key] = self._window(modes, what)
+        return self._windows[key].copy()
+
+    def _window(self, modes, what):
         mode = self.rec["mode"]
         w = np.isin(mode, modes)
         if not w.any():
