@@ -29,7 +29,18 @@ public class SpyShot {
         while (sep < args.length && !args[sep].equals("--")) sep++;
         String[] spyArgs = java.util.Arrays.copyOfRange(args, Math.min(sep + 1, args.length), args.length);
         lcm.spy.Spy.main(spyArgs);
-        Thread.sleep(delay);
+        // the channel table alone first, at a fixed place, so the rates can be captured before
+        // any viewer opens (a 1 kHz decoded viewer slows lcm-spy enough to back up the hub)
+        Thread.sleep(1500);
+        SwingUtilities.invokeAndWait(() -> {
+            for (Frame f : Frame.getFrames())
+                if (f.isVisible() && findTable(f) != null) {
+                    f.setBounds(0, 0, 900, 260);
+                    f.validate();
+                }
+        });
+        System.err.println("SpyShot: table ready");
+        Thread.sleep(Math.max(0, delay - 1500));
         SwingUtilities.invokeAndWait(() -> {
             for (Frame f : Frame.getFrames()) {
                 JTable t = findTable(f);
@@ -60,5 +71,6 @@ public class SpyShot {
                 f.validate();
             }
         });
+        System.err.println("SpyShot: tiled");
     }
 }
