@@ -126,7 +126,7 @@ include $(sort $(wildcard proto/*/module.mk)) $(filter-out %/apps/module.mk,$(MO
 gen-headers: $(GENERATED_HEADERS) $(LCM_C_HDRS) $(GEN)/cb_linkage_poly.h
 
 # ---- top-level targets -----------------------------------------------------------------
-.PHONY: all setup test unit-tests run-unit-tests check-static pytest bench format lint clean hil run list sweep campaign view push cmd
+.PHONY: all setup test unit-tests run-unit-tests check-static pytest bench format lint clean hil run list sweep campaign faults view push cmd
 
 all: $(STAMP_SETUP) $(ALL_BINS) $(UNIT_TESTS)
 
@@ -190,6 +190,12 @@ campaign: hil
 # largest survivable chest push in 8 directions (the quick fragility campaign, ~7 min)
 sweep: hil
 	$(MAKE) --no-print-directory campaign CAMPAIGN=hil/campaigns/fragility_quick.yaml
+
+# every fault kind at 2-3 severities against push_back (issue 11, docs/faults.md, ~60 runs)
+# -> runs/faults-<ts>/report.md; FAULTS=file for another case list
+FAULTS ?= hil/campaigns/faults.yaml
+faults: hil
+	$(MAKE) --no-print-directory campaign CAMPAIGN=$(FAULTS)
 
 bench: $(STAMP_SETUP) all
 	@bash tools/run_bench.sh $(OUT)

@@ -19,8 +19,9 @@ cluster.
 - Output: DIR/results.csv (one row per run), DIR/report.md, plots; progress on stdout.
 
 Campaign files: docs/campaigns.md. Kinds: `fragility` (largest survivable push impulse per
-direction x push point x duration, by bisection on the truth verdict) and `grid` (a product of
-parameter values, e.g. the (K_PC, K_DC) gain map).
+direction x push point x duration, by bisection on the truth verdict), `grid` (a product of
+parameter values, e.g. the (K_PC, K_DC) gain map) and `faults` (scripted faults against a
+base scenario, outcome classified on truth: tools/hil/faults.py, `make faults`).
 """
 import argparse
 import csv
@@ -36,6 +37,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.abspath(os.path.join(HERE, "..", ".."))
 sys.path.insert(0, HERE)
 
+import faults as fc  # noqa: E402
 import scenario as scen  # noqa: E402
 
 G = 9.81
@@ -115,8 +117,9 @@ def load_campaign(path):
     for k in ("name", "kind", "scenario"):
         if k not in c:
             raise CampaignError(f"{path}: missing key '{k}'")
-    if c["kind"] not in ("fragility", "grid"):
-        raise CampaignError(f"{path}: kind must be 'fragility' or 'grid', got {c['kind']!r}")
+    if c["kind"] not in ("fragility", "grid", "faults"):
+        raise CampaignError(f"{path}: kind must be 'fragility', 'grid' or 'faults', got "
+                            f"{c['kind']!r}")
     c["base"] = scen.load(c["scenario"])
     dur = c.get("duration_s", c["base"]["short_duration_s"])
     if not (isinstance(dur, (int, float)) and 0 < dur <= 600):
@@ -134,6 +137,11 @@ def load_campaign(path):
         for name, pt in f["points"].items():
             if "link" not in pt:
                 raise CampaignError(f"{path}: fragility.points.{name} needs 'link'")
+    elif c["kind"] == "faults":
+        try:
+            fc.validate(c, path)
+        except fc.FaultCampaignError as e:
+            raise CampaignError(str(e)) from None
     else:
         g = c.get("grid")
         if not isinstance(g, dict) or not g:
@@ -149,6 +157,9 @@ def load_campaign(path):
             f = c["fragility"]
             sample = push_scenario(c, f["directions_deg"][0], next(iter(f["points"])),
                                    f["durations_s"][0], f["hi_N_s"])
+        elif c["kind"] == "faults":
+            for _, sample in fc.scenarios(c, lambda: _base(c)):  # every case's faults list
+                scen.validate(sample, f"{path} ({sample['name']})")
         else:
             sample = next(grid_scenarios(c))[1]
         scen.validate(sample, f"{path} (a run's scenario)")
@@ -456,7 +467,9 @@ def main(argv):
     except (CampaignError, scen.ScenarioError) as e:
         print(f"campaign: {e}", file=sys.stderr)
         return 2
-    out = args.out or os.path.join(ROOT, "runs", time.strftime("campaign-%Y%m%d-%H%M%S-") + c["name"])
+    stamp = (time.strftime("faults-%Y%m%d-%H%M%S") if c["kind"] == "faults"  # issue 11's name
+             else time.strftime("campaign-%Y%m%d-%H%M%S-") + c["name"])
+    out = args.out or os.path.join(ROOT, "runs", stamp)
     out = os.path.abspath(out)
     os.makedirs(os.path.join(out, "runs"), exist_ok=True)
     from dask.distributed import Client, LocalCluster
@@ -478,6 +491,8 @@ def main(argv):
     try:
         if c["kind"] == "fragility":
             rows, brackets = run_fragility(c, client, out, prog)
+        elif c["kind"] == "faults":
+            rows, brackets = fc.run(c, client, out, prog, ROOT, BUILD, lambda: _base(c)), None
         else:
             rows, brackets = run_grid(c, client, out, prog)
     except KeyboardInterrupt:
@@ -490,8 +505,14 @@ def main(argv):
             cluster.close()
     wall = time.monotonic() - t0
     write_results(out, rows)
+    unmet = []
     if c["kind"] == "fragility":
         report_fragility(c, out, rows, brackets, wall, workers)
+    elif c["kind"] == "faults":
+        fc.write_json(out, rows)
+        unmet = fc.report(c, out, rows, wall, workers)
+        print(f"campaign: fault targets not met: {len(unmet)}"
+              + (f" ({', '.join(r['case'] for r in unmet)})" if unmet else ""))
     else:
         report_grid(c, out, rows, wall, workers)
     errors = sum(bool(r["error"]) for r in rows)

@@ -185,6 +185,15 @@ def main():
         for p in reversed(procs):
             cbhub._kill_group(p, 15)
         hub.stop()
+    # the WBC's own telemetry counters (pushed into its ring / dropped because the ring was full
+    # / published to the hub), written at its exit: where any message of the capture was lost
+    log = os.path.join(shot_dir, "run", "cb_wbc_fw.log")
+    if os.path.exists(log) and demo_bin.endswith("run.py"):
+        stopped = [ln for ln in open(log, errors="replace") if "stopped after" in ln]
+        if stopped:
+            with open(os.path.splitext(out_png)[0] + ".txt", "a") as f:
+                f.write("the WBC's telemetry counters at the end of the run: "
+                        + stopped[-1].split("; ", 1)[-1].split("; 0 CAN")[0].strip() + "\n")
 
 
 if __name__ == "__main__":
