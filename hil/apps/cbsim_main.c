@@ -114,7 +114,7 @@ static int record_row(const cbsim_truth_t *t, const double *valve, double *row)
     return k;
 }
 
-static void write_columns(const char *dir, int n_cols)
+static void write_columns(const char *dir, int n_cols, double mass_scale)
 {
     char path[512];
     snprintf(path, sizeof path, "%s/truth.json", dir);
@@ -125,7 +125,7 @@ static void write_columns(const char *dir, int n_cols)
     /* the emulated robot's mass (Σ f_z = m g checks use the truth's mass, not the model's) */
     double mass = 0.0;
     for (int l = 0; l < CB_N_LINKS; ++l) {
-        mass += cb_links[l].mass_kg;
+        mass += cb_links[l].mass_kg * mass_scale; /* with the scenario's model error */
     }
     fprintf(f, "{\"dtype\": \"float64\", \"n_cols\": %d, \"mass_kg\": %.17g, \"columns\": [",
             n_cols, mass);
@@ -460,7 +460,7 @@ int main(int argc, char **argv)
            el > 0 ? truth.t_s / el : 0.0, truth.fallen, rc, cb_ls_cpu_s());
     fflush(stdout);
     fclose(rec);
-    write_columns(run_dir, n_cols);
+    write_columns(run_dir, n_cols, sc.sim.model_error.mass_scale);
     cb_ls_stop(&ls, rc == 0 ? (s_stop ? "emulator interrupted" : "run complete") : NULL);
     cb_ls_close(&ls);
     lcm_side_stop();

@@ -200,6 +200,18 @@ cb_status_t scenario_cfg_load(const char *path, int short_run, scenario_cfg_t *o
         s.sim.sensors.acc_noise_m_s2 = num(&c, sens, "acc_noise_m_s2", 0.0, 0.0, 10.0);
         s.sim.sensors.load_cell_noise_N = num(&c, sens, "load_cell_noise_N", 0.0, 0.0, 1000.0);
         vec3(&c, sens, "gyro_bias_rad_s", s.sim.sensors.gyro_bias_rad_s, 1.0);
+        vec3(&c, sens, "acc_bias_m_s2", s.sim.sensors.acc_bias_m_s2, 5.0);
+    }
+
+    /* the emulated robot differs from the firmware's model (issue 12 Monte Carlo) */
+    const cJSON *me = cJSON_GetObjectItemCaseSensitive(root, "model_error");
+    if (me != NULL) {
+        cbsim_model_error_t *e = &s.sim.model_error;
+        e->mass_scale = num(&c, me, "mass_scale", 1.0, 0.5, 2.0);
+        e->inertia_scale = num(&c, me, "inertia_scale", 1.0, 0.2, 5.0);
+        vec3(&c, me, "com_offset_m", e->com_offset_m, 0.2);
+        e->valve_bandwidth_scale = num(&c, me, "valve_bandwidth_scale", 1.0, 0.1, 10.0);
+        e->supply_Pa = num(&c, me, "supply_MPa", CB_SUPPLY_PA * 1e-6, 1.0, 40.0) * 1e6;
     }
 
     const cJSON *pushes = cJSON_GetObjectItemCaseSensitive(root, "pushes");

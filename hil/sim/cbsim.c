@@ -28,6 +28,10 @@ typedef struct {
 
 struct cbsim_priv {
     cbsim_config_t cfg;
+    /* the emulated robot's links: cb_links with cfg.model_error applied (init_links) */
+    double link_mass[CB_N_LINKS];
+    double link_com[CB_N_LINKS][3];
+    double link_I[CB_N_LINKS][6];
     dWorldID world;
     dJointGroupID contact_group;
     dBodyID body[CB_N_LINKS];
@@ -204,6 +208,9 @@ void cbsim_config_default(cbsim_config_t *cfg)
         return;
     }
     memset(cfg, 0, sizeof *cfg);
+    cfg->model_error.mass_scale = 1.0; /* the nominal robot */
+    cfg->model_error.inertia_scale = 1.0;
+    cfg->model_error.valve_bandwidth_scale = 1.0;
     cfg->mount = CBSIM_MOUNT_STANDING;
     cfg->actuation = CBSIM_ACT_TORQUE;
     cfg->q0_rad[CB_J_R_HIP_FLEX] = -0.25;
@@ -252,6 +259,15 @@ static cb_status_t validate(const cbsim_config_t *c)
 {
     if (c->mount != CBSIM_MOUNT_STANDING && c->mount != CBSIM_MOUNT_HUNG) {
         return CB_ERR_ARG;
+    }
+    const cbsim_model_error_t *e = &c->model_error;
+    if (!(e->mass_scale >= 0.5 && e->mass_scale <= 2.0) ||
+        !(e->inertia_scale >= 0.2 && e->inertia_scale <= 5.0) || !finite_arr(e->com_offset_m, 3) ||
+        fabs(e->com_offset_m[0]) > 0.2 || fabs(e->com_offset_m[1]) > 0.2 ||
+        fabs(e->com_offset_m[2]) > 0.2 ||
+        !(e->valve_bandwidth_scale >= 0.1 && e->valve_bandwidth_scale <= 10.0) ||
+        !(e->supply_Pa == 0.0 || (e->supply_Pa >= 1e6 && e->supply_Pa <= 40e6))) {
+        return CB_ERR_RANGE;
     }
     if (c->actuation != CBSIM_ACT_TORQUE && c->actuation != CBSIM_ACT_VALVE) {
         return CB_ERR_ARG;
@@ -303,10 +319,25 @@ static int is_sole_link(int link)
     return 0;
 }
 
+/* The true links of the emulated robot: the model's, with the configured model error. */
+static void init_links(struct cbsim_priv *p)
+{
+    const cbsim_model_error_t *e = &p->cfg.model_error;
+    for (int l = 0; l < CB_N_LINKS; ++l) {
+        p->link_mass[l] = cb_links[l].mass_kg * e->mass_scale;
+        for (int i = 0; i < 3; ++i) {
+            p->link_com[l][i] = cb_links[l].com_m[i] + e->com_offset_m[i];
+        }
+        for (int i = 0; i < 6; ++i) {
+            p->link_I[l][i] = cb_links[l].inertia_kgm2[i] * e->mass_scale * e->inertia_scale;
+        }
+    }
+}
+
 static void add_geom(struct cbsim_priv *p, dGeomID g, int link, int sole, const double off_l[3],
                      const dReal *R)
 {
-    const double *com = cb_links[link].com_m;
+    const double *com = p->link_com[link];
     dGeomSetBody(g, p->body[link]);
     dGeomSetOffsetPosition(g, off_l[0] - com[0], off_l[1] - com[1], off_l[2] - com[2]);
     if (R != NULL) {
@@ -389,7 +420,7 @@ static void set_body_pose(struct cbsim_priv *p, int l, const double R[9], const 
 {
     double c[3];
     dMatrix3 m;
-    mat_vec(R, cb_links[l].com_m, c);
+    mat_vec(R, p->link_com[l], c);
     dBodySetPosition(p->body[l], o[0] + c[0], o[1] + c[1], o[2] + c[2]);
     to_dmat(R, m);
     dBodySetRotation(p->body[l], m);
@@ -435,11 +466,10 @@ static void build_world(struct cbsim_priv *p)
     double origin[3] = {0, 0, 0};
     link_frames(zero_q, I3, origin, R, o);
     for (int l = 0; l < CB_N_LINKS; ++l) {
-        const cb_link_desc_t *ld = &cb_links[l];
-        const double *I = ld->inertia_kgm2;
+        const double *I = p->link_I[l];
         dMass m;
         p->body[l] = dBodyCreate(p->world);
-        dMassSetParameters(&m, ld->mass_kg, 0, 0, 0, I[0], I[1], I[2], I[3], I[4], I[5]);
+        dMassSetParameters(&m, p->link_mass[l], 0, 0, 0, I[0], I[1], I[2], I[3], I[4], I[5]);
         dBodySetMass(p->body[l], &m);
         set_body_pose(p, l, R[l], o[l]);
         dBodySetGyroscopicMode(p->body[l], 1);
@@ -516,7 +546,7 @@ static void build_world(struct cbsim_priv *p)
 static void link_point_w(const struct cbsim_priv *p, int l, const double pl[3], double pw[3],
                          double vw[3])
 {
-    const double *c = cb_links[l].com_m;
+    const double *c = p->link_com[l];
     dVector3 r;
     dBodyGetRelPointPos(p->body[l], pl[0] - c[0], pl[1] - c[1], pl[2] - c[2], r);
     for (int i = 0; i < 3; ++i) {
@@ -575,9 +605,9 @@ static void fill_truth(struct cbsim_priv *p)
         const dReal *x = dBodyGetPosition(p->body[l]);
         const dReal *v = dBodyGetLinearVel(p->body[l]);
         const dReal *w = dBodyGetAngularVel(p->body[l]);
-        double m = cb_links[l].mass_kg;
+        double m = p->link_mass[l];
         double Rl[9], wb[3], ww[3], wl[3];
-        const double *I = cb_links[l].inertia_kgm2;
+        const double *I = p->link_I[l];
         M += m;
         for (int i = 0; i < 3; ++i) {
             t->com_w[i] += m * x[i];
@@ -811,6 +841,7 @@ cb_status_t cbsim_init(cbsim_t *sim, const cbsim_config_t *cfg)
     p->fall_link = -1;
     p->ode_seed = (unsigned long)cfg->seed;
     p->rng = cfg->seed ^ 0x6362736d5f726e67ULL;
+    init_links(p);
     cbsim_phys_ode_acquire();
     build_world(p);
     if (cfg->actuation == CBSIM_ACT_VALVE) {
@@ -819,6 +850,11 @@ cb_status_t cbsim_init(cbsim_t *sim, const cbsim_config_t *cfg)
             q[k] = dJointGetHingeAngle(p->joint[k]);
         }
         p->hyd = cbsim_hyd_create(q);
+        if (p->hyd != NULL && cbsim_hyd_set_model(p->hyd, cfg->model_error.supply_Pa,
+                                                  cfg->model_error.valve_bandwidth_scale) != 0) {
+            cbsim_hyd_free(p->hyd);
+            p->hyd = NULL;
+        }
         if (p->hyd == NULL) {
             sim->p = p;
             cbsim_destroy(sim);

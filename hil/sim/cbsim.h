@@ -139,6 +139,18 @@ typedef struct {
     double t_stop_s;
 } cbsim_hand_t;
 
+/** Model error (issue 12, Monte Carlo campaigns): how the emulated robot differs from the
+ *  model the firmware was given (the cb_model tables). The controller is not told. The
+ *  identity (cbsim_config_default) is the nominal robot. */
+typedef struct {
+    double mass_scale;            /**< every link mass and inertia x this */
+    double inertia_scale;         /**< every link inertia x this (on top of mass_scale) */
+    double com_offset_m[3];       /**< every link's CoM moved by this, in its link frame: the
+                                       whole-body CoM moves by it at the zero posture */
+    double valve_bandwidth_scale; /**< servo-valve spool bandwidth x this */
+    double supply_Pa;             /**< hydraulic supply pressure (0: the model's CB_SUPPLY_PA) */
+} cbsim_model_error_t;
+
 typedef struct {
     cbsim_mount_t mount;
     cbsim_act_mode_t actuation;
@@ -161,6 +173,7 @@ typedef struct {
     cbsim_hand_t hands[CBSIM_MAX_HANDS];
     double fall_pelvis_height_m; /**< fallen when the pelvis is lower above the terrain */
     int profile;                 /**< 1: measure time per phase (cbsim_get_profile) */
+    cbsim_model_error_t model_error;
 } cbsim_config_t;
 
 /** Actuation for one step; only the array of the configured mode is read. */

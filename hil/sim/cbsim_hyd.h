@@ -23,6 +23,9 @@ int cbsim_hyd_available(void);
 /** Creates the 34 actuators at posture q_rad (default parameters). NULL if unavailable. */
 cbsim_hydbank_t *cbsim_hyd_create(const double *q_rad);
 void cbsim_hyd_free(cbsim_hydbank_t *bank);
+/** Model error (cbsim_model_error_t): restart every actuator at rest with supply pressure
+ *  supply_Pa (0: the model's) and the spool bandwidth x bandwidth_scale. 0, or -1 if refused. */
+int cbsim_hyd_set_model(cbsim_hydbank_t *bank, double supply_Pa, double bandwidth_scale);
 /** Advances actuator j by dt_s with valve current i_A at joint state (q, dq). */
 int cbsim_hyd_step(cbsim_hydbank_t *bank, int j, double dt_s, double i_A, double q_rad,
                    double dq_rad_s, cbsim_hyd_out_t *out);

@@ -37,6 +37,21 @@ void cbsim_hyd_free(cbsim_hydbank_t *bank)
     free(bank);
 }
 
+int cbsim_hyd_set_model(cbsim_hydbank_t *bank, double supply_Pa, double bandwidth_scale)
+{
+    for (int j = 0; j < CB_N_JOINTS; ++j) {
+        hyd_params_t p = bank->act[j].p;
+        if (supply_Pa > 0.0) {
+            p.supply_Pa = supply_Pa;
+        }
+        p.spool_bandwidth_hz *= bandwidth_scale;
+        if (hyd_init(&bank->act[j], j, &p) != CB_OK) { /* validates, restarts at rest */
+            return -1;
+        }
+    }
+    return 0;
+}
+
 int cbsim_hyd_step(cbsim_hydbank_t *bank, int j, double dt_s, double i_A, double q_rad,
                    double dq_rad_s, cbsim_hyd_out_t *out)
 {

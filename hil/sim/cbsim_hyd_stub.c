@@ -17,6 +17,11 @@ void cbsim_hyd_free(cbsim_hydbank_t *bank)
 {
     (void)bank;
 }
+int cbsim_hyd_set_model(cbsim_hydbank_t *bank, double supply_Pa, double bandwidth_scale)
+{
+    (void)bank, (void)supply_Pa, (void)bandwidth_scale;
+    return -1;
+}
 int cbsim_hyd_step(cbsim_hydbank_t *bank, int j, double dt_s, double i_A, double q_rad,
                    double dq_rad_s, cbsim_hyd_out_t *out)
 {

@@ -280,6 +280,98 @@ static void test_rejects_bad_config(void **state)
     cbsim_destroy(&sim); /* safe after failed init */
 }
 
+/* Model error (issue 12): the emulated robot changes, the firmware's tables do not. Zero
+ * posture: every link frame is parallel to the pelvis frame, so moving every link CoM by d in
+ * its link frame moves the whole-body CoM by exactly d. */
+static void test_model_error_changes_the_robot(void **state)
+{
+    (void)state;
+    cbsim_config_t cfg;
+    cbsim_config_default(&cfg);
+    memset(cfg.q0_rad, 0, sizeof cfg.q0_rad);
+    cfg.mount = CBSIM_MOUNT_HUNG;
+    const double d[3] = {0.02, -0.015, 0.005};
+    cfg.model_error.mass_scale = 1.05;
+    cfg.model_error.inertia_scale = 1.2;
+    memcpy(cfg.model_error.com_offset_m, d, sizeof d);
+    cbsim_t sim;
+    assert_int_equal(cbsim_init(&sim, &cfg), CB_OK);
+    double m, c[3];
+    ode_mass_com_b(&sim, &m, c);
+    assert_near(m, 1.05 * CB_TOTAL_MASS_KG, 1e-9);
+    /* ode_mass_com_b finds the pelvis frame from the pelvis body and the table's CoM, so it
+     * sees the mass move with the bodies; the kinematic frame is where the joints are: the
+     * pelvis origin = hinge anchor of joint 0 - R origin_m(joint 0) */
+    dVector3 anchor;
+    dJointGetHingeAnchor(cbsim_phys_joint(&sim, 0), anchor);
+    const dReal *R = dBodyGetRotation(cbsim_phys_body(&sim, 0));
+    const double *x0 = dBodyGetPosition(cbsim_phys_body(&sim, 0));
+    double shift[3];
+    for (int i = 0; i < 3; ++i) {
+        const double *jo = cb_joints[0].origin_m;
+        double origin =
+            anchor[i] - (R[4 * i] * jo[0] + R[4 * i + 1] * jo[1] + R[4 * i + 2] * jo[2]);
+        const double *cl = cb_links[0].com_m;
+        /* where the helper put the origin minus where it is: R d */
+        shift[i] =
+            (x0[i] - (R[4 * i] * cl[0] + R[4 * i + 1] * cl[1] + R[4 * i + 2] * cl[2])) - origin;
+    }
+    for (int i = 0; i < 3; ++i) {
+        c[i] += R[i] * shift[0] + R[4 + i] * shift[1] + R[8 + i] * shift[2];
+    }
+    assert_near(c[0], CB_ZERO_COM_X_M + d[0], 1e-9);
+    assert_near(c[1], CB_ZERO_COM_Y_M + d[1], 1e-9);
+    assert_near(c[2], CB_ZERO_COM_Z_M + d[2], 1e-9);
+    for (int l = 0; l < CB_N_LINKS; ++l) {
+        dMass dm;
+        dBodyGetMass(cbsim_phys_body(&sim, l), &dm);
+        assert_near(dm.mass, 1.05 * cb_links[l].mass_kg, 1e-12);
+        assert_near(dm.I[0], 1.05 * 1.2 * cb_links[l].inertia_kgm2[0], 1e-12);
+        assert_near(dm.I[6], 1.05 * 1.2 * cb_links[l].inertia_kgm2[5], 1e-12);
+    }
+    /* the truth the emulator reports is the perturbed robot's (same CoM as the ODE bodies) */
+    cbsim_truth_t t;
+    assert_int_equal(cbsim_observe(&sim, NULL, &t), CB_OK);
+    double cw = 0.0, mw = 0.0;
+    for (int l = 0; l < CB_N_LINKS; ++l) {
+        dMass dm;
+        dBodyGetMass(cbsim_phys_body(&sim, l), &dm);
+        cw += dm.mass * dBodyGetPosition(cbsim_phys_body(&sim, l))[0];
+        mw += dm.mass;
+    }
+    assert_near(t.com_w[0], cw / mw, 1e-12);
+    cbsim_destroy(&sim);
+
+    if (cbsim_has_hydraulics()) { /* supply pressure: at rest p_b = (p_s + p_t) / 2 */
+        double pb[2];
+        for (int k = 0; k < 2; ++k) {
+            cbsim_config_default(&cfg);
+            cfg.mount = CBSIM_MOUNT_HUNG;
+            cfg.actuation = CBSIM_ACT_VALVE;
+            cfg.model_error.supply_Pa = k ? 17e6 : 0.0;
+            assert_int_equal(cbsim_init(&sim, &cfg), CB_OK);
+            static cbsim_sensors_t sens;
+            static const cbsim_actuation_t none; /* valves at null for one step */
+            assert_int_equal(cbsim_step(&sim, &none, &sens, NULL), CB_OK);
+            pb[k] = sens.p_b_Pa[3];
+            cbsim_destroy(&sim);
+        }
+        assert_near(pb[0] - pb[1], 0.5 * (CB_SUPPLY_PA - 17e6), 2e4); /* one step of motion */
+    }
+    static const struct {
+        int field;
+        double v;
+    } bad[] = {{0, 0.3}, {1, 0.0}, {2, 0.5}, {3, 0.0}, {4, 0.5e6}, {0, NAN}};
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; ++i) {
+        cbsim_config_default(&cfg);
+        cbsim_model_error_t *e = &cfg.model_error;
+        double *f[] = {&e->mass_scale, &e->inertia_scale, &e->com_offset_m[0],
+                       &e->valve_bandwidth_scale, &e->supply_Pa};
+        *f[bad[i].field] = bad[i].v;
+        assert_int_equal(cbsim_init(&sim, &cfg), CB_ERR_RANGE);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -289,6 +381,7 @@ int main(void)
         cmocka_unit_test(test_standing_placement),
         cmocka_unit_test(test_slope_placement),
         cmocka_unit_test(test_rejects_bad_config),
+        cmocka_unit_test(test_model_error_changes_the_robot),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -20,8 +20,9 @@ cluster.
 
 Campaign files: docs/campaigns.md. Kinds: `fragility` (largest survivable push impulse per
 direction x push point x duration, by bisection on the truth verdict), `grid` (a product of
-parameter values, e.g. the (K_PC, K_DC) gain map) and `faults` (scripted faults against a
-base scenario, outcome classified on truth: tools/hil/faults.py, `make faults`).
+parameter values, e.g. the (K_PC, K_DC) gain map), `faults` (scripted faults against a
+base scenario, outcome classified on truth: tools/hil/faults.py, `make faults`) and
+`montecarlo` (one push on robots drawn from model-error distributions: tools/hil/montecarlo.py).
 """
 import argparse
 import csv
@@ -38,6 +39,7 @@ ROOT = os.path.abspath(os.path.join(HERE, "..", ".."))
 sys.path.insert(0, HERE)
 
 import faults as fc  # noqa: E402
+import montecarlo as mc  # noqa: E402
 import scenario as scen  # noqa: E402
 
 G = 9.81
@@ -117,9 +119,9 @@ def load_campaign(path):
     for k in ("name", "kind", "scenario"):
         if k not in c:
             raise CampaignError(f"{path}: missing key '{k}'")
-    if c["kind"] not in ("fragility", "grid", "faults"):
-        raise CampaignError(f"{path}: kind must be 'fragility', 'grid' or 'faults', got "
-                            f"{c['kind']!r}")
+    if c["kind"] not in ("fragility", "grid", "faults", "montecarlo"):
+        raise CampaignError(f"{path}: kind must be 'fragility', 'grid', 'faults' or "
+                            f"'montecarlo', got {c['kind']!r}")
     c["base"] = scen.load(c["scenario"])
     dur = c.get("duration_s", c["base"]["short_duration_s"])
     if not (isinstance(dur, (int, float)) and 0 < dur <= 600):
@@ -142,6 +144,11 @@ def load_campaign(path):
             fc.validate(c, path)
         except fc.FaultCampaignError as e:
             raise CampaignError(str(e)) from None
+    elif c["kind"] == "montecarlo":
+        try:
+            mc.validate(c, path)
+        except mc.MonteCarloError as e:
+            raise CampaignError(str(e)) from None
     else:
         g = c.get("grid")
         if not isinstance(g, dict) or not g:
@@ -160,6 +167,11 @@ def load_campaign(path):
         elif c["kind"] == "faults":
             for _, sample in fc.scenarios(c, lambda: _base(c)):  # every case's faults list
                 scen.validate(sample, f"{path} ({sample['name']})")
+        elif c["kind"] == "montecarlo":  # the corners of the parameter box
+            bounds = mc.problem(c)["bounds"]
+            for corner in (0, 1):
+                sample = mc.scenario(c, lambda: _base(c), [b[corner] for b in bounds], 0)
+                scen.validate(sample, f"{path} (corner {corner})")
         else:
             sample = next(grid_scenarios(c))[1]
         scen.validate(sample, f"{path} (a run's scenario)")
@@ -493,6 +505,8 @@ def main(argv):
             rows, brackets = run_fragility(c, client, out, prog)
         elif c["kind"] == "faults":
             rows, brackets = fc.run(c, client, out, prog, ROOT, BUILD, lambda: _base(c)), None
+        elif c["kind"] == "montecarlo":
+            rows, brackets = mc.run(c, client, out, prog, ROOT, BUILD, lambda: _base(c)), None
         else:
             rows, brackets = run_grid(c, client, out, prog)
     except KeyboardInterrupt:
@@ -508,6 +522,10 @@ def main(argv):
     unmet = []
     if c["kind"] == "fragility":
         report_fragility(c, out, rows, brackets, wall, workers)
+    elif c["kind"] == "montecarlo":
+        a = mc.report(c, out, rows, wall, workers)
+        print(f"campaign: survived {a['survived']}/{a['n']} ({a['rate'] * 100:.1f} %, 95 % CI "
+              f"{a['ci95'][0] * 100:.1f}-{a['ci95'][1] * 100:.1f} %)")
     elif c["kind"] == "faults":
         fc.write_json(out, rows)
         unmet = fc.report(c, out, rows, wall, workers)

@@ -63,8 +63,31 @@ def validate(s, path="<scenario>"):
         w = _vec(s["normal_weights"], 8, f"{path}: normal_weights")
         if min(w) <= 0:
             raise ScenarioError(f"{path}: normal_weights must all be > 0")
+    if "model_error" in s:
+        _validate_model_error(s["model_error"], f"{path}: model_error")
     _validate_pass(s["pass"], f"{path}: pass")
     return s
+
+
+#: model_error keys (docs/scenarios.md; hil/apps/scenario_cfg.c parses the same ranges)
+MODEL_ERROR = {"mass_scale": (0.5, 2.0), "inertia_scale": (0.2, 5.0),
+               "valve_bandwidth_scale": (0.1, 10.0), "supply_MPa": (1.0, 40.0)}
+
+
+def _validate_model_error(e, where):
+    if not isinstance(e, dict):
+        raise ScenarioError(f"{where}: expected an object")
+    for k, v in e.items():
+        if k == "com_offset_m":
+            if any(abs(x) > 0.2 for x in _vec(v, 3, f"{where}.{k}")):
+                raise ScenarioError(f"{where}.{k}: each component within ±0.2 m, got {v!r}")
+        elif k in MODEL_ERROR:
+            lo, hi = MODEL_ERROR[k]
+            if not lo <= _finite(v, f"{where}.{k}") <= hi:
+                raise ScenarioError(f"{where}.{k}: must be in [{lo:g}, {hi:g}], got {v!r}")
+        else:
+            raise ScenarioError(f"{where}.{k}: unknown key (known: com_offset_m, "
+                                f"{', '.join(MODEL_ERROR)})")
 
 
 #: pass-block keys (docs/scenarios.md): flags, and bounds that must be finite numbers >= 0
