@@ -27,6 +27,7 @@
 #include "can/cb_can_frames.h"
 #include "can/cb_can_rx.h"
 #include "joint/jboard.h"
+#include "port/can/cb_can_fault.h"
 #include "port/cb_can_port.h"
 #include "port/hil/cb_lockstep.h"
 #include "port/mcu/cm_replay.h"
@@ -152,7 +153,8 @@ static void send_states(int64_t now_us)
 
 int main(int argc, char **argv)
 {
-    const char *shm = NULL, *run_dir = NULL;
+    const char *shm = NULL, *run_dir = NULL, *scenario = NULL;
+    static cb_fault_plan_t plan; /* the scenario's faults (CAN ones injected by the ports) */
     int ideal_torque = 0;
     for (int i = 1; i < argc; ++i) {
         if (!strcmp(argv[i], "--shm") && i + 1 < argc) {
@@ -174,7 +176,7 @@ int main(int argc, char **argv)
                 return 2;
             }
         } else if (!strcmp(argv[i], "--scenario") && i + 1 < argc) {
-            ++i; /* accepted for a uniform command line; the boards do not need it */
+            scenario = argv[++i]; /* its fault plan */
         } else if (!strcmp(argv[i], "--short")) {
         } else {
             fprintf(stderr, "usage: cb_joint_fw --shm /NAME [--ideal-torque]\n");
@@ -195,7 +197,9 @@ int main(int argc, char **argv)
     }
     for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
         unsigned flags = b == 0 ? 0u : CB_CAN_PORT_QUIET; /* say the backend once */
-        if (cb_can_port_open(&s_port[b], NULL, cb_can_bus_name(b), flags) != CB_OK) {
+        if (cb_can_port_open(&s_port[b], NULL, cb_can_bus_name(b), flags) != CB_OK ||
+            cb_fault_plan_load(&plan, scenario, s_port[b].errmsg, CB_CAN_PORT_TEXT_MAX) != CB_OK ||
+            cb_can_port_set_faults(&s_port[b], &plan, CB_CAN_FAULT_NODE_BOARDS) != CB_OK) {
             fprintf(stderr, "cb_joint_fw: cannot open CAN bus %s: %s\n", cb_can_bus_name(b),
                     s_port[b].errmsg);
             return 3;
@@ -230,6 +234,7 @@ int main(int argc, char **argv)
         memset(&s_rec.in, 0, sizeof s_rec.in);
         s_rec.state_sent = 0;
         for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
+            cb_can_port_poll(&s_port[b], now_us); /* faults: held frames due, junk */
             drain_bus(b, now_us);
         }
         for (int j = 0; j < CB_N_JOINTS; ++j) {
@@ -265,6 +270,7 @@ int main(int argc, char **argv)
             break;
         }
     }
+    cb_can_fault_print(stderr, "cb_joint_fw", s_port, CB_CAN_N_BUSES);
     uint32_t rej = 0;
     for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
         /* every board of a bus sees the same frames: count the bus's first board */

@@ -30,6 +30,7 @@
 #include "can/cb_can_frames.h"
 #include "can/cb_can_rx.h"
 #include "command/cmd_sm.h"
+#include "port/can/cb_can_fault.h"
 #include "port/cb_can_port.h"
 #include "port/hil/cb_lockstep.h"
 #include "port/linux/cb_recorder.h"
@@ -413,8 +414,11 @@ int main(int argc, char **argv)
         cb_can_rx_config_t rc;
         cb_can_rx_default_config(&rc, b, CB_CAN_ROLE_WBC);
         cb_can_rx_init(&s_rx[b], &rc);
+        static cb_fault_plan_t plan; /* the scenario's faults (CAN ones injected by the ports) */
         if (cb_can_port_open(&s_port[b], NULL, cb_can_bus_name(b), b ? CB_CAN_PORT_QUIET : 0u) !=
-            CB_OK) {
+                CB_OK ||
+            cb_fault_plan_load(&plan, scenario, s_port[b].errmsg, CB_CAN_PORT_TEXT_MAX) != CB_OK ||
+            cb_can_port_set_faults(&s_port[b], &plan, CB_CAN_FAULT_NODE_WBC) != CB_OK) {
             fprintf(stderr, "cb_wbc_fw: cannot open CAN bus %s: %s\n", cb_can_bus_name(b),
                     s_port[b].errmsg);
             return 3;
@@ -478,6 +482,9 @@ int main(int argc, char **argv)
         }
         const int64_t now_us = ls.shm->t_us;
         const int64_t t_tick0 = mono_ns();
+        for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
+            cb_can_port_poll(&s_port[b], now_us); /* faults: held frames due */
+        }
         drain_buses(now_us);
         /* joint state -> controller input; a silent or faulted board stops actuation */
         int bad_joint = -1;
@@ -548,6 +555,7 @@ int main(int argc, char **argv)
     }
     tlm_stats_t ts;
     tlm_stats(&s_tlm, &ts);
+    cb_can_fault_print(stderr, "cb_wbc_fw", s_port, CB_CAN_N_BUSES);
     uint32_t rej = 0;
     for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
         rej += s_rx[b].stats.rejected_total;

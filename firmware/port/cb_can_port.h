@@ -61,8 +61,18 @@ typedef struct {
     uint64_t rx_errors;
 } cb_can_port_stats_t;
 
-/** A port (caller-owned; contents private to the port layer). */
+struct cb_can_port;
+/** Send-side hook of a port (the HIL fault shim, firmware/port/can/cb_can_fault.h): when set,
+ *  cb_can_port_send() hands every frame to hook->send, which puts what it decides on the bus
+ *  with cb_can_port_send_raw(); cb_can_port_poll() calls hook->poll. NULL: no hook (the
+ *  default; nothing changes). */
 typedef struct {
+    int (*send)(struct cb_can_port *p, const cb_can_frame_t *f, int64_t t_us);
+    int (*poll)(struct cb_can_port *p, int64_t now_us);
+} cb_can_port_hook_t;
+
+/** A port (caller-owned; contents private to the port layer). */
+typedef struct cb_can_port {
     cb_can_backend_t backend;
     unsigned flags;
     unsigned caps;
@@ -75,7 +85,9 @@ typedef struct {
     size_t shm_size; /* vbus mapping size */
     uint64_t rd;     /* vbus: next ticket to read */
     uint32_t port_id;
-    uint32_t last_drops; /* socketcan: SO_RXQ_OVFL counter */
+    uint32_t last_drops;            /* socketcan: SO_RXQ_OVFL counter */
+    const cb_can_port_hook_t *hook; /* send-side hook (fault shim) or NULL */
+    void *hook_ctx;                 /* its state */
 } cb_can_port_t;
 
 /** The configured backend name: getenv(CB_CAN_BACKEND) if set and non-empty, else
@@ -94,6 +106,16 @@ int cb_can_port_open(cb_can_port_t *p, const char *backend, const char *ifname, 
  *  @return CB_OK, CB_ERR_ARG (not a CAN / CAN FD payload length), CB_ERR_IO (e.g. kernel
  *  queue full: counted in stats.tx_errors, reason in errmsg). */
 int cb_can_port_send(cb_can_port_t *p, const cb_can_frame_t *f, int64_t t_us);
+
+/** cb_can_port_send() without the send-side hook: straight to the backend (used by the hook
+ *  itself). Same return codes. */
+int cb_can_port_send_raw(cb_can_port_t *p, const cb_can_frame_t *f, int64_t t_us);
+
+/** Per-tick call of a HIL app, with the current (simulated) time: lets the send-side hook
+ *  release frames it holds (delayed, reordered), send what it injects (a babbling board) and
+ *  report bus state changes (error frames). Without a hook it does nothing.
+ *  @return CB_OK, or the first send error of what it released. */
+int cb_can_port_poll(cb_can_port_t *p, int64_t now_us);
 
 /** Non-blocking receive. FD frames come back with CB_CAN_FL_FDF set in f->flags.
  *  @return 1 (a frame in *f, its time in *t_us), 0 (nothing pending), CB_ERR_IO. */

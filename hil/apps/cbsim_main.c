@@ -25,8 +25,10 @@
 
 #include "cbsim.h"
 #include "port/hil/cb_lockstep.h"
-#include "scenario_cfg.h"
+#include "port/hil/cb_fault_plan.h"
 #include "port/linux/tlm.h"
+#include "scenario_cfg.h"
+#include "sim_faults.h"
 
 static volatile sig_atomic_t s_stop;
 static void on_signal(int sig)
@@ -73,10 +75,31 @@ static const col_t s_cols[] = {
     {"sole_x_w", 3 * CB_N_SOLES},
     {"push_force_w", 3},
     {"hand_force_w", 3},
+    {"supply_Pa", 1}, /* hydraulic supply pressure in effect (0: torque mode, no hydraulics) */
 };
-#define N_COLS_MAX 256
+/* With sensor faults in the plan: the unfaulted sensor readings (sensor_*) and what the wiring
+ * carried to the firmware (wire_*), for the sample the boards got at the start of the row's
+ * step (t_s - 0.2 ms). */
+static const col_t s_cols_sensor[] = {
+    {"sensor_rod_force_N", CB_N_JOINTS},
+    {"wire_rod_force_N", CB_N_JOINTS},
+    {"sensor_q_rad", CB_N_JOINTS},
+    {"wire_q_rad", CB_N_JOINTS},
+    {"sensor_gyro_b", 3},
+    {"wire_gyro_b", 3},
+    {"sensor_acc_b", 3},
+    {"wire_acc_b", 3},
+};
+#define N_COLS_MAX 512
 
-static int record_row(const cbsim_truth_t *t, const double *valve, double *row)
+/* the wiring sample of this tick: unfaulted and as sent (sensor-fault runs) */
+typedef struct {
+    double sensor_f[CB_N_JOINTS], wire_f[CB_N_JOINTS], sensor_q[CB_N_JOINTS], wire_q[CB_N_JOINTS];
+    double sensor_g[3], wire_g[3], sensor_a[3], wire_a[3];
+} wire_rec_t;
+
+static int record_row(const cbsim_truth_t *t, const double *valve, double supply_Pa,
+                      const wire_rec_t *w, double *row)
 {
     int k = 0;
 #define PUT(ptr, n)                                                                                \
@@ -110,11 +133,22 @@ static int record_row(const cbsim_truth_t *t, const double *valve, double *row)
     PUT((const double *)t->sole_x_w, 3 * CB_N_SOLES);
     PUT(t->push_force_w[0], 3);
     PUT(t->hand_force_w[0], 3);
+    row[k++] = supply_Pa;
+    if (w != NULL) {
+        PUT(w->sensor_f, CB_N_JOINTS);
+        PUT(w->wire_f, CB_N_JOINTS);
+        PUT(w->sensor_q, CB_N_JOINTS);
+        PUT(w->wire_q, CB_N_JOINTS);
+        PUT(w->sensor_g, 3);
+        PUT(w->wire_g, 3);
+        PUT(w->sensor_a, 3);
+        PUT(w->wire_a, 3);
+    }
 #undef PUT
     return k;
 }
 
-static void write_columns(const char *dir, int n_cols)
+static void write_columns(const char *dir, int n_cols, int with_sensor)
 {
     char path[512];
     snprintf(path, sizeof path, "%s/truth.json", dir);
@@ -131,6 +165,9 @@ static void write_columns(const char *dir, int n_cols)
             n_cols, mass);
     for (size_t i = 0; i < sizeof s_cols / sizeof s_cols[0]; ++i) {
         fprintf(f, "%s[\"%s\", %d]", i ? ", " : "", s_cols[i].name, s_cols[i].n);
+    }
+    for (size_t i = 0; with_sensor && i < sizeof s_cols_sensor / sizeof s_cols_sensor[0]; ++i) {
+        fprintf(f, ", [\"%s\", %d]", s_cols_sensor[i].name, s_cols_sensor[i].n);
     }
     fprintf(f, "]}\n");
     fclose(f);
@@ -339,11 +376,23 @@ int main(int argc, char **argv)
         fprintf(stderr, "cbsim: scenario error: %s\n", err);
         return 2;
     }
+    static cb_fault_plan_t plan; /* the scenario's faults: sensors and hydraulics here */
+    static sim_faults_t sf;
+    if (cb_fault_plan_load(&plan, scen_path, err, sizeof err) != CB_OK) {
+        fprintf(stderr, "cbsim: scenario error: %s\n", err);
+        return 2;
+    }
+    sim_faults_init(&sf, &plan);
     static cbsim_t sim;
     cb_status_t st = cbsim_init(&sim, &sc.sim);
     if (st != CB_OK) {
         fprintf(stderr, "cbsim: cbsim_init failed: %s\n", cb_status_str(st));
         return 4;
+    }
+    if (sf.has_hyd && sc.sim.actuation != CBSIM_ACT_VALVE) {
+        fprintf(stderr, "cbsim: scenario error: hydraulic faults need \"actuation\": \"valve\"\n");
+        cbsim_destroy(&sim);
+        return 2;
     }
     cb_ls_t ls;
     if (cb_ls_create(&ls, shm_name) != CB_OK) {
@@ -383,6 +432,7 @@ int main(int argc, char **argv)
     static cbsim_truth_t truth;
     static cbsim_actuation_t act;
     static double row[N_COLS_MAX];
+    static wire_rec_t wrec;
     cbsim_observe(&sim, &sens, &truth);
     const uint64_t n_ticks =
         forever ? UINT64_MAX : (uint64_t)llround(sc.duration_s * 1e6 / CB_JOINT_PERIOD_US);
@@ -392,6 +442,13 @@ int main(int argc, char **argv)
     for (uint64_t k = 0; rc == 0 && k < n_ticks && !s_stop; ++k) {
         /* 0. step boundary: live pushes (LCM) act from this tick on */
         lcm_poll_pushes(&sim, (int64_t)(k * CB_JOINT_PERIOD_US), run_dir);
+        /* hydraulic faults of this step (the model is only touched when they change) */
+        const int64_t t_k_us = (int64_t)(k * CB_JOINT_PERIOD_US);
+        if (sim_faults_hydraulics(&sf, t_k_us, &sim) != CB_OK) {
+            fprintf(stderr, "cbsim: hydraulic fault injection failed at t=%.4f s\n", t_k_us * 1e-6);
+            rc = 4;
+            break;
+        }
         /* 1. the wiring: sensors of tick k to the boards and the IMU to the WBC */
         for (int j = 0; j < CB_N_JOINTS; ++j) {
             ls.shm->joint[j].encoder_counts =
@@ -402,6 +459,24 @@ int main(int argc, char **argv)
         }
         memcpy(ls.shm->gyro_rad_s, sens.gyro_b, sizeof sens.gyro_b);
         memcpy(ls.shm->accel_m_s2, sens.acc_b, sizeof sens.acc_b);
+        ls.shm->supply_Pa = cbsim_supply_Pa(&sim);
+        if (sf.has_sensor) { /* sensor faults: on the wiring only, the truth keeps the truth */
+            for (int j = 0; j < CB_N_JOINTS; ++j) {
+                wrec.sensor_f[j] = sens.rod_force_N[j];
+                wrec.sensor_q[j] = sens.q_rad[j];
+            }
+            memcpy(wrec.sensor_g, sens.gyro_b, sizeof wrec.sensor_g);
+            memcpy(wrec.sensor_a, sens.acc_b, sizeof wrec.sensor_a);
+            sim_faults_sensors(&sf, t_k_us, k, ls.shm->joint, ls.shm->gyro_rad_s,
+                               ls.shm->accel_m_s2);
+            for (int j = 0; j < CB_N_JOINTS; ++j) {
+                wrec.wire_f[j] = ls.shm->joint[j].rod_force_N;
+                wrec.wire_q[j] =
+                    ls.shm->joint[j].encoder_counts * (2.0 * M_PI) / CB_LS_ENCODER_COUNTS_PER_REV;
+            }
+            memcpy(wrec.wire_g, ls.shm->gyro_rad_s, sizeof wrec.wire_g);
+            memcpy(wrec.wire_a, ls.shm->accel_m_s2, sizeof wrec.wire_a);
+        }
         /* 2. joint boards */
         if (cb_ls_go(&ls, CB_LS_ROLE_JOINT, k) != CB_OK ||
             cb_ls_wait_done(&ls, CB_LS_ROLE_JOINT, k, peer_timeout_ms) != CB_OK) {
@@ -434,7 +509,8 @@ int main(int argc, char **argv)
             lcm_publish_truth(&truth, CBSIM_MAX_PUSHES, truth_seq++);
         }
         if (k % (uint64_t)sc.record_divisor == 0) {
-            n_cols = record_row(&truth, act.valve_current_A, row);
+            n_cols = record_row(&truth, act.valve_current_A, cbsim_supply_Pa(&sim),
+                                sf.has_sensor ? &wrec : NULL, row);
             fwrite(row, sizeof row[0], (size_t)n_cols, rec);
         }
         /* progress + optional real-time pacing */
@@ -460,7 +536,10 @@ int main(int argc, char **argv)
            el > 0 ? truth.t_s / el : 0.0, truth.fallen, rc, cb_ls_cpu_s());
     fflush(stdout);
     fclose(rec);
-    write_columns(run_dir, n_cols);
+    write_columns(run_dir, n_cols, sf.has_sensor);
+    if (sf.has_sensor || sf.has_hyd) {
+        sim_faults_print(&sf, stdout);
+    }
     cb_ls_stop(&ls, rc == 0 ? (s_stop ? "emulator interrupted" : "run complete") : NULL);
     cb_ls_close(&ls);
     lcm_side_stop();

@@ -335,7 +335,9 @@ cb_status_t hyd_step(hyd_actuator_t *a, double dt_s, double valve_current_A, dou
     }
     double va = 0, vb = 0, xp = 0;
     for (int k = 1; k <= n; ++k) {
-        if (exact) {
+        if (a->spool_frozen) { /* stuck spool (fault injection): no motion, whatever the current */
+            a->spool_v = 0.0;
+        } else if (exact) {
             double dx = a->spool - u, v0 = a->spool_v;
             a->spool = u + phi[0] * dx + phi[1] * v0;
             a->spool_v = phi[2] * dx + phi[3] * v0;

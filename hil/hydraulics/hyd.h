@@ -71,6 +71,7 @@ typedef struct {
     double p_a, p_b; /**< chamber pressures (Pa) */
     double phi[4];   /**< spool transition matrix for sub-step phi_h (cache) */
     double phi_h;
+    int spool_frozen; /**< fault injection (valve_stuck): the spool stays where it is */
 } hyd_actuator_t;
 
 typedef struct {

@@ -51,6 +51,8 @@ struct cbsim_priv {
     double tau[CB_N_JOINTS];
     cbsim_hyd_out_t hyd_out[CB_N_JOINTS];
     cbsim_hydbank_t *hyd;
+    double supply_Pa;                        /* in effect (fault injection may lower it) */
+    cbsim_valve_fault_t vfault[CB_N_JOINTS]; /* fault injection */
     double imu_vel_prev_w[3];
     double imu_acc_w[3];
     double hand_center_w[CBSIM_MAX_HANDS][3];
@@ -824,6 +826,10 @@ cb_status_t cbsim_init(cbsim_t *sim, const cbsim_config_t *cfg)
             cbsim_destroy(sim);
             return CB_ERR_FAULT;
         }
+        p->supply_Pa = cbsim_hyd_nominal_supply_Pa();
+        for (int k = 0; k < CB_N_JOINTS; ++k) {
+            p->vfault[k].leak_scale = 1.0;
+        }
     }
     double pos[3];
     imu_state(p, pos, p->imu_vel_prev_w);
@@ -867,6 +873,51 @@ void cbsim_destroy(cbsim_t *sim)
 int cbsim_has_hydraulics(void)
 {
     return cbsim_hyd_available();
+}
+
+static cb_status_t apply_hyd_fault(struct cbsim_priv *p, int j)
+{
+    const cbsim_valve_fault_t *v = &p->vfault[j];
+    return cbsim_hyd_set_fault(p->hyd, j, p->supply_Pa, v->null_shift_frac, v->spool_stuck,
+                               v->leak_scale) == 0
+               ? CB_OK
+               : CB_ERR_ARG;
+}
+
+cb_status_t cbsim_set_supply_Pa(cbsim_t *sim, double supply_Pa)
+{
+    if (sim == NULL || sim->p == NULL || !isfinite(supply_Pa)) {
+        return CB_ERR_ARG;
+    }
+    struct cbsim_priv *p = sim->p;
+    if (p->cfg.actuation != CBSIM_ACT_VALVE || p->hyd == NULL) {
+        return CB_ERR_STATE;
+    }
+    p->supply_Pa = supply_Pa;
+    cb_status_t st = CB_OK;
+    for (int j = 0; j < CB_N_JOINTS && st == CB_OK; ++j) {
+        st = apply_hyd_fault(p, j);
+    }
+    return st;
+}
+
+double cbsim_supply_Pa(const cbsim_t *sim)
+{
+    return sim != NULL && sim->p != NULL ? sim->p->supply_Pa : 0.0;
+}
+
+cb_status_t cbsim_set_valve_fault(cbsim_t *sim, int joint, const cbsim_valve_fault_t *f)
+{
+    if (sim == NULL || sim->p == NULL || joint < 0 || joint >= CB_N_JOINTS) {
+        return CB_ERR_ARG;
+    }
+    struct cbsim_priv *p = sim->p;
+    if (p->cfg.actuation != CBSIM_ACT_VALVE || p->hyd == NULL) {
+        return CB_ERR_STATE;
+    }
+    const cbsim_valve_fault_t none = {0.0, 0, 1.0};
+    p->vfault[joint] = f != NULL ? *f : none;
+    return apply_hyd_fault(p, joint);
 }
 
 /* ---- step -------------------------------------------------------------------------------- */

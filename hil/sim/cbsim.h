@@ -303,4 +303,20 @@ void cbsim_soft_erp_cfm(double k, double c, double h_s, double *erp, double *cfm
 /** 1 when this build links the cbhyd hydraulic actuator model (valve mode available). */
 int cbsim_has_hydraulics(void);
 
+/** Hydraulic faults of one actuator (issue 11, docs/faults.md "Injection"). */
+typedef struct {
+    double null_shift_frac; /**< valve null shift: fraction of the rated current added */
+    int spool_stuck;        /**< 1: the spool stays where it is */
+    double leak_scale;      /**< valve internal leakage x this (1: nominal) */
+} cbsim_valve_fault_t;
+
+/** Supply pressure of every actuator from the next step on (Pa, absolute; valve mode).
+ *  CB_ERR_STATE in torque mode, CB_ERR_ARG for a non-finite value. Runs without hydraulic
+ *  faults never call it. */
+cb_status_t cbsim_set_supply_Pa(cbsim_t *sim, double supply_Pa);
+/** The supply pressure in effect (Pa); 0 in torque mode (no hydraulics). */
+double cbsim_supply_Pa(const cbsim_t *sim);
+/** Valve faults of actuator `joint` from the next step on (valve mode); NULL clears them. */
+cb_status_t cbsim_set_valve_fault(cbsim_t *sim, int joint, const cbsim_valve_fault_t *f);
+
 #endif /* CBSIM_H */

@@ -26,6 +26,14 @@ void cbsim_hyd_free(cbsim_hydbank_t *bank);
 /** Advances actuator j by dt_s with valve current i_A at joint state (q, dq). */
 int cbsim_hyd_step(cbsim_hydbank_t *bank, int j, double dt_s, double i_A, double q_rad,
                    double dq_rad_s, cbsim_hyd_out_t *out);
+/** Fault injection (issue 11) on actuator j: supply pressure (Pa, absolute), valve null shift
+ *  (fraction of the rated current added to every command), spool frozen where it is (1) or
+ *  free (0), the valve's internal leakage times leak_scale (1: nominal). Returns 0, or -1 if
+ *  unavailable / bad values. */
+int cbsim_hyd_set_fault(cbsim_hydbank_t *bank, int j, double supply_Pa, double null_shift_frac,
+                        int spool_frozen, double leak_scale);
+/** Nominal supply pressure of the actuators (Pa); 0 if unavailable. */
+double cbsim_hyd_nominal_supply_Pa(void);
 /** Rod force that produces joint torque tau at angle q (tau / (dL/dq)); 0 if unavailable. */
 int cbsim_hyd_rod_force(int j, double q_rad, double tau_Nm, double *rod_force_N);
 /** Force-sensor reading (rod load cell or load pin, paper §IV-A L2/L3) for the joint torque

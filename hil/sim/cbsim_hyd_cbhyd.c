@@ -9,6 +9,8 @@
 
 struct cbsim_hydbank {
     hyd_actuator_t act[CB_N_JOINTS];
+    double leak0[CB_N_JOINTS];        /* nominal valve leakage (fault injection scales it) */
+    double null_shift_A[CB_N_JOINTS]; /* valve null shift (fault injection), A */
 };
 
 int cbsim_hyd_available(void)
@@ -28,6 +30,7 @@ cbsim_hydbank_t *cbsim_hyd_create(const double *q_rad)
             free(b);
             return NULL;
         }
+        b->leak0[j] = b->act[j].p.leakage_m3_s_Pa;
     }
     return b;
 }
@@ -41,7 +44,8 @@ int cbsim_hyd_step(cbsim_hydbank_t *bank, int j, double dt_s, double i_A, double
                    double dq_rad_s, cbsim_hyd_out_t *out)
 {
     hyd_output_t o;
-    cb_status_t st = hyd_step(&bank->act[j], dt_s, i_A, q_rad, dq_rad_s, &o);
+    const double i = bank->null_shift_A[j] != 0.0 ? i_A + bank->null_shift_A[j] : i_A;
+    cb_status_t st = hyd_step(&bank->act[j], dt_s, i, q_rad, dq_rad_s, &o);
     if (st != CB_OK) {
         *out = (cbsim_hyd_out_t){0};
         return -1;
@@ -52,6 +56,27 @@ int cbsim_hyd_step(cbsim_hydbank_t *bank, int j, double dt_s, double i_A, double
     out->p_a_Pa = o.p_a_Pa;
     out->p_b_Pa = o.p_b_Pa;
     return 0;
+}
+
+int cbsim_hyd_set_fault(cbsim_hydbank_t *bank, int j, double supply_Pa, double null_shift_frac,
+                        int spool_frozen, double leak_scale)
+{
+    if (bank == NULL || j < 0 || j >= CB_N_JOINTS || !isfinite(supply_Pa) ||
+        !isfinite(null_shift_frac) || !(leak_scale >= 0.0) || !isfinite(leak_scale)) {
+        return -1;
+    }
+    hyd_actuator_t *a = &bank->act[j];
+    /* the supply cannot fall below tank: the valve's P port then just sees tank pressure */
+    a->p.supply_Pa = supply_Pa > a->p.tank_Pa + 1.0 ? supply_Pa : a->p.tank_Pa + 1.0;
+    a->p.leakage_m3_s_Pa = bank->leak0[j] * leak_scale;
+    a->spool_frozen = spool_frozen != 0;
+    bank->null_shift_A[j] = null_shift_frac * a->p.rated_current_A;
+    return 0;
+}
+
+double cbsim_hyd_nominal_supply_Pa(void)
+{
+    return CB_SUPPLY_PA;
 }
 
 int cbsim_hyd_rod_force(int j, double q_rad, double tau_Nm, double *rod_force_N)

@@ -24,6 +24,17 @@ int cbsim_hyd_step(cbsim_hydbank_t *bank, int j, double dt_s, double i_A, double
     *out = (cbsim_hyd_out_t){0};
     return -1;
 }
+int cbsim_hyd_set_fault(cbsim_hydbank_t *bank, int j, double supply_Pa, double null_shift_frac,
+                        int spool_frozen, double leak_scale)
+{
+    (void)bank, (void)j, (void)supply_Pa, (void)null_shift_frac, (void)spool_frozen,
+        (void)leak_scale;
+    return -1;
+}
+double cbsim_hyd_nominal_supply_Pa(void)
+{
+    return 0.0;
+}
 int cbsim_hyd_rod_force(int j, double q_rad, double tau_Nm, double *rod_force_N)
 {
     (void)j, (void)q_rad, (void)tau_Nm;

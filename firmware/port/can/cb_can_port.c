@@ -73,6 +73,22 @@ int cb_can_port_open(cb_can_port_t *p, const char *backend, const char *ifname, 
 
 int cb_can_port_send(cb_can_port_t *p, const cb_can_frame_t *f, int64_t t_us)
 {
+    if (p != NULL && f != NULL && p->hook != NULL && p->hook->send != NULL) {
+        return p->hook->send(p, f, t_us);
+    }
+    return cb_can_port_send_raw(p, f, t_us);
+}
+
+int cb_can_port_poll(cb_can_port_t *p, int64_t now_us)
+{
+    if (p == NULL) {
+        return CB_ERR_ARG;
+    }
+    return p->hook != NULL && p->hook->poll != NULL ? p->hook->poll(p, now_us) : CB_OK;
+}
+
+int cb_can_port_send_raw(cb_can_port_t *p, const cb_can_frame_t *f, int64_t t_us)
+{
     if (p == NULL || f == NULL) {
         return CB_ERR_ARG;
     }

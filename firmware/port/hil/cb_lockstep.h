@@ -27,7 +27,7 @@
 #include "cb_status.h"
 
 #define CB_LS_MAGIC 0x43424c53u /* "CBLS" */
-#define CB_LS_VERSION 1u
+#define CB_LS_VERSION 2u        /* 2: supply_Pa */
 
 typedef enum { CB_LS_ROLE_JOINT = 0, CB_LS_ROLE_WBC = 1, CB_LS_N_ROLES = 2 } cb_ls_role_t;
 
@@ -53,6 +53,9 @@ typedef struct {
     cb_wire_joint_sensor_t joint[CB_N_JOINTS];
     /* emulator -> WBC (IMU on the pelvis, base frame) */
     double gyro_rad_s[3], accel_m_s2[3];
+    /** emulator -> boards and WBC: hydraulic supply pressure at the manifold (Pa, absolute;
+     *  0 when the run has no hydraulics, actuation "torque") */
+    double supply_Pa;
     /* boards -> emulator */
     double valve_current_A[CB_N_JOINTS];
     /** ideal-actuator debugging path (scenario "actuation": "torque"): torque the boards

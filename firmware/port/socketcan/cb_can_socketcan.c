@@ -88,6 +88,11 @@ int cb_can_socketcan_open(cb_can_port_t *p, const char *ifname)
         setsockopt(fd, SOL_CAN_RAW, CAN_RAW_RECV_OWN_MSGS, &on, sizeof(on)) < 0) {
         return fail(p, fd, CB_ERR_IO, "CAN_RAW_RECV_OWN_MSGS");
     }
+    /* error frames too (every class): the fault shim's reports, a real controller's */
+    const can_err_mask_t err_mask = CAN_ERR_MASK;
+    if (setsockopt(fd, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &err_mask, sizeof(err_mask)) < 0) {
+        return fail(p, fd, CB_ERR_IO, "CAN_RAW_ERR_FILTER");
+    }
     if (setsockopt(fd, SOL_SOCKET, SO_TIMESTAMP, &on, sizeof(on)) < 0) {
         return fail(p, fd, CB_ERR_IO, "SO_TIMESTAMP");
     }
