@@ -1,7 +1,5 @@
 # HIL processes: the emulator as lockstep time master (cbsim).
 $(OUT)/obj/hil/apps/%.o: CFLAGS += -Ihil/sim -Ihil/apps
-# The emulator's sensor and hydraulic fault injection (sim_faults.h, issue 11).
-$(eval $(call add_lib,cbsimfault,hil/apps/sim_faults.c))
 $(eval $(call add_prog,cbsim,hil/apps/cbsim_main.c hil/apps/scenario_cfg.c,cbsimfault cbfaultplan cbcan cbportHil cbtelemetry cbcommand cblcmtypes $(CBSIM_LIBS),$(CBSIM_LDLIBS) -lcjson $(LCM_LDLIBS) -pthread -lrt))
 # Controller-development loop without transport (NOT the HIL): emulator + wbc by function call.
 $(eval $(call add_prog,cb_inproc,hil/apps/inproc_main.c hil/apps/scenario_cfg.c,cbwbc $(CBSIM_LIBS),$(CBSIM_LDLIBS) -lcjson))

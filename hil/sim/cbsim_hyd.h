@@ -16,6 +16,7 @@ typedef struct {
     double rod_force_N;
     double sensor_force_N; /**< the joint's force sensor: rod force * sensor gain g(q) */
     double p_a_Pa, p_b_Pa;
+    double spool; /**< valve spool position / rated opening */
 } cbsim_hyd_out_t;
 
 /** 1 when built against cbhyd. */

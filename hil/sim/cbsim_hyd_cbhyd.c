@@ -55,6 +55,7 @@ int cbsim_hyd_step(cbsim_hydbank_t *bank, int j, double dt_s, double i_A, double
     out->sensor_force_N = o.sensor_force_N;
     out->p_a_Pa = o.p_a_Pa;
     out->p_b_Pa = o.p_b_Pa;
+    out->spool = o.spool;
     return 0;
 }
 

@@ -4,6 +4,8 @@ CBSIM_LDLIBS := $(shell pkg-config --libs ode 2>/dev/null || echo -lode)
 $(OUT)/obj/hil/sim/%.o: CFLAGS += -Ihil/sim $(shell pkg-config --cflags ode 2>/dev/null)
 $(OUT)/obj/tests/sim/%.o: CFLAGS += -Ihil/sim $(shell pkg-config --cflags ode 2>/dev/null)
 $(eval $(call add_lib,cbsim,$(CBSIM_SRCS)))
+# The emulator's sensor and hydraulic fault injection (sim_faults.h, issue 11).
+$(eval $(call add_lib,cbsimfault,hil/sim/sim_faults.c))
 
 # Hydraulic actuators (hil/hydraulics/, library cbhyd) when that module is in the build; the
 # adapter is a separate small library so switching never leaves a stale archive member.
