@@ -2,6 +2,10 @@
 import json
 import math
 import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import faults as _faults  # noqa: E402
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 SCENARIO_DIR = os.path.join(ROOT, "hil", "scenarios")
@@ -64,7 +68,17 @@ def validate(s, path="<scenario>"):
         if min(w) <= 0:
             raise ScenarioError(f"{path}: normal_weights must all be > 0")
     _validate_pass(s["pass"], f"{path}: pass")
+    if "faults" in s:
+        _validate_faults(s["faults"], f"{path}: faults")
     return s
+
+
+def _validate_faults(fl, where):
+    """The `faults` list, with the C parser's table and rules (tools/hil/faults.py)."""
+    try:
+        _faults.validate(fl, where)
+    except ValueError as e:
+        raise ScenarioError(str(e)) from None
 
 
 #: pass-block keys (docs/scenarios.md): flags, and bounds that must be finite numbers >= 0
