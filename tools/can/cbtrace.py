@@ -225,3 +225,33 @@ def check_traffic(logs, db, cycles, period_us=L.CYCLE_US, lockstep=True, inject=
             problems.append("bus %d: load %.1f %% >= 50 %%" % (b, 100 * rep["load"]["load_worst"]))
         report[L.BUSES[b]] = rep
     return problems, report
+
+
+#: error-frame classes (can_id bits of an error frame, <linux/can/error.h>)
+ERR_FLAG = 0x20000000
+ERR_CLASSES = {0x001: "tx_timeout", 0x002: "lostarb", 0x004: "crtl", 0x008: "prot",
+               0x010: "trx", 0x020: "ack", 0x040: "busoff", 0x080: "buserror",
+               0x100: "restarted", 0x200: "cnt"}
+
+
+def read_error_frames(path):
+    """Error frames of a candump -l log ("(t) IF 200000XX#DATA", CAN_ERR_FLAG in the ID):
+    [{"t": s, "classes": [names], "data": bytes}]. python-can's LogReader keeps only bus
+    errors (CAN_ERR_BUSERROR) as error frames and drops their class and data, so they are read
+    from the text here (the injected faults' error frames: docs/faults.md)."""
+    out = []
+    with open(path) as f:
+        for line in f:
+            parts = line.split()
+            if len(parts) < 3 or "#" not in parts[2]:
+                continue
+            ident, _, data = parts[2].partition("#")
+            if len(ident) != 8:
+                continue
+            can_id = int(ident, 16)
+            if not can_id & ERR_FLAG:
+                continue
+            out.append({"t": float(parts[0].strip("()")),
+                        "classes": [n for b, n in ERR_CLASSES.items() if can_id & b],
+                        "data": bytes.fromhex(data)})
+    return out
