@@ -46,8 +46,8 @@ def classify(d, passed=True, reasons=None):
 def test_campaign_file_covers_every_kind_with_the_issue_targets():
     c = campaign.load_campaign(os.path.join(ROOT, "hil", "campaigns", "faults.yaml"))
     kinds = {f["kind"] for cs in c["cases"] for f in cs["faults"]}
-    faults.layer_of(ROOT, "wbc_die")
-    assert kinds == set(faults._LAYERS), set(faults._LAYERS) ^ kinds  # every C kind, no other
+    import fault_kinds
+    assert kinds == set(fault_kinds.KINDS), set(fault_kinds.KINDS) ^ kinds  # every C kind
     per_kind = {}
     for cs in c["cases"]:
         per_kind[cs["faults"][0]["kind"]] = per_kind.get(cs["faults"][0]["kind"], 0) + 1

@@ -37,20 +37,10 @@ class FaultCampaignError(ValueError):
     pass
 
 
-_LAYERS = {}
-
-
 def layer_of(root, kind):
-    """The kind's layer, read from the C table (firmware/port/hil/cb_fault_plan.c, the one
-    source of the kinds)."""
-    if not _LAYERS:
-        import re
-        names = {"L_CAN": "CAN", "L_SEN": "sensor", "L_HYD": "hydraulic", "L_CPU": "compute",
-                 "L_OPR": "operator"}
-        with open(os.path.join(root, "firmware", "port", "hil", "cb_fault_plan.c")) as f:
-            for m in re.finditer(r'\[CB_FAULT_\w+\]\s*=\s*\{"(\w+)",\s*(L_\w+)', f.read()):
-                _LAYERS[m.group(1)] = names[m.group(2)]
-    return _LAYERS.get(kind, "?")
+    """The kind's layer, from the C table (tools/hil/fault_kinds.py reads cb_fault_plan.c)."""
+    import fault_kinds
+    return fault_kinds.KINDS.get(kind, {}).get("layer", "?")
 
 
 def validate(c, path):

@@ -2,6 +2,10 @@
 import json
 import math
 import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import fault_kinds as _faults  # noqa: E402
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 SCENARIO_DIR = os.path.join(ROOT, "hil", "scenarios")
@@ -66,6 +70,8 @@ def validate(s, path="<scenario>"):
     if "model_error" in s:
         _validate_model_error(s["model_error"], f"{path}: model_error")
     _validate_pass(s["pass"], f"{path}: pass")
+    if "faults" in s:
+        _validate_faults(s["faults"], f"{path}: faults")
     return s
 
 
@@ -88,6 +94,14 @@ def _validate_model_error(e, where):
         else:
             raise ScenarioError(f"{where}.{k}: unknown key (known: com_offset_m, "
                                 f"{', '.join(MODEL_ERROR)})")
+
+
+def _validate_faults(fl, where):
+    """The `faults` list, with the C parser's table and rules (tools/hil/fault_kinds.py)."""
+    try:
+        _faults.validate(fl, where)
+    except ValueError as e:
+        raise ScenarioError(str(e)) from None
 
 
 #: pass-block keys (docs/scenarios.md): flags, and bounds that must be finite numbers >= 0
