@@ -14,7 +14,9 @@ n_runs: 300
 seed: 12
 push: {link: chest, point_m: [0.0, 0.0, 0.25], direction_deg: 180, duration_s: 0.3,
        impulse_N_s: 27.2, t_s: 1.5}
-pass: {no_fall: true, com_settle_m: 0.02, com_settle_s: 3.0}
+# settled = back within 2 cm of where the true CoM rested before the push: with an unknown CoM
+# offset the true CoM rests off the target by that offset, by design (docs/scenarios.md)
+pass: {no_fall: true, com_settle_m: 0.02, com_settle_s: 3.0, com_settle_ref: rest}
 # push_back only damps the CoM height (K_PC,z = 0, as in the paper's Fig. 10). Then any unknown
 # extra mass makes the robot sink: +4.7 % mass squats the pelvis by 12 cm in 2 s and the true
 # CoM never settles (measured, docs/robustness.md). Hold the height as `interactive` does, so

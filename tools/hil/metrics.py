@@ -300,13 +300,24 @@ def c_com_settles(r, crit, m, rep):
     r.window(what="com_settles")
     tw, des = r.tw, r.rec["com_des_w"]
     com = r.com_true_sw()
-    err = np.hypot(com[:, 0] - des[:, 0], com[:, 1] - des[:, 1])
+    ref = crit.get("com_settle_ref", "desired")
+    err_des = np.hypot(com[:, 0] - des[:, 0], com[:, 1] - des[:, 1])
     est = r.rec["com_w"]
     err_est = np.hypot(est[:, 0] - des[:, 0], est[:, 1] - des[:, 1])
     starts = sorted(p["t_s"] for p in r.s.get("pushes", []))
     settle, peak, settle_est, bad = [], [], [], []
     for p in pushes:
         t_end = p["t_s"] + p["duration_s"]
+        err = err_des
+        if ref == "rest":
+            # back to where the true CoM rested before the push: with a CoM offset the
+            # controller is not told about (model error), the true CoM rests off the target
+            before = (tw >= p["t_s"] - 0.25) & (tw < p["t_s"])
+            if not before.any():
+                raise Unevaluable(f"com_settles: no record in the 0.25 s before the push at "
+                                  f"{p['t_s']:g} s (com_settle_ref: rest)")
+            c0 = com[before, :2].mean(axis=0)
+            err = np.hypot(com[:, 0] - c0[0], com[:, 1] - c0[1])
         nxt = min([t for t in starts if t > p["t_s"]] + [tw[-1]])
         win = (tw >= t_end) & (tw <= nxt)
         for e, out in ((err, settle), (err_est, settle_est)):

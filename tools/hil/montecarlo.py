@@ -185,8 +185,17 @@ def analyse(c, rows):
         b, se = logistic(X, y)
         out["logistic"] = [(nm, float(b[i + 1]), float(se[i + 1])) for i, nm in enumerate(names)]
     else:
-        out["logistic_why"] = (f"{n - k} falls and {k} survivals: a logistic fit needs at "
+        out["logistic_why"] = (f"{n - k} failures and {k} survivals: a logistic fit needs at "
                                "least 5 of each")
+    # falls alone: "survived" also asks the CoM to settle, which an effect can spoil in both
+    # directions (not monotone, so a logistic fit of it can miss the effect)
+    fell = np.array([1.0 if r.get("fallen") in (True, "True") else 0.0 for r in ok])
+    nf = int(fell.sum())
+    out["fell"], out["fell_ci95"] = nf, wilson(nf, n)
+    if nf >= 5 and n - nf >= 5:
+        b, se = logistic(X, fell)
+        out["logistic_fall"] = [(nm, float(b[i + 1]), float(se[i + 1]))
+                                for i, nm in enumerate(names)]
     err = np.array([r["com_max_error_m"] if r["com_max_error_m"] is not None else np.nan
                     for r in ok])
     good = np.isfinite(err)
@@ -230,6 +239,14 @@ def report(c, out, rows, wall_s, workers):
         lines.append("")
     else:
         lines += [f"Survival: no logistic fit ({a['logistic_why']}).", ""]
+    if "logistic_fall" in a:
+        lines += [f"Falls ({a['fell']} of {a['n']}, 95 % interval [{a['fell_ci95'][0] * 100:.1f} %, "
+                  f"{a['fell_ci95'][1] * 100:.1f} %]), logistic fit of falling on the standardised "
+                  "parameters:", "", "| rank | parameter | coefficient | 95 % interval |",
+                  "|---|---|---|---|"]
+        for i, (nm, b, se) in enumerate(sorted(a["logistic_fall"], key=lambda t: -abs(t[1]))):
+            lines.append(f"| {i + 1} | {nm} | {b:+.2f} | [{b - 1.96 * se:+.2f}, {b + 1.96 * se:+.2f}] |")
+        lines.append("")
     if "delta" in a:
         lines += ["Peak true CoM error after the push, SALib delta (moment-independent) and S1 "
                   f"indices, {c.get('delta_resamples', 100)} bootstrap resamples:", "",

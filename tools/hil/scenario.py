@@ -129,6 +129,10 @@ def _validate_pass(p, where):
                 raise ScenarioError(f"{where}.{k}: expected true or false, got {v!r}")
         elif k in PASS_BOUNDS:
             _bound(v, f"{where}.{k}")
+        elif k == "com_settle_ref":
+            if v not in ("desired", "rest"):
+                raise ScenarioError(f"{where}.{k}: 'desired' (the CoM target, default) or 'rest' "
+                                    f"(the true CoM before the push), got {v!r}")
         elif k == "quality":
             if not isinstance(v, dict):
                 raise ScenarioError(f"{where}.quality: expected an object")
