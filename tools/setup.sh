@@ -71,3 +71,9 @@ fi
 if ((${#missing[@]} == 0)) && [[ -f $venv_stamp ]]; then
   say "nothing to do"
 fi
+
+# The robot key for command authentication (docs/lcm.md "Command authentication"), outside the
+# tree, mode 0600; created once if absent (`make key` does the same), never printed.
+if [[ -z ${CB_SETUP_EXTRA:-} ]]; then
+  python3 tools/hil/cbauth.py key | sed 's/^key: /setup: /'
+fi

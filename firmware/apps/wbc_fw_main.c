@@ -26,9 +26,12 @@
 #include <string.h>
 #include <time.h>
 
+#include "apps/operator_faults.h"
 #include "apps/operator_script.h"
+#include "apps/robot_key.h"
 #include "can/cb_can_frames.h"
 #include "can/cb_can_rx.h"
+#include "command/cmd_auth.h"
 #include "command/cmd_sm.h"
 #include "port/cb_can_port.h"
 #include "port/hil/cb_lockstep.h"
@@ -58,6 +61,9 @@ static cb_can_port_t s_port[CB_CAN_N_BUSES];
 static cb_can_rx_t s_rx[CB_CAN_N_BUSES];
 static uint8_t s_cmd_seq[CB_CAN_N_BUSES];
 static cb_rec_t s_rec; /* flight recorder (HIL port): writer thread, started if --run-dir */
+/* issue 11: who may command the robot (cmd_auth.h) and the operator faults */
+static cmd_auth_t s_auth;
+static op_faults_t s_opf;
 
 typedef struct {
     int64_t t_us; /**< when the last valid state arrived (-1: never) */
@@ -193,8 +199,21 @@ static void handle(const cb_command_t *c, int64_t t_us)
         }
     }
     cmd_result_t r;
+    /* ---- issue 11: authentication before the mode machine (cmd_auth.h) ---- */
+    if (!cmd_auth_passes(cmd_auth_check(&s_auth, c, t_us, &s_sm, &r))) {
+        tlm_push_result(&s_tlm, &r, t_us);
+        op_faults_observe(&s_opf, c, &r);
+        const uint32_t n = s_auth.st.rejected; /* a flood must not flood the log */
+        if (n <= 20 || n % 1000 == 0) {
+            fprintf(stderr, "cb_wbc_fw: t=%.3f s command seq %d: %s (%u so far)\n", t_us * 1e-6,
+                    (int)c->seq, r.text, n);
+        }
+        return;
+    }
+    /* ---- end issue 11 ---- */
     cmd_sm_handle(&s_sm, c, &sup, t_us, &r);
     tlm_push_result(&s_tlm, &r, t_us);
+    op_faults_observe(&s_opf, c, &r); /* issue 11: replay source, range-edge expectations */
     fprintf(stderr, "cb_wbc_fw: t=%.3f s command seq %d: %s\n", t_us * 1e-6, (int)c->seq, r.text);
 }
 
@@ -234,8 +253,12 @@ static void publish(int64_t t_us, uint32_t seq, int32_t cycle_time_ns)
     }
     /* the flight recorder keeps cycle_time_ns = 0: wbc.rec stays bit-for-bit reproducible */
     w.cycle_time_ns = cycle_time_ns;
+    w.boot_nonce = s_auth.nonce; /* issue 11: what a signed command must carry (public) */
+    w.cmd_seq = s_auth.last_seq;
     tlm_push(&s_tlm, TLM_WBC, &w);
     w.cycle_time_ns = 0;
+    w.boot_nonce = 0; /* random per boot: kept out of the reproducible wbc.rec */
+    w.cmd_seq = 0;
     if (s_rec.started) {
         cb_rec_push(&s_rec, TLM_WBC, &w); /* wait-free: the file write is on the writer thread */
     }
@@ -357,7 +380,22 @@ static void timing_write(const char *run_dir)
     }
     fprintf(f, "{\n  \"clock\": \"CLOCK_MONOTONIC, 1 us bins (p = upper bin edge)\",\n");
     timing_json(f, "wbc_step", &s_t_step, 0);
-    timing_json(f, "wbc_tick", &s_t_tick, 1);
+    timing_json(f, "wbc_tick", &s_t_tick, 0);
+    /* issue 11: command authentication and operator-fault counters (never the key) */
+    const cmd_auth_stats_t *as = cmd_auth_stats(&s_auth);
+    fprintf(f, "  \"commands\": {\"key\": %s, \"max_per_tick\": %d, \"window_us\": %lld, ",
+            s_auth.have_key ? "true" : "false", CMD_AUTH_MAX_PER_TICK, (long long)s_auth.window_us);
+    for (int v = 0; v < CMD_AUTH_VERDICT_COUNT; ++v) {
+        fprintf(f, "\"%s\": %u, ", cmd_auth_verdict_name(v), as->n[v]);
+    }
+    fprintf(f, "\"auth_rejected\": %u, \"shed\": %u, \"accepted\": %d, \"rejected\": %d, ",
+            as->rejected, as->shed, s_sm.n_accepted, s_sm.n_rejected);
+    fprintf(f,
+            "\"injected\": {\"cmd_flood\": %u, \"cmd_stale\": %u, \"cmd_replay\": %u, "
+            "\"cmd_range_edge\": %u}, \"edge_probes\": %u, \"edge_mismatch\": %u}\n",
+            s_opf.injected[CB_FAULT_CMD_FLOOD], s_opf.injected[CB_FAULT_CMD_STALE],
+            s_opf.injected[CB_FAULT_CMD_REPLAY], s_opf.injected[CB_FAULT_CMD_RANGE_EDGE],
+            s_opf.edge_probes, s_opf.edge_mismatch);
     fprintf(f, "}\n");
     fclose(f);
 }
@@ -395,6 +433,33 @@ int main(int argc, char **argv)
     }
     wbc_input_default(&s_in, &s_cfg);
     char err[200];
+    /* ---- issue 11: the robot key (never printed), the boot nonce, the operator faults ---- */
+    {
+        char kpath[400];
+        uint8_t key[CMD_AUTH_KEY_LEN];
+        int64_t nonce = 0;
+        if (robot_nonce_draw(&nonce) != CB_OK) {
+            fprintf(stderr, "cb_wbc_fw: getrandom() failed: no boot nonce\n");
+            return 2;
+        }
+        const int have_key =
+            robot_key_load(robot_key_path(kpath, sizeof kpath), key, err, sizeof err) == CB_OK;
+        if (have_key) {
+            fprintf(stderr, "cb_wbc_fw: robot key %s loaded: signed commands accepted\n", kpath);
+        } else {
+            fprintf(stderr,
+                    "cb_wbc_fw: ERROR: no robot key: %s. Only a plain stop (mode FAULT) will be "
+                    "accepted; every other command is rejected\n",
+                    err);
+        }
+        cmd_auth_init(&s_auth, have_key ? key : NULL, nonce, 0);
+        if (op_faults_load(&s_opf, scenario, have_key ? key : NULL, err, sizeof err) != CB_OK) {
+            fprintf(stderr, "cb_wbc_fw: scenario faults: %s\n", err);
+            return 2;
+        }
+        memset(key, 0, sizeof key);
+    }
+    /* ---- end issue 11 ---- */
     if (op_script_load(&s_script, scenario, err, sizeof err) != CB_OK) {
         fprintf(stderr, "cb_wbc_fw: scenario: %s\n", err);
         return 2;
@@ -505,10 +570,25 @@ int main(int argc, char **argv)
         if (seq > 0) {
             cb_command_t c;
             while (op_script_due(&s_script, now_us, &s_out, &c)) {
+                op_faults_sign(&s_opf, &s_auth, &c); /* issue 11: signed with the run's key */
                 handle(&c, now_us);
             }
-            while (tlm_poll_cmd(&s_tlm, &c)) {
+            /* issue 11: at most CMD_AUTH_MAX_PER_TICK commands from the network (and the
+             * injected operator faults) per tick; the rest of the backlog is shed and counted,
+             * except the tick's first plain stop, which is always handled */
+            int budget = CMD_AUTH_MAX_PER_TICK, stops = 0;
+            while (op_faults_due(&s_opf, now_us, budget, &s_auth, &s_sm, &s_in, &c)) {
                 handle(&c, now_us);
+                budget--;
+            }
+            for (int k = 0; k < TLM_QUEUE_LEN && tlm_poll_cmd(&s_tlm, &c); ++k) {
+                if (budget > 0 || (cmd_auth_is_plain_stop(&c) && stops == 0)) {
+                    stops += cmd_auth_is_plain_stop(&c);
+                    handle(&c, now_us);
+                    budget--;
+                } else {
+                    s_auth.st.shed++;
+                }
             }
         }
         apply_setpoints(now_us);
@@ -565,6 +645,16 @@ int main(int argc, char **argv)
             "cb_wbc_fw: stopped after %u cycles; LCM pushed %u dropped %u published %u; "
             "%u CAN frames rejected; commands %d accepted %d rejected\n",
             seq, ts.pushed, ts.dropped, ts.published, rej, s_sm.n_accepted, s_sm.n_rejected);
+    /* issue 11: cmd_auth_stats() is the hook for a CB_FAULT / summary reporter */
+    const cmd_auth_stats_t *as = cmd_auth_stats(&s_auth);
+    fprintf(stderr,
+            "cb_wbc_fw: command auth: %u authenticated, %u plain stops, %u rejected (unsigned %u, "
+            "no key %u, bad signature %u, wrong nonce %u, replayed %u, stale %u), %u shed over "
+            "%d/tick; range-edge probes %u, %u not as expected\n",
+            as->n[CMD_AUTH_OK], as->n[CMD_AUTH_ESTOP], as->rejected, as->n[CMD_AUTH_UNSIGNED],
+            as->n[CMD_AUTH_NO_KEY], as->n[CMD_AUTH_BAD_SIG], as->n[CMD_AUTH_NONCE],
+            as->n[CMD_AUTH_REPLAY], as->n[CMD_AUTH_STALE], as->shed, CMD_AUTH_MAX_PER_TICK,
+            s_opf.edge_probes, s_opf.edge_mismatch);
     cb_ls_close(&ls);
     return rc;
 }

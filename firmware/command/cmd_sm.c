@@ -47,7 +47,8 @@ static const char *const reason_names[CMD_REASON_COUNT] = {"CMD_OK",
                                                            "CMD_REJ_HULL",
                                                            "CMD_REJ_NOT_IN_MODE",
                                                            "CMD_REJ_STALE_SEQ",
-                                                           "CMD_REJ_STALE_TIME"};
+                                                           "CMD_REJ_STALE_TIME",
+                                                           "CMD_REJ_AUTH"};
 static const char *const reason_text[CMD_REASON_COUNT] = {"accepted",
                                                           "empty command (no mode, nothing set)",
                                                           "NaN/Inf",
@@ -60,7 +61,8 @@ static const char *const reason_text[CMD_REASON_COUNT] = {"accepted",
                                                           "CoM target outside support hull",
                                                           "not accepted in this mode",
                                                           "stale seq",
-                                                          "stale t_us"};
+                                                          "stale t_us",
+                                                          "not authenticated"};
 static const char *const field_names[CMD_FIELD_COUNT] = {"t_us",
                                                          "seq",
                                                          "arm_key",
@@ -77,7 +79,9 @@ static const char *const field_names[CMD_FIELD_COUNT] = {"t_us",
                                                          "task_kp_N_m",
                                                          "task_kd_N_s_m",
                                                          "task_force_N",
-                                                         "support"};
+                                                         "support",
+                                                         "nonce",
+                                                         "sig"};
 
 const char *cmd_mode_name(int m)
 {

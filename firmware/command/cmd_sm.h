@@ -76,6 +76,9 @@ typedef struct {
     double task_kp_N_m[CB_MAX_TASKS];     /**< K_PF (33), N/m */
     double task_kd_N_s_m[CB_MAX_TASKS];   /**< K_DF (33), N s/m */
     double task_force_N[CB_MAX_TASKS][3]; /**< feed-forward task force, world, N */
+    /* issue 11, authentication (cmd_auth.h checks these, cmd_sm ignores them) */
+    int64_t nonce;   /**< the WBC's boot nonce the command was signed for */
+    uint8_t sig[32]; /**< HMAC-SHA256 tag (cmd_auth.h), all zero = unsigned */
 } cb_command_t;
 
 /** Current support: ground contact points (world x, y) the WBC is using in (22)/(27). */
@@ -127,6 +130,7 @@ typedef enum {
     CMD_REJ_NOT_IN_MODE,  /**< this setpoint group is not accepted in the target mode */
     CMD_REJ_STALE_SEQ,    /**< seq not newer than the last accepted one while actuating */
     CMD_REJ_STALE_TIME,   /**< t_us too far from now */
+    CMD_REJ_AUTH,         /**< not authenticated (cmd_auth.h: index = cmd_auth_verdict_t) */
     CMD_REASON_COUNT
 } cmd_reason_t;
 
@@ -150,6 +154,8 @@ typedef enum {
     CMD_F_TASK_KD,
     CMD_F_TASK_FORCE,
     CMD_F_SUPPORT,
+    CMD_F_NONCE, /**< cmd_auth.h */
+    CMD_F_SIG,   /**< cmd_auth.h */
     CMD_FIELD_COUNT
 } cmd_field_t;
 

@@ -7,6 +7,11 @@ docs/lcm.md) and print its CB_CMD_ACK.
     tools/hil/cmd.py gains KP_XY KD_XY KP_Z KD_Z     CoM gains of (29): N/m, N s/m
     make cmd ARGS="com 0.02 0 0.78"
 
+Every command but `mode FAULT` (the e-stop, accepted from anyone) is signed with the robot key
+(HMAC-SHA256, tools/hil/cbauth.py; --key, else $CB_ROBOT_KEY, else
+${XDG_CONFIG_HOME:-~/.config}/cb-balance/robot.key from `make key`), for the WBC's boot nonce
+and with a seq newer than its last authenticated one, both read from CB_WBC first.
+
 The same ranges as the firmware are checked here first, so a typo is refused before anything
 is sent; the firmware then checks everything again (support hull, transitions, arming) and
 either applies the whole command or nothing. Exit 0 accepted, 1 rejected / no answer,
@@ -20,6 +25,7 @@ import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
+import cbauth  # noqa: E402
 import live  # noqa: E402
 
 MODES = {"IDLE": 1, "GCOMP_HUNG": 2, "GCOMP": 3, "BALANCE": 4, "FAULT": 5}
@@ -75,6 +81,8 @@ def main(argv):
     ap.add_argument("args", nargs="*")
     ap.add_argument("--url", default=None)
     ap.add_argument("--timeout", type=float, default=3.0)
+    ap.add_argument("--key", default=None, help="robot key file (default $CB_ROBOT_KEY or "
+                    "~/.config/cb-balance/robot.key)")
     a = ap.parse_args(argv)
     try:
         mode, mask, com, kp, kd = build(a)
@@ -87,20 +95,39 @@ def main(argv):
     except live.LiveError as e:
         print(f"cmd: {e}", file=sys.stderr)
         return 2
+    plain_stop = mode == MODES["FAULT"] and mask == 0
+    key = None
+    if not plain_stop:  # an e-stop needs no key; everything else does
+        try:
+            key = cbauth.load_key(a.key)
+        except cbauth.KeyError_ as e:
+            print(f"cmd: {e}", file=sys.stderr)
+            return 2
     w = live.wait_for(lc, "CB_WBC", wbc_state.decode, timeout=3.0)
     if w is None:
         print(f"cmd: no CB_WBC on {live.url_of(a.url)} within 3 s: no WBC running there",
               file=sys.stderr)
         return 2
+    # the newest CB_WBC (time, nonce, last authenticated seq) just before signing: the
+    # firmware refuses t_us more than 250 ms away from its time
+    newest = [w]
+    sub_w = lc.subscribe("CB_WBC", lambda ch, d: newest.append(wbc_state.decode(d)))
+    live.handle_for(lc, 0.02)
+    lc.unsubscribe(sub_w)
+    w = max(newest, key=lambda x: x.t_us)
     m = command()
-    m.t_us = w.t_us  # the firmware rejects commands stamped > 2 s away from its time
-    m.seq = int(time.time() * 1000) % 2_000_000_000  # increases across invocations
+    m.t_us = w.t_us
+    # newer than the last authenticated seq, and ahead of the scripted operator's next ones
+    # (it streams every 10 ms and numbers its commands after the WBC's cmd_seq)
+    m.seq = min(int(w.cmd_seq) + 1000, 2**31 - 1)
     m.arm_key = command.ARM_KEY
     m.mode = mode
     m.set_mask = mask
     m.com_target_w = com
     m.kp_com_N_m, m.kd_com_N_s_m = kp, kd
     m.task_link = [-1] * 4
+    if key is not None:
+        cbauth.sign(m, key, w.boot_nonce)
     got = []
     sub = lc.subscribe("CB_CMD_ACK", lambda ch, d: got.append(command_ack.decode(d)))
     lc.publish("CB_CMD", m.encode())

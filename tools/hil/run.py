@@ -213,6 +213,19 @@ def _claim_buses(args):
     return f"r{os.getpid()}", None
 
 
+def _robot_key(run_dir, interactive):
+    """The key the WBC verifies commands with (docs/lcm.md "Command authentication"):
+    $CB_ROBOT_KEY if set; the user's robot key for an interactive session (`make cmd` signs
+    with it; created like `make key` if absent); else a fresh per-run key, run_dir/robot.key
+    (mode 0600), which the scripted operator signs with."""
+    import cbauth
+    if os.environ.get("CB_ROBOT_KEY"):
+        return os.environ["CB_ROBOT_KEY"]
+    if interactive:
+        return cbauth.create_key()[0]
+    return cbauth.create_key(os.path.join(run_dir, "robot.key"), force=True)[0]
+
+
 def _timing(run_dir):
     """The WBC's loop-timing histogram summary (timing.json, written by cb_wbc_fw at exit)."""
     path = os.path.join(run_dir, "timing.json")
@@ -276,6 +289,7 @@ def run(args):
                "CB_RUN_DIR": run_dir, "CB_SHM": shm, "CB_CAN_NS": ns}
         if args.lean:  # campaign runs share the cores: waiting processes sleep, not poll
             env["CB_LS_SPIN"] = os.environ.get("CB_LS_SPIN", "0")
+        env["CB_ROBOT_KEY"] = _robot_key(run_dir, interactive)  # issue 11 (cbauth.py)
         result["lcm_url"] = url
         if not args.lean:
             time.sleep(0.5)  # let lcm-logger subscribe before the first message

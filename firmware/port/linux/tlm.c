@@ -62,6 +62,9 @@ void tlm_cmd_from_lcm(const cblcm_command *in, cb_command_t *out)
     memcpy(out->task_kp_N_m, in->task_kp_N_m, sizeof out->task_kp_N_m);
     memcpy(out->task_kd_N_s_m, in->task_kd_N_s_m, sizeof out->task_kd_N_s_m);
     memcpy(out->task_force_N, in->task_force_N, sizeof out->task_force_N);
+    out->nonce = in->nonce; /* issue 11: authentication fields (cmd_auth.h) */
+    _Static_assert(sizeof out->sig == sizeof in->sig, "command sig size");
+    memcpy(out->sig, in->sig, sizeof out->sig);
 }
 
 void tlm_ack_from_result(const cmd_result_t *r, int64_t t_us, cblcm_command_ack *out)
