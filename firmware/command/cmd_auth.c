@@ -195,16 +195,26 @@ int cmd_auth_ct_equal(const uint8_t *a, const uint8_t *b, size_t n)
 
 /* ---- the signed message: the LCM encoding of cblcm.command without sig ------------------- */
 
+/* The encoding goes either into a buffer or straight into a SHA-256 state (the verifier and
+ * signer: no 693-byte buffer on the stack, the joint image allows 512 B per frame). */
 typedef struct {
-    uint8_t *p;
+    uint8_t *p;      /**< buffer, or NULL */
+    cmd_sha256_t *s; /**< else: hash state */
     int n;
 } wr_t;
 
 static void be(wr_t *w, uint64_t v, int bytes)
 {
-    for (int i = bytes - 1; i >= 0; --i) {
-        w->p[w->n++] = (uint8_t)(v >> (8 * i));
+    uint8_t b[8];
+    for (int i = 0; i < bytes; ++i) {
+        b[i] = (uint8_t)(v >> (8 * (bytes - 1 - i)));
     }
+    if (w->p) {
+        memcpy(w->p + w->n, b, (size_t)bytes);
+    } else {
+        cmd_sha256_update(w->s, b, (size_t)bytes);
+    }
+    w->n += bytes;
 }
 
 static void be_f64(wr_t *w, const double *x, int n)
@@ -216,9 +226,9 @@ static void be_f64(wr_t *w, const double *x, int n)
     }
 }
 
-int cmd_auth_encode(const cb_command_t *c, uint8_t out[CMD_AUTH_MSG_LEN])
+static int encode(wr_t *wp, const cb_command_t *c)
 {
-    wr_t w = {out, 0};
+    wr_t w = *wp;
     be(&w, CMD_AUTH_LCM_FINGERPRINT, 8);
     be(&w, (uint64_t)c->t_us, 8);
     be(&w, (uint32_t)c->seq, 4);
@@ -242,6 +252,25 @@ int cmd_auth_encode(const cb_command_t *c, uint8_t out[CMD_AUTH_MSG_LEN])
     return w.n; /* == CMD_AUTH_MSG_LEN (tests/command checks against lcm-gen) */
 }
 
+int cmd_auth_encode(const cb_command_t *c, uint8_t out[CMD_AUTH_MSG_LEN])
+{
+    wr_t w = {out, NULL, 0};
+    return encode(&w, c);
+}
+
+/* HMAC-SHA256 of the command's signed message, encoded straight into the inner hash. */
+static void tag_of(const cmd_hmac_key_t *k, const cb_command_t *c, uint8_t tag[32])
+{
+    uint8_t ih[32];
+    cmd_sha256_t s = k->inner;
+    wr_t w = {NULL, &s, 0};
+    encode(&w, c);
+    cmd_sha256_final(&s, ih);
+    s = k->outer;
+    cmd_sha256_update(&s, ih, sizeof ih);
+    cmd_sha256_final(&s, tag);
+}
+
 int cmd_auth_is_plain_stop(const cb_command_t *c)
 {
     return c->mode == CMD_MODE_FAULT && c->set_mask == 0;
@@ -249,10 +278,8 @@ int cmd_auth_is_plain_stop(const cb_command_t *c)
 
 void cmd_auth_sign(const cmd_hmac_key_t *k, int64_t nonce, cb_command_t *c)
 {
-    uint8_t msg[CMD_AUTH_MSG_LEN];
     c->nonce = nonce;
-    cmd_auth_encode(c, msg);
-    cmd_hmac_sha256_k(k, msg, sizeof msg, c->sig);
+    tag_of(k, c, c->sig);
 }
 
 /* ---- verifier ---------------------------------------------------------------------------- */
@@ -313,9 +340,8 @@ static cmd_auth_verdict_t verdict(cmd_auth_t *self, const cb_command_t *c, int64
         return CMD_AUTH_UNSIGNED;
     if (!self->have_key)
         return CMD_AUTH_NO_KEY;
-    uint8_t msg[CMD_AUTH_MSG_LEN], tag[CMD_AUTH_SIG_LEN];
-    cmd_auth_encode(c, msg);
-    cmd_hmac_sha256_k(&self->key, msg, sizeof msg, tag);
+    uint8_t tag[CMD_AUTH_SIG_LEN];
+    tag_of(&self->key, c, tag);
     /* the signature first: nothing about the nonce or seq is told to an unauthenticated sender */
     if (!cmd_auth_ct_equal(tag, c->sig, CMD_AUTH_SIG_LEN))
         return CMD_AUTH_BAD_SIG;
@@ -323,8 +349,10 @@ static cmd_auth_verdict_t verdict(cmd_auth_t *self, const cb_command_t *c, int64
         return CMD_AUTH_NONCE;
     if (self->have_seq && c->seq <= self->last_seq)
         return CMD_AUTH_REPLAY;
-    /* |t_us - now| > window, without overflow for any int64 t_us */
-    if (c->t_us < now_us - self->window_us || c->t_us > now_us + self->window_us)
+    /* |t_us - now| > window, without overflow for any pair of int64 */
+    const uint64_t age = c->t_us < now_us ? (uint64_t)now_us - (uint64_t)c->t_us
+                                          : (uint64_t)c->t_us - (uint64_t)now_us;
+    if (age > (uint64_t)self->window_us)
         return CMD_AUTH_STALE;
     self->have_seq = 1;
     self->last_seq = c->seq;
