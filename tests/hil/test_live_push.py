@@ -71,7 +71,8 @@ def session(tmp_path_factory):
             plan = pushtool.plan(args)
             pushtool.send(lc, plan, seq=7)
             cmd = subprocess.run([sys.executable, os.path.join(ROOT, "tools", "hil", "cmd.py"),
-                                  "gains", "400", "300", "5000", "500", "--url", hub.url],
+                                  "gains", "400", "300", "5000", "500", "--url", hub.url,
+                                  "--key", str(d / "robot.key")],  # the run's key (issue 11)
                                  capture_output=True, text=True, timeout=30)
             out, _ = proc.communicate(timeout=300)
         finally:

@@ -165,6 +165,9 @@ def test_literal_sizes_match_model_header():
                 continue
             elif n == "text":
                 continue
+            elif n == "sig":  # HMAC-SHA256 tag, CMD_AUTH_SIG_LEN (firmware/command/cmd_auth.h)
+                assert dims == ["32"]
+                continue
             else:
                 assert dims == ["3"], f"{name}.{n}: unclassified array size {dims}"
                 continue

@@ -20,6 +20,7 @@ either applies the whole command or nothing. Exit 0 accepted, 1 rejected / no an
 import argparse
 import math
 import os
+import select
 import sys
 import time
 
@@ -28,6 +29,8 @@ sys.path.insert(0, HERE)
 import cbauth  # noqa: E402
 import live  # noqa: E402
 
+# cmd_reason_t CMD_REJ_AUTH, cmd_field_t CMD_F_T_US / CMD_F_SEQ (firmware/command/cmd_sm.h)
+REJ_AUTH, F_T_US, F_SEQ = 13, 0, 1
 MODES = {"IDLE": 1, "GCOMP_HUNG": 2, "GCOMP": 3, "BALANCE": 4, "FAULT": 5}
 # docs/lcm.md "Commands", cmd_limits_default
 LIMITS = {"com_xy": 0.5, "com_z": (0.40, 1.00), "kp": (0.0, 20000.0), "kd": (0.0, 2000.0)}
@@ -108,34 +111,52 @@ def main(argv):
         print(f"cmd: no CB_WBC on {live.url_of(a.url)} within 3 s: no WBC running there",
               file=sys.stderr)
         return 2
-    # the newest CB_WBC (time, nonce, last authenticated seq) just before signing: the
-    # firmware refuses t_us more than 250 ms away from its time
-    newest = [w]
-    sub_w = lc.subscribe("CB_WBC", lambda ch, d: newest.append(wbc_state.decode(d)))
-    live.handle_for(lc, 0.02)
-    lc.unsubscribe(sub_w)
-    w = max(newest, key=lambda x: x.t_us)
-    m = command()
-    m.t_us = w.t_us
-    # newer than the last authenticated seq, and ahead of the scripted operator's next ones
-    # (it streams every 10 ms and numbers its commands after the WBC's cmd_seq)
-    m.seq = min(int(w.cmd_seq) + 1000, 2**31 - 1)
-    m.arm_key = command.ARM_KEY
-    m.mode = mode
-    m.set_mask = mask
-    m.com_target_w = com
-    m.kp_com_N_m, m.kd_com_N_s_m = kp, kd
-    m.task_link = [-1] * 4
-    if key is not None:
-        cbauth.sign(m, key, w.boot_nonce)
+
+    def newest_wbc(first):
+        """Drain what the hub has queued (it may deliver late on a loaded machine) and return
+        the newest CB_WBC: its time, boot nonce and last authenticated seq."""
+        seen = [first]
+        sub_w = lc.subscribe("CB_WBC", lambda ch, d: seen.append(wbc_state.decode(d)))
+        t_end = time.monotonic() + 0.5
+        while time.monotonic() < t_end:
+            r, _, _ = select.select([lc.fileno()], [], [], 0.002)
+            if not r:
+                break
+            lc.handle()
+        lc.unsubscribe(sub_w)
+        return max(seen, key=lambda x: x.t_us)
+
     got = []
     sub = lc.subscribe("CB_CMD_ACK", lambda ch, d: got.append(command_ack.decode(d)))
-    lc.publish("CB_CMD", m.encode())
-    deadline = time.time() + a.timeout
-    while time.time() < deadline and not any(x.seq == m.seq for x in got):
-        live.handle_for(lc, 0.05)
+    ack = None
+    for attempt in range(2):
+        w = newest_wbc(w)
+        m = command()
+        # the firmware refuses t_us more than 250 ms away from its time; after a refusal the
+        # WBC's time in its ack is the better estimate (a hub that delivers late)
+        m.t_us = max(w.t_us, ack.t_us if ack is not None else 0)
+        # newer than the last authenticated seq, and ahead of the scripted operator's next
+        # ones (it streams every 10 ms and numbers its commands after the WBC's cmd_seq)
+        m.seq = min(int(w.cmd_seq) + 1000 + attempt, 2**31 - 1)
+        m.arm_key = command.ARM_KEY
+        m.mode = mode
+        m.set_mask = mask
+        m.com_target_w = com
+        m.kp_com_N_m, m.kd_com_N_s_m = kp, kd
+        m.task_link = [-1] * 4
+        m.sig = bytes(32)  # unsigned (python-lcm would send b"" as 0 bytes)
+        if key is not None:
+            cbauth.sign(m, key, w.boot_nonce)
+        lc.publish("CB_CMD", m.encode())
+        deadline = time.time() + a.timeout
+        while time.time() < deadline and not any(x.seq == m.seq for x in got):
+            live.handle_for(lc, 0.05)
+        ack = next((x for x in got if x.seq == m.seq), None)
+        # a command overtaken by time or by another sender's seq: read CB_WBC again, re-sign
+        if ack is None or ack.accepted or not (ack.reason == REJ_AUTH and
+                                               ack.field in (F_T_US, F_SEQ)):
+            break
     lc.unsubscribe(sub)
-    ack = next((x for x in got if x.seq == m.seq), None)
     if ack is None:
         print(f"cmd: no CB_CMD_ACK for seq {m.seq} within {a.timeout:g} s", file=sys.stderr)
         return 1

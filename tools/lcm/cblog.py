@@ -129,7 +129,11 @@ def _stack(cls, msgs: list) -> Dict[str, np.ndarray]:
             out[name] = np.array(vals, dtype=object)
             continue
         if tname == "byte" and dims:
-            arr = np.array([np.frombuffer(bytes(v), dtype=np.uint8) for v in vals], dtype=np.uint8)
+            # a python-lcm publisher that left a byte array at its default b"" sent it short
+            # (e.g. an unsigned CB_CMD's sig): zero-padded, as the WBC decodes it
+            size = int(np.prod([int(d) for d in dims]))
+            arr = np.array([np.frombuffer(bytes(v).ljust(size, b"\0"), dtype=np.uint8)
+                            for v in vals], dtype=np.uint8)
             arr = arr.reshape((len(msgs),) + tuple(int(d) for d in dims))
             out[name] = arr
             if len(dims) == 1:

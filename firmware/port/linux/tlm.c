@@ -129,7 +129,19 @@ static void on_cmd(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
 {
     (void)channel;
     tlm_t *self = user;
-    if (cblcm_command_decode(rbuf->data, 0, (int)rbuf->data_size, &self->rx.u.cmd) < 0) {
+    int n = cblcm_command_decode(rbuf->data, 0, (int)rbuf->data_size, &self->rx.u.cmd);
+    /* issue 11: python-lcm encodes a `byte sig[32]` left at its default (b"") as 0 bytes, so a
+     * client that does not sign (an e-stop) sends a message 32 bytes short: decode it with an
+     * all-zero sig (= unsigned; cmd_auth.h accepts only a plain stop so). Side thread only. */
+    static uint8_t padded[TLM_MAX_ENCODED];
+    const int sig_len = (int)sizeof self->rx.u.cmd.sig;
+    if (n < 0 && (int)rbuf->data_size == cblcm_command_encoded_size(&self->rx.u.cmd) - sig_len &&
+        (int)rbuf->data_size + sig_len <= (int)sizeof padded) {
+        memcpy(padded, rbuf->data, rbuf->data_size);
+        memset(padded + rbuf->data_size, 0, (size_t)sig_len);
+        n = cblcm_command_decode(padded, 0, (int)rbuf->data_size + sig_len, &self->rx.u.cmd);
+    }
+    if (n < 0) {
         atomic_fetch_add(&self->rx_bad, 1u);
         return;
     }
