@@ -11,6 +11,11 @@
 before anything is sent (nothing half-applied); then the tool waits until the emulator's
 CB_TRUTH shows the force acting and confirms it, or says why not. Exit 0 applied, 1 not
 confirmed, 2 bad arguments / no run.
+
+CB_PUSH is not signed (issue 11, docs/faults.md "Who may command the robot"): it is an input of
+the test rig, the emulated outside world pushing the robot, not a command the robot obeys; no
+process of the robot reads it (only the emulator, cbsim), and a real robot has no such channel.
+Signing it would protect nothing the robot does. Commands to the robot (CB_CMD) are signed.
 """
 import argparse
 import math
