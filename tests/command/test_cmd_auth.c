@@ -169,7 +169,7 @@ static double rnd(void)
 static void random_cmd(cblcm_command *m, cb_command_t *c)
 {
     memset(m, 0, sizeof *m);
-    m->t_us = ((int64_t)rand() << 31) ^ rand();
+    m->t_us = (int64_t)(((uint64_t)rand() << 31) ^ (uint64_t)rand());
     m->seq = rand() - RAND_MAX / 2;
     m->arm_key = rand();
     m->mode = (int8_t)(rand() % 256 - 128);
@@ -192,7 +192,7 @@ static void random_cmd(cblcm_command *m, cb_command_t *c)
             m->task_force_N[t][k] = rnd();
         }
     }
-    m->nonce = ((int64_t)rand() << 40) ^ ((int64_t)rand() << 20) ^ rand();
+    m->nonce = (int64_t)(((uint64_t)rand() << 40) ^ ((uint64_t)rand() << 20) ^ (uint64_t)rand());
     /* the same conversion the telemetry layer does (firmware/port/linux/tlm.c) */
     memset(c, 0, sizeof *c);
     c->t_us = m->t_us;
