@@ -64,7 +64,7 @@ mkdir -p /tmp/hil /tmp/hilrec
 (cd /tmp/hilrec && exec candump -l -r 8388608 r_leg l_leg torso_neck r_arm l_arm) &
 CD=$!
 sleep 1
-export CB_CAN_BACKEND=socketcan LCM_DEFAULT_URL=memq://
+export CB_CAN_BACKEND=socketcan LCM_DEFAULT_URL=memq:// CB_ROBOT_KEY=/etc/robot.key
 /bin/cb_joint_fw --shm /cb_hil_vcan > /tmp/hil/cb_joint_fw.log 2>&1 &
 JF=$!
 /bin/cb_wbc_fw --shm /cb_hil_vcan --scenario /etc/vcan_hil.json --run-dir /tmp/hil > /tmp/hil/cb_wbc_fw.log 2>&1 &

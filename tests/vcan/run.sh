@@ -69,6 +69,8 @@ cp tests/vcan/init.sh "$ROOTFS/init" && chmod +x "$ROOTFS/init"
 cp "$MODS/drivers/net/can/dev/can-dev.ko" "$MODS/net/can/can.ko" "$MODS/net/can/can-raw.ko" \
   "$MODS/drivers/net/can/vcan.ko" "$ROOTFS/lib/modules/"
 cp tests/vcan/vcan_hil.json "$ROOTFS/etc/vcan_hil.json"
+# the run's robot key (issue 11: the WBC accepts only signed commands but a plain stop)
+python3 tools/hil/cbauth.py key --path "$ROOTFS/etc/robot.key" --force >/dev/null
 BINS=(build/rel/tests/test_can_port build/rel/bin/cb_can_standin "$(command -v candump)"
       build/rel/bin/cbsim build/rel/bin/cb_joint_fw build/rel/bin/cb_wbc_fw)
 for b in "${BINS[@]}"; do
