@@ -142,3 +142,45 @@ def test_builds_for_the_bare_metal_images(tmp_path, cpu, frame_max):
                         text=True).stdout.split()
     undefined = {s for s in nm if s != "U"}
     assert undefined <= {"memcpy", "memset"}, undefined
+
+
+def test_known_answers_on_the_cortex_m7(tmp_path):
+    """cmd_auth cross-built with the M7 image's flags and start-up code, run in QEMU
+    (mps2-an500, as `make test-mcu` runs the WBC image): its tags equal Python's."""
+    cc, qemu = shutil.which("arm-none-eabi-gcc"), shutil.which("qemu-system-arm")
+    if cc is None or qemu is None:
+        pytest.fail("missing dependency: gcc-arm-none-eabi / qemu-system-arm "
+                    "(tools/setup.sh CB_SETUP_EXTRA=mcu)")
+    mcu = os.path.join(ROOT, "firmware", "port", "mcu")
+    cpu = ["-mcpu=cortex-m7", "-mthumb", "-mfpu=fpv5-d16", "-mfloat-abi=hard"]
+    elf = tmp_path / "auth_kat_m7.elf"
+    srcs = [os.path.join(ROOT, "tests", "command", "auth_kat_mcu.c"),
+            os.path.join(ROOT, "firmware", "command", "cmd_auth.c"),
+            os.path.join(ROOT, "firmware", "common", "cb_status.c"),
+            os.path.join(mcu, "cm_startup.c"), os.path.join(mcu, "cm_semihost.c"),
+            os.path.join(mcu, "cm_systick.c")]
+    subprocess.run([cc, *MCU_FLAGS, *cpu, "-Wstack-usage=4096", f"-I{mcu}", "-nostdlib",
+                    "-nostartfiles", "-T", os.path.join(mcu, "wbc_m7.ld"), f"-L{mcu}",
+                    "-Wl,--gc-sections", "-o", str(elf), *srcs, "-Wl,--no-enum-size-warning",
+                    "-Wl,--start-group", "-lc", "-lm", "-lgcc", "-Wl,--end-group"],
+                   check=True, capture_output=True, text=True)
+    p = subprocess.run([qemu, "-M", "mps2-an500", "-cpu", "cortex-m7", "-nographic", "-monitor",
+                        "none", "-serial", "none", "-semihosting-config",
+                        "enable=on,target=native,arg=auth_kat", "-kernel", str(elf)],
+                       capture_output=True, text=True, timeout=120)
+    out = p.stdout + p.stderr  # the semihosting console
+    assert p.returncode == 0 and "verdicts ok" in out, out
+    got = dict(line.split(" ", 1) for line in out.splitlines() if " " in line
+               and not line.startswith("verdicts"))
+    msg = bytes((i * 7 + 3) & 0xFF for i in range(1000))
+    key = bytes(0xA0 + i for i in range(32))
+    assert got["sha_abc"] == hashlib.sha256(b"abc").hexdigest()
+    assert got["sha_1000"] == hashlib.sha256(msg).hexdigest()
+    assert got["hmac_333"] == hmac.new(key, msg[:333], hashlib.sha256).hexdigest()
+    assert got["hmac_longkey"] == hmac.new(msg[:131], msg[200:250], hashlib.sha256).hexdigest()
+    m = command()
+    m.t_us, m.seq, m.set_mask, m.task_link = 1000000, 42, 2, [-1] * 4
+    m.kp_com_N_m, m.kd_com_N_s_m = [400.0] * 3, [300.0, 301.0, 302.0]
+    m.kp_rot_Nm_rad, m.kd_rot_Nm_s_rad = [500.0] * 3, [50.0] * 3
+    cbauth.sign(m, key, 0x0123456789abcdef)
+    assert got["cmd_sig"] == m.sig.hex()

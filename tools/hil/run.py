@@ -220,10 +220,16 @@ def _robot_key(run_dir, interactive):
     (mode 0600), which the scripted operator signs with."""
     import cbauth
     if os.environ.get("CB_ROBOT_KEY"):
-        return os.environ["CB_ROBOT_KEY"]
-    if interactive:
-        return cbauth.create_key()[0]
-    return cbauth.create_key(os.path.join(run_dir, "robot.key"), force=True)[0]
+        path = os.environ["CB_ROBOT_KEY"]
+    elif interactive:
+        path = cbauth.create_key()[0]
+    else:
+        path = cbauth.create_key(os.path.join(run_dir, "robot.key"), force=True)[0]
+    try:
+        cbauth.load_key(path)  # the WBC would refuse it: say so here, not in its log
+    except cbauth.KeyError_ as e:
+        raise SystemExit(f"hil: {e}")
+    return path
 
 
 def _timing(run_dir):
