@@ -14,7 +14,7 @@
  *    per tick they are shed and counted (never even signed, as a network flood costs the robot
  *    nothing it does not read).
  *  - cmd_stale (age_ms): at 10 Hz, a validly signed harmless command stamped age_ms in the
- *    past (rejected CMD_AUTH_STALE if age_ms > 250 ms, accepted otherwise).
+ *    past (rejected CMD_AUTH_STALE if age_ms > 500 ms, accepted otherwise).
  *  - cmd_replay: at 10 Hz, the last accepted signed command sent again, verbatim (rejected
  *    CMD_AUTH_REPLAY).
  *  - cmd_range_edge: once at t_s, for every setpoint group the current mode accepts (gains,

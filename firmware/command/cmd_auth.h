@@ -34,7 +34,7 @@
  *      constant time (cmd_auth_ct_equal);
  *   4. nonce != this boot's -> CMD_AUTH_NONCE (a command recorded in an earlier boot);
  *   5. seq <= the last authenticated seq -> CMD_AUTH_REPLAY;
- *   6. |t_us - now| > window_us (CMD_AUTH_WINDOW_US = 250 ms) -> CMD_AUTH_STALE.
+ *   6. |t_us - now| > window_us (CMD_AUTH_WINDOW_US = 500 ms) -> CMD_AUTH_STALE.
  * A command that passes advances the last seq whatever cmd_sm then decides: each signed
  * message is good for one use only.
  */
@@ -52,10 +52,12 @@
 #define CMD_AUTH_MSG_LEN 693
 /** LCM fingerprint of cblcm.command (lcm-gen's __cblcm_command_get_hash(); tests check it). */
 #define CMD_AUTH_LCM_FINGERPRINT 0xde5aa80d1e19b6b6ULL
-/** Default freshness window: |t_us - WBC time| <= 250 ms of simulated time. Wide enough for a
- *  CLI that stamps the newest CB_WBC t_us on a loaded machine (the HIL runs at ~1-2x real time),
- *  narrow enough that a command held back and sent later is refused. */
-#define CMD_AUTH_WINDOW_US 250000
+/** Default freshness window: |t_us - WBC time| <= 500 ms of simulated time. Wide enough for a
+ *  CLI that stamps the newest CB_WBC t_us it has seen on a loaded machine (the HIL runs at
+ *  ~1-2x real time; on a shared 2-core host the LCM hub was seen delivering CB_WBC 250-500 ms
+ *  late), narrow enough that a command held back and released later is refused. Replays are
+ *  stopped by seq and nonce, not by this window. */
+#define CMD_AUTH_WINDOW_US 500000
 /** Commands handled per WBC tick from the network (and injected operator faults); the rest of
  *  a tick's backlog is shed and counted (a plain stop is never shed). */
 #define CMD_AUTH_MAX_PER_TICK 4

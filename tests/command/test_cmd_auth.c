@@ -335,7 +335,7 @@ static void test_verifier(void **state)
     g.nonce = NONCE; /* and relabelled: the nonce is signed */
     assert_int_equal(cmd_auth_check(&a, &g, T0, &sm, &r), CMD_AUTH_BAD_SIG);
 
-    /* the freshness window: exactly at +-250 ms passes, 1 us beyond does not */
+    /* the freshness window: exactly at +-500 ms passes, 1 us beyond does not */
     g = gains_cmd(10, T0 - CMD_AUTH_WINDOW_US - 1);
     cmd_auth_sign(&hk, NONCE, &g);
     assert_int_equal(cmd_auth_check(&a, &g, T0, &sm, &r), CMD_AUTH_STALE);
@@ -584,7 +584,7 @@ static void test_path_injected_faults(void **state)
     const char *plan =
         "{\"faults\": ["
         "{\"kind\": \"cmd_flood\", \"t_s\": 1.0, \"dur_s\": 0.1, \"rate_hz\": 20000},"
-        "{\"kind\": \"cmd_stale\", \"t_s\": 1.2, \"dur_s\": 0.15, \"age_ms\": 500},"
+        "{\"kind\": \"cmd_stale\", \"t_s\": 1.2, \"dur_s\": 0.15, \"age_ms\": 800},"
         "{\"kind\": \"cmd_replay\", \"t_s\": 1.4, \"dur_s\": 0.15},"
         "{\"kind\": \"cmd_range_edge\", \"t_s\": 1.6}]}";
     assert_int_equal(cb_fault_plan_parse(&p->opf.plan, plan, err, sizeof err), CB_OK);
@@ -613,7 +613,7 @@ static void test_path_injected_faults(void **state)
     assert_int_equal(st->shed, 1981 - (1 + 99 * CMD_AUTH_MAX_PER_TICK));
     assert_true(handled_max <= CMD_AUTH_MAX_PER_TICK);
     assert_true(st->n[CMD_AUTH_BAD_SIG] > 100 && st->n[CMD_AUTH_BAD_SIG] < 300);
-    /* stale (500 ms > 250 ms window): 2 at 10 Hz over 150 ms, all refused */
+    /* stale (800 ms > 500 ms window): 2 at 10 Hz over 150 ms, all refused */
     assert_int_equal(p->opf.injected[CB_FAULT_CMD_STALE], 2);
     assert_int_equal(st->n[CMD_AUTH_STALE], 2);
     /* replay: the last accepted command again, refused each time */

@@ -132,7 +132,7 @@ def main(argv):
     for attempt in range(2):
         w = newest_wbc(w)
         m = command()
-        # the firmware refuses t_us more than 250 ms away from its time; after a refusal the
+        # the firmware refuses t_us more than 500 ms away from its time; after a refusal the
         # WBC's time in its ack is the better estimate (a hub that delivers late)
         m.t_us = max(w.t_us, ack.t_us if ack is not None else 0)
         # newer than the last authenticated seq, and ahead of the scripted operator's next
