@@ -13,21 +13,34 @@
  * valve currents back to the wiring; every CB_WBC_DIVISOR ticks each board sends its state.
  * Exit: 0 when the emulator stops the run, 3 on a lockstep/CAN failure (message on stderr).
  *
+ * Faults (issue 11, docs/faults.md), from the scenario's fault plan: board_dead (that board
+ * stops: no state frames, valve current 0, frames ignored) and joint_fw_die (this process
+ * SIGKILLs itself at t_s: the emulator notices and leaves every valve at 0 A). Guards: no
+ * NaN/Inf reaches a valve (-> 0 A) or a state frame (-> 0 with the LATCHED fault bit), each
+ * one counted and reported (DIR/faults_joint.jsonl, "nan_blocked" line at exit). A failed
+ * CB_ASSERT stops the image from applying commands: every board's 3 ms watchdog puts it into
+ * safe damping; reported the same way.
+ *
  * --record-board JOINT (index or name): golden vectors for the bare-metal image (docs/mcu.md).
  * That board's inputs (wiring sample, frames delivered) and outputs per tick go into static
  * buffers in the replay format (firmware/port/mcu/cm_replay.h), written to
  * <run-dir>/joint_<name>_in.bin and _hil.bin when the run ends (no file I/O in the loop).
  */
+#include <fcntl.h>
 #include <math.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "can/cb_can_frames.h"
+#include "can/cb_can_guard.h"
 #include "can/cb_can_rx.h"
+#include "cb_assert.h"
 #include "joint/jboard.h"
 #include "port/cb_can_port.h"
+#include "port/hil/cb_fault_plan.h"
 #include "port/hil/cb_lockstep.h"
 #include "port/mcu/cm_replay.h"
 
@@ -42,6 +55,42 @@ static void on_signal(int sig)
  * the same jboard logic (firmware/joint/jboard.h) as the bare-metal image (docs/mcu.md). */
 static jboard_t s_board[CB_N_JOINTS];
 static cb_can_port_t s_port[CB_CAN_N_BUSES];
+
+/* ---- faults (issue 11): the plan, the guards' counters, the report file ---- */
+static cb_fault_plan_t s_plan;
+static uint32_t s_nan_valve, s_nan_can;
+static uint8_t s_nan_reported[CB_N_JOINTS]; /* bit 0 valve, bit 1 CAN: first one reported */
+static uint8_t s_dead[CB_N_JOINTS];         /* board_dead active */
+static int s_fault_fd = -1;                 /* DIR/faults_joint.jsonl */
+static volatile sig_atomic_t s_assert_failed;
+
+static void on_assert(const char *file, int line, const char *expr)
+{
+    (void)file;
+    (void)line;
+    (void)expr;
+    s_assert_failed = 1; /* acted on in the loop: no I/O here */
+}
+
+/* One detection line: rare events only (a NaN's first occurrence per board, an assert), one
+ * write(2) each, so a SIGKILL right after loses nothing. */
+static void fault_line(int64_t t_us, const char *kind, const char *target, const char *reaction,
+                       const char *text)
+{
+    if (s_fault_fd < 0) {
+        return;
+    }
+    char line[400];
+    const int n = snprintf(line, sizeof line,
+                           "{\"t_s\": %.6f, \"source\": \"joint_fw\", \"kind\": \"%s\", "
+                           "\"target\": \"%s\", \"reaction\": \"%s\", \"latency_ms\": 0.0, "
+                           "\"text\": \"%s\"}\n",
+                           t_us * 1e-6, kind, target, reaction, text);
+    if (n > 0 &&
+        write(s_fault_fd, line, (size_t)(n < (int)sizeof line ? n : (int)sizeof line - 1)) < 0) {
+        s_fault_fd = -1;
+    }
+}
 
 /* --record-board: one board's replay streams, in memory until the end of the run */
 #define REC_IN_MAX (16u << 20)
@@ -124,8 +173,14 @@ static void drain_bus(int bus, int64_t now_us)
                 s_rec.truncated = 1;
             }
         }
+        if (s_assert_failed) {
+            continue; /* safe state: no command is applied, the watchdogs damp */
+        }
         for (int slot = 0; slot < cb_can_bus_n_joints(bus); ++slot) {
-            jboard_on_frame(&s_board[cb_can_joint_of_slot(bus, slot)], &f, t_us, now_us);
+            const int j = cb_can_joint_of_slot(bus, slot);
+            if (!s_dead[j]) {
+                jboard_on_frame(&s_board[j], &f, t_us, now_us);
+            }
         }
     }
     if (r < 0) {
@@ -138,8 +193,30 @@ static void drain_bus(int bus, int64_t now_us)
 static void send_states(int64_t now_us)
 {
     for (int j = 0; j < CB_N_JOINTS; ++j) {
+        if (s_dead[j]) {
+            continue; /* board_dead: no frames */
+        }
+        jboard_t *b = &s_board[j];
+        /* jboard_state_frame's fields, through the NaN guard before the encode */
+        cb_can_state_t st = {
+            .seq = b->state_seq++,
+            .mode = jboard_mode_to_can(b->out.active),
+            .faults = jboard_faults_to_can(b->out.faults),
+            .q_rad = b->out.q_rad,
+            .dq_rad_s = b->out.dq_rad_s,
+            .tau_Nm = b->out.tau_meas_Nm,
+            .rod_force_N = b->out.force_meas_N,
+        };
+        if (cb_can_guard_state(&st) > 0) {
+            s_nan_can++;
+            if (!(s_nan_reported[j] & 2u)) {
+                s_nan_reported[j] |= 2u;
+                fault_line(now_us, "nan_can", cb_joints[j].name, "safe_value",
+                           "non-finite state value sent as 0 with the LATCHED fault bit");
+            }
+        }
         cb_can_frame_t f;
-        if (jboard_state_frame(&s_board[j], &f) != CB_OK) {
+        if (cb_can_encode_state(j, &st, &f) != CB_OK) {
             continue; /* out-of-range value: the codec refuses, the WBC sees a gap */
         }
         if (j == s_rec.joint) {
@@ -152,7 +229,7 @@ static void send_states(int64_t now_us)
 
 int main(int argc, char **argv)
 {
-    const char *shm = NULL, *run_dir = NULL;
+    const char *shm = NULL, *run_dir = NULL, *scenario = NULL;
     int ideal_torque = 0;
     for (int i = 1; i < argc; ++i) {
         if (!strcmp(argv[i], "--shm") && i + 1 < argc) {
@@ -174,7 +251,7 @@ int main(int argc, char **argv)
                 return 2;
             }
         } else if (!strcmp(argv[i], "--scenario") && i + 1 < argc) {
-            ++i; /* accepted for a uniform command line; the boards do not need it */
+            scenario = argv[++i]; /* the boards need only its fault plan */
         } else if (!strcmp(argv[i], "--short")) {
         } else {
             fprintf(stderr, "usage: cb_joint_fw --shm /NAME [--ideal-torque]\n");
@@ -187,6 +264,17 @@ int main(int argc, char **argv)
     }
     signal(SIGINT, on_signal);
     signal(SIGTERM, on_signal);
+    char err[200];
+    if (cb_fault_plan_load(&s_plan, scenario, err, sizeof err) != CB_OK) {
+        fprintf(stderr, "cb_joint_fw: scenario faults: %s\n", err);
+        return 2;
+    }
+    cb_assert_set_handler(on_assert);
+    if (run_dir != NULL) {
+        char path[600];
+        snprintf(path, sizeof path, "%s/faults_joint.jsonl", run_dir);
+        s_fault_fd = open(path, O_WRONLY | O_CREAT | O_TRUNC | O_APPEND | O_CLOEXEC, 0644);
+    }
     for (int j = 0; j < CB_N_JOINTS; ++j) {
         if (jboard_init(&s_board[j], j) != CB_OK) {
             fprintf(stderr, "cb_joint_fw: jboard_init failed for %s\n", cb_joints[j].name);
@@ -221,6 +309,31 @@ int main(int argc, char **argv)
             break;
         }
         const int64_t now_us = ls.shm->t_us;
+        if (cb_fault_active(&s_plan, CB_FAULT_JOINT_FW_DIE, -1, now_us) != NULL) {
+            fprintf(stderr, "cb_joint_fw: t=%.4f s scripted fault joint_fw_die: SIGKILL\n",
+                    now_us * 1e-6);
+            kill(getpid(), SIGKILL);
+        }
+        for (int j = 0; j < CB_N_JOINTS; ++j) {
+            const int dead = cb_fault_active(&s_plan, CB_FAULT_BOARD_DEAD, j, now_us) != NULL;
+            if (dead && !s_dead[j]) {
+                fprintf(stderr, "cb_joint_fw: t=%.4f s scripted fault board_dead: %s stops\n",
+                        now_us * 1e-6, cb_joints[j].name);
+            }
+            s_dead[j] = (uint8_t)dead;
+        }
+        if (s_assert_failed == 1) {
+            int line = 0;
+            const char *file = cb_assert_last(&line);
+            char text[96];
+            snprintf(text, sizeof text, "%s:%d", file ? file : "?", line);
+            fprintf(stderr,
+                    "cb_joint_fw: t=%.4f s CB_ASSERT failed (%s %s): commands ignored, "
+                    "boards to safe damping\n",
+                    now_us * 1e-6, text, cb_assert_last_expr());
+            fault_line(now_us, "assert", "joint firmware", "board_safe_damp", text);
+            s_assert_failed = 2;
+        }
         if (s_rec.joint >= 0 && !s_rec.on && !s_rec.truncated && tick % CB_WBC_DIVISOR == 0) {
             s_rec.on = 1; /* the replay app sends states on its ticks 0, 5, 10, ... */
             rec_header(s_rec.in_buf, CM_REPLAY_MAGIC_IN, s_rec.joint);
@@ -241,6 +354,11 @@ int main(int argc, char **argv)
                 .p_b_Pa = (float)w->p_b_Pa,
                 .has_pressure = w->p_a_Pa > 0.0,
             };
+            if (s_dead[j]) {
+                ls.shm->valve_current_A[j] = 0.0; /* board_dead: the valve driver is off */
+                ls.shm->tau_ideal_Nm[j] = 0.0;
+                continue;
+            }
             const cb_status_t jst = jboard_step(&s_board[j], &sens, now_us, NULL);
             if (j == s_rec.joint) {
                 s_rec.in.t_us = now_us;
@@ -252,7 +370,16 @@ int main(int argc, char **argv)
                 s_rec.status = jst;
             }
             const jctl_command_t *c = &s_board[j].cmd;
-            ls.shm->valve_current_A[j] = s_board[j].out.valve_current_A;
+            float i_valve = s_board[j].out.valve_current_A;
+            if (cb_guard_valve_current(&i_valve)) { /* never a NaN to the valve driver */
+                s_nan_valve++;
+                if (!(s_nan_reported[j] & 1u)) {
+                    s_nan_reported[j] |= 1u;
+                    fault_line(now_us, "nan_valve", cb_joints[j].name, "safe_value",
+                               "non-finite valve current replaced by 0 A");
+                }
+            }
+            ls.shm->valve_current_A[j] = i_valve;
             ls.shm->tau_ideal_Nm[j] =
                 (ideal_torque && c->mode == JCTL_MODE_TORQUE) ? c->tau_des_Nm : 0.0;
         }
@@ -273,6 +400,11 @@ int main(int argc, char **argv)
     }
     fprintf(stderr, "cb_joint_fw: cpu_s=%.3f\n", cb_ls_cpu_s());
     fprintf(stderr, "cb_joint_fw: stopped (%u CAN frames rejected)\n", rej);
+    fprintf(stderr, "cb_joint_fw: nan_blocked valve=%u can=%u asserts=%u\n", s_nan_valve, s_nan_can,
+            cb_assert_count());
+    if (s_fault_fd >= 0) {
+        close(s_fault_fd);
+    }
     if (rec_write(run_dir) != 0) {
         rc = 3;
     }

@@ -11,33 +11,72 @@
  *
  * Per WBC tick: drain CAN states (validated) -> joint q, dq; commands; wbc_step; one command
  * frame per bus (torque mode while actuating, OFF otherwise); telemetry; acknowledge the tick.
- * A joint board that reports a fault or stops reporting for CB_WBC_STATE_TIMEOUT_TICKS ticks
- * moves the mode machine to FAULT (all boards OFF). Exit 0 when the emulator ends the run.
+ * Exit 0 when the emulator ends the run.
+ *
+ * Faults and graceful degradation (issue 11, docs/faults.md "Detection and responses"):
+ *  - a board silent for CB_WBC_STATE_TIMEOUT_TICKS ms (3 consecutive state frames missing) or
+ *    reporting a latched fault is "lost": an arm or neck joint becomes inactive at once (P4,
+ *    paper §II-D: wbc_input_t.joint_active = 0, a damping command to its board) and the robot
+ *    keeps balancing on the others; a leg or torso joint lost for CB_WBC_LEG_CONFIRM_TICKS ms
+ *    (at once for a latched fault other than a command timeout), or more than CB_WBC_MAX_LOST
+ *    boards lost, starts a controlled damped descent (mode DESCENT: joint-space damping on
+ *    every healthy board, latched until IDLE). A board whose only latched fault is a command
+ *    timeout (e.g. after a WBC overrun) gets CLEAR_FAULTS and comes back; a board back from
+ *    silence is active again;
+ *  - the manifold pressure sensor (lockstep wiring, supply_Pa) is low-pass filtered
+ *    (CB_WBC_SUPPLY_TAU_S); below CB_WBC_SUPPLY_LOW_PA the torque limits are scaled by the
+ *    available pressure, back above CB_WBC_SUPPLY_OK_PA they are restored;
+ *  - no NaN reaches a CAN frame (cb_can_guard_cmd before every encode; counted);
+ *  - a failed CB_ASSERT: DESCENT (the WBC's own torques are no longer trusted);
+ *  - scripted compute faults of the plan: wbc_overrun (the tick's commands go out `ticks`
+ *    ticks late, the ticks in between are missed) and wbc_die (SIGKILL at t_s).
+ * Every detection is reported on CB_FAULT (cblcm.fault), on stderr and as one line of
+ * DIR/faults_wbc.jsonl (one write(2) each, so a SIGKILL loses none of them).
  *
  * Telemetry (docs/lcm.md): CB_WBC and CB_STATE every tick, CB_JOINTS every
  * $CB_JOINTS_DIVISOR ticks (default 10 = 100 Hz). The time wbc_step takes is measured here
  * (CLOCK_MONOTONIC, app layer) into cycle_time_ns and a histogram written to DIR/timing.json
  * at exit.
  */
+#include <fcntl.h>
 #include <math.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <unistd.h>
 
 #include "apps/operator_script.h"
 #include "can/cb_can_frames.h"
+#include "can/cb_can_guard.h"
 #include "can/cb_can_rx.h"
+#include "cb_assert.h"
 #include "command/cmd_sm.h"
 #include "port/cb_can_port.h"
+#include "port/hil/cb_fault_plan.h"
 #include "port/hil/cb_lockstep.h"
 #include "port/linux/cb_recorder.h"
 #include "port/linux/tlm.h"
 #include "wbc/wbc.h"
 
-/** A board silent for this many WBC ticks is a fault (3 ms, the boards' own timeout). */
+/** A board whose last state frame is this many WBC ticks old (3 consecutive frames missing:
+ *  3 ms, the boards' own command timeout) is lost. Detection latency <= 3 ms from the first
+ *  missing frame. */
 #define CB_WBC_STATE_TIMEOUT_TICKS 3
+/** A leg or torso board lost this long (ms) -> DESCENT (a short gap, e.g. a burst of lost
+ *  frames, only holds its last state meanwhile). */
+#define CB_WBC_LEG_CONFIRM_TICKS 10
+/** More lost boards than this at once -> DESCENT. */
+#define CB_WBC_MAX_LOST 3
+/** CLEAR_FAULTS attempts per board for a latched command timeout. */
+#define CB_WBC_CLEAR_TRIES 5
+/** Supply pressure: filter time constant, low threshold, recovery threshold. */
+#define CB_WBC_SUPPLY_TAU_S 0.005
+#define CB_WBC_SUPPLY_LOW_PA 18.0e6
+#define CB_WBC_SUPPLY_OK_PA 19.0e6
+/** Lowest torque-limit scale with a low supply (the valves still give some force). */
+#define CB_WBC_SUPPLY_SCALE_MIN 0.2
 
 static volatile sig_atomic_t s_stop;
 static void on_signal(int sig)
@@ -67,6 +106,213 @@ typedef struct {
 } joint_rx_t;
 static joint_rx_t s_joint[CB_N_JOINTS];
 
+/* ---- faults: plan, health of each board, reports (issue 11) ---- */
+static cb_fault_plan_t s_plan;
+typedef struct {
+    uint8_t lost;        /**< 1 while silent or latched-faulted */
+    uint8_t inactive;    /**< 1: joint_active = 0 in the WBC (P4) */
+    uint8_t clear_tries; /**< CLEAR_FAULTS attempts for a latched command timeout */
+    uint8_t clear_now;   /**< send CLEAR_FAULTS in this tick's command */
+    int64_t since_us;    /**< when it was lost */
+    uint16_t faults;     /**< CAN fault bits at the detection */
+} joint_health_t;
+static joint_health_t s_health[CB_N_JOINTS];
+static uint32_t s_nan_can;
+static uint8_t s_nan_reported[CB_N_JOINTS];
+static int s_fault_fd = -1; /* DIR/faults_wbc.jsonl */
+static int32_t s_fault_seq;
+static double s_supply_f = -1.0; /* filtered supply pressure (Pa), -1 before the first sample */
+static int s_supply_low;
+static double s_tau_scale = 1.0; /* torque-limit scale from the supply pressure */
+static volatile sig_atomic_t s_assert_failed;
+
+static void on_assert(const char *file, int line, const char *expr)
+{
+    (void)file;
+    (void)line;
+    (void)expr;
+    s_assert_failed = 1; /* acted on in the loop: no I/O here */
+}
+
+static const char *const s_reaction_names[] = {
+    "none",       "joint_inactive", "descent",  "board_safe_damp", "valve_null", "torque_scaled",
+    "safe_value", "continue",       "rejected", "joint_active",    "fault_stop"};
+static const char *const s_kind_names[] = {
+    "?",           "board_silent", "board_fault",    "board_recovered", "peer_dead",
+    "wbc_overrun", "supply_low",   "supply_ok",      "nan_valve",       "nan_can",
+    "assert",      "cmd_rejected", "too_many_faults"};
+
+/** Report one detection: CB_FAULT, stderr, DIR/faults_wbc.jsonl. latency_us < 0: unknown. */
+static void fault_report(int64_t t_us, int kind, int target, const char *target_name, int reaction,
+                         int32_t latency_us, int32_t detail, const char *text)
+{
+    static cblcm_fault m;
+    memset(&m, 0, sizeof m);
+    m.t_us = t_us;
+    m.seq = s_fault_seq++;
+    m.source = CBLCM_FAULT_SOURCE_WBC;
+    m.kind = (int16_t)kind;
+    m.target = (int16_t)target;
+    m.reaction = (int8_t)reaction;
+    m.mode = (int8_t)cmd_sm_mode(&s_sm);
+    m.latency_us = latency_us;
+    m.detail = detail;
+    snprintf((char *)m.target_name, sizeof m.target_name, "%s", target_name);
+    snprintf((char *)m.text, sizeof m.text, "%s", text);
+    tlm_push(&s_tlm, TLM_FAULT, &m);
+    const char *kn = kind >= 0 && kind < (int)(sizeof s_kind_names / sizeof s_kind_names[0])
+                         ? s_kind_names[kind]
+                         : "?";
+    const char *rn =
+        reaction >= 0 && reaction < (int)(sizeof s_reaction_names / sizeof s_reaction_names[0])
+            ? s_reaction_names[reaction]
+            : "?";
+    fprintf(stderr, "cb_wbc_fw: t=%.4f s FAULT %s %s -> %s (%s)\n", t_us * 1e-6, kn, target_name,
+            rn, text);
+    if (s_fault_fd >= 0) {
+        char line[512], lat[32];
+        if (latency_us >= 0) {
+            snprintf(lat, sizeof lat, "%.3f", latency_us * 1e-3);
+        } else {
+            snprintf(lat, sizeof lat, "null");
+        }
+        const int n = snprintf(line, sizeof line,
+                               "{\"t_s\": %.6f, \"source\": \"wbc\", \"kind\": \"%s\", "
+                               "\"target\": \"%s\", \"reaction\": \"%s\", \"latency_ms\": "
+                               "%s, \"detail\": %d, \"mode\": \"%s\", \"text\": \"%s\"}\n",
+                               t_us * 1e-6, kn, target_name, rn, lat, (int)detail,
+                               cmd_mode_name(cmd_sm_mode(&s_sm)), text);
+        if (n > 0 && write(s_fault_fd, line,
+                           (size_t)(n < (int)sizeof line ? n : (int)sizeof line - 1)) < 0) {
+            s_fault_fd = -1;
+        }
+    }
+}
+
+static void enter_descent(int64_t t_us, int kind, int target, const char *target_name,
+                          int32_t detail, const char *why)
+{
+    if (cmd_sm_descent(&s_sm, t_us) == 1) {
+        fault_report(t_us, kind, target, target_name, CBLCM_FAULT_REACTION_DESCENT, -1, detail,
+                     why);
+    }
+}
+
+static int joint_is_essential(int j)
+{
+    return cb_joints[j].cls == CB_JOINT_CLASS_LEG || cb_joints[j].cls == CB_JOINT_CLASS_TORSO;
+}
+
+/* Board health after the CAN drain: detection, P4 deactivation, descent decisions. */
+static void update_health(int64_t now_us, int startup_done)
+{
+    const int actuating = cmd_mode_actuates(cmd_sm_mode(&s_sm));
+    int n_lost = 0;
+    for (int j = 0; j < CB_N_JOINTS; ++j) {
+        joint_health_t *h = &s_health[j];
+        const joint_rx_t *r = &s_joint[j];
+        h->clear_now = 0;
+        if (!startup_done) {
+            continue;
+        }
+        const int64_t age = r->t_us < 0 ? INT64_MAX : now_us - r->t_us;
+        const int silent = age >= (int64_t)CB_WBC_STATE_TIMEOUT_TICKS * CB_WBC_PERIOD_US;
+        const uint16_t fl = r->st.faults;
+        const int latched = !silent && (fl & CB_CAN_FAULT_LATCHED);
+        const int timeout_only =
+            latched && (fl & ~(CB_CAN_FAULT_LATCHED | CB_CAN_FAULT_CMD_TIMEOUT)) == 0;
+        const char *name = cb_joints[j].name;
+        if ((silent || latched) && !h->lost) {
+            h->lost = 1;
+            h->since_us = now_us;
+            h->faults = fl;
+            const int essential = joint_is_essential(j);
+            /* an arm/neck joint leaves the WBC at once; a leg/torso one holds (confirm) */
+            h->inactive = (uint8_t)!essential;
+            const int reaction = !actuating  ? CBLCM_FAULT_REACTION_NONE
+                                 : essential ? CBLCM_FAULT_REACTION_NONE
+                                             : CBLCM_FAULT_REACTION_JOINT_INACTIVE;
+            char text[96];
+            if (silent) {
+                /* onset: the first missing frame, one WBC period after the last one */
+                const int32_t lat =
+                    r->t_us < 0 ? -1 : (int32_t)(now_us - r->t_us - CB_WBC_PERIOD_US);
+                snprintf(text, sizeof text, "no state frame for %lld us%s",
+                         r->t_us < 0 ? -1LL : (long long)age,
+                         essential && actuating ? "; leg/torso: descent if it stays silent" : "");
+                fault_report(now_us, CBLCM_FAULT_KIND_BOARD_SILENT, j, name, reaction, lat, 0,
+                             text);
+            } else {
+                snprintf(text, sizeof text, "board reports latched faults 0x%03x%s", fl,
+                         timeout_only ? " (command timeout: clearing)" : "");
+                fault_report(now_us, CBLCM_FAULT_KIND_BOARD_FAULT, j, name, reaction, -1, fl, text);
+            }
+        } else if (!silent && !latched && h->lost) {
+            h->lost = 0;
+            h->inactive = 0;
+            h->clear_tries = 0;
+            fault_report(now_us, CBLCM_FAULT_KIND_BOARD_RECOVERED, j, name,
+                         CBLCM_FAULT_REACTION_JOINT_ACTIVE, -1, 0,
+                         "state frames again, no latched fault");
+        }
+        if (h->lost && timeout_only && h->clear_tries < CB_WBC_CLEAR_TRIES &&
+            (actuating || cmd_mode_damps(cmd_sm_mode(&s_sm)))) {
+            h->clear_now = 1; /* its only fault is a command timeout: clear it */
+            h->clear_tries++;
+        }
+        if (h->lost) {
+            n_lost++;
+            if (actuating && joint_is_essential(j)) {
+                const int hard = latched && !timeout_only;
+                if (hard ||
+                    now_us - h->since_us >= (int64_t)CB_WBC_LEG_CONFIRM_TICKS * CB_WBC_PERIOD_US) {
+                    enter_descent(
+                        now_us, hard ? CBLCM_FAULT_KIND_BOARD_FAULT : CBLCM_FAULT_KIND_BOARD_SILENT,
+                        j, name, fl,
+                        hard ? "leg/torso board faulted: controlled descent"
+                             : "leg/torso board lost: controlled descent");
+                }
+            }
+        }
+    }
+    if (n_lost > CB_WBC_MAX_LOST && cmd_mode_actuates(cmd_sm_mode(&s_sm))) {
+        char text[96];
+        snprintf(text, sizeof text, "%d boards lost (> %d): controlled descent", n_lost,
+                 CB_WBC_MAX_LOST);
+        enter_descent(now_us, CBLCM_FAULT_KIND_TOO_MANY_FAULTS, -1, "boards", n_lost, text);
+    }
+    for (int j = 0; j < CB_N_JOINTS; ++j) {
+        s_in.joint_active[j] = (uint8_t)!s_health[j].inactive;
+    }
+}
+
+/* Manifold pressure sensor -> filtered value -> torque-limit scale (reported on change). */
+static void update_supply(int64_t now_us, double p_Pa)
+{
+    if (!isfinite(p_Pa)) {
+        return; /* no usable sample: keep the last filtered value */
+    }
+    const double dt = CB_WBC_PERIOD_US * 1e-6;
+    s_supply_f = s_supply_f < 0.0
+                     ? p_Pa
+                     : s_supply_f + dt / (CB_WBC_SUPPLY_TAU_S + dt) * (p_Pa - s_supply_f);
+    if (!s_supply_low && s_supply_f < CB_WBC_SUPPLY_LOW_PA) {
+        s_supply_low = 1;
+        char text[96];
+        snprintf(text, sizeof text, "supply %.1f MPa (filtered) < %.0f MPa: torque limits x %.2f",
+                 s_supply_f * 1e-6, CB_WBC_SUPPLY_LOW_PA * 1e-6,
+                 fmax(CB_WBC_SUPPLY_SCALE_MIN, s_supply_f / CB_SUPPLY_PA));
+        fault_report(now_us, CBLCM_FAULT_KIND_SUPPLY_LOW, -1, "supply",
+                     CBLCM_FAULT_REACTION_TORQUE_SCALED, -1, (int32_t)(s_supply_f * 1e-3), text);
+    } else if (s_supply_low && s_supply_f > CB_WBC_SUPPLY_OK_PA) {
+        s_supply_low = 0;
+        fault_report(now_us, CBLCM_FAULT_KIND_SUPPLY_OK, -1, "supply", CBLCM_FAULT_REACTION_NONE,
+                     -1, (int32_t)(s_supply_f * 1e-3), "supply pressure back: full torque limits");
+    }
+    s_tau_scale =
+        s_supply_low ? fmin(1.0, fmax(CB_WBC_SUPPLY_SCALE_MIN, s_supply_f / CB_SUPPLY_PA)) : 1.0;
+}
+
 static void drain_buses(int64_t now_us)
 {
     for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
@@ -88,7 +334,14 @@ static void drain_buses(int64_t now_us)
 static uint8_t s_traj_active[CB_N_JOINTS];
 static double s_traj_q[CB_N_JOINTS], s_traj_dq[CB_N_JOINTS];
 
-static void send_commands(int actuate, int64_t now_us)
+/* WBC overrun (scripted): the command frames of the late tick, sent when it "finishes" */
+static cb_can_frame_t s_held[CB_CAN_N_BUSES];
+static int s_held_n;
+
+/* One command frame per bus. actuate: the WBC's torques; damp (DESCENT): joint-space damping
+ * (velocity mode, dq_des = 0) on every healthy board; else OFF. hold: keep the frames in
+ * s_held instead of sending them (overrun). */
+static void send_commands(int actuate, int damp, int64_t now_us, int hold)
 {
     for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
         cb_can_cmd_t c;
@@ -97,19 +350,61 @@ static void send_commands(int actuate, int64_t now_us)
         for (int slot = 0; slot < cb_can_bus_n_joints(b); ++slot) {
             int j = cb_can_joint_of_slot(b, slot);
             c.slot[slot].mode = actuate ? CB_CAN_MODE_TORQUE : CB_CAN_MODE_OFF;
-            c.slot[slot].tau_des_Nm = actuate ? (float)s_out.tau_Nm[j] : 0.0f;
-            s_joint[j].tau_sent_Nm = c.slot[slot].tau_des_Nm;
+            double tau = s_out.tau_Nm[j];
+            if (s_tau_scale < 1.0) { /* low supply: limits scaled by the available pressure */
+                const double lim = s_tau_scale * s_cfg.tau_limit_Nm[j];
+                tau = tau > lim ? lim : (tau < -lim ? -lim : tau);
+            }
+            c.slot[slot].tau_des_Nm = actuate ? (float)tau : 0.0f;
             if (actuate && s_traj_active[j]) { /* §II-D note 7: trajectory-controlled joint */
                 /* position mode on the board, the WBC's G-comp torque as feed-forward */
                 c.slot[slot].mode = CB_CAN_MODE_POSITION;
                 c.slot[slot].q_des_rad = (float)s_traj_q[j];
                 c.slot[slot].dq_des_rad_s = (float)s_traj_dq[j];
             }
+            if ((actuate && s_health[j].inactive) || (damp && !s_health[j].lost)) {
+                /* an inactive joint (P4) / DESCENT: the board damps its own joint */
+                c.slot[slot].mode = CB_CAN_MODE_VELOCITY;
+                c.slot[slot].tau_des_Nm = 0.0f;
+                c.slot[slot].q_des_rad = 0.0f;
+                c.slot[slot].dq_des_rad_s = 0.0f;
+            }
+            if (s_health[j].clear_now) {
+                c.slot[slot].mode = CB_CAN_MODE_CLEAR_FAULTS; /* then OFF until the next frame */
+                c.slot[slot].tau_des_Nm = 0.0f;
+                c.slot[slot].q_des_rad = 0.0f;
+                c.slot[slot].dq_des_rad_s = 0.0f;
+            }
+        }
+        for (int slot = 0; slot < cb_can_bus_n_joints(b); ++slot) {
+            const cb_can_joint_cmd_t *sc = &c.slot[slot];
+            const int j = cb_can_joint_of_slot(b, slot);
+            if (!(isfinite(sc->tau_des_Nm) && isfinite(sc->q_des_rad) &&
+                  isfinite(sc->dq_des_rad_s))) {
+                s_nan_can++;
+                if (!s_nan_reported[j]) {
+                    s_nan_reported[j] = 1;
+                    fault_report(now_us, CBLCM_FAULT_KIND_NAN_CAN, j, cb_joints[j].name,
+                                 CBLCM_FAULT_REACTION_SAFE_VALUE, 0, 0,
+                                 "non-finite command replaced by board damping");
+                }
+            }
+        }
+        cb_can_guard_cmd(&c, cb_can_bus_n_joints(b)); /* never a NaN on the bus */
+        for (int slot = 0; slot < cb_can_bus_n_joints(b); ++slot) {
+            s_joint[cb_can_joint_of_slot(b, slot)].tau_sent_Nm = c.slot[slot].tau_des_Nm;
         }
         cb_can_frame_t f;
         if (cb_can_encode_cmd(b, &c, &f) == CB_OK) {
-            cb_can_port_send(&s_port[b], &f, now_us);
+            if (hold) {
+                s_held[b] = f;
+            } else {
+                cb_can_port_send(&s_port[b], &f, now_us);
+            }
         }
+    }
+    if (hold) {
+        s_held_n = CB_CAN_N_BUSES;
     }
 }
 
@@ -389,12 +684,22 @@ int main(int argc, char **argv)
     signal(SIGTERM, on_signal);
 
     wbc_config_default(&s_cfg);
+    char err[200];
+    if (cb_fault_plan_load(&s_plan, scenario, err, sizeof err) != CB_OK) {
+        fprintf(stderr, "cb_wbc_fw: scenario faults: %s\n", err);
+        return 2;
+    }
+    cb_assert_set_handler(on_assert);
+    if (run_dir != NULL) {
+        char path[512];
+        snprintf(path, sizeof path, "%s/faults_wbc.jsonl", run_dir);
+        s_fault_fd = open(path, O_WRONLY | O_CREAT | O_TRUNC | O_APPEND | O_CLOEXEC, 0644);
+    }
     if (wbc_init(&s_wbc, &s_cfg) != CB_OK || cmd_sm_init(&s_sm, NULL, 0) != CB_OK) {
         fprintf(stderr, "cb_wbc_fw: controller init failed\n");
         return 2;
     }
     wbc_input_default(&s_in, &s_cfg);
-    char err[200];
     if (op_script_load(&s_script, scenario, err, sizeof err) != CB_OK) {
         fprintf(stderr, "cb_wbc_fw: scenario: %s\n", err);
         return 2;
@@ -451,8 +756,11 @@ int main(int argc, char **argv)
             1000000 / CB_WBC_PERIOD_US, tlm_default_url(), shm, s_script.n_cmds);
     int rc = 0;
     uint32_t seq = 0;
-    int fault_reported = 0;
-    int joints_div = 10; /* CB_JOINTS every 10 ticks = 100 Hz */
+    int overrun_busy = 0;      /* ticks left of a scripted overrun (missed ticks) */
+    int overrun_late = 0;      /* ticks the current overrun has lasted */
+    uint32_t overrun_done = 0; /* bit per plan entry: that overrun happened */
+    uint32_t n_missed = 0;     /* ticks missed to overruns */
+    int joints_div = 10;       /* CB_JOINTS every 10 ticks = 100 Hz */
     const char *jd = getenv("CB_JOINTS_DIVISOR");
     if (jd != NULL && *jd) {
         char *end = NULL;
@@ -477,26 +785,69 @@ int main(int argc, char **argv)
             break;
         }
         const int64_t now_us = ls.shm->t_us;
+        /* scripted compute faults (issue 11) */
+        if (cb_fault_active(&s_plan, CB_FAULT_WBC_DIE, -1, now_us) != NULL) {
+            fprintf(stderr, "cb_wbc_fw: t=%.4f s scripted fault wbc_die: SIGKILL\n", now_us * 1e-6);
+            kill(getpid(), SIGKILL);
+        }
+        if (overrun_busy > 0) { /* the late tick is still running: this tick is missed */
+            ++overrun_late;
+            if (--overrun_busy == 0) {
+                for (int b = 0; b < s_held_n; ++b) { /* the late tick finishes: its commands */
+                    cb_can_port_send(&s_port[b], &s_held[b], now_us);
+                }
+                s_held_n = 0;
+                /* the WBC sees its own overrun when the late tick ends (its clock): latency
+                 * from the missed deadline (one period after the tick started) */
+                char text[96];
+                snprintf(text, sizeof text,
+                         "tick of t=%.3f s finished %d ticks late (%d missed): commands late",
+                         (now_us - (int64_t)overrun_late * CB_WBC_PERIOD_US) * 1e-6, overrun_late,
+                         overrun_late - 1);
+                fault_report(now_us, CBLCM_FAULT_KIND_WBC_OVERRUN, -1, "wbc firmware",
+                             CBLCM_FAULT_REACTION_NONE, (overrun_late - 1) * CB_WBC_PERIOD_US,
+                             overrun_late, text);
+                overrun_late = 0;
+            } else {
+                n_missed++;
+                if (cb_ls_done(&ls, CB_LS_ROLE_WBC, tick) != CB_OK) {
+                    rc = 3;
+                    break;
+                }
+                continue;
+            }
+        }
+        int overrun_ticks = 0;
+        for (int i = 0; i < s_plan.n && i < 32; ++i) {
+            const cb_fault_t *f = &s_plan.f[i];
+            if (f->kind == CB_FAULT_WBC_OVERRUN && !(overrun_done & (1u << i)) &&
+                now_us >= f->t0_us && now_us < f->t1_us) {
+                overrun_done |= 1u << i;
+                overrun_ticks = (int)lround(f->p[0]);
+            }
+        }
         const int64_t t_tick0 = mono_ns();
         drain_buses(now_us);
-        /* joint state -> controller input; a silent or faulted board stops actuation */
-        int bad_joint = -1;
+        /* joint state -> controller input; board health (silent, latched) -> P4 / DESCENT */
         for (int j = 0; j < CB_N_JOINTS; ++j) {
-            if (s_joint[j].t_us < 0 ||
-                now_us - s_joint[j].t_us > CB_WBC_STATE_TIMEOUT_TICKS * CB_WBC_PERIOD_US ||
-                (s_joint[j].st.faults & CB_CAN_FAULT_LATCHED)) {
-                bad_joint = bad_joint < 0 ? j : bad_joint;
-            }
             s_in.q_rad[j] = s_joint[j].st.q_rad;
             s_in.dq_rad_s[j] = s_joint[j].st.dq_rad_s;
         }
-        if (bad_joint >= 0 && tick > 2 * CB_WBC_DIVISOR && cmd_mode_actuates(cmd_sm_mode(&s_sm))) {
-            cmd_sm_fault(&s_sm, now_us);
-            if (!fault_reported) {
-                fprintf(stderr, "cb_wbc_fw: t=%.3f s joint board %s %s: FAULT, boards OFF\n",
-                        now_us * 1e-6, cb_joints[bad_joint].name,
-                        s_joint[bad_joint].t_us < 0 ? "never reported" : "silent or faulted");
-                fault_reported = 1;
+        update_health(now_us, tick > 2 * CB_WBC_DIVISOR);
+        update_supply(now_us, ls.shm->supply_Pa);
+        if (s_assert_failed == 1) {
+            s_assert_failed = 2;
+            int line = 0;
+            const char *file = cb_assert_last(&line);
+            char text[96];
+            snprintf(text, sizeof text, "CB_ASSERT %s:%d %s", file ? file : "?", line,
+                     cb_assert_last_expr() ? cb_assert_last_expr() : "");
+            if (cmd_sm_descent(&s_sm, now_us) == 1) {
+                fault_report(now_us, CBLCM_FAULT_KIND_ASSERT, -1, "wbc firmware",
+                             CBLCM_FAULT_REACTION_DESCENT, -1, (int32_t)cb_assert_count(), text);
+            } else {
+                fault_report(now_us, CBLCM_FAULT_KIND_ASSERT, -1, "wbc firmware",
+                             CBLCM_FAULT_REACTION_NONE, -1, (int32_t)cb_assert_count(), text);
             }
         }
         memcpy(s_in.gyro_rad_s, ls.shm->gyro_rad_s, sizeof s_in.gyro_rad_s);
@@ -528,7 +879,10 @@ int main(int argc, char **argv)
         timing_add(&s_t_step, step_ns);
         /* while actuating, a failed step still sends its documented safe output (damping) */
         int actuate = cmd_mode_actuates(cmd_sm_mode(&s_sm));
-        send_commands(actuate, now_us);
+        send_commands(actuate, cmd_mode_damps(cmd_sm_mode(&s_sm)), now_us, overrun_ticks > 0);
+        if (overrun_ticks > 0) {
+            overrun_busy = overrun_ticks; /* reported when it finishes, above */
+        }
         publish(now_us, seq++, (int32_t)(step_ns < INT32_MAX ? step_ns : INT32_MAX));
         if (joints_div > 0 && (seq - 1) % (uint32_t)joints_div == 0) {
             publish_joints(&ls, now_us, joints_seq++);
@@ -545,6 +899,11 @@ int main(int argc, char **argv)
             rc = 3;
             break;
         }
+    }
+    fprintf(stderr, "cb_wbc_fw: nan_blocked can=%u asserts=%u missed_ticks=%u\n", s_nan_can,
+            cb_assert_count(), n_missed);
+    if (s_fault_fd >= 0) {
+        close(s_fault_fd);
     }
     tlm_stats_t ts;
     tlm_stats(&s_tlm, &ts);

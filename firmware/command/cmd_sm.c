@@ -14,13 +14,14 @@
 
 /* allowed[from][to] for real modes (IDLE..FAULT); KEEP is resolved before the lookup. */
 static const unsigned char allowed[CMD_MODE_COUNT][CMD_MODE_COUNT] = {
-    /*               KEEP IDLE HUNG GCOMP BAL FAULT */
-    /* KEEP    */ {0, 0, 0, 0, 0, 0},
-    /* IDLE    */ {0, 1, 1, 1, 0, 1},
-    /* HUNG    */ {0, 1, 1, 0, 0, 1},
-    /* GCOMP   */ {0, 1, 0, 1, 1, 1},
-    /* BALANCE */ {0, 1, 0, 1, 1, 1},
-    /* FAULT   */ {0, 1, 0, 0, 0, 1},
+    /*               KEEP IDLE HUNG GCOMP BAL FAULT DESCENT */
+    /* KEEP    */ {0, 0, 0, 0, 0, 0, 0},
+    /* IDLE    */ {0, 1, 1, 1, 0, 1, 0},
+    /* HUNG    */ {0, 1, 1, 0, 0, 1, 1},
+    /* GCOMP   */ {0, 1, 0, 1, 1, 1, 1},
+    /* BALANCE */ {0, 1, 0, 1, 1, 1, 1},
+    /* FAULT   */ {0, 1, 0, 0, 0, 1, 0},
+    /* DESCENT */ {0, 1, 0, 0, 0, 1, 1},
 };
 
 /* Which setpoint groups each (target) mode accepts. */
@@ -31,10 +32,11 @@ static const int32_t groups_in_mode[CMD_MODE_COUNT] = {
     CMD_SET_GAINS | CMD_SET_DAMPING, /* GCOMP */
     CMD_SET_ALL,                     /* BALANCE: CoM target, tasks */
     0,                               /* FAULT: nothing until reset */
+    0,                               /* DESCENT: nothing until reset */
 };
 
-static const char *const mode_names[CMD_MODE_COUNT] = {"KEEP",  "IDLE",    "GCOMP_HUNG",
-                                                       "GCOMP", "BALANCE", "FAULT"};
+static const char *const mode_names[CMD_MODE_COUNT] = {"KEEP",    "IDLE",  "GCOMP_HUNG", "GCOMP",
+                                                       "BALANCE", "FAULT", "DESCENT"};
 static const char *const reason_names[CMD_REASON_COUNT] = {"CMD_OK",
                                                            "CMD_REJ_EMPTY",
                                                            "CMD_REJ_NAN",
@@ -106,13 +108,18 @@ int cmd_mode_actuates(cmd_mode_t m)
     return m == CMD_MODE_GCOMP_HUNG || m == CMD_MODE_GCOMP || m == CMD_MODE_BALANCE;
 }
 
+int cmd_mode_damps(cmd_mode_t m)
+{
+    return m == CMD_MODE_DESCENT;
+}
+
 cmd_wbc_mode_t cmd_mode_to_wbc(cmd_mode_t m)
 {
     switch (m) {
     case CMD_MODE_GCOMP_HUNG: return CMD_WBC_GCOMP_HUNG;
     case CMD_MODE_GCOMP: return CMD_WBC_GCOMP;
     case CMD_MODE_BALANCE: return CMD_WBC_BALANCE;
-    default: return CMD_WBC_IDLE; /* IDLE, FAULT (stop), KEEP, garbage */
+    default: return CMD_WBC_IDLE; /* IDLE, FAULT (stop), DESCENT, KEEP, garbage */
     }
 }
 
@@ -184,6 +191,21 @@ int cmd_sm_fault(cmd_sm_t *self, int64_t t_us)
         self->mode_since_us = t_us;
     }
     return CB_OK;
+}
+
+int cmd_sm_descent(cmd_sm_t *self, int64_t t_us)
+{
+    if (!self)
+        return CB_ERR_ARG;
+    if (!cmd_mode_actuates(self->mode))
+        return 0;
+    self->mode = CMD_MODE_DESCENT;
+    self->mode_since_us = t_us;
+    /* as on any exit from actuation: the CoM target and tasks are forgotten */
+    self->sp.valid_mask &= ~(CMD_SET_COM | CMD_SET_TASKS);
+    for (int j = 0; j < CB_MAX_TASKS; j++)
+        self->sp.task_link[j] = -1;
+    return 1;
 }
 
 /* ---- support hull ------------------------------------------------------------------------ */

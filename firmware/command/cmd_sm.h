@@ -11,12 +11,13 @@
  *
  * Modes and allowed transitions ('=' stays, setpoint updates only):
  *
- *     from \ to    IDLE  GCOMP_HUNG  GCOMP  BALANCE  FAULT
- *     IDLE          =       arm       arm      -       Y
- *     GCOMP_HUNG    Y        =         -       -       Y
- *     GCOMP         Y        -         =       Y       Y
- *     BALANCE       Y        -         Y       =       Y
- *     FAULT         Y        -         -       -       =
+ *     from \ to    IDLE  GCOMP_HUNG  GCOMP  BALANCE  FAULT  DESCENT
+ *     IDLE          =       arm       arm      -       Y      -
+ *     GCOMP_HUNG    Y        =         -       -       Y      Y
+ *     GCOMP         Y        -         =       Y       Y      Y
+ *     BALANCE       Y        -         Y       =       Y      Y
+ *     FAULT         Y        -         -       -       =      -
+ *     DESCENT       Y        -         -       -       Y      =
  *
  * "arm": leaving IDLE starts actuation and needs arm_key == CMD_ARM_KEY; GCOMP and BALANCE
  * also need a support hull (>= 3 contact points, non-degenerate). A stray command therefore
@@ -24,6 +25,13 @@
  * key cannot leave IDLE, BALANCE is only reachable from GCOMP, a replayed old command fails
  * the age check and, while actuating, the sequence check. A plain stop (mode FAULT, nothing
  * else set) is always accepted. FAULT is latched until an explicit IDLE command.
+ *
+ * DESCENT (issue 11, docs/faults.md): a controlled damped descent. The WBC enters it itself
+ * (cmd_sm_descent) when a leg or torso joint board is lost or too many boards are, and an
+ * operator may command it from an actuating mode (a plain mode change, nothing set). In
+ * DESCENT the WBC's torques are not used: every healthy board gets a joint-space damping
+ * command (velocity mode, dq_des = 0), the faulted ones OFF. Latched like FAULT: only an
+ * explicit IDLE (or a stop, FAULT) leaves it; no setpoint group is accepted in it.
  */
 #ifndef CMD_SM_H
 #define CMD_SM_H
@@ -40,7 +48,8 @@ typedef enum {
     CMD_MODE_GCOMP = 3,      /**< gravity compensation on the ground, f_u = 0 (P1-P6) */
     CMD_MODE_BALANCE = 4,    /**< CoP-constrained balancer (29)-(32) */
     CMD_MODE_FAULT = 5,      /**< stop: actuation off, latched until an IDLE command */
-    CMD_MODE_COUNT = 6
+    CMD_MODE_DESCENT = 6,    /**< damped descent: joint damping on every healthy board, latched */
+    CMD_MODE_COUNT = 7
 } cmd_mode_t;
 
 /** The WBC's modes, mirrored here so this library does not depend on firmware/wbc headers.
@@ -194,12 +203,20 @@ int cmd_sm_handle(cmd_sm_t *self, const cb_command_t *in, const cmd_support_t *s
 
 /** Firmware-side stop (WBC failure, joint-board fault, lockstep timeout): any mode -> FAULT. */
 int cmd_sm_fault(cmd_sm_t *self, int64_t t_us);
+/** Firmware-side controlled descent (a leg board lost, too many boards lost, a failed
+ *  assertion): an actuating mode -> DESCENT. IDLE, FAULT and DESCENT stay as they are (there
+ *  is nothing to descend from, or a stop already holds). @return 1 if the mode changed to
+ *  DESCENT, 0 if not, CB_ERR_ARG for NULL. */
+int cmd_sm_descent(cmd_sm_t *self, int64_t t_us);
 
 /** 1 if (from -> to) is in the transition table (from == to counts as allowed). */
 int cmd_transition_allowed(cmd_mode_t from, cmd_mode_t to);
-/** 1 for modes that drive the valves (GCOMP_HUNG, GCOMP, BALANCE). */
+/** 1 for modes in which the WBC's torques drive the valves (GCOMP_HUNG, GCOMP, BALANCE);
+ *  DESCENT drives them with board-side damping only (0 here, see cmd_mode_damps). */
 int cmd_mode_actuates(cmd_mode_t m);
-/** Mode the WBC should run; FAULT, KEEP and unknown values map to CMD_WBC_IDLE. */
+/** 1 for DESCENT: every healthy board in joint-space damping. */
+int cmd_mode_damps(cmd_mode_t m);
+/** Mode the WBC should run; FAULT, DESCENT, KEEP and unknown values map to CMD_WBC_IDLE. */
 cmd_wbc_mode_t cmd_mode_to_wbc(cmd_mode_t m);
 
 static inline cmd_mode_t cmd_sm_mode(const cmd_sm_t *self)

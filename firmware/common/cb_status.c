@@ -20,25 +20,4 @@ const char *cb_status_str(int status)
     }
 }
 
-/* File-scope static: the assertion record is the one piece of global state, by design. */
-static const char *s_assert_file;
-static const char *s_assert_expr;
-static int s_assert_line;
-
-void cb_assert_failed(const char *file, int line, const char *expr)
-{
-    if (s_assert_file == NULL) {
-        s_assert_file = file;
-        s_assert_line = line;
-        s_assert_expr = expr;
-    }
-}
-
-const char *cb_assert_last(int *line)
-{
-    if (line != NULL) {
-        *line = s_assert_line;
-    }
-    (void)s_assert_expr;
-    return s_assert_file;
-}
+/* cb_assert_failed / cb_assert_last: cb_assert.c (the record and its handler). */

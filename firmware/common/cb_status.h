@@ -23,7 +23,8 @@ typedef enum {
 /** Short, stable name of a status code ("CB_ERR_NAN"). Never NULL. */
 const char *cb_status_str(int status);
 
-/** Records the first failed assertion (file, line); hot paths stay lean. */
+/** Records the first failed assertion (file, line), counts it and calls the image's handler
+ *  (cb_assert.h: the image goes to its safe state and reports); hot paths stay lean. */
 void cb_assert_failed(const char *file, int line, const char *expr);
 /** Last recorded assertion failure, or NULL if none. */
 const char *cb_assert_last(int *line);

@@ -10,7 +10,10 @@
  * CB_TRUTH at --truth-hz (default 200, 0 = off) and applies live CB_PUSH messages at the next
  * step boundary (logged to DIR/live_pushes.jsonl); both go through the telemetry side thread's
  * wait-free rings, so the physics never waits for LCM. --forever runs until SIGINT/SIGTERM
- * (interactive sessions). Exit codes: 0 finished,
+ * (interactive sessions). A firmware peer that dies (issue 11: its pid is watched, noticed
+ * within 0.5 ms) is marked dead in the segment, reported (a "fault {json}" line on stdout and
+ * CB_FAULT) and the run goes on without it: a dead joint-board process leaves every valve at
+ * 0 A, a dead WBC leaves the boards to their 3 ms command watchdogs. Exit codes: 0 finished,
  * 2 bad arguments or scenario, 3 a firmware peer failed (message on stderr), 4 emulator error.
  */
 #define _GNU_SOURCE
@@ -270,6 +273,39 @@ static void lcm_publish_truth(const cbsim_truth_t *t, int n_push_slots, int32_t 
     tlm_push(&s_tlm, TLM_TRUTH, &m);
 }
 
+/* ---- faults the emulator detects (issue 11): a dead firmware peer --------------------------
+ * One line "fault {json}" on stdout (tools/hil/run.py collects them into summary.json) and one
+ * CB_FAULT message. */
+static int32_t s_fault_seq;
+
+static void report_peer_dead(cb_ls_role_t role, int64_t t_us)
+{
+    const char *name = cb_ls_role_name(role);
+    const char *reaction =
+        role == CB_LS_ROLE_JOINT ? "continue, valves 0 A" : "continue, boards' watchdogs";
+    printf("fault {\"t_s\": %.6f, \"source\": \"emulator\", \"kind\": \"peer_dead\", "
+           "\"target\": \"%s\", \"reaction\": \"%s\", \"latency_ms\": null}\n",
+           t_us * 1e-6, name, reaction);
+    fflush(stdout);
+    fprintf(stderr, "cbsim: t=%.4f s %s died: the run goes on without it (%s)\n", t_us * 1e-6, name,
+            reaction);
+    if (s_lcm_on) {
+        static cblcm_fault m;
+        memset(&m, 0, sizeof m);
+        m.t_us = t_us;
+        m.seq = s_fault_seq++;
+        m.source = CBLCM_FAULT_SOURCE_EMULATOR;
+        m.kind = CBLCM_FAULT_KIND_PEER_DEAD;
+        m.target = (int16_t)role;
+        m.reaction = CBLCM_FAULT_REACTION_CONTINUE;
+        m.mode = -1;
+        m.latency_us = -1;
+        snprintf((char *)m.target_name, sizeof m.target_name, "%s", name);
+        snprintf((char *)m.text, sizeof m.text, "%s exited; lockstep goes on (%s)", name, reaction);
+        tlm_push(&s_tlm, TLM_FAULT, &m);
+    }
+}
+
 static void lcm_side_stop(void)
 {
     if (s_lcm_on) {
@@ -378,6 +414,8 @@ int main(int argc, char **argv)
         fprintf(stderr, "cbsim: %s\n", ls.shm->fault);
         rc = 3;
     }
+    cb_ls_watch_peers(&ls, (1 << CB_LS_ROLE_JOINT) | (1 << CB_LS_ROLE_WBC));
+    int joint_dead = 0, wbc_dead = 0;
 
     static cbsim_sensors_t sens;
     static cbsim_truth_t truth;
@@ -402,18 +440,28 @@ int main(int argc, char **argv)
         }
         memcpy(ls.shm->gyro_rad_s, sens.gyro_b, sizeof sens.gyro_b);
         memcpy(ls.shm->accel_m_s2, sens.acc_b, sizeof sens.acc_b);
-        /* 2. joint boards */
-        if (cb_ls_go(&ls, CB_LS_ROLE_JOINT, k) != CB_OK ||
-            cb_ls_wait_done(&ls, CB_LS_ROLE_JOINT, k, peer_timeout_ms) != CB_OK) {
-            rc = 3;
-            break;
+        ls.shm->supply_Pa = CB_SUPPLY_PA; /* the manifold pressure sensor (nominal supply) */
+        /* 2. joint boards (a dead joint-board process: every valve at 0 A from now on) */
+        if (!joint_dead) {
+            if (cb_ls_go(&ls, CB_LS_ROLE_JOINT, k) != CB_OK) {
+                rc = 3;
+                break;
+            }
+            st = cb_ls_wait_done(&ls, CB_LS_ROLE_JOINT, k, peer_timeout_ms);
+            if (st == CB_ERR_FAULT) {
+                joint_dead = 1;
+                report_peer_dead(CB_LS_ROLE_JOINT, (int64_t)(k * CB_JOINT_PERIOD_US));
+            } else if (st != CB_OK) {
+                rc = 3;
+                break;
+            }
         }
         for (int j = 0; j < CB_N_JOINTS; ++j) {
-            act.valve_current_A[j] = ls.shm->valve_current_A[j];
-            act.tau_Nm[j] = ls.shm->tau_ideal_Nm[j];
+            act.valve_current_A[j] = joint_dead ? 0.0 : ls.shm->valve_current_A[j];
+            act.tau_Nm[j] = joint_dead ? 0.0 : ls.shm->tau_ideal_Nm[j];
         }
         /* 3. WBC every CB_WBC_DIVISOR ticks, overlapped with the physics step */
-        const int wbc_tick = (k % CB_WBC_DIVISOR) == 0;
+        const int wbc_tick = !wbc_dead && (k % CB_WBC_DIVISOR) == 0;
         if (wbc_tick && cb_ls_go(&ls, CB_LS_ROLE_WBC, k) != CB_OK) {
             rc = 3;
             break;
@@ -426,9 +474,15 @@ int main(int argc, char **argv)
             rc = 4;
             break;
         }
-        if (wbc_tick && cb_ls_wait_done(&ls, CB_LS_ROLE_WBC, k, peer_timeout_ms) != CB_OK) {
-            rc = 3;
-            break;
+        if (wbc_tick) {
+            st = cb_ls_wait_done(&ls, CB_LS_ROLE_WBC, k, peer_timeout_ms);
+            if (st == CB_ERR_FAULT) {
+                wbc_dead = 1;
+                report_peer_dead(CB_LS_ROLE_WBC, (int64_t)(k * CB_JOINT_PERIOD_US));
+            } else if (st != CB_OK) {
+                rc = 3;
+                break;
+            }
         }
         if (s_lcm_on && truth_div > 0 && (k + 1) % truth_div == 0) {
             lcm_publish_truth(&truth, CBSIM_MAX_PUSHES, truth_seq++);

@@ -40,11 +40,13 @@ CHANNELS = {
     "CB_CMD": cblcm.command,
     "CB_CMD_ACK": cblcm.command_ack,
     "CB_PUSH": cblcm.push,
+    "CB_FAULT": cblcm.fault,
 }
 
 #: All generated types, by class name.
 TYPES = {name: getattr(cblcm, name) for name in
-         ("robot_state", "wbc_state", "joint_status", "truth", "command", "command_ack", "push")}
+         ("robot_state", "wbc_state", "joint_status", "truth", "command", "command_ack", "push",
+          "fault")}
 
 DEFAULT_URL = "tcpq://127.0.0.1:7700"
 

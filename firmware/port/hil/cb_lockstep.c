@@ -6,6 +6,8 @@
 #include <errno.h>
 #include <sched.h>
 #include <fcntl.h>
+#include <poll.h>
+#include <sys/syscall.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -63,7 +65,8 @@ static struct timespec deadline_ms(int timeout_ms)
 /* Wait on a semaphore; poll briefly first, yielding the CPU between polls (the peer
  * usually answers within microseconds, a futex sleep/wake costs more than that, and on a
  * 2-core machine the peer may be waiting for this very core). */
-static int sem_wait_ms(sem_t *sem, volatile int32_t *stop, int timeout_ms)
+static int sem_wait_ms(sem_t *sem, volatile int32_t *stop, int timeout_ms, cb_ls_t *watch_ls,
+                       int watch_role)
 {
     const int polls = spin_polls();
     for (int i = 0; i < polls; ++i) {
@@ -77,16 +80,44 @@ static int sem_wait_ms(sem_t *sem, volatile int32_t *stop, int timeout_ms)
     }
     struct timespec dl = deadline_ms(timeout_ms);
     for (;;) {
-        if (sem_timedwait(sem, &dl) == 0) {
+        struct timespec slice = dl;
+        const int watched = watch_ls != NULL && watch_ls->watch[watch_role];
+        if (watched) { /* short slices: a dead peer is noticed within CB_LS_DEAD_POLL_US */
+            clock_gettime(CLOCK_REALTIME, &slice);
+            slice.tv_nsec += CB_LS_DEAD_POLL_US * 1000L;
+            if (slice.tv_nsec >= 1000000000L) {
+                slice.tv_sec += 1;
+                slice.tv_nsec -= 1000000000L;
+            }
+            if (slice.tv_sec > dl.tv_sec ||
+                (slice.tv_sec == dl.tv_sec && slice.tv_nsec > dl.tv_nsec)) {
+                slice = dl;
+            }
+        }
+        if (sem_timedwait(sem, &slice) == 0) {
             return 0;
         }
-        if (errno == EINTR) {
+        const int err = errno;
+        if (err == EINTR) {
             if (*stop) {
                 return -2;
             }
             continue;
         }
-        return *stop ? -2 : -1;
+        if (*stop) {
+            return -2;
+        }
+        if (watched && cb_ls_peer_exited(watch_ls, (cb_ls_role_t)watch_role)) {
+            return sem_trywait(sem) == 0 ? 0 : -3; /* it may have answered, then died */
+        }
+        if (err == ETIMEDOUT && watched) {
+            struct timespec now;
+            clock_gettime(CLOCK_REALTIME, &now);
+            if (now.tv_sec < dl.tv_sec || (now.tv_sec == dl.tv_sec && now.tv_nsec < dl.tv_nsec)) {
+                continue; /* only the slice ended */
+            }
+        }
+        return -1;
     }
 }
 
@@ -96,6 +127,9 @@ cb_status_t cb_ls_create(cb_ls_t *ls, const char *name)
         return CB_ERR_ARG;
     }
     memset(ls, 0, sizeof *ls);
+    for (int r = 0; r < CB_LS_N_ROLES; ++r) {
+        ls->pidfd[r] = -1;
+    }
     shm_unlink(name);
     int fd = shm_open(name, O_CREAT | O_EXCL | O_RDWR, 0600);
     if (fd < 0) {
@@ -121,6 +155,9 @@ cb_status_t cb_ls_create(cb_ls_t *ls, const char *name)
             return CB_ERR_IO;
         }
     }
+    for (int r = 0; r < CB_LS_N_ROLES; ++r) {
+        s->dead_t_us[r] = -1;
+    }
     s->n_joints = CB_N_JOINTS;
     s->wbc_divisor = CB_WBC_DIVISOR;
     s->version = CB_LS_VERSION;
@@ -138,6 +175,9 @@ cb_status_t cb_ls_attach(cb_ls_t *ls, const char *name, cb_ls_role_t role, int t
         return CB_ERR_ARG;
     }
     memset(ls, 0, sizeof *ls);
+    for (int r = 0; r < CB_LS_N_ROLES; ++r) {
+        ls->pidfd[r] = -1;
+    }
     for (int waited = 0;; waited += 10) {
         int fd = shm_open(name, O_RDWR, 0600);
         struct stat st;
@@ -156,6 +196,8 @@ cb_status_t cb_ls_attach(cb_ls_t *ls, const char *name, cb_ls_role_t role, int t
                 }
                 ls->shm = s;
                 snprintf(ls->name, sizeof ls->name, "%s", name);
+                s->pid[role] = (int32_t)getpid(); /* before the attached bit: the emulator
+                                                     watches this pid */
                 __atomic_or_fetch(&s->attached, 1 << role, __ATOMIC_ACQ_REL);
                 return CB_OK;
             }
@@ -174,6 +216,12 @@ void cb_ls_close(cb_ls_t *ls)
 {
     if (ls == NULL || ls->shm == NULL) {
         return;
+    }
+    for (int r = 0; r < CB_LS_N_ROLES; ++r) {
+        if (ls->pidfd[r] >= 0) {
+            close(ls->pidfd[r]);
+            ls->pidfd[r] = -1;
+        }
     }
     if (ls->owner) {
         cb_ls_stop(ls, "emulator closed the run");
@@ -211,6 +259,65 @@ cb_status_t cb_ls_wait_attached(cb_ls_t *ls, int role_mask, int timeout_ms)
     }
 }
 
+cb_status_t cb_ls_watch_peers(cb_ls_t *ls, int role_mask)
+{
+    if (ls == NULL || ls->shm == NULL) {
+        return CB_ERR_ARG;
+    }
+    for (int r = 0; r < CB_LS_N_ROLES; ++r) {
+        if (!(role_mask & (1 << r)) || ls->shm->pid[r] <= 0) {
+            continue;
+        }
+#ifdef SYS_pidfd_open
+        if (ls->pidfd[r] < 0) {
+            ls->pidfd[r] = (int)syscall(SYS_pidfd_open, (pid_t)ls->shm->pid[r], 0);
+        }
+#endif
+        ls->watch[r] = 1;
+    }
+    return CB_OK;
+}
+
+/* /proc fallback: the peer is gone or a zombie (it is not our child: its parent reaps it) */
+static int proc_exited(int32_t pid)
+{
+    char path[64], buf[256];
+    snprintf(path, sizeof path, "/proc/%d/stat", (int)pid);
+    FILE *f = fopen(path, "r");
+    if (f == NULL) {
+        return 1;
+    }
+    const size_t n = fread(buf, 1, sizeof buf - 1, f);
+    fclose(f);
+    buf[n] = '\0';
+    const char *p = strrchr(buf, ')');
+    return p != NULL && (p[2] == 'Z' || p[2] == 'X');
+}
+
+int cb_ls_peer_exited(cb_ls_t *ls, cb_ls_role_t role)
+{
+    if (ls == NULL || ls->shm == NULL || role < 0 || role >= CB_LS_N_ROLES) {
+        return 0;
+    }
+    if (ls->shm->dead & (1 << role)) {
+        return 1;
+    }
+    if (!ls->watch[role]) {
+        return 0;
+    }
+    if (ls->pidfd[role] >= 0) {
+        struct pollfd pfd = {.fd = ls->pidfd[role], .events = POLLIN, .revents = 0};
+        return poll(&pfd, 1, 0) > 0 && (pfd.revents & (POLLIN | POLLHUP | POLLERR));
+    }
+    return proc_exited(ls->shm->pid[role]);
+}
+
+int cb_ls_is_dead(const cb_ls_t *ls, cb_ls_role_t role)
+{
+    return ls != NULL && ls->shm != NULL && role >= 0 && role < CB_LS_N_ROLES &&
+           (ls->shm->dead & (1 << role)) != 0;
+}
+
 cb_status_t cb_ls_go(cb_ls_t *ls, cb_ls_role_t role, uint64_t tick)
 {
     if (ls->shm->stop) {
@@ -224,10 +331,17 @@ cb_status_t cb_ls_go(cb_ls_t *ls, cb_ls_role_t role, uint64_t tick)
 
 cb_status_t cb_ls_wait_done(cb_ls_t *ls, cb_ls_role_t role, uint64_t tick, int timeout_ms)
 {
-    int r = sem_wait_ms(&ls->shm->done[role], &ls->shm->stop, timeout_ms);
+    int r = sem_wait_ms(&ls->shm->done[role], &ls->shm->stop, timeout_ms, ls, role);
     char msg[160];
     if (r == -2 || (r == 0 && ls->shm->stop)) {
         return CB_ERR_STATE;
+    }
+    if (r == -3) {
+        if (!(ls->shm->dead & (1 << role))) {
+            ls->shm->dead_t_us[role] = (int64_t)tick * CB_JOINT_PERIOD_US;
+            __atomic_or_fetch(&ls->shm->dead, 1 << role, __ATOMIC_ACQ_REL);
+        }
+        return CB_ERR_FAULT;
     }
     if (r != 0) {
         snprintf(msg, sizeof msg, "%s did not answer tick %llu within %d ms (dead or hung)",
@@ -247,7 +361,7 @@ cb_status_t cb_ls_wait_done(cb_ls_t *ls, cb_ls_role_t role, uint64_t tick, int t
 
 cb_status_t cb_ls_wait_go(cb_ls_t *ls, cb_ls_role_t role, uint64_t *tick, int timeout_ms)
 {
-    int r = sem_wait_ms(&ls->shm->go[role], &ls->shm->stop, timeout_ms);
+    int r = sem_wait_ms(&ls->shm->go[role], &ls->shm->stop, timeout_ms, NULL, 0);
     if (r == -2 || (r == 0 && ls->shm->stop)) {
         return CB_ERR_STATE;
     }

@@ -16,6 +16,13 @@
  * Every hand-over carries the tick number: a peer acknowledging a tick other than the one
  * asked for is a protocol fault. A wait that exceeds its timeout is a fault (the peer died or
  * hung), reported with the role that failed. `stop` ends every peer cleanly.
+ *
+ * Dead peers (issue 11, docs/faults.md): a peer writes its pid into the segment when it
+ * attaches; the emulator opens a pidfd on it (cb_ls_watch_peers) and, while it waits for that
+ * peer, checks the pidfd every CB_LS_DEAD_POLL_US. A peer that has exited is marked dead at
+ * once (CB_ERR_FAULT, `dead` bit, `dead_t_us`): the emulator keeps stepping without it, so the
+ * survivors' response to the death can be seen. A peer that lives but does not answer is still
+ * a timeout (hung).
  */
 #ifndef CB_LOCKSTEP_H
 #define CB_LOCKSTEP_H
@@ -27,7 +34,7 @@
 #include "cb_status.h"
 
 #define CB_LS_MAGIC 0x43424c53u /* "CBLS" */
-#define CB_LS_VERSION 1u
+#define CB_LS_VERSION 2u
 
 typedef enum { CB_LS_ROLE_JOINT = 0, CB_LS_ROLE_WBC = 1, CB_LS_N_ROLES = 2 } cb_ls_role_t;
 
@@ -63,6 +70,12 @@ typedef struct {
     double wbc_com_err_xy_m; /**< horizontal |CoM estimate - CoM target| (m) */
     double wbc_com_err_z_m;  /**< CoM estimate - CoM target, height (m) */
     int32_t wbc_height_ctrl; /**< 1 if the CoM height is under PD control (K_PC,z > 0) */
+    /* peers and their deaths (issue 11) */
+    volatile int32_t pid[CB_LS_N_ROLES]; /**< written by each peer before it attaches */
+    volatile int32_t dead;               /**< bit per role: the emulator saw it exit */
+    int64_t dead_t_us[CB_LS_N_ROLES];    /**< simulated time the death was noticed, -1 */
+    /** emulator-written manifold (supply) pressure sensor, Pa (issue 11: supply_drop) */
+    double supply_Pa;
     sem_t go[CB_LS_N_ROLES], done[CB_LS_N_ROLES];
     char fault[160]; /**< first fault message, "" if none */
 } cb_ls_shm_t;
@@ -71,7 +84,12 @@ typedef struct {
     cb_ls_shm_t *shm;
     int owner; /**< 1 for the emulator (creates and unlinks) */
     char name[64];
+    int pidfd[CB_LS_N_ROLES]; /**< emulator: pidfd of each peer (-1: none, /proc polling) */
+    int watch[CB_LS_N_ROLES]; /**< emulator: 1 if the peer's liveness is watched */
 } cb_ls_t;
+
+/** While waiting for a watched peer, its liveness is checked every this many us. */
+#define CB_LS_DEAD_POLL_US 500
 
 /** Emulator: create (or replace) the segment `name` (e.g. "/cb_hil_1234"). */
 cb_status_t cb_ls_create(cb_ls_t *ls, const char *name);
@@ -86,10 +104,20 @@ double cb_ls_cpu_s(void);
 
 /** Emulator: wait until all roles in `role_mask` have attached. */
 cb_status_t cb_ls_wait_attached(cb_ls_t *ls, int role_mask, int timeout_ms);
+/** Emulator, after cb_ls_wait_attached: watch the peers in role_mask (pidfd on the pid each
+ *  wrote at attach; falls back to /proc/<pid>/stat on kernels without pidfd_open). */
+cb_status_t cb_ls_watch_peers(cb_ls_t *ls, int role_mask);
+/** 1 if the watched peer `role` has exited (or was marked dead), else 0. Cheap: one poll(). */
+int cb_ls_peer_exited(cb_ls_t *ls, cb_ls_role_t role);
+/** 1 if `role` has been marked dead in the segment. */
+int cb_ls_is_dead(const cb_ls_t *ls, cb_ls_role_t role);
+
 /** Emulator: hand tick `tick` to `role`. */
 cb_status_t cb_ls_go(cb_ls_t *ls, cb_ls_role_t role, uint64_t tick);
 /** Emulator: wait for `role` to acknowledge `tick`. CB_ERR_TIMEOUT / CB_ERR_FRAME (wrong
- *  tick) / CB_ERR_STATE (stopped) on failure, with shm->fault filled in. */
+ *  tick) / CB_ERR_STATE (stopped) on failure, with shm->fault filled in. CB_ERR_FAULT: the
+ *  watched peer exited (it is marked dead with dead_t_us = the tick's time; shm->fault is
+ *  not set: the run may go on without it). */
 cb_status_t cb_ls_wait_done(cb_ls_t *ls, cb_ls_role_t role, uint64_t tick, int timeout_ms);
 
 /** Peer: wait for the next tick. Returns CB_OK with *tick set, CB_ERR_STATE when the run

@@ -16,8 +16,9 @@
 
 #include "cb_status.h"
 
-static const char *const channels[TLM_KIND_COUNT] = {
-    TLM_CH_STATE, TLM_CH_WBC, TLM_CH_JOINTS, TLM_CH_TRUTH, TLM_CH_CMD_ACK, TLM_CH_CMD, TLM_CH_PUSH};
+static const char *const channels[TLM_KIND_COUNT] = {TLM_CH_STATE, TLM_CH_WBC,     TLM_CH_JOINTS,
+                                                     TLM_CH_TRUTH, TLM_CH_CMD_ACK, TLM_CH_CMD,
+                                                     TLM_CH_PUSH,  TLM_CH_FAULT};
 
 const char *tlm_channel(tlm_kind_t kind)
 {
@@ -40,6 +41,7 @@ int tlm_encode(tlm_kind_t kind, const void *msg, uint8_t *buf, int maxlen)
     case TLM_CMD_ACK: return cblcm_command_ack_encode(buf, 0, maxlen, msg);
     case TLM_CMD: return cblcm_command_encode(buf, 0, maxlen, msg);
     case TLM_PUSH: return cblcm_push_encode(buf, 0, maxlen, msg);
+    case TLM_FAULT: return cblcm_fault_encode(buf, 0, maxlen, msg);
     default: return -1;
     }
 }

@@ -13,6 +13,7 @@
 #define TLM_CH_CMD "CB_CMD"         /**< cblcm.command, operator -> WBC */
 #define TLM_CH_CMD_ACK "CB_CMD_ACK" /**< cblcm.command_ack, WBC -> operator */
 #define TLM_CH_PUSH "CB_PUSH"       /**< cblcm.push, operator/scenario -> emulator */
+#define TLM_CH_FAULT "CB_FAULT"     /**< cblcm.fault, detected faults and reactions (issue 11) */
 
 /** Default LCM URL (loopback TCP hub); the environment variable LCM_DEFAULT_URL overrides. */
 #define TLM_DEFAULT_URL "tcpq://127.0.0.1:7700"

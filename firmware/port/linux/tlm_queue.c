@@ -48,6 +48,7 @@ uint32_t tlm_msg_size(tlm_kind_t kind)
     case TLM_CMD_ACK: return sizeof(cblcm_command_ack);
     case TLM_CMD: return sizeof(cblcm_command);
     case TLM_PUSH: return sizeof(cblcm_push);
+    case TLM_FAULT: return sizeof(cblcm_fault);
     default: return 0;
     }
 }

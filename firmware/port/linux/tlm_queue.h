@@ -16,6 +16,7 @@
 
 #include "lcm/c/cblcm_command.h"
 #include "lcm/c/cblcm_command_ack.h"
+#include "lcm/c/cblcm_fault.h"
 #include "lcm/c/cblcm_joint_status.h"
 #include "lcm/c/cblcm_push.h"
 #include "lcm/c/cblcm_robot_state.h"
@@ -35,6 +36,7 @@ typedef enum {
     TLM_CMD_ACK,   /**< cblcm_command_ack on CB_CMD_ACK */
     TLM_CMD,       /**< cblcm_command on CB_CMD (inbound) */
     TLM_PUSH,      /**< cblcm_push on CB_PUSH (inbound for the emulator, or outbound) */
+    TLM_FAULT,     /**< cblcm_fault on CB_FAULT (issue 11, docs/faults.md) */
     TLM_KIND_COUNT
 } tlm_kind_t;
 
@@ -48,6 +50,7 @@ typedef struct {
         cblcm_command_ack ack;
         cblcm_command cmd;
         cblcm_push push;
+        cblcm_fault fault;
     } u;
 } tlm_msg_t;
 
