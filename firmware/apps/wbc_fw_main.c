@@ -75,6 +75,18 @@
 #define CB_WBC_SUPPLY_TAU_S 0.005
 #define CB_WBC_SUPPLY_LOW_PA 18.0e6
 #define CB_WBC_SUPPLY_OK_PA 19.0e6
+/** DESCENT: feed-forward fraction of the WBC's gravity torques on the boards' damping, from
+ *  CB_WBC_DESCENT_FF0 at the start down to CB_WBC_DESCENT_FF1 over CB_WBC_DESCENT_S: the
+ *  robot sinks at the speed the damping allows for the missing fraction. */
+#ifndef CB_WBC_DESCENT_FF0
+#define CB_WBC_DESCENT_FF0 1.0
+#endif
+#ifndef CB_WBC_DESCENT_FF1
+#define CB_WBC_DESCENT_FF1 1.0
+#endif
+#ifndef CB_WBC_DESCENT_S
+#define CB_WBC_DESCENT_S 3.0
+#endif
 /** Lowest torque-limit scale with a low supply (the valves still give some force). */
 #define CB_WBC_SUPPLY_SCALE_MIN 0.2
 
@@ -261,7 +273,8 @@ static void update_health(int64_t now_us, int startup_done)
             h->clear_tries++;
         }
         if (h->lost) {
-            n_lost++;
+            /* a board being cleared of a command timeout is expected back: not counted */
+            n_lost += !(timeout_only && h->clear_tries <= CB_WBC_CLEAR_TRIES && h->clear_now);
             if (actuating && joint_is_essential(j)) {
                 const int hard = latched && !timeout_only;
                 if (hard ||
@@ -334,6 +347,13 @@ static void drain_buses(int64_t now_us)
 static uint8_t s_traj_active[CB_N_JOINTS];
 static double s_traj_q[CB_N_JOINTS], s_traj_dq[CB_N_JOINTS];
 
+static double descent_ff(int64_t now_us)
+{
+    const double s = (double)(now_us - s_sm.mode_since_us) * 1e-6 / CB_WBC_DESCENT_S;
+    const double a = s >= 1.0 ? 1.0 : (s <= 0.0 ? 0.0 : s);
+    return CB_WBC_DESCENT_FF0 + a * (CB_WBC_DESCENT_FF1 - CB_WBC_DESCENT_FF0);
+}
+
 /* WBC overrun (scripted): the command frames of the late tick, sent when it "finishes" */
 static cb_can_frame_t s_held[CB_CAN_N_BUSES];
 static int s_held_n;
@@ -363,9 +383,11 @@ static void send_commands(int actuate, int damp, int64_t now_us, int hold)
                 c.slot[slot].dq_des_rad_s = (float)s_traj_dq[j];
             }
             if ((actuate && s_health[j].inactive) || (damp && !s_health[j].lost)) {
-                /* an inactive joint (P4) / DESCENT: the board damps its own joint */
+                /* an inactive joint (P4) / DESCENT: the board damps its own joint; in DESCENT
+                 * with a fading share of the gravity torque as feed-forward */
                 c.slot[slot].mode = CB_CAN_MODE_VELOCITY;
-                c.slot[slot].tau_des_Nm = 0.0f;
+                c.slot[slot].tau_des_Nm =
+                    damp && s_out.status == CB_OK ? (float)(descent_ff(now_us) * tau) : 0.0f;
                 c.slot[slot].q_des_rad = 0.0f;
                 c.slot[slot].dq_des_rad_s = 0.0f;
             }
@@ -415,6 +437,10 @@ static void apply_setpoints(int64_t t_us)
     static const wbc_mode_t map[] = {WBC_MODE_IDLE, WBC_MODE_GCOMP_HUNG, WBC_MODE_GCOMP,
                                      WBC_MODE_BALANCE};
     wbc_mode_t m = map[cmd_mode_to_wbc(cmd_sm_mode(&s_sm))];
+    if (cmd_mode_damps(cmd_sm_mode(&s_sm))) {
+        m = WBC_MODE_GCOMP; /* DESCENT: the gravity torques (28) of the healthy joints, as a
+                               fading feed-forward to the boards' damping */
+    }
     if (m == WBC_MODE_BALANCE && s_in.cmd.mode != WBC_MODE_BALANCE &&
         !(sp->valid_mask & CMD_SET_COM)) {
         /* entering BALANCE with no CoM target: hold over the support centre, current height */

@@ -416,6 +416,7 @@ int main(int argc, char **argv)
     }
     cb_ls_watch_peers(&ls, (1 << CB_LS_ROLE_JOINT) | (1 << CB_LS_ROLE_WBC));
     int joint_dead = 0, wbc_dead = 0;
+    uint64_t wbc_ticks = 0; /* WBC ticks acknowledged (= records its flight recorder got) */
 
     static cbsim_sensors_t sens;
     static cbsim_truth_t truth;
@@ -476,6 +477,7 @@ int main(int argc, char **argv)
         }
         if (wbc_tick) {
             st = cb_ls_wait_done(&ls, CB_LS_ROLE_WBC, k, peer_timeout_ms);
+            wbc_ticks += st == CB_OK;
             if (st == CB_ERR_FAULT) {
                 wbc_dead = 1;
                 report_peer_dead(CB_LS_ROLE_WBC, (int64_t)(k * CB_JOINT_PERIOD_US));
@@ -510,8 +512,10 @@ int main(int argc, char **argv)
     if (rc == 3) {
         fprintf(stderr, "cbsim: lockstep fault: %s\n", ls.shm->fault);
     }
-    printf("done t_s=%.3f wall_s=%.3f rtf=%.3f fallen=%d rc=%d cpu_s=%.3f\n", truth.t_s, el,
-           el > 0 ? truth.t_s / el : 0.0, truth.fallen, rc, cb_ls_cpu_s());
+    printf("done t_s=%.3f wall_s=%.3f rtf=%.3f fallen=%d rc=%d cpu_s=%.3f wbc_ticks=%llu "
+           "dead=%d\n",
+           truth.t_s, el, el > 0 ? truth.t_s / el : 0.0, truth.fallen, rc, cb_ls_cpu_s(),
+           (unsigned long long)wbc_ticks, (int)ls.shm->dead);
     fflush(stdout);
     fclose(rec);
     write_columns(run_dir, n_cols);

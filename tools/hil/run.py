@@ -3,8 +3,11 @@
 
 Starts the LCM hub and logger, the CAN bus recorders, the joint-board firmware, the WBC
 firmware and the emulator (lockstep time master); shows progress; stops everything on the
-end of the run, on Ctrl-C, or as soon as one part dies (saying which); then evaluates the
-scenario's pass criteria, writes runs/<timestamp>-<scenario>/summary.json and the plots.
+end of the run, on Ctrl-C, or as soon as one part dies (saying which; noticed at once through
+pidfds) unless the scenario scripts that death (faults wbc_die / joint_fw_die: the emulator
+keeps the survivors running and the run is graded as usual); then evaluates the scenario's
+pass criteria, writes runs/<timestamp>-<scenario>/summary.json (with a `faults` block:
+tools/hil/fault_report.py, docs/faults.md) and the plots.
 
     tools/hil/run.py [--scenario NAME] [--realtime] [--short] [--runs-dir DIR] [--no-plots]
     tools/hil/run.py --list
@@ -145,7 +148,52 @@ def bus_loads(run_dir, buses):
 
 PROGRESS = re.compile(r"progress t_s=([\d.]+) rtf=([\d.]+) fallen=(\d) com_z=([-\d.]+)"
                       r" mode=(\d+) com_err_xy=([-\d.]+) com_err_z=([-\d.]+) z_ctrl=(\d)")
-MODE_NAMES = {0: "KEEP", 1: "IDLE", 2: "GCOMP_HUNG", 3: "GCOMP", 4: "BALANCE", 5: "FAULT"}
+MODE_NAMES = {0: "KEEP", 1: "IDLE", 2: "GCOMP_HUNG", 3: "GCOMP", 4: "BALANCE", 5: "FAULT",
+              6: "DESCENT"}
+JOINT_FW = "joint firmware (cb_joint_fw)"
+WBC_FW = "wbc firmware (cb_wbc_fw)"
+#: scripted deaths (fault kind -> the part that dies)
+SCRIPTED_DEATHS = {"wbc_die": WBC_FW, "joint_fw_die": JOINT_FW}
+
+
+def _emulator_events(sim, su):
+    """The emulator's output lines and the deaths of any part, as they happen: yields
+    ("line", bytes) and ("death", None). Waits on the emulator's stdout and every part's
+    pidfd at once, so a dead child is seen the moment it exits."""
+    import selectors
+    sel = selectors.DefaultSelector()
+    fd = sim.stdout.fileno()
+    os.set_blocking(fd, False)
+    sel.register(fd, selectors.EVENT_READ, "out")
+    watched = set()
+    buf = b""
+    while True:
+        live = set(su.fds())
+        for pfd in watched - live:
+            sel.unregister(pfd)
+        for pfd in live - watched:
+            sel.register(pfd, selectors.EVENT_READ, "pid")
+        watched = live
+        for key, _ in sel.select(timeout=1.0):
+            if key.data == "pid":
+                if key.fd in watched:
+                    sel.unregister(key.fd)
+                    watched.discard(key.fd)
+                yield ("death", None)
+                continue
+            try:
+                chunk = os.read(fd, 65536)
+            except BlockingIOError:
+                continue
+            if not chunk:
+                if buf:
+                    yield ("line", buf)
+                sel.close()
+                return
+            buf += chunk
+            *lines, buf = buf.split(b"\n")
+            for raw in lines:
+                yield ("line", raw)
 
 
 def _com_err_text(m):
@@ -302,8 +350,12 @@ def run(args):
         ideal = ["--ideal-torque"] if s.get("actuation") == "torque" else []
         if args.record_board:
             ideal += ["--record-board", args.record_board]
-        su.start("joint firmware (cb_joint_fw)", [os.path.join(BIN, "cb_joint_fw")] + common + ideal, env=env)
-        su.start("wbc firmware (cb_wbc_fw)", [os.path.join(BIN, "cb_wbc_fw")] + common, env=env)
+        su.start(JOINT_FW, [os.path.join(BIN, "cb_joint_fw")] + common + ideal, env=env)
+        su.start(WBC_FW, [os.path.join(BIN, "cb_wbc_fw")] + common, env=env)
+        for f in s.get("faults", []):
+            if f.get("kind") in SCRIPTED_DEATHS:
+                su.expect_death(SCRIPTED_DEATHS[f["kind"]])
+        emu_faults = []  # the emulator's detections ("fault {json}" lines)
         sim_argv = [os.path.join(BIN, "cbsim")] + common + (["--realtime"] if args.realtime else [])
         if interactive:
             sim_argv.append("--forever")
@@ -318,8 +370,13 @@ def run(args):
         last = None
         if interactive:  # Ctrl-C ends the session like the end of a scripted run
             _forward_ctrl_c(sim)
-        for raw in sim.stdout:
+        for what, raw in _emulator_events(sim, su):
+            if what == "death":
+                su.check()  # an unscripted death of an essential part stops the run at once
+                continue
             line = raw.decode(errors="replace").rstrip()
+            if line.startswith("fault {"):
+                emu_faults.append(json.loads(line[len("fault "):]))
             m = PROGRESS.match(line)
             if m:
                 t, rtf = float(m.group(1)), float(m.group(2))
@@ -351,9 +408,9 @@ def run(args):
             # say which part failed: the emulator names a dead peer on stderr
             err = open(os.path.join(run_dir, "emulator.log")).read().strip()
             raise sup.PartFailed("emulator", rc, err.splitlines()[-1] if err else "emulator.log")
-        for part in ("joint firmware (cb_joint_fw)", "wbc firmware (cb_wbc_fw)"):
+        for part in (JOINT_FW, WBC_FW):
             su.mark_done(part)
-            if su.wait(part, timeout=5) not in (0,):
+            if su.wait(part, timeout=5) not in (0,) and not su.died_as_scripted(part):
                 raise sup.PartFailed(part, "non-zero exit", "see its log in the run folder")
         time.sleep(0.3)  # let the logger flush the last messages
         if record:
@@ -365,6 +422,9 @@ def run(args):
     import metrics
     result.update(metrics.evaluate(s, run_dir, short=args.short))
     result.update(_timing(run_dir))
+    import fault_report
+    result["faults"] = fault_report.block(s, run_dir, emu_faults, result.get("emulator_done", ""),
+                                          dur)
     with open(os.path.join(run_dir, "summary.json"), "w") as f:
         json.dump(result, f, indent=1, sort_keys=True)
     if not (args.no_plots or args.lean):

@@ -3,6 +3,13 @@ and stop all of them on exit, on Ctrl-C, or as soon as one dies (no orphans).
 
 Children also get PR_SET_PDEATHSIG(SIGTERM), so even a `kill -9` of the driver takes them
 down with it.
+
+Deaths are noticed at once: every part gets a pidfd (os.pidfd_open), which becomes readable
+the moment the process exits; the driver waits on them together with the emulator's output
+(`fds()`, `reap()`). A part whose death the scenario scripts (issue 11: faults `wbc_die`,
+`joint_fw_die`; `expect_death`) is logged and the run goes on (the emulator keeps the
+survivors running and the run is graded as usual); any other death of an essential part ends
+the run with PartFailed, naming it.
 """
 import ctypes
 import os
@@ -37,6 +44,9 @@ class Supervisor:
         self.run_dir = run_dir
         self.parts = []  # (name, Popen, logfile path, essential)
         self._old = {}
+        self._pidfd = {}  # name -> pidfd (readable once the process has exited)
+        self._expected = set()  # names whose death the scenario scripts
+        self.deaths = []  # (name, returncode, monotonic time, expected), in order seen
 
     def __enter__(self):
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
@@ -64,14 +74,49 @@ class Supervisor:
                              stderr=logf, stdin=subprocess.DEVNULL, env=full_env,
                              preexec_fn=_child_setup)
         self.parts.append((name, p, log, essential))
+        try:
+            self._pidfd[name] = os.pidfd_open(p.pid)
+        except (AttributeError, OSError):  # pragma: no cover - old kernel: polled in reap()
+            pass
         return p
+
+    def expect_death(self, name):
+        """`name` is scripted to die mid-run (a fault of the scenario): not a failure."""
+        self._expected.add(name)
+
+    def fds(self):
+        """pidfds of the parts still running (for select/poll together with other fds)."""
+        return [fd for n, fd in self._pidfd.items() if fd is not None]
+
+    def reap(self):
+        """Collect parts that have exited since the last call: logs each death into
+        self.deaths and returns the new ones as (name, returncode, expected)."""
+        new = []
+        for name, p, log, essential in self.parts:
+            fd = self._pidfd.get(name)
+            if fd is None and name in self._pidfd:
+                continue  # already reaped
+            rc = p.poll()
+            if rc is None:
+                continue
+            if fd is not None:
+                os.close(fd)
+            self._pidfd[name] = None
+            expected = name in self._expected
+            self.deaths.append((name, rc, time.monotonic(), expected))
+            new.append((name, rc, expected))
+        return new
 
     def check(self):
         """Raise PartFailed if an essential part has failed (non-zero exit or a signal).
         Parts exit 0 only when the run was ended for them, which is not a failure."""
+        for name, code, expected in self.reap():
+            if expected:
+                progress_line(f"hil: {name} died (exit {code}), as the scenario scripts: "
+                              "the run goes on (the emulator keeps the others running)", final=True)
         for name, p, log, essential in self.parts:
             rc = p.poll()
-            if rc is not None and rc != 0 and essential:
+            if rc is not None and rc != 0 and essential and name not in self._expected:
                 raise PartFailed(name, rc, log)
 
     def wait(self, name, timeout):
@@ -86,6 +131,10 @@ class Supervisor:
     def mark_done(self, name):
         """`name` may now exit without that being a failure."""
         self.parts = [(n, p, l, e and n != name) for n, p, l, e in self.parts]
+
+    def died_as_scripted(self, name):
+        """True if `name` exited and its death was scripted."""
+        return name in self._expected and any(n == name for n, *_ in self.deaths)
 
     def stop_all(self, grace_s=2.0):
         live = [(n, p) for n, p, _, _ in self.parts if p.poll() is None]
@@ -104,6 +153,10 @@ class Supervisor:
                 except ProcessLookupError:
                     pass
                 p.wait()
+        for name, fd in list(self._pidfd.items()):
+            if fd is not None:
+                os.close(fd)
+                self._pidfd[name] = None
 
 
 def free_port():
