@@ -77,6 +77,12 @@ static void goto_mode(cmd_sm_t *sm, cmd_mode_t m, const cmd_support_t *sup)
         c = cmd(CMD_MODE_FAULT, seq++);
         assert_int_equal(send(sm, &c, sup, &r), CB_OK);
         break;
+    case CMD_MODE_DESCENT:
+        c = cmd(CMD_MODE_GCOMP, seq++);
+        assert_int_equal(send(sm, &c, sup, &r), CB_OK);
+        c = cmd(CMD_MODE_DESCENT, seq++);
+        assert_int_equal(send(sm, &c, sup, &r), CB_OK);
+        break;
     default: fail();
     }
     assert_int_equal(cmd_sm_mode(sm), m);
@@ -91,6 +97,7 @@ static void test_wire_constants_match_lcm(void **st)
     assert_int_equal(CMD_MODE_GCOMP, CBLCM_COMMAND_MODE_GCOMP);
     assert_int_equal(CMD_MODE_BALANCE, CBLCM_COMMAND_MODE_BALANCE);
     assert_int_equal(CMD_MODE_FAULT, CBLCM_COMMAND_MODE_FAULT);
+    assert_int_equal(CMD_MODE_DESCENT, CBLCM_COMMAND_MODE_DESCENT);
     assert_int_equal(CMD_SET_COM, CBLCM_COMMAND_SET_COM);
     assert_int_equal(CMD_SET_GAINS, CBLCM_COMMAND_SET_GAINS);
     assert_int_equal(CMD_SET_DAMPING, CBLCM_COMMAND_SET_DAMPING);
@@ -130,6 +137,8 @@ static int expect_allowed(cmd_mode_t from, cmd_mode_t to)
 {
     if (from == to || to == CMD_MODE_FAULT || to == CMD_MODE_IDLE)
         return 1;
+    if (to == CMD_MODE_DESCENT) /* from any actuating mode (issue 11) */
+        return from == CMD_MODE_GCOMP_HUNG || from == CMD_MODE_GCOMP || from == CMD_MODE_BALANCE;
     if (from == CMD_MODE_IDLE)
         return to == CMD_MODE_GCOMP || to == CMD_MODE_GCOMP_HUNG;
     if (from == CMD_MODE_GCOMP)
@@ -170,7 +179,8 @@ static void test_transition_matrix(void **st)
             assert_int_equal(r.mode_before, from);
         }
     }
-    assert_int_equal(n_allowed, 5 + 3 + 2 + 3 + 3 + 1); /* '=' + off-diagonal Y/arm per row */
+    /* '=' + off-diagonal Y/arm per row (IDLE 3, HUNG 3, GCOMP 4, BALANCE 4, FAULT 1, DESCENT 2) */
+    assert_int_equal(n_allowed, 6 + 3 + 3 + 4 + 4 + 1 + 2);
 }
 
 static void test_wbc_mapping(void **st)
@@ -185,6 +195,11 @@ static void test_wbc_mapping(void **st)
     assert_false(cmd_mode_actuates(CMD_MODE_IDLE));
     assert_false(cmd_mode_actuates(CMD_MODE_FAULT));
     assert_true(cmd_mode_actuates(CMD_MODE_BALANCE));
+    assert_int_equal(cmd_mode_to_wbc(CMD_MODE_DESCENT), CMD_WBC_IDLE);
+    assert_false(cmd_mode_actuates(CMD_MODE_DESCENT));
+    assert_true(cmd_mode_damps(CMD_MODE_DESCENT));
+    assert_false(cmd_mode_damps(CMD_MODE_BALANCE));
+    assert_false(cmd_mode_damps(CMD_MODE_FAULT));
 }
 
 static void test_stray_commands_cannot_start_actuation(void **st)
@@ -422,7 +437,7 @@ static void test_unknown_mode_and_mask(void **st)
     cmd_sm_t sm;
     cmd_result_t r;
     goto_mode(&sm, CMD_MODE_GCOMP, &sup);
-    const int8_t modes[] = {6, 7, 127, -1, -128};
+    const int8_t modes[] = {7, 8, 127, -1, -128};
     for (size_t i = 0; i < sizeof modes; i++) {
         cb_command_t c = cmd(modes[i], 50 + (int32_t)i);
         assert_int_equal(send(&sm, &c, &sup, &r), CB_ERR_RANGE);
@@ -644,6 +659,63 @@ static void test_result_text(void **st)
     assert_string_equal(cmd_mode_name(99), "UNKNOWN");
 }
 
+/* Issue 11: the firmware's controlled descent. Entered from every actuating mode only,
+ * latched (no setpoint, no mode but IDLE / FAULT leaves it), forgets the CoM target. */
+static void test_descent_from_firmware(void **st)
+{
+    (void)st;
+    cmd_support_t sup;
+    two_feet(&sup);
+    static const cmd_mode_t from[] = {CMD_MODE_IDLE,    CMD_MODE_GCOMP_HUNG, CMD_MODE_GCOMP,
+                                      CMD_MODE_BALANCE, CMD_MODE_FAULT,      CMD_MODE_DESCENT};
+    for (size_t i = 0; i < sizeof from / sizeof from[0]; i++) {
+        cmd_sm_t sm;
+        goto_mode(&sm, from[i], &sup);
+        const int changes = cmd_mode_actuates(from[i]);
+        assert_int_equal(cmd_sm_descent(&sm, T0 + 5), changes);
+        assert_int_equal(cmd_sm_mode(&sm), changes ? CMD_MODE_DESCENT : from[i]);
+        if (changes)
+            assert_int_equal(sm.mode_since_us, T0 + 5);
+    }
+    assert_int_equal(cmd_sm_descent(NULL, 0), CB_ERR_ARG);
+
+    /* BALANCE with a CoM target -> DESCENT: the target is forgotten, nothing is accepted but
+     * IDLE or a stop; a second descent changes nothing */
+    cmd_sm_t sm;
+    cmd_result_t r;
+    goto_mode(&sm, CMD_MODE_BALANCE, &sup);
+    cb_command_t c = cmd(CMD_MODE_KEEP, 50);
+    c.set_mask = CMD_SET_COM;
+    c.com_target_w[2] = 0.8;
+    assert_int_equal(send(&sm, &c, &sup, &r), CB_OK);
+    assert_true(cmd_sm_setpoints(&sm)->valid_mask & CMD_SET_COM);
+    assert_int_equal(cmd_sm_descent(&sm, T0), 1);
+    assert_false(cmd_sm_setpoints(&sm)->valid_mask & CMD_SET_COM);
+    assert_int_equal(cmd_sm_descent(&sm, T0 + 1), 0);
+    c = cmd(CMD_MODE_KEEP, 51);
+    c.set_mask = CMD_SET_GAINS;
+    assert_int_equal(send(&sm, &c, &sup, &r), CB_ERR_STATE);
+    assert_int_equal(r.reason, CMD_REJ_NOT_IN_MODE);
+    static const cmd_mode_t refused[] = {CMD_MODE_GCOMP, CMD_MODE_BALANCE, CMD_MODE_GCOMP_HUNG};
+    for (size_t i = 0; i < sizeof refused / sizeof refused[0]; i++) {
+        c = cmd(refused[i], 60 + (int32_t)i);
+        assert_int_equal(send(&sm, &c, &sup, &r), CB_ERR_STATE);
+        assert_int_equal(r.reason, CMD_REJ_TRANSITION);
+        assert_int_equal(cmd_sm_mode(&sm), CMD_MODE_DESCENT);
+    }
+    assert_string_equal(cmd_mode_name(CMD_MODE_DESCENT), "DESCENT");
+    c = cmd(CMD_MODE_IDLE, 70);
+    assert_int_equal(send(&sm, &c, &sup, &r), CB_OK);
+    assert_int_equal(cmd_sm_mode(&sm), CMD_MODE_IDLE);
+    /* a stop also holds over a descent, and the firmware's stop over a descent too */
+    goto_mode(&sm, CMD_MODE_GCOMP, &sup);
+    assert_int_equal(cmd_sm_descent(&sm, T0), 1);
+    assert_int_equal(cmd_sm_fault(&sm, T0 + 1), CB_OK);
+    assert_int_equal(cmd_sm_mode(&sm), CMD_MODE_FAULT);
+    assert_int_equal(cmd_sm_descent(&sm, T0 + 2), 0);
+    assert_int_equal(cmd_sm_mode(&sm), CMD_MODE_FAULT);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -661,6 +733,7 @@ int main(void)
         cmocka_unit_test(test_setpoints_allowed_per_mode),
         cmocka_unit_test(test_sequence_and_time),
         cmocka_unit_test(test_result_text),
+        cmocka_unit_test(test_descent_from_firmware),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -8,6 +8,7 @@
 
 #include "lcm/c/cblcm_command.h"
 #include "lcm/c/cblcm_command_ack.h"
+#include "lcm/c/cblcm_fault.h"
 #include "lcm/c/cblcm_joint_status.h"
 #include "lcm/c/cblcm_push.h"
 #include "lcm/c/cblcm_robot_state.h"
@@ -39,6 +40,7 @@ static uint8_t in_buf[MAXBUF], out_buf[MAXBUF];
 
 ECHO_FN(command)
 ECHO_FN(command_ack)
+ECHO_FN(fault)
 ECHO_FN(joint_status)
 ECHO_FN(push)
 ECHO_FN(robot_state)
@@ -56,9 +58,9 @@ typedef struct {
     {                                                                                              \
 #T, echo_##T, hash_##T, size_##T                                                           \
     }
-static const type_entry_t types[] = {ENTRY(command),  ENTRY(command_ack), ENTRY(joint_status),
-                                     ENTRY(push),     ENTRY(robot_state), ENTRY(truth),
-                                     ENTRY(wbc_state)};
+static const type_entry_t types[] = {ENTRY(command),      ENTRY(command_ack), ENTRY(fault),
+                                     ENTRY(joint_status), ENTRY(push),        ENTRY(robot_state),
+                                     ENTRY(truth),        ENTRY(wbc_state)};
 
 int main(int argc, char **argv)
 {

@@ -163,7 +163,7 @@ def test_literal_sizes_match_model_header():
             elif n.endswith("quat_wb"):
                 assert dims == ["4"]
                 continue
-            elif n == "text":
+            elif n in ("text", "target_name"):  # NUL-padded ASCII
                 continue
             else:
                 assert dims == ["3"], f"{name}.{n}: unclassified array size {dims}"

@@ -4,6 +4,7 @@
 #include <stdio.h>
 #include <string.h>
 #include <sys/wait.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "port/hil/cb_lockstep.h"
@@ -111,6 +112,71 @@ static void test_dead_peer_times_out_with_its_name(void **state)
     cb_ls_close(&ls);
 }
 
+/* Issue 11: a watched peer that dies is noticed at once (well inside the 5 s timeout), is
+ * marked dead with the tick's time, and is not a fault of the run (shm->fault stays empty). */
+static void test_watched_dead_peer_is_noticed_at_once(void **state)
+{
+    (void)state;
+    cb_ls_t ls;
+    assert_int_equal(cb_ls_create(&ls, s_name), CB_OK);
+    pid_t pid = fork();
+    if (pid == 0) {
+        peer(10, -1, 2);
+    }
+    assert_int_equal(cb_ls_wait_attached(&ls, 1 << CB_LS_ROLE_JOINT, 2000), CB_OK);
+    assert_int_equal(ls.shm->pid[CB_LS_ROLE_JOINT], (int32_t)pid); /* written at attach */
+    assert_int_equal(cb_ls_watch_peers(&ls, 1 << CB_LS_ROLE_JOINT), CB_OK);
+    assert_false(cb_ls_is_dead(&ls, CB_LS_ROLE_JOINT));
+    cb_status_t st = CB_OK;
+    uint64_t k = 0;
+    struct timespec t0, t1;
+    for (; k < 10 && st == CB_OK; ++k) {
+        cb_ls_go(&ls, CB_LS_ROLE_JOINT, k);
+        clock_gettime(CLOCK_MONOTONIC, &t0);
+        st = cb_ls_wait_done(&ls, CB_LS_ROLE_JOINT, k, 5000);
+        clock_gettime(CLOCK_MONOTONIC, &t1);
+    }
+    assert_int_equal(st, CB_ERR_FAULT);
+    assert_int_equal(k, 3); /* the peer exited in tick 2 */
+    const double waited_s =
+        (double)(t1.tv_sec - t0.tv_sec) + 1e-9 * (double)(t1.tv_nsec - t0.tv_nsec);
+    assert_true(waited_s < 1.0); /* noticed, not timed out (5 s) */
+    assert_true(cb_ls_is_dead(&ls, CB_LS_ROLE_JOINT));
+    assert_true(cb_ls_peer_exited(&ls, CB_LS_ROLE_JOINT));
+    assert_int_equal(ls.shm->dead_t_us[CB_LS_ROLE_JOINT], 2 * CB_JOINT_PERIOD_US);
+    assert_int_equal(ls.shm->dead_t_us[CB_LS_ROLE_WBC], -1);
+    assert_string_equal(ls.shm->fault, "");
+    waitpid(pid, NULL, 0);
+    cb_ls_close(&ls);
+}
+
+/* A watched peer that lives but stops answering is still a timeout (hung, not dead). */
+static void test_watched_hung_peer_times_out(void **state)
+{
+    (void)state;
+    cb_ls_t ls;
+    assert_int_equal(cb_ls_create(&ls, s_name), CB_OK);
+    pid_t pid = fork();
+    if (pid == 0) {
+        cb_ls_t p;
+        if (cb_ls_attach(&p, s_name, CB_LS_ROLE_WBC, 2000) != CB_OK) {
+            _exit(2);
+        }
+        for (;;) {
+            pause(); /* attached, alive, never answers */
+        }
+    }
+    assert_int_equal(cb_ls_wait_attached(&ls, 1 << CB_LS_ROLE_WBC, 2000), CB_OK);
+    assert_int_equal(cb_ls_watch_peers(&ls, 1 << CB_LS_ROLE_WBC), CB_OK);
+    cb_ls_go(&ls, CB_LS_ROLE_WBC, 0);
+    assert_int_equal(cb_ls_wait_done(&ls, CB_LS_ROLE_WBC, 0, 100), CB_ERR_TIMEOUT);
+    assert_false(cb_ls_is_dead(&ls, CB_LS_ROLE_WBC));
+    assert_non_null(strstr(ls.shm->fault, "wbc firmware did not answer tick 0"));
+    kill(pid, SIGKILL);
+    waitpid(pid, NULL, 0);
+    cb_ls_close(&ls);
+}
+
 static void test_stop_wakes_waiting_peer(void **state)
 {
     (void)state;
@@ -146,6 +212,8 @@ int main(void)
         cmocka_unit_test_setup(test_wrong_ack_is_fault, setup),
         cmocka_unit_test_setup(test_dead_peer_times_out_with_its_name, setup),
         cmocka_unit_test_setup(test_stop_wakes_waiting_peer, setup),
+        cmocka_unit_test_setup(test_watched_dead_peer_is_noticed_at_once, setup),
+        cmocka_unit_test_setup(test_watched_hung_peer_times_out, setup),
         cmocka_unit_test(test_attach_missing_segment_times_out),
     };
     return cmocka_run_group_tests_name("lockstep", tests, NULL, NULL);
