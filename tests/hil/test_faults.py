@@ -1,0 +1,228 @@
+"""Issue 11, compute faults and the firmware's responses, end to end through the same driver as
+`make hil run` (docs/faults.md "Detection and responses"). Each run is short (2.5-3.5 s) and
+every verdict is judged on the emulator's truth (truth.bin: valve currents, applied joint
+torques, joint velocities, CoM, the fall detector); the detections come from summary.json's
+`faults` block and, for one run, from CB_FAULT on the LCM log decoded by python-lcm."""
+import json
+import os
+import re
+import sys
+
+import numpy as np
+import pytest
+
+from hilrun import run_hil
+
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+SCEN = os.path.join(os.path.dirname(__file__), "scenarios")
+sys.path.insert(0, os.path.join(ROOT, "tools", "lcm"))
+sys.path.insert(0, os.path.join(ROOT, "tools", "hil"))
+
+T_FAULT = 1.5  # every fault scenario here starts its fault at 1.5 s
+LEAN = ("--isolated", "--lean")
+
+
+def truth(d):
+    meta = json.loads((d / "truth.json").read_text())
+    raw = np.fromfile(d / "truth.bin").reshape(-1, meta["n_cols"])
+    cols, k = {}, 0
+    for name, n in meta["columns"]:
+        cols[name] = raw[:, k:k + n]
+        k += n
+    cols["t"] = cols["t_s"][:, 0]
+    return cols
+
+
+def joint(name):
+    import metrics
+    return metrics.joint_index(name)
+
+
+def run(tmp_path, name, *extra):
+    p, d = run_hil(tmp_path, os.path.join(SCEN, name + ".json"), *extra)
+    assert p.returncode in (0, 1), p.stdout + p.stderr  # not 3: no part failed the run
+    s = json.loads((d / "summary.json").read_text())
+    return p, d, s
+
+
+def detections(s, kind, target=None):
+    return [e for e in s["faults"]["detected"]
+            if e["kind"] == kind and (target is None or e["target"] == target)]
+
+
+def damping_fraction(tr, t_a, t_b, dq_min=0.05):
+    """Share of the moving joint samples in [t_a, t_b) whose applied torque opposes the joint
+    velocity (tau * dq < 0), and how many moving samples there were."""
+    m = (tr["t"] >= t_a) & (tr["t"] < t_b)
+    moving = np.abs(tr["dq_rad_s"][m]) > dq_min
+    opposing = (tr["tau_Nm"][m] * tr["dq_rad_s"][m] < 0) & moving
+    return opposing.sum() / max(1, moving.sum()), int(moving.sum())
+
+
+@pytest.fixture(scope="module")
+def arm_dead(tmp_path_factory):
+    # with the LCM hub and logger: CB_FAULT is checked on the log
+    return run(tmp_path_factory.mktemp("arm"), "fault_arm_dead", "--isolated", "--no-plots")
+
+
+def test_arm_board_dead_robot_keeps_balancing(arm_dead):
+    p, d, s = arm_dead
+    assert p.returncode == 0 and s["pass"], p.stdout + p.stderr
+    tr = truth(d)
+    after = tr["t"] >= T_FAULT
+    assert tr["fallen"][:, 0].max() == 0
+    # the truth CoM stays over the feet: within 2 cm horizontally of where it was at the fault
+    i0 = np.searchsorted(tr["t"], T_FAULT)
+    dxy = np.hypot(*(tr["com_w"][after, :2] - tr["com_w"][i0, :2]).T)
+    assert dxy.max() < 0.02, dxy.max()
+    assert abs(tr["com_w"][after, 2] - tr["com_w"][i0, 2]).max() < 0.02
+    # the dead board's valve is at 0 A from the fault on, the others keep working
+    j = joint("r_elbow")
+    assert np.all(tr["valve_current_A"][tr["t"] >= T_FAULT + 0.001, j] == 0.0)
+    others = np.delete(tr["valve_current_A"][after], j, axis=1)
+    assert np.all(np.count_nonzero(others, axis=1) == others.shape[1])
+    # detected by the WBC as a silent board within 3 ms of the fault, joint made inactive
+    det = detections(s, "board_silent", "r_elbow")
+    assert len(det) == 1 and det[0]["injected"] == 0, s["faults"]
+    assert det[0]["source"] == "wbc" and det[0]["reaction"] == "joint_inactive"
+    assert 0.0 < det[0]["latency_ms"] <= 3.0
+    assert s["faults"]["injected"] == [{"kind": "board_dead", "t_s": 1.5, "dur_s": 0.0,
+                                        "target": "r_elbow", "params": {}}]
+    assert s["faults"]["records_lost"] == 0  # a normal stop loses no record
+    assert s["faults"]["nan_blocked"] == {"valve": 0, "can": 0}
+    assert not detections(s, "board_silent", "r_knee")  # no other board was lost
+
+
+def test_silent_board_latency_on_cb_fault(arm_dead):
+    """The same detection as published on CB_FAULT, read back from the run's LCM log."""
+    import cblog
+    p, d, s = arm_dead
+    log = cblog.load(str(d / "lcm.log"), channels=["CB_FAULT"])
+    f = log["CB_FAULT"]
+    names = list(f["target_name_str"])
+    import cblcm
+    k = [i for i, n in enumerate(names) if n == "r_elbow"
+         and f["kind"][i] == cblcm.fault.KIND_BOARD_SILENT]
+    assert len(k) == 1, names
+    i = k[0]
+    assert f["source"][i] == cblcm.fault.SOURCE_WBC
+    assert f["reaction"][i] == cblcm.fault.REACTION_JOINT_INACTIVE
+    assert f["mode"][i] == 4  # still BALANCE
+    # the detector's own latency: from the first missing state frame (<= 3 ms)
+    assert 0 <= f["latency_us"][i] <= 3000
+    t_det = f.t_us[i] * 1e-6
+    assert 0.0 < t_det - T_FAULT <= 0.003
+    assert abs(t_det - detections(s, "board_silent", "r_elbow")[0]["t_s"]) < 1e-9
+
+
+def test_leg_board_dead_controlled_descent_not_all_off(tmp_path):
+    p, d, s = run(tmp_path, "fault_leg_dead", *LEAN)
+    tr = truth(d)
+    det = detections(s, "board_silent", "r_knee")
+    assert [e["reaction"] for e in det] == ["none", "descent"], s["faults"]
+    assert det[0]["latency_ms"] <= 3.0 and det[1]["latency_ms"] <= 12.0
+    t_desc = det[1]["t_s"]
+    # the WBC reports DESCENT (command.MODE_DESCENT = 6) from then on
+    import rec_diff
+    rec = rec_diff.read_rec(str(d))
+    modes = rec["mode"][rec["t_us"] >= t_desc * 1e6 + 1000]
+    assert modes.size > 1000 and np.all(modes == 6)
+    # truth: not all valves off -- every healthy board drives its valve, the dead one is at 0
+    j = joint("r_knee")
+    m = tr["t"] >= t_desc + 0.002
+    assert np.all(tr["valve_current_A"][m, j] == 0.0)
+    healthy = np.delete(tr["valve_current_A"][m], j, axis=1)
+    assert np.all(np.count_nonzero(healthy, axis=1) == healthy.shape[1])
+    # and it is controlled: no fall, the CoM does not drop or slide more than 2 cm meanwhile
+    assert tr["fallen"][:, 0].max() == 0
+    i0 = np.searchsorted(tr["t"], T_FAULT)
+    assert np.abs(tr["com_w"][m] - tr["com_w"][i0]).max() < 0.02
+    assert np.abs(tr["com_vel_w"][m]).max() < 0.1
+
+
+def test_wbc_death_boards_damp_within_their_watchdog(tmp_path):
+    p, d, s = run(tmp_path, "fault_wbc_die", *LEAN)
+    assert "died (exit -9), as the scenario scripts" in p.stdout + p.stderr
+    tr = truth(d)
+    # the emulator ran to the end without the WBC
+    assert tr["t"][-1] >= 3.0 - 0.002
+    emu = detections(s, "peer_dead", "wbc firmware")
+    assert len(emu) == 1 and emu[0]["source"] == "emulator" and emu[0]["injected"] == 0
+    assert emu[0]["latency_ms"] == 0.0  # noticed in the very tick it died (simulated time)
+    # every board keeps driving its valve (safe damping), none is switched off ...
+    m = tr["t"] >= T_FAULT
+    assert np.all(np.count_nonzero(tr["valve_current_A"][m], axis=1) == 34)
+    # ... and from its 3 ms watchdog on, every moving joint's torque opposes its velocity:
+    # actuator-space damping (with the WBC alive the same robot does not do this: below)
+    frac, n = damping_fraction(tr, T_FAULT + 0.004, T_FAULT + 0.3)
+    assert n > 100 and frac >= 0.98, (frac, n)
+    # a damped collapse, not a free fall: the fall detector fires at least 2x later than a
+    # free fall of the CoM to the ground would take
+    i0 = np.searchsorted(tr["t"], T_FAULT)
+    z0 = tr["com_w"][i0, 2]
+    t_free = np.sqrt(2 * z0 / 9.81)
+    fallen = tr["fallen"][:, 0] > 0
+    t_fall = tr["t"][np.argmax(fallen)] if fallen.any() else np.inf
+    assert t_fall - T_FAULT > 2 * t_free, (t_fall, t_free)
+    # the WBC's record is cut at its death, and the loss is counted, not hidden
+    assert s["faults"]["records_lost"] is not None and s["faults"]["records_lost"] >= 0
+    assert int(s["metrics"]["wbc_cycles"]) + s["faults"]["records_lost"] == 1500
+
+
+def test_damping_criterion_fails_with_the_wbc_alive(push_back_run):
+    """The criterion above is not vacuous: on the fault-free run, in the same window after the
+    push, the balancing WBC's torques do not simply oppose the joint velocities."""
+    p, d = push_back_run
+    frac, n = damping_fraction(truth(d), 2.0, 2.3)
+    assert n > 100 and frac < 0.9, (frac, n)
+
+
+def test_wbc_overrun_detected_boards_recover(tmp_path):
+    p, d, s = run(tmp_path, "fault_overrun", *LEAN)
+    assert p.returncode == 0 and s["pass"], p.stdout + p.stderr
+    ov = detections(s, "wbc_overrun")
+    assert len(ov) == 1 and ov[0]["injected"] == 0
+    assert abs(ov[0]["latency_ms"] - 5.0) < 1e-6  # the late tick ends 5 ticks after its start
+    # the boards' watchdogs tripped (3 ms) and the WBC cleared them: all 34 back within 2 ms
+    lost = detections(s, "board_fault")
+    back = detections(s, "board_recovered")
+    assert len(lost) == 34 and len(back) == 34
+    assert max(e["t_s"] for e in back) - ov[0]["t_s"] <= 0.002
+    assert not [e for e in s["faults"]["detected"] if e["reaction"] == "descent"]
+    tr = truth(d)
+    assert tr["fallen"][:, 0].max() == 0
+    log = (d / "cb_wbc_fw.log").read_text()
+    assert re.search(r"missed_ticks=4\b", log)
+    assert s["faults"]["records_lost"] == 0
+
+
+def test_joint_process_death_survivors_run_valves_null(tmp_path):
+    p, d, s = run(tmp_path, "fault_joint_fw_die", *LEAN)
+    assert "died (exit -9), as the scenario scripts" in p.stdout + p.stderr
+    tr = truth(d)
+    assert tr["t"][-1] >= 2.5 - 0.002  # the emulator and the WBC ran to the end
+    m = tr["t"] >= T_FAULT + 0.0002
+    assert np.all(tr["valve_current_A"][m] == 0.0)  # no board: every spool centred
+    emu = detections(s, "peer_dead", "joint firmware")
+    assert len(emu) == 1 and emu[0]["latency_ms"] == 0.0
+    # the WBC saw every board go silent within 3 ms and gave up balancing (too many lost)
+    silent = detections(s, "board_silent")
+    assert len({e["target"] for e in silent}) == 34
+    assert max(e["latency_ms"] for e in silent if e["reaction"] != "descent") <= 3.0
+    assert detections(s, "too_many_faults")[0]["reaction"] == "descent"
+    assert s["faults"]["records_lost"] == 0
+
+
+def test_fault_names_agree_with_cb_fault():
+    """The kind / reaction names of the JSON reports index the CB_FAULT constants."""
+    import cblcm
+    src = open(os.path.join(ROOT, "firmware", "apps", "wbc_fw_main.c")).read()
+
+    def table(name):
+        body = re.search(name + r"\[\] = \{(.*?)\};", src, re.S).group(1)
+        return re.findall(r'"([a-z_?]+)"', body)
+    kinds, reactions = table("s_kind_names"), table("s_reaction_names")
+    for i, n in enumerate(kinds[1:], start=1):
+        assert getattr(cblcm.fault, "KIND_" + n.upper()) == i
+    for i, n in enumerate(reactions):
+        assert getattr(cblcm.fault, "REACTION_" + n.upper()) == i
