@@ -39,6 +39,7 @@
 #include "can/cb_can_rx.h"
 #include "cb_assert.h"
 #include "joint/jboard.h"
+#include "port/can/cb_can_fault.h"
 #include "port/cb_can_port.h"
 #include "port/hil/cb_fault_plan.h"
 #include "port/hil/cb_lockstep.h"
@@ -283,7 +284,8 @@ int main(int argc, char **argv)
     }
     for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
         unsigned flags = b == 0 ? 0u : CB_CAN_PORT_QUIET; /* say the backend once */
-        if (cb_can_port_open(&s_port[b], NULL, cb_can_bus_name(b), flags) != CB_OK) {
+        if (cb_can_port_open(&s_port[b], NULL, cb_can_bus_name(b), flags) != CB_OK ||
+            cb_can_port_set_faults(&s_port[b], &s_plan, CB_CAN_FAULT_NODE_BOARDS) != CB_OK) {
             fprintf(stderr, "cb_joint_fw: cannot open CAN bus %s: %s\n", cb_can_bus_name(b),
                     s_port[b].errmsg);
             return 3;
@@ -343,6 +345,7 @@ int main(int argc, char **argv)
         memset(&s_rec.in, 0, sizeof s_rec.in);
         s_rec.state_sent = 0;
         for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
+            cb_can_port_poll(&s_port[b], now_us); /* faults: held frames due, junk */
             drain_bus(b, now_us);
         }
         for (int j = 0; j < CB_N_JOINTS; ++j) {
@@ -392,6 +395,7 @@ int main(int argc, char **argv)
             break;
         }
     }
+    cb_can_fault_print(stderr, "cb_joint_fw", s_port, CB_CAN_N_BUSES);
     uint32_t rej = 0;
     for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
         /* every board of a bus sees the same frames: count the bus's first board */

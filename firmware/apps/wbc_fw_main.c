@@ -53,6 +53,7 @@
 #include "can/cb_can_rx.h"
 #include "cb_assert.h"
 #include "command/cmd_sm.h"
+#include "port/can/cb_can_fault.h"
 #include "port/cb_can_port.h"
 #include "port/hil/cb_fault_plan.h"
 #include "port/hil/cb_lockstep.h"
@@ -302,8 +303,8 @@ static void update_health(int64_t now_us, int startup_done)
 /* Manifold pressure sensor -> filtered value -> torque-limit scale (reported on change). */
 static void update_supply(int64_t now_us, double p_Pa)
 {
-    if (!isfinite(p_Pa)) {
-        return; /* no usable sample: keep the last filtered value */
+    if (!isfinite(p_Pa) || p_Pa <= 0.0) {
+        return; /* no usable sample (0: a run without hydraulics): keep the last value */
     }
     const double dt = CB_WBC_PERIOD_US * 1e-6;
     s_supply_f = s_supply_f < 0.0
@@ -745,7 +746,8 @@ int main(int argc, char **argv)
         cb_can_rx_default_config(&rc, b, CB_CAN_ROLE_WBC);
         cb_can_rx_init(&s_rx[b], &rc);
         if (cb_can_port_open(&s_port[b], NULL, cb_can_bus_name(b), b ? CB_CAN_PORT_QUIET : 0u) !=
-            CB_OK) {
+                CB_OK ||
+            cb_can_port_set_faults(&s_port[b], &s_plan, CB_CAN_FAULT_NODE_WBC) != CB_OK) {
             fprintf(stderr, "cb_wbc_fw: cannot open CAN bus %s: %s\n", cb_can_bus_name(b),
                     s_port[b].errmsg);
             return 3;
@@ -853,6 +855,9 @@ int main(int argc, char **argv)
             }
         }
         const int64_t t_tick0 = mono_ns();
+        for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
+            cb_can_port_poll(&s_port[b], now_us); /* faults: held frames due */
+        }
         drain_buses(now_us);
         /* joint state -> controller input; board health (silent, latched) -> P4 / DESCENT */
         for (int j = 0; j < CB_N_JOINTS; ++j) {
@@ -933,6 +938,7 @@ int main(int argc, char **argv)
     }
     tlm_stats_t ts;
     tlm_stats(&s_tlm, &ts);
+    cb_can_fault_print(stderr, "cb_wbc_fw", s_port, CB_CAN_N_BUSES);
     uint32_t rej = 0;
     for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
         rej += s_rx[b].stats.rejected_total;

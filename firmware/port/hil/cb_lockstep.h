@@ -34,7 +34,7 @@
 #include "cb_status.h"
 
 #define CB_LS_MAGIC 0x43424c53u /* "CBLS" */
-#define CB_LS_VERSION 2u
+#define CB_LS_VERSION 2u        /* 2: supply_Pa, peer pids and deaths */
 
 typedef enum { CB_LS_ROLE_JOINT = 0, CB_LS_ROLE_WBC = 1, CB_LS_N_ROLES = 2 } cb_ls_role_t;
 
@@ -60,6 +60,9 @@ typedef struct {
     cb_wire_joint_sensor_t joint[CB_N_JOINTS];
     /* emulator -> WBC (IMU on the pelvis, base frame) */
     double gyro_rad_s[3], accel_m_s2[3];
+    /** emulator -> boards and WBC: hydraulic supply pressure at the manifold (Pa, absolute;
+     *  0 when the run has no hydraulics, actuation "torque") */
+    double supply_Pa;
     /* boards -> emulator */
     double valve_current_A[CB_N_JOINTS];
     /** ideal-actuator debugging path (scenario "actuation": "torque"): torque the boards
@@ -74,8 +77,6 @@ typedef struct {
     volatile int32_t pid[CB_LS_N_ROLES]; /**< written by each peer before it attaches */
     volatile int32_t dead;               /**< bit per role: the emulator saw it exit */
     int64_t dead_t_us[CB_LS_N_ROLES];    /**< simulated time the death was noticed, -1 */
-    /** emulator-written manifold (supply) pressure sensor, Pa (issue 11: supply_drop) */
-    double supply_Pa;
     sem_t go[CB_LS_N_ROLES], done[CB_LS_N_ROLES];
     char fault[160]; /**< first fault message, "" if none */
 } cb_ls_shm_t;
