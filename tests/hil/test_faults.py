@@ -226,3 +226,17 @@ def test_fault_names_agree_with_cb_fault():
         assert getattr(cblcm.fault, "KIND_" + n.upper()) == i
     for i, n in enumerate(reactions):
         assert getattr(cblcm.fault, "REACTION_" + n.upper()) == i
+
+
+def test_supply_drop_detected_within_20_ms_robot_balances(tmp_path):
+    p, d, s = run(tmp_path, "fault_supply_drop", *LEAN)
+    assert p.returncode == 0 and s["pass"], p.stdout + p.stderr
+    tr = truth(d)
+    # the emulator's supply really dropped (truth), and the WBC saw it within 20 ms
+    sup = tr["supply_Pa"][:, 0]
+    assert sup[tr["t"] < T_FAULT].min() > 20.9e6 and sup[tr["t"] > T_FAULT + 0.01].max() < 15.1e6
+    det = detections(s, "supply_low")
+    assert len(det) == 1 and det[0]["injected"] == 0 and det[0]["reaction"] == "torque_scaled"
+    assert 0.0 < det[0]["latency_ms"] <= 20.0
+    assert tr["fallen"][:, 0].max() == 0
+    assert not [e for e in s["faults"]["detected"] if e["kind"] != "supply_low"]
