@@ -7,6 +7,11 @@ docs/lcm.md) and print its CB_CMD_ACK.
     tools/hil/cmd.py gains KP_XY KD_XY KP_Z KD_Z     CoM gains of (29): N/m, N s/m
     make cmd ARGS="com 0.02 0 0.78"
 
+Every command but `mode FAULT` (the e-stop, accepted from anyone) is signed with the robot key
+(HMAC-SHA256, tools/hil/cbauth.py; --key, else $CB_ROBOT_KEY, else
+${XDG_CONFIG_HOME:-~/.config}/cb-balance/robot.key from `make key`), for the WBC's boot nonce
+and with a seq newer than its last authenticated one, both read from CB_WBC first.
+
 The same ranges as the firmware are checked here first, so a typo is refused before anything
 is sent; the firmware then checks everything again (support hull, transitions, arming) and
 either applies the whole command or nothing. Exit 0 accepted, 1 rejected / no answer,
@@ -15,13 +20,17 @@ either applies the whole command or nothing. Exit 0 accepted, 1 rejected / no an
 import argparse
 import math
 import os
+import select
 import sys
 import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
+import cbauth  # noqa: E402
 import live  # noqa: E402
 
+# cmd_reason_t CMD_REJ_AUTH, cmd_field_t CMD_F_T_US / CMD_F_SEQ (firmware/command/cmd_sm.h)
+REJ_AUTH, F_T_US, F_SEQ = 13, 0, 1
 MODES = {"IDLE": 1, "GCOMP_HUNG": 2, "GCOMP": 3, "BALANCE": 4, "FAULT": 5}
 # docs/lcm.md "Commands", cmd_limits_default
 LIMITS = {"com_xy": 0.5, "com_z": (0.40, 1.00), "kp": (0.0, 20000.0), "kd": (0.0, 2000.0)}
@@ -75,6 +84,8 @@ def main(argv):
     ap.add_argument("args", nargs="*")
     ap.add_argument("--url", default=None)
     ap.add_argument("--timeout", type=float, default=3.0)
+    ap.add_argument("--key", default=None, help="robot key file (default $CB_ROBOT_KEY or "
+                    "~/.config/cb-balance/robot.key)")
     a = ap.parse_args(argv)
     try:
         mode, mask, com, kp, kd = build(a)
@@ -87,28 +98,65 @@ def main(argv):
     except live.LiveError as e:
         print(f"cmd: {e}", file=sys.stderr)
         return 2
+    plain_stop = mode == MODES["FAULT"] and mask == 0
+    key = None
+    if not plain_stop:  # an e-stop needs no key; everything else does
+        try:
+            key = cbauth.load_key(a.key)
+        except cbauth.KeyError_ as e:
+            print(f"cmd: {e}", file=sys.stderr)
+            return 2
     w = live.wait_for(lc, "CB_WBC", wbc_state.decode, timeout=3.0)
     if w is None:
         print(f"cmd: no CB_WBC on {live.url_of(a.url)} within 3 s: no WBC running there",
               file=sys.stderr)
         return 2
-    m = command()
-    m.t_us = w.t_us  # the firmware rejects commands stamped > 2 s away from its time
-    m.seq = int(time.time() * 1000) % 2_000_000_000  # increases across invocations
-    m.arm_key = command.ARM_KEY
-    m.mode = mode
-    m.set_mask = mask
-    m.com_target_w = com
-    m.kp_com_N_m, m.kd_com_N_s_m = kp, kd
-    m.task_link = [-1] * 4
+
+    def newest_wbc(first):
+        """Drain what the hub has queued (it may deliver late on a loaded machine) and return
+        the newest CB_WBC: its time, boot nonce and last authenticated seq."""
+        seen = [first]
+        sub_w = lc.subscribe("CB_WBC", lambda ch, d: seen.append(wbc_state.decode(d)))
+        t_end = time.monotonic() + 0.5
+        while time.monotonic() < t_end:
+            r, _, _ = select.select([lc.fileno()], [], [], 0.002)
+            if not r:
+                break
+            lc.handle()
+        lc.unsubscribe(sub_w)
+        return max(seen, key=lambda x: x.t_us)
+
     got = []
     sub = lc.subscribe("CB_CMD_ACK", lambda ch, d: got.append(command_ack.decode(d)))
-    lc.publish("CB_CMD", m.encode())
-    deadline = time.time() + a.timeout
-    while time.time() < deadline and not any(x.seq == m.seq for x in got):
-        live.handle_for(lc, 0.05)
+    ack = None
+    for attempt in range(2):
+        w = newest_wbc(w)
+        m = command()
+        # the firmware refuses t_us more than 250 ms away from its time; after a refusal the
+        # WBC's time in its ack is the better estimate (a hub that delivers late)
+        m.t_us = max(w.t_us, ack.t_us if ack is not None else 0)
+        # newer than the last authenticated seq, and ahead of the scripted operator's next
+        # ones (it streams every 10 ms and numbers its commands after the WBC's cmd_seq)
+        m.seq = min(int(w.cmd_seq) + 1000 + attempt, 2**31 - 1)
+        m.arm_key = command.ARM_KEY
+        m.mode = mode
+        m.set_mask = mask
+        m.com_target_w = com
+        m.kp_com_N_m, m.kd_com_N_s_m = kp, kd
+        m.task_link = [-1] * 4
+        m.sig = bytes(32)  # unsigned (python-lcm would send b"" as 0 bytes)
+        if key is not None:
+            cbauth.sign(m, key, w.boot_nonce)
+        lc.publish("CB_CMD", m.encode())
+        deadline = time.time() + a.timeout
+        while time.time() < deadline and not any(x.seq == m.seq for x in got):
+            live.handle_for(lc, 0.05)
+        ack = next((x for x in got if x.seq == m.seq), None)
+        # a command overtaken by time or by another sender's seq: read CB_WBC again, re-sign
+        if ack is None or ack.accepted or not (ack.reason == REJ_AUTH and
+                                               ack.field in (F_T_US, F_SEQ)):
+            break
     lc.unsubscribe(sub)
-    ack = next((x for x in got if x.seq == m.seq), None)
     if ack is None:
         print(f"cmd: no CB_CMD_ACK for seq {m.seq} within {a.timeout:g} s", file=sys.stderr)
         return 1
