@@ -73,6 +73,8 @@
 #define CB_WBC_LEG_CONFIRM_TICKS 10
 /** More lost boards than this at once -> DESCENT. */
 #define CB_WBC_MAX_LOST 3
+/** wbc_step failing this many ticks in a row while actuating -> DESCENT. */
+#define CB_WBC_STEP_FAIL_TICKS 3
 /** CLEAR_FAULTS attempts per board for a latched command timeout. */
 #define CB_WBC_CLEAR_TRIES 5
 /** Supply pressure: filter time constant, low threshold, recovery threshold. */
@@ -157,9 +159,9 @@ static const char *const s_reaction_names[] = {
     "none",       "joint_inactive", "descent",  "board_safe_damp", "valve_null", "torque_scaled",
     "safe_value", "continue",       "rejected", "joint_active",    "fault_stop"};
 static const char *const s_kind_names[] = {
-    "?",           "board_silent", "board_fault",    "board_recovered", "peer_dead",
-    "wbc_overrun", "supply_low",   "supply_ok",      "nan_valve",       "nan_can",
-    "assert",      "cmd_rejected", "too_many_faults"};
+    "?",           "board_silent", "board_fault",     "board_recovered", "peer_dead",
+    "wbc_overrun", "supply_low",   "supply_ok",       "nan_valve",       "nan_can",
+    "assert",      "cmd_rejected", "too_many_faults", "wbc_step_failed"};
 
 /** Report one detection: CB_FAULT, stderr, DIR/faults_wbc.jsonl. latency_us < 0: unknown. */
 static void fault_report(int64_t t_us, int kind, int target, const char *target_name, int reaction,
@@ -280,8 +282,9 @@ static void update_health(int64_t now_us, int startup_done)
             h->clear_tries++;
         }
         if (h->lost) {
-            /* a board being cleared of a command timeout is expected back: not counted */
-            n_lost += !(timeout_only && h->clear_tries <= CB_WBC_CLEAR_TRIES && h->clear_now);
+            /* counted once lost for the confirmation time (a short gap: a burst of lost or
+             * late frames, a board being cleared of a command timeout, is expected back) */
+            n_lost += now_us - h->since_us >= (int64_t)CB_WBC_LEG_CONFIRM_TICKS * CB_WBC_PERIOD_US;
             if (actuating && joint_is_essential(j)) {
                 const int hard = latched && !timeout_only;
                 if (hard ||
@@ -858,6 +861,7 @@ int main(int argc, char **argv)
     uint32_t seq = 0;
     int overrun_busy = 0;      /* ticks left of a scripted overrun (missed ticks) */
     int overrun_late = 0;      /* ticks the current overrun has lasted */
+    int step_fail = 0;         /* consecutive failed wbc_step ticks while actuating */
     uint32_t overrun_done = 0; /* bit per plan entry: that overrun happened */
     uint32_t n_missed = 0;     /* ticks missed to overruns */
     int joints_div = 10;       /* CB_JOINTS every 10 ticks = 100 Hz */
@@ -995,6 +999,20 @@ int main(int argc, char **argv)
         wbc_step(&s_wbc, &s_in, &s_out);
         const int64_t step_ns = mono_ns() - t_step0;
         timing_add(&s_t_step, step_ns);
+        /* a WBC whose step keeps failing while actuating (its output is the safe damping) */
+        step_fail =
+            (s_out.status != CB_OK && cmd_mode_actuates(cmd_sm_mode(&s_sm))) ? step_fail + 1 : 0;
+        if (step_fail == CB_WBC_STEP_FAIL_TICKS) {
+            char text[96];
+            snprintf(text, sizeof text,
+                     "wbc_step failed %d ticks in a row (%s): controlled descent", step_fail,
+                     cb_status_str(s_out.status));
+            if (cmd_sm_descent(&s_sm, now_us) == 1) {
+                fault_report(now_us, CBLCM_FAULT_KIND_WBC_STEP_FAILED, -1, "wbc firmware",
+                             CBLCM_FAULT_REACTION_DESCENT, (step_fail - 1) * CB_WBC_PERIOD_US,
+                             s_out.status, text);
+            }
+        }
         /* while actuating, a failed step still sends its documented safe output (damping) */
         int actuate = cmd_mode_actuates(cmd_sm_mode(&s_sm));
         send_commands(actuate, cmd_mode_damps(cmd_sm_mode(&s_sm)), now_us, overrun_ticks > 0);

@@ -53,6 +53,8 @@ COMPATIBLE = {
     "nan_valve": ("loadcell_nan", "imu_dropout", "encoder_spike"),
     "nan_can": ("loadcell_nan", "imu_dropout", "encoder_spike"),
     "cmd_rejected": ("cmd_flood", "cmd_stale", "cmd_replay", "cmd_range_edge"),
+    "wbc_step_failed": ("imu_dropout", "accel_saturate", "gyro_bias", "encoder_spike",
+                        "loadcell_nan"),
 }
 PEER_OF = {"wbc_die": "wbc firmware", "joint_fw_die": "joint firmware"}
 
