@@ -205,11 +205,12 @@ def test_joint_process_death_survivors_run_valves_null(tmp_path):
     assert np.all(tr["valve_current_A"][m] == 0.0)  # no board: every spool centred
     emu = detections(s, "peer_dead", "joint firmware")
     assert len(emu) == 1 and emu[0]["latency_ms"] == 0.0
-    # the WBC saw every board go silent within 3 ms and gave up balancing (too many lost)
+    # the WBC saw every board go silent within 3 ms and gave up balancing 10 ms later
     silent = detections(s, "board_silent")
     assert len({e["target"] for e in silent}) == 34
     assert max(e["latency_ms"] for e in silent if e["reaction"] != "descent") <= 3.0
-    assert detections(s, "too_many_faults")[0]["reaction"] == "descent"
+    desc = [e for e in s["faults"]["detected"] if e["reaction"] == "descent"]
+    assert len(desc) == 1 and desc[0]["latency_ms"] <= 12.0, desc
     assert s["faults"]["records_lost"] == 0
 
 
