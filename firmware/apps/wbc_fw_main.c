@@ -73,6 +73,8 @@
 #define CB_WBC_LEG_CONFIRM_TICKS 10
 /** More lost boards than this at once -> DESCENT. */
 #define CB_WBC_MAX_LOST 3
+/** Longest wait for a full flight-recorder ring (us) before a record is dropped. */
+#define CB_WBC_REC_WAIT_US 200000
 /** wbc_step failing this many ticks in a row while actuating -> DESCENT. */
 #define CB_WBC_STEP_FAIL_TICKS 3
 /** CLEAR_FAULTS attempts per board for a latched command timeout. */
@@ -592,7 +594,20 @@ static void publish(int64_t t_us, uint32_t seq, int32_t cycle_time_ns)
     w.boot_nonce = 0; /* random per boot: kept out of the reproducible wbc.rec */
     w.cmd_seq = 0;
     if (s_rec.started) {
-        cb_rec_push(&s_rec, TLM_WBC, &w); /* wait-free: the file write is on the writer thread */
+        /* wait-free while the writer thread keeps up (the file write is on that thread). A
+         * full ring means the writer is starved (a loaded machine): the HIL port waits for it,
+         * bounded (CB_WBC_REC_WAIT_US), so a run loses no record (issue 11: "logs are never
+         * lost"; lockstep time does not move meanwhile); only then is a record dropped and
+         * counted. */
+        int ok = tlm_queue_push(&s_rec.q, TLM_WBC, &w) == CB_OK;
+        for (int i = 0; !ok && i < CB_WBC_REC_WAIT_US / 100; ++i) {
+            struct timespec ts100 = {0, 100000};
+            nanosleep(&ts100, NULL);
+            ok = tlm_queue_push(&s_rec.q, TLM_WBC, &w) == CB_OK;
+        }
+        if (!ok) {
+            cb_rec_push(&s_rec, TLM_WBC, &w); /* counts the drop */
+        }
     }
     static cblcm_robot_state rs;
     rs.t_us = t_us;

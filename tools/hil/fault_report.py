@@ -24,6 +24,7 @@
   records in the file. A WBC killed by SIGKILL loses the tail of its recorder's ring (not yet
   written by its writer thread): counted here, never hidden; a normal stop loses none.
 """
+import functools
 import json
 import os
 import re
@@ -70,6 +71,7 @@ def injected_list(s):
     return out
 
 
+@functools.lru_cache(maxsize=None)
 def _bus_of(joint_name):
     import cb_can_layout
     try:

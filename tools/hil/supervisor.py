@@ -92,13 +92,14 @@ class Supervisor:
         """Collect parts that have exited since the last call: logs each death into
         self.deaths and returns the new ones as (name, returncode, expected)."""
         new = []
+        reaped = {n for n, *_ in self.deaths}
         for name, p, log, essential in self.parts:
-            fd = self._pidfd.get(name)
-            if fd is None and name in self._pidfd:
-                continue  # already reaped
+            if name in reaped:
+                continue
             rc = p.poll()
             if rc is None:
                 continue
+            fd = self._pidfd.get(name)
             if fd is not None:
                 os.close(fd)
             self._pidfd[name] = None
