@@ -81,7 +81,9 @@ static int sem_wait_ms(sem_t *sem, volatile int32_t *stop, int timeout_ms, cb_ls
     struct timespec dl = deadline_ms(timeout_ms);
     for (;;) {
         struct timespec slice = dl;
-        const int watched = watch_ls != NULL && watch_ls->watch[watch_role];
+        /* polled only without a pidfd (the watcher thread wakes us otherwise) */
+        const int watched =
+            watch_ls != NULL && watch_ls->watch[watch_role] && watch_ls->pidfd[watch_role] < 0;
         if (watched) { /* short slices: a dead peer is noticed within CB_LS_DEAD_POLL_US */
             clock_gettime(CLOCK_REALTIME, &slice);
             slice.tv_nsec += CB_LS_DEAD_POLL_US * 1000L;
@@ -107,7 +109,7 @@ static int sem_wait_ms(sem_t *sem, volatile int32_t *stop, int timeout_ms, cb_ls
         if (*stop) {
             return -2;
         }
-        if (watched && cb_ls_peer_exited(watch_ls, (cb_ls_role_t)watch_role)) {
+        if (watch_ls != NULL && cb_ls_peer_exited(watch_ls, (cb_ls_role_t)watch_role)) {
             return sem_trywait(sem) == 0 ? 0 : -3; /* it may have answered, then died */
         }
         if (err == ETIMEDOUT && watched) {
@@ -130,6 +132,7 @@ cb_status_t cb_ls_create(cb_ls_t *ls, const char *name)
     for (int r = 0; r < CB_LS_N_ROLES; ++r) {
         ls->pidfd[r] = -1;
     }
+    ls->wake_fd[0] = ls->wake_fd[1] = -1;
     shm_unlink(name);
     int fd = shm_open(name, O_CREAT | O_EXCL | O_RDWR, 0600);
     if (fd < 0) {
@@ -178,6 +181,7 @@ cb_status_t cb_ls_attach(cb_ls_t *ls, const char *name, cb_ls_role_t role, int t
     for (int r = 0; r < CB_LS_N_ROLES; ++r) {
         ls->pidfd[r] = -1;
     }
+    ls->wake_fd[0] = ls->wake_fd[1] = -1;
     for (int waited = 0;; waited += 10) {
         int fd = shm_open(name, O_RDWR, 0600);
         struct stat st;
@@ -216,6 +220,21 @@ void cb_ls_close(cb_ls_t *ls)
 {
     if (ls == NULL || ls->shm == NULL) {
         return;
+    }
+    if (ls->watcher_on) {
+        const char c = 'q';
+        if (write(ls->wake_fd[1], &c, 1) == 1) {
+            pthread_join(ls->watcher, NULL);
+        } else {
+            pthread_detach(ls->watcher);
+        }
+        ls->watcher_on = 0;
+    }
+    for (int k = 0; k < 2; ++k) {
+        if (ls->wake_fd[k] >= 0) {
+            close(ls->wake_fd[k]);
+            ls->wake_fd[k] = -1;
+        }
     }
     for (int r = 0; r < CB_LS_N_ROLES; ++r) {
         if (ls->pidfd[r] >= 0) {
@@ -259,6 +278,46 @@ cb_status_t cb_ls_wait_attached(cb_ls_t *ls, int role_mask, int timeout_ms)
     }
 }
 
+/* The watcher thread: blocks in poll() on the peers' pidfds; a peer that exits is flagged and
+ * its `done` semaphore posted, which wakes the emulator's wait for it at once. */
+static void *watcher_main(void *arg)
+{
+    cb_ls_t *ls = arg;
+    for (;;) {
+        struct pollfd pfd[1 + CB_LS_N_ROLES];
+        int role_of[1 + CB_LS_N_ROLES], n = 0;
+        pfd[n].fd = ls->wake_fd[0];
+        pfd[n].events = POLLIN;
+        role_of[n++] = -1;
+        for (int r = 0; r < CB_LS_N_ROLES; ++r) {
+            if (ls->pidfd[r] >= 0 && !__atomic_load_n(&ls->exited[r], __ATOMIC_ACQUIRE)) {
+                pfd[n].fd = ls->pidfd[r];
+                pfd[n].events = POLLIN;
+                role_of[n++] = r;
+            }
+        }
+        if (n == 1 && ls->shm->stop) {
+            return NULL;
+        }
+        const int k = poll(pfd, (nfds_t)n, -1);
+        if (k < 0) {
+            if (errno == EINTR) {
+                continue;
+            }
+            return NULL;
+        }
+        if (pfd[0].revents) {
+            return NULL; /* cb_ls_close */
+        }
+        for (int i = 1; i < n; ++i) {
+            if (pfd[i].revents & (POLLIN | POLLHUP | POLLERR)) {
+                __atomic_store_n(&ls->exited[role_of[i]], 1, __ATOMIC_RELEASE);
+                sem_post(&ls->shm->done[role_of[i]]); /* wake the wait for it */
+            }
+        }
+    }
+}
+
 cb_status_t cb_ls_watch_peers(cb_ls_t *ls, int role_mask)
 {
     if (ls == NULL || ls->shm == NULL) {
@@ -274,6 +333,22 @@ cb_status_t cb_ls_watch_peers(cb_ls_t *ls, int role_mask)
         }
 #endif
         ls->watch[r] = 1;
+    }
+    int any_fd = 0;
+    for (int r = 0; r < CB_LS_N_ROLES; ++r) {
+        any_fd |= ls->watch[r] && ls->pidfd[r] >= 0;
+    }
+    if (any_fd && !ls->watcher_on && pipe(ls->wake_fd) == 0) {
+        if (pthread_create(&ls->watcher, NULL, watcher_main, ls) == 0) {
+            ls->watcher_on = 1;
+        } else { /* no thread: fall back to polling in the waits */
+            for (int r = 0; r < CB_LS_N_ROLES; ++r) {
+                if (ls->pidfd[r] >= 0) {
+                    close(ls->pidfd[r]);
+                    ls->pidfd[r] = -1;
+                }
+            }
+        }
     }
     return CB_OK;
 }
@@ -306,8 +381,7 @@ int cb_ls_peer_exited(cb_ls_t *ls, cb_ls_role_t role)
         return 0;
     }
     if (ls->pidfd[role] >= 0) {
-        struct pollfd pfd = {.fd = ls->pidfd[role], .events = POLLIN, .revents = 0};
-        return poll(&pfd, 1, 0) > 0 && (pfd.revents & (POLLIN | POLLHUP | POLLERR));
+        return __atomic_load_n(&ls->exited[role], __ATOMIC_ACQUIRE);
     }
     return proc_exited(ls->shm->pid[role]);
 }
@@ -350,6 +424,16 @@ cb_status_t cb_ls_wait_done(cb_ls_t *ls, cb_ls_role_t role, uint64_t tick, int t
         return CB_ERR_TIMEOUT;
     }
     __atomic_thread_fence(__ATOMIC_ACQUIRE);
+    if (ls->shm->ack[role] != tick && cb_ls_peer_exited(ls, role)) {
+        r = -3; /* woken by the watcher: the peer died before answering this tick */
+    }
+    if (r == -3) {
+        if (!(ls->shm->dead & (1 << role))) {
+            ls->shm->dead_t_us[role] = (int64_t)tick * CB_JOINT_PERIOD_US;
+            __atomic_or_fetch(&ls->shm->dead, 1 << role, __ATOMIC_ACQ_REL);
+        }
+        return CB_ERR_FAULT;
+    }
     if (ls->shm->ack[role] != tick) {
         snprintf(msg, sizeof msg, "%s acknowledged tick %llu, expected %llu", cb_ls_role_name(role),
                  (unsigned long long)ls->shm->ack[role], (unsigned long long)tick);

@@ -18,15 +18,18 @@
  * hung), reported with the role that failed. `stop` ends every peer cleanly.
  *
  * Dead peers (issue 11, docs/faults.md): a peer writes its pid into the segment when it
- * attaches; the emulator opens a pidfd on it (cb_ls_watch_peers) and, while it waits for that
- * peer, checks the pidfd every CB_LS_DEAD_POLL_US. A peer that has exited is marked dead at
- * once (CB_ERR_FAULT, `dead` bit, `dead_t_us`): the emulator keeps stepping without it, so the
- * survivors' response to the death can be seen. A peer that lives but does not answer is still
- * a timeout (hung).
+ * attaches; the emulator opens a pidfd on it (cb_ls_watch_peers) and a watcher thread blocks
+ * in poll() on them: when a peer exits, the thread posts that peer's `done` semaphore, so the
+ * emulator's wait returns at once (no polling, no cost while every peer lives). A peer that has
+ * exited is marked dead (CB_ERR_FAULT, `dead` bit, `dead_t_us`): the emulator keeps stepping
+ * without it, so the survivors' response to the death can be seen. Without pidfd_open (kernels
+ * < 5.3) the wait checks /proc/<pid>/stat every CB_LS_DEAD_POLL_US instead. A peer that lives
+ * but does not answer is still a timeout (hung).
  */
 #ifndef CB_LOCKSTEP_H
 #define CB_LOCKSTEP_H
 
+#include <pthread.h>
 #include <semaphore.h>
 #include <stdint.h>
 
@@ -85,11 +88,15 @@ typedef struct {
     cb_ls_shm_t *shm;
     int owner; /**< 1 for the emulator (creates and unlinks) */
     char name[64];
-    int pidfd[CB_LS_N_ROLES]; /**< emulator: pidfd of each peer (-1: none, /proc polling) */
-    int watch[CB_LS_N_ROLES]; /**< emulator: 1 if the peer's liveness is watched */
+    int pidfd[CB_LS_N_ROLES];  /**< emulator: pidfd of each peer (-1: none, /proc polling) */
+    int watch[CB_LS_N_ROLES];  /**< emulator: 1 if the peer's liveness is watched */
+    int exited[CB_LS_N_ROLES]; /**< emulator: set by the watcher thread (atomic access) */
+    int wake_fd[2];            /**< emulator: pipe that stops the watcher thread */
+    int watcher_on;            /**< emulator: the watcher thread runs */
+    pthread_t watcher;
 } cb_ls_t;
 
-/** While waiting for a watched peer, its liveness is checked every this many us. */
+/** Without pidfds: while waiting for a watched peer, its liveness is checked this often (us). */
 #define CB_LS_DEAD_POLL_US 500
 
 /** Emulator: create (or replace) the segment `name` (e.g. "/cb_hil_1234"). */
