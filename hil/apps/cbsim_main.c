@@ -73,8 +73,12 @@ static const col_t s_cols[] = {
     {"sole_x_w", 3 * CB_N_SOLES},
     {"push_force_w", 3},
     {"hand_force_w", 3},
+    {"sole_ft_r", 6}, /* foot F/T sensors (force, moment about the sole centre; foot frame) */
+    {"sole_ft_l", 6},
+    {"hyd_power_W", 1}, /* supply power sum(p_s Q_s) (issue 14) */
+    {"supply_flow_m3_s", CB_N_JOINTS},
 };
-#define N_COLS_MAX 256
+#define N_COLS_MAX 320
 
 static int record_row(const cbsim_truth_t *t, const double *valve, double *row)
 {
@@ -110,6 +114,12 @@ static int record_row(const cbsim_truth_t *t, const double *valve, double *row)
     PUT((const double *)t->sole_x_w, 3 * CB_N_SOLES);
     PUT(t->push_force_w[0], 3);
     PUT(t->hand_force_w[0], 3);
+    for (int s = 0; s < CB_N_SOLES; ++s) {
+        PUT(t->sole_ft_force_s_N[s], 3);
+        PUT(t->sole_ft_moment_s_Nm[s], 3);
+    }
+    row[k++] = t->hyd_power_W;
+    PUT(t->supply_flow_m3_s, CB_N_JOINTS);
 #undef PUT
     return k;
 }
@@ -402,6 +412,10 @@ int main(int argc, char **argv)
         }
         memcpy(ls.shm->gyro_rad_s, sens.gyro_b, sizeof sens.gyro_b);
         memcpy(ls.shm->accel_m_s2, sens.acc_b, sizeof sens.acc_b);
+        /* foot F/T sensors (issue 14): the truth's sole wrench stands in for the sensor */
+        memcpy(ls.shm->sole_ft_force_N, truth.sole_ft_force_s_N, sizeof ls.shm->sole_ft_force_N);
+        memcpy(ls.shm->sole_ft_moment_Nm, truth.sole_ft_moment_s_Nm,
+               sizeof ls.shm->sole_ft_moment_Nm);
         /* 2. joint boards */
         if (cb_ls_go(&ls, CB_LS_ROLE_JOINT, k) != CB_OK ||
             cb_ls_wait_done(&ls, CB_LS_ROLE_JOINT, k, peer_timeout_ms) != CB_OK) {

@@ -238,6 +238,7 @@ cb_status_t scenario_cfg_load(const char *path, int short_run, scenario_cfg_t *o
         h->max_force_N = num(&c, it, "max_force_N", 200.0, 0.0, 5000.0);
         h->t_start_s = num(&c, it, "t_s", 0.0, 0.0, 600.0);
         h->t_stop_s = num(&c, it, "t_stop_s", 600.0, 0.0, 600.0);
+        h->push_only = cJSON_IsTrue(cJSON_GetObjectItemCaseSensitive(it, "push_only"));
     }
     cJSON_Delete(root);
     if (c.failed) {

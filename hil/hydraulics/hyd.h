@@ -85,6 +85,9 @@ typedef struct {
     double spool;       /**< spool position / rated opening */
     double flow_a_m3_s; /**< valve flow into chamber A (end of step) */
     double flow_b_m3_s; /**< valve flow into chamber B */
+    double supply_flow_m3_s; /**< flow drawn from the supply port (open supply land + null
+                                  leakage of both chambers' supply lands), end of step; supply
+                                  power = supply_Pa * this (issue 14, energy comparison) */
     double rod_length_m, piston_pos_m, rod_vel_m_s;
     double moment_arm_m;
 } hyd_output_t;

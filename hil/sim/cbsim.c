@@ -54,6 +54,7 @@ struct cbsim_priv {
     double imu_vel_prev_w[3];
     double imu_acc_w[3];
     double hand_center_w[CBSIM_MAX_HANDS][3];
+    int hand_started[CBSIM_MAX_HANDS]; /* push_only hands: centre taken at t_start */
     double push_f[CBSIM_MAX_PUSHES][3], push_p[CBSIM_MAX_PUSHES][3];
     double hand_f[CBSIM_MAX_HANDS][3], hand_p[CBSIM_MAX_HANDS][3], hand_t[CBSIM_MAX_HANDS][3];
     int32_t fallen, fall_reason, fall_link;
@@ -86,6 +87,13 @@ static void mat_tvec(const double a[9], const double v[3], double r[3])
     for (int i = 0; i < 3; ++i) {
         r[i] = a[i] * v[0] + a[3 + i] * v[1] + a[6 + i] * v[2];
     }
+}
+
+static void cross3(const double a[3], const double b[3], double r[3])
+{
+    r[0] = a[1] * b[2] - a[2] * b[1];
+    r[1] = a[2] * b[0] - a[0] * b[2];
+    r[2] = a[0] * b[1] - a[1] * b[0];
 }
 
 /* Rodrigues: rotation by angle q about unit axis u. */
@@ -562,6 +570,10 @@ static void fill_truth(struct cbsim_priv *p)
         t->q_rad[k] = dJointGetHingeAngle(p->joint[k]);
         t->dq_rad_s[k] = dJointGetHingeAngleRate(p->joint[k]);
         t->tau_Nm[k] = p->tau[k];
+        if (p->hyd != NULL) {
+            t->supply_flow_m3_s[k] = p->hyd_out[k].supply_flow_m3_s;
+            t->hyd_power_W += p->hyd_out[k].supply_Pa * p->hyd_out[k].supply_flow_m3_s;
+        }
         dVector3 a1, a2;
         dJointGetHingeAnchor(p->joint[k], a1);
         dJointGetHingeAnchor2(p->joint[k], a2);
@@ -603,6 +615,7 @@ static void fill_truth(struct cbsim_priv *p)
     /* contacts: forces of the step just taken (feedback f1 = force on the robot body) */
     double fz_sum = 0.0, cop_acc[3] = {0, 0, 0};
     double sole_fn[CB_N_SOLES] = {0}, sole_acc[CB_N_SOLES][3] = {{0}};
+    double sole_mo[CB_N_SOLES][3] = {{0}}; /* sum of pos x f per sole (about the world origin) */
     t->n_contacts = p->n_contacts;
     for (int c = 0; c < p->n_contacts; ++c) {
         const dContactGeom *cg = &p->contact[c].geom;
@@ -627,6 +640,13 @@ static void fill_truth(struct cbsim_priv *p)
                 sole_acc[s][i] += fn * cg->pos[i];
             }
             sole_fn[s] += fn;
+            {
+                double pos[3] = {cg->pos[0], cg->pos[1], cg->pos[2]}, m[3];
+                cross3(pos, f, m);
+                for (int i = 0; i < 3; ++i) {
+                    sole_mo[s][i] += m[i];
+                }
+            }
             /* nearest preset corner in the foot frame */
             double lo[3];
             link_point_w(p, rg->link, zero3, lo, NULL);
@@ -678,6 +698,14 @@ static void fill_truth(struct cbsim_priv *p)
         t->sole_x_w[s][0] = Rs[0];
         t->sole_x_w[s][1] = Rs[3];
         t->sole_x_w[s][2] = Rs[6];
+        /* foot F/T sensor: wrench about the sole centre, M = sum (p - c) x f, foot frame */
+        double cxf[3], mc[3];
+        cross3(t->sole_center_w[s], t->sole_force_w[s], cxf);
+        for (int i = 0; i < 3; ++i) {
+            mc[i] = sole_mo[s][i] - cxf[i];
+        }
+        mat_tvec(Rs, t->sole_force_w[s], t->sole_ft_force_s_N[s]);
+        mat_tvec(Rs, mc, t->sole_ft_moment_s_Nm[s]);
     }
     for (int s = 0; s < CB_N_SOLES; ++s) {
         t->sole_in_contact[s] = sole_fn[s] > 0.0;
@@ -907,6 +935,10 @@ static void apply_external(struct cbsim_priv *p, double t)
         double w = 2.0 * M_PI * h->freq_hz;
         int active = t >= h->t_start_s && t < h->t_stop_s;
         double f[3], n2 = 0.0;
+        if (h->push_only && active && !p->hand_started[i]) {
+            p->hand_started[i] = 1; /* the palm touches where the point is now */
+            memcpy(p->hand_center_w[i], x, sizeof x);
+        }
         for (int k = 0; k < 3; ++k) {
             double tgt = p->hand_center_w[i][k] + h->velocity_w[k] * fmax(tau, 0.0) +
                          h->amplitude_w[k] * sin(w * fmax(tau, 0.0) + h->phase_rad);
@@ -915,6 +947,24 @@ static void apply_external(struct cbsim_priv *p, double t)
             f[k] =
                 active ? h->stiffness_N_m * (tgt - x[k]) + h->damping_N_s_m * (dtgt - v[k]) : 0.0;
             n2 += f[k] * f[k];
+        }
+        if (h->push_only) {
+            /* press along the push direction only: f <- max(0, f.u) u */
+            double u[3], nu = 0.0, fu = 0.0;
+            for (int k = 0; k < 3; ++k) {
+                u[k] = h->amplitude_w[k] + h->velocity_w[k];
+                nu += u[k] * u[k];
+            }
+            nu = sqrt(nu);
+            for (int k = 0; k < 3; ++k) {
+                u[k] = nu > 0.0 ? u[k] / nu : 0.0;
+                fu += f[k] * u[k];
+            }
+            fu = fmax(fu, 0.0);
+            n2 = fu * fu;
+            for (int k = 0; k < 3; ++k) {
+                f[k] = fu * u[k];
+            }
         }
         if (h->max_force_N > 0.0 && n2 > h->max_force_N * h->max_force_N) {
             double s = h->max_force_N / sqrt(n2);

@@ -137,6 +137,10 @@ typedef struct {
     double max_force_N;
     double t_start_s;
     double t_stop_s;
+    /** 1: a pushing hand (issue 14): the centre is the point's position at t_start_s, and the
+     *  hand only presses: the force is its component along the unit vector of amplitude_w (+
+     *  velocity_w), kept only while >= 0 (a palm on the surface, never pulling) */
+    int push_only;
 } cbsim_hand_t;
 
 typedef struct {
@@ -242,6 +246,15 @@ typedef struct {
     double hand_point_w[CBSIM_MAX_HANDS][3];
     double hand_target_w[CBSIM_MAX_HANDS][3];
     double ext_force_w[3]; /**< sum of push and hand forces */
+    /* 6-axis force/torque sensor of each foot (issue 14): what a sole-mounted F/T sensor
+     * reads, the ground-contact wrench on the sole, force and moment about the sole's bottom
+     * centre, both in the foot-link frame (the emulator's truth stands in for the sensor) */
+    double sole_ft_force_s_N[CB_N_SOLES][3];
+    double sole_ft_moment_s_Nm[CB_N_SOLES][3];
+    /* hydraulics (valve mode; 0 otherwise): flow each actuator draws from the supply and the
+     * total supply power sum(supply pressure * supply flow) */
+    double supply_flow_m3_s[CB_N_JOINTS];
+    double hyd_power_W;
     /* joint constraint health */
     double max_joint_error_m; /**< max anchor separation over all hinges */
     /* fall detector (latched) */

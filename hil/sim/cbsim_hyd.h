@@ -16,6 +16,8 @@ typedef struct {
     double rod_force_N;
     double sensor_force_N; /**< the joint's force sensor: rod force * sensor gain g(q) */
     double p_a_Pa, p_b_Pa;
+    double supply_flow_m3_s; /**< flow drawn from the supply (m^3/s) */
+    double supply_Pa;        /**< supply pressure of this actuator */
 } cbsim_hyd_out_t;
 
 /** 1 when built against cbhyd. */

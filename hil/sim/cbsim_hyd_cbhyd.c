@@ -51,6 +51,8 @@ int cbsim_hyd_step(cbsim_hydbank_t *bank, int j, double dt_s, double i_A, double
     out->sensor_force_N = o.sensor_force_N;
     out->p_a_Pa = o.p_a_Pa;
     out->p_b_Pa = o.p_b_Pa;
+    out->supply_flow_m3_s = o.supply_flow_m3_s;
+    out->supply_Pa = bank->act[j].p.supply_Pa;
     return 0;
 }
 

@@ -63,6 +63,13 @@ typedef struct {
     double wbc_com_err_xy_m; /**< horizontal |CoM estimate - CoM target| (m) */
     double wbc_com_err_z_m;  /**< CoM estimate - CoM target, height (m) */
     int32_t wbc_height_ctrl; /**< 1 if the CoM height is under PD control (K_PC,z > 0) */
+    /* emulator -> WBC: the 6-axis force/torque sensor in each foot (0 right, 1 left), sampled
+     * with the other sensors of the tick: force on the foot from the ground and moment about
+     * the sole's bottom centre, both in the foot-link frame (N, N m). Read only by the
+     * position-based baseline (firmware/wbc/posbal.h, issue 14); the compliant WBC needs no
+     * contact-force measurement (paper §VI, benefit 1). */
+    double sole_ft_force_N[2][3];
+    double sole_ft_moment_Nm[2][3];
     sem_t go[CB_LS_N_ROLES], done[CB_LS_N_ROLES];
     char fault[160]; /**< first fault message, "" if none */
 } cb_ls_shm_t;
