@@ -154,6 +154,10 @@ int main(int argc, char **argv)
 {
     const char *shm = NULL, *run_dir = NULL;
     int ideal_torque = 0;
+    /* --pos-gains kp0,kd0,..,kp3,kd3: position-mode gains per actuator class (issue 14's
+     * position-based baseline runs its boards stiff; default: jctl_config_default) */
+    float pos_gains[8];
+    int have_pos_gains = 0;
     for (int i = 1; i < argc; ++i) {
         if (!strcmp(argv[i], "--shm") && i + 1 < argc) {
             shm = argv[++i];
@@ -173,6 +177,18 @@ int main(int argc, char **argv)
                 fprintf(stderr, "cb_joint_fw: --record-board %s: no such joint\n", a);
                 return 2;
             }
+        } else if (!strcmp(argv[i], "--pos-gains") && i + 1 < argc) {
+            const char *a = argv[++i];
+            char *end = NULL;
+            for (int k = 0; k < 8; ++k) {
+                pos_gains[k] = strtof(a, &end);
+                if (end == a || !(pos_gains[k] >= 0.0f) || (k < 7 && *end != ',')) {
+                    fprintf(stderr, "cb_joint_fw: --pos-gains: expected 8 numbers >= 0\n");
+                    return 2;
+                }
+                a = end + (k < 7);
+            }
+            have_pos_gains = 1;
         } else if (!strcmp(argv[i], "--scenario") && i + 1 < argc) {
             ++i; /* accepted for a uniform command line; the boards do not need it */
         } else if (!strcmp(argv[i], "--short")) {
@@ -191,6 +207,17 @@ int main(int argc, char **argv)
         if (jboard_init(&s_board[j], j) != CB_OK) {
             fprintf(stderr, "cb_joint_fw: jboard_init failed for %s\n", cb_joints[j].name);
             return 2;
+        }
+        if (have_pos_gains) {
+            jctl_config_t jc;
+            const int c = cb_joint_hw[j].actuator_class;
+            jctl_config_default(&jc, j);
+            jc.pos_kp_Nm_rad = pos_gains[2 * (c >= 0 && c < 4 ? c : 3)];
+            jc.pos_kd_Nms_rad = pos_gains[2 * (c >= 0 && c < 4 ? c : 3) + 1];
+            if (jctl_init(&s_board[j].ctl, j, &jc) != CB_OK) {
+                fprintf(stderr, "cb_joint_fw: --pos-gains rejected for %s\n", cb_joints[j].name);
+                return 2;
+            }
         }
     }
     for (int b = 0; b < CB_CAN_N_BUSES; ++b) {

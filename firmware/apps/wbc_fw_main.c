@@ -27,6 +27,7 @@
 #include <time.h>
 
 #include "apps/operator_script.h"
+#include "apps/posbal_app.h"
 #include "can/cb_can_frames.h"
 #include "can/cb_can_rx.h"
 #include "command/cmd_sm.h"
@@ -104,6 +105,9 @@ static void send_commands(int actuate, int64_t now_us)
                 c.slot[slot].mode = CB_CAN_MODE_POSITION;
                 c.slot[slot].q_des_rad = (float)s_traj_q[j];
                 c.slot[slot].dq_des_rad_s = (float)s_traj_dq[j];
+            }
+            if (actuate && posbal_app_slot(j, &c.slot[slot])) { /* issue 14 baseline */
+                s_joint[j].tau_sent_Nm = 0.0f;
             }
         }
         cb_can_frame_t f;
@@ -400,6 +404,10 @@ int main(int argc, char **argv)
         return 2;
     }
     s_in.cmd.flags = s_script.wbc_flags;
+    if (posbal_app_load(scenario, err, sizeof err) != CB_OK) { /* "controller" (issue 14) */
+        fprintf(stderr, "cb_wbc_fw: scenario: %s\n", err);
+        return 2;
+    }
     /* the scenario's footnote-2 contact weights ("normal_weights") go into the config */
     memcpy(s_cfg.normal_weight, s_script.wbc_defaults.normal_weight, sizeof s_cfg.normal_weight);
     if (wbc_init(&s_wbc, &s_cfg) != CB_OK) {
@@ -528,6 +536,14 @@ int main(int argc, char **argv)
         timing_add(&s_t_step, step_ns);
         /* while actuating, a failed step still sends its documented safe output (damping) */
         int actuate = cmd_mode_actuates(cmd_sm_mode(&s_sm));
+        /* --- issue 14: the position-based baseline, when the scenario selects it: joint
+         * references from posbal (measured q, the estimator's attitude, the SENSED foot F/T
+         * wrenches of the wiring); send_commands puts the boards in position mode --- */
+        posbal_app_step(actuate && s_out.status != CB_ERR_STATE,
+                        cmd_sm_mode(&s_sm) == CMD_MODE_BALANCE, now_us, s_in.q_rad,
+                        s_out.base_rpy_w_rad, s_in.cmd.com_target_w_m,
+                        (const double(*)[3])ls.shm->sole_ft_force_N,
+                        (const double(*)[3])ls.shm->sole_ft_moment_Nm);
         send_commands(actuate, now_us);
         publish(now_us, seq++, (int32_t)(step_ns < INT32_MAX ? step_ns : INT32_MAX));
         if (joints_div > 0 && (seq - 1) % (uint32_t)joints_div == 0) {

@@ -54,6 +54,9 @@ def parse_args(argv):
                          "unless --traces, no plots; keeps truth, wbc.rec and the verdict")
     ap.add_argument("--traces", action="store_true", help="with --lean: record the CAN traces")
     ap.add_argument("--view", action="store_true", help="live 3-D view (tools/hil/view.py)")
+    ap.add_argument("--controller", choices=("compliant", "position"),
+                    help="override the scenario's \"controller\" (issue 14: the compliant WBC or "
+                         "the position-based baseline); the run uses a copy of the scenario")
     return ap.parse_args(argv)
 
 
@@ -249,6 +252,37 @@ def _forward_ctrl_c(sim):
     signal.signal(signal.SIGINT, on_int)
 
 
+#: position-mode gains of the boards for the position-based baseline (issue 14), joint-space
+#: N m/rad and N m s/rad at mid range per actuator class (32/25/20/16 mm bore), used unless
+#: the scenario gives "board_position_gains": {"kp_Nm_rad": [4], "kd_Nms_rad": [4]}. How they
+#: were chosen: docs/comparison.md ("Gains").
+POSBAL_BOARD_GAINS = {"kp_Nm_rad": [6000.0, 2000.0, 600.0, 40.0],
+                      "kd_Nms_rad": [200.0, 60.0, 20.0, 2.0]}
+
+
+def board_gain_args(s):
+    """cb_joint_fw arguments for the scenario's controller: stiff position servos for the
+    position-based baseline, the boards' defaults otherwise."""
+    if s.get("controller", "compliant") != "position":
+        return []
+    g = s.get("board_position_gains", POSBAL_BOARD_GAINS)
+    vals = []
+    for kp, kd in zip(g["kp_Nm_rad"], g["kd_Nms_rad"]):
+        vals += [kp, kd]
+    return ["--pos-gains", ",".join(f"{v:g}" for v in vals)]
+
+
+def _with_controller(args, s, run_dir):
+    """--controller: the scenario with its "controller" replaced, written into the run dir
+    (the firmware images read that copy). Returns (scenario, path)."""
+    s = dict(s)
+    s["controller"] = args.controller
+    path = os.path.join(run_dir, "scenario.json")
+    with open(path, "w") as f:
+        json.dump(s, f, indent=1)
+    return scen.validate(s, path), path
+
+
 def run(args):
     s = scen.load(args.scenario)
     interactive = bool(s.get("interactive")) and not args.short  # until Ctrl-C, real time
@@ -262,8 +296,11 @@ def run(args):
     print(f"hil: scenario {s['name']} ({s['paper']}), {dur:g} s{' (short)' if args.short else ''}"
           f", output {_show(run_dir)}")
     scen_file = scen.path_of(s["name"]) if not args.scenario.endswith(".json") else args.scenario
+    if args.controller:
+        s, scen_file = _with_controller(args, s, run_dir)
     t0 = time.monotonic()
     result = {"scenario": s["name"], "paper": s["paper"], "short": bool(args.short),
+              "controller": s.get("controller", "compliant"),
               "duration_s": dur, "realtime": bool(args.realtime)}
     if ns:
         result["can_namespace"] = ns
@@ -300,6 +337,7 @@ def run(args):
                     raise sup.PartFailed("can-recorder", "not ready", "cb_vbus_dump.log")
                 time.sleep(0.02)
         ideal = ["--ideal-torque"] if s.get("actuation") == "torque" else []
+        ideal += board_gain_args(s)
         if args.record_board:
             ideal += ["--record-board", args.record_board]
         su.start("joint firmware (cb_joint_fw)", [os.path.join(BIN, "cb_joint_fw")] + common + ideal, env=env)

@@ -59,6 +59,9 @@ def validate(s, path="<scenario>"):
         _vec(p.get("point_m", [0, 0, 0]), 3, where + ".point_m")
         if p.get("profile", "half_sine") not in ("step", "half_sine"):
             raise ScenarioError(f"{where}.profile must be 'step' or 'half_sine'")
+    if s.get("controller", "compliant") not in ("compliant", "position"):
+        raise ScenarioError(f"{path}: controller must be 'compliant' or 'position' (issue 14), "
+                            f"got {s['controller']!r}")
     if "normal_weights" in s:
         w = _vec(s["normal_weights"], 8, f"{path}: normal_weights")
         if min(w) <= 0:
