@@ -126,7 +126,7 @@ include $(sort $(wildcard proto/*/module.mk)) $(filter-out %/apps/module.mk,$(MO
 gen-headers: $(GENERATED_HEADERS) $(LCM_C_HDRS) $(GEN)/cb_linkage_poly.h
 
 # ---- top-level targets -----------------------------------------------------------------
-.PHONY: all setup test unit-tests run-unit-tests check-static pytest bench format lint clean hil run list sweep campaign view push cmd
+.PHONY: all setup test unit-tests run-unit-tests check-static pytest bench format lint clean hil run list sweep campaign view push cmd compare
 
 all: $(STAMP_SETUP) $(ALL_BINS) $(UNIT_TESTS)
 
@@ -166,7 +166,7 @@ test: $(STAMP_SETUP)
 SCENARIO ?= push_back
 hil: $(STAMP_SETUP) all
 run: hil
-	.venv/bin/python tools/hil/run.py --scenario $(SCENARIO) $(if $(REALTIME),--realtime) $(if $(VIEW),--view)
+	.venv/bin/python tools/hil/run.py --scenario $(SCENARIO) $(if $(REALTIME),--realtime) $(if $(VIEW),--view) $(if $(SHORT),--short)
 # live 3-D view / pushes / commands next to a running REALTIME run (docs/viewer.md);
 # LCM_URL=... for a run on another hub (default $$LCM_DEFAULT_URL or the 7700 hub)
 AT ?= chest
@@ -181,6 +181,10 @@ cmd: $(STAMP_SETUP) gen-headers
 list: hil
 	@.venv/bin/python tools/hil/run.py --list
 
+# issue 14: compliant WBC vs the position-based baseline, all five experiments, both
+# controllers, docs/comparison.md rewritten (SHORT=1: the short runs; ~15 min either way)
+compare: hil
+	.venv/bin/python tools/hil/compare.py --all $(if $(SHORT),--short) $(if $(WORKERS),--workers $(WORKERS))
 # Campaigns of isolated HIL runs on Dask (docs/campaigns.md):
 #   make campaign CAMPAIGN=hil/campaigns/gain_map.yaml [WORKERS=2] [SCHEDULER=tcp://host:8786] [CAMPAIGN_OUT=dir]
 CAMPAIGN ?= hil/campaigns/fragility_quick.yaml

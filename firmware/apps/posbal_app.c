@@ -82,6 +82,9 @@ cb_status_t posbal_app_load(const char *path, char *err, int err_len)
             {"null_kp_1_s", &cfg.null_kp_1_s, 0.0, 50.0},
             {"support_margin_m", &cfg.support_margin_m, 0.0, 0.1},
             {"w_expensive", &cfg.w_expensive, 1.0, 1e4},
+            {"fz_diff_gain_m_Ns", &cfg.fz_diff_gain_m_Ns, 0.0, 1e-2},
+            {"foot_damping_Nms_rad", &cfg.foot_damping_Nms_rad, 1.0, 1e7},
+            {"foot_leak_s", &cfg.foot_leak_s, 0.01, 100.0},
         };
         for (size_t i = 0; i < sizeof keys / sizeof keys[0] && st == CB_OK; ++i) {
             if (num(pb, keys[i].key, keys[i].v, keys[i].lo, keys[i].hi, err, err_len) < 0) {
@@ -113,7 +116,8 @@ cb_status_t posbal_app_load(const char *path, char *err, int err_len)
         s_log = fopen(lp, "w");
         if (s_log != NULL) {
             fprintf(s_log, "t_s,balance,com_ref_x,com_ref_y,com_tgt_x,com_tgt_y,zmp_s_x,zmp_s_y,"
-                           "zmp_m_x,zmp_m_y,d_x,d_y,fz_r,fz_l,task_err,rate_limited\n");
+                           "zmp_m_x,zmp_m_y,d_x,d_y,fz_r,fz_l,task_err,rate_limited,foot_dz,"
+                           "roll_r,pitch_r,roll_l,pitch_l\n");
         }
     }
     if (st == CB_OK && s_enabled) {
@@ -151,16 +155,22 @@ void posbal_app_step(int actuating, int balance, int64_t t_us, const double q_ra
     memcpy(in.ft_moment_Nm, ft_moment_Nm, sizeof in.ft_moment_Nm);
     in.com_offset_m[0] = com_target_xy_m[0];
     in.com_offset_m[1] = com_target_xy_m[1];
-    in.balance = (uint8_t)(balance != 0);
+    /* the stabilizer runs whenever the robot is actuated; GCOMP holds the CoM where it was
+     * found (as the compliant controller's GCOMP does not move it), BALANCE takes the CoM
+     * target of the command layer */
+    in.balance = 1;
+    in.com_hold = (uint8_t)(balance == 0);
     const cb_status_t st = posbal_step(&s_pb, &in, &s_out);
     s_have_out = s_have_out || st == CB_OK;
     if (s_log != NULL && st == CB_OK && (s_log_div++ % 10) == 0) {
         const posbal_output_t *o = &s_out;
-        fprintf(s_log, "%.3f,%d,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.1f,%.1f,%.5f,%d\n",
+        fprintf(s_log, "%.3f,%d,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.1f,%.1f,%.5f,%d,"
+                "%.5f,%.5f,%.5f,%.5f,%.5f\n",
                 (double)t_us * 1e-6, balance, o->com_ref_m[0], o->com_ref_m[1], o->com_tgt_m[0],
                 o->com_tgt_m[1], o->zmp_sensed_m[0], o->zmp_sensed_m[1], o->zmp_model_m[0],
                 o->zmp_model_m[1], o->zmp_err_f_m[0], o->zmp_err_f_m[1], o->fz_N[0], o->fz_N[1],
-                o->task_err_max, o->rate_limited);
+                o->task_err_max, o->rate_limited, o->foot_dz_m, o->foot_rot_rad[0][0],
+                o->foot_rot_rad[0][1], o->foot_rot_rad[1][0], o->foot_rot_rad[1][1]);
     }
 }
 

@@ -6,6 +6,10 @@
  *  [13] Hirai et al. 1998 (Honda): GRF measured by foot force sensors; the desired ZMP is
  *       modified from the state of the CoM ("model ZMP control") and the waist is
  *       accelerated so that the actual ZMP tracks it; waist compensation.
+ *  [K10] Kajita, Morisawa, Miura, Nakaoka, Harada, Kaneko, Kanehiro, Yokoi, "Biped walking
+ *       stabilization based on linear inverted pendulum tracking", IROS 2010 (not cited by
+ *       the paper): the foot force difference and foot damping controls, a published form
+ *       of [13]'s ground reaction force control.
  *  [33] Sugihara & Nakamura 2002: (43) q' = J_P#(-r'_P), weighted pseudo-inverse
  *       J_P# = W^-1 J_P^T (J_P W^-1 J_P^T)^-1 (the paper's §V-A notation).
  */
@@ -42,6 +46,14 @@ void posbal_config_default(posbal_config_t *cfg)
     cfg->w_base = 1.0;
     cfg->lambda = 1e-3;
     cfg->dq_max_rad_s = 3.0;
+    cfg->fz_diff_gain_m_Ns = 4e-5;
+    cfg->fz_diff_max_m = 0.05;
+    cfg->foot_damping_Nms_rad = 600.0;
+    cfg->foot_leak_s = 0.5;
+    cfg->foot_rot_max_rad = 0.15;
+    cfg->body_kp_1_s = 4.0;
+    cfg->body_leak_s = 2.0;
+    cfg->body_rot_max_rad = 0.15;
 }
 
 static int finite_pos(double x)
@@ -66,7 +78,12 @@ cb_status_t posbal_init(posbal_t *self, const posbal_config_t *cfg)
         c.null_kp_1_s < 0.0 || !isfinite(c.support_margin_m) || c.support_margin_m < 0.0 ||
         !isfinite(c.fz_min_N) || c.fz_min_N < 0.0 || !finite_pos(c.w_cheap) ||
         !finite_pos(c.w_expensive) || !finite_pos(c.w_base) || !isfinite(c.lambda) ||
-        c.lambda < 0.0 || !finite_pos(c.dq_max_rad_s) ||
+        c.lambda < 0.0 || !finite_pos(c.dq_max_rad_s) || !isfinite(c.fz_diff_gain_m_Ns) ||
+        c.fz_diff_gain_m_Ns < 0.0 || !isfinite(c.fz_diff_max_m) || c.fz_diff_max_m < 0.0 ||
+        !finite_pos(c.foot_damping_Nms_rad) || !finite_pos(c.foot_leak_s) ||
+        !isfinite(c.foot_rot_max_rad) || c.foot_rot_max_rad < 0.0 || !isfinite(c.body_kp_1_s) ||
+        c.body_kp_1_s < 0.0 || !finite_pos(c.body_leak_s) || !isfinite(c.body_rot_max_rad) ||
+        c.body_rot_max_rad < 0.0 ||
         (c.weighting != POSBAL_WEIGHT_WAIST && c.weighting != POSBAL_WEIGHT_TRUNK)) {
         return CB_ERR_ARG;
     }
@@ -241,6 +258,8 @@ static void start(posbal_t *self, const posbal_input_t *in)
         }
     }
     self->z_c = self->r_d[2];
+    self->r_start[0] = self->r_d[0];
+    self->r_start[1] = self->r_d[1];
     /* the soles' bounding box (support frame) from the preset corners, minus the margin */
     self->box_lo[0] = self->box_lo[1] = 1e9;
     self->box_hi[0] = self->box_hi[1] = -1e9;
@@ -270,6 +289,9 @@ static void start(posbal_t *self, const posbal_input_t *in)
         }
         self->d_f[i] = 0.0;
     }
+    self->dz = 0.0;
+    memset(self->th, 0, sizeof self->th);
+    self->phi[0] = self->phi[1] = 0.0;
     self->started = 1;
 }
 
@@ -359,7 +381,8 @@ cb_status_t posbal_step(posbal_t *self, const posbal_input_t *in, posbal_output_
         }
         /* desired CoM moved against the ZMP error: at equilibrium the sensed ZMP sits at
          * r_bar (k_zmp = 1); clamped into the support */
-        tgt[i] = in->balance ? in->com_offset_m[i] - c->k_zmp * self->d_f[i] : self->r_d[i];
+        const double rbar = in->com_hold ? self->r_start[i] : in->com_offset_m[i];
+        tgt[i] = in->balance ? rbar - c->k_zmp * self->d_f[i] : self->r_d[i];
         tgt[i] = clampd(tgt[i], self->box_lo[i], self->box_hi[i]);
         /* critically damped reference: r''_d = w_n^2 (r_tgt - r_d) - 2 zeta w_n r'_d */
         self->a_d[i] = c->omega_n_rad_s * c->omega_n_rad_s * (tgt[i] - self->r_d[i]) -
@@ -376,6 +399,78 @@ cb_status_t posbal_step(posbal_t *self, const posbal_input_t *in, posbal_output_
     }
     self->v_d[2] = self->a_d[2] = 0.0; /* height held */
 
+    /* 4. ground reaction force control ([13]; [K10]'s discrete form), while balancing and
+     * while the sensors see the robot standing. It tracks the model's ZMP p_model (the
+     * desired ZMP of [13]; ZMP feedback above moves the model): p_model's lateral position
+     * between the sole centres shares the sensed total normal force between the soles
+     * (alpha: share of the left sole), its x is each sole's own CoP target. */
+    const double fz_tot = out->fz_N[0] + out->fz_N[1];
+    if (in->balance && fz_tot > 2.0 * c->fz_min_N) {
+        const double yr = self->foot0_m[0][1], yl = self->foot0_m[1][1];
+        const double alpha = fabs(yl - yr) > 1e-6 ? clampd((p_m[1] - yr) / (yl - yr), 0.0, 1.0)
+                                                  : 0.5;
+        /* foot force difference control: dz' = K ((f_L - f_R) - (f_L,d - f_R,d)) - dz / T
+         * (no leak here: a standing robot keeps the step it found) */
+        const double dfd = (2.0 * alpha - 1.0) * fz_tot;
+        self->dz += c->fz_diff_gain_m_Ns * ((out->fz_N[1] - out->fz_N[0]) - dfd) * dt;
+        self->dz = clampd(self->dz, -c->fz_diff_max_m, c->fz_diff_max_m);
+        /* foot damping control: theta' = (M_sensed - M_desired) / D - theta / T_leak, roll
+         * about the sole's x, pitch about its y; M_desired puts the sole's CoP at
+         * (p_model,x - sole_x, 0) in the sole frame: M_x = y F_z, M_y = -x F_z */
+        for (int s = 0; s < 2; ++s) {
+            const double F = in->ft_force_N[s][2];
+            if (!(F > c->fz_min_N)) {
+                self->th[s][0] -= self->th[s][0] / c->foot_leak_s * dt;
+                self->th[s][1] -= self->th[s][1] / c->foot_leak_s * dt;
+                continue;
+            }
+            const double md[2] = {0.0, -(p_m[0] - self->foot0_m[s][0]) * F};
+            for (int a = 0; a < 2; ++a) {
+                self->th[s][a] += ((in->ft_moment_Nm[s][a] - md[a]) / c->foot_damping_Nms_rad -
+                                   self->th[s][a] / c->foot_leak_s) *
+                                  dt;
+                self->th[s][a] = clampd(self->th[s][a], -c->foot_rot_max_rad, c->foot_rot_max_rad);
+            }
+        }
+    } else if (!in->balance) {
+        self->dz = 0.0;
+        memset(self->th, 0, sizeof self->th);
+    }
+    /* 5. body inclination control: measured pelvis roll/pitch (IMU) against the reference's
+     * (R = Rz Ry Rx: pitch = -asin R31, roll = atan2(R32, R33)) */
+    if (in->balance) {
+        const double ref_rp[2] = {atan2(self->R[7], self->R[8]), -asin(clampd(self->R[6], -1, 1))};
+        for (int a = 0; a < 2; ++a) {
+            self->phi[a] += (-c->body_kp_1_s * (in->base_rpy_rad[a] - ref_rp[a]) -
+                             self->phi[a] / c->body_leak_s) *
+                            dt;
+            self->phi[a] = clampd(self->phi[a], -c->body_rot_max_rad, c->body_rot_max_rad);
+        }
+    } else {
+        self->phi[0] = self->phi[1] = 0.0;
+    }
+    out->body_rot_rad[0] = self->phi[0];
+    out->body_rot_rad[1] = self->phi[1];
+    double Rb_des[9];
+    {
+        /* pelvis target: R0 turned by phi about the world x (roll) and y (pitch) axes */
+        const double w[3] = {self->phi[0], self->phi[1], 0.0};
+        memcpy(Rb_des, self->R0, sizeof Rb_des);
+        rotate_world(Rb_des, w);
+    }
+    out->foot_dz_m = self->dz;
+    memcpy(out->foot_rot_rad, self->th, sizeof out->foot_rot_rad);
+    /* the sole targets of (43): heights apart by dz, orientations rotated in the sole frame */
+    double foot_des[2][3], footR_des[2][9];
+    for (int s = 0; s < 2; ++s) {
+        memcpy(foot_des[s], self->foot0_m[s], sizeof foot_des[s]);
+        foot_des[s][2] += (s == 1 ? 0.5 : -0.5) * self->dz;
+        const double cr = cos(self->th[s][0]), sr = sin(self->th[s][0]);
+        const double cp = cos(self->th[s][1]), sp = sin(self->th[s][1]);
+        const double Rl[9] = {cp, 0.0, sp, sr * sp, cr, -sr * cp, -cr * sp, sr, cr * cp};
+        m3_mul(self->footR0[s], Rl, footR_des[s]); /* Rx(roll) Ry(pitch), sole frame */
+    }
+
     /* 3. (43) on the reference model: rows = sole positions relative to the CoM (their
      * desired rate is -r'_d, [33]'s "-r'_P"), sole orientations and pelvis orientation held;
      * each with the closed-loop IK error term clik * (desired - current). */
@@ -390,7 +485,7 @@ cb_status_t posbal_step(posbal_t *self, const posbal_input_t *in, posbal_output_
         sole_local(s, pl);
         wbc_kin_jacobian(&self->kin, self->R, cb_soles[s].link, pl, 1, self->Jfull);
         for (int r = 0; r < 3; ++r) {
-            const double des = self->foot0_m[s][r] - self->r_d[r];
+            const double des = foot_des[s][r] - self->r_d[r];
             const double err = des - rel[r];
             emax = fabs(err) > emax ? fabs(err) : emax;
             xdot[3 * s + r] = -self->v_d[r] + c->clik_1_s * err;
@@ -405,7 +500,7 @@ cb_status_t posbal_step(posbal_t *self, const posbal_input_t *in, posbal_output_
             }
         }
         /* sole angular velocity = w_base + sum over its ancestors of R a_j q'_j */
-        orient_err(Rs, self->footR0[s], e);
+        orient_err(Rs, footR_des[s], e);
         for (int r = 0; r < 3; ++r) {
             emax = fabs(e[r]) > emax ? fabs(e[r]) : emax;
             xdot[6 + 3 * s + r] = c->clik_1_s * e[r];
@@ -425,7 +520,7 @@ cb_status_t posbal_step(posbal_t *self, const posbal_input_t *in, posbal_output_
     }
     {
         double e[3];
-        orient_err(self->R, self->R0, e);
+        orient_err(self->R, Rb_des, e);
         for (int r = 0; r < 3; ++r) {
             emax = fabs(e[r]) > emax ? fabs(e[r]) : emax;
             xdot[12 + r] = c->clik_1_s * e[r];

@@ -24,6 +24,17 @@
  *     waist compensation, default) or "trunk" (torso cheap: [12]'s trunk compensation).
  *     Closed-loop inverse kinematics on the reference model (task errors fed back with
  *     cfg.clik_1_s), a null-space pull to the initial posture, joint limits and a rate limit.
+ *  4. Ground reaction force control of [13] (the part of Honda's stabilizer that adapts the
+ *     feet to unknown ground, with the foot sensors): foot force difference control (the
+ *     sole heights move apart until the sensed normal forces split as the ZMP target asks)
+ *     and foot damping control (each sole rotates until its sensed moment about the sole
+ *     centre is the one its share of the target ZMP asks), in the discrete form of Kajita et
+ *     al., IROS 2010 ("Biped walking stabilization based on linear inverted pendulum
+ *     tracking", eqs. for the foot force difference and damping controls).
+ *  5. Body inclination control with the IMU ([13] stabilizes the upper body's inclination
+ *     measured by its gyro and inclinometers; [K10]'s body posture control): the pelvis
+ *     attitude target of (43) turns against the measured roll/pitch error,
+ *     phi' = -K_b (rp_measured - rp_reference) - phi / T_b.
  * The arms and the neck are held at their initial angles (position servo, not in (43)).
  *
  * Calling rule: posbal_config_default(), posbal_init(); then posbal_step() every WBC tick
@@ -64,18 +75,30 @@ typedef struct {
     double w_cheap, w_expensive, w_base; /**< W diagonal entries (43) */
     double lambda;                       /**< damping of J W^-1 J^T (singular postures) */
     double dq_max_rad_s;                 /**< joint reference rate limit */
+    /* 4. ground reaction force control ([13]; Kajita et al. 2010 form) */
+    double fz_diff_gain_m_Ns;  /**< foot height difference rate per N of force-split error */
+    double fz_diff_max_m;      /**< |height difference| limit */
+    double foot_damping_Nms_rad; /**< foot rotation rate = moment error / this */
+    double foot_leak_s;        /**< foot rotation returns to flat with this time constant */
+    double foot_rot_max_rad;   /**< |foot rotation| limit (roll, pitch) */
+    /* 5. body inclination control */
+    double body_kp_1_s;        /**< K_b */
+    double body_leak_s;        /**< T_b */
+    double body_rot_max_rad;   /**< |phi| limit */
 } posbal_config_t;
 
 typedef struct {
     int64_t t_us;                  /**< strictly increasing */
     double q_rad[CB_N_JOINTS];     /**< measured joint angles (boards); read at the start */
     double base_rpy_rad[3];        /**< measured base roll, pitch, yaw (IMU estimator, §IV-B
-                                        frame); read at the start */
+                                        frame): the start, and 5. (roll, pitch) */
     double ft_force_N[2][3];       /**< SENSED: foot F/T sensor force (0 right, 1 left), foot
                                         frame, force of the ground on the foot */
     double ft_moment_Nm[2][3];     /**< SENSED: moment about the sole's bottom centre */
     double com_offset_m[2];        /**< r_bar: CoM target relative to the support centre */
-    uint8_t balance;               /**< 0: hold the posture, 1: ZMP feedback on */
+    uint8_t balance;               /**< 0: hold the posture, 1: stabilizer on (2.-4.) */
+    uint8_t com_hold;              /**< 1: r_bar = the CoM where the start found it (the
+                                        GCOMP mode of the command layer), 0: com_offset_m */
 } posbal_input_t;
 
 typedef struct {
@@ -90,6 +113,10 @@ typedef struct {
     double com_tgt_m[2];               /**< r_tgt after the support clamp */
     double fz_N[2];                    /**< sensed normal force per sole */
     double task_err_max;               /**< largest |task error| of the IK (m or rad) */
+    double foot_dz_m;                  /**< left minus right sole height offset (force
+                                            difference control) */
+    double foot_rot_rad[2][2];         /**< roll, pitch offset per sole (damping control) */
+    double body_rot_rad[2];            /**< pelvis attitude offset (inclination control) */
     uint8_t zmp_valid;
     uint8_t rate_limited;
 } posbal_output_t;
@@ -107,6 +134,10 @@ typedef struct {
     double r_d[3], v_d[3], a_d[3];    /**< reference CoM and its rates */
     double d_f[2];                    /**< filtered ZMP error */
     double z_c;                       /**< CoM height above the soles at the start */
+    double r_start[2];                /**< reference CoM at the start */
+    double dz;                        /**< foot force difference control state */
+    double th[2][2];                  /**< foot damping control state (roll, pitch) */
+    double phi[2];                    /**< body inclination control state (roll, pitch) */
     /* scratch of (43) */
     double J[POSBAL_N_ROWS * POSBAL_N_SOLVE];
     double A[POSBAL_N_ROWS * POSBAL_N_ROWS];

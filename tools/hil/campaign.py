@@ -159,6 +159,7 @@ def load_campaign(path):
 
 def _base(c):
     s = json.loads(json.dumps(c["base"]))
+    s.update(json.loads(json.dumps(c.get("overrides", {}))))  # e.g. {"controller": "position"}
     s["duration_s"] = s["short_duration_s"] = c["duration_s"]
     s.pop("figure", None)
     return s

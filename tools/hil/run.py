@@ -420,6 +420,11 @@ def main(argv):
         if args.list:
             list_scenarios()
             return 0
+        s = scen.load(args.scenario)
+        if s.get("compare") and not (args.controller or args.lean):  # issue 14: both, one figure
+            import compare
+            compare.run_pair(args.scenario, short=args.short)
+            return 0
         return run(args)
     except scen.ScenarioError as e:
         print(f"hil: {e}", file=sys.stderr)
