@@ -164,7 +164,8 @@ void posbal_app_step(int actuating, int balance, int64_t t_us, const double q_ra
     s_have_out = s_have_out || st == CB_OK;
     if (s_log != NULL && st == CB_OK && (s_log_div++ % 10) == 0) {
         const posbal_output_t *o = &s_out;
-        fprintf(s_log, "%.3f,%d,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.1f,%.1f,%.5f,%d,"
+        fprintf(s_log,
+                "%.3f,%d,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.1f,%.1f,%.5f,%d,"
                 "%.5f,%.5f,%.5f,%.5f,%.5f\n",
                 (double)t_us * 1e-6, balance, o->com_ref_m[0], o->com_ref_m[1], o->com_tgt_m[0],
                 o->com_tgt_m[1], o->zmp_sensed_m[0], o->zmp_sensed_m[1], o->zmp_model_m[0],

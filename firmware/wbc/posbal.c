@@ -31,7 +31,7 @@ void posbal_config_default(posbal_config_t *cfg)
     /* Tuned in the HIL (docs/comparison.md, "Gains"): the ZMP-error filter and the reference
      * filter are slow against the pendulum time constant sqrt(z_c / g) ~ 0.28 s so that the
      * model ZMP shift (omega_n^2 / omega^2 of a target step) stays below half the step. */
-    cfg->omega_n_rad_s = 2.0;
+    cfg->omega_n_rad_s = 1.5;
     cfg->zeta = 1.0;
     cfg->k_zmp = 1.0;
     cfg->zmp_filter_hz = 0.7;
@@ -162,11 +162,10 @@ static void rotate_world(double R[9], const double w[3])
     }
     const double u[3] = {w[0] / th, w[1] / th, w[2] / th};
     const double c = cos(th), s = sin(th), v = 1.0 - c;
-    const double Q[9] = {c + u[0] * u[0] * v,        u[0] * u[1] * v - u[2] * s,
-                         u[0] * u[2] * v + u[1] * s, u[1] * u[0] * v + u[2] * s,
-                         c + u[1] * u[1] * v,        u[1] * u[2] * v - u[0] * s,
-                         u[2] * u[0] * v - u[1] * s, u[2] * u[1] * v + u[0] * s,
-                         c + u[2] * u[2] * v};
+    const double Q[9] = {
+        c + u[0] * u[0] * v,        u[0] * u[1] * v - u[2] * s, u[0] * u[2] * v + u[1] * s,
+        u[1] * u[0] * v + u[2] * s, c + u[1] * u[1] * v,        u[1] * u[2] * v - u[0] * s,
+        u[2] * u[0] * v - u[1] * s, u[2] * u[1] * v + u[0] * s, c + u[2] * u[2] * v};
     m3_mul(Q, R, R);
 }
 
@@ -299,8 +298,7 @@ static void start(posbal_t *self, const posbal_input_t *in)
  * sole's bottom centre: p = (-M_y / F_z, M_x / F_z) in the foot frame (the CoP of the
  * ground force on a flat sole); the ZMP of both feet is their F_z-weighted mean (the GRF
  * measurement of [13]; e.g. Kajita et al., "Introduction to humanoid robotics", ch. 3). */
-static int sensed_zmp(const posbal_t *self, const posbal_input_t *in, double p[2],
-                      double fz[2])
+static int sensed_zmp(const posbal_t *self, const posbal_input_t *in, double p[2], double fz[2])
 {
     double acc[2] = {0, 0}, fsum = 0.0;
     for (int s = 0; s < 2; ++s) {
@@ -407,8 +405,8 @@ cb_status_t posbal_step(posbal_t *self, const posbal_input_t *in, posbal_output_
     const double fz_tot = out->fz_N[0] + out->fz_N[1];
     if (in->balance && fz_tot > 2.0 * c->fz_min_N) {
         const double yr = self->foot0_m[0][1], yl = self->foot0_m[1][1];
-        const double alpha = fabs(yl - yr) > 1e-6 ? clampd((p_m[1] - yr) / (yl - yr), 0.0, 1.0)
-                                                  : 0.5;
+        const double alpha =
+            fabs(yl - yr) > 1e-6 ? clampd((p_m[1] - yr) / (yl - yr), 0.0, 1.0) : 0.5;
         /* foot force difference control: dz' = K ((f_L - f_R) - (f_L,d - f_R,d)) - dz / T
          * (no leak here: a standing robot keeps the step it found) */
         const double dfd = (2.0 * alpha - 1.0) * fz_tot;

@@ -76,47 +76,47 @@ typedef struct {
     double lambda;                       /**< damping of J W^-1 J^T (singular postures) */
     double dq_max_rad_s;                 /**< joint reference rate limit */
     /* 4. ground reaction force control ([13]; Kajita et al. 2010 form) */
-    double fz_diff_gain_m_Ns;  /**< foot height difference rate per N of force-split error */
-    double fz_diff_max_m;      /**< |height difference| limit */
+    double fz_diff_gain_m_Ns;    /**< foot height difference rate per N of force-split error */
+    double fz_diff_max_m;        /**< |height difference| limit */
     double foot_damping_Nms_rad; /**< foot rotation rate = moment error / this */
-    double foot_leak_s;        /**< foot rotation returns to flat with this time constant */
-    double foot_rot_max_rad;   /**< |foot rotation| limit (roll, pitch) */
+    double foot_leak_s;          /**< foot rotation returns to flat with this time constant */
+    double foot_rot_max_rad;     /**< |foot rotation| limit (roll, pitch) */
     /* 5. body inclination control */
-    double body_kp_1_s;        /**< K_b */
-    double body_leak_s;        /**< T_b */
-    double body_rot_max_rad;   /**< |phi| limit */
+    double body_kp_1_s;      /**< K_b */
+    double body_leak_s;      /**< T_b */
+    double body_rot_max_rad; /**< |phi| limit */
 } posbal_config_t;
 
 typedef struct {
-    int64_t t_us;                  /**< strictly increasing */
-    double q_rad[CB_N_JOINTS];     /**< measured joint angles (boards); read at the start */
-    double base_rpy_rad[3];        /**< measured base roll, pitch, yaw (IMU estimator, §IV-B
-                                        frame): the start, and 5. (roll, pitch) */
-    double ft_force_N[2][3];       /**< SENSED: foot F/T sensor force (0 right, 1 left), foot
-                                        frame, force of the ground on the foot */
-    double ft_moment_Nm[2][3];     /**< SENSED: moment about the sole's bottom centre */
-    double com_offset_m[2];        /**< r_bar: CoM target relative to the support centre */
-    uint8_t balance;               /**< 0: hold the posture, 1: stabilizer on (2.-4.) */
-    uint8_t com_hold;              /**< 1: r_bar = the CoM where the start found it (the
-                                        GCOMP mode of the command layer), 0: com_offset_m */
+    int64_t t_us;              /**< strictly increasing */
+    double q_rad[CB_N_JOINTS]; /**< measured joint angles (boards); read at the start */
+    double base_rpy_rad[3];    /**< measured base roll, pitch, yaw (IMU estimator, §IV-B
+                                    frame): the start, and 5. (roll, pitch) */
+    double ft_force_N[2][3];   /**< SENSED: foot F/T sensor force (0 right, 1 left), foot
+                                    frame, force of the ground on the foot */
+    double ft_moment_Nm[2][3]; /**< SENSED: moment about the sole's bottom centre */
+    double com_offset_m[2];    /**< r_bar: CoM target relative to the support centre */
+    uint8_t balance;           /**< 0: hold the posture, 1: stabilizer on (2.-4.) */
+    uint8_t com_hold;          /**< 1: r_bar = the CoM where the start found it (the
+                                    GCOMP mode of the command layer), 0: com_offset_m */
 } posbal_input_t;
 
 typedef struct {
     cb_status_t status;
-    double q_des_rad[CB_N_JOINTS];     /**< position servo references */
-    double dq_des_rad_s[CB_N_JOINTS];  /**< their rates (velocity feed-forward) */
-    double zmp_sensed_m[2];            /**< sensed ZMP (support frame: origin between the
-                                            soles, world-oriented) */
-    double zmp_model_m[2];             /**< p_model of the reference motion */
-    double zmp_err_f_m[2];             /**< filtered d */
-    double com_ref_m[3];               /**< r_d */
-    double com_tgt_m[2];               /**< r_tgt after the support clamp */
-    double fz_N[2];                    /**< sensed normal force per sole */
-    double task_err_max;               /**< largest |task error| of the IK (m or rad) */
-    double foot_dz_m;                  /**< left minus right sole height offset (force
-                                            difference control) */
-    double foot_rot_rad[2][2];         /**< roll, pitch offset per sole (damping control) */
-    double body_rot_rad[2];            /**< pelvis attitude offset (inclination control) */
+    double q_des_rad[CB_N_JOINTS];    /**< position servo references */
+    double dq_des_rad_s[CB_N_JOINTS]; /**< their rates (velocity feed-forward) */
+    double zmp_sensed_m[2];           /**< sensed ZMP (support frame: origin between the
+                                           soles, world-oriented) */
+    double zmp_model_m[2];            /**< p_model of the reference motion */
+    double zmp_err_f_m[2];            /**< filtered d */
+    double com_ref_m[3];              /**< r_d */
+    double com_tgt_m[2];              /**< r_tgt after the support clamp */
+    double fz_N[2];                   /**< sensed normal force per sole */
+    double task_err_max;              /**< largest |task error| of the IK (m or rad) */
+    double foot_dz_m;                 /**< left minus right sole height offset (force
+                                           difference control) */
+    double foot_rot_rad[2][2];        /**< roll, pitch offset per sole (damping control) */
+    double body_rot_rad[2];           /**< pelvis attitude offset (inclination control) */
     uint8_t zmp_valid;
     uint8_t rate_limited;
 } posbal_output_t;
@@ -127,17 +127,17 @@ typedef struct {
     int started;
     int64_t t_prev_us;
     double q_ref[CB_N_JOINTS], q0[CB_N_JOINTS];
-    double R[9], R0[9];               /**< reference pelvis attitude, initial */
-    double foot0_m[2][3];             /**< sole centres, support frame (fixed) */
-    double footR0[2][9];              /**< sole orientations (fixed) */
-    double box_lo[2], box_hi[2];      /**< soles' bounding box minus margin */
-    double r_d[3], v_d[3], a_d[3];    /**< reference CoM and its rates */
-    double d_f[2];                    /**< filtered ZMP error */
-    double z_c;                       /**< CoM height above the soles at the start */
-    double r_start[2];                /**< reference CoM at the start */
-    double dz;                        /**< foot force difference control state */
-    double th[2][2];                  /**< foot damping control state (roll, pitch) */
-    double phi[2];                    /**< body inclination control state (roll, pitch) */
+    double R[9], R0[9];            /**< reference pelvis attitude, initial */
+    double foot0_m[2][3];          /**< sole centres, support frame (fixed) */
+    double footR0[2][9];           /**< sole orientations (fixed) */
+    double box_lo[2], box_hi[2];   /**< soles' bounding box minus margin */
+    double r_d[3], v_d[3], a_d[3]; /**< reference CoM and its rates */
+    double d_f[2];                 /**< filtered ZMP error */
+    double z_c;                    /**< CoM height above the soles at the start */
+    double r_start[2];             /**< reference CoM at the start */
+    double dz;                     /**< foot force difference control state */
+    double th[2][2];               /**< foot damping control state (roll, pitch) */
+    double phi[2];                 /**< body inclination control state (roll, pitch) */
     /* scratch of (43) */
     double J[POSBAL_N_ROWS * POSBAL_N_SOLVE];
     double A[POSBAL_N_ROWS * POSBAL_N_ROWS];

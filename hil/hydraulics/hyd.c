@@ -366,13 +366,14 @@ cb_status_t hyd_step(hyd_actuator_t *a, double dt_s, double valve_current_A, dou
         /* supply side only: the land that connects a chamber to supply, plus the laminar
          * leakage of both supply lands (what the pump has to deliver) */
         double d_unused = 0.0;
-        const double qa = pos > 0.0 ? a->kv * pos * g_orf(p->supply_Pa - a->p_a, p->dp_laminar_Pa,
-                                                           &d_unused)
-                                    : 0.0;
-        const double qb = neg > 0.0 ? a->kv * neg * g_orf(p->supply_Pa - a->p_b, p->dp_laminar_Pa,
-                                                           &d_unused)
-                                    : 0.0;
-        out->supply_flow_m3_s = qa + qb + p->leakage_m3_s_Pa * (2.0 * p->supply_Pa - a->p_a - a->p_b);
+        const double qa =
+            pos > 0.0 ? a->kv * pos * g_orf(p->supply_Pa - a->p_a, p->dp_laminar_Pa, &d_unused)
+                      : 0.0;
+        const double qb =
+            neg > 0.0 ? a->kv * neg * g_orf(p->supply_Pa - a->p_b, p->dp_laminar_Pa, &d_unused)
+                      : 0.0;
+        out->supply_flow_m3_s =
+            qa + qb + p->leakage_m3_s_Pa * (2.0 * p->supply_Pa - a->p_a - a->p_b);
     }
     out->hyd_force_N = a->p_a * p->area_a_m2 - a->p_b * p->area_b_m2;
     out->friction_N = p->viscous_N_s_m * v + p->coulomb_N * tanh(v / p->coulomb_v_eps_m_s);

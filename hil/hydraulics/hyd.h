@@ -82,9 +82,9 @@ typedef struct {
     double hyd_force_N;    /**< p_a A_a - p_b A_b */
     double friction_N;
     double p_a_Pa, p_b_Pa;
-    double spool;       /**< spool position / rated opening */
-    double flow_a_m3_s; /**< valve flow into chamber A (end of step) */
-    double flow_b_m3_s; /**< valve flow into chamber B */
+    double spool;            /**< spool position / rated opening */
+    double flow_a_m3_s;      /**< valve flow into chamber A (end of step) */
+    double flow_b_m3_s;      /**< valve flow into chamber B */
     double supply_flow_m3_s; /**< flow drawn from the supply port (open supply land + null
                                   leakage of both chambers' supply lands), end of step; supply
                                   power = supply_Pa * this (issue 14, energy comparison) */

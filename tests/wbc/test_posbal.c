@@ -46,8 +46,8 @@ static void fk_soles(const double q[CB_N_JOINTS], const double R[9], double rel[
         const double *Rl = k.R_b[cb_soles[s].link];
         for (int i = 0; i < 3; ++i) {
             for (int j = 0; j < 3; ++j) {
-                Rs[s][3 * i + j] = R[3 * i] * Rl[j] + R[3 * i + 1] * Rl[3 + j] +
-                                   R[3 * i + 2] * Rl[6 + j];
+                Rs[s][3 * i + j] =
+                    R[3 * i] * Rl[j] + R[3 * i + 1] * Rl[3 + j] + R[3 * i + 2] * Rl[6 + j];
             }
         }
     }
@@ -92,7 +92,7 @@ static void run_shift(posbal_weighting_t w, const double off[2], double q_out[CB
     const double com0[2] = {-(rel0[0][0] + rel0[1][0]) / 2, -(rel0[0][1] + rel0[1][1]) / 2};
     in.com_offset_m[0] = com0[0] + off[0];
     in.com_offset_m[1] = com0[1] + off[1];
-    for (int k = 2; k <= 4000; ++k) { /* 4 s at 1 kHz */
+    for (int k = 2; k <= 6000; ++k) { /* 6 s at 1 kHz */
         in.t_us = 1000 * k;
         assert_int_equal(posbal_step(&s_pb, &in, &out), CB_OK);
     }

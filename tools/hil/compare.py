@@ -144,10 +144,15 @@ def push_metrics(s, r):
     mid = r.col("sole_center_w").reshape(-1, 2, 3).mean(axis=1)
     horiz = np.linalg.norm((com - mid)[:, :2], axis=1)
     seen = {k: v for k, v in first.items() if v is not None}
+    dp = (pts["pushed point"] - pts["pushed point"][i0]) @ u
     out = {
         "peak_force_N": float(fu[m].max()),
         "impulse_N_s": float(np.sum(fu[m]) * r.dt),
         "t_peak_s": float(r.t[m][np.argmax(fu[m])] - t0),
+        "force_at_100ms_N": float(fu[r.i(t0 + 0.1)]),
+        "force_at_200ms_N": float(fu[r.i(t0 + 0.2)]),
+        "pushed_point_max_m": float(dp[r.t >= t0].max()),
+        "pushed_point_back_m": float(max(0.0, -dp[r.t >= t0].min())),
         "t_move_1cm_s": {k: (None if v is None else round(v - t0, 4)) for k, v in first.items()},
         "first_to_move": min(seen, key=seen.get) if seen else "none moved 1 cm",
         "com_excursion_m": float(np.abs(dcom[r.t >= t0]).max()),
@@ -163,7 +168,9 @@ def push_metrics(s, r):
 
 
 def uneven_metrics(s, r):
-    t0, t1 = r.t[-1] - 2.0, r.t[-1]
+    # the last 2 s standing: before the end, or before a fall (then the fall time is reported)
+    t1 = r.fall_t - 0.3 if r.fallen else r.t[-1]
+    t0 = max(1.0, t1 - 2.0)
     m = (r.t >= t0) & (r.t < t1)
     fr, fl = r.col("sole_force_r_w")[m, 2], r.col("sole_force_l_w")[m, 2]
     cz = r.col("corner_fz_N")[m]
@@ -174,7 +181,7 @@ def uneven_metrics(s, r):
            "corners_loaded": int((cz.mean(axis=0) > 0.02 * mg / 8).sum()),
            "corner_fz_N": [round(float(x), 1) for x in cz.mean(axis=0)],
            "tau_mean_leg_Nm": [round(float(x), 1) for x in tau[:, LEG].mean(axis=0)],
-           "fallen": r.fallen}
+           "fallen": r.fallen, "fall_t_s": r.fall_t, "window_s": [round(t0, 3), round(t1, 3)]}
     out.update(effort(r, t0, t1))
     return out
 
@@ -203,7 +210,7 @@ def arm_metrics(s, r):
 def stand_metrics(s, r):
     out = effort(r, 2.0, r.t[-1])  # BALANCE from 0.5 s; the CoM target reached by 2 s
     com = r.col("com_w")
-    m = r.t >= 2.0
+    m = r.t >= r.t[-1] - 2.0  # the last 2 s: both have reached their CoM target
     out["com_sway_m"] = float(np.ptp(com[m, 0]))
     out["fallen"] = r.fallen
     return out
@@ -386,6 +393,16 @@ def table(res, imp):
         row(r, f"1. push {title}: pusher's peak force (N)", "peak_force_N", "{:.0f}")
         row(r, f"1. push {title}: impulse felt by the pusher (N s)", "impulse_N_s", "{:.1f}")
         row(r, f"1. push {title}: time of the peak after contact (s)", "t_peak_s", "{:.2f}")
+        row(r, f"1. push {title}: pusher's force 0.1 s / 0.2 s after contact (N)",
+            "force_at_100ms_N", "{:.0f}")
+        rows[-1] = (f"| 1. push {title}: pusher's force 0.1 s / 0.2 s after contact (N) | " +
+                    " | ".join(f"{_f(r[c].get('force_at_100ms_N'), '{:.0f}')} / "
+                               f"{_f(r[c].get('force_at_200ms_N'), '{:.0f}')}"
+                               for c in CONTROLLERS) + " |")
+        row(r, f"1. push {title}: pushed point yields, at most (cm)", "pushed_point_max_m",
+            "{:.1f}")
+        row(r, f"1. push {title}: pushed point driven back against the pusher (cm)",
+            "pushed_point_back_m", "{:.1f}")
         row(r, f"1. push {title}: first to move 1 cm", "first_to_move")
         for seg in ("pushed point", "pelvis", "CoM"):
             cells = [_f(r.get(c, {}).get("t_move_1cm_s", {}).get(seg), "{:.3f}")
@@ -409,6 +426,9 @@ def table(res, imp):
         rows.append(f"| 2. survivable chest impulse, {name} (N s) | {cells[0]} | {cells[1]} |")
     r = res.get("compare_uneven")
     if r:
+        rows.append("| 3. uneven: window of the numbers below (s) | " + " | ".join(
+            "{:.1f}–{:.1f}".format(*r[c]["window_s"]) if "window_s" in r[c] else "—"
+            for c in CONTROLLERS) + " |")
         rows.append("| 3. uneven: normal force right / left (block) sole (N) | " + " | ".join(
             f"{_f(r[c].get('fz_right_N'), '{:.0f}')} / {_f(r[c].get('fz_left_N'), '{:.0f}')}"
             for c in CONTROLLERS) + " |")
@@ -416,7 +436,7 @@ def table(res, imp):
             "{:d}")
         row(r, "3. uneven: leg torque RMS (N m)", "tau_rms_leg_Nm")
         row(r, "3. uneven: largest leg torque (N m)", "tau_max_leg_Nm", "{:.0f}")
-        row(r, "3. uneven: fell", "fallen")
+        row(r, "3. uneven: fell (time, s)", "fall_t_s", "{:.2f}")
     r = res.get("compare_arm")
     if r:
         row(r, "4. held arm: force when the hand has moved 10 cm (N)", "force_at_10cm_N", "{:.0f}")
@@ -430,7 +450,8 @@ def table(res, imp):
         row(r, "5. standing: joint torque RMS, all joints (N m)", "tau_rms_all_Nm")
         row(r, "5. standing: leg joint torque RMS (N m)", "tau_rms_leg_Nm")
         row(r, "5. standing: hydraulic supply power, mean (W)", "hyd_power_mean_W", "{:.0f}")
-        row(r, "5. standing: true CoM sway x, peak to peak (mm)", "com_sway_m", "{:.2f}")
+        row(r, "5. standing: true CoM sway x, peak to peak, last 2 s (mm)", "com_sway_m",
+            "{:.2f}")
     hdr = "| experiment (truth) | compliant (paper) | position-based (baseline) |\n|---|---|---|"
     return hdr + "\n" + "\n".join(rows)
 
@@ -440,7 +461,8 @@ def _units(res):
     for r in res.values():
         for ctl in CONTROLLERS:
             d = r.get(ctl, {})
-            for k, f in (("com_excursion_m", 100.0), ("max_disp_m", 100.0), ("com_sway_m", 1000.0)):
+            for k, f in (("com_excursion_m", 100.0), ("max_disp_m", 100.0), ("com_sway_m", 1000.0),
+                         ("pushed_point_max_m", 100.0), ("pushed_point_back_m", 100.0)):
                 if d.get(k) is not None:
                     d[k] = f * d[k]
 
@@ -489,8 +511,14 @@ def main(argv):
     os.makedirs(figdir, exist_ok=True)
     for name in EXPERIMENTS:
         pdir = os.path.join(out, name)
-        if not (args.reuse and os.path.exists(os.path.join(pdir, "compare.json"))):
+        if not (args.reuse and os.path.isdir(os.path.join(pdir, "position"))):
             run_pair(name, short=args.short, out=pdir)
+        else:  # re-evaluate the kept runs (metrics or figure code changed)
+            s = scen.load(name)
+            r = evaluate_pair(s, pdir)
+            with open(os.path.join(pdir, "compare.json"), "w") as f:
+                json.dump(r, f, indent=1, sort_keys=True)
+            figure(s, pdir, r)
         with open(os.path.join(pdir, "compare.json")) as f:
             res[name] = json.load(f)
         dst = os.path.join(figdir, f"{name}.png")
