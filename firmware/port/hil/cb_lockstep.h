@@ -27,7 +27,7 @@
 #include "cb_status.h"
 
 #define CB_LS_MAGIC 0x43424c53u /* "CBLS" */
-#define CB_LS_VERSION 2u        /* 2: supply_Pa */
+#define CB_LS_VERSION 3u        /* 2: supply_Pa, 3: sole F/T sensors */
 
 typedef enum { CB_LS_ROLE_JOINT = 0, CB_LS_ROLE_WBC = 1, CB_LS_N_ROLES = 2 } cb_ls_role_t;
 
