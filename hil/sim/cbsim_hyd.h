@@ -18,7 +18,7 @@ typedef struct {
     double p_a_Pa, p_b_Pa;
     double supply_flow_m3_s; /**< flow drawn from the supply (m^3/s) */
     double supply_Pa;        /**< supply pressure of this actuator */
-    double spool; /**< valve spool position / rated opening */
+    double spool;            /**< valve spool position / rated opening */
 } cbsim_hyd_out_t;
 
 /** 1 when built against cbhyd. */
