@@ -182,7 +182,7 @@ list: hil
 	@.venv/bin/python tools/hil/run.py --list
 
 # issue 14: compliant WBC vs the position-based baseline, all five experiments, both
-# controllers, docs/comparison.md rewritten (SHORT=1: the short runs; ~15 min either way)
+# controllers, docs/comparison.md rewritten (SHORT=1: the short runs; ~9 min on 2 cores)
 compare: hil
 	.venv/bin/python tools/hil/compare.py --all $(if $(SHORT),--short) $(if $(WORKERS),--workers $(WORKERS))
 # Campaigns of isolated HIL runs on Dask (docs/campaigns.md):
