@@ -50,6 +50,7 @@
 #include "apps/operator_faults.h"
 #include "apps/operator_script.h"
 #include "apps/robot_key.h"
+#include "apps/posbal_app.h"
 #include "can/cb_can_frames.h"
 #include "can/cb_can_guard.h"
 #include "can/cb_can_rx.h"
@@ -393,6 +394,9 @@ static void send_commands(int actuate, int damp, int64_t now_us, int hold)
                 c.slot[slot].mode = CB_CAN_MODE_POSITION;
                 c.slot[slot].q_des_rad = (float)s_traj_q[j];
                 c.slot[slot].dq_des_rad_s = (float)s_traj_dq[j];
+            }
+            if (actuate) { /* issue 14 baseline: position mode when the scenario selects it */
+                (void)posbal_app_slot(j, &c.slot[slot]);
             }
             if ((actuate && s_health[j].inactive) || (damp && !s_health[j].lost)) {
                 /* an inactive joint (P4) / DESCENT: the board damps its own joint; in DESCENT
@@ -822,6 +826,10 @@ int main(int argc, char **argv)
         return 2;
     }
     s_in.cmd.flags = s_script.wbc_flags;
+    if (posbal_app_load(scenario, err, sizeof err) != CB_OK) { /* "controller" (issue 14) */
+        fprintf(stderr, "cb_wbc_fw: scenario: %s\n", err);
+        return 2;
+    }
     /* the scenario's footnote-2 contact weights ("normal_weights") go into the config */
     memcpy(s_cfg.normal_weight, s_script.wbc_defaults.normal_weight, sizeof s_cfg.normal_weight);
     if (wbc_init(&s_wbc, &s_cfg) != CB_OK) {
@@ -1030,6 +1038,14 @@ int main(int argc, char **argv)
         }
         /* while actuating, a failed step still sends its documented safe output (damping) */
         int actuate = cmd_mode_actuates(cmd_sm_mode(&s_sm));
+        /* --- issue 14: the position-based baseline, when the scenario selects it: joint
+         * references from posbal (measured q, the estimator's attitude, the SENSED foot F/T
+         * wrenches of the wiring); send_commands puts the boards in position mode --- */
+        posbal_app_step(actuate && s_out.status != CB_ERR_STATE,
+                        cmd_sm_mode(&s_sm) == CMD_MODE_BALANCE, now_us, s_in.q_rad,
+                        s_out.base_rpy_w_rad, s_in.cmd.com_target_w_m,
+                        (const double(*)[3])ls.shm->sole_ft_force_N,
+                        (const double(*)[3])ls.shm->sole_ft_moment_Nm);
         send_commands(actuate, cmd_mode_damps(cmd_sm_mode(&s_sm)), now_us, overrun_ticks > 0);
         if (overrun_ticks > 0) {
             overrun_busy = overrun_ticks; /* reported when it finishes, above */

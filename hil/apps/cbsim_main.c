@@ -79,6 +79,10 @@ static const col_t s_cols[] = {
     {"push_force_w", 3},
     {"hand_force_w", 3},
     {"supply_Pa", 1}, /* hydraulic supply pressure in effect (0: torque mode, no hydraulics) */
+    {"sole_ft_r", 6}, /* foot F/T sensors (force, moment about the sole centre; foot frame) */
+    {"sole_ft_l", 6},
+    {"hyd_power_W", 1}, /* supply power sum(p_s Q_s) (issue 14) */
+    {"supply_flow_m3_s", CB_N_JOINTS},
 };
 /* With sensor faults in the plan: the unfaulted sensor readings (sensor_*) and what the wiring
  * carried to the firmware (wire_*), for the sample the boards got at the start of the row's
@@ -137,6 +141,12 @@ static int record_row(const cbsim_truth_t *t, const double *valve, double supply
     PUT(t->push_force_w[0], 3);
     PUT(t->hand_force_w[0], 3);
     row[k++] = supply_Pa;
+    for (int s = 0; s < CB_N_SOLES; ++s) {
+        PUT(t->sole_ft_force_s_N[s], 3);
+        PUT(t->sole_ft_moment_s_Nm[s], 3);
+    }
+    row[k++] = t->hyd_power_W;
+    PUT(t->supply_flow_m3_s, CB_N_JOINTS);
     if (w != NULL) {
         PUT(w->sensor_f, CB_N_JOINTS);
         PUT(w->wire_f, CB_N_JOINTS);
@@ -498,6 +508,10 @@ int main(int argc, char **argv)
         }
         memcpy(ls.shm->gyro_rad_s, sens.gyro_b, sizeof sens.gyro_b);
         memcpy(ls.shm->accel_m_s2, sens.acc_b, sizeof sens.acc_b);
+        /* foot F/T sensors (issue 14): the truth's sole wrench stands in for the sensor */
+        memcpy(ls.shm->sole_ft_force_N, truth.sole_ft_force_s_N, sizeof ls.shm->sole_ft_force_N);
+        memcpy(ls.shm->sole_ft_moment_Nm, truth.sole_ft_moment_s_Nm,
+               sizeof ls.shm->sole_ft_moment_Nm);
         ls.shm->supply_Pa = cbsim_supply_Pa(&sim);
         if (sf.has_sensor) { /* sensor faults: on the wiring only, the truth keeps the truth */
             for (int j = 0; j < CB_N_JOINTS; ++j) {

@@ -37,7 +37,7 @@
 #include "cb_status.h"
 
 #define CB_LS_MAGIC 0x43424c53u /* "CBLS" */
-#define CB_LS_VERSION 2u        /* 2: supply_Pa, peer pids and deaths */
+#define CB_LS_VERSION 3u        /* 2: supply_Pa, peer pids and deaths; 3: sole F/T sensors */
 
 typedef enum { CB_LS_ROLE_JOINT = 0, CB_LS_ROLE_WBC = 1, CB_LS_N_ROLES = 2 } cb_ls_role_t;
 
@@ -80,6 +80,13 @@ typedef struct {
     volatile int32_t pid[CB_LS_N_ROLES]; /**< written by each peer before it attaches */
     volatile int32_t dead;               /**< bit per role: the emulator saw it exit */
     int64_t dead_t_us[CB_LS_N_ROLES];    /**< simulated time the death was noticed, -1 */
+    /* emulator -> WBC: the 6-axis force/torque sensor in each foot (0 right, 1 left), sampled
+     * with the other sensors of the tick: force on the foot from the ground and moment about
+     * the sole's bottom centre, both in the foot-link frame (N, N m). Read only by the
+     * position-based baseline (firmware/wbc/posbal.h, issue 14); the compliant WBC needs no
+     * contact-force measurement (paper §VI, benefit 1). */
+    double sole_ft_force_N[2][3];
+    double sole_ft_moment_Nm[2][3];
     sem_t go[CB_LS_N_ROLES], done[CB_LS_N_ROLES];
     char fault[160]; /**< first fault message, "" if none */
 } cb_ls_shm_t;
