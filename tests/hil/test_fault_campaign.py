@@ -52,7 +52,7 @@ def test_campaign_file_covers_every_kind_with_the_issue_targets():
     for cs in c["cases"]:
         per_kind[cs["faults"][0]["kind"]] = per_kind.get(cs["faults"][0]["kind"], 0) + 1
     # 2-3 severities per kind, except kinds with no severity (a process dies once)
-    one_shot = {"wbc_die", "joint_fw_die", "cmd_replay", "cmd_range_edge"}
+    one_shot = {"joint_fw_die", "cmd_replay", "cmd_range_edge"}
     assert all(n >= 2 for k, n in per_kind.items() if k not in one_shot), per_kind
     by_name = {cs["name"]: cs for cs in c["cases"]}
     # the four targets issue 11 sets

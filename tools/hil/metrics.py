@@ -326,6 +326,9 @@ def c_com_settles(r, crit, m, rep):
             if over.size and over[-1] == np.where(win)[0][-1]:
                 ts = float("inf")  # still outside the bound when the window ends
             out.append(ts)
+        if not win.any():
+            raise Unevaluable(f"com_settles: no WBC record after the push at {p['t_s']:g} s "
+                              f"(wbc.rec ends at t = {tw[-1]:.3f} s)")
         peak.append(float(err[win].max()))
         seen_s = float(tw[np.where(win)[0][-1]] - t_end)
         if settle[-1] <= t_max and settle[-1] + 0.5 > seen_s:
