@@ -1,7 +1,8 @@
 # CB balance firmware + HIL emulator. Plain GNU Make; outputs under build/ (make -j2 safe).
 #
 #   make            build everything (release variant)
-#   make test       unit + model + integration tests, unit tests again under ASan+UBSan, lint,
+#   make test       unit + model + integration tests, unit tests again under ASan+UBSan, a 30 s
+#                   libFuzzer smoke run per input decoder (make fuzz: long runs), lint,
 #                   test-mcu (bare-metal images in QEMU against host golden vectors), then
 #                   test-vcan (firmware over real SocketCAN in QEMU; VCAN=0 skips it)
 #   make mcu        the bare-metal Cortex-M images (docs/mcu.md); make test-mcu checks them
@@ -157,6 +158,7 @@ test: $(STAMP_SETUP)
 	$(MAKE) --no-print-directory VARIANT=rel run-unit-tests
 	$(MAKE) --no-print-directory VARIANT=rel pytest
 	$(MAKE) --no-print-directory VARIANT=san run-unit-tests
+	$(MAKE) --no-print-directory -j2 VARIANT=rel fuzz-smoke
 	$(MAKE) --no-print-directory lint
 	$(MAKE) --no-print-directory test-mcu
 	$(if $(filter 0,$(VCAN)),@echo "make test: VCAN=0: skipping test-vcan (real SocketCAN in QEMU)",$(MAKE) --no-print-directory test-vcan)

@@ -23,6 +23,9 @@ case "${CB_SETUP_EXTRA:-}" in
   *spy*) DEB_PACKAGES+=(xvfb x11-apps imagemagick) ;;
 esac
 case "${CB_SETUP_EXTRA:-}" in
+  *fuzz*) DEB_PACKAGES+=(clang libclang-rt-14-dev llvm) ;;  # libFuzzer + ASan/UBSan (make fuzz)
+esac
+case "${CB_SETUP_EXTRA:-}" in
   *viz*) DEB_PACKAGES+=(chromium) ;;  # headless check of the 3-D replay (tests/viz)
 esac
 

@@ -7,6 +7,11 @@
 #include <stdio.h>
 #include <string.h>
 
+/* Times (t_s, t_stop_s, ramp_s) and frequencies a timeline may name: beyond these the
+ * microsecond arithmetic of the timeline would overflow (found by tests/fuzz). */
+#define OP_MAX_TIME_S 1e5
+#define OP_MAX_FREQ_HZ 100.0
+
 /* The whole scenario file is read into this static buffer: no heap use in this object. */
 static char s_text[1 << 16];
 
@@ -97,7 +102,7 @@ cb_status_t op_script_load(op_script_t *s, const char *path, char *err, int err_
         }
         op_cmd_t *c = &tmp.cmd[tmp.n_cmds];
         double t = num(it, "t_s", NAN);
-        if (!isfinite(t) || t < 0 ||
+        if (!isfinite(t) || t < 0 || t > OP_MAX_TIME_S ||
             (tmp.n_cmds && t * 1e6 < (double)tmp.cmd[tmp.n_cmds - 1].t_us)) {
             snprintf(err, (size_t)err_len, "commands[%d].t_s missing, negative or out of order",
                      tmp.n_cmds);
@@ -117,6 +122,12 @@ cb_status_t op_script_load(op_script_t *s, const char *path, char *err, int err_
             c->mode = (int8_t)mv;
         }
         c->ramp_s = num(it, "ramp_s", 0.0);
+        if (!(c->ramp_s >= 0.0 && c->ramp_s <= OP_MAX_TIME_S)) {
+            snprintf(err, (size_t)err_len, "commands[%d].ramp_s outside [0, %g] s", tmp.n_cmds,
+                     OP_MAX_TIME_S);
+            st = CB_ERR_RANGE;
+            break;
+        }
         c->task = -1;
         const cJSON *task = cJSON_GetObjectItemCaseSensitive(it, "task");
         if (task != NULL) {
@@ -146,8 +157,10 @@ cb_status_t op_script_load(op_script_t *s, const char *path, char *err, int err_
             break;
         }
         op_traj_t *tr = &tmp.traj[tmp.n_traj++];
-        tr->t0_us = llround(num(it, "t_s", 0.0) * 1e6);
-        tr->t1_us = llround(num(it, "t_stop_s", 1e3) * 1e6);
+        const double t0 = num(it, "t_s", 0.0), t1 = num(it, "t_stop_s", 1e3);
+        const int times_ok = t0 >= 0.0 && t0 <= OP_MAX_TIME_S && t1 >= 0.0 && t1 <= OP_MAX_TIME_S;
+        tr->t0_us = times_ok ? llround(t0 * 1e6) : 0;
+        tr->t1_us = times_ok ? llround(t1 * 1e6) : 0;
         tr->freq_hz = num(it, "freq_hz", 0.5);
         tr->task = -1;
         tr->joint = -1;
@@ -171,7 +184,7 @@ cb_status_t op_script_load(op_script_t *s, const char *path, char *err, int err_
         } else {
             bad = 1;
         }
-        if (bad || !isfinite(tr->freq_hz)) {
+        if (bad || !times_ok || !(tr->freq_hz >= 0.0 && tr->freq_hz <= OP_MAX_FREQ_HZ)) {
             snprintf(err, (size_t)err_len, "trajectories[%d] malformed", tmp.n_traj - 1);
             st = CB_ERR_RANGE;
         }

@@ -242,7 +242,8 @@ static int reject(cb_can_reject_t *why, cb_can_reject_t r)
 /* Common header checks; returns the 11-bit ID or -1 with *r set. */
 static int check_header(const cb_can_frame_t *f, cb_can_reject_t *r)
 {
-    if (f->can_id & CB_CAN_EFF_FLAG) {
+    /* extended ID, or junk in bits 11..28 of a standard one: not a CB ID */
+    if (f->can_id & (CB_CAN_EFF_FLAG | (CB_CAN_EFF_MASK & ~CB_CAN_SFF_MASK))) {
         *r = CB_CAN_REJ_UNKNOWN_ID;
         return -1;
     }

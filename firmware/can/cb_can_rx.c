@@ -116,7 +116,8 @@ int cb_can_rx_process(cb_can_rx_t *rx, const cb_can_frame_t *f, int64_t frame_t_
     const cb_can_rx_config_t *cfg = &rx->cfg;
     /* 1. classify the ID for this bus and role */
     const uint32_t id = f->can_id & CB_CAN_SFF_MASK;
-    const int ext = (f->can_id & CB_CAN_EFF_FLAG) != 0;
+    /* extended, or a standard ID with bits above its 11 bits set: not a CB ID */
+    const int ext = (f->can_id & (CB_CAN_EFF_FLAG | (CB_CAN_EFF_MASK & ~CB_CAN_SFF_MASK))) != 0;
     const int is_cmd = !ext && id == cb_can_cmd_id(cfg->bus);
     int joint = -1;
     if (!ext && id >= CB_CAN_STATE_ID_BASE && id < CB_CAN_STATE_ID_BASE + CB_N_JOINTS &&
@@ -151,7 +152,9 @@ int cb_can_rx_process(cb_can_rx_t *rx, const cb_can_frame_t *f, int64_t frame_t_
     }
 
     /* 3. age */
-    if (cfg->max_age_us > 0 && now_us - frame_t_us > cfg->max_age_us) {
+    /* in unsigned arithmetic: frame_t_us comes off the bus and may be anything */
+    if (cfg->max_age_us > 0 && frame_t_us < now_us &&
+        (uint64_t)now_us - (uint64_t)frame_t_us > (uint64_t)cfg->max_age_us) {
         return count_reject(rx, f, now_us, CB_CAN_REJ_STALE, why);
     }
 

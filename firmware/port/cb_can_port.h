@@ -119,6 +119,9 @@ int cb_can_socketcan_open(cb_can_port_t *p, const char *ifname);
 int cb_can_socketcan_send(cb_can_port_t *p, const cb_can_frame_t *f, int64_t t_us);
 int cb_can_socketcan_recv(cb_can_port_t *p, cb_can_frame_t *f, int64_t *t_us);
 void cb_can_socketcan_close(cb_can_port_t *p);
+/* What recvmsg(2) returned (n bytes: a struct can_frame or canfd_frame) -> *f. Pure (no
+ * socket), fuzzed by tests/fuzz. @return 1, or CB_ERR_IO for any other read size. */
+int cb_can_socketcan_from_linux(const void *buf, size_t n, cb_can_frame_t *f);
 int cb_can_vbus_open(cb_can_port_t *p, const char *ifname);
 int cb_can_vbus_send(cb_can_port_t *p, const cb_can_frame_t *f, int64_t t_us);
 int cb_can_vbus_recv(cb_can_port_t *p, cb_can_frame_t *f, int64_t *t_us);

@@ -127,13 +127,15 @@ cb_status_t scenario_cfg_load(const char *path, int short_run, scenario_cfg_t *o
         return CB_ERR_IO;
     }
     cJSON *root = cJSON_Parse(text);
-    free(text);
     if (root == NULL || !cJSON_IsObject(root)) {
+        /* the error pointer points into text: print it before freeing text */
         snprintf(err, (size_t)err_len, "%s: not a JSON object (near '%.20s')", path,
-                 cJSON_GetErrorPtr() ? cJSON_GetErrorPtr() : "?");
+                 root == NULL && cJSON_GetErrorPtr() ? cJSON_GetErrorPtr() : "?");
+        free(text);
         cJSON_Delete(root);
         return CB_ERR_ARG;
     }
+    free(text);
     scenario_cfg_t s; /* filled completely, copied out only when valid */
     memset(&s, 0, sizeof s);
     cbsim_config_default(&s.sim);
@@ -168,6 +170,10 @@ cb_status_t scenario_cfg_load(const char *path, int short_run, scenario_cfg_t *o
 
     const cJSON *posture = cJSON_GetObjectItemCaseSensitive(root, "posture");
     const cJSON *it;
+    if (posture != NULL && !cJSON_IsObject(posture)) { /* a list has no joint names */
+        fail(&c, "'posture': expected an object {joint: angle}%s%s", "", "");
+        posture = NULL;
+    }
     cJSON_ArrayForEach(it, posture)
     {
         int j = scenario_joint_index(it->string);

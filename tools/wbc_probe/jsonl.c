@@ -39,9 +39,16 @@ static const char *parse_str(js_parser_t *ps)
     ++ps->p;
     char *out = ps->d->strbuf + ps->d->n_str;
     size_t n = 0, cap = JS_MAX_STR - ps->d->n_str;
+    if (cap == 0) { /* not even room for the terminator */
+        ps->d->err = "string pool full";
+        return NULL;
+    }
     while (*ps->p && *ps->p != '"') {
         char c = *ps->p++;
         if (c == '\\') {
+            if (*ps->p == '\0') { /* a backslash ending the text escapes nothing */
+                break;
+            }
             char e = *ps->p++;
             c = e == 'n' ? '\n' : e == 't' ? '\t' : e;
         }

@@ -4,6 +4,7 @@
 #include "cb_lockstep.h"
 
 #include <errno.h>
+#include <stddef.h>
 #include <sched.h>
 #include <fcntl.h>
 #include <stdio.h>
@@ -131,6 +132,25 @@ cb_status_t cb_ls_create(cb_ls_t *ls, const char *name)
     return CB_OK;
 }
 
+cb_status_t cb_ls_validate_header(const void *seg, size_t size)
+{
+    if (seg == NULL || size < sizeof(cb_ls_shm_t)) {
+        return CB_ERR_TIMEOUT; /* not (yet) sized by the emulator */
+    }
+    uint32_t h[4]; /* magic, version, n_joints, wbc_divisor */
+    memcpy(h, seg, sizeof h);
+    if (h[0] != CB_LS_MAGIC) {
+        return CB_ERR_TIMEOUT; /* not (yet) published */
+    }
+    char fault[sizeof((const cb_ls_shm_t *)0)->fault];
+    memcpy(fault, (const char *)seg + offsetof(cb_ls_shm_t, fault), sizeof fault);
+    if (h[1] != CB_LS_VERSION || h[2] != CB_N_JOINTS || h[3] != CB_WBC_DIVISOR ||
+        memchr(fault, '\0', sizeof fault) == NULL) {
+        return CB_ERR_STATE;
+    }
+    return CB_OK;
+}
+
 cb_status_t cb_ls_attach(cb_ls_t *ls, const char *name, cb_ls_role_t role, int timeout_ms)
 {
     if (ls == NULL || name == NULL || role < 0 || role >= CB_LS_N_ROLES ||
@@ -149,8 +169,7 @@ cb_status_t cb_ls_attach(cb_ls_t *ls, const char *name, cb_ls_role_t role, int t
             }
             cb_ls_shm_t *s = p;
             if (__atomic_load_n(&s->magic, __ATOMIC_ACQUIRE) == CB_LS_MAGIC) {
-                if (s->version != CB_LS_VERSION || s->n_joints != CB_N_JOINTS ||
-                    s->wbc_divisor != CB_WBC_DIVISOR) {
+                if (cb_ls_validate_header(s, sizeof *s) != CB_OK) {
                     munmap(p, sizeof *s);
                     return CB_ERR_STATE; /* built from a different model/config */
                 }

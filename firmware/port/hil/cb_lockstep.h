@@ -21,6 +21,7 @@
 #define CB_LOCKSTEP_H
 
 #include <semaphore.h>
+#include <stddef.h>
 #include <stdint.h>
 
 #include "cb_config.h"
@@ -77,6 +78,11 @@ typedef struct {
 cb_status_t cb_ls_create(cb_ls_t *ls, const char *name);
 /** Peer: attach to an existing segment, waiting up to timeout_ms for it to appear. */
 cb_status_t cb_ls_attach(cb_ls_t *ls, const char *name, cb_ls_role_t role, int timeout_ms);
+/** What a peer checks on attach, over the first `size` bytes of a segment (pure, fuzzed by
+ *  tests/fuzz): CB_OK; CB_ERR_TIMEOUT if it is not (yet) published (shorter than
+ *  cb_ls_shm_t, no magic); CB_ERR_STATE if it comes from another version, model or
+ *  configuration, or its fault text is not terminated. */
+cb_status_t cb_ls_validate_header(const void *seg, size_t size);
 /** Detach; the owner also unlinks the segment. */
 void cb_ls_close(cb_ls_t *ls);
 

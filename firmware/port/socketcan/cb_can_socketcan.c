@@ -38,6 +38,29 @@ static void to_linux(const cb_can_frame_t *f, struct canfd_frame *g)
     memcpy(g->data, f->data, g->len);
 }
 
+int cb_can_socketcan_from_linux(const void *buf, size_t n, cb_can_frame_t *f)
+{
+    if (buf == NULL || f == NULL || (n != CAN_MTU && n != CANFD_MTU)) {
+        return CB_ERR_IO;
+    }
+    memset(f, 0, sizeof(*f));
+    if (n == CANFD_MTU) {
+        struct canfd_frame g;
+        memcpy(&g, buf, sizeof(g));
+        f->can_id = g.can_id;
+        f->len = g.len > CANFD_MAX_DLEN ? CANFD_MAX_DLEN : g.len;
+        f->flags = (uint8_t)((g.flags & (CANFD_BRS | CANFD_ESI)) | CB_CAN_FL_FDF);
+        memcpy(f->data, g.data, f->len);
+    } else {
+        struct can_frame c;
+        memcpy(&c, buf, sizeof(c));
+        f->can_id = c.can_id;
+        f->len = c.len > CAN_MAX_DLEN ? CAN_MAX_DLEN : c.len;
+        memcpy(f->data, c.data, f->len);
+    }
+    return 1;
+}
+
 #ifndef SO_RXQ_OVFL
 #define SO_RXQ_OVFL 40
 #endif
@@ -178,7 +201,7 @@ int cb_can_socketcan_recv(cb_can_port_t *p, cb_can_frame_t *f, int64_t *t_us)
                  strerror(errno));
         return CB_ERR_IO;
     }
-    if (n != CAN_MTU && n != CANFD_MTU) {
+    if (cb_can_socketcan_from_linux(&g, (size_t)n, f) != 1) {
         p->stats.rx_errors++;
         snprintf(p->errmsg, sizeof(p->errmsg), "socketcan: %s: odd read of %zd bytes", p->ifname,
                  n);
@@ -196,18 +219,6 @@ int cb_can_socketcan_recv(cb_can_port_t *p, cb_can_frame_t *f, int64_t *t_us)
             p->stats.rx_overruns += (uint32_t)(drops - p->last_drops);
             p->last_drops = drops;
         }
-    }
-    memset(f, 0, sizeof(*f));
-    if (n == CANFD_MTU) {
-        f->can_id = g.can_id;
-        f->len = g.len > CANFD_MAX_DLEN ? CANFD_MAX_DLEN : g.len;
-        f->flags = (uint8_t)((g.flags & (CANFD_BRS | CANFD_ESI)) | CB_CAN_FL_FDF);
-        memcpy(f->data, g.data, f->len);
-    } else {
-        const struct can_frame *c = (const struct can_frame *)&g;
-        f->can_id = c->can_id;
-        f->len = c->len > CAN_MAX_DLEN ? CAN_MAX_DLEN : c->len;
-        memcpy(f->data, c->data, f->len);
     }
     *t_us = ts;
     p->stats.rx_frames++;

@@ -258,7 +258,14 @@ int cb_can_vbus_recv(cb_can_port_t *p, cb_can_frame_t *f, int64_t *t_us)
         if ((uint32_t)w[1] == p->port_id && !(p->flags & CB_CAN_PORT_RECV_OWN)) {
             continue;
         }
-        memcpy(f, &w[2], sizeof(*f));
+        cb_can_frame_t g;
+        memcpy(&g, &w[2], sizeof(g));
+        if (g.len > ((g.flags & CB_CAN_FL_FDF) ? CB_CAN_FD_MAX_DLEN : CB_CAN_MAX_DLEN)) {
+            p->stats.rx_errors++; /* not a frame any sender writes: a corrupt record */
+            continue;
+        }
+        memset(g.data + g.len, 0, sizeof(g.data) - g.len);
+        *f = g;
         *t_us = (int64_t)w[0];
         p->stats.rx_frames++;
         return 1;
