@@ -116,6 +116,31 @@ $(OUT)/obj/%.o: %.cpp $(GENERATED_HEADERS) | $(STAMP_SETUP) gen-headers
 	@mkdir -p $(@D)
 	$(CXX) $(CXXFLAGS) -c $< -o $@
 
+# ---- stack bounds (issue 11, docs/performance.md "Stack") --------------------------------
+# Firmware objects record their frames (-fstack-usage: .su) and call graph (-fcallgraph-info=su:
+# .ci) next to them; a function whose frame exceeds its image's limit fails the build
+# (-Wstack-usage + -Werror). `make stack` checks the worst path per image (tools/stack/).
+# Release variant only (ASan frames are larger). The MCU images have their own (docs/mcu.md).
+STACK_JOINT_FRAME_MAX := 512
+STACK_WBC_FRAME_MAX := 6144
+STACK_JOINT_PATH_MAX := 1024
+STACK_WBC_PATH_MAX := 10240
+ifeq ($(VARIANT),rel)
+STACK_FLAGS := -fstack-usage -fcallgraph-info=su
+$(OUT)/obj/firmware/joint/%.o $(OUT)/obj/firmware/can/%.o $(OUT)/obj/firmware/common/%.o \
+  $(OUT)/obj/build/gen/cb_linkage_poly.o: CFLAGS += $(STACK_FLAGS) -Wstack-usage=$(STACK_JOINT_FRAME_MAX)
+$(OUT)/obj/firmware/wbc/%.o $(OUT)/obj/firmware/command/%.o: \
+  CFLAGS += $(STACK_FLAGS) -Wstack-usage=$(STACK_WBC_FRAME_MAX)
+endif
+.PHONY: stack
+stack: all
+	@$(VENV_PY) tools/stack/worst_path.py --image "joint board" --frame-max $(STACK_JOINT_FRAME_MAX) \
+	  --path-max $(STACK_JOINT_PATH_MAX) --ci-dir $(OUT)/obj/firmware/joint --ci-dir $(OUT)/obj/firmware/can \
+	  --ci-dir $(OUT)/obj/firmware/common --ci-dir $(OUT)/obj/build/gen
+	@$(VENV_PY) tools/stack/worst_path.py --image WBC --frame-max $(STACK_WBC_FRAME_MAX) \
+	  --path-max $(STACK_WBC_PATH_MAX) --ci-dir $(OUT)/obj/firmware/wbc --ci-dir $(OUT)/obj/firmware/command \
+	  --ci-dir $(OUT)/obj/firmware/can --ci-dir $(OUT)/obj/firmware/common
+
 # ---- modules ---------------------------------------------------------------------------
 $(eval $(call add_lib,cbmodel,build/gen/cb_model.c))
 MODULE_MKS := $(sort $(wildcard firmware/*/module.mk firmware/port/*/module.mk hil/module.mk hil/*/module.mk tools/*/module.mk tests/*/module.mk))
@@ -155,6 +180,7 @@ pytest: all $(STAMP_VIZ)
 test: $(STAMP_SETUP)
 	$(MAKE) --no-print-directory VARIANT=rel all
 	$(MAKE) --no-print-directory VARIANT=rel check-static
+	$(MAKE) --no-print-directory VARIANT=rel stack
 	$(MAKE) --no-print-directory VARIANT=rel run-unit-tests
 	$(MAKE) --no-print-directory VARIANT=rel pytest
 	$(MAKE) --no-print-directory VARIANT=san run-unit-tests

@@ -9,6 +9,12 @@
 # Corpora: tests/fuzz/corpus/<target>/ (seeds from a HIL run: tools/fuzz/seed_corpus.py, and
 # every crash found, kept as a regression input replayed first by every run).
 
+# The decoder bugs the fuzzers found, as cmocka tests (release and ASan/UBSan builds).
+$(OUT)/obj/tests/fuzz/test_fuzz_regress.o: CFLAGS += -Itools/wbc_probe
+$(OUT)/obj/tests/fuzz/test_fuzz_regress.o: $(LCM_C_HDRS)
+$(eval $(call add_test,test_fuzz_regress,tests/fuzz/test_fuzz_regress.c tools/wbc_probe/jsonl.c \
+  firmware/apps/operator_script.c,cbcommand cbwbc cbcan cbmodel cbcommon,-lcjson))
+
 ifeq ($(VARIANT),rel)
 FUZZ_TARGETS_ALL := can_vbus can_socketcan lcm_cmd scenario_cfg operator_script fault_plan \
   wbc_probe_json lockstep_hdr
