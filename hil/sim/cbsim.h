@@ -139,6 +139,18 @@ typedef struct {
     double t_stop_s;
 } cbsim_hand_t;
 
+/** Model error (issue 12, Monte Carlo campaigns): how the emulated robot differs from the
+ *  model the firmware was given (the cb_model tables). The controller is not told. The
+ *  identity (cbsim_config_default) is the nominal robot. */
+typedef struct {
+    double mass_scale;            /**< every link mass and inertia x this */
+    double inertia_scale;         /**< every link inertia x this (on top of mass_scale) */
+    double com_offset_m[3];       /**< every link's CoM moved by this, in its link frame: the
+                                       whole-body CoM moves by it at the zero posture */
+    double valve_bandwidth_scale; /**< servo-valve spool bandwidth x this */
+    double supply_Pa;             /**< hydraulic supply pressure (0: the model's CB_SUPPLY_PA) */
+} cbsim_model_error_t;
+
 typedef struct {
     cbsim_mount_t mount;
     cbsim_act_mode_t actuation;
@@ -161,6 +173,7 @@ typedef struct {
     cbsim_hand_t hands[CBSIM_MAX_HANDS];
     double fall_pelvis_height_m; /**< fallen when the pelvis is lower above the terrain */
     int profile;                 /**< 1: measure time per phase (cbsim_get_profile) */
+    cbsim_model_error_t model_error;
 } cbsim_config_t;
 
 /** Actuation for one step; only the array of the configured mode is read. */
@@ -302,5 +315,21 @@ void cbsim_soft_erp_cfm(double k, double c, double h_s, double *erp, double *cfm
 
 /** 1 when this build links the cbhyd hydraulic actuator model (valve mode available). */
 int cbsim_has_hydraulics(void);
+
+/** Hydraulic faults of one actuator (issue 11, docs/faults.md "Injection"). */
+typedef struct {
+    double null_shift_frac; /**< valve null shift: fraction of the rated current added */
+    int spool_stuck;        /**< 1: the spool stays where it is */
+    double leak_scale;      /**< valve internal leakage x this (1: nominal) */
+} cbsim_valve_fault_t;
+
+/** Supply pressure of every actuator from the next step on (Pa, absolute; valve mode).
+ *  CB_ERR_STATE in torque mode, CB_ERR_ARG for a non-finite value. Runs without hydraulic
+ *  faults never call it. */
+cb_status_t cbsim_set_supply_Pa(cbsim_t *sim, double supply_Pa);
+/** The supply pressure in effect (Pa); 0 in torque mode (no hydraulics). */
+double cbsim_supply_Pa(const cbsim_t *sim);
+/** Valve faults of actuator `joint` from the next step on (valve mode); NULL clears them. */
+cb_status_t cbsim_set_valve_fault(cbsim_t *sim, int joint, const cbsim_valve_fault_t *f);
 
 #endif /* CBSIM_H */

@@ -19,8 +19,10 @@ cluster.
 - Output: DIR/results.csv (one row per run), DIR/report.md, plots; progress on stdout.
 
 Campaign files: docs/campaigns.md. Kinds: `fragility` (largest survivable push impulse per
-direction x push point x duration, by bisection on the truth verdict) and `grid` (a product of
-parameter values, e.g. the (K_PC, K_DC) gain map).
+direction x push point x duration, by bisection on the truth verdict), `grid` (a product of
+parameter values, e.g. the (K_PC, K_DC) gain map), `faults` (scripted faults against a
+base scenario, outcome classified on truth: tools/hil/faults.py, `make faults`) and
+`montecarlo` (one push on robots drawn from model-error distributions: tools/hil/montecarlo.py).
 """
 import argparse
 import csv
@@ -36,6 +38,8 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.abspath(os.path.join(HERE, "..", ".."))
 sys.path.insert(0, HERE)
 
+import faults as fc  # noqa: E402
+import montecarlo as mc  # noqa: E402
 import scenario as scen  # noqa: E402
 
 G = 9.81
@@ -115,8 +119,9 @@ def load_campaign(path):
     for k in ("name", "kind", "scenario"):
         if k not in c:
             raise CampaignError(f"{path}: missing key '{k}'")
-    if c["kind"] not in ("fragility", "grid"):
-        raise CampaignError(f"{path}: kind must be 'fragility' or 'grid', got {c['kind']!r}")
+    if c["kind"] not in ("fragility", "grid", "faults", "montecarlo"):
+        raise CampaignError(f"{path}: kind must be 'fragility', 'grid', 'faults' or "
+                            f"'montecarlo', got {c['kind']!r}")
     c["base"] = scen.load(c["scenario"])
     dur = c.get("duration_s", c["base"]["short_duration_s"])
     if not (isinstance(dur, (int, float)) and 0 < dur <= 600):
@@ -134,6 +139,16 @@ def load_campaign(path):
         for name, pt in f["points"].items():
             if "link" not in pt:
                 raise CampaignError(f"{path}: fragility.points.{name} needs 'link'")
+    elif c["kind"] == "faults":
+        try:
+            fc.validate(c, path)
+        except fc.FaultCampaignError as e:
+            raise CampaignError(str(e)) from None
+    elif c["kind"] == "montecarlo":
+        try:
+            mc.validate(c, path)
+        except mc.MonteCarloError as e:
+            raise CampaignError(str(e)) from None
     else:
         g = c.get("grid")
         if not isinstance(g, dict) or not g:
@@ -149,6 +164,14 @@ def load_campaign(path):
             f = c["fragility"]
             sample = push_scenario(c, f["directions_deg"][0], next(iter(f["points"])),
                                    f["durations_s"][0], f["hi_N_s"])
+        elif c["kind"] == "faults":
+            for _, sample in fc.scenarios(c, lambda: _base(c)):  # every case's faults list
+                scen.validate(sample, f"{path} ({sample['name']})")
+        elif c["kind"] == "montecarlo":  # the corners of the parameter box
+            bounds = mc.problem(c)["bounds"]
+            for corner in (0, 1):
+                sample = mc.scenario(c, lambda: _base(c), [b[corner] for b in bounds], 0)
+                scen.validate(sample, f"{path} (corner {corner})")
         else:
             sample = next(grid_scenarios(c))[1]
         scen.validate(sample, f"{path} (a run's scenario)")
@@ -456,7 +479,9 @@ def main(argv):
     except (CampaignError, scen.ScenarioError) as e:
         print(f"campaign: {e}", file=sys.stderr)
         return 2
-    out = args.out or os.path.join(ROOT, "runs", time.strftime("campaign-%Y%m%d-%H%M%S-") + c["name"])
+    stamp = (time.strftime("faults-%Y%m%d-%H%M%S") if c["kind"] == "faults"  # issue 11's name
+             else time.strftime("campaign-%Y%m%d-%H%M%S-") + c["name"])
+    out = args.out or os.path.join(ROOT, "runs", stamp)
     out = os.path.abspath(out)
     os.makedirs(os.path.join(out, "runs"), exist_ok=True)
     from dask.distributed import Client, LocalCluster
@@ -478,6 +503,10 @@ def main(argv):
     try:
         if c["kind"] == "fragility":
             rows, brackets = run_fragility(c, client, out, prog)
+        elif c["kind"] == "faults":
+            rows, brackets = fc.run(c, client, out, prog, ROOT, BUILD, lambda: _base(c)), None
+        elif c["kind"] == "montecarlo":
+            rows, brackets = mc.run(c, client, out, prog, ROOT, BUILD, lambda: _base(c)), None
         else:
             rows, brackets = run_grid(c, client, out, prog)
     except KeyboardInterrupt:
@@ -490,8 +519,18 @@ def main(argv):
             cluster.close()
     wall = time.monotonic() - t0
     write_results(out, rows)
+    unmet = []
     if c["kind"] == "fragility":
         report_fragility(c, out, rows, brackets, wall, workers)
+    elif c["kind"] == "montecarlo":
+        a = mc.report(c, out, rows, wall, workers)
+        print(f"campaign: survived {a['survived']}/{a['n']} ({a['rate'] * 100:.1f} %, 95 % CI "
+              f"{a['ci95'][0] * 100:.1f}-{a['ci95'][1] * 100:.1f} %)")
+    elif c["kind"] == "faults":
+        fc.write_json(out, rows)
+        unmet = fc.report(c, out, rows, wall, workers)
+        print(f"campaign: fault targets not met: {len(unmet)}"
+              + (f" ({', '.join(r['case'] for r in unmet)})" if unmet else ""))
     else:
         report_grid(c, out, rows, wall, workers)
     errors = sum(bool(r["error"]) for r in rows)
