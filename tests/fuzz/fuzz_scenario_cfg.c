@@ -72,5 +72,18 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
                    "hand %d", i);
     }
     finite3(s->sensors.gyro_bias_rad_s, 1.0, "gyro bias");
+    finite3(s->sensors.acc_bias_m_s2, 5.0, "accelerometer bias");
+    /* model error: the emulator's default, or every value inside its range */
+    static cbsim_config_t def;
+    cbsim_config_default(&def);
+    const cbsim_model_error_t *e = &s->model_error;
+    if (memcmp(e, &def.model_error, sizeof *e) != 0) {
+        finite3(e->com_offset_m, 0.2, "model error CoM offset");
+        FUZZ_CHECK(e->mass_scale >= 0.5 && e->mass_scale <= 2.0 && e->inertia_scale >= 0.2 &&
+                       e->inertia_scale <= 5.0 && e->valve_bandwidth_scale >= 0.1 &&
+                       e->valve_bandwidth_scale <= 10.0 && e->supply_Pa >= 1e6 &&
+                       e->supply_Pa <= 40e6,
+                   "model error");
+    }
     return 0;
 }

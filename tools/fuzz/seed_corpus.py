@@ -196,7 +196,8 @@ def lcm_seeds(run, out, states, wbcs):
 
 
 def json_seeds(out):
-    scen = sorted(glob.glob(os.path.join(ROOT, "hil", "scenarios", "*.json")))
+    scen = sorted(glob.glob(os.path.join(ROOT, "hil", "scenarios", "*.json"))
+                  + glob.glob(os.path.join(ROOT, "tests", "hil", "scenarios", "*.json")))
     for t in ("scenario_cfg", "operator_script", "fault_plan"):
         d = os.path.join(out, "corpus", t)
         clear(d)
