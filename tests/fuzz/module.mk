@@ -65,7 +65,7 @@ $(eval $(call fuzz_target,wbc_probe_json,tools/wbc_probe/jsonl.c,,))
 $(eval $(call fuzz_target,lockstep_hdr,firmware/port/hil/cb_lockstep.c firmware/common/cb_status.c,,-pthread -lrt))
 
 # The lockstep seed is the creator's own segment (cb_ls_create), written by this helper.
-$(FUZZ_OUT)/bin/ls_header_seed: tools/fuzz/ls_header_seed.c firmware/port/hil/cb_lockstep.c firmware/common/cb_status.c $(GENERATED_HEADERS) | $(STAMP_SETUP) gen-headers
+$(FUZZ_OUT)/bin/ls_header_seed: tools/fuzz/ls_header_seed.c firmware/port/hil/cb_lockstep.c firmware/port/hil/cb_lockstep.h firmware/common/cb_status.c $(GENERATED_HEADERS) | $(STAMP_SETUP) gen-headers
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) -o $@ $(filter %.c,$^) -pthread -lrt
 
