@@ -3,6 +3,7 @@
  * in tests/fuzz/corpus/<target>/regress-* and replayed by every fuzz run (make fuzz-smoke). */
 #include <stdint.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "apps/operator_script.h"
@@ -18,7 +19,10 @@ static char s_text[JS_MAX_STR + 64];
 static void test_jsonl_backslash_at_end(void **st)
 {
     (void)st;
-    assert_int_equal(js_parse(&s_doc, "[\"ab\\"), -1);
+    /* the text ends after the backslash; what follows its terminator in memory (here a
+     * valid continuation) must not be read: it made ["ab\\<NUL>xyz"] parse */
+    static const char text[] = "[\"ab\\\0xyz\"]";
+    assert_int_equal(js_parse(&s_doc, text), -1);
     assert_string_equal(s_doc.err, "unterminated string");
     assert_int_equal(js_parse(&s_doc, "{\"k\\\"\": \"v\\\\\"}"), 0); /* escapes still work */
     assert_string_equal(s_doc.nodes[1].key, "k\"");
