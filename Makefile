@@ -1,7 +1,8 @@
 # CB balance firmware + HIL emulator. Plain GNU Make; outputs under build/ (make -j2 safe).
 #
 #   make            build everything (release variant)
-#   make test       unit + model + integration tests, unit tests again under ASan+UBSan, lint,
+#   make test       unit + model + integration tests, unit tests again under ASan+UBSan, a 30 s
+#                   libFuzzer smoke run per input decoder (make fuzz: long runs), lint,
 #                   test-mcu (bare-metal images in QEMU against host golden vectors), then
 #                   test-vcan (firmware over real SocketCAN in QEMU; VCAN=0 skips it)
 #   make mcu        the bare-metal Cortex-M images (docs/mcu.md); make test-mcu checks them
@@ -115,6 +116,31 @@ $(OUT)/obj/%.o: %.cpp $(GENERATED_HEADERS) | $(STAMP_SETUP) gen-headers
 	@mkdir -p $(@D)
 	$(CXX) $(CXXFLAGS) -c $< -o $@
 
+# ---- stack bounds (issue 11, docs/performance.md "Stack") --------------------------------
+# Firmware objects record their frames (-fstack-usage: .su) and call graph (-fcallgraph-info=su:
+# .ci) next to them; a function whose frame exceeds its image's limit fails the build
+# (-Wstack-usage + -Werror). `make stack` checks the worst path per image (tools/stack/).
+# Release variant only (ASan frames are larger). The MCU images have their own (docs/mcu.md).
+STACK_JOINT_FRAME_MAX := 512
+STACK_WBC_FRAME_MAX := 6144
+STACK_JOINT_PATH_MAX := 1024
+STACK_WBC_PATH_MAX := 10240
+ifeq ($(VARIANT),rel)
+STACK_FLAGS := -fstack-usage -fcallgraph-info=su
+$(OUT)/obj/firmware/joint/%.o $(OUT)/obj/firmware/can/%.o $(OUT)/obj/firmware/common/%.o \
+  $(OUT)/obj/build/gen/cb_linkage_poly.o: CFLAGS += $(STACK_FLAGS) -Wstack-usage=$(STACK_JOINT_FRAME_MAX)
+$(OUT)/obj/firmware/wbc/%.o $(OUT)/obj/firmware/command/%.o: \
+  CFLAGS += $(STACK_FLAGS) -Wstack-usage=$(STACK_WBC_FRAME_MAX)
+endif
+.PHONY: stack
+stack: all
+	@$(VENV_PY) tools/stack/worst_path.py --image "joint board" --frame-max $(STACK_JOINT_FRAME_MAX) \
+	  --path-max $(STACK_JOINT_PATH_MAX) --ci-dir $(OUT)/obj/firmware/joint --ci-dir $(OUT)/obj/firmware/can \
+	  --ci-dir $(OUT)/obj/firmware/common --ci-dir $(OUT)/obj/build/gen
+	@$(VENV_PY) tools/stack/worst_path.py --image WBC --frame-max $(STACK_WBC_FRAME_MAX) \
+	  --path-max $(STACK_WBC_PATH_MAX) --ci-dir $(OUT)/obj/firmware/wbc --ci-dir $(OUT)/obj/firmware/command \
+	  --ci-dir $(OUT)/obj/firmware/can --ci-dir $(OUT)/obj/firmware/common
+
 # ---- modules ---------------------------------------------------------------------------
 $(eval $(call add_lib,cbmodel,build/gen/cb_model.c))
 MODULE_MKS := $(sort $(wildcard firmware/*/module.mk firmware/port/*/module.mk hil/module.mk hil/*/module.mk tools/*/module.mk tests/*/module.mk))
@@ -154,9 +180,11 @@ pytest: all $(STAMP_VIZ)
 test: $(STAMP_SETUP)
 	$(MAKE) --no-print-directory VARIANT=rel all
 	$(MAKE) --no-print-directory VARIANT=rel check-static
+	$(MAKE) --no-print-directory VARIANT=rel stack
 	$(MAKE) --no-print-directory VARIANT=rel run-unit-tests
 	$(MAKE) --no-print-directory VARIANT=rel pytest
 	$(MAKE) --no-print-directory VARIANT=san run-unit-tests
+	$(MAKE) --no-print-directory -j2 VARIANT=rel fuzz-smoke
 	$(MAKE) --no-print-directory lint
 	$(MAKE) --no-print-directory test-mcu
 	$(if $(filter 0,$(VCAN)),@echo "make test: VCAN=0: skipping test-vcan (real SocketCAN in QEMU)",$(MAKE) --no-print-directory test-vcan)
