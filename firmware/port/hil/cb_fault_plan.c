@@ -214,7 +214,9 @@ static cb_status_t parse_one(const cJSON *e, int idx, uint32_t seed, cb_fault_t 
         return CB_ERR_ARG;
     }
     f->t0_us = (int64_t)llround(t_s * 1e6);
-    f->t1_us = dur_s > 0 ? f->t0_us + (int64_t)llround(dur_s * 1e6) : INT64_MAX;
+    /* a positive duration lasts at least 1 us (shorter ones rounded to an empty window) */
+    const int64_t dur_us = (int64_t)llround(dur_s * 1e6);
+    f->t1_us = dur_s > 0 ? f->t0_us + (dur_us > 0 ? dur_us : 1) : INT64_MAX;
     return CB_OK;
 }
 
