@@ -104,7 +104,8 @@ def main():
         counts, bad = {}, {}
         types = {"CB_WBC": cblcm.wbc_state, "CB_STATE": cblcm.robot_state,
                  "CB_JOINTS": cblcm.joint_status, "CB_TRUTH": cblcm.truth,
-                 "CB_CMD": cblcm.command, "CB_CMD_ACK": cblcm.command_ack, "CB_PUSH": cblcm.push}
+                 "CB_CMD": cblcm.command, "CB_CMD_ACK": cblcm.command_ack, "CB_PUSH": cblcm.push,
+                 "CB_FAULT": cblcm.fault}
 
         def on_msg(ch, data):
             # every message decoded by python-lcm, an independent check of lcm-spy's
@@ -160,10 +161,13 @@ def main():
         script = [(M.MODE_GCOMP, True, 0, [0, 0, 0]),
                   (M.MODE_BALANCE, False, M.SET_COM, [0.02, 0.0, 0.85]),
                   (M.MODE_KEEP, False, M.SET_COM, [0.30, 0.0, 0.85])]
-        if hil:  # the scenario drives the modes; only show a rejected command and its ack
-            time.sleep(3)
-            script = script[2:]
-        for seq, (mode, arm, mask, com) in enumerate(script, start=1000 if hil else 1):
+        if hil:  # the scenario drives the modes; show one signed command the WBC rejects
+            time.sleep(3)  # (CoM target outside the feet), through the operator's CLI
+            subprocess.run([sys.executable, os.path.join(ROOT, "tools", "hil", "cmd.py"), "com",
+                            "0.30", "0.0", "0.85", "--url", hub.url], stdout=sys.stderr,
+                           stderr=sys.stderr, timeout=30)
+            script = []
+        for seq, (mode, arm, mask, com) in enumerate(script, start=1):
             c = M()
             c.t_us, c.seq, c.mode, c.set_mask = latest_t_us(), seq, mode, mask
             c.arm_key = M.ARM_KEY if arm else 0
