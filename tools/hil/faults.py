@@ -173,7 +173,9 @@ def plot_case(run_dir, s, png, title):
             a.axvspan(f["t_s"], t1, color="C1", alpha=0.12, lw=0)
     for p in s.get("pushes", []):
         for a in ax:
-            a.axvline(p["t_s"], color="C2", lw=0.8)
+            if p["t_s"] <= t[-1]:
+                a.axvline(p["t_s"], color="C2", lw=0.8)
+    ax[2].set_xlim(t[0], t[-1])
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     fig.savefig(png, dpi=90)
