@@ -134,10 +134,14 @@ $(OUT)/obj/firmware/wbc/%.o $(OUT)/obj/firmware/command/%.o: \
 endif
 .PHONY: stack
 stack: all
+	@# cb_assert_failed calls the handler the app registers (cb_assert_set_handler): the HIL
+	@# apps' on_assert, outside the image's objects, charged as a library call
 	@$(VENV_PY) tools/stack/worst_path.py --image "joint board" --frame-max $(STACK_JOINT_FRAME_MAX) \
+	  --indirect cb_assert_failed=on_assert \
 	  --path-max $(STACK_JOINT_PATH_MAX) --ci-dir $(OUT)/obj/firmware/joint --ci-dir $(OUT)/obj/firmware/can \
 	  --ci-dir $(OUT)/obj/firmware/common --ci-dir $(OUT)/obj/build/gen
 	@$(VENV_PY) tools/stack/worst_path.py --image WBC --frame-max $(STACK_WBC_FRAME_MAX) \
+	  --indirect cb_assert_failed=on_assert \
 	  --path-max $(STACK_WBC_PATH_MAX) --ci-dir $(OUT)/obj/firmware/wbc --ci-dir $(OUT)/obj/firmware/command \
 	  --ci-dir $(OUT)/obj/firmware/can --ci-dir $(OUT)/obj/firmware/common
 

@@ -55,6 +55,10 @@ def main(argv):
     ap.add_argument("--frame-max", type=int, default=0)
     ap.add_argument("--path-max", type=int, default=0)
     ap.add_argument("--top", type=int, default=3, help="largest frames listed")
+    ap.add_argument("--indirect", action="append", default=[], metavar="CALLER=TARGET[,TARGET]",
+                    help="the functions an indirect call in CALLER can reach (e.g. the handler "
+                         "an app registers); a target outside the image's objects is charged "
+                         "as a library call")
     a = ap.parse_args(argv)
 
     frame, edges, kind = {}, {}, {}
@@ -64,6 +68,14 @@ def main(argv):
         kind.update(k)
         for src, dst in e.items():
             edges.setdefault(src, set()).update(dst)
+    for spec in a.indirect:
+        caller, _, targets = spec.partition("=")
+        if "__indirect_call" not in edges.get(caller, set()):
+            print(f"{a.image}: --indirect {spec}: {caller} makes no indirect call (stale option?)",
+                  file=sys.stderr)
+            return 1
+        edges[caller].discard("__indirect_call")
+        edges[caller].update(t for t in targets.split(",") if t)
     if not frame:
         print(f"{a.image}: no .ci files under {', '.join(a.ci_dir)} (built without "
               "-fcallgraph-info=su?)", file=sys.stderr)
