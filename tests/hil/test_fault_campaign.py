@@ -2,13 +2,13 @@
 classified from the emulator's truth. The classifier is checked on doctored copies of one real
 short push_back run (the session fixture in conftest.py): untouched (balanced), a soft descent,
 a fast fall, a failed settle criterion, a missing truth record."""
-import json
 import os
-import shutil
 import sys
 
 import numpy as np
 import pytest
+
+from hilrun import truth_array
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 sys.path.insert(0, os.path.join(ROOT, "tools", "hil"))
@@ -19,23 +19,8 @@ import faults  # noqa: E402
 T_FAULT = 1.5
 
 
-@pytest.fixture
-def run_copy(push_back_run, tmp_path):
-    p, d = push_back_run
-    assert p.returncode == 0, p.stdout + p.stderr
-    dst = tmp_path / "doctored"
-    shutil.copytree(d, dst)
-    return dst
 
 
-def truth(d):
-    meta = json.loads((d / "truth.json").read_text())
-    a = np.fromfile(d / "truth.bin").reshape(-1, meta["n_cols"])
-    cols, i = {}, 0
-    for name, k in meta["columns"]:
-        cols[name] = slice(i, i + k)
-        i += k
-    return a, cols
 
 
 def classify(d, passed=True, reasons=None):
@@ -96,7 +81,7 @@ def test_failed_criterion_while_up_is_degraded(run_copy):
 
 def lower_pelvis(d, drop_m, speed_m_s, fallen):
     """Doctor the truth: after T_FAULT + 0.5 s the pelvis goes down by drop_m at speed_m_s."""
-    a, c = truth(d)
+    a, c = truth_array(d)
     t = a[:, c["t_s"]][:, 0]
     k = t >= T_FAULT + 0.5
     z = np.minimum((t[k] - t[k][0]) * speed_m_s, drop_m)

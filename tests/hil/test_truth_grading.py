@@ -1,13 +1,13 @@
 """The pass/fail of a run comes from the emulator's truth, and a criterion that cannot be
 evaluated fails with its reason. Each test doctors a copy of one real short push_back run
 (the session fixture in conftest.py) and evaluates it with tools/hil/metrics.py."""
-import json
 import os
-import shutil
 import sys
 
 import numpy as np
 import pytest
+
+from hilrun import truth_array
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 sys.path.insert(0, os.path.join(ROOT, "tools", "hil"))
@@ -18,13 +18,6 @@ import metrics  # noqa: E402
 import scenario  # noqa: E402
 
 
-@pytest.fixture
-def run_copy(push_back_run, tmp_path):
-    p, d = push_back_run
-    assert p.returncode == 0, p.stdout + p.stderr
-    dst = tmp_path / "doctored"
-    shutil.copytree(d, dst)
-    return dst
 
 
 def evaluate(d, edit=None):
@@ -34,14 +27,6 @@ def evaluate(d, edit=None):
     return metrics.evaluate(s, str(d), short=True)
 
 
-def truth_array(d):
-    meta = json.loads((d / "truth.json").read_text())
-    a = np.fromfile(d / "truth.bin").reshape(-1, meta["n_cols"])
-    cols, i = {}, 0
-    for name, k in meta["columns"]:
-        cols[name] = slice(i, i + k)
-        i += k
-    return a, cols
 
 
 def test_untouched_run_passes_on_truth(run_copy):
