@@ -1,6 +1,7 @@
 /* Whole-body compliant balance controller (paper §II-III). See wbc.h and docs/wbc.md. */
 #include "wbc.h"
 
+#include <float.h>
 #include <math.h>
 #include <string.h>
 
@@ -161,12 +162,11 @@ void wbc_input_default(wbc_input_t *in, const wbc_config_t *cfg)
 /* ---- helpers ------------------------------------------------------------------------- */
 static int all_finite(const double *v, int n)
 {
-    for (int i = 0; i < n; ++i) {
-        if (!isfinite(v[i])) {
-            return 0;
-        }
+    int ok = 1;
+    for (int i = 0; i < n; ++i) { /* no early exit: branch-free, the inputs are finite */
+        ok &= fabs(v[i]) <= DBL_MAX;
     }
-    return 1;
+    return ok;
 }
 
 static int input_finite(const wbc_input_t *in)
@@ -256,7 +256,7 @@ static cb_status_t distribute(const contact_set_t *cs, double x_P, double y_P, c
     double winv[CB_MAX_CONTACTS];
     double fzmax = 0.0;
     for (int k = 0; k < cs->n; ++k) {
-        fzmax = fmax(fzmax, -fz[k]);
+        fzmax = -fz[k] > fzmax ? -fz[k] : fzmax; /* fmax without the libm call */
     }
     for (int k = 0; k < cs->n; ++k) {
         int push = -fz[k] > 1e-9 * fzmax;
@@ -288,58 +288,16 @@ static cb_status_t distribute(const contact_set_t *cs, double x_P, double y_P, c
     return CB_OK;
 }
 
-/* Cholesky solve of the SPD system I X = B (m x m, 3 right-hand sides), in place. */
-static int chol_solve3(int m, double *A, int lda, double (*B)[3])
-{
-    for (int j = 0; j < m; ++j) {
-        double d = A[j * lda + j];
-        for (int k = 0; k < j; ++k) {
-            d -= A[j * lda + k] * A[j * lda + k];
-        }
-        if (!(d > 1e-12)) {
-            return 0;
-        }
-        d = sqrt(d);
-        A[j * lda + j] = d;
-        for (int i = j + 1; i < m; ++i) {
-            double s = A[i * lda + j];
-            for (int k = 0; k < j; ++k) {
-                s -= A[i * lda + k] * A[j * lda + k];
-            }
-            A[i * lda + j] = s / d;
-        }
-    }
-    for (int c = 0; c < 3; ++c) {
-        for (int i = 0; i < m; ++i) {
-            double s = B[i][c];
-            for (int k = 0; k < i; ++k) {
-                s -= A[i * lda + k] * B[k][c];
-            }
-            B[i][c] = s / A[i * lda + i];
-        }
-        for (int i = m - 1; i >= 0; --i) {
-            double s = B[i][c];
-            for (int k = i + 1; k < m; ++k) {
-                s -= A[k * lda + i] * B[k][c];
-            }
-            B[i][c] = s / A[i * lda + i];
-        }
-    }
-    return 1;
-}
-
 /* (9): f_v = f_u + (J_P I^-1 J_P^T)^-1 M^-1 f_u, J_P the CoM->CoP Jacobian taken as the
  * normal-force weighted mean of the contact Jacobians, over the base attitude and the
- * active joints (P4). Returns 0 if singular. */
+ * active joints (P4). J_P I^-1 J_P^T by the tree-sparse factorization of wbc_kin.h (O(n),
+ * no n x n matrix). Returns 0 if singular. */
 static int inertia_correction(wbc_t *self, const double R_wb[9], const wbc_input_t *in,
-                              const int *cidx, int n, const double f[CB_MAX_CONTACTS][3],
+                              const int *link_c, const double pc_b[][3], int n, const double f[][3],
                               const double f_u[3], double f_v[3])
 {
-    double *Ifull = self->work_H, *I = self->work_I;
-    double Jc[3 * WBC_NDOF];
-    double JP[3][WBC_NDOF];
     const wbc_kin_t *k = &self->kin;
-    memset(JP, 0, sizeof JP);
+    double w[CB_MAX_CONTACTS], JT[WBC_NDOF][3], Gb[9], T[9], G[3][3];
     double fzP = 0.0;
     for (int i = 0; i < n; ++i) {
         fzP += f[i][2];
@@ -348,45 +306,23 @@ static int inertia_correction(wbc_t *self, const double R_wb[9], const wbc_input
         return 0;
     }
     for (int i = 0; i < n; ++i) {
-        double w = f[i][2] / fzP;
-        if (w == 0.0) {
-            continue;
-        }
-        const wbc_task_point_t *cp = &self->cfg.contact[cidx[i]];
-        wbc_kin_jacobian(k, R_wb, cp->link, cp->p_local_m, 1, Jc);
-        for (int r = 0; r < 3; ++r) {
-            for (int c = 0; c < WBC_NDOF; ++c) {
-                JP[r][c] += w * Jc[r * WBC_NDOF + c];
-            }
-        }
+        w[i] = f[i][2] / fzP;
     }
-    wbc_kin_inertia(k, R_wb, 1, Ifull, I); /* work_I is free until the reduction below */
-    int map[WBC_NDOF], m = 0;
-    for (int d = 0; d < WBC_NDOF; ++d) {
-        if (d < 3 || in->joint_active[d - 3]) {
-            map[m++] = d;
-        }
-    }
-    double X[WBC_NDOF][3];
-    for (int a = 0; a < m; ++a) {
-        for (int b = 0; b < m; ++b) {
-            I[a * m + b] = Ifull[map[a] * WBC_NDOF + map[b]];
-        }
-        for (int r = 0; r < 3; ++r) {
-            X[a][r] = JP[r][map[a]];
-        }
-    }
-    if (!chol_solve3(m, I, m, X)) {
+    wbc_kin_jacobian_sum_b(k, n, link_c, pc_b, w, 1, JT); /* J_P, base frame */
+    if (!wbc_kin_inv_inertia_3(k, in->joint_active, (const double(*)[3])JT, Gb,
+                               self->work_inertia)) {
         return 0;
     }
-    double G[3][3];
+    for (int r = 0; r < 3; ++r) { /* world frame: G = R G_b R^T */
+        for (int c = 0; c < 3; ++c) {
+            T[3 * r + c] =
+                R_wb[3 * r] * Gb[c] + R_wb[3 * r + 1] * Gb[3 + c] + R_wb[3 * r + 2] * Gb[6 + c];
+        }
+    }
     for (int r = 0; r < 3; ++r) {
         for (int c = 0; c < 3; ++c) {
-            double s = 0.0;
-            for (int a = 0; a < m; ++a) {
-                s += JP[r][map[a]] * X[a][c];
-            }
-            G[r][c] = s;
+            G[r][c] = T[3 * r] * R_wb[3 * c] + T[3 * r + 1] * R_wb[3 * c + 1] +
+                      T[3 * r + 2] * R_wb[3 * c + 2];
         }
     }
     /* solve G y = f_u / M by Cramer's rule (3x3 SPD) */
@@ -615,7 +551,7 @@ static void p1_kinematics(wbc_t *self, const wbc_input_t *in, wbc_output_t *out,
             s->org_v_b[i] += v[i] / s->nsole;
         }
     }
-    double psi = (hypot(hx, hy) > 1e-6) ? atan2(hy, hx) : atan2(R_est[3], R_est[0]);
+    double psi = (hx * hx + hy * hy > 1e-12) ? atan2(hy, hx) : atan2(R_est[3], R_est[0]);
     rz_mul(-psi, R_est, s->R_wb); /* R_wb = Rz(-psi) R_est */
     wbc_m3_mul_v(s->R_wb, org_b, s->org_w);
     out->world_yaw_rad = psi;
@@ -918,8 +854,8 @@ static cb_status_t p5_distribute(wbc_t *self, const wbc_input_t *in, wbc_output_
     }
     if ((cmd->flags & WBC_CMD_INERTIA_CORRECTION) && cmd->mode == WBC_MODE_BALANCE) {
         double f_v[3];
-        if (inertia_correction(self, s->R_wb, in, s->cidx, s->cs.n, (const double(*)[3])s->f,
-                               s->f_u, f_v)) {
+        if (inertia_correction(self, s->R_wb, in, s->link_c, (const double(*)[3])s->pc_b, s->cs.n,
+                               (const double(*)[3])s->f, s->f_u, f_v)) {
             double fzP_new = Mg[2] - f_v[2] - (s->comp35 ? s->ft_sum[2] : 0.0);
             if (fzP_new < 0.0) {
                 for (int i = 0; i < 3; ++i) {
@@ -950,7 +886,7 @@ static cb_status_t p5_distribute(wbc_t *self, const wbc_input_t *in, wbc_output_
         const double *f = s->f[n];
         memcpy(out->f_S_N[i], f, sizeof s->f[n]);
         out->contact_pushing[i] = f[2] < 0.0;
-        double fh = hypot(f[0], f[1]);
+        double fh = sqrt(f[0] * f[0] + f[1] * f[1]); /* hypot within an ulp, inline */
         out->contact_friction_ok[i] = fh <= cfg->friction_mu * (-f[2]) + 1e-9;
         if (!out->contact_friction_ok[i]) {
             out->flags |= WBC_OUT_FRICTION_VIOLATED;
@@ -967,18 +903,23 @@ static void p6_torques(wbc_t *self, const wbc_input_t *in, wbc_output_t *out, st
     const wbc_command_t *cmd = &in->cmd;
     const wbc_kin_t *k = &self->kin;
     const double Mg[3] = {0.0, 0.0, -k->msub_kg[0] * CB_GRAVITY_M_S2};
-    const int nt = s->nt, comp35 = s->comp35;
-    wbc_kin_jtf(k, s->R_wb, s->cs.n, s->link_c, (const double(*)[3])s->pc_b,
-                (const double(*)[3])s->f, 1, 0, s->tau);
-    if (nt > 0) {
-        wbc_kin_jtf(k, s->R_wb, nt, s->link_t, (const double(*)[3])s->pt_b,
-                    (const double(*)[3])s->ft_w, 1, 1, s->tau);
-    }
+    const int nt = s->nt, comp35 = s->comp35, n = s->cs.n;
+    /* the contact and task points in one O(n) pass: J_S^T f_S + J_F^T f_F */
+    int link[CB_MAX_CONTACTS + CB_MAX_TASKS];
+    double p[CB_MAX_CONTACTS + CB_MAX_TASKS][3], f[CB_MAX_CONTACTS + CB_MAX_TASKS][3];
+    memcpy(link, s->link_c, sizeof(int) * (size_t)n);
+    memcpy(link + n, s->link_t, sizeof(int) * (size_t)nt);
+    memcpy(p, s->pc_b, sizeof p[0] * (size_t)n);
+    memcpy(p + n, s->pt_b, sizeof p[0] * (size_t)nt);
+    memcpy(f, s->f, sizeof f[0] * (size_t)n);
+    memcpy(f + n, s->ft_w, sizeof f[0] * (size_t)nt);
+    wbc_kin_jtf(k, s->R_wb, n + nt, link, (const double(*)[3])p, (const double(*)[3])f, 1, 0,
+                s->tau);
     memcpy(out->base_moment_Nm, s->tau, sizeof out->base_moment_Nm);
     if ((cmd->flags & WBC_CMD_TASK_NO_BALANCE) && nt > 0 && cmd->mode == WBC_MODE_BALANCE) {
         const double z_P = s->z_P, mFx = s->mFx, mFy = s->mFy;
         int weight = (cmd->flags & WBC_CMD_HORIZ_WEIGHT_NORMAL) != 0;
-        double fg_P[3], fg[CB_MAX_CONTACTS][3], tau_g[WBC_NDOF];
+        double fg_P[3], tau_g[WBC_NDOF];
         for (int i = 0; i < 3; ++i) {
             fg_P[i] = Mg[i] - (comp35 ? s->ft_sum[i] : 0.0);
         }
@@ -987,12 +928,11 @@ static void p6_torques(wbc_t *self, const wbc_input_t *in, wbc_output_t *out, st
         fg_P[0] = (gx * fg_P[2] - mFy) / z_P;
         fg_P[1] = (gy * fg_P[2] + mFx) / z_P;
         int r2 = 0;
-        if (distribute(&s->cs, gx, gy, fg_P, gx * fg_P[1] - gy * fg_P[0], 0, weight, fg, &r2) ==
+        /* G-comp-only contact forces in the first n rows of f, the task forces stay */
+        if (distribute(&s->cs, gx, gy, fg_P, gx * fg_P[1] - gy * fg_P[0], 0, weight, f, &r2) ==
             CB_OK) {
-            wbc_kin_jtf(k, s->R_wb, s->cs.n, s->link_c, (const double(*)[3])s->pc_b,
-                        (const double(*)[3])fg, 1, 0, tau_g);
-            wbc_kin_jtf(k, s->R_wb, nt, s->link_t, (const double(*)[3])s->pt_b,
-                        (const double(*)[3])s->ft_w, 1, 1, tau_g);
+            wbc_kin_jtf(k, s->R_wb, n + nt, link, (const double(*)[3])p, (const double(*)[3])f, 1,
+                        0, tau_g);
             for (int t = 0; t < CB_MAX_TASKS; ++t) {
                 if (!cmd->task[t].active) {
                     continue;

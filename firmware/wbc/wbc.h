@@ -214,8 +214,7 @@ typedef struct {
     uint32_t est_key_prev; /* stance feet of the estimator's last kinematic aid */
     int com_prev_valid;
     uint8_t task_limb[CB_MAX_TASKS][CB_N_JOINTS];
-    double work_H[WBC_NDOF * WBC_NDOF]; /* scratch of (8)-(9) */
-    double work_I[WBC_NDOF * WBC_NDOF];
+    double work_inertia[WBC_KIN_INV_INERTIA_WORK]; /* scratch of (8)-(9) */
 } wbc_t;
 
 /** Fills cfg with the defaults (CB model, §III-D gains; see docs/wbc.md). */

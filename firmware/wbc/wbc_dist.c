@@ -6,12 +6,18 @@
 
 #define MAXR 5
 
+/* max(a, b) for b not NaN: a NaN a gives b (as fmax), without a libm call */
+static double maxd(double a, double b)
+{
+    return a > b ? a : b;
+}
+
 /* Solves G x = b (m x m, m <= MAXR) by Gaussian elimination with partial pivoting. */
 static cb_status_t solve_small(int m, double G[MAXR][MAXR], double b[MAXR], double x[MAXR])
 {
     double scale = 0.0;
     for (int i = 0; i < m; ++i) {
-        scale = fmax(scale, fabs(G[i][i]));
+        scale = maxd(fabs(G[i][i]), scale);
     }
     if (!(scale > 0.0)) {
         return CB_ERR_SINGULAR;
@@ -61,11 +67,20 @@ cb_status_t wbc_minnorm(int rows, int n, const double *A, const double *winv, co
     if (rows < 1 || rows > MAXR || n < 1) {
         return CB_ERR_ARG;
     }
+    /* G = A W^-1 A^T (a product with winv_k = 1 is skipped: the same bits) */
     for (int i = 0; i < rows; ++i) {
+        const double *Ai = A + i * n;
         for (int j = 0; j <= i; ++j) {
+            const double *Aj = A + j * n;
             double s = 0.0;
-            for (int k = 0; k < n; ++k) {
-                s += A[i * n + k] * A[j * n + k] * (winv ? winv[k] : 1.0);
+            if (winv) {
+                for (int k = 0; k < n; ++k) {
+                    s += Ai[k] * Aj[k] * winv[k];
+                }
+            } else {
+                for (int k = 0; k < n; ++k) {
+                    s += Ai[k] * Aj[k];
+                }
             }
             G[i][j] = G[j][i] = s;
         }
@@ -81,7 +96,7 @@ cb_status_t wbc_minnorm(int rows, int n, const double *A, const double *winv, co
         for (int i = 0; i < rows; ++i) {
             s += A[i * n + k] * lam[i];
         }
-        f[k] = s * (winv ? winv[k] : 1.0);
+        f[k] = winv ? s * winv[k] : s;
     }
     return CB_OK;
 }
@@ -331,7 +346,7 @@ cb_status_t wbc_dist_normal_unilateral_w(int n, const double x[], const double y
     }
     for (int k = 0; k < n; ++k) {
         double g = x[k] * lam[0] + y[k] * lam[1] + lam[2];
-        f_z[k] = pulling ? -fmax(0.0, g) : -g;
+        f_z[k] = pulling ? -maxd(g, 0.0) : -g;
         if (winv) {
             f_z[k] *= winv[k];
         }
@@ -510,7 +525,8 @@ int wbc_hull_clamp(const wbc_hull_t *h, double margin_m, double *x, double *y)
         for (int e = 0; e < h->n && inside; ++e) {
             int f = (e + 1) % h->n;
             double ex = h->x[f] - h->x[e], ey = h->y[f] - h->y[e];
-            inside = cross3(h->x[e], h->y[e], h->x[f], h->y[f], *x, *y) >= margin_m * hypot(ex, ey);
+            inside = cross3(h->x[e], h->y[e], h->x[f], h->y[f], *x, *y) >=
+                     margin_m * sqrt(ex * ex + ey * ey); /* hypot within an ulp, inline */
         }
         if (inside) {
             return 0;

@@ -4,20 +4,83 @@
 #include <math.h>
 #include <string.h>
 
-/* Joint frames carry no rotation and axes are unit x/y/z (cb_model.h), so
- * R_child = R_parent * Rot(axis, q) is a rotation of two columns. */
-static void rot_cols(const double Rp[9], const double axis[3], double q, double Rc[9])
+/* Joint frames carry no rotation and axes are signed unit x/y/z vectors (cb_model.h), so
+ * R_child = R_parent * Rot(axis, q) is a rotation of two columns, and the joint axis in the
+ * base frame is a column of R_parent times the axis sign. */
+static int axis_index(const double axis[3])
 {
-    int ax = (axis[0] != 0.0) ? 0 : (axis[1] != 0.0) ? 1 : 2;
-    double sgn = axis[ax] > 0.0 ? 1.0 : -1.0;
-    double c = cos(q), s = sgn * sin(q);
-    int i1 = (ax + 1) % 3, i2 = (ax + 2) % 3;
-    for (int r = 0; r < 3; ++r) {
-        double u = Rp[3 * r + i1], v = Rp[3 * r + i2];
-        Rc[3 * r + ax] = Rp[3 * r + ax];
-        Rc[3 * r + i1] = c * u + s * v;
-        Rc[3 * r + i2] = -s * u + c * v;
+    return (axis[0] != 0.0) ? 0 : (axis[1] != 0.0) ? 1 : 2;
+}
+
+/* columns (x, y) of a row rotated by (c, s): x' = c x + s y, y' = -s x + c y */
+#define WBC_ROT2(x, y, xo, yo)                                                                     \
+    do {                                                                                           \
+        (xo) = c * (x) + s * (y);                                                                  \
+        (yo) = -s * (x) + c * (y);                                                                 \
+    } while (0)
+
+/* Rc = Rp Rot(e_ax, q) with c = cos q, s = sgn sin q: column ax kept, the next two (cyclic)
+ * rotated. Straight-line per axis: the indices are constants. */
+static inline void rot_cols(const double Rp[9], int ax, double c, double s, double Rc[9])
+{
+    const double r0 = Rp[0], r1 = Rp[1], r2 = Rp[2], r3 = Rp[3], r4 = Rp[4], r5 = Rp[5], r6 = Rp[6],
+                 r7 = Rp[7], r8 = Rp[8];
+    double o[9];
+    switch (ax) {
+    case 0:
+        o[0] = r0, o[3] = r3, o[6] = r6;
+        WBC_ROT2(r1, r2, o[1], o[2]);
+        WBC_ROT2(r4, r5, o[4], o[5]);
+        WBC_ROT2(r7, r8, o[7], o[8]);
+        break;
+    case 1:
+        o[1] = r1, o[4] = r4, o[7] = r7;
+        WBC_ROT2(r2, r0, o[2], o[0]);
+        WBC_ROT2(r5, r3, o[5], o[3]);
+        WBC_ROT2(r8, r6, o[8], o[6]);
+        break;
+    default:
+        o[2] = r2, o[5] = r5, o[8] = r8;
+        WBC_ROT2(r0, r1, o[0], o[1]);
+        WBC_ROT2(r3, r4, o[3], o[4]);
+        WBC_ROT2(r6, r7, o[6], o[7]);
+        break;
     }
+    memcpy(Rc, o, sizeof o);
+}
+#undef WBC_ROT2
+
+/* out = p + R v with the zero components of v skipped (most joint origins and link CoMs of
+ * the model have one nonzero component or none). The terms left are summed in the same
+ * order as in wbc_m3_mul_v, so the result has the same bits (up to the sign of a zero). */
+static inline void add_m3_mul_v(const double p[3], const double R[9], const double v[3],
+                                double out[3])
+{
+    double d0 = 0.0, d1 = 0.0, d2 = 0.0;
+    const double x = v[0], y = v[1], z = v[2];
+    if (x != 0.0) {
+        d0 = R[0] * x;
+        d1 = R[3] * x;
+        d2 = R[6] * x;
+    }
+    if (y != 0.0) {
+        d0 += R[1] * y;
+        d1 += R[4] * y;
+        d2 += R[7] * y;
+    }
+    if (z != 0.0) {
+        d0 += R[2] * z;
+        d1 += R[5] * z;
+        d2 += R[8] * z;
+    }
+    out[0] = p[0] + d0;
+    out[1] = p[1] + d1;
+    out[2] = p[2] + d2;
+}
+
+static int is_zero3(const double v[3])
+{
+    return v[0] == 0.0 && v[1] == 0.0 && v[2] == 0.0;
 }
 
 void wbc_quat_to_R(const double q[4], double R[9])
@@ -37,36 +100,42 @@ void wbc_quat_to_R(const double q[4], double R[9])
 void wbc_kin_fk(wbc_kin_t *k, const double q_rad[CB_N_JOINTS])
 {
     static const double I3[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+    double cq[CB_N_JOINTS], sq[CB_N_JOINTS];
+    for (int j = 0; j < CB_N_JOINTS; ++j) { /* independent of the tree walk below */
+        cq[j] = cos(q_rad[j]);
+        sq[j] = sin(q_rad[j]);
+    }
     memcpy(k->R_b[0], I3, sizeof I3);
     k->o_b_m[0][0] = k->o_b_m[0][1] = k->o_b_m[0][2] = 0.0;
-    for (int j = 0; j < CB_N_JOINTS; ++j) {
-        const cb_joint_desc_t *jd = &cb_joints[j];
-        int p = jd->parent_link, l = jd->child_link;
-        double d[3];
-        wbc_m3_mul_v(k->R_b[p], jd->origin_m, d);
-        for (int i = 0; i < 3; ++i) {
-            k->o_b_m[l][i] = k->o_b_m[p][i] + d[i];
-        }
-        wbc_m3_mul_v(k->R_b[p], jd->axis, k->a_b[j]);
-        rot_cols(k->R_b[p], jd->axis, q_rad[j], k->R_b[l]);
-    }
     for (int l = 0; l < CB_N_LINKS; ++l) {
-        double d[3];
-        wbc_m3_mul_v(k->R_b[l], cb_links[l].com_m, d);
-        double m = cb_links[l].mass_kg;
-        for (int i = 0; i < 3; ++i) {
-            k->c_b_m[l][i] = k->o_b_m[l][i] + d[i];
-            k->ssub_b[l][i] = m * k->c_b_m[l][i];
+        if (l > 0) {
+            const int j = l - 1;
+            const cb_joint_desc_t *jd = &cb_joints[j];
+            const double *Rp = k->R_b[jd->parent_link];
+            add_m3_mul_v(k->o_b_m[jd->parent_link], Rp, jd->origin_m, k->o_b_m[l]);
+            const int ax = axis_index(jd->axis);
+            const double sgn = jd->axis[ax]; /* +-1: a_b = R_p axis exactly */
+            k->a_b[j][0] = sgn * Rp[ax];
+            k->a_b[j][1] = sgn * Rp[3 + ax];
+            k->a_b[j][2] = sgn * Rp[6 + ax];
+            rot_cols(Rp, ax, cq[j], sgn * sq[j], k->R_b[l]);
         }
+        /* link CoM and its own mass moment (the subtree sums start there) */
+        const double m = cb_links[l].mass_kg;
+        add_m3_mul_v(k->o_b_m[l], k->R_b[l], cb_links[l].com_m, k->c_b_m[l]);
+        k->ssub_b[l][0] = m * k->c_b_m[l][0];
+        k->ssub_b[l][1] = m * k->c_b_m[l][1];
+        k->ssub_b[l][2] = m * k->c_b_m[l][2];
         k->msub_kg[l] = m;
     }
     /* subtree sums: children have larger indices than parents (topological order) */
     for (int l = CB_N_LINKS - 1; l >= 1; --l) {
-        int p = cb_joints[l - 1].parent_link;
+        const int p = cb_joints[l - 1].parent_link;
         k->msub_kg[p] += k->msub_kg[l];
-        for (int i = 0; i < 3; ++i) {
-            k->ssub_b[p][i] += k->ssub_b[l][i];
-        }
+        const double s0 = k->ssub_b[l][0], s1 = k->ssub_b[l][1], s2 = k->ssub_b[l][2];
+        k->ssub_b[p][0] += s0;
+        k->ssub_b[p][1] += s1;
+        k->ssub_b[p][2] += s2;
     }
     for (int i = 0; i < 3; ++i) {
         k->com_b_m[i] = k->ssub_b[0][i] / k->msub_kg[0];
@@ -80,16 +149,25 @@ void wbc_kin_vel(wbc_kin_t *k, const double w_base_b_rad_s[3], const double dq_r
         k->v_b_m_s[0][i] = 0.0;
     }
     for (int j = 0; j < CB_N_JOINTS; ++j) {
-        int p = cb_joints[j].parent_link, l = j + 1;
-        double d[3], wxd[3];
-        for (int i = 0; i < 3; ++i) {
-            d[i] = k->o_b_m[l][i] - k->o_b_m[p][i];
+        const int p = cb_joints[j].parent_link, l = j + 1;
+        const double wp[3] = {k->w_b_rad_s[p][0], k->w_b_rad_s[p][1], k->w_b_rad_s[p][2]};
+        const double dq = dq_rad_s[j];
+        if (is_zero3(cb_joints[j].origin_m)) { /* joint at the parent's origin: same v */
+            k->v_b_m_s[l][0] = k->v_b_m_s[p][0];
+            k->v_b_m_s[l][1] = k->v_b_m_s[p][1];
+            k->v_b_m_s[l][2] = k->v_b_m_s[p][2];
+        } else {
+            const double d[3] = {k->o_b_m[l][0] - k->o_b_m[p][0], k->o_b_m[l][1] - k->o_b_m[p][1],
+                                 k->o_b_m[l][2] - k->o_b_m[p][2]};
+            double wxd[3];
+            wbc_v3_cross(wp, d, wxd);
+            k->v_b_m_s[l][0] = k->v_b_m_s[p][0] + wxd[0];
+            k->v_b_m_s[l][1] = k->v_b_m_s[p][1] + wxd[1];
+            k->v_b_m_s[l][2] = k->v_b_m_s[p][2] + wxd[2];
         }
-        wbc_v3_cross(k->w_b_rad_s[p], d, wxd);
-        for (int i = 0; i < 3; ++i) {
-            k->v_b_m_s[l][i] = k->v_b_m_s[p][i] + wxd[i];
-            k->w_b_rad_s[l][i] = k->w_b_rad_s[p][i] + k->a_b[j][i] * dq_rad_s[j];
-        }
+        k->w_b_rad_s[l][0] = wp[0] + k->a_b[j][0] * dq;
+        k->w_b_rad_s[l][1] = wp[1] + k->a_b[j][1] * dq;
+        k->w_b_rad_s[l][2] = wp[2] + k->a_b[j][2] * dq;
     }
 }
 
@@ -216,62 +294,62 @@ void wbc_kin_jtf(const wbc_kin_t *k, const double R_wb[9], int n, const int link
                  double tau_out[WBC_NDOF])
 {
     /* Per-link force F and moment N = sum p x f (about the base origin) of the points on it,
-     * accumulated over subtrees; joint j then sees tau_j = a_j . (N - o_j x F) (the moment of
-     * its subtree's forces about its axis), minus the CoM term a_j . ((s - m o) x f_tot) / M
-     * of the CoM-relative Jacobian (J_S = dr_S/dq - dr_C/dq). */
+     * accumulated over subtrees; joint j then sees tau_j = a_j . (N - o_j x F), the moment of
+     * its subtree's forces about its axis. The CoM-relative Jacobian (J_S = dr_S/dq - dr_C/dq)
+     * subtracts a_j . ((s - m o_j) x f_tot) / M: that is the same moment of the forces
+     * -m_l f_tot / M at every link's CoM, so they start the per-link sums (F_0 then sums to
+     * 0 and N_0 to sum (p - c) x f). One pass from the leaves: a link's sums are complete when
+     * it is reached (children have larger indices), its joint's torque is taken there and
+     * the sums are handed to the parent. */
     double F[CB_N_LINKS][3], N[CB_N_LINKS][3];
-    memset(F, 0, sizeof F);
-    memset(N, 0, sizeof N);
+    if (com_relative) {
+        double ft_w[3] = {0.0, 0.0, 0.0}, ft[3];
+        for (int i = 0; i < n; ++i) {
+            ft_w[0] += f_w_N[i][0];
+            ft_w[1] += f_w_N[i][1];
+            ft_w[2] += f_w_N[i][2];
+        }
+        wbc_m3t_mul_v(R_wb, ft_w, ft);
+        const double Minv = 1.0 / k->msub_kg[0];
+        const double g[3] = {ft[0] * Minv, ft[1] * Minv, ft[2] * Minv};
+        for (int l = 0; l < CB_N_LINKS; ++l) {
+            const double m = cb_links[l].mass_kg;
+            F[l][0] = -m * g[0];
+            F[l][1] = -m * g[1];
+            F[l][2] = -m * g[2];
+            wbc_v3_cross(k->c_b_m[l], F[l], N[l]);
+        }
+    } else {
+        memset(F, 0, sizeof F);
+        memset(N, 0, sizeof N);
+    }
     for (int i = 0; i < n; ++i) {
         double f_b[3], m[3];
         wbc_m3t_mul_v(R_wb, f_w_N[i], f_b);
         wbc_v3_cross(p_b_m[i], f_b, m);
-        int l = link[i];
+        const int l = link[i];
         for (int c = 0; c < 3; ++c) {
             F[l][c] += f_b[c];
             N[l][c] += m[c];
         }
     }
     for (int l = CB_N_LINKS - 1; l >= 1; --l) {
-        int p = cb_joints[l - 1].parent_link;
-        for (int c = 0; c < 3; ++c) {
-            F[p][c] += F[l][c];
-            N[p][c] += N[l][c];
-        }
-    }
-    const double *ftot = F[0];
-    double Minv = 1.0 / k->msub_kg[0];
-    for (int j = 0; j < CB_N_JOINTS; ++j) {
-        int l = j + 1;
-        double oxF[3], mom[3];
-        wbc_v3_cross(k->o_b_m[l], F[l], oxF);
-        for (int c = 0; c < 3; ++c) {
-            mom[c] = N[l][c] - oxF[c];
-        }
-        double t = wbc_v3_dot(k->a_b[j], mom);
-        if (com_relative) {
-            double d[3], dxf[3];
-            for (int c = 0; c < 3; ++c) {
-                d[c] = (k->ssub_b[l][c] - k->msub_kg[l] * k->o_b_m[l][c]) * Minv;
-            }
-            wbc_v3_cross(d, ftot, dxf);
-            t -= wbc_v3_dot(k->a_b[j], dxf);
-        }
+        const int j = l - 1, p = cb_joints[j].parent_link;
+        const double Fl[3] = {F[l][0], F[l][1], F[l][2]};
+        const double Nl[3] = {N[l][0], N[l][1], N[l][2]};
+        double oxF[3];
+        wbc_v3_cross(k->o_b_m[l], Fl, oxF);
+        const double mom[3] = {Nl[0] - oxF[0], Nl[1] - oxF[1], Nl[2] - oxF[2]};
+        const double t = wbc_v3_dot(k->a_b[j], mom);
         tau_out[3 + j] = accumulate ? tau_out[3 + j] + t : t;
+        for (int c = 0; c < 3; ++c) {
+            F[p][c] += Fl[c];
+            N[p][c] += Nl[c];
+        }
     }
     /* base attitude rows: sum (p - c) x f (com_relative) or sum p x f, in the world frame */
-    double mb[3], mw[3];
-    for (int c = 0; c < 3; ++c) {
-        mb[c] = N[0][c];
-    }
-    if (com_relative) {
-        double cxf[3];
-        wbc_v3_cross(k->com_b_m, ftot, cxf);
-        for (int c = 0; c < 3; ++c) {
-            mb[c] -= cxf[c];
-        }
-    }
-    wbc_m3_mul_v(R_wb, mb, mw);
+    double mw[3];
+    wbc_m3_mul_v(R_wb, N[0], mw);
     for (int c = 0; c < 3; ++c) {
         tau_out[c] = accumulate ? tau_out[c] + mw[c] : mw[c];
     }
@@ -301,26 +379,17 @@ void wbc_kin_gravity_comp(const wbc_kin_t *k, const double R_wb[9], const double
 }
 
 /* ---- inertia (composite rigid bodies) ------------------------------------------------ */
-/* symmetric 3x3 stored full, row-major */
-static void sym_add_point(double I[9], double m, const double c[3])
+/* Rotational inertia about the base origin of each link's subtree, base frame (symmetric,
+ * stored full): R I_l R^T + m (|c|^2 1 - c c^T) per link, summed over subtrees. With the
+ * subtree's mass k->msub_kg and first moment k->ssub_b it is the composite rigid body of
+ * CRBA, all about one point in one frame, so no spatial transforms are needed. */
+static void composite_inertia(const wbc_kin_t *k, double Io[][9])
 {
-    double cc = wbc_v3_dot(c, c);
-    for (int r = 0; r < 3; ++r) {
-        for (int s = 0; s < 3; ++s) {
-            I[3 * r + s] += m * ((r == s ? cc : 0.0) - c[r] * c[s]);
-        }
-    }
-}
-
-void wbc_kin_inertia(const wbc_kin_t *k, const double R_wb[9], int com_locked,
-                     double H[WBC_NDOF * WBC_NDOF], double work[WBC_KIN_INERTIA_WORK])
-{
-    /* composite inertia of each subtree about the base origin, base frame (caller's work) */
-    double(*Io)[9] = (double(*)[9])work;
     for (int l = 0; l < CB_N_LINKS; ++l) {
         const double *in = cb_links[l].inertia_kgm2; /* ixx iyy izz ixy ixz iyz */
-        double Il[9] = {in[0], in[3], in[4], in[3], in[1], in[5], in[4], in[5], in[2]};
-        const double *R = k->R_b[l];
+        const double Il[9] = {in[0], in[3], in[4], in[3], in[1], in[5], in[4], in[5], in[2]};
+        const double *R = k->R_b[l], *c = k->c_b_m[l];
+        const double m = cb_links[l].mass_kg, cc = wbc_v3_dot(c, c);
         double T[9];
         for (int r = 0; r < 3; ++r) { /* T = R Il */
             for (int s = 0; s < 3; ++s) {
@@ -328,73 +397,75 @@ void wbc_kin_inertia(const wbc_kin_t *k, const double R_wb[9], int com_locked,
                     R[3 * r] * Il[s] + R[3 * r + 1] * Il[3 + s] + R[3 * r + 2] * Il[6 + s];
             }
         }
-        for (int r = 0; r < 3; ++r) { /* R Il R^T */
-            for (int s = 0; s < 3; ++s) {
-                Io[l][3 * r + s] =
+        for (int r = 0; r < 3; ++r) { /* R Il R^T + point mass, upper triangle mirrored */
+            for (int s = r; s < 3; ++s) {
+                double v =
                     T[3 * r] * R[3 * s] + T[3 * r + 1] * R[3 * s + 1] + T[3 * r + 2] * R[3 * s + 2];
+                v += m * ((r == s ? cc : 0.0) - c[r] * c[s]);
+                Io[l][3 * r + s] = v;
+                Io[l][3 * s + r] = v;
             }
         }
-        sym_add_point(Io[l], cb_links[l].mass_kg, k->c_b_m[l]);
     }
     for (int l = CB_N_LINKS - 1; l >= 1; --l) {
-        int p = cb_joints[l - 1].parent_link;
+        const int p = cb_joints[l - 1].parent_link;
         for (int i = 0; i < 9; ++i) {
             Io[p][i] += Io[l][i];
         }
     }
-    /* dof d: axis u_d, point o_d on the axis, subtree root link L_d. Base dofs 0..2 are the
-     * base-frame unit axes through the base origin with the whole body as subtree. For d
-     * an ancestor-or-equal of e: H_ed = u_e . (Io_e u_d - o_e x (m_e u_d x (cc_e ... )))
-     * written with the subtree's momentum about the origin for unit rate of dof d:
-     *   P = m_e u_d x (cc_e - o_d),  L_0 = Io_e u_d - m_e o_d x (u_d x cc_e) ...
-     * computed below as the angular momentum about o_e of subtree e moving with dof d. */
-    /* H_b is built in place in the caller's H (no 11 KB stack local: the WBC stack budget of
-     * the bare-metal images, docs/mcu.md); the frame change at the end works in place. */
+}
+
+/* Momentum (about the base origin, base frame) of the composite body of joint j's subtree
+ * moving with unit rate of joint j: motion S_j = (a, v), v = o x a the velocity of the point
+ * at the base origin; L = Io a + s x v, P = m v - s x a. The CRBA entry of an ancestor dof
+ * d with motion (a_d, v_d) is then H_jd = a_d . L + v_d . P. */
+static void joint_momentum(const wbc_kin_t *k, const double Io[][9], int j, const double v[3],
+                           double L[3], double P[3])
+{
+    const int l = j + 1;
+    const double *a = k->a_b[j], *s = k->ssub_b[l];
+    const double m = k->msub_kg[l];
+    double Ia[3], sxv[3], sxa[3];
+    wbc_m3_mul_v(Io[l], a, Ia);
+    wbc_v3_cross(s, v, sxv);
+    wbc_v3_cross(s, a, sxa);
+    for (int c = 0; c < 3; ++c) {
+        L[c] = Ia[c] + sxv[c];
+        P[c] = m * v[c] - sxa[c];
+    }
+}
+
+void wbc_kin_inertia(const wbc_kin_t *k, const double R_wb[9], int com_locked,
+                     double H[WBC_NDOF * WBC_NDOF], double work[WBC_KIN_INERTIA_WORK])
+{
+    /* composite inertias in the caller's work; H_b is built in place in the caller's H (no
+     * 11 KB stack local: the WBC stack budget of the bare-metal images, docs/mcu.md) */
+    double(*Io)[9] = (double(*)[9])work;
+    composite_inertia(k, Io);
     double *Hb = H;
     memset(Hb, 0, sizeof(double) * WBC_NDOF * WBC_NDOF);
-    for (int e = 0; e < WBC_NDOF; ++e) {
-        int Le = e < 3 ? 0 : e - 3 + 1;
-        double ue[3] = {0, 0, 0};
-        const double *oe = k->o_b_m[Le];
-        if (e < 3) {
-            ue[e] = 1.0;
-        } else {
-            memcpy(ue, k->a_b[e - 3], sizeof ue);
+    /* base attitude dofs (unit base axes through the base origin, whole body): Io_0 */
+    for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 3; ++c) {
+            Hb[r * WBC_NDOF + c] = Io[0][3 * r + c];
         }
-        double me = k->msub_kg[Le];
-        const double *se = k->ssub_b[Le];
-        for (int d = 0; d <= e; ++d) {
-            int Ld = d < 3 ? 0 : d - 3 + 1;
-            if (d >= 3 && !(Ld == Le || wbc_kin_is_ancestor(d - 3, Le))) {
-                continue;
-            }
-            double ud[3] = {0, 0, 0};
-            const double *od = k->o_b_m[Ld];
-            if (d < 3) {
-                ud[d] = 1.0;
-            } else {
-                memcpy(ud, k->a_b[d - 3], sizeof ud);
-            }
-            /* velocity field v(x) = ud x (x - od), omega = ud. Angular momentum about the
-             * base origin: Io ud - (sum m x) x (ud x od)... use
-             * L_0 = sum [I_l ud + m x_l x (ud x (x_l - od))] = Io ud - s x (ud x od)
-             * (because sum m x x (ud x x) = -[sum m (x.x)I - x x^T] ud ... included in Io).
-             * Then about oe: L_oe = L_0 - oe x P, P = ud x (s - me od). */
-            double Iu[3], uxo[3], sxuo[3], P[3], d2[3], oexP[3], L[3];
-            wbc_m3_mul_v(Io[Le], ud, Iu);
-            wbc_v3_cross(ud, od, uxo);
-            wbc_v3_cross(se, uxo, sxuo);
-            for (int c = 0; c < 3; ++c) {
-                d2[c] = se[c] - me * od[c];
-            }
-            wbc_v3_cross(ud, d2, P);
-            wbc_v3_cross(oe, P, oexP);
-            for (int c = 0; c < 3; ++c) {
-                L[c] = Iu[c] - sxuo[c] - oexP[c];
-            }
-            double h = wbc_v3_dot(ue, L);
-            Hb[e * WBC_NDOF + d] = h;
-            Hb[d * WBC_NDOF + e] = h;
+    }
+    /* CRBA: joint e against itself, its ancestor joints and the base attitude dofs */
+    for (int e = 0; e < CB_N_JOINTS; ++e) {
+        double v[3], L[3], P[3];
+        wbc_v3_cross(k->o_b_m[e + 1], k->a_b[e], v);
+        joint_momentum(k, (const double(*)[9])Io, e, v, L, P);
+        const int row = 3 + e;
+        for (int d = e, l = e + 1; l > 0; l = cb_joints[l - 1].parent_link, d = l - 1) {
+            double vd[3];
+            wbc_v3_cross(k->o_b_m[l], k->a_b[d], vd);
+            const double h = wbc_v3_dot(k->a_b[d], L) + wbc_v3_dot(vd, P);
+            Hb[row * WBC_NDOF + 3 + d] = h;
+            Hb[(3 + d) * WBC_NDOF + row] = h;
+        }
+        for (int c = 0; c < 3; ++c) {
+            Hb[row * WBC_NDOF + c] = L[c];
+            Hb[c * WBC_NDOF + row] = L[c];
         }
     }
     if (com_locked) {
@@ -446,4 +517,158 @@ void wbc_kin_inertia(const wbc_kin_t *k, const double R_wb[9], int com_locked,
             H[r * WBC_NDOF + b] = col[r];
         }
     }
+}
+
+void wbc_kin_jacobian_sum_b(const wbc_kin_t *k, int n, const int link[], const double p_b_m[][3],
+                            const double w[], int com_relative, double JT[WBC_NDOF][3])
+{
+    /* sum_i w_i J_i: column of joint j = a_j x (S - W o_j) over the points below it (S = sum
+     * w p, W = sum w), minus W_tot a_j x (s - m o_j) / M (the CoM column, com_relative);
+     * accumulated from the leaves as in wbc_kin_jtf */
+    double S[CB_N_LINKS][3], W[CB_N_LINKS];
+    double wt = 0.0;
+    memset(S, 0, sizeof S);
+    memset(W, 0, sizeof W);
+    for (int i = 0; i < n; ++i) {
+        const int l = link[i];
+        for (int c = 0; c < 3; ++c) {
+            S[l][c] += w[i] * p_b_m[i][c];
+        }
+        W[l] += w[i];
+        wt += w[i];
+    }
+    const double wc = com_relative ? wt / k->msub_kg[0] : 0.0;
+    for (int l = CB_N_LINKS - 1; l >= 1; --l) {
+        const int j = l - 1, p = cb_joints[j].parent_link;
+        const double *o = k->o_b_m[l], *s = k->ssub_b[l];
+        const double ml = k->msub_kg[l], Wl = W[l];
+        double X[3];
+        for (int c = 0; c < 3; ++c) {
+            X[c] = S[l][c] - Wl * o[c] - wc * (s[c] - ml * o[c]);
+            S[p][c] += S[l][c];
+        }
+        W[p] += Wl;
+        wbc_v3_cross(k->a_b[j], X, JT[3 + j]);
+    }
+    /* base attitude columns: e_d x (S - W_tot c) */
+    double r[3];
+    for (int c = 0; c < 3; ++c) {
+        r[c] = S[0][c] - (com_relative ? wt * k->com_b_m[c] : 0.0);
+    }
+    JT[0][0] = 0.0, JT[0][1] = -r[2], JT[0][2] = r[1];
+    JT[1][0] = r[2], JT[1][1] = 0.0, JT[1][2] = -r[0];
+    JT[2][0] = -r[1], JT[2][1] = r[0], JT[2][2] = 0.0;
+}
+
+int wbc_kin_inv_inertia_3(const wbc_kin_t *k, const uint8_t joint_active[CB_N_JOINTS],
+                          const double JT[WBC_NDOF][3], double G[9],
+                          double work[WBC_KIN_INV_INERTIA_WORK])
+{
+    enum { NF = WBC_KIN_FB_NDOF };
+    double(*Io)[9] = (double(*)[9])work;
+    double *A = work + CB_N_LINKS * 9;                    /* A[i * NF + k], k an ancestor of i */
+    double(*V)[3] = (double(*)[3])(A + NF * NF);          /* v = o x a of each joint dof */
+    double(*Y)[3] = (double(*)[3])(A + NF * NF + 3 * NF); /* right-hand sides, then L^-T B */
+    int lam[NF], jof[NF], dof_of_link[CB_N_LINKS];
+    /* dof tree: 0..2 base translation (base-frame axes), 3..5 base attitude, then the active
+     * joints in index order (parents first); lam = parent dof, an inactive joint's subtree
+     * hangs from its nearest active ancestor */
+    for (int i = 0; i < 6; ++i) {
+        lam[i] = i - 1;
+        jof[i] = -1;
+    }
+    dof_of_link[0] = 5;
+    int m = 6;
+    for (int j = 0; j < CB_N_JOINTS; ++j) {
+        const int l = j + 1, p = cb_joints[j].parent_link;
+        if (joint_active == NULL || joint_active[j]) {
+            lam[m] = dof_of_link[p];
+            jof[m] = j;
+            dof_of_link[l] = m++;
+        } else {
+            dof_of_link[l] = dof_of_link[p];
+        }
+    }
+    /* floating-base inertia over (v_base, omega_b, dq_active): CRBA entries of ancestor pairs
+     * (the ones the factorization reads); the translation block m 1, the translation-attitude
+     * block the momentum P = e_r x s of a base rotation, the attitude block Io_0 */
+    composite_inertia(k, Io);
+    const double M = k->msub_kg[0], *s0 = k->ssub_b[0];
+    for (int t = 0; t < 3; ++t) {
+        for (int u = 0; u <= t; ++u) {
+            A[t * NF + u] = t == u ? M : 0.0;
+        }
+    }
+    for (int r = 0; r < 3; ++r) {
+        double e[3] = {0.0, 0.0, 0.0}, P[3];
+        e[r] = 1.0;
+        wbc_v3_cross(e, s0, P);
+        for (int t = 0; t < 3; ++t) {
+            A[(3 + r) * NF + t] = P[t];
+        }
+        for (int u = 0; u <= r; ++u) {
+            A[(3 + r) * NF + 3 + u] = Io[0][3 * r + u];
+        }
+    }
+    for (int i = 6; i < m; ++i) {
+        const int j = jof[i];
+        double L[3], P[3];
+        wbc_v3_cross(k->o_b_m[j + 1], k->a_b[j], V[i]);
+        joint_momentum(k, (const double(*)[9])Io, j, V[i], L, P);
+        for (int d = i; d >= 6; d = lam[d]) { /* parents before children: V[d] is set */
+            A[i * NF + d] = wbc_v3_dot(k->a_b[jof[d]], L) + wbc_v3_dot(V[d], P);
+        }
+        for (int c = 0; c < 3; ++c) {
+            A[i * NF + c] = P[c];
+            A[i * NF + 3 + c] = L[c];
+        }
+    }
+    /* H = L^T L from the leaves (RBDA Table 6.3): no fill-in outside the ancestor pairs */
+    for (int i = m - 1; i >= 0; --i) {
+        double *Ai = A + i * NF;
+        if (!(Ai[i] > 1e-12)) {
+            return 0;
+        }
+        const double lii = sqrt(Ai[i]);
+        Ai[i] = lii;
+        for (int a = lam[i]; a >= 0; a = lam[a]) {
+            Ai[a] /= lii;
+        }
+        for (int a = lam[i]; a >= 0; a = lam[a]) {
+            const double la = Ai[a];
+            double *Aa = A + a * NF;
+            for (int b = a; b >= 0; b = lam[b]) {
+                Aa[b] -= la * Ai[b];
+            }
+        }
+    }
+    /* B = [0; J^T] over the dofs; L^T Y = B from the leaves; G = B^T H^-1 B = Y^T Y */
+    for (int i = 0; i < m; ++i) {
+        const double *src = i < 3 ? NULL : i < 6 ? JT[i - 3] : JT[3 + jof[i]];
+        for (int c = 0; c < 3; ++c) {
+            Y[i][c] = src ? src[c] : 0.0;
+        }
+    }
+    for (int i = m - 1; i >= 0; --i) {
+        const double *Ai = A + i * NF;
+        for (int c = 0; c < 3; ++c) {
+            Y[i][c] /= Ai[i];
+        }
+        for (int a = lam[i]; a >= 0; a = lam[a]) {
+            for (int c = 0; c < 3; ++c) {
+                Y[a][c] -= Ai[a] * Y[i][c];
+            }
+        }
+    }
+    for (int r = 0; r < 3; ++r) {
+        for (int c = r; c < 3; ++c) {
+            double g = 0.0;
+            for (int i = 0; i < m; ++i) {
+                g += Y[i][r] * Y[i][c];
+            }
+            G[3 * r + c] = g;
+            G[3 * c + r] = g;
+        }
+    }
+    return 1;
 }

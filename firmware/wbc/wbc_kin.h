@@ -15,6 +15,8 @@
 #ifndef WBC_KIN_H
 #define WBC_KIN_H
 
+#include <stdint.h>
+
 #include "cb_config.h"
 
 /** Number of generalised velocity coordinates: base angular velocity (3) + joints. */
@@ -79,17 +81,60 @@ void wbc_kin_jtf(const wbc_kin_t *k, const double R_wb[9], int n, const int link
 void wbc_kin_gravity_comp(const wbc_kin_t *k, const double R_wb[9], const double g_w_m_s2[3],
                           double tau_out[WBC_NDOF]);
 
-/** Scratch of wbc_kin_inertia (doubles): subtree inertias and the CoM Jacobian. */
+/** Scratch of wbc_kin_inertia (doubles): composite inertias and the CoM Jacobian. */
 #define WBC_KIN_INERTIA_WORK (CB_N_LINKS * 9 + 3 * WBC_NDOF)
 
 /**
  * Joint-space inertia over nu with the base origin fixed (H, WBC_NDOF^2 row-major), or, with
- * com_locked = 1, the CoM-decoupled inertia I(q) = H - m Jc^T Jc of paper (3). `work` is
- * caller-owned scratch of WBC_KIN_INERTIA_WORK doubles (not aliasing H): nothing large on the
- * stack (the bare-metal WBC image's 8 KB stack budget, docs/mcu.md).
+ * com_locked = 1, the CoM-decoupled inertia I(q) = H - m Jc^T Jc of paper (3). Composite
+ * rigid bodies (Featherstone's CRBA): H_ed = S_d^T Ic_e S_e for d an ancestor of e, so each
+ * entry that is not zero by the tree structure costs O(1) and the fill O(n depth); the CoM
+ * term of I(q) is dense (O(n^2)). `work` is caller-owned scratch of WBC_KIN_INERTIA_WORK
+ * doubles (not aliasing H): nothing large on the stack (the bare-metal WBC image's 8 KB stack
+ * budget, docs/mcu.md).
  */
 void wbc_kin_inertia(const wbc_kin_t *k, const double R_wb[9], int com_locked,
                      double H[WBC_NDOF * WBC_NDOF], double work[WBC_KIN_INERTIA_WORK]);
+
+/**
+ * Weighted sum of point Jacobians, base frame, transposed: JT[d] is column d of
+ * sum_i w_i J_i, J_i = d(p_i - r_C)/dnu_b (com_relative) or d(p_i - r_base)/dnu_b, where nu_b
+ * = [omega_b (base frame), dq]. Points as in wbc_kin_jtf (link[i], p_b_m[i] base frame). O(n
+ * + links): no Jacobian is formed per point. (The world-frame Jacobian of wbc_kin_jacobian is
+ * R_wb J_b with the base columns multiplied by R_wb^T.)
+ */
+void wbc_kin_jacobian_sum_b(const wbc_kin_t *k, int n, const int link[], const double p_b_m[][3],
+                            const double w[], int com_relative, double JT[WBC_NDOF][3]);
+
+/** Dofs of the floating-base inertia used by wbc_kin_inv_inertia_3: base translation (3),
+ *  base attitude (3), joints. */
+#define WBC_KIN_FB_NDOF (6 + CB_N_JOINTS)
+/** Scratch of wbc_kin_inv_inertia_3 (doubles): composite inertias, the tree-sparse
+ *  floating-base inertia and its factor (stored in a dense WBC_KIN_FB_NDOF^2 array of which
+ *  only the entries of ancestor pairs are touched: nothing is zeroed), the joints' motion
+ *  vectors and the right-hand sides. */
+#define WBC_KIN_INV_INERTIA_WORK                                                                   \
+    (CB_N_LINKS * 9 + WBC_KIN_FB_NDOF * WBC_KIN_FB_NDOF + 6 * WBC_KIN_FB_NDOF)
+
+/**
+ * G = J I(q)^-1 J^T (3 x 3, row-major, the frame of J's rows) for the CoM-locked inertia I(q)
+ * of paper (3) restricted to the base attitude and the joints with joint_active[j] != 0
+ * (inactive joints are locked: their rows and columns are dropped, as the (9) of the paper
+ * over the P4 joint set; joint_active NULL: all active), and a 3 x WBC_NDOF Jacobian given
+ * transposed in base coordinates JT[d] (column d; see wbc_kin_jacobian_sum_b; only active columns
+ * are read).
+ *
+ * O(n depth^2) without forming I(q): I(q) is the Schur complement of the base-translation
+ * block of the floating-base inertia (coordinates: base origin velocity, omega_b, dq), so
+ * I^-1 is the attitude-and-joint block of its inverse. That matrix is tree-sparse; its
+ * composite-rigid-body entries are factored H = L^T L without fill-in (Featherstone,
+ * "Efficient factorization of the joint-space inertia matrix for branched kinematic trees",
+ * IJRR 2005), then G = Y^T Y with L^T Y = [0; J^T]. Returns 1, or 0 if a pivot is not
+ * positive (> 1e-12): I(q) singular. `work`: WBC_KIN_INV_INERTIA_WORK doubles, caller-owned.
+ */
+int wbc_kin_inv_inertia_3(const wbc_kin_t *k, const uint8_t joint_active[CB_N_JOINTS],
+                          const double JT[WBC_NDOF][3], double G[9],
+                          double work[WBC_KIN_INV_INERTIA_WORK]);
 
 /* --- small 3-D helpers shared by the WBC sources ------------------------------------ */
 static inline void wbc_v3_cross(const double a[3], const double b[3], double out[3])
