@@ -1,6 +1,8 @@
 /* WBC kinematics (P1): Jacobians vs central finite differences of the FK (1e-6), the O(n)
  * J^T f path vs explicit Jacobians (1e-10), G-comp vs per-link Jacobians, velocities vs J nu,
- * and the inertia matrix vs the kinetic energy summed link by link. */
+ * the inertia matrix vs the kinetic energy summed link by link, the CRBA inertia and the
+ * tree-sparse (9) solve vs the former O(n^2) construction and dense Cholesky
+ * (wbc_inertia_ref.c, 1e-12), the weighted Jacobian sum vs explicit Jacobians. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -8,6 +10,7 @@
 #include "cb_test.h"
 
 #include "wbc/wbc_kin.h"
+#include "wbc_inertia_ref.h"
 
 static double urand(unsigned *s, double lo, double hi)
 {
@@ -308,6 +311,150 @@ static void test_inertia_is_kinetic_energy(void **state)
     }
 }
 
+static double max_abs(const double *v, int n)
+{
+    double m = 0.0;
+    for (int i = 0; i < n; ++i) {
+        m = fmax(m, fabs(v[i]));
+    }
+    return m;
+}
+
+/* The CRBA wbc_kin_inertia equals the former pair-by-pair construction, H and I(q), on random
+ * postures and attitudes (entries within 1e-12 of the matrix scale). */
+static void test_crba_matches_reference(void **state)
+{
+    (void)state;
+    static wbc_kin_t k;
+    static double H[WBC_NDOF * WBC_NDOF], Hr[WBC_NDOF * WBC_NDOF], work[WBC_KIN_INERTIA_WORK];
+    unsigned s = 4242;
+    double worst = 0.0;
+    for (int trial = 0; trial < 50; ++trial) {
+        double q[CB_N_JOINTS], quat[4], R[9];
+        random_posture(&s, q, quat);
+        wbc_kin_fk(&k, q);
+        wbc_quat_to_R(quat, R);
+        for (int locked = 0; locked <= 1; ++locked) {
+            wbc_kin_inertia(&k, R, locked, H, work);
+            ref_kin_inertia(&k, R, locked, Hr, work);
+            const double scale = max_abs(Hr, WBC_NDOF * WBC_NDOF);
+            assert_true(scale > 1.0); /* kg m^2 of a 100 kg robot */
+            for (int i = 0; i < WBC_NDOF * WBC_NDOF; ++i) {
+                assert_near(H[i], Hr[i], 1e-12 * scale);
+                worst = fmax(worst, fabs(H[i] - Hr[i]) / scale);
+            }
+        }
+    }
+    print_message("CRBA vs O(n^2) inertia: worst entry difference %.2g of the scale\n", worst);
+}
+
+/* wbc_kin_jacobian_sum_b equals sum_i w_i J_i of explicit Jacobians (with R = 1 the world
+ * and base frames coincide), for random points, weights, CoM-relative or not. */
+static void test_jacobian_sum_matches_explicit(void **state)
+{
+    (void)state;
+    static wbc_kin_t k;
+    static const double I3[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+    unsigned s = 777;
+    for (int trial = 0; trial < 20; ++trial) {
+        double q[CB_N_JOINTS], quat[4], w[6], pl[6][3], pb[6][3], JT[WBC_NDOF][3];
+        double ref[3 * WBC_NDOF], J[3 * WBC_NDOF];
+        int link[6];
+        random_posture(&s, q, quat);
+        wbc_kin_fk(&k, q);
+        const int n = 1 + trial % 6, rel = trial % 2;
+        memset(ref, 0, sizeof ref);
+        for (int i = 0; i < n; ++i) {
+            link[i] = (int)urand(&s, 0, CB_N_LINKS - 0.001);
+            for (int c = 0; c < 3; ++c) {
+                pl[i][c] = urand(&s, -0.2, 0.2);
+            }
+            w[i] = urand(&s, -1, 1);
+            wbc_kin_point_b(&k, link[i], pl[i], pb[i]);
+            wbc_kin_jacobian(&k, I3, link[i], pl[i], rel, J);
+            for (int e = 0; e < 3 * WBC_NDOF; ++e) {
+                ref[e] += w[i] * J[e];
+            }
+        }
+        wbc_kin_jacobian_sum_b(&k, n, link, (const double(*)[3])pb, w, rel, JT);
+        for (int r = 0; r < 3; ++r) {
+            for (int d = 0; d < WBC_NDOF; ++d) {
+                assert_near(JT[d][r], ref[r * WBC_NDOF + d], 1e-12);
+            }
+        }
+    }
+}
+
+/* (9): G = J_P I(q)^-1 J_P^T by the tree-sparse L^T L factorization of the floating-base
+ * inertia (wbc_kin_inv_inertia_3, O(n)) equals the former dense path (explicit Jacobians,
+ * O(n^2) I(q), dense Cholesky), on random postures, attitudes, contact weights and sets of
+ * locked joints (whole limbs, single joints, none), to 1e-12 of |G|. */
+static void test_inv_inertia_matches_dense(void **state)
+{
+    (void)state;
+    static wbc_kin_t k;
+    static double work[WBC_KIN_INV_INERTIA_WORK];
+    unsigned s = 2007;
+    double worst = 0.0;
+    for (int trial = 0; trial < 60; ++trial) {
+        double q[CB_N_JOINTS], quat[4], R[9], w[CB_N_CONTACTS], pl[CB_N_CONTACTS][3];
+        double pb[CB_N_CONTACTS][3], JT[WBC_NDOF][3], Gb[9], G[9], Gr[9], T[9];
+        int link[CB_N_CONTACTS];
+        uint8_t active[CB_N_JOINTS];
+        random_posture(&s, q, quat);
+        wbc_kin_fk(&k, q);
+        wbc_quat_to_R(quat, R);
+        for (int j = 0; j < CB_N_JOINTS; ++j) {
+            active[j] = trial % 3 == 0 ? 1 : urand(&s, 0, 1) < 0.8;
+        }
+        if (trial % 5 == 1) {
+            for (int j = 17; j < 24; ++j) { /* the right arm locked */
+                active[j] = 0;
+            }
+        }
+        double wsum = 0.0;
+        for (int i = 0; i < CB_N_CONTACTS; ++i) {
+            link[i] = cb_contacts[i].link;
+            memcpy(pl[i], cb_contacts[i].pos_m, sizeof pl[i]);
+            w[i] = urand(&s, 0, 1);
+            wsum += w[i];
+        }
+        for (int i = 0; i < CB_N_CONTACTS; ++i) {
+            w[i] /= wsum; /* the normal-force weights of (9) */
+            wbc_kin_point_b(&k, link[i], pl[i], pb[i]);
+        }
+        wbc_kin_jacobian_sum_b(&k, CB_N_CONTACTS, link, (const double(*)[3])pb, w, 1, JT);
+        assert_int_equal(wbc_kin_inv_inertia_3(&k, trial % 7 == 3 ? NULL : active,
+                                               (const double(*)[3])JT, Gb, work),
+                         1);
+        if (trial % 7 == 3) {
+            memset(active, 1, sizeof active);
+        }
+        assert_int_equal(
+            ref_inv_inertia_3(&k, R, CB_N_CONTACTS, link, (const double(*)[3])pl, w, active, Gr),
+            1);
+        for (int r = 0; r < 3; ++r) { /* G = R G_b R^T */
+            for (int c = 0; c < 3; ++c) {
+                T[3 * r + c] =
+                    R[3 * r] * Gb[c] + R[3 * r + 1] * Gb[3 + c] + R[3 * r + 2] * Gb[6 + c];
+            }
+        }
+        for (int r = 0; r < 3; ++r) {
+            for (int c = 0; c < 3; ++c) {
+                G[3 * r + c] =
+                    T[3 * r] * R[3 * c] + T[3 * r + 1] * R[3 * c + 1] + T[3 * r + 2] * R[3 * c + 2];
+            }
+        }
+        const double scale = max_abs(Gr, 9);
+        assert_true(scale > 0.0);
+        for (int i = 0; i < 9; ++i) {
+            assert_near(G[i], Gr[i], 1e-12 * scale);
+            worst = fmax(worst, fabs(G[i] - Gr[i]) / scale);
+        }
+    }
+    print_message("sparse vs dense (9) solve: worst difference %.2g of |G|\n", worst);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -318,6 +465,9 @@ int main(void)
         cmocka_unit_test(test_gravity_comp_matches_link_jacobians),
         cmocka_unit_test(test_velocities_match_jacobian),
         cmocka_unit_test(test_inertia_is_kinetic_energy),
+        cmocka_unit_test(test_crba_matches_reference),
+        cmocka_unit_test(test_jacobian_sum_matches_explicit),
+        cmocka_unit_test(test_inv_inertia_matches_dense),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

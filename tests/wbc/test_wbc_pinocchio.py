@@ -7,7 +7,10 @@ URDF (free-flyer model):
   (sum f_S = f_P = M g) and the base attitude rows (moment about the CoM) balance too;
 * contact Jacobians J_S = d(r_S - r_C)/dnu and the joint-space inertia (for (8)-(9)) equal
   Pinocchio's frame / CoM Jacobians and CRBA mapped to the probe's coordinates
-  nu = [omega_world, dq] (base origin fixed).
+  nu = [omega_world, dq] (base origin fixed);
+* the 3 x 3 G = J_P I(q)^-1 J_P^T of (9), computed by the firmware without forming I(q)
+  (tree-sparse factorization of the floating-base inertia), equals the dense product from
+  Pinocchio's CRBA and frame Jacobians, I(q) restricted to the active joints.
 """
 import json
 import os
@@ -164,6 +167,41 @@ def test_jacobians_and_inertia_match_pinocchio(tables, robot):
         Jct = Jc @ T
         Icom = H - m * Jct.T @ Jct
         np.testing.assert_allclose(np.array(o["I_com"]).reshape(37, 37), Icom, atol=1e-9, rtol=0)
+
+
+def test_inv_inertia_of_9_matches_pinocchio(tables, robot):
+    """(9): G = J_P I^-1 J_P^T, J_P = sum_i w_i J_S,i, I = CoM-locked inertia (3) over the base
+    attitude and the active joints; the firmware's O(n) solve against numpy on Pinocchio's
+    CRBA, for random postures, attitudes, weights and locked joints."""
+    model, fids, _, _ = robot
+    data = model.createData()
+    m = pin.computeTotalMass(model)
+    rng = np.random.default_rng(9)
+    for trial in range(8):
+        q = standing_posture(rng, tables)
+        quat, R = rand_quat(rng, 0.5)
+        w = rng.uniform(0.0, 1.0, 8)
+        w /= w.sum()
+        active = (rng.uniform(0, 1, 34) < (1.0 if trial == 0 else 0.8)).astype(int)
+        o = run_probe([{"mode": "idle", "q": q.tolist(), "quat": quat.tolist(),
+                        "joints_active": active.tolist(), "dump_inv_inertia": w.tolist()}])[0]
+        qp = pin_config(robot, q, R)
+        T = nu_map(robot, R)
+        pin.computeJointJacobians(model, data, qp)
+        pin.updateFramePlacements(model, data)
+        Jc = pin.jacobianCenterOfMass(model, data, qp)
+        JP = sum(wi * (pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:3, :] - Jc) @ T
+                 for wi, fid in zip(w, fids))
+        M = pin.crba(model, data, qp)
+        M = np.triu(M) + np.triu(M, 1).T
+        H = T.T @ M @ T
+        Jct = Jc @ T
+        Icom = H - m * Jct.T @ Jct
+        idx = [0, 1, 2] + [3 + j for j in range(34) if active[j]]
+        Ia = Icom[np.ix_(idx, idx)]
+        ref = JP[:, idx] @ np.linalg.solve(Ia, JP[:, idx].T)
+        got = np.array(o["G_inv_inertia"]).reshape(3, 3)
+        np.testing.assert_allclose(got, ref, rtol=0, atol=1e-9 * np.abs(ref).max())
 
 
 def test_hung_mode_equals_pinocchio_gravity(tables, robot):

@@ -223,7 +223,39 @@ static void pmat(const char *key, const double (*v)[3], int n)
     putchar(']');
 }
 
-static void print_output(const wbc_output_t *o, int dump_inertia, int dump_jac)
+/* (9)'s G = J_P I(q)^-1 J_P^T (estimator frame) for contact weights w (all preset contacts,
+ * J_P = sum w_i J_S,i) over the base attitude and the input's active joints, by the O(n)
+ * tree-sparse solve the controller uses */
+static void print_inv_inertia(const double *w)
+{
+    static double work[WBC_KIN_INV_INERTIA_WORK];
+    int link[CB_MAX_CONTACTS];
+    double pb[CB_MAX_CONTACTS][3], JT[WBC_NDOF][3], Gb[9], T[9], G[9], R[9];
+    wbc_quat_to_R(g_wbc.est.q_wb, R);
+    for (int i = 0; i < g_cfg.n_contacts; ++i) {
+        link[i] = g_cfg.contact[i].link;
+        wbc_kin_point_b(&g_wbc.kin, link[i], g_cfg.contact[i].p_local_m, pb[i]);
+    }
+    wbc_kin_jacobian_sum_b(&g_wbc.kin, g_cfg.n_contacts, link, (const double(*)[3])pb, w, 1, JT);
+    if (!wbc_kin_inv_inertia_3(&g_wbc.kin, g_in.joint_active, (const double(*)[3])JT, Gb, work)) {
+        printf(",\"G_inv_inertia\":null");
+        return;
+    }
+    for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 3; ++c) {
+            T[3 * r + c] = R[3 * r] * Gb[c] + R[3 * r + 1] * Gb[3 + c] + R[3 * r + 2] * Gb[6 + c];
+        }
+    }
+    for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 3; ++c) {
+            G[3 * r + c] =
+                T[3 * r] * R[3 * c] + T[3 * r + 1] * R[3 * c + 1] + T[3 * r + 2] * R[3 * c + 2];
+        }
+    }
+    pvec("G_inv_inertia", G, 9);
+}
+
+static void print_output(const wbc_output_t *o, int dump_inertia, int dump_jac, const double *w_inv)
 {
     printf("{\"t_us\":%lld,\"status\":\"%s\",\"status_code\":%d,\"flags\":%u,\"mode\":\"%s\"",
            (long long)g_in.t_us, cb_status_str(o->status), (int)o->status, (unsigned)o->flags,
@@ -277,6 +309,9 @@ static void print_output(const wbc_output_t *o, int dump_inertia, int dump_jac)
             putchar(']');
         }
     }
+    if (w_inv) {
+        print_inv_inertia(w_inv);
+    }
     printf("}\n");
 }
 
@@ -326,7 +361,9 @@ int main(int argc, char **argv)
         wbc_step(&g_wbc, &g_in, &out);
         int di = get_num(root, "dump_inertia", &v) && v != 0.0;
         int dj = get_num(root, "dump_jacobians", &v) && v != 0.0;
-        print_output(&out, di, dj);
+        double w_inv[CB_MAX_CONTACTS] = {0.0};
+        int wi = read_vec(js_get(&g_doc, root, "dump_inv_inertia"), w_inv, g_cfg.n_contacts);
+        print_output(&out, di, dj, wi > 0 ? w_inv : NULL);
         fflush(stdout);
     }
     return 0;
