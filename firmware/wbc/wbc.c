@@ -1,7 +1,6 @@
 /* Whole-body compliant balance controller (paper §II-III). See wbc.h and docs/wbc.md. */
 #include "wbc.h"
 
-#include <float.h>
 #include <math.h>
 #include <string.h>
 
@@ -160,13 +159,20 @@ void wbc_input_default(wbc_input_t *in, const wbc_config_t *cfg)
 }
 
 /* ---- helpers ------------------------------------------------------------------------- */
+/* x - x is +0 for a finite x and NaN for an infinite or NaN one, and a sum with a NaN term is
+ * NaN: one subtraction and one addition per value, no branch (two sums for parallelism) */
 static int all_finite(const double *v, int n)
 {
-    int ok = 1;
-    for (int i = 0; i < n; ++i) { /* no early exit: branch-free, the inputs are finite */
-        ok &= fabs(v[i]) <= DBL_MAX;
+    double a0 = 0.0, a1 = 0.0;
+    int i = 0;
+    for (; i + 1 < n; i += 2) {
+        a0 += v[i] - v[i];
+        a1 += v[i + 1] - v[i + 1];
     }
-    return ok;
+    if (i < n) {
+        a0 += v[i] - v[i];
+    }
+    return a0 + a1 == 0.0;
 }
 
 static int input_finite(const wbc_input_t *in)
@@ -243,8 +249,8 @@ typedef struct {
 } contact_set_t;
 
 static cb_status_t distribute(const contact_set_t *cs, double x_P, double y_P, const double f_P[3],
-                              double T_z_com, int use_yaw, int weight_normal,
-                              double f[CB_MAX_CONTACTS][3], int *redistributed)
+                              double T_z_com, int use_yaw, int weight_normal, double f[][3],
+                              int *redistributed)
 {
     double fz[CB_MAX_CONTACTS], fx[CB_MAX_CONTACTS], fy[CB_MAX_CONTACTS];
     cb_status_t st = wbc_dist_normal_unilateral_w(cs->n, cs->x, cs->y, cs->winv_normal, x_P, y_P,
@@ -379,14 +385,14 @@ typedef struct {
     double org_v_b[3]; /* velocity of the Σ_W origin, base frame */
     uint32_t key;      /* feet in contact (bit per sole) defining Σ_W */
     double com_w[3];
-    /* P4 */
+    /* P4 and (33): the active contact points (rows 0..cs.n-1) and the active task points after
+     * them (rows cs.n..cs.n+nt-1): links, base-frame positions and, in f (below), the forces
+     * (world), so one J^T f pass takes them all */
     contact_set_t cs;
-    int cidx[CB_MAX_CONTACTS], link_c[CB_MAX_CONTACTS];
-    double pc_b[CB_MAX_CONTACTS][3];
-    /* (33) */
+    int cidx[CB_MAX_CONTACTS], link_c[CB_MAX_CONTACTS + CB_MAX_TASKS];
+    double pc_b[CB_MAX_CONTACTS + CB_MAX_TASKS][3];
     int nt;
-    int link_t[CB_MAX_TASKS];
-    double pt_b[CB_MAX_TASKS][3], ft_w[CB_MAX_TASKS][3], ft_sum[3], mt_com[3];
+    double ft_sum[3], mt_com[3];
     /* P2-P3 */
     double f_u[3], f_P[3];
     int comp35;
@@ -396,7 +402,7 @@ typedef struct {
     /* moments, P5 */
     int use_yaw;
     double T_cop, T_com;
-    double f[CB_MAX_CONTACTS][3];
+    double f[CB_MAX_CONTACTS + CB_MAX_TASKS][3]; /* f̄_S of P5, then f̄_F of (33) */
     double tau[WBC_NDOF];
 } step_t;
 
@@ -645,7 +651,7 @@ static void tasks_33(const wbc_t *self, const wbc_input_t *in, wbc_output_t *out
             out->f_F_N[t][i] = -tc->kp_N_m[i] * (out->task_w_m[t][i] - tc->target_w_m[i]) -
                                tc->kd_N_s_m[i] * (vw[i] - tc->target_vel_w_m_s[i]) +
                                tc->ff_force_w_N[i];
-            s->ft_w[s->nt][i] = out->f_F_N[t][i];
+            s->f[s->cs.n + s->nt][i] = out->f_F_N[t][i];
             s->ft_sum[i] += out->f_F_N[t][i];
         }
         double r[3], m[3];
@@ -656,8 +662,8 @@ static void tasks_33(const wbc_t *self, const wbc_input_t *in, wbc_output_t *out
         for (int i = 0; i < 3; ++i) {
             s->mt_com[i] += m[i];
         }
-        memcpy(s->pt_b[s->nt], pb, sizeof pb);
-        s->link_t[s->nt] = tp->link;
+        memcpy(s->pc_b[s->cs.n + s->nt], pb, sizeof pb);
+        s->link_c[s->cs.n + s->nt] = tp->link;
         ++s->nt;
     }
 }
@@ -669,8 +675,9 @@ static void gcomp_hung(wbc_t *self, wbc_output_t *out, step_t *s)
     const double gvec[3] = {0.0, 0.0, -CB_GRAVITY_M_S2};
     wbc_kin_gravity_comp(&self->kin, s->R_wb, gvec, s->tau);
     if (s->nt > 0) {
-        wbc_kin_jtf(&self->kin, s->R_wb, s->nt, s->link_t, (const double(*)[3])s->pt_b,
-                    (const double(*)[3])s->ft_w, 0, 1, s->tau);
+        const int n = s->cs.n;
+        wbc_kin_jtf(&self->kin, s->R_wb, s->nt, s->link_c + n, (const double(*)[3])(s->pc_b + n),
+                    (const double(*)[3])(s->f + n), 0, 1, s->tau);
     }
     memcpy(out->base_moment_Nm, s->tau, sizeof out->base_moment_Nm);
 }
@@ -905,16 +912,8 @@ static void p6_torques(wbc_t *self, const wbc_input_t *in, wbc_output_t *out, st
     const double Mg[3] = {0.0, 0.0, -k->msub_kg[0] * CB_GRAVITY_M_S2};
     const int nt = s->nt, comp35 = s->comp35, n = s->cs.n;
     /* the contact and task points in one O(n) pass: J_S^T f_S + J_F^T f_F */
-    int link[CB_MAX_CONTACTS + CB_MAX_TASKS];
-    double p[CB_MAX_CONTACTS + CB_MAX_TASKS][3], f[CB_MAX_CONTACTS + CB_MAX_TASKS][3];
-    memcpy(link, s->link_c, sizeof(int) * (size_t)n);
-    memcpy(link + n, s->link_t, sizeof(int) * (size_t)nt);
-    memcpy(p, s->pc_b, sizeof p[0] * (size_t)n);
-    memcpy(p + n, s->pt_b, sizeof p[0] * (size_t)nt);
-    memcpy(f, s->f, sizeof f[0] * (size_t)n);
-    memcpy(f + n, s->ft_w, sizeof f[0] * (size_t)nt);
-    wbc_kin_jtf(k, s->R_wb, n + nt, link, (const double(*)[3])p, (const double(*)[3])f, 1, 0,
-                s->tau);
+    wbc_kin_jtf(k, s->R_wb, n + nt, s->link_c, (const double(*)[3])s->pc_b,
+                (const double(*)[3])s->f, 1, 0, s->tau);
     memcpy(out->base_moment_Nm, s->tau, sizeof out->base_moment_Nm);
     if ((cmd->flags & WBC_CMD_TASK_NO_BALANCE) && nt > 0 && cmd->mode == WBC_MODE_BALANCE) {
         const double z_P = s->z_P, mFx = s->mFx, mFy = s->mFy;
@@ -928,11 +927,12 @@ static void p6_torques(wbc_t *self, const wbc_input_t *in, wbc_output_t *out, st
         fg_P[0] = (gx * fg_P[2] - mFy) / z_P;
         fg_P[1] = (gy * fg_P[2] + mFx) / z_P;
         int r2 = 0;
-        /* G-comp-only contact forces in the first n rows of f, the task forces stay */
-        if (distribute(&s->cs, gx, gy, fg_P, gx * fg_P[1] - gy * fg_P[0], 0, weight, f, &r2) ==
+        /* G-comp-only contact forces replace f̄_S in the first n rows (out->f_S_N has it),
+         * the task forces stay */
+        if (distribute(&s->cs, gx, gy, fg_P, gx * fg_P[1] - gy * fg_P[0], 0, weight, s->f, &r2) ==
             CB_OK) {
-            wbc_kin_jtf(k, s->R_wb, n + nt, link, (const double(*)[3])p, (const double(*)[3])f, 1,
-                        0, tau_g);
+            wbc_kin_jtf(k, s->R_wb, n + nt, s->link_c, (const double(*)[3])s->pc_b,
+                        (const double(*)[3])s->f, 1, 0, tau_g);
             for (int t = 0; t < CB_MAX_TASKS; ++t) {
                 if (!cmd->task[t].active) {
                     continue;

@@ -314,10 +314,11 @@ void wbc_kin_jtf(const wbc_kin_t *k, const double R_wb[9], int n, const int link
         const double g[3] = {ft[0] * Minv, ft[1] * Minv, ft[2] * Minv};
         for (int l = 0; l < CB_N_LINKS; ++l) {
             const double m = cb_links[l].mass_kg;
-            F[l][0] = -m * g[0];
-            F[l][1] = -m * g[1];
-            F[l][2] = -m * g[2];
-            wbc_v3_cross(k->c_b_m[l], F[l], N[l]);
+            const double f[3] = {-m * g[0], -m * g[1], -m * g[2]};
+            double n_l[3];
+            wbc_v3_cross(k->c_b_m[l], f, n_l);
+            F[l][0] = f[0], F[l][1] = f[1], F[l][2] = f[2];
+            N[l][0] = n_l[0], N[l][1] = n_l[1], N[l][2] = n_l[2];
         }
     } else {
         memset(F, 0, sizeof F);
@@ -328,10 +329,8 @@ void wbc_kin_jtf(const wbc_kin_t *k, const double R_wb[9], int n, const int link
         wbc_m3t_mul_v(R_wb, f_w_N[i], f_b);
         wbc_v3_cross(p_b_m[i], f_b, m);
         const int l = link[i];
-        for (int c = 0; c < 3; ++c) {
-            F[l][c] += f_b[c];
-            N[l][c] += m[c];
-        }
+        F[l][0] += f_b[0], F[l][1] += f_b[1], F[l][2] += f_b[2];
+        N[l][0] += m[0], N[l][1] += m[1], N[l][2] += m[2];
     }
     for (int l = CB_N_LINKS - 1; l >= 1; --l) {
         const int j = l - 1, p = cb_joints[j].parent_link;
@@ -342,10 +341,8 @@ void wbc_kin_jtf(const wbc_kin_t *k, const double R_wb[9], int n, const int link
         const double mom[3] = {Nl[0] - oxF[0], Nl[1] - oxF[1], Nl[2] - oxF[2]};
         const double t = wbc_v3_dot(k->a_b[j], mom);
         tau_out[3 + j] = accumulate ? tau_out[3 + j] + t : t;
-        for (int c = 0; c < 3; ++c) {
-            F[p][c] += Fl[c];
-            N[p][c] += Nl[c];
-        }
+        F[p][0] += Fl[0], F[p][1] += Fl[1], F[p][2] += Fl[2];
+        N[p][0] += Nl[0], N[p][1] += Nl[1], N[p][2] += Nl[2];
     }
     /* base attitude rows: sum (p - c) x f (com_relative) or sum p x f, in the world frame */
     double mw[3];
