@@ -12,43 +12,40 @@ static int axis_index(const double axis[3])
     return (axis[0] != 0.0) ? 0 : (axis[1] != 0.0) ? 1 : 2;
 }
 
-/* columns (x, y) of a row rotated by (c, s): x' = c x + s y, y' = -s x + c y */
-#define WBC_ROT2(x, y, xo, yo)                                                                     \
-    do {                                                                                           \
-        (xo) = c * (x) + s * (y);                                                                  \
-        (yo) = -s * (x) + c * (y);                                                                 \
-    } while (0)
-
-/* Rc = Rp Rot(e_ax, q) with c = cos q, s = sgn sin q: column ax kept, the next two (cyclic)
- * rotated. Straight-line per axis: the indices are constants. */
-static inline void rot_cols(const double Rp[9], int ax, double c, double s, double Rc[9])
+/* columns (x, y) of a row rotated by (c, s): x' = c x + s y, y' = -s x + c y (in place) */
+static inline void rot2(double c, double s, double *x, double *y)
 {
-    const double r0 = Rp[0], r1 = Rp[1], r2 = Rp[2], r3 = Rp[3], r4 = Rp[4], r5 = Rp[5], r6 = Rp[6],
-                 r7 = Rp[7], r8 = Rp[8];
-    double o[9];
+    const double u = *x, v = *y;
+    *x = c * u + s * v;
+    *y = -s * u + c * v;
+}
+
+/* R <- R Rot(e_ax, q) with c = cos q, s = sgn sin q: column ax kept, the next two (cyclic)
+ * rotated; a = sgn * column ax of the R before. Straight-line per axis (constant indices, so
+ * R can live in registers). */
+static inline void joint_rot(double R[9], int ax, double sgn, double c, double s, double a[3])
+{
     switch (ax) {
     case 0:
-        o[0] = r0, o[3] = r3, o[6] = r6;
-        WBC_ROT2(r1, r2, o[1], o[2]);
-        WBC_ROT2(r4, r5, o[4], o[5]);
-        WBC_ROT2(r7, r8, o[7], o[8]);
+        a[0] = sgn * R[0], a[1] = sgn * R[3], a[2] = sgn * R[6];
+        rot2(c, s, &R[1], &R[2]);
+        rot2(c, s, &R[4], &R[5]);
+        rot2(c, s, &R[7], &R[8]);
         break;
     case 1:
-        o[1] = r1, o[4] = r4, o[7] = r7;
-        WBC_ROT2(r2, r0, o[2], o[0]);
-        WBC_ROT2(r5, r3, o[5], o[3]);
-        WBC_ROT2(r8, r6, o[8], o[6]);
+        a[0] = sgn * R[1], a[1] = sgn * R[4], a[2] = sgn * R[7];
+        rot2(c, s, &R[2], &R[0]);
+        rot2(c, s, &R[5], &R[3]);
+        rot2(c, s, &R[8], &R[6]);
         break;
     default:
-        o[2] = r2, o[5] = r5, o[8] = r8;
-        WBC_ROT2(r0, r1, o[0], o[1]);
-        WBC_ROT2(r3, r4, o[3], o[4]);
-        WBC_ROT2(r6, r7, o[6], o[7]);
+        a[0] = sgn * R[2], a[1] = sgn * R[5], a[2] = sgn * R[8];
+        rot2(c, s, &R[0], &R[1]);
+        rot2(c, s, &R[3], &R[4]);
+        rot2(c, s, &R[6], &R[7]);
         break;
     }
-    memcpy(Rc, o, sizeof o);
 }
-#undef WBC_ROT2
 
 /* out = p + R v with the zero components of v skipped (most joint origins and link CoMs of
  * the model have one nonzero component or none). The terms left are summed in the same
@@ -99,33 +96,39 @@ void wbc_quat_to_R(const double q[4], double R[9])
 
 void wbc_kin_fk(wbc_kin_t *k, const double q_rad[CB_N_JOINTS])
 {
-    static const double I3[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
     double cq[CB_N_JOINTS], sq[CB_N_JOINTS];
     for (int j = 0; j < CB_N_JOINTS; ++j) { /* independent of the tree walk below */
         cq[j] = cos(q_rad[j]);
         sq[j] = sin(q_rad[j]);
     }
-    memcpy(k->R_b[0], I3, sizeof I3);
-    k->o_b_m[0][0] = k->o_b_m[0][1] = k->o_b_m[0][2] = 0.0;
+    /* The pose (R, o) of the current link's parent; most links hang from the previous link
+     * (the chains of a limb), so it is carried over in registers instead of being stored and
+     * loaded back (that round trip per joint would set the pace of the recursion). */
+    double R[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1}, o[3] = {0.0, 0.0, 0.0};
     for (int l = 0; l < CB_N_LINKS; ++l) {
         if (l > 0) {
             const int j = l - 1;
             const cb_joint_desc_t *jd = &cb_joints[j];
-            const double *Rp = k->R_b[jd->parent_link];
-            add_m3_mul_v(k->o_b_m[jd->parent_link], Rp, jd->origin_m, k->o_b_m[l]);
+            const int p = jd->parent_link;
+            if (p != j) { /* a limb root */
+                memcpy(R, k->R_b[p], sizeof R);
+                memcpy(o, k->o_b_m[p], sizeof o);
+            }
+            add_m3_mul_v(o, R, jd->origin_m, o);
             const int ax = axis_index(jd->axis);
             const double sgn = jd->axis[ax]; /* +-1: a_b = R_p axis exactly */
-            k->a_b[j][0] = sgn * Rp[ax];
-            k->a_b[j][1] = sgn * Rp[3 + ax];
-            k->a_b[j][2] = sgn * Rp[6 + ax];
-            rot_cols(Rp, ax, cq[j], sgn * sq[j], k->R_b[l]);
+            joint_rot(R, ax, sgn, cq[j], sgn * sq[j], k->a_b[j]);
         }
+        memcpy(k->R_b[l], R, sizeof R);
+        memcpy(k->o_b_m[l], o, sizeof o);
         /* link CoM and its own mass moment (the subtree sums start there) */
         const double m = cb_links[l].mass_kg;
-        add_m3_mul_v(k->o_b_m[l], k->R_b[l], cb_links[l].com_m, k->c_b_m[l]);
-        k->ssub_b[l][0] = m * k->c_b_m[l][0];
-        k->ssub_b[l][1] = m * k->c_b_m[l][1];
-        k->ssub_b[l][2] = m * k->c_b_m[l][2];
+        double c[3];
+        add_m3_mul_v(o, R, cb_links[l].com_m, c);
+        memcpy(k->c_b_m[l], c, sizeof c);
+        k->ssub_b[l][0] = m * c[0];
+        k->ssub_b[l][1] = m * c[1];
+        k->ssub_b[l][2] = m * c[2];
         k->msub_kg[l] = m;
     }
     /* subtree sums: children have larger indices than parents (topological order) */
@@ -144,30 +147,33 @@ void wbc_kin_fk(wbc_kin_t *k, const double q_rad[CB_N_JOINTS])
 
 void wbc_kin_vel(wbc_kin_t *k, const double w_base_b_rad_s[3], const double dq_rad_s[CB_N_JOINTS])
 {
-    for (int i = 0; i < 3; ++i) {
-        k->w_b_rad_s[0][i] = w_base_b_rad_s[i];
-        k->v_b_m_s[0][i] = 0.0;
-    }
+    /* w_l = w_p + a_j dq_j, v_l = v_p + w_p x (o_l - o_p). The parent of most links is the
+     * previous link (the chains of a limb): its velocities are carried in registers instead
+     * of being stored and loaded back (a store-to-load round trip per joint otherwise sets
+     * the pace of this recursion). */
+    double w0 = w_base_b_rad_s[0], w1 = w_base_b_rad_s[1], w2 = w_base_b_rad_s[2];
+    double v0 = 0.0, v1 = 0.0, v2 = 0.0;
+    k->w_b_rad_s[0][0] = w0, k->w_b_rad_s[0][1] = w1, k->w_b_rad_s[0][2] = w2;
+    k->v_b_m_s[0][0] = v0, k->v_b_m_s[0][1] = v1, k->v_b_m_s[0][2] = v2;
     for (int j = 0; j < CB_N_JOINTS; ++j) {
         const int p = cb_joints[j].parent_link, l = j + 1;
-        const double wp[3] = {k->w_b_rad_s[p][0], k->w_b_rad_s[p][1], k->w_b_rad_s[p][2]};
-        const double dq = dq_rad_s[j];
-        if (is_zero3(cb_joints[j].origin_m)) { /* joint at the parent's origin: same v */
-            k->v_b_m_s[l][0] = k->v_b_m_s[p][0];
-            k->v_b_m_s[l][1] = k->v_b_m_s[p][1];
-            k->v_b_m_s[l][2] = k->v_b_m_s[p][2];
-        } else {
-            const double d[3] = {k->o_b_m[l][0] - k->o_b_m[p][0], k->o_b_m[l][1] - k->o_b_m[p][1],
-                                 k->o_b_m[l][2] - k->o_b_m[p][2]};
-            double wxd[3];
-            wbc_v3_cross(wp, d, wxd);
-            k->v_b_m_s[l][0] = k->v_b_m_s[p][0] + wxd[0];
-            k->v_b_m_s[l][1] = k->v_b_m_s[p][1] + wxd[1];
-            k->v_b_m_s[l][2] = k->v_b_m_s[p][2] + wxd[2];
+        if (p != j) { /* a limb root: start from its parent's stored velocities */
+            w0 = k->w_b_rad_s[p][0], w1 = k->w_b_rad_s[p][1], w2 = k->w_b_rad_s[p][2];
+            v0 = k->v_b_m_s[p][0], v1 = k->v_b_m_s[p][1], v2 = k->v_b_m_s[p][2];
         }
-        k->w_b_rad_s[l][0] = wp[0] + k->a_b[j][0] * dq;
-        k->w_b_rad_s[l][1] = wp[1] + k->a_b[j][1] * dq;
-        k->w_b_rad_s[l][2] = wp[2] + k->a_b[j][2] * dq;
+        if (!is_zero3(cb_joints[j].origin_m)) { /* else the joint is at the parent's origin */
+            const double d0 = k->o_b_m[l][0] - k->o_b_m[p][0], d1 = k->o_b_m[l][1] - k->o_b_m[p][1],
+                         d2 = k->o_b_m[l][2] - k->o_b_m[p][2];
+            v0 += w1 * d2 - w2 * d1;
+            v1 += w2 * d0 - w0 * d2;
+            v2 += w0 * d1 - w1 * d0;
+        }
+        const double dq = dq_rad_s[j];
+        w0 += k->a_b[j][0] * dq;
+        w1 += k->a_b[j][1] * dq;
+        w2 += k->a_b[j][2] * dq;
+        k->w_b_rad_s[l][0] = w0, k->w_b_rad_s[l][1] = w1, k->w_b_rad_s[l][2] = w2;
+        k->v_b_m_s[l][0] = v0, k->v_b_m_s[l][1] = v1, k->v_b_m_s[l][2] = v2;
     }
 }
 
@@ -332,17 +338,30 @@ void wbc_kin_jtf(const wbc_kin_t *k, const double R_wb[9], int n, const int link
         F[l][0] += f_b[0], F[l][1] += f_b[1], F[l][2] += f_b[2];
         N[l][0] += m[0], N[l][1] += m[1], N[l][2] += m[2];
     }
+    /* the sums of a link whose parent is the next link down are carried in registers (the
+     * chains of a limb), the others are added to the parent's row */
+    double cF[3] = {0.0, 0.0, 0.0}, cN[3] = {0.0, 0.0, 0.0};
     for (int l = CB_N_LINKS - 1; l >= 1; --l) {
         const int j = l - 1, p = cb_joints[j].parent_link;
-        const double Fl[3] = {F[l][0], F[l][1], F[l][2]};
-        const double Nl[3] = {N[l][0], N[l][1], N[l][2]};
+        const double Fl[3] = {F[l][0] + cF[0], F[l][1] + cF[1], F[l][2] + cF[2]};
+        const double Nl[3] = {N[l][0] + cN[0], N[l][1] + cN[1], N[l][2] + cN[2]};
         double oxF[3];
         wbc_v3_cross(k->o_b_m[l], Fl, oxF);
         const double mom[3] = {Nl[0] - oxF[0], Nl[1] - oxF[1], Nl[2] - oxF[2]};
         const double t = wbc_v3_dot(k->a_b[j], mom);
         tau_out[3 + j] = accumulate ? tau_out[3 + j] + t : t;
-        F[p][0] += Fl[0], F[p][1] += Fl[1], F[p][2] += Fl[2];
-        N[p][0] += Nl[0], N[p][1] += Nl[1], N[p][2] += Nl[2];
+        if (p == l - 1) {
+            memcpy(cF, Fl, sizeof cF);
+            memcpy(cN, Nl, sizeof cN);
+        } else {
+            F[p][0] += Fl[0], F[p][1] += Fl[1], F[p][2] += Fl[2];
+            N[p][0] += Nl[0], N[p][1] += Nl[1], N[p][2] += Nl[2];
+            cF[0] = cF[1] = cF[2] = cN[0] = cN[1] = cN[2] = 0.0;
+        }
+    }
+    for (int c = 0; c < 3; ++c) { /* the base link: what link 1 carried */
+        F[0][c] += cF[c];
+        N[0][c] += cN[c];
     }
     /* base attitude rows: sum (p - c) x f (com_relative) or sum p x f, in the world frame */
     double mw[3];
