@@ -12,69 +12,6 @@ static int axis_index(const double axis[3])
     return (axis[0] != 0.0) ? 0 : (axis[1] != 0.0) ? 1 : 2;
 }
 
-/* columns (x, y) of a row rotated by (c, s): x' = c x + s y, y' = -s x + c y (in place) */
-static inline void rot2(double c, double s, double *x, double *y)
-{
-    const double u = *x, v = *y;
-    *x = c * u + s * v;
-    *y = -s * u + c * v;
-}
-
-/* R <- R Rot(e_ax, q) with c = cos q, s = sgn sin q: column ax kept, the next two (cyclic)
- * rotated; a = sgn * column ax of the R before. Straight-line per axis (constant indices, so
- * R can live in registers). */
-static inline void joint_rot(double R[9], int ax, double sgn, double c, double s, double a[3])
-{
-    switch (ax) {
-    case 0:
-        a[0] = sgn * R[0], a[1] = sgn * R[3], a[2] = sgn * R[6];
-        rot2(c, s, &R[1], &R[2]);
-        rot2(c, s, &R[4], &R[5]);
-        rot2(c, s, &R[7], &R[8]);
-        break;
-    case 1:
-        a[0] = sgn * R[1], a[1] = sgn * R[4], a[2] = sgn * R[7];
-        rot2(c, s, &R[2], &R[0]);
-        rot2(c, s, &R[5], &R[3]);
-        rot2(c, s, &R[8], &R[6]);
-        break;
-    default:
-        a[0] = sgn * R[2], a[1] = sgn * R[5], a[2] = sgn * R[8];
-        rot2(c, s, &R[0], &R[1]);
-        rot2(c, s, &R[3], &R[4]);
-        rot2(c, s, &R[6], &R[7]);
-        break;
-    }
-}
-
-/* out = p + R v with the zero components of v skipped (most joint origins and link CoMs of
- * the model have one nonzero component or none). The terms left are summed in the same
- * order as in wbc_m3_mul_v, so the result has the same bits (up to the sign of a zero). */
-static inline void add_m3_mul_v(const double p[3], const double R[9], const double v[3],
-                                double out[3])
-{
-    double d0 = 0.0, d1 = 0.0, d2 = 0.0;
-    const double x = v[0], y = v[1], z = v[2];
-    if (x != 0.0) {
-        d0 = R[0] * x;
-        d1 = R[3] * x;
-        d2 = R[6] * x;
-    }
-    if (y != 0.0) {
-        d0 += R[1] * y;
-        d1 += R[4] * y;
-        d2 += R[7] * y;
-    }
-    if (z != 0.0) {
-        d0 += R[2] * z;
-        d1 += R[5] * z;
-        d2 += R[8] * z;
-    }
-    out[0] = p[0] + d0;
-    out[1] = p[1] + d1;
-    out[2] = p[2] + d2;
-}
-
 static int is_zero3(const double v[3])
 {
     return v[0] == 0.0 && v[1] == 0.0 && v[2] == 0.0;
@@ -94,6 +31,15 @@ void wbc_quat_to_R(const double q[4], double R[9])
     R[8] = 1 - 2 * (x * x + y * y);
 }
 
+/* columns (x, y) of the rows of R rotated by (c, s): x' = c x + s y, y' = -s x + c y */
+#define WBC_ROT_COLS(x0, y0, x1, y1, x2, y2)                                                       \
+    do {                                                                                           \
+        const double u0 = x0, u1 = x1, u2 = x2, v0 = y0, v1 = y1, v2 = y2;                         \
+        x0 = cs * u0 + sn * v0, y0 = -sn * u0 + cs * v0;                                           \
+        x1 = cs * u1 + sn * v1, y1 = -sn * u1 + cs * v1;                                           \
+        x2 = cs * u2 + sn * v2, y2 = -sn * u2 + cs * v2;                                           \
+    } while (0)
+
 void wbc_kin_fk(wbc_kin_t *k, const double q_rad[CB_N_JOINTS])
 {
     double cq[CB_N_JOINTS], sq[CB_N_JOINTS];
@@ -101,49 +47,105 @@ void wbc_kin_fk(wbc_kin_t *k, const double q_rad[CB_N_JOINTS])
         cq[j] = cos(q_rad[j]);
         sq[j] = sin(q_rad[j]);
     }
-    /* The pose (R, o) of the current link's parent; most links hang from the previous link
-     * (the chains of a limb), so it is carried over in registers instead of being stored and
-     * loaded back (that round trip per joint would set the pace of the recursion). */
-    double R[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1}, o[3] = {0.0, 0.0, 0.0};
+    /* The pose (R, o) of the current link's parent, as scalars: most links hang from the
+     * previous link (the chains of a limb), so it is carried over in registers instead of
+     * being stored and loaded back (that round trip per joint would set the pace of the
+     * recursion). Row-major R = [r0 r1 r2; r3 r4 r5; r6 r7 r8]. */
+    double r0 = 1.0, r1 = 0.0, r2 = 0.0, r3 = 0.0, r4 = 1.0, r5 = 0.0, r6 = 0.0, r7 = 0.0, r8 = 1.0,
+           o0 = 0.0, o1 = 0.0, o2 = 0.0;
     for (int l = 0; l < CB_N_LINKS; ++l) {
         if (l > 0) {
             const int j = l - 1;
             const cb_joint_desc_t *jd = &cb_joints[j];
             const int p = jd->parent_link;
             if (p != j) { /* a limb root */
-                memcpy(R, k->R_b[p], sizeof R);
-                memcpy(o, k->o_b_m[p], sizeof o);
+                const double *Rp = k->R_b[p];
+                r0 = Rp[0], r1 = Rp[1], r2 = Rp[2], r3 = Rp[3], r4 = Rp[4], r5 = Rp[5];
+                r6 = Rp[6], r7 = Rp[7], r8 = Rp[8];
+                o0 = k->o_b_m[p][0], o1 = k->o_b_m[p][1], o2 = k->o_b_m[p][2];
             }
-            add_m3_mul_v(o, R, jd->origin_m, o);
+            /* o += R_p origin with the zero components of the origin skipped (most joint
+             * origins and link CoMs of the model have one nonzero component or none): the
+             * terms left are summed in the order of wbc_m3_mul_v, so the bits are the same
+             * (up to the sign of a zero) */
+            const double *v = jd->origin_m;
+            double d0 = 0.0, d1 = 0.0, d2 = 0.0;
+            if (v[0] != 0.0) {
+                d0 = r0 * v[0], d1 = r3 * v[0], d2 = r6 * v[0];
+            }
+            if (v[1] != 0.0) {
+                d0 += r1 * v[1], d1 += r4 * v[1], d2 += r7 * v[1];
+            }
+            if (v[2] != 0.0) {
+                d0 += r2 * v[2], d1 += r5 * v[2], d2 += r8 * v[2];
+            }
+            o0 += d0, o1 += d1, o2 += d2;
             const int ax = axis_index(jd->axis);
             const double sgn = jd->axis[ax]; /* +-1: a_b = R_p axis exactly */
-            joint_rot(R, ax, sgn, cq[j], sgn * sq[j], k->a_b[j]);
+            const double cs = cq[j], sn = sgn * sq[j];
+            double *a = k->a_b[j];
+            switch (ax) { /* R <- R Rot(e_ax, q): column ax kept, the next two rotated */
+            case 0:
+                a[0] = sgn * r0, a[1] = sgn * r3, a[2] = sgn * r6;
+                WBC_ROT_COLS(r1, r2, r4, r5, r7, r8);
+                break;
+            case 1:
+                a[0] = sgn * r1, a[1] = sgn * r4, a[2] = sgn * r7;
+                WBC_ROT_COLS(r2, r0, r5, r3, r8, r6);
+                break;
+            default:
+                a[0] = sgn * r2, a[1] = sgn * r5, a[2] = sgn * r8;
+                WBC_ROT_COLS(r0, r1, r3, r4, r6, r7);
+                break;
+            }
         }
-        memcpy(k->R_b[l], R, sizeof R);
-        memcpy(k->o_b_m[l], o, sizeof o);
-        /* link CoM and its own mass moment (the subtree sums start there) */
-        const double m = cb_links[l].mass_kg;
-        double c[3];
-        add_m3_mul_v(o, R, cb_links[l].com_m, c);
-        memcpy(k->c_b_m[l], c, sizeof c);
-        k->ssub_b[l][0] = m * c[0];
-        k->ssub_b[l][1] = m * c[1];
-        k->ssub_b[l][2] = m * c[2];
+        double *R = k->R_b[l];
+        R[0] = r0, R[1] = r1, R[2] = r2, R[3] = r3, R[4] = r4, R[5] = r5;
+        R[6] = r6, R[7] = r7, R[8] = r8;
+        k->o_b_m[l][0] = o0, k->o_b_m[l][1] = o1, k->o_b_m[l][2] = o2;
+        /* link CoM (zero components of the offset skipped) and its own mass moment (the
+         * subtree sums start there) */
+        const double *v = cb_links[l].com_m, m = cb_links[l].mass_kg;
+        double d0 = 0.0, d1 = 0.0, d2 = 0.0;
+        if (v[0] != 0.0) {
+            d0 = r0 * v[0], d1 = r3 * v[0], d2 = r6 * v[0];
+        }
+        if (v[1] != 0.0) {
+            d0 += r1 * v[1], d1 += r4 * v[1], d2 += r7 * v[1];
+        }
+        if (v[2] != 0.0) {
+            d0 += r2 * v[2], d1 += r5 * v[2], d2 += r8 * v[2];
+        }
+        const double c0 = o0 + d0, c1 = o1 + d1, c2 = o2 + d2;
+        k->c_b_m[l][0] = c0, k->c_b_m[l][1] = c1, k->c_b_m[l][2] = c2;
+        k->ssub_b[l][0] = m * c0, k->ssub_b[l][1] = m * c1, k->ssub_b[l][2] = m * c2;
         k->msub_kg[l] = m;
     }
-    /* subtree sums: children have larger indices than parents (topological order) */
+    /* subtree sums: children have larger indices than parents (topological order); a link's
+     * sums go to its parent in registers when that is the next link down (as in
+     * wbc_kin_jtf) */
+    double cm = 0.0, c0 = 0.0, c1 = 0.0, c2 = 0.0;
     for (int l = CB_N_LINKS - 1; l >= 1; --l) {
         const int p = cb_joints[l - 1].parent_link;
-        k->msub_kg[p] += k->msub_kg[l];
-        const double s0 = k->ssub_b[l][0], s1 = k->ssub_b[l][1], s2 = k->ssub_b[l][2];
-        k->ssub_b[p][0] += s0;
-        k->ssub_b[p][1] += s1;
-        k->ssub_b[p][2] += s2;
+        const double m = k->msub_kg[l] + cm, s0 = k->ssub_b[l][0] + c0, s1 = k->ssub_b[l][1] + c1,
+                     s2 = k->ssub_b[l][2] + c2;
+        k->msub_kg[l] = m;
+        k->ssub_b[l][0] = s0, k->ssub_b[l][1] = s1, k->ssub_b[l][2] = s2;
+        if (p == l - 1) {
+            cm = m, c0 = s0, c1 = s1, c2 = s2;
+        } else {
+            k->msub_kg[p] += m;
+            k->ssub_b[p][0] += s0, k->ssub_b[p][1] += s1, k->ssub_b[p][2] += s2;
+            cm = c0 = c1 = c2 = 0.0;
+        }
     }
+    k->msub_kg[0] += cm;
+    k->ssub_b[0][0] += c0, k->ssub_b[0][1] += c1, k->ssub_b[0][2] += c2;
     for (int i = 0; i < 3; ++i) {
         k->com_b_m[i] = k->ssub_b[0][i] / k->msub_kg[0];
     }
 }
+#undef WBC_ROT_COLS
 
 void wbc_kin_vel(wbc_kin_t *k, const double w_base_b_rad_s[3], const double dq_rad_s[CB_N_JOINTS])
 {
@@ -177,26 +179,11 @@ void wbc_kin_vel(wbc_kin_t *k, const double w_base_b_rad_s[3], const double dq_r
     }
 }
 
-void wbc_kin_point_b(const wbc_kin_t *k, int link, const double p_local_m[3], double p_b_m[3])
-{
-    double d[3];
-    wbc_m3_mul_v(k->R_b[link], p_local_m, d);
-    for (int i = 0; i < 3; ++i) {
-        p_b_m[i] = k->o_b_m[link][i] + d[i];
-    }
-}
-
-void wbc_kin_point_vel_b(const wbc_kin_t *k, int link, const double p_b_m[3], double v_b_m_s[3])
-{
-    double d[3], wxd[3];
-    for (int i = 0; i < 3; ++i) {
-        d[i] = p_b_m[i] - k->o_b_m[link][i];
-    }
-    wbc_v3_cross(k->w_b_rad_s[link], d, wxd);
-    for (int i = 0; i < 3; ++i) {
-        v_b_m_s[i] = k->v_b_m_s[link][i] + wxd[i];
-    }
-}
+/* the external definitions of the inline functions of wbc_kin.h (C11 6.7.4) */
+extern inline void wbc_kin_point_b(const wbc_kin_t *k, int link, const double p_local_m[3],
+                                   double p_b_m[3]);
+extern inline void wbc_kin_point_vel_b(const wbc_kin_t *k, int link, const double p_b_m[3],
+                                       double v_b_m_s[3]);
 
 void wbc_kin_com_vel_b(const wbc_kin_t *k, double v_b_m_s[3])
 {

@@ -42,12 +42,15 @@ void wbc_kin_fk(wbc_kin_t *k, const double q_rad[CB_N_JOINTS]);
 /** Link velocities for base angular velocity w_base_b (base frame) and joint rates. */
 void wbc_kin_vel(wbc_kin_t *k, const double w_base_b_rad_s[3], const double dq_rad_s[CB_N_JOINTS]);
 
-/** Position (base frame) of point p_local_m fixed in link `link`. */
-void wbc_kin_point_b(const wbc_kin_t *k, int link, const double p_local_m[3], double p_b_m[3]);
+/** Position (base frame) of point p_local_m fixed in link `link`. (An inline definition,
+ *  below, so the caller keeps the result in registers; wbc_kin.c has the external one.) */
+inline void wbc_kin_point_b(const wbc_kin_t *k, int link, const double p_local_m[3],
+                            double p_b_m[3]);
 
 /** Velocity (base-frame coordinates, base origin fixed) of a point given in the base frame
- *  and fixed in `link`. Needs wbc_kin_vel first. */
-void wbc_kin_point_vel_b(const wbc_kin_t *k, int link, const double p_b_m[3], double v_b_m_s[3]);
+ *  and fixed in `link`. Needs wbc_kin_vel first. (Inline definition below, as above.) */
+inline void wbc_kin_point_vel_b(const wbc_kin_t *k, int link, const double p_b_m[3],
+                                double v_b_m_s[3]);
 
 /** CoM velocity (base-frame coordinates, base origin fixed). Needs wbc_kin_vel first. */
 void wbc_kin_com_vel_b(const wbc_kin_t *k, double v_b_m_s[3]);
@@ -170,6 +173,31 @@ static inline void wbc_m3t_mul_v(const double R[9], const double v[3], double ou
     out[1] = y;
     out[2] = z;
 }
+/* (the two below spell the products out: an inline definition with external linkage may not
+ * call the static helpers above, C11 6.7.4) */
+inline void wbc_kin_point_b(const wbc_kin_t *k, int link, const double p_local_m[3],
+                            double p_b_m[3])
+{
+    const double *R = k->R_b[link], *o = k->o_b_m[link], *v = p_local_m;
+    const double x = R[0] * v[0] + R[1] * v[1] + R[2] * v[2];
+    const double y = R[3] * v[0] + R[4] * v[1] + R[5] * v[2];
+    const double z = R[6] * v[0] + R[7] * v[1] + R[8] * v[2];
+    p_b_m[0] = o[0] + x;
+    p_b_m[1] = o[1] + y;
+    p_b_m[2] = o[2] + z;
+}
+
+inline void wbc_kin_point_vel_b(const wbc_kin_t *k, int link, const double p_b_m[3],
+                                double v_b_m_s[3])
+{
+    const double *o = k->o_b_m[link], *w = k->w_b_rad_s[link], *v = k->v_b_m_s[link];
+    const double d0 = p_b_m[0] - o[0], d1 = p_b_m[1] - o[1], d2 = p_b_m[2] - o[2];
+    const double x = w[1] * d2 - w[2] * d1, y = w[2] * d0 - w[0] * d2, z = w[0] * d1 - w[1] * d0;
+    v_b_m_s[0] = v[0] + x;
+    v_b_m_s[1] = v[1] + y;
+    v_b_m_s[2] = v[2] + z;
+}
+
 /** Rotation matrix (row-major) of a unit quaternion q = (w, x, y, z). */
 void wbc_quat_to_R(const double q[4], double R[9]);
 
