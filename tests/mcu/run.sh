@@ -98,9 +98,11 @@ wval() { awk -v k="$1" '$0 ~ "^"k" " {print $NF}' $G/wbc_m7.log | tail -1; }
 wcal=$(wval "calib: insn_loop_100000")
 wmax=$(wval "cost: wbc_step max"); wmean=$(wval "cost: wbc_step mean")
 wic=$(wval "cost: wbc_step inertia-corrected max"); wicm=$(wval "cost: wbc_step inertia-corrected mean")
-log "wbc-m7 cost (instructions): wbc_step max $wmax mean $wmean (target <= 200000); inertia-corrected (8)-(9) max $wic mean $wicm (reported; target 200000 not met: an O(n) composite-rigid-body recursion is the fix, docs/mcu.md); calibration loop 100000 -> $wcal"
+log "wbc-m7 cost (instructions): wbc_step max $wmax mean $wmean (target <= 200000); inertia-corrected (8)-(9) max $wic mean $wicm (target <= 200000); calibration loop 100000 -> $wcal"
 if ((wcal < 99000 || wcal > 101000)); then say "FAIL: M7 cost counter calibration off ($wcal)"; exit 1; fi
 if ((wmax > 200000)); then say "FAIL: wbc_step max $wmax instructions > 200000"; exit 1; fi
+# the golden run has 300 inertia-corrected ticks (wbc_replay.c): a count of 0 would mean none ran
+if [[ -z $wic ]] || ((wic <= 0 || wic > 200000)); then say "FAIL: inertia-corrected wbc_step max '$wic' instructions (target <= 200000)"; exit 1; fi
 
 # ---- size, RAM, libraries, stack -------------------------------------------------------------
 check() { # ELF OBJDIR FLASH_MAX RAM_MAX [extra args]
