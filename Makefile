@@ -97,8 +97,8 @@ endef
 
 # ---- generated robot tables ------------------------------------------------------------
 MODEL_SRC := proto/model/cb.urdf proto/model/cb_actuators.json
-$(GEN)/cb_model.c $(GEN)/cb_model.h &: $(MODEL_SRC) tools/model/gen_model_c.py
-	python3 tools/model/gen_model_c.py $(MODEL_SRC) $(GEN)
+$(GEN)/cb_model.c $(GEN)/cb_model.h &: $(MODEL_SRC) tools/model/gen_model_c.py | $(STAMP_SETUP)
+	$(VENV_PY) tools/model/gen_model_c.py $(MODEL_SRC) $(GEN)
 GENERATED_HEADERS := $(GEN)/cb_model.h
 
 $(OUT)/obj/build/gen/%.o: $(GEN)/%.c $(GENERATED_HEADERS)
@@ -244,6 +244,9 @@ lint: $(STAMP_SETUP) $(GENERATED_HEADERS)
 	cppcheck --quiet --error-exitcode=1 --std=c11 --enable=warning,performance,portability \
 	  --inline-suppr --suppress=missingIncludeSystem -I$(GEN) -Ifirmware firmware
 	bash tools/mcu/check_core_headers.sh
+	$(VENV_PY) -m pyflakes tools tests
+	@! grep -rn --include='*.py' -E 'sys\.path\.(insert|append)|sys\.path *\+?=' tools tests \
+	  || { echo "lint: tools are imported as the cbtools package (docs/dev/tools.md), not via sys.path"; exit 1; }
 
 clean:
 	rm -rf build

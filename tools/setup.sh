@@ -58,7 +58,7 @@ fi
 
 # Project virtualenv with pinned PyPI versions.
 PY=${PYTHON:-python3}
-req_hash=$(sha256sum tools/requirements.txt | cut -c1-16)
+req_hash=$(cat tools/requirements.txt tools/pyproject.toml | sha256sum | cut -c1-16)
 venv_stamp=.venv/.requirements-$req_hash
 if [[ -x .venv/bin/python && -f $venv_stamp ]]; then
   say "virtualenv .venv: up to date ($(.venv/bin/python --version))"
@@ -69,7 +69,19 @@ else
   fi
   say "installing pinned Python packages from tools/requirements.txt"
   .venv/bin/pip install -q --disable-pip-version-check -r tools/requirements.txt
+  # the project's own tools as the package `cbtools` (tools/pyproject.toml), editable: imports
+  # like `from cbtools.hil import metrics` resolve to this checkout's tools/ (docs/dev/tools.md)
+  say "installing the project's tools (cbtools) editable from tools/"
+  .venv/bin/pip install -q --disable-pip-version-check --no-build-isolation --no-deps -e tools
   rm -f .venv/.requirements-* && touch "$venv_stamp"
+fi
+# cbtools must resolve to THIS checkout (a venv shared with another clone or worktree points at
+# that one's tools/: reinstall here, or give the worktree its own venv, docs/dev/tools.md)
+here_tools=$(cd tools && pwd -P)
+got_tools=$(cd / && "$PWD/.venv/bin/python" -c 'import os, cbtools; print(os.path.realpath(os.path.dirname(cbtools.__file__)))' 2>/dev/null || true)
+if [[ $got_tools != "$here_tools" ]]; then
+  say "cbtools resolves to '${got_tools:-nothing}', not $here_tools: installing it editable from here"
+  .venv/bin/pip install -q --disable-pip-version-check --no-build-isolation --no-deps -e tools
 fi
 if ((${#missing[@]} == 0)) && [[ -f $venv_stamp ]]; then
   say "nothing to do"

@@ -11,9 +11,8 @@ import numpy as np
 import pytest
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-sys.path.insert(0, os.path.join(ROOT, "tools", "can"))
-import cb_can_layout as L  # noqa: E402
-import gen_dbc  # noqa: E402
+from cbtools.can import cb_can_layout as L
+from cbtools.can import gen_dbc
 
 DBC = os.path.join(ROOT, "proto", "cb.dbc")
 VEC = os.path.join(ROOT, "build", os.environ.get("VARIANT", "rel"), "bin", "can_codec_vectors")

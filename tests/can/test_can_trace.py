@@ -15,9 +15,8 @@ import cantools
 import pytest
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-sys.path.insert(0, os.path.join(ROOT, "tools", "can"))
-import cb_can_layout as L  # noqa: E402
-import cbtrace  # noqa: E402
+from cbtools.can import cb_can_layout as L
+from cbtools.can import cbtrace
 
 BIN = os.path.join(ROOT, "build", os.environ.get("VARIANT", "rel"), "bin")
 DBC = os.path.join(ROOT, "proto", "cb.dbc")

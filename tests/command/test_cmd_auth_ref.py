@@ -9,15 +9,12 @@ import os
 import random
 import shutil
 import subprocess
-import sys
 
 import pytest
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-sys.path.insert(0, os.path.join(ROOT, "build", "gen", "lcm", "python"))
-sys.path.insert(0, os.path.join(ROOT, "tools", "hil"))
-import cbauth  # noqa: E402
-from cblcm import command  # noqa: E402
+from cbtools.hil import cbauth
+from cbtools.lcm.lcmtypes import command
 
 REF = os.path.join(ROOT, "build", os.environ.get("VARIANT", "rel"), "bin", "cmd_auth_ref")
 

@@ -16,10 +16,8 @@ import time
 import pytest
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-sys.path.insert(0, os.path.join(ROOT, "tools", "lcm"))
-sys.path.insert(0, os.path.join(ROOT, "tools", "hil"))
-import cbhub  # noqa: E402
-import live  # noqa: E402
+from cbtools.lcm import cbhub
+from cbtools.hil import live
 
 REJ_AUTH = 13  # cmd_reason_t CMD_REJ_AUTH (firmware/command/cmd_sm.h)
 # the ack names the verdict in its text (cmd_auth.c verdict_text)
@@ -38,7 +36,7 @@ def sign(m, key, nonce):
 
 @pytest.fixture(scope="module")
 def session(tmp_path_factory):
-    from cblcm import command, command_ack, wbc_state
+    from cbtools.lcm.lcmtypes import command, command_ack, wbc_state
     tmp = tmp_path_factory.mktemp("auth")
     key = os.urandom(32)
     kf = tmp / "robot.key"

@@ -3,7 +3,6 @@ classified from the emulator's truth. The classifier is checked on doctored copi
 short push_back run (the session fixture in conftest.py): untouched (balanced), a soft descent,
 a fast fall, a failed settle criterion, a missing truth record."""
 import os
-import sys
 
 import numpy as np
 import pytest
@@ -11,10 +10,9 @@ import pytest
 from hilrun import truth_array
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-sys.path.insert(0, os.path.join(ROOT, "tools", "hil"))
 
-import campaign  # noqa: E402
-import faults  # noqa: E402
+from cbtools.hil import campaign
+from cbtools.hil import faults
 
 T_FAULT = 1.5
 
@@ -31,7 +29,7 @@ def classify(d, passed=True, reasons=None):
 def test_campaign_file_covers_every_kind_with_the_issue_targets():
     c = campaign.load_campaign(os.path.join(ROOT, "hil", "campaigns", "faults.yaml"))
     kinds = {f["kind"] for cs in c["cases"] for f in cs["faults"]}
-    import fault_kinds
+    from cbtools.hil import fault_kinds
     assert kinds == set(fault_kinds.KINDS), set(fault_kinds.KINDS) ^ kinds  # every C kind
     per_kind = {}
     for cs in c["cases"]:

@@ -7,7 +7,6 @@ import json
 import math
 import os
 import re
-import sys
 
 import numpy as np
 import pytest
@@ -15,11 +14,10 @@ import pytest
 from hilrun import run_hil
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-sys.path.insert(0, os.path.join(ROOT, "tools", "can"))
 SCEN = os.path.join(ROOT, "tests", "hil", "scenarios")
 
-import cbtrace  # noqa: E402
-import cb_can_layout as L  # noqa: E402
+from cbtools.can import cbtrace
+from cbtools.can import cb_can_layout as L
 
 
 def _truth(d):

@@ -6,7 +6,6 @@ torques, joint velocities, CoM, the fall detector); the detections come from sum
 import json
 import os
 import re
-import sys
 
 import numpy as np
 import pytest
@@ -15,8 +14,6 @@ from hilrun import run_hil
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 SCEN = os.path.join(os.path.dirname(__file__), "scenarios")
-sys.path.insert(0, os.path.join(ROOT, "tools", "lcm"))
-sys.path.insert(0, os.path.join(ROOT, "tools", "hil"))
 
 T_FAULT = 1.5  # every fault scenario here starts its fault at 1.5 s
 LEAN = ("--isolated", "--lean")
@@ -34,7 +31,7 @@ def truth(d):
 
 
 def joint(name):
-    import metrics
+    from cbtools.hil import metrics
     return metrics.joint_index(name)
 
 
@@ -95,12 +92,12 @@ def test_arm_board_dead_robot_keeps_balancing(arm_dead):
 
 def test_silent_board_latency_on_cb_fault(arm_dead):
     """The same detection as published on CB_FAULT, read back from the run's LCM log."""
-    import cblog
+    from cbtools.lcm import cblog
     p, d, s = arm_dead
     log = cblog.load(str(d / "lcm.log"), channels=["CB_FAULT"])
     f = log["CB_FAULT"]
     names = list(f["target_name_str"])
-    import cblcm
+    from cbtools.lcm import lcmtypes as cblcm
     k = [i for i, n in enumerate(names) if n == "r_elbow"
          and f["kind"][i] == cblcm.fault.KIND_BOARD_SILENT]
     assert len(k) == 1, names
@@ -123,7 +120,7 @@ def test_leg_board_dead_controlled_descent_not_all_off(tmp_path):
     assert det[0]["latency_ms"] <= 3.0 and det[1]["latency_ms"] <= 12.0
     t_desc = det[1]["t_s"]
     # the WBC reports DESCENT (command.MODE_DESCENT = 6) from then on
-    import rec_diff
+    from cbtools.hil import rec_diff
     rec = rec_diff.read_rec(str(d))
     modes = rec["mode"][rec["t_us"] >= t_desc * 1e6 + 1000]
     assert modes.size > 1000 and np.all(modes == 6)
@@ -216,7 +213,7 @@ def test_joint_process_death_survivors_run_valves_null(tmp_path):
 
 def test_fault_names_agree_with_cb_fault():
     """The kind / reaction names of the JSON reports index the CB_FAULT constants."""
-    import cblcm
+    from cbtools.lcm import lcmtypes as cblcm
     src = open(os.path.join(ROOT, "firmware", "apps", "wbc_fw_main.c")).read()
 
     def table(name):

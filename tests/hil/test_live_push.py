@@ -12,11 +12,9 @@ import numpy as np
 import pytest
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-sys.path.insert(0, os.path.join(ROOT, "tools", "lcm"))
-sys.path.insert(0, os.path.join(ROOT, "tools", "hil"))
-import cbhub  # noqa: E402
-import cblog  # noqa: E402
-import live  # noqa: E402
+from cbtools.lcm import cbhub
+from cbtools.lcm import cblog
+from cbtools.hil import live
 
 H_S = 0.0002  # emulator step (CB_JOINT_PERIOD_US)
 DURATION_S = 4.0
@@ -49,7 +47,7 @@ def session(tmp_path_factory):
              "--short", "--realtime", "--run-dir", str(d), "--quiet", "--no-plots",
              "--lcm-url", hub.url], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         try:
-            from cblcm import truth
+            from cbtools.lcm.lcmtypes import truth
             lc = live.connect(hub.url)
             first = None
             deadline = time.monotonic() + 900  # may wait for other HIL runs (one at a time)
@@ -64,7 +62,7 @@ def session(tmp_path_factory):
             lc.unsubscribe(sub)
             # commanded start: 1.5 s ahead of it, on a step boundary
             t_push = round((max(newest) * 1e-6 + 1.5) / H_S) * H_S
-            import push as pushtool
+            from cbtools.hil import push as pushtool
             args = pushtool.parse_args(["--at", "chest", "--dir", "back", "--force", "80",
                                         "--duration", "0.3", "--profile", "step",
                                         "--t", f"{t_push:.4f}"])

@@ -8,9 +8,7 @@ import sys
 import pytest
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-sys.path.insert(0, os.path.join(ROOT, "tools", "hil"))
-import cmd as cmdtool  # noqa: E402
-import push  # noqa: E402
+from cbtools.hil import push
 
 NO_HUB = "tcpq://127.0.0.1:9"  # nothing listens on the discard port
 

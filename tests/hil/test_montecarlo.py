@@ -2,17 +2,15 @@
 robot gets, and the statistics, checked against independent references (scipy's Wilson
 interval, a logistic model with known coefficients)."""
 import os
-import sys
 
 import numpy as np
 import pytest
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-sys.path.insert(0, os.path.join(ROOT, "tools", "hil"))
 
-import campaign  # noqa: E402
-import montecarlo as mc  # noqa: E402
-import scenario  # noqa: E402
+from cbtools.hil import campaign
+from cbtools.hil import montecarlo as mc
+from cbtools.hil import scenario
 
 CAMPAIGN = os.path.join(ROOT, "hil", "campaigns", "montecarlo.yaml")
 

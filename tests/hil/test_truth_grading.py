@@ -2,7 +2,6 @@
 evaluated fails with its reason. Each test doctors a copy of one real short push_back run
 (the session fixture in conftest.py) and evaluates it with tools/hil/metrics.py."""
 import os
-import sys
 
 import numpy as np
 import pytest
@@ -10,12 +9,10 @@ import pytest
 from hilrun import truth_array
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-sys.path.insert(0, os.path.join(ROOT, "tools", "hil"))
-sys.path.insert(0, os.path.join(ROOT, "tools", "lcm"))
 
-import cblog  # noqa: E402
-import metrics  # noqa: E402
-import scenario  # noqa: E402
+from cbtools.lcm import cblog
+from cbtools.hil import metrics
+from cbtools.hil import scenario
 
 
 
@@ -138,7 +135,7 @@ def test_hull_margin_against_known_geometry():
 def test_quality_bounds_tool_covers_the_run(run_copy):
     """tools/hil/quality_bounds.py proposes bounds that the run it came from meets, with the
     stated margin, and that the scenario schema accepts."""
-    import quality_bounds
+    from cbtools.hil import quality_bounds
     s = scenario.load("push_back")
     b = quality_bounds.propose(s, [str(run_copy)], margin=1.5)
     s["pass"]["quality"] = b

@@ -6,18 +6,15 @@ import math
 import os
 import re
 import subprocess
-import sys
 import time
 
 import numpy as np
-import pytest
 
 HERE = os.path.dirname(__file__)
 ROOT = os.path.abspath(os.path.join(HERE, "..", ".."))
-sys.path.insert(0, os.path.join(ROOT, "tools", "lcm"))
-import cbhub  # noqa: E402
-import cblog  # noqa: E402
-import cblcm  # noqa: E402
+from cbtools.lcm import cbhub
+from cbtools.lcm import cblog
+from cbtools.lcm import lcmtypes as cblcm
 import lcm  # noqa: E402
 
 DEMO = os.path.join(ROOT, "build", "rel", "bin", "cb_tlm_demo")

@@ -7,15 +7,11 @@ import random
 import re
 import struct
 import subprocess
-import sys
 
-import numpy as np
 import pytest
 
 HERE = os.path.dirname(__file__)
-sys.path.insert(0, HERE)
-sys.path.insert(0, os.path.join(HERE, "..", "..", "tools", "lcm"))
-import cblog  # noqa: E402
+from cbtools.lcm import cblog
 import lcm_parse  # noqa: E402
 
 ROOT = lcm_parse.ROOT

@@ -5,16 +5,14 @@ parser's verdict and message on good and bad lists."""
 import json
 import os
 import subprocess
-import sys
 
 import pytest
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-sys.path.insert(0, os.path.join(ROOT, "tools", "hil"))
 TABLE = os.path.join(ROOT, "build", "rel", "bin", "cb_fault_table")
 
-import fault_kinds as faults  # noqa: E402
-import scenario  # noqa: E402
+from cbtools.hil import fault_kinds as faults
+from cbtools.hil import scenario
 
 
 def _c(args):

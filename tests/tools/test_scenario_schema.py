@@ -3,15 +3,13 @@ every shipped scenario and campaign is valid, and each kind of bad field gets it
 import glob
 import json
 import os
-import sys
 
 import pytest
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-sys.path.insert(0, os.path.join(ROOT, "tools", "hil"))
 
-import campaign  # noqa: E402
-import scenario  # noqa: E402
+from cbtools.hil import campaign
+from cbtools.hil import scenario
 
 
 def test_shipped_scenarios_and_campaigns_are_valid():

@@ -8,7 +8,6 @@ cantools from proto/cb.dbc (independent of the firmware's codec), then compared 
 run itself recorded: one command frame per bus and one state frame per joint for every WBC
 cycle, sequence counters in order, commanded torques equal to the WBC's flight recorder,
 reported joint angles equal to the emulator's ground truth."""
-import json
 import os
 import sys
 
@@ -17,9 +16,7 @@ import cantools
 import numpy as np
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-sys.path.insert(0, os.path.join(ROOT, "tools", "hil"))
-sys.path.insert(0, os.path.join(ROOT, "tools", "lcm"))
-import metrics  # noqa: E402
+from cbtools.hil import metrics
 
 BUSES = ["r_leg", "l_leg", "torso_neck", "r_arm", "l_arm"]
 
@@ -92,7 +89,6 @@ def _joints():
     return [j.get("name") for j in root.findall("joint")]
 
 
-sys.path.insert(0, os.path.join(ROOT, "tools", "can"))
 JOINTS = _joints()
 
 if __name__ == "__main__":

@@ -8,11 +8,9 @@ import sys
 import numpy as np
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-sys.path.insert(0, os.path.join(ROOT, "tools", "hil"))
-sys.path.insert(0, os.path.join(ROOT, "tools", "lcm"))
 
-import cblog  # noqa: E402
-import rec_diff  # noqa: E402
+from cbtools.lcm import cblog
+from cbtools.hil import rec_diff
 
 N = 25
 

@@ -12,9 +12,8 @@ import json
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import cb_can_layout as L  # noqa: E402
-import cbtrace  # noqa: E402
+from cbtools.can import cb_can_layout as L
+from cbtools.can import cbtrace
 
 
 def main(argv=None):

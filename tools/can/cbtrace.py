@@ -13,12 +13,9 @@ Bit counts (ISO 11898-1:2015):
 """
 import bisect
 import collections
-import os
 import statistics
-import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import cb_can_layout as L  # noqa: E402
+from cbtools.can import cb_can_layout as L
 
 FD_DLC_LENS = [0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64]
 

@@ -10,8 +10,7 @@ through cantools.
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import cb_can_layout as L  # noqa: E402
+from cbtools.can import cb_can_layout as L
 
 
 def c_float(v):

@@ -8,8 +8,7 @@ The generated file is committed; tests/can/test_can_dbc.py fails if it is out of
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import cb_can_layout as L  # noqa: E402
+from cbtools.can import cb_can_layout as L
 
 
 def _range(length, signed, scale):

@@ -29,7 +29,6 @@ import subprocess
 import sys
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-sys.path.insert(0, os.path.join(ROOT, "build", "gen", "lcm", "python"))
 
 BUSES = ["r_leg", "l_leg", "torso_neck", "r_arm", "l_arm"]
 CANFD_MTU = 72
@@ -130,7 +129,7 @@ def can_regressions(run, out):
 
 def lcm_frames(run):
     import lcm
-    from cblcm import robot_state, wbc_state
+    from cbtools.lcm.lcmtypes import robot_state, wbc_state
     states, wbcs = [], []
     for e in lcm.EventLog(os.path.join(run, "lcm.log"), "r"):
         if e.channel == "CB_STATE" and len(states) < 400:
@@ -141,7 +140,7 @@ def lcm_frames(run):
 
 
 def lcm_seeds(run, out, states, wbcs):
-    from cblcm import command as C
+    from cbtools.lcm.lcmtypes import command as C
     d = os.path.join(out, "corpus", "lcm_cmd")
     clear(d)
     with open(os.path.join(ROOT, "hil", "scenarios", "push_back.json")) as f:

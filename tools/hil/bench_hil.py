@@ -24,10 +24,10 @@ def main(argv):
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(a.repeat):
             d = os.path.join(tmp, str(i))
-            p = subprocess.run([sys.executable, os.path.join(HERE, "run.py"), "--scenario",
-                                a.scenario, "--run-dir", d, "--quiet", "--no-plots"],
-                               capture_output=True, text=True,
-                               env=dict(os.environ, CB_FREE_PORT="1"))
+            subprocess.run([sys.executable, os.path.join(HERE, "run.py"), "--scenario",
+                            a.scenario, "--run-dir", d, "--quiet", "--no-plots"],
+                           capture_output=True, text=True,
+                           env=dict(os.environ, CB_FREE_PORT="1"))
             s = json.load(open(os.path.join(d, "summary.json")))
             rtfs.append(s["rtf"])
             print(f"bench_hil: run {i + 1}: {a.scenario} {s['duration_s']:g} s simulated, "

@@ -30,17 +30,15 @@ import hashlib
 import json
 import math
 import os
-import subprocess
 import sys
 import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.abspath(os.path.join(HERE, "..", ".."))
-sys.path.insert(0, HERE)
 
-import faults as fc  # noqa: E402
-import montecarlo as mc  # noqa: E402
-import scenario as scen  # noqa: E402
+from cbtools.hil import faults as fc
+from cbtools.hil import montecarlo as mc
+from cbtools.hil import scenario as scen
 
 G = 9.81
 BUILD = ""  # build_id() of this checkout, set in main()
@@ -69,7 +67,6 @@ def run_one(root, s, out_dir, build, timeout_s=900):
     import json as _j
     import os as _o
     import subprocess as _sp
-    import sys as _sys
     import time as _t
     key = _h.sha256((_j.dumps(s, sort_keys=True) + build).encode()).hexdigest()[:16]
     d = _o.path.join(out_dir, "runs", key)
@@ -83,10 +80,7 @@ def run_one(root, s, out_dir, build, timeout_s=900):
     sp = _o.path.join(d, "scenario.json")
     with open(sp, "w") as f:
         _j.dump(s, f, indent=1, sort_keys=True)
-    sys_path = _o.path.join(root, "tools", "hil")
-    if sys_path not in _sys.path:
-        _sys.path.insert(0, sys_path)
-    import supervisor  # PDEATHSIG + own group: a killed worker takes its run down with it
+    from cbtools.hil import supervisor  # PDEATHSIG + own group: a killed worker takes its run down with it
     t0 = _t.monotonic()
     p = _sp.run([_o.path.join(root, ".venv", "bin", "python"), _o.path.join(root, "tools", "hil", "run.py"),
                  "--scenario", sp, "--run-dir", d, "--lean", "--quiet"],

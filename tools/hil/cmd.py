@@ -25,9 +25,8 @@ import sys
 import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
-import cbauth  # noqa: E402
-import live  # noqa: E402
+from cbtools.hil import cbauth
+from cbtools.hil import live
 
 # cmd_reason_t CMD_REJ_AUTH, cmd_field_t CMD_F_T_US / CMD_F_SEQ (firmware/command/cmd_sm.h)
 REJ_AUTH, F_T_US, F_SEQ = 13, 0, 1
@@ -48,7 +47,7 @@ def num(text, what):
 
 def build(a):
     """(mode, set_mask, com[3], kp[3], kd[3]) from the arguments, all checked."""
-    from cblcm import command as C
+    from cbtools.lcm.lcmtypes import command as C
     com, kp, kd = [0.0] * 3, [0.0] * 3, [0.0] * 3
     if a.what == "mode":
         if len(a.args) != 1 or a.args[0].upper() not in MODES:
@@ -92,7 +91,7 @@ def main(argv):
     except ValueError as e:
         print(f"cmd: {e}", file=sys.stderr)
         return 2
-    from cblcm import command, command_ack, wbc_state
+    from cbtools.lcm.lcmtypes import command, command_ack, wbc_state
     try:
         lc = live.connect(a.url)
     except live.LiveError as e:

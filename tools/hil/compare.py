@@ -27,11 +27,9 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.abspath(os.path.join(HERE, "..", ".."))
-sys.path.insert(0, HERE)
-sys.path.insert(0, os.path.join(ROOT, "tools", "lcm"))
 
-import metrics  # noqa: E402
-import scenario as scen  # noqa: E402
+from cbtools.hil import metrics
+from cbtools.hil import scenario as scen
 
 CONTROLLERS = ("compliant", "position")
 LABEL = {"compliant": "compliant (paper)", "position": "position-based (baseline)"}

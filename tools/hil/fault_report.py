@@ -28,10 +28,8 @@ import functools
 import json
 import os
 import re
-import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.join(HERE, "..", "can"))
 
 SUPPLY_NOMINAL_MPA = 21.0
 SUPPLY_LOW_MPA = 18.0  # CB_WBC_SUPPLY_LOW_PA (firmware/apps/wbc_fw_main.c)
@@ -73,10 +71,9 @@ def injected_list(s):
 
 @functools.lru_cache(maxsize=None)
 def _bus_of(joint_name):
-    import cb_can_layout
+    from cbtools.can import cb_can_layout
     try:
-        sys.path.insert(0, HERE)
-        import metrics
+        from cbtools.hil import metrics
         j = metrics.joint_index(joint_name)
     except (ValueError, ImportError):
         return None

@@ -39,7 +39,7 @@ class FaultCampaignError(ValueError):
 
 def layer_of(root, kind):
     """The kind's layer, from the C table (tools/hil/fault_kinds.py reads cb_fault_plan.c)."""
-    import fault_kinds
+    from cbtools.hil import fault_kinds
     return fault_kinds.KINDS.get(kind, {}).get("layer", "?")
 
 
@@ -90,7 +90,7 @@ def scenarios(c, base):
 def classify(run_dir, s, r):
     """Outcome of one run from its truth record (+ the verdict run.py computed on truth).
     Returns a dict of report fields."""
-    from metrics import Truth, Unevaluable
+    from cbtools.hil.metrics import Truth, Unevaluable
     out = {"outcome": "unevaluable", "why": ""}
     if r.get("error"):
         out["why"] = r["error"]
@@ -153,7 +153,7 @@ def plot_case(run_dir, s, png, title):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from metrics import Truth
+    from cbtools.hil.metrics import Truth
     tr = Truth(run_dir)
     t, com, vcom, base = tr["t_s"], tr["com_w"], tr["com_vel_w"], tr["base_pos_w"]
     fig, ax = plt.subplots(3, 1, figsize=(7, 5.5), sharex=True)
@@ -237,7 +237,7 @@ def run(c, client, out, prog, root, build, base):
     """Submit every case, classify as they finish; rows in case order."""
     from dask.distributed import as_completed
 
-    from campaign import run_one
+    from cbtools.hil.campaign import run_one
     items = list(scenarios(c, base))
     prog.total = len(items)
     futs = []

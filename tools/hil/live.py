@@ -2,12 +2,10 @@
 wait for a message on a channel, with readable errors when nothing is running."""
 import os
 import select
-import sys
 import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.abspath(os.path.join(HERE, "..", ".."))
-sys.path.insert(0, os.path.join(ROOT, "build", "gen", "lcm", "python"))
 
 DEFAULT_URL = "tcpq://127.0.0.1:7700"
 

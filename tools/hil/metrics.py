@@ -23,12 +23,10 @@ skip. docs/scenarios.md lists the criteria and the quality bounds.
 """
 import json
 import os
-import sys
 
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.join(HERE, "..", "lcm"))
 
 G = 9.81
 MODE_GCOMP_HUNG, MODE_GCOMP, MODE_BALANCE = 2, 3, 4  # cblcm.command.MODE_*
@@ -92,7 +90,7 @@ def load_recorder(run_dir):
     path = os.path.join(run_dir, "wbc.rec")
     if not os.path.exists(path):
         return None
-    import cblog
+    from cbtools.lcm import cblog
     data = open(path, "rb").read()
     msgs, i = [], 0
     while i + 4 <= len(data):
@@ -115,7 +113,7 @@ def load_wbc(run_dir):
     path = os.path.join(run_dir, "lcm.log")
     if not os.path.exists(path):
         return None
-    import cblog
+    from cbtools.lcm import cblog
     log = cblog.load(path, channels=["CB_WBC"])
     try:
         return log["CB_WBC"]

@@ -113,7 +113,7 @@ def scenario(c, base, x, i):
 def run(c, client, out, prog, root, build, base):
     from dask.distributed import as_completed
 
-    from campaign import run_one
+    from cbtools.hil.campaign import run_one
     X = samples(c)
     prog.total = len(X)
     names = problem(c)["names"]

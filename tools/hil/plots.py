@@ -16,7 +16,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-import metrics  # noqa: E402
+from cbtools.hil import metrics
 
 MG = 93.7 * 9.81
 

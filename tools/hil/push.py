@@ -23,8 +23,7 @@ import os
 import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
-import live  # noqa: E402
+from cbtools.hil import live
 
 ROOT = live.ROOT
 DIRS = {"back": (-1, 0, 0), "backward": (-1, 0, 0), "forward": (1, 0, 0), "front": (1, 0, 0),
@@ -107,7 +106,7 @@ def plan(a):
 
 def send(lc, p, seq=1):
     """Publish the push; returns the message."""
-    from cblcm import push
+    from cbtools.lcm.lcmtypes import push
     m = push()
     m.t_us = 0 if p["t"] is None else int(round(p["t"] * 1e6))
     m.seq = seq
@@ -146,7 +145,7 @@ def main(argv):
     except ValueError as e:
         print(f"push: {e}", file=sys.stderr)
         return 2
-    from cblcm import truth
+    from cbtools.lcm.lcmtypes import truth
     try:
         lc = live.connect(a.url)
     except live.LiveError as e:

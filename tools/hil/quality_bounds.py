@@ -15,10 +15,9 @@ import os
 import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
 
-import metrics  # noqa: E402
-import scenario as scen  # noqa: E402
+from cbtools.hil import metrics
+from cbtools.hil import scenario as scen
 
 GROUND = ("corner_fz_rms_N", "corner_fz_max_N", "cop_err_rms_m", "cop_err_max_m")
 ALWAYS = ("com_est_rms_m", "com_est_max_m")

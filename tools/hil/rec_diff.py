@@ -19,9 +19,8 @@ import sys
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.join(HERE, "..", "lcm"))
 
-import cblog  # noqa: E402
+from cbtools.lcm import cblog
 
 
 def read_rec(path):

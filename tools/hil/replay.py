@@ -29,7 +29,6 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.abspath(os.path.join(HERE, "..", ".."))
 URDF = os.path.join(ROOT, "proto", "model", "cb.urdf")
 ACTUATORS = os.path.join(ROOT, "proto", "model", "cb_actuators.json")
-sys.path.insert(0, os.path.join(ROOT, "build", "gen", "lcm", "python"))
 
 CONTACT_N_PER_M = 1000.0  # arrow length scale, contacts: 1 mm / N
 PUSH_N_PER_M = 500.0      # pushes: 2 mm / N
@@ -64,7 +63,7 @@ def load_wbc_rec(run_dir):
     path = os.path.join(run_dir, "wbc.rec")
     if not os.path.exists(path):
         return None
-    from cblcm import wbc_state
+    from cbtools.lcm.lcmtypes import wbc_state
     data = open(path, "rb").read()
     rows, i = [], 0
     while i + 4 <= len(data):
@@ -160,7 +159,7 @@ class Kin:
 
 def hull2d(pts):
     """Convex hull (counter-clockwise) of 2-D points: the one the metrics judge the CoP on."""
-    import metrics  # tools/hil, beside this file
+    from cbtools.hil import metrics  # tools/hil, beside this file
     return [tuple(v) for v in metrics.hull_ccw(np.asarray(pts, float))]
 
 
@@ -178,7 +177,6 @@ def _scene_commands(kin, scenario):
 
     def P(*parts):
         return Path(tuple(parts))
-    pin = kin.pin
     joint_names = [kin.model.names[j] for j in range(1, kin.model.njoints)]
     for go in kin.visual.geometryObjects:
         geo = go.geometry
@@ -328,8 +326,7 @@ def write(run_dir, scenario=None, hz=40.0, out=None):
         summ = os.path.join(run_dir, "summary.json")
         name = json.load(open(summ)).get("scenario") if os.path.exists(summ) else None
         if name:
-            sys.path.insert(0, HERE)
-            import scenario as scen
+            from cbtools.hil import scenario as scen
             try:
                 scenario = scen.load(name)
             except scen.ScenarioError:

@@ -12,9 +12,8 @@ import os
 import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
 
-import scenario as scen  # noqa: E402
+from cbtools.hil import scenario as scen
 
 
 def mm(x):
@@ -62,7 +61,7 @@ def row_quality(r, bounds):
 
 
 def main(argv):
-    import metrics
+    from cbtools.hil import metrics
     runs = []
     for d in argv:  # judged again with the scenario files as they are now
         with open(os.path.join(d, "summary.json")) as f:

@@ -25,11 +25,9 @@ import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.abspath(os.path.join(HERE, "..", ".."))
-sys.path.insert(0, HERE)
-sys.path.insert(0, os.path.join(ROOT, "tools", "lcm"))
 
-import scenario as scen  # noqa: E402
-import supervisor as sup  # noqa: E402
+from cbtools.hil import scenario as scen
+from cbtools.hil import supervisor as sup
 
 BIN = os.path.join(ROOT, "build", os.environ.get("VARIANT", "rel"), "bin")
 LCM_JAR = "/usr/share/java/lcm.jar"
@@ -114,8 +112,7 @@ def _wait_port(port, su, timeout):
 
 
 def can_buses():
-    sys.path.insert(0, os.path.join(ROOT, "tools", "can"))
-    import cb_can_layout
+    from cbtools.can import cb_can_layout
     return list(cb_can_layout.BUSES)
 
 
@@ -123,7 +120,7 @@ def bus_loads(run_dir, buses):
     """Load per bus from this run's traces. Worst-case bit stuffing for every frame (cached
     by frame shape); exact stuffing on the first 2000 frames, scaled (cbtrace is exact but
     slow in Python)."""
-    import cbtrace
+    from cbtools.can import cbtrace
     out = {}
     for b in buses:
         path = os.path.join(run_dir, f"{b}.log")
@@ -269,7 +266,7 @@ def _robot_key(run_dir, interactive):
     $CB_ROBOT_KEY if set; the user's robot key for an interactive session (`make cmd` signs
     with it; created like `make key` if absent); else a fresh per-run key, run_dir/robot.key
     (mode 0600), which the scripted operator signs with."""
-    import cbauth
+    from cbtools.hil import cbauth
     if os.environ.get("CB_ROBOT_KEY"):
         path = os.environ["CB_ROBOT_KEY"]
     elif interactive:
@@ -296,7 +293,7 @@ def _replay(s, run_dir):
     """runs/<ts>/replay.html, the offline 3-D replay (tools/hil/replay.py). A failure here is
     reported but does not change the run's verdict."""
     try:
-        import replay
+        from cbtools.hil import replay
         print(f"hil: 3-D replay {_show(replay.write(run_dir, s))} (open it in a browser)")
     except Exception as e:  # noqa: BLE001 - the run itself is done; say what went wrong
         print(f"hil: WARNING: no 3-D replay: {type(e).__name__}: {e}", file=sys.stderr)
@@ -477,16 +474,16 @@ def run(args):
     result["bus_load"] = bus_loads(run_dir, buses)
     result["cpu_s"] = cpu_split(run_dir, result.get("emulator_done", ""))
     result["wall_s"] = time.monotonic() - t0
-    import metrics
+    from cbtools.hil import metrics
     result.update(metrics.evaluate(s, run_dir, short=args.short))
     result.update(_timing(run_dir))
-    import fault_report
+    from cbtools.hil import fault_report
     result["faults"] = fault_report.block(s, run_dir, emu_faults, result.get("emulator_done", ""),
                                           dur)
     with open(os.path.join(run_dir, "summary.json"), "w") as f:
         json.dump(result, f, indent=1, sort_keys=True)
     if not (args.no_plots or args.lean):
-        import plots
+        from cbtools.hil import plots
         plots.render(s, run_dir)
     if not args.lean:
         _replay(s, run_dir)
@@ -502,7 +499,7 @@ def main(argv):
             return 0
         s = scen.load(args.scenario)
         if s.get("compare") and not (args.controller or args.lean):  # issue 14: both, one figure
-            import compare
+            from cbtools.hil import compare
             compare.run_pair(args.scenario, short=args.short)
             return 0
         return run(args)

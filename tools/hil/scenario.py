@@ -2,10 +2,8 @@
 import json
 import math
 import os
-import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import fault_kinds as _faults  # noqa: E402
+from cbtools.hil import fault_kinds as _faults
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 SCENARIO_DIR = os.path.join(ROOT, "hil", "scenarios")

@@ -14,7 +14,6 @@ for the ~60 objects of a frame; one message per frame has no such limit. Frames 
 second are printed every 5 s; the page logs what it draws (CB_LIVE_FPS) to its console.
 """
 import argparse
-import json
 import os
 import signal
 import subprocess
@@ -24,9 +23,8 @@ import time
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
-import live  # noqa: E402
-import replay  # noqa: E402
+from cbtools.hil import live
+from cbtools.hil import replay
 
 
 def state_of(t, w):
@@ -56,7 +54,7 @@ def main(argv):
         return 2
     scenario = None
     if a.scenario:
-        import scenario as scen
+        from cbtools.hil import scenario as scen
         try:
             scenario = scen.load(a.scenario)
         except scen.ScenarioError as e:
@@ -70,7 +68,7 @@ def main(argv):
     import tornado.ioloop
     import tornado.web
     import tornado.websocket
-    from cblcm import truth, wbc_state
+    from cbtools.lcm.lcmtypes import truth, wbc_state
     kin = replay.Kin()
     rest = {"t": 0.0, "base_pos": [0, 0, 0.8], "base_quat_wxyz": [1, 0, 0, 0],
             "q": np.zeros(34), "com": [0, 0, 0.8], "cop": [np.nan] * 3, "corner_fz": np.zeros(8)}

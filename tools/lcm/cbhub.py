@@ -4,7 +4,7 @@ Loopback only: the hub listens on 127.0.0.1 clients use tcpq://127.0.0.1:PORT.
 
 Python API (tests, run scripts):
 
-    from cbhub import Hub, Logger
+    from cbtools.lcm.cbhub import Hub, Logger
     with Hub() as hub:                          # free loopback port, killed on exit
         with Logger(hub.url, "run.lcmlog"):     # returns once the logger records
             ...                                 # run processes with LCM_DEFAULT_URL=hub.url

@@ -1,6 +1,5 @@
 """Load CB LCM logs (lcm-logger format) into numpy arrays, one table per channel.
 
-    import sys; sys.path.insert(0, "tools/lcm"); import cblog
     log = cblog.load("build/runs/x/run.lcmlog")
     st = log["CB_STATE"]             # cblog.Channel
     st.t_us                          # (N,) int64, simulated time of each message
@@ -24,11 +23,9 @@ import numpy as np
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 GEN_PY = os.path.join(ROOT, "build", "gen", "lcm", "python")
-if GEN_PY not in sys.path:
-    sys.path.insert(0, GEN_PY)
 
 import lcm  # noqa: E402
-import cblcm  # noqa: E402  (generated; `make` builds it)
+from cbtools.lcm import lcmtypes as cblcm
 
 #: Channel name -> LCM type (class). Same names as firmware/port/linux/tlm_channels.h
 #: (tests/lcm checks that the two lists agree).

@@ -20,10 +20,8 @@ import sys
 import threading
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import cbhub  # noqa: E402
-import cblog  # noqa: E402
-import cblcm  # noqa: E402
+from cbtools.lcm import cbhub
+from cbtools.lcm import lcmtypes as cblcm
 import lcm  # noqa: E402
 
 ROOT = cbhub.__file__ and os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))

@@ -26,8 +26,7 @@ import os
 import struct
 import sys
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "model"))
-import gen_model_c  # noqa: E402  (reuse the model loader, read-only)
+from cbtools.model import gen_model_c
 
 MAX_SEG = 6
 ARM_TOL = 0.0025      # design tolerance on max |r_fit - r| / |r| (issue 5 target: 0.005)

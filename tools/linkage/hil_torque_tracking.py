@@ -22,8 +22,7 @@ import sys
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.join(HERE, "..", "hil"))
-import metrics  # noqa: E402  (Truth, load_recorder)
+from cbtools.hil import metrics
 
 PITCH = ("r_hip_flex", "r_knee", "r_ankle_flex", "l_hip_flex", "l_knee", "l_ankle_flex")
 MODE_BALANCE = 4

@@ -1,9 +1,10 @@
 # Linkage polynomial fit (paper §IV-A): build/gen/cb_linkage_poly.{h,c} for the joint image and
-# the fit report, from the model files. Stdlib-only Python (no venv needed).
+# the fit report, from the model files (stdlib-only Python, run from the venv where cbtools is
+# installed: it reuses tools/model/gen_model_c.py's model loader).
 LINKAGE_REPORT := $(GEN)/cb_linkage_fit_report.md
-$(GEN)/cb_linkage_poly.c $(GEN)/cb_linkage_poly.h $(LINKAGE_REPORT) &: $(MODEL_SRC) tools/linkage/fit_linkage.py tools/model/gen_model_c.py
+$(GEN)/cb_linkage_poly.c $(GEN)/cb_linkage_poly.h $(LINKAGE_REPORT) &: $(MODEL_SRC) tools/linkage/fit_linkage.py tools/model/gen_model_c.py | $(STAMP_SETUP)
 	@mkdir -p $(GEN)
-	python3 tools/linkage/fit_linkage.py $(MODEL_SRC) $(GEN) $(LINKAGE_REPORT)
+	$(VENV_PY) tools/linkage/fit_linkage.py $(MODEL_SRC) $(GEN) $(LINKAGE_REPORT)
 # Refresh the committed copy of the fit report (tests/joint/test_linkage_report.py checks it).
 .PHONY: linkage-report
 linkage-report: $(LINKAGE_REPORT)

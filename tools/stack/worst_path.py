@@ -23,8 +23,7 @@ import os
 import re
 import sys
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "mcu"))
-import check_image  # noqa: E402  (worst_path, LIB_FRAME)
+from cbtools.mcu import check_image
 
 
 def call_graph(objdir):
