@@ -1,5 +1,5 @@
 # Push fragility map (issue 12): 16 directions x 3 push points x 2 durations, each by
-# bisection to ±1 N·s on the emulator's truth: 96 cases x 6 runs = 576 runs (~1.5 h with 2
+# bisection to ±1 N·s on the emulator's truth: 96 cases x 5 runs = 480 runs (33 min with 2
 # workers on the 2-core machine; more workers or SCHEDULER=tcp://... scale it out).
 name: fragility
 description: >-
