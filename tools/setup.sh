@@ -78,7 +78,8 @@ fi
 # cbtools must resolve to THIS checkout (a venv shared with another clone or worktree points at
 # that one's tools/: reinstall here, or give the worktree its own venv, docs/dev/tools.md)
 here_tools=$(cd tools && pwd -P)
-got_tools=$(cd / && "$PWD/.venv/bin/python" -c 'import os, cbtools; print(os.path.realpath(os.path.dirname(cbtools.__file__)))' 2>/dev/null || true)
+venv_py=$PWD/.venv/bin/python
+got_tools=$(cd / && "$venv_py" -c 'import os, cbtools; print(os.path.realpath(os.path.dirname(cbtools.__file__)))' 2>/dev/null || true)
 if [[ $got_tools != "$here_tools" ]]; then
   say "cbtools resolves to '${got_tools:-nothing}', not $here_tools: installing it editable from here"
   .venv/bin/pip install -q --disable-pip-version-check --no-build-isolation --no-deps -e tools
