@@ -1,6 +1,6 @@
 /* cb_wbc_fw: the whole-body controller image (paper §II-III) on CB's central computer.
  *
- *   cb_wbc_fw --shm /NAME [--scenario FILE] [--short] [--run-dir DIR]
+ *   cb_wbc_fw --shm /NAME [--scenario FILE] [--short] [--run-dir DIR [--record-golden]]
  *
  * Port layer for the HIL target: the lockstep (firmware/port/hil) is the 1 kHz timer and the
  * gyro/accelerometer wiring; the five limb buses are CAN ports (firmware/port/cb_can_port.h).
@@ -37,6 +37,14 @@
  * $CB_JOINTS_DIVISOR ticks (default 10 = 100 Hz). The time wbc_step takes is measured here
  * (CLOCK_MONOTONIC, app layer) into cycle_time_ns and a histogram written to DIR/timing.json
  * at exit.
+ *
+ * --record-golden: golden vectors for the bare-metal WBC images (docs/mcu.md). Every tick,
+ * right after wbc_step, the whole wbc_input_t it received (operator commands and mode changes
+ * reach it only through in.cmd) and the whole wbc_output_t are packed in the replay format
+ * (firmware/port/mcu/cm_wbc_replay.h) straight into a wait-free ring; a writer thread
+ * appends them to DIR/wbc_in.bin (header: the wbc_config_t given to wbc_init) and
+ * DIR/wbc_hil.bin. A full ring holds the tick (bounded, lockstep time stands still); a
+ * record lost anyway is counted and makes the image exit with status 4 (the run fails).
  */
 #include <fcntl.h>
 #include <math.h>
@@ -61,7 +69,9 @@
 #include "port/cb_can_port.h"
 #include "port/hil/cb_fault_plan.h"
 #include "port/hil/cb_lockstep.h"
+#include "port/linux/cb_rawrec.h"
 #include "port/linux/cb_recorder.h"
+#include "port/mcu/cm_wbc_replay.h"
 #include "port/linux/tlm.h"
 #include "wbc/wbc.h"
 
@@ -76,6 +86,8 @@
 #define CB_WBC_MAX_LOST 3
 /** Longest wait for a full flight-recorder ring (us) before a record is dropped. */
 #define CB_WBC_REC_WAIT_US 200000
+/** --record-golden: longest wait for a full ring (us) before a record is lost (counted). */
+#define CB_WBC_GOLDEN_WAIT_US 2000000
 /** wbc_step failing this many ticks in a row while actuating -> DESCENT. */
 #define CB_WBC_STEP_FAIL_TICKS 3
 /** CLEAR_FAULTS attempts per board for a latched command timeout. */
@@ -117,7 +129,9 @@ static op_script_t s_script;
 static cb_can_port_t s_port[CB_CAN_N_BUSES];
 static cb_can_rx_t s_rx[CB_CAN_N_BUSES];
 static uint8_t s_cmd_seq[CB_CAN_N_BUSES];
-static cb_rec_t s_rec; /* flight recorder (HIL port): writer thread, started if --run-dir */
+static cb_rec_t s_rec;       /* flight recorder (HIL port): writer thread, started if --run-dir */
+static cb_rawrec_t s_golden; /* --record-golden: wbc_step inputs and outputs, writer thread */
+_Static_assert(CM_WBC_IN_REC_LEN + CM_WBC_OUT_LEN <= CB_RAWREC_MAX_LEN, "golden record size");
 /* issue 11: who may command the robot (cmd_auth.h) and the operator faults */
 static cmd_auth_t s_auth;
 static op_faults_t s_opf;
@@ -751,10 +765,48 @@ static void timing_write(const char *run_dir)
     fclose(f);
 }
 
+/* ---- --record-golden: wbc_step's inputs and outputs every tick (docs/mcu.md) ---- */
+static int golden_start(const char *run_dir)
+{
+    static uint8_t hdr_in[CM_WBC_IN_HDR_LEN], hdr_out[CM_WBC_OUT_HDR_LEN];
+    if (cm_wbc_pack_in_hdr(&s_cfg, hdr_in) != 0) {
+        fprintf(stderr, "cb_wbc_fw: golden record format: packed config length mismatch\n");
+        return CB_ERR_STATE;
+    }
+    memcpy(hdr_out, CM_WBC_MAGIC_OUT, CM_WBC_OUT_HDR_LEN);
+    char p_in[512], p_out[512];
+    snprintf(p_in, sizeof p_in, "%s/wbc_in.bin", run_dir);
+    snprintf(p_out, sizeof p_out, "%s/wbc_hil.bin", run_dir);
+    return cb_rawrec_start(&s_golden, p_in, hdr_in, sizeof hdr_in, CM_WBC_IN_REC_LEN, p_out,
+                           hdr_out, sizeof hdr_out, CM_WBC_OUT_LEN);
+}
+
+/** One record: what wbc_step received (s_in: const in the step) and returned (s_out). Packed
+ *  into the ring slot; no file I/O here. */
+static void golden_record(const cm_wbc_tick_t *t)
+{
+    if (!s_golden.started) {
+        return;
+    }
+    uint8_t *p = cb_rawrec_reserve(&s_golden);
+    for (int i = 0; p == NULL && i < CB_WBC_GOLDEN_WAIT_US / 100; ++i) {
+        struct timespec ts100 = {0, 100000}; /* the writer is starved: hold the tick */
+        nanosleep(&ts100, NULL);
+        p = cb_rawrec_reserve(&s_golden);
+    }
+    if (p == NULL) {
+        cb_rawrec_drop(&s_golden);
+        return;
+    }
+    (void)cm_wbc_pack_tick(t, &s_in, p);
+    cm_wbc_pack_out(&s_out, p + CM_WBC_IN_REC_LEN);
+    cb_rawrec_commit(&s_golden);
+}
+
 int main(int argc, char **argv)
 {
     const char *shm = NULL, *scenario = NULL, *run_dir = NULL;
-    int short_run = 0;
+    int short_run = 0, record_golden = 0;
     for (int i = 1; i < argc; ++i) {
         if (!strcmp(argv[i], "--shm") && i + 1 < argc) {
             shm = argv[++i];
@@ -764,14 +816,17 @@ int main(int argc, char **argv)
             run_dir = argv[++i];
         } else if (!strcmp(argv[i], "--short")) {
             short_run = 1;
+        } else if (!strcmp(argv[i], "--record-golden")) {
+            record_golden = 1;
         } else {
-            fprintf(stderr, "usage: cb_wbc_fw --shm /NAME [--scenario FILE] [--short]\n");
-            return 2;
+            shm = NULL;
+            break;
         }
     }
     (void)short_run;
-    if (shm == NULL) {
-        fprintf(stderr, "usage: cb_wbc_fw --shm /NAME [--scenario FILE] [--short]\n");
+    if (shm == NULL || (record_golden && run_dir == NULL)) {
+        fprintf(stderr, "usage: cb_wbc_fw --shm /NAME [--scenario FILE] [--short] [--run-dir DIR "
+                        "[--record-golden]]\n");
         return 2;
     }
     signal(SIGINT, on_signal);
@@ -872,6 +927,10 @@ int main(int argc, char **argv)
             return 2;
         }
     }
+    if (record_golden && golden_start(run_dir) != CB_OK) {
+        fprintf(stderr, "cb_wbc_fw: --record-golden: cannot record into %s\n", run_dir);
+        return 2;
+    }
     cb_ls_t ls;
     if (cb_ls_attach(&ls, shm, CB_LS_ROLE_WBC, 10000) != CB_OK) {
         fprintf(stderr, "cb_wbc_fw: cannot attach to lockstep %s\n", shm);
@@ -912,6 +971,7 @@ int main(int argc, char **argv)
             break;
         }
         const int64_t now_us = ls.shm->t_us;
+        int late = 0; /* the first tick after an overrun (--record-golden tick flag) */
         /* scripted compute faults (issue 11) */
         if (cb_fault_active(&s_plan, CB_FAULT_WBC_DIE, -1, now_us) != NULL) {
             fprintf(stderr, "cb_wbc_fw: t=%.4f s scripted fault wbc_die: SIGKILL\n", now_us * 1e-6);
@@ -935,6 +995,7 @@ int main(int argc, char **argv)
                              CBLCM_FAULT_REACTION_NONE, (overrun_late - 1) * CB_WBC_PERIOD_US,
                              overrun_late, text);
                 overrun_late = 0;
+                late = 1;
             } else {
                 n_missed++;
                 if (cb_ls_done(&ls, CB_LS_ROLE_WBC, tick) != CB_OK) {
@@ -982,6 +1043,7 @@ int main(int argc, char **argv)
         }
         memcpy(s_in.gyro_rad_s, ls.shm->gyro_rad_s, sizeof s_in.gyro_rad_s);
         memcpy(s_in.accel_m_s2, ls.shm->accel_m_s2, sizeof s_in.accel_m_s2);
+        const int accepted0 = s_sm.n_accepted; /* --record-golden: commands of this tick */
         /* operator: scripted timeline first (deterministic), then live LCM commands */
         if (seq > 0) {
             cb_command_t c;
@@ -1038,6 +1100,13 @@ int main(int argc, char **argv)
         }
         /* while actuating, a failed step still sends its documented safe output (damping) */
         int actuate = cmd_mode_actuates(cmd_sm_mode(&s_sm));
+        if (record_golden) {
+            const cm_wbc_tick_t gt = {seq, (int32_t)tick, (int32_t)cmd_sm_mode(&s_sm),
+                                      (uint16_t)(s_sm.n_accepted - accepted0),
+                                      (uint16_t)((actuate ? CM_WBC_TICK_ACTUATING : 0u) |
+                                                 (late ? CM_WBC_TICK_LATE : 0u))};
+            golden_record(&gt);
+        }
         /* --- issue 14: the position-based baseline, when the scenario selects it: joint
          * references from posbal (measured q, the estimator's attitude, the SENSED foot F/T
          * wrenches of the wiring); send_commands puts the boards in position mode --- */
@@ -1085,6 +1154,20 @@ int main(int argc, char **argv)
     if (cb_rec_stop(&s_rec, &rec_st) != CB_OK || rec_st.dropped) {
         fprintf(stderr, "cb_wbc_fw: flight recorder: %u records, %u dropped, %u errors\n",
                 rec_st.written, rec_st.dropped, rec_st.errors);
+    }
+    if (record_golden) {
+        cb_rawrec_stats_t gs = {0, 0, 0};
+        const int grc = cb_rawrec_stop(&s_golden, &gs);
+        if (grc != CB_OK || gs.dropped || gs.errors || gs.written != seq) {
+            fprintf(stderr,
+                    "cb_wbc_fw: ERROR: --record-golden: %u of %u ticks recorded (%u lost to a "
+                    "full ring, %u write errors): %s/wbc_in.bin is incomplete\n",
+                    gs.written, seq, gs.dropped, gs.errors, run_dir);
+            rc = rc ? rc : 4;
+        } else {
+            fprintf(stderr, "cb_wbc_fw: --record-golden: %u ticks in %s/wbc_in.bin, wbc_hil.bin\n",
+                    gs.written, run_dir);
+        }
     }
     timing_write(run_dir);
     fprintf(stderr, "cb_wbc_fw: cpu_s=%.3f\n", cb_ls_cpu_s());

@@ -16,6 +16,8 @@ test-mcu: $(STAMP_SETUP)
 $(OUT)/obj/tests/mcu/wbc_replay.o: CFLAGS += -Dmain=cb_app_main
 $(eval $(call add_prog,cb_wbc_replay_host,tests/mcu/wbc_replay.c tests/mcu/cm_hostio_posix.c,cbwbc cbmodel cbcommon,))
 $(eval $(call add_prog,wgolden_cmp,tests/mcu/wgolden_cmp.c,,))
+# The WBC golden-vector recording: record format (cm_wbc_replay.h) and recorder (cb_rawrec).
+$(eval $(call add_test,test_wbc_rec,tests/mcu/test_wbc_rec.c,cbtelemetry cbwbc cbmodel cbcommon,-pthread))
 
 # Golden vectors from a push_back HIL run (one board, JOINT=name; ~2 min, not in make test).
 .PHONY: test-mcu-hil

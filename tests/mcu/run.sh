@@ -10,7 +10,11 @@
 #     outputs compared bitwise field by field (tests/mcu/jgolden_cmp.c); the comparator is
 #     checked to catch a one-bit change.
 #  4. WBC (Cortex-M7 with double FPU on QEMU mps2-an500; AArch64 Linux on qemu-aarch64): the
-#     same wbc_step golden run as on the host, compared field by field within a stated bound.
+#     same wbc_step golden run as on the host, compared field by field within a stated bound:
+#     the synthetic run (tests/mcu/wbc_replay.c, every mode and failure path) and the inputs
+#     of 3000 ticks of a push_back HIL run (tests/mcu/wbc_hil_in.xz, recorded by cb_wbc_fw
+#     --record-golden; the expected outputs are the host build's at test time). The comparator
+#     is checked to catch a one-ulp change (bitwise) and a change just over the bound.
 #  5. Instruction counts per tick (QEMU -icount shift=0 + SysTick, calibrated) against the
 #     targets; size, RAM, libraries and worst-case stack against the budgets
 #     (tools/mcu/check_image.py).
@@ -101,6 +105,59 @@ wic=$(wval "cost: wbc_step inertia-corrected max"); wicm=$(wval "cost: wbc_step 
 log "wbc-m7 cost (instructions): wbc_step max $wmax mean $wmean (target <= 200000); inertia-corrected (8)-(9) max $wic mean $wicm (reported; target 200000 not met: an O(n) composite-rigid-body recursion is the fix, docs/mcu.md); calibration loop 100000 -> $wcal"
 if ((wcal < 99000 || wcal > 101000)); then say "FAIL: M7 cost counter calibration off ($wcal)"; exit 1; fi
 if ((wmax > 200000)); then say "FAIL: wbc_step max $wmax instructions > 200000"; exit 1; fi
+
+# ---- WBC: the inputs of a push_back HIL run (committed), replayed on host, M7 and AArch64 -----
+# Only the inputs are committed (tests/mcu/wbc_hil_record.sh regenerates them); the expected
+# outputs are the host build's, now. Same bound and reason as the synthetic run.
+python3 tests/mcu/wbc_hil_pack.py unpack tests/mcu/wbc_hil_in.xz $G/wbc_hil_in.bin >/dev/null
+$BIN/cb_wbc_replay_host $G/wbc_hil_in.bin $G/wbch_host.bin >$G/wbch_host.log
+say "QEMU mps2-an500 (Cortex-M7): wbc_step on $(awk '/^replay: ticks [0-9]+$/{print $NF}' $G/wbch_host.log) ticks of push_back HIL inputs"
+set +e
+timeout 300 qemu-system-arm -M mps2-an500 -cpu cortex-m7 -nographic -monitor none -serial none \
+  -icount shift=0,sleep=off \
+  -semihosting-config enable=on,target=native,arg=cb_wbc_m7,arg=$G/wbc_hil_in.bin,arg=$G/wbch_m7.bin \
+  -kernel build/mcu/cb_wbc_m7.elf >$G/wbch_m7.log 2>&1
+rc=$?
+set -e
+((rc == 0)) || { cat $G/wbch_m7.log; say "FAIL: the M7 image exited with $rc (HIL inputs)"; exit 1; }
+cmp -s <(grep '^replay:' $G/wbch_host.log) <(grep '^replay:' $G/wbch_m7.log) ||
+  { say "FAIL: the M7 replay read other ticks than the host's"; exit 1; }
+log "wbc-hil inputs: $(grep '^replay: ticks' $G/wbch_host.log | sed 's/^replay: ticks //' | paste -sd, - | sed 's/,/, /g')"
+build/rel/bin/wgolden_cmp $G/wbch_host.bin $G/wbch_m7.bin --rel 1e-9 --label wbc-hil-m7 | tee -a $REPORT
+qemu-aarch64 build/mcu/cb_wbc_a64 $G/wbc_hil_in.bin $G/wbch_a64.bin >$G/wbch_a64.log 2>&1 ||
+  { cat $G/wbch_a64.log; exit 1; }
+build/rel/bin/wgolden_cmp $G/wbch_host.bin $G/wbch_a64.bin --rel 1e-9 --label wbc-hil-a64 | tee -a $REPORT
+hmax=$(awk '/^cost: wbc_step max /{print $NF}' $G/wbch_m7.log)
+hmean=$(awk '/^cost: wbc_step mean /{print $NF}' $G/wbch_m7.log)
+log "wbc-m7 cost on the push_back HIL inputs (instructions): wbc_step max $hmax mean $hmean (target <= 200000)"
+if ((hmax > 200000)); then say "FAIL: wbc_step max $hmax instructions > 200000 (HIL inputs)"; exit 1; fi
+# the comparator must see a 1-ulp change bitwise, and a change just over the bound with --rel
+build/rel/bin/wgolden_cmp --layout >$G/wgolden_layout.txt
+python3 - "$G/wbch_host.bin" "$G/wbch_flip.bin" "$G/wbch_m7.bin" "$G/wbch_m7_bent.bin" \
+  $G/wgolden_layout.txt <<'PY'
+import struct, sys
+lay = {}
+for w in (ln.split() for ln in open(sys.argv[5])):
+    lay[w[1] if w[0] == 'group' else w[0]] = int(w[2] if w[0] == 'group' else w[1])
+hdr, rec, com = lay['header'], lay['record'], lay['com_w_m']
+at = hdr + rec * 1500 + 8 * (com + 2)  # tick 1500, com_w_m[2] (about 0.8 m)
+d = bytearray(open(sys.argv[1], 'rb').read())
+d[at] ^= 1  # lowest mantissa bit
+open(sys.argv[2], 'wb').write(d)
+m = bytearray(open(sys.argv[3], 'rb').read())
+(x,) = struct.unpack_from('<d', m, at)
+struct.pack_into('<d', m, at, x * (1 + 1e-8))  # 10 x the bound
+open(sys.argv[4], 'wb').write(m)
+PY
+if build/rel/bin/wgolden_cmp $G/wbch_host.bin $G/wbch_flip.bin --label flip >$G/wbch_flip.log; then
+  say "FAIL: the WBC comparator accepted a trace with one flipped bit"; exit 1
+fi
+grep -q 'com_w_m .* 1 ticks differ, max 1 ulp' $G/wbch_flip.log || { cat $G/wbch_flip.log; exit 1; }
+if build/rel/bin/wgolden_cmp $G/wbch_host.bin $G/wbch_m7_bent.bin --rel 1e-9 --label bent >$G/wbch_bent.log; then
+  say "FAIL: the WBC comparator accepted a 1e-8 relative change with --rel 1e-9"; exit 1
+fi
+grep -q 'tick 1500 com_w_m\[2\]' $G/wbch_bent.log || { cat $G/wbch_bent.log; exit 1; }
+say "WBC comparator self-check: a 1-ulp change fails bitwise, a 1e-8 change fails --rel 1e-9"
 
 # ---- size, RAM, libraries, stack -------------------------------------------------------------
 check() { # ELF OBJDIR FLASH_MAX RAM_MAX [extra args]

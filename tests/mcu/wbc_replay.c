@@ -1,21 +1,26 @@
-/* wbc_replay: wbc_step golden run, the same program on the host (x86-64), on the Cortex-M7
+/* wbc_replay: wbc_step golden runs, the same program on the host (x86-64), on the Cortex-M7
  * image (QEMU mps2-an500, semihosting) and on AArch64 Linux (qemu-aarch64), docs/mcu.md.
  *
- *   wbc_replay OUT_FILE
+ *   wbc_replay OUT_FILE            the synthetic run
+ *   wbc_replay IN_FILE OUT_FILE    replay of a recording (cb_wbc_fw --record-golden)
  *
- * Inputs: a deterministic 3000-tick (3 s at 1 kHz) sequence computed here with + - * / only
- * (a polynomial sine, integer noise), so every target feeds wbc_step bit-identical inputs
- * without an input file: idle, gravity compensation, balance with two hand tasks and (35),
- * the recommended flags (heading (40), orientation (42), load-weighted friction), the
- * inertia-corrected variant (8)-(9), single support, a locked joint, attitude override,
- * the hung mode, NaN inputs (safe damping) and a time reset. Outputs (torques, forces, CoP,
- * CoM, estimator state, status, flags) go to OUT_FILE, packed as little-endian doubles and
- * int32s (WG_REC_DOUBLES + WG_REC_INTS per tick); tests/mcu/wgolden_cmp.c compares them.
- * Cost per wbc_step in instructions (cm_timer_cycles) is printed on Cortex-M. */
+ * Synthetic run: a deterministic 3000-tick (3 s at 1 kHz) input sequence computed here with
+ * + - * / only (a polynomial sine, integer noise), so every target feeds wbc_step
+ * bit-identical inputs without an input file: idle, gravity compensation, balance with two
+ * hand tasks and (35), the recommended flags (heading (40), orientation (42), load-weighted
+ * friction), the inertia-corrected variant (8)-(9), single support, a locked joint, attitude
+ * override, the hung mode, NaN inputs (safe damping) and a time reset -- paths a push_back
+ * HIL run does not visit.
+ * Replay: IN_FILE is the recorded config and, per tick, the whole wbc_input_t the HIL image
+ * gave wbc_step (firmware/port/mcu/cm_wbc_replay.h); wbc_init with that config, then one
+ * wbc_step per record, in order (the record's tick counter must start at 0 and have no gap).
+ * Outputs (the whole wbc_output_t, cm_wbc_pack_out) go to OUT_FILE; tests/mcu/wgolden_cmp.c
+ * compares them. Cost per wbc_step in instructions (cm_timer_cycles) is printed on Cortex-M. */
 #include <math.h>
 #include <string.h>
 
 #include "port/mcu/cm_hostio.h"
+#include "port/mcu/cm_wbc_replay.h"
 #include "wbc/wbc.h"
 #include "wgolden.h"
 
@@ -23,7 +28,8 @@ static wbc_t s_wbc;
 static wbc_config_t s_cfg;
 static wbc_input_t s_in;
 static wbc_output_t s_out;
-static uint8_t s_buf[WG_REC_LEN * 8];
+static uint8_t s_buf[CM_WBC_OUT_LEN];
+static uint8_t s_rec[CM_WBC_IN_HDR_LEN > CM_WBC_IN_REC_LEN ? CM_WBC_IN_HDR_LEN : CM_WBC_IN_REC_LEN];
 
 /* sin(x) for |x| <= pi after reduction, degree-11 odd polynomial: + and * only */
 static double psin(double x)
@@ -145,31 +151,149 @@ static void inputs(int i)
     }
 }
 
+/* cost per wbc_step, (11) path and inertia-corrected (8)-(9) apart */
+static struct {
+    uint32_t max, max_ic, n, n_ic;
+    uint64_t sum, sum_ic;
+} s_cost;
+
+static void step_timed(void)
+{
+    const uint32_t c0 = cm_timer_cycles();
+    wbc_step(&s_wbc, &s_in, &s_out);
+    const uint32_t dc = cm_timer_since(c0);
+    if (s_in.cmd.flags & WBC_CMD_INERTIA_CORRECTION) {
+        s_cost.max_ic = dc > s_cost.max_ic ? dc : s_cost.max_ic;
+        s_cost.sum_ic += dc;
+        s_cost.n_ic++;
+    } else {
+        s_cost.max = dc > s_cost.max ? dc : s_cost.max;
+        s_cost.sum += dc;
+        s_cost.n++;
+    }
+}
+
+/** Reads exactly len bytes. @return len, 0 at the end of the file, -1 on a short record. */
+static int32_t read_full(int fd, uint8_t *p, uint32_t len)
+{
+    uint32_t got = 0;
+    while (got < len) {
+        const int32_t n = cm_io_read(fd, p + got, len - got);
+        if (n < 0) {
+            return -1;
+        }
+        if (n == 0) {
+            break;
+        }
+        got += (uint32_t)n;
+    }
+    return got == len ? (int32_t)len : (got == 0 ? 0 : -1);
+}
+
+static __attribute__((noreturn)) void fail(const char *why)
+{
+    cm_io_puts("wbc_replay: ");
+    cm_io_puts(why);
+    cm_io_puts("\n");
+    cm_io_exit(3);
+}
+
+/* the synthetic run; @return 0 if every record was written */
+static int run_synthetic(int fd)
+{
+    wbc_config_default(&s_cfg);
+    if (wbc_init(&s_wbc, &s_cfg) != CB_OK) {
+        fail("wbc_init failed");
+    }
+    wbc_input_default(&s_in, &s_cfg);
+    int err = 0;
+    for (int i = 0; i < WG_TICKS; ++i) {
+        inputs(i);
+        step_timed();
+        cm_wbc_pack_out(&s_out, s_buf);
+        err |= cm_io_write(fd, s_buf, CM_WBC_OUT_LEN);
+    }
+    return err;
+}
+
+/* replay of a recording; @return 0 if every record was written */
+static int run_recorded(int fd_in, int fd)
+{
+    wbc_config_default(&s_cfg);
+    if (read_full(fd_in, s_rec, CM_WBC_IN_HDR_LEN) != CM_WBC_IN_HDR_LEN ||
+        cm_wbc_unpack_in_hdr(s_rec, &s_cfg) != 0) {
+        fail("IN_FILE is not a WBC input recording of this format (cm_wbc_replay.h)");
+    }
+    if (wbc_init(&s_wbc, &s_cfg) != CB_OK) {
+        fail("wbc_init rejects the recorded config");
+    }
+    wbc_input_default(&s_in, &s_cfg);
+    uint32_t n = 0, by_mode[4] = {0, 0, 0, 0}, not_ok = 0, cmd_ticks = 0, late = 0;
+    int err = 0;
+    for (;;) {
+        const int32_t r = read_full(fd_in, s_rec, CM_WBC_IN_REC_LEN);
+        if (r == 0) {
+            break;
+        }
+        cm_wbc_tick_t t;
+        if (r < 0 || cm_wbc_unpack_tick(s_rec, &t, &s_in) != CM_WBC_IN_REC_LEN) {
+            fail("IN_FILE ends inside a record");
+        }
+        if (t.seq != n) {
+            fail("IN_FILE: a gap in the tick counter (records lost, or not from tick 0)");
+        }
+        step_timed();
+        cm_wbc_pack_out(&s_out, s_buf);
+        err |= cm_io_write(fd, s_buf, CM_WBC_OUT_LEN);
+        by_mode[(unsigned)s_in.cmd.mode & 3u]++;
+        not_ok += s_out.status != CB_OK;
+        cmd_ticks += t.cmds_accepted > 0;
+        late += (t.flags & CM_WBC_TICK_LATE) != 0;
+        n++;
+    }
+    wg_put_kv("replay: ticks", n);
+    wg_put_kv("replay: ticks IDLE", by_mode[WBC_MODE_IDLE]);
+    wg_put_kv("replay: ticks GCOMP_HUNG", by_mode[WBC_MODE_GCOMP_HUNG]);
+    wg_put_kv("replay: ticks GCOMP", by_mode[WBC_MODE_GCOMP]);
+    wg_put_kv("replay: ticks BALANCE", by_mode[WBC_MODE_BALANCE]);
+    wg_put_kv("replay: ticks with a command accepted", cmd_ticks);
+    wg_put_kv("replay: ticks after an overrun", late);
+    wg_put_kv("replay: ticks status not OK", not_ok);
+    return err;
+}
+
 int main(void)
 {
-    static char cmd[256]; /* not on the stack */
+    static char cmd[512]; /* not on the stack */
     if (cm_io_cmdline(cmd, sizeof cmd) != 0) {
         cm_io_puts("wbc_replay: no command line\n");
         cm_io_exit(2);
     }
-    const char *path = cmd;
-    while (*path && *path != ' ') {
-        ++path;
+    /* words: program, then one or two paths */
+    char *w[3] = {NULL, NULL, NULL};
+    int nw = 0;
+    for (char *c = cmd; *c && nw < 3;) {
+        while (*c == ' ') {
+            *c++ = '\0';
+        }
+        if (*c) {
+            w[nw++] = c;
+        }
+        while (*c && *c != ' ') {
+            ++c;
+        }
     }
-    while (*path == ' ') {
-        ++path;
-    }
-    const int fd = *path ? cm_io_open(path, "wb") : -1;
-    if (fd < 0) {
-        cm_io_puts("usage: wbc_replay OUT_FILE\n");
+    if (nw < 2) {
+        cm_io_puts("usage: wbc_replay [IN_FILE] OUT_FILE\n");
         cm_io_exit(2);
     }
-    wbc_config_default(&s_cfg);
-    if (wbc_init(&s_wbc, &s_cfg) != CB_OK) {
-        cm_io_puts("wbc_replay: wbc_init failed\n");
-        cm_io_exit(3);
+    const char *in_path = nw == 3 ? w[1] : NULL, *out_path = w[nw - 1];
+    const int fd_in = in_path ? cm_io_open(in_path, "rb") : -1;
+    const int fd = cm_io_open(out_path, "wb");
+    if (fd < 0 || (in_path && fd_in < 0)) {
+        cm_io_puts("wbc_replay: cannot open the files\n");
+        cm_io_exit(2);
     }
-    wbc_input_default(&s_in, &s_cfg);
     cm_timer_start(10000); /* cost counter only: a 10 ms period (1e7 instructions) */
 #if defined(__arm__)
     { /* calibration of the cost counter: a loop of exactly 2 x 50000 instructions */
@@ -179,34 +303,21 @@ int main(void)
         wg_put_kv("calib: insn_loop_100000", cm_timer_since(c0));
     }
 #endif
-    uint32_t cmax = 0, cmax_ic = 0, n_ic = 0;
-    uint64_t csum = 0, csum_ic = 0;
-    uint8_t hdr[16] = WG_MAGIC;
+    static const uint8_t hdr[CM_WBC_OUT_HDR_LEN] = CM_WBC_MAGIC_OUT;
     int err = cm_io_write(fd, hdr, sizeof hdr);
-    for (int i = 0; i < WG_TICKS; ++i) {
-        inputs(i);
-        const uint32_t c0 = cm_timer_cycles();
-        wbc_step(&s_wbc, &s_in, &s_out);
-        const uint32_t dc = cm_timer_since(c0);
-        if (s_in.cmd.flags & WBC_CMD_INERTIA_CORRECTION) {
-            cmax_ic = dc > cmax_ic ? dc : cmax_ic;
-            csum_ic += dc;
-            n_ic++;
-        } else {
-            cmax = dc > cmax ? dc : cmax;
-            csum += dc;
-        }
-        wg_pack(&s_out, s_buf);
-        err |= cm_io_write(fd, s_buf, WG_REC_LEN);
-    }
+    err |= in_path ? run_recorded(fd_in, fd) : run_synthetic(fd);
     cm_io_close(fd);
+    if (fd_in >= 0) {
+        cm_io_close(fd_in);
+    }
     if (err) {
         cm_io_puts("wbc_replay: writing OUT_FILE failed\n");
         cm_io_exit(2);
     }
-    wg_put_kv("cost: wbc_step max", cmax);
-    wg_put_kv("cost: wbc_step inertia-corrected max", cmax_ic);
-    wg_put_kv("cost: wbc_step mean", (int64_t)(csum / (WG_TICKS - n_ic)));
-    wg_put_kv("cost: wbc_step inertia-corrected mean", (int64_t)(csum_ic / (n_ic ? n_ic : 1u)));
+    wg_put_kv("cost: wbc_step max", s_cost.max);
+    wg_put_kv("cost: wbc_step inertia-corrected max", s_cost.max_ic);
+    wg_put_kv("cost: wbc_step mean", (int64_t)(s_cost.sum / (s_cost.n ? s_cost.n : 1u)));
+    wg_put_kv("cost: wbc_step inertia-corrected mean",
+              (int64_t)(s_cost.sum_ic / (s_cost.n_ic ? s_cost.n_ic : 1u)));
     cm_io_exit(0);
 }

@@ -1,18 +1,24 @@
-/* wgolden_cmp: compares two wbc_step golden runs (tests/mcu/wbc_replay.c) field by field.
+/* wgolden_cmp: compares two wbc_step output traces (cm_wbc_pack_out records of
+ * firmware/port/mcu/cm_wbc_replay.h: a replay image's, or the HIL image's --record-golden
+ * wbc_hil.bin) field by field.
  *
  *   wgolden_cmp EXPECT_FILE ACTUAL_FILE [--rel R] [--label NAME]
+ *   wgolden_cmp --layout     (header and record length, each group's first double and count)
  *
- * Integers (status, flags, mode, active contacts) must match exactly. Doubles: bitwise, or
- * with --rel R each value within R * max(|expected|, floor) where floor is the group's RMS
- * magnitude over the run (so values crossing zero are judged on the group's scale). Prints,
- * per group, the ticks that differ at all, the largest absolute and relative difference.
- * Exit 0 within bounds, 1 outside, 2 on bad input. */
+ * Integers (status, flags, mode, active contacts, saturation / pushing / friction bits) must
+ * match exactly. Doubles: bitwise (default, R = 0), or with --rel R each value within
+ * R * max(|expected|, floor) where floor is the group's RMS magnitude over the run (so values
+ * crossing zero are judged on the group's scale); a NaN must meet a NaN. Prints, per field
+ * group, the ticks that differ at all and the largest difference: absolute, relative (to
+ * max(|expected|, floor)) and in ulps of that same magnitude (= the ulp distance for values
+ * at least as large as the floor); per integer field the ticks that differ. Exit 0 within
+ * bounds, 1 outside, 2 on bad input. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-#include "wgolden.h"
+#include "port/mcu/cm_wbc_replay.h"
 
 static uint8_t *slurp(const char *path, long *n)
 {
@@ -25,18 +31,40 @@ static uint8_t *slurp(const char *path, long *n)
     const long len = ftell(f);
     fseek(f, 0, SEEK_SET);
     uint8_t *p = malloc((size_t)len + 1);
-    if (p == NULL || fread(p, 1, (size_t)len, f) != (size_t)len || len < 16 ||
-        memcmp(p, WG_MAGIC, 16) != 0 || (len - 16) % WG_REC_LEN != 0) {
-        fprintf(stderr, "wgolden_cmp: %s is not a WBC golden run\n", path);
+    if (p == NULL || fread(p, 1, (size_t)len, f) != (size_t)len || len < CM_WBC_OUT_HDR_LEN ||
+        memcmp(p, CM_WBC_MAGIC_OUT, CM_WBC_OUT_HDR_LEN) != 0 ||
+        (len - CM_WBC_OUT_HDR_LEN) % CM_WBC_OUT_LEN != 0) {
+        fprintf(stderr, "wgolden_cmp: %s is not a WBC output trace (%s)\n", path, CM_WBC_MAGIC_OUT);
         exit(2);
     }
     fclose(f);
-    *n = (len - 16) / WG_REC_LEN;
+    *n = (len - CM_WBC_OUT_HDR_LEN) / CM_WBC_OUT_LEN;
     return p;
+}
+
+static double get_d(const uint8_t *rec, int i)
+{
+    double x;
+    memcpy(&x, rec + 8 * i, 8);
+    return x;
+}
+
+/* one ulp of |v| (binary64) */
+static double ulp_of(double v)
+{
+    v = fabs(v);
+    return nextafter(v, INFINITY) - v;
 }
 
 int main(int argc, char **argv)
 {
+    if (argc == 2 && !strcmp(argv[1], "--layout")) {
+        printf("header %d\nrecord %d\n", CM_WBC_OUT_HDR_LEN, CM_WBC_OUT_LEN);
+        for (int g = 0, o = 0; g < CM_WBC_OUT_N_GROUPS; o += cm_wbc_out_groups[g].n, ++g) {
+            printf("group %s %d %d\n", cm_wbc_out_groups[g].name, o, cm_wbc_out_groups[g].n);
+        }
+        return 0;
+    }
     if (argc < 3) {
         fprintf(stderr, "usage: wgolden_cmp EXPECT_FILE ACTUAL_FILE [--rel R] [--label NAME]\n");
         return 2;
@@ -53,18 +81,18 @@ int main(int argc, char **argv)
             return 2;
         }
     }
+    enum { NG = CM_WBC_OUT_N_GROUPS, NI = CM_WBC_OUT_INTS };
     long na, nb;
     uint8_t *a = slurp(argv[1], &na), *b = slurp(argv[2], &nb);
     int fail = na != nb;
     const long n = na < nb ? na : nb;
-    double rms[WG_N_GROUPS] = {0};
-    long cnt[WG_N_GROUPS] = {0};
+    double rms[NG] = {0};
+    long cnt[NG] = {0};
     for (long k = 0; k < n; ++k) {
-        const double *e = (const double *)(a + 16 + k * WG_REC_LEN);
-        for (int g = 0, o = 0; g < WG_N_GROUPS; o += wg_groups[g].n, ++g) {
-            for (int c = 0; c < wg_groups[g].n; ++c) {
-                double x;
-                memcpy(&x, e + o + c, 8);
+        const uint8_t *e = a + CM_WBC_OUT_HDR_LEN + k * CM_WBC_OUT_LEN;
+        for (int g = 0, o = 0; g < NG; o += cm_wbc_out_groups[g].n, ++g) {
+            for (int c = 0; c < cm_wbc_out_groups[g].n; ++c) {
+                const double x = get_d(e, o + c);
                 if (isfinite(x)) {
                     rms[g] += x * x;
                     cnt[g]++;
@@ -72,54 +100,72 @@ int main(int argc, char **argv)
             }
         }
     }
-    long ndiff[WG_N_GROUPS] = {0}, idiff = 0, bitwise = 0, shown = 0;
-    double maxabs[WG_N_GROUPS] = {0}, maxrel[WG_N_GROUPS] = {0};
-    for (int g = 0; g < WG_N_GROUPS; ++g) {
-        rms[g] = cnt[g] ? sqrt(rms[g] / cnt[g]) : 0.0;
+    long ndiff[NG] = {0}, nidiff[NI] = {0}, bitwise = 0, shown = 0;
+    double maxabs[NG] = {0}, maxrel[NG] = {0};
+    double maxulp[NG] = {0};
+    for (int g = 0; g < NG; ++g) {
+        rms[g] = cnt[g] ? sqrt(rms[g] / (double)cnt[g]) : 0.0;
     }
     for (long k = 0; k < n; ++k) {
-        const uint8_t *pe = a + 16 + k * WG_REC_LEN, *po = b + 16 + k * WG_REC_LEN;
-        bitwise += memcmp(pe, po, WG_REC_LEN) == 0;
-        for (int g = 0, o = 0; g < WG_N_GROUPS; o += wg_groups[g].n, ++g) {
+        const uint8_t *pe = a + CM_WBC_OUT_HDR_LEN + k * CM_WBC_OUT_LEN;
+        const uint8_t *po = b + CM_WBC_OUT_HDR_LEN + k * CM_WBC_OUT_LEN;
+        bitwise += memcmp(pe, po, CM_WBC_OUT_LEN) == 0;
+        for (int g = 0, o = 0; g < NG; o += cm_wbc_out_groups[g].n, ++g) {
             int differs = 0;
-            for (int c = 0; c < wg_groups[g].n; ++c) {
-                double x, y;
-                memcpy(&x, pe + 8 * (o + c), 8);
-                memcpy(&y, po + 8 * (o + c), 8);
-                if (memcmp(&x, &y, 8) == 0) {
+            for (int c = 0; c < cm_wbc_out_groups[g].n; ++c) {
+                const double x = get_d(pe, o + c), y = get_d(po, o + c);
+                if (memcmp(pe + 8 * (o + c), po + 8 * (o + c), 8) == 0) {
                     continue;
                 }
                 differs = 1;
                 const double d = fabs(x - y);
                 const double scale = fmax(fabs(x), rms[g] > 0.0 ? rms[g] : 1.0);
                 const double r = isfinite(d) ? d / scale : INFINITY;
-                if (isnan(x) != isnan(y) || !(r <= rel)) {
+                const double u = isfinite(d) ? d / ulp_of(scale) : INFINITY;
+                /* +0 / -0 and NaN payloads: equal as numbers, not bitwise */
+                const int same_value = (x == y) || (isnan(x) && isnan(y));
+                if (rel == 0.0 || !(same_value || r <= rel)) {
                     fail = 1;
                     if (shown++ < 8) {
-                        printf("  tick %ld %s[%d]: expected %.17g got %.17g (rel %.3g)\n", k,
-                               wg_groups[g].name, c, x, y, r);
+                        printf("  tick %ld %s[%d]: expected %.17g got %.17g (%.3g ulp, rel "
+                               "%.3g)\n",
+                               k, cm_wbc_out_groups[g].name, c, x, y, u, r);
                     }
                 }
+                maxulp[g] = u > maxulp[g] ? u : maxulp[g];
                 maxabs[g] = isfinite(d) && d > maxabs[g] ? d : maxabs[g];
                 maxrel[g] = r > maxrel[g] ? r : maxrel[g];
             }
             ndiff[g] += differs;
         }
-        if (memcmp(pe + 8 * WG_REC_DOUBLES, po + 8 * WG_REC_DOUBLES, 4 * WG_REC_INTS) != 0) {
-            idiff++;
-            fail = 1;
-            if (shown++ < 8) {
-                printf("  tick %ld: status/flags/mode/contacts differ\n", k);
+        for (int i = 0; i < NI; ++i) {
+            const unsigned off = 8 * CM_WBC_OUT_DOUBLES + 4 * (unsigned)i;
+            if (memcmp(pe + off, po + off, 4) != 0) {
+                nidiff[i]++;
+                fail = 1;
+                int32_t x, y;
+                memcpy(&x, pe + off, 4);
+                memcpy(&y, po + off, 4);
+                if (shown++ < 8) {
+                    printf("  tick %ld %s: expected %d (0x%x) got %d (0x%x)\n", k,
+                           cm_wbc_out_ints[i], (int)x, (unsigned)x, (int)y, (unsigned)y);
+                }
             }
         }
     }
-    printf("golden %s: %ld ticks (expected %ld), %ld bitwise identical; bound rel %.3g\n", label,
-           nb, na, bitwise, rel);
-    for (int g = 0; g < WG_N_GROUPS; ++g) {
-        printf("  %-12s %5ld ticks differ, max abs %.3g, max rel %.3g (scale %.3g)\n",
-               wg_groups[g].name, ndiff[g], maxabs[g], maxrel[g], rms[g]);
+    printf("golden %s: %ld ticks (expected %ld), %ld bitwise identical; bound %s", label, nb, na,
+           bitwise, rel == 0.0 ? "bitwise" : "rel ");
+    if (rel != 0.0) {
+        printf("%.3g", rel);
     }
-    printf("  %-12s %5ld ticks differ\n", "status/flags", idiff);
+    printf("\n");
+    for (int g = 0; g < NG; ++g) {
+        printf("  %-12s %5ld ticks differ, max %.3g ulp, abs %.3g, rel %.3g (scale %.3g)\n",
+               cm_wbc_out_groups[g].name, ndiff[g], maxulp[g], maxabs[g], maxrel[g], rms[g]);
+    }
+    for (int i = 0; i < NI; ++i) {
+        printf("  %-12s %5ld ticks differ\n", cm_wbc_out_ints[i], nidiff[i]);
+    }
     printf("golden %s: %s\n", label, fail ? "FAIL" : "ok");
     free(a);
     free(b);

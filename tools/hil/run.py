@@ -43,6 +43,9 @@ def parse_args(argv):
     ap.add_argument("--record-board", metavar="JOINT",
                     help="cb_joint_fw records this board's inputs and outputs for the bare-metal "
                          "replay (joint_<name>_in.bin / _hil.bin in the run dir, docs/mcu.md)")
+    ap.add_argument("--record-wbc", action="store_true",
+                    help="cb_wbc_fw records wbc_step's inputs and outputs every tick for the "
+                         "bare-metal replay (wbc_in.bin / wbc_hil.bin in the run dir, docs/mcu.md)")
     ap.add_argument("--runs-dir", default=os.path.join(ROOT, "runs"))
     ap.add_argument("--run-dir", default=None, help="exact output folder (overrides --runs-dir)")
     ap.add_argument("--no-plots", action="store_true")
@@ -409,7 +412,8 @@ def run(args):
         if args.record_board:
             ideal += ["--record-board", args.record_board]
         su.start(JOINT_FW, [os.path.join(BIN, "cb_joint_fw")] + common + ideal, env=env)
-        su.start(WBC_FW, [os.path.join(BIN, "cb_wbc_fw")] + common, env=env)
+        wbc_rec = ["--record-golden"] if args.record_wbc else []
+        su.start(WBC_FW, [os.path.join(BIN, "cb_wbc_fw")] + common + wbc_rec, env=env)
         for f in s.get("faults", []):
             if f.get("kind") in SCRIPTED_DEATHS:
                 su.expect_death(SCRIPTED_DEATHS[f["kind"]])

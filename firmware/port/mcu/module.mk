@@ -61,7 +61,8 @@ $(MCU_OUT)/cb_wbc_m7.elf: $(WBC_M7_OBJS) firmware/port/mcu/wbc_m7.ld firmware/po
 A64_CC := aarch64-linux-gnu-gcc
 WBC_A64_SRCS := tests/mcu/wbc_replay.c $(WBC_CORE_SRCS) firmware/common/cb_status.c build/gen/cb_model.c \
   tests/mcu/cm_hostio_posix.c
-$(MCU_OUT)/cb_wbc_a64: $(WBC_A64_SRCS) $(GENERATED_HEADERS) | $(STAMP_MCU) gen-headers
+$(MCU_OUT)/cb_wbc_a64: $(WBC_A64_SRCS) $(GENERATED_HEADERS) tests/mcu/wgolden.h \
+  firmware/port/mcu/cm_wbc_replay.h $(wildcard firmware/wbc/*.h) | $(STAMP_MCU) gen-headers
 	@mkdir -p $(@D)
 	$(A64_CC) -std=c11 $(WARN) -O2 -D_DEFAULT_SOURCE -fno-math-errno -I$(GEN) -Ifirmware -Ifirmware/common \
 	  -Itests/mcu -Dmain=cb_app_main -static -o $@ $(filter %.c,$^) -lm
