@@ -71,8 +71,8 @@
 #include "port/hil/cb_lockstep.h"
 #include "port/linux/cb_rawrec.h"
 #include "port/linux/cb_recorder.h"
-#include "port/mcu/cm_wbc_replay.h"
 #include "port/linux/tlm.h"
+#include "port/mcu/cm_wbc_replay.h"
 #include "wbc/wbc.h"
 
 /** A board whose last state frame is this many WBC ticks old (3 consecutive frames missing:
