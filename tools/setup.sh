@@ -81,8 +81,15 @@ here_tools=$(cd tools && pwd -P)
 venv_py=$PWD/.venv/bin/python
 got_tools=$(cd / && "$venv_py" -c 'import os, cbtools; print(os.path.realpath(os.path.dirname(cbtools.__file__)))' 2>/dev/null || true)
 if [[ $got_tools != "$here_tools" ]]; then
-  say "cbtools resolves to '${got_tools:-nothing}', not $here_tools: installing it editable from here"
-  .venv/bin/pip install -q --disable-pip-version-check --no-build-isolation --no-deps -e tools
+  if [[ -L .venv && -n $got_tools && -d $got_tools ]]; then
+    # a venv shared by symlink belongs to the checkout it points at: reinstalling from here
+    # would switch every other user of it to this checkout's tools
+    say "WARNING: .venv is shared (symlink) and its cbtools is $got_tools, not this checkout's;"
+    say "  Python tools here will import that copy. Give this checkout its own venv (docs/dev/tools.md)."
+  else
+    say "cbtools resolves to '${got_tools:-nothing}', not $here_tools: installing it editable from here"
+    .venv/bin/pip install -q --disable-pip-version-check --no-build-isolation --no-deps -e tools
+  fi
 fi
 if ((${#missing[@]} == 0)) && [[ -f $venv_stamp ]]; then
   say "nothing to do"
