@@ -60,7 +60,9 @@ fi
 PY=${PYTHON:-python3}
 req_hash=$(cat tools/requirements.txt tools/pyproject.toml | sha256sum | cut -c1-16)
 venv_stamp=.venv/.requirements-$req_hash
+venv_was_current=0
 if [[ -x .venv/bin/python && -f $venv_stamp ]]; then
+  venv_was_current=1
   say "virtualenv .venv: up to date ($(.venv/bin/python --version))"
 else
   if [[ ! -x .venv/bin/python ]]; then
@@ -91,7 +93,7 @@ if [[ $got_tools != "$here_tools" ]]; then
     .venv/bin/pip install -q --disable-pip-version-check --no-build-isolation --no-deps -e tools
   fi
 fi
-if ((${#missing[@]} == 0)) && [[ -f $venv_stamp ]]; then
+if ((${#missing[@]} == 0 && venv_was_current)); then
   say "nothing to do"
 fi
 

@@ -499,7 +499,10 @@ def main(argv):
     args = parse_args(argv)
     try:
         if args.list:
-            list_scenarios()
+            try:
+                list_scenarios()
+            except BrokenPipeError:  # `run.py --list | head`: the reader has what it wanted
+                os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
             return 0
         s = scen.load(args.scenario)
         if s.get("compare") and not (args.controller or args.lean):  # issue 14: both, one figure
