@@ -199,15 +199,8 @@ static void send_states(int64_t now_us)
         }
         jboard_t *b = &s_board[j];
         /* jboard_state_frame's fields, through the NaN guard before the encode */
-        cb_can_state_t st = {
-            .seq = b->state_seq++,
-            .mode = jboard_mode_to_can(b->out.active),
-            .faults = jboard_faults_to_can(b->out.faults),
-            .q_rad = b->out.q_rad,
-            .dq_rad_s = b->out.dq_rad_s,
-            .tau_Nm = b->out.tau_meas_Nm,
-            .rod_force_N = b->out.force_meas_N,
-        };
+        cb_can_state_t st;
+        jboard_state_fields(b, &st);
         if (cb_can_guard_state(&st) > 0) {
             s_nan_can++;
             if (!(s_nan_reported[j] & 2u)) {

@@ -100,12 +100,9 @@ cb_status_t jboard_step(jboard_t *b, const jboard_sensors_t *s, int64_t now_us, 
     return st;
 }
 
-int jboard_state_frame(jboard_t *b, cb_can_frame_t *f)
+void jboard_state_fields(jboard_t *b, cb_can_state_t *st)
 {
-    if (b == NULL || f == NULL) {
-        return CB_ERR_ARG;
-    }
-    const cb_can_state_t st = {
+    *st = (cb_can_state_t){
         .seq = b->state_seq++,
         .mode = jboard_mode_to_can(b->out.active),
         .faults = jboard_faults_to_can(b->out.faults),
@@ -114,5 +111,14 @@ int jboard_state_frame(jboard_t *b, cb_can_frame_t *f)
         .tau_Nm = b->out.tau_meas_Nm,
         .rod_force_N = b->out.force_meas_N,
     };
+}
+
+int jboard_state_frame(jboard_t *b, cb_can_frame_t *f)
+{
+    if (b == NULL || f == NULL) {
+        return CB_ERR_ARG;
+    }
+    cb_can_state_t st;
+    jboard_state_fields(b, &st);
     return cb_can_encode_state(b->joint, &st, f);
 }

@@ -51,6 +51,10 @@ int jboard_on_frame(jboard_t *b, const cb_can_frame_t *f, int64_t frame_t_us, in
  *  NULL) get the result. @return the jctl_step status. */
 cb_status_t jboard_step(jboard_t *b, const jboard_sensors_t *s, int64_t now_us, jctl_output_t *out);
 
+/** The state frame's fields of the last tick, before encoding (sequence counter advances):
+ *  for a caller that checks them (cb_can_guard_state) before cb_can_encode_state. */
+void jboard_state_fields(jboard_t *b, cb_can_state_t *st);
+
 /** The state frame of the last tick (sequence counter advances).
  *  @return CB_OK, or the codec's error (out-of-range value: nothing to send). */
 int jboard_state_frame(jboard_t *b, cb_can_frame_t *f);
