@@ -25,6 +25,19 @@ GEN := build/gen
 STAMP_SETUP := build/.setup-stamp
 VENV_PY := .venv/bin/python
 
+# ---- package sets (tools/setup.sh CB_SETUP_EXTRA=...) --------------------------------------
+# The rule (issue 16): every target that runs a suite depends on the stamp of each package set
+# its tests use, so no test ever "fails: missing dependency" for a package setup can install.
+# `make test` installs all of them first, in one apt-get call (setup-test), then runs the
+# suites. The sets: mcu (ARM/AArch64 toolchains, QEMU arm), viz (chromium), fuzz (clang,
+# libFuzzer), vcan (QEMU x86 + initramfs tools), spy (Xvfb, ImageMagick), fresh (mmdebstrap).
+EXTRA_SETS := mcu viz fuzz vcan spy
+STAMP_MCU := build/.setup-mcu-stamp
+STAMP_VIZ := build/.setup-viz-stamp
+STAMP_FUZZ := build/.setup-fuzz-stamp
+STAMP_VCAN := build/.setup-vcan-stamp
+STAMP_SPY := build/.setup-spy-stamp
+
 CC := gcc
 CXX := g++
 WARN := -Wall -Wextra -Wpedantic -Wshadow -Wvla -Werror
@@ -173,15 +186,25 @@ run-unit-tests: $(UNIT_TESTS) $(ALL_BINS)
 check-static: $(FIRMWARE_OBJS)
 	@bash tools/check_static_alloc.sh $(FIRMWARE_OBJS)
 
-# tests/viz opens the 3-D replay in headless chromium: its package set is pulled in here
-STAMP_VIZ := build/.setup-viz-stamp
-$(STAMP_VIZ): tools/setup.sh tools/requirements.txt
-	CB_SETUP_EXTRA=viz bash tools/setup.sh
+build/.setup-%-stamp: tools/setup.sh tools/requirements.txt | $(STAMP_SETUP)
+	CB_SETUP_EXTRA=$* bash tools/setup.sh
 	@mkdir -p $(@D) && touch $@
-pytest: all $(STAMP_VIZ)
+# the sets make test needs (VCAN=0 leaves the QEMU x86 set out); spy is only for make spy-shot
+TEST_SETS := mcu viz fuzz $(if $(filter 0,$(VCAN)),,vcan)
+STAMP_TEST := build/.setup-test-$(subst $(eval) ,-,$(TEST_SETS))-stamp
+$(STAMP_TEST): tools/setup.sh tools/requirements.txt | $(STAMP_SETUP)
+	CB_SETUP_EXTRA="$(TEST_SETS)" bash tools/setup.sh
+	@mkdir -p $(@D) && touch $@ $(foreach x,$(TEST_SETS),build/.setup-$(x)-stamp)
+.PHONY: setup-test
+setup-test: $(STAMP_TEST)
+
+# pytest: tests/viz opens the 3-D replay in headless chromium; tests/command builds for and
+# runs on the bare-metal images (arm-none-eabi-gcc, qemu-system-arm)
+PYTEST_SETS := viz mcu
+pytest: all $(foreach x,$(PYTEST_SETS),build/.setup-$(x)-stamp)
 	@bash tools/run_pytest.sh tests
 
-test: $(STAMP_SETUP)
+test: $(STAMP_SETUP) $(STAMP_TEST)
 	$(MAKE) --no-print-directory VARIANT=rel all
 	$(MAKE) --no-print-directory VARIANT=rel check-static
 	$(MAKE) --no-print-directory VARIANT=rel stack
@@ -252,3 +275,14 @@ clean:
 	rm -rf build
 
 -include $(shell find build/$(VARIANT)/obj -name '*.d' 2>/dev/null)
+
+# The README's two commands on a fresh Debian 12 root (mmdebstrap), timed: docs/dev/fresh.md.
+# Not part of make test (about 20 min idle). Run it after any change to setup or the test order.
+STAMP_FRESH := build/.setup-fresh-stamp
+.PHONY: test-fresh
+test-fresh: $(STAMP_FRESH)
+	bash tools/dev/test_fresh.sh
+
+# `make print-VAR`: a make variable's value (tests/tools/test_setup_sets.py reads the sets)
+print-%:
+	@echo '$($*)'

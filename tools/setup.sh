@@ -26,6 +26,9 @@ case "${CB_SETUP_EXTRA:-}" in
   *fuzz*) DEB_PACKAGES+=(clang libclang-rt-14-dev llvm) ;;  # libFuzzer + ASan/UBSan (make fuzz)
 esac
 case "${CB_SETUP_EXTRA:-}" in
+  *fresh*) DEB_PACKAGES+=(mmdebstrap) ;;  # make test-fresh: a bare Debian 12 root (tools/dev/test_fresh.sh)
+esac
+case "${CB_SETUP_EXTRA:-}" in
   *viz*) DEB_PACKAGES+=(chromium) ;;  # headless check of the 3-D replay (tests/viz)
 esac
 

@@ -23,14 +23,9 @@ FUZZ_TIME ?= 60
 FUZZ_SMOKE_TIME ?= 30
 FUZZ_OUT := build/fuzz
 FUZZ_CC := clang
-STAMP_FUZZ := build/.setup-fuzz-stamp
 FUZZ_SAN := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
 FUZZ_CFLAGS := -std=c11 -g -O1 -Wall -Wextra -D_DEFAULT_SOURCE -I$(GEN) -Ifirmware -Ifirmware/common \
   -Itests -Ihil/sim -Ihil/apps -Itools/wbc_probe -Itests/fuzz $(FUZZ_SAN)
-
-$(STAMP_FUZZ): tools/setup.sh tools/requirements.txt
-	CB_SETUP_EXTRA=fuzz bash tools/setup.sh
-	@mkdir -p $(@D) && touch $@
 
 # Code under test: coverage-instrumented (fuzzer-no-link). Harnesses: -Werror on top.
 $(FUZZ_OUT)/obj/%.o: %.c $(GENERATED_HEADERS) | $(STAMP_SETUP) $(STAMP_FUZZ) gen-headers

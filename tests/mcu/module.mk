@@ -10,7 +10,7 @@ $(OUT)/obj/firmware/apps/joint_board_main.o: CFLAGS += -Dmain=cb_app_main
 $(eval $(call add_prog,cb_joint_replay_host,firmware/apps/joint_board_main.c firmware/port/mcu/board_replay.c firmware/port/mcu/cm_can_mailbox.c tests/mcu/cm_hostio_posix.c,cbjoint cbcan cbmodel cbcommon,))
 
 .PHONY: test-mcu
-test-mcu: $(STAMP_SETUP)
+test-mcu: $(STAMP_SETUP) $(STAMP_MCU)
 	bash tests/mcu/run.sh
 # wbc_step golden run on the host (the reference of the M7 and AArch64 runs) and its comparator.
 $(OUT)/obj/tests/mcu/wbc_replay.o: CFLAGS += -Dmain=cb_app_main
@@ -21,5 +21,5 @@ $(eval $(call add_test,test_wbc_rec,tests/mcu/test_wbc_rec.c,cbtelemetry cbwbc c
 
 # Golden vectors from a push_back HIL run (one board, JOINT=name; ~2 min, not in make test).
 .PHONY: test-mcu-hil
-test-mcu-hil: $(STAMP_SETUP)
+test-mcu-hil: $(STAMP_SETUP) $(STAMP_MCU)
 	bash tests/mcu/run_hil.sh

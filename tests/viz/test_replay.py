@@ -55,8 +55,9 @@ def test_every_run_writes_a_self_contained_replay(run_dir):
     assert len(meta["joints"]) == 35    # base + 34 joints: every link
 
 
-@pytest.mark.skipif(CHROMIUM is None, reason="chromium not installed (CB_SETUP_EXTRA=viz)")
 def test_replay_renders_robot_without_console_errors(run_dir):
+    if CHROMIUM is None:  # `make pytest` installs it first (Makefile PYTEST_SETS): never a skip
+        pytest.fail("missing dependency: chromium (tools/setup.sh CB_SETUP_EXTRA=viz)")
     from PIL import Image
     os.makedirs(SHOT_DIR, exist_ok=True)
     html = str(run_dir / "replay.html")

@@ -14,11 +14,9 @@ spy: $(LCM_TYPES_JAR) | $(STAMP_SETUP)
 
 # Headless screenshot of lcm-spy decoding the project's channels of a live HIL run
 # (push_back, paced to real time) -> docs/spy.png; `make spy-shot-demo` uses the demo publisher.
-spy-shot: $(LCM_TYPES_JAR) $(LCM_PY) | $(STAMP_SETUP) hil
-	CB_SETUP_EXTRA=spy bash tools/setup.sh
+spy-shot: $(LCM_TYPES_JAR) $(LCM_PY) | $(STAMP_SETUP) $(STAMP_SPY) hil
 	SPY_CP="$(SPY_CP)" $(VENV_PY) tools/lcm/spy_shot.py tools/hil/run.py docs/spy.png
-spy-shot-demo: $(LCM_TYPES_JAR) $(LCM_PY) $(OUT)/bin/cb_tlm_demo | $(STAMP_SETUP)
-	CB_SETUP_EXTRA=spy bash tools/setup.sh
+spy-shot-demo: $(LCM_TYPES_JAR) $(LCM_PY) $(OUT)/bin/cb_tlm_demo | $(STAMP_SETUP) $(STAMP_SPY)
 	SPY_CP="$(SPY_CP)" $(VENV_PY) tools/lcm/spy_shot.py $(OUT)/bin/cb_tlm_demo docs/spy.png
 
 # ---- demo publisher + push benchmark -------------------------------------------------------

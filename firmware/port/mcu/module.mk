@@ -3,7 +3,6 @@
 # checks and the QEMU golden-vector replays are `make test-mcu` (tests/mcu/module.mk).
 MCU_OUT := build/mcu
 MCU_CC := arm-none-eabi-gcc
-STAMP_MCU := build/.setup-mcu-stamp
 MCU_CFLAGS := -std=c11 $(WARN) -g -O2 -MMD -MP -ffunction-sections -fdata-sections -fno-common -fno-short-enums \
   -fno-math-errno -fstack-usage -fcallgraph-info=su -I$(GEN) -Ifirmware -Ifirmware/common
 M4_CPU := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
@@ -20,10 +19,6 @@ JOINT_M4_SRCS := firmware/apps/joint_board_main.c firmware/joint/jboard.c firmwa
   firmware/port/mcu/board_replay.c firmware/port/mcu/cm_can_mailbox.c \
   firmware/port/mcu/cm_semihost.c firmware/port/mcu/cm_startup.c firmware/port/mcu/cm_systick.c
 JOINT_M4_OBJS := $(patsubst %.c,$(MCU_OUT)/m4/obj/%.o,$(JOINT_M4_SRCS))
-
-$(STAMP_MCU): tools/setup.sh
-	CB_SETUP_EXTRA=mcu bash tools/setup.sh
-	@mkdir -p $(@D) && touch $@
 
 $(MCU_OUT)/m4/obj/firmware/joint/%.o $(MCU_OUT)/m4/obj/firmware/can/%.o: MCU_EXTRA := $(JOINT_CFLAGS)
 $(MCU_OUT)/m4/obj/%.o: %.c $(GENERATED_HEADERS) | $(STAMP_MCU) gen-headers
