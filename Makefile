@@ -270,6 +270,9 @@ lint: $(STAMP_SETUP) $(GENERATED_HEADERS)
 	$(VENV_PY) -m pyflakes tools tests
 	@! grep -rn --include='*.py' -E 'sys\.path\.(insert|append)|sys\.path *\+?=' tools tests \
 	  || { echo "lint: tools are imported as the cbtools package (docs/dev/tools.md), not via sys.path"; exit 1; }
+	@# no build product in git (issue 16: an egg-info was tracked)
+	@! git ls-files 2>/dev/null | grep -E '(^|/)(build|runs|__pycache__|\.venv|[^/]*\.egg-info)/|\.(o|a|so|pyc|elf|su|ci)$$' \
+	  || { echo "lint: build products are tracked by git (above): git rm --cached them"; exit 1; }
 
 clean:
 	rm -rf build

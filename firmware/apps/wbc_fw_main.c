@@ -7,7 +7,7 @@
  * Operator commands arrive over LCM (CB_CMD) and, for scenario runs, from the scenario's
  * command timeline (operator_script.c), replayed at exact simulated times; both go through
  * the same validator and mode state machine (firmware/command). Telemetry leaves through the
- * non-blocking LCM queue (firmware/telemetry), never on the control path.
+ * non-blocking LCM queue (firmware/port/linux/tlm), never on the control path.
  *
  * Per WBC tick: drain CAN states (validated) -> joint q, dq; commands; wbc_step; one command
  * frame per bus (torque mode while actuating, OFF otherwise); telemetry; acknowledge the tick.

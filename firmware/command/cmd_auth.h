@@ -7,7 +7,7 @@
  * SHA-256 (FIPS 180-4) and HMAC (RFC 2104) are written here by hand, not taken from a crypto
  * library, because this code runs in the static-allocation, no-OS images too (docs/mcu.md):
  * no heap, no libc beyond memcpy/memset, no OS entropy or file access (the host port reads the
- * key file and draws the nonce: firmware/apps/operator_auth.c). Tested against the NIST
+ * key file and draws the nonce: firmware/apps/robot_key.c). Tested against the NIST
  * FIPS 180-4 example vectors, the RFC 4231 HMAC-SHA256 vectors and Python's hashlib/hmac on
  * random inputs (tests/command/).
  *

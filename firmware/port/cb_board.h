@@ -2,7 +2,7 @@
  * @file cb_board.h
  * @brief Board support interface of the bare-metal images (docs/mcu.md): what a real joint
  *        board (or WBC computer) must provide below the control cores. The QEMU port
- *        (firmware/port/mcu/board_qemu.c, mps2-an386 / mps2-an500) is the worked example.
+ *        (firmware/port/mcu/board_replay.c, mps2-an386) is the worked example.
  *
  * Everything here is called from the one control loop; nothing allocates. A real board
  * writes one file implementing these functions with its timer (the tick), its CAN FD

@@ -1,4 +1,4 @@
-/* The emulator's sensor and hydraulic faults (hil/apps/sim_faults.h, hil/sim/cbsim.h):
+/* The emulator's sensor and hydraulic faults (hil/sim/sim_faults.h, hil/sim/cbsim.h):
  * sensor faults on a synthetic wiring sample against their definition (held values, binomial
  * spike counts, exact offsets and clips); hydraulic faults in the actuator model against
  * physics: no chamber pressure above the supply, a stuck spool does not move, the steady
