@@ -286,6 +286,11 @@ STAMP_FRESH := build/.setup-fresh-stamp
 test-fresh: $(STAMP_FRESH)
 	bash tools/dev/test_fresh.sh
 
+# `make test` ROUNDS times in a row (3) while a campaign runs beside it (docs/dev/fresh.md)
+.PHONY: test-soak
+test-soak:
+	bash tools/dev/test_beside_campaign.sh
+
 # `make print-VAR`: a make variable's value (tests/tools/test_setup_sets.py reads the sets)
 print-%:
 	@echo '$($*)'

@@ -17,7 +17,7 @@ from cbtools.lcm import cblog
 from cbtools.hil import live
 
 H_S = 0.0002  # emulator step (CB_JOINT_PERIOD_US)
-DURATION_S = 4.0
+DURATION_S = 5.0  # 2.5 s of margin for the push (below) and its 0.3 s
 RATES = {"CB_STATE": 1000.0, "CB_WBC": 1000.0, "CB_JOINTS": 100.0, "CB_TRUTH": 200.0}
 
 
@@ -33,7 +33,7 @@ def truth_cols(d):
 
 @pytest.fixture(scope="module")
 def session(tmp_path_factory):
-    """A 4 s REALTIME run of the interactive scenario (every tick recorded), with one live
+    """A 5 s REALTIME run of the interactive scenario (every tick recorded), with one live
     push and one live command sent from this process."""
     tmp = tmp_path_factory.mktemp("live")
     scen = json.loads(open(os.path.join(ROOT, "hil", "scenarios", "interactive.json")).read())
@@ -60,8 +60,9 @@ def session(tmp_path_factory):
             sub = lc.subscribe("CB_TRUTH", lambda ch, b: newest.append(truth.decode(b).t_us))
             live.handle_for(lc, 0.3)
             lc.unsubscribe(sub)
-            # commanded start: 1.5 s ahead of it, on a step boundary
-            t_push = round((max(newest) * 1e-6 + 1.5) / H_S) * H_S
+            # commanded start: 2.5 s of simulated time ahead of it, on a step boundary (the
+            # hub's delivery delay both ways must fit in it; 1.5 s was seen too short at load 20+)
+            t_push = round((max(newest) * 1e-6 + 2.5) / H_S) * H_S
             from cbtools.hil import push as pushtool
             args = pushtool.parse_args(["--at", "chest", "--dir", "back", "--force", "80",
                                         "--duration", "0.3", "--profile", "step",
@@ -70,9 +71,12 @@ def session(tmp_path_factory):
             pushtool.send(lc, plan, seq=7)
             cmd = subprocess.run([sys.executable, os.path.join(ROOT, "tools", "hil", "cmd.py"),
                                   "gains", "400", "300", "5000", "500", "--url", hub.url,
-                                  "--key", str(d / "robot.key")],  # the run's key (issue 11)
-                                 capture_output=True, text=True, timeout=30)
-            out, _ = proc.communicate(timeout=300)
+                                  "--key", str(d / "robot.key"),  # the run's key (issue 11)
+                                  # wall-clock: at load 25-35 the hub delivered acks > 3 s late
+                                  # (the CLI's default wait), the run going at RTF 0.1
+                                  "--timeout", "30"],
+                                 capture_output=True, text=True, timeout=150)
+            out, _ = proc.communicate(timeout=600)
         finally:
             if proc.poll() is None:
                 proc.kill()
@@ -104,14 +108,38 @@ def test_live_push_acts_at_the_commanded_time(session):
 
 
 def test_lcm_log_has_every_channel_at_its_rate(session):
+    """Graded in simulated time. Every message the WBC and the emulator published is in the log
+    (the run hands over to the logger on counts: issue 16, at load 10-35 a sleep lost the log's
+    first or last seconds), and each channel's stamps sit on its rate's grid, one per period.
+    A message the firmware could not publish is counted by it: its telemetry queue never makes
+    the 1 ms loop wait, so on a starved machine (load 25-35 on 2 cores, the run at RTF 0.1-0.8)
+    it drops messages, and then logged + dropped must still make up every period."""
+    s = json.loads((session["dir"] / "summary.json").read_text())
+    lcm_log = s["lcm_log"]
+    assert lcm_log["complete"] and lcm_log["expected_from_parts"] > 0, lcm_log
     log = cblog.load(str(session["dir"] / "lcm.log"))
     for ch in ("CB_STATE", "CB_WBC", "CB_JOINTS", "CB_TRUTH", "CB_CMD_ACK", "CB_PUSH", "CB_CMD"):
         assert ch in log, f"{ch} missing from the LCM log ({log.keys()})"
+    n_periods = {}
     for ch, hz in RATES.items():
-        t = log[ch].t_us * 1e-6
-        rate = (len(t) - 1) / (t[-1] - t[0])
-        assert abs(rate - hz) / hz < 0.01, (ch, rate)
-        assert len(t) >= 0.98 * hz * DURATION_S, (ch, len(t))  # (nearly) none lost
+        t = log[ch].t_us
+        period = round(1e6 / hz)
+        assert np.all(t % period == 0), (ch, t[t % period != 0][:5])  # on the rate's grid
+        assert np.all(np.diff(t) > 0), ch                              # one message per period
+        assert t[0] >= 0 and t[-1] <= DURATION_S * 1e6, (ch, t[0], t[-1])  # truth: end of step
+        n_periods[ch] = round(DURATION_S * hz)
+        assert len(t) <= n_periods[ch]
+    for part, chans in (("wbc", ("CB_STATE", "CB_WBC", "CB_JOINTS", "CB_CMD_ACK")),
+                        ("emulator", ("CB_TRUTH",))):
+        c = lcm_log["parts"][part]
+        logged = sum(len(log[ch].t_us) for ch in chans)
+        assert logged == c["published"] == c["pushed"], (part, logged, c)
+        # what it tried to send: one message per period of each channel (+ acks)
+        missing = sum(n_periods[ch] - len(log[ch].t_us) for ch in chans if ch in n_periods)
+        # the rest of the drops can only be acks, one per command (a handful in this run)
+        assert missing <= c["dropped"] <= missing + 16, (part, missing, c)
+        if c["dropped"]:
+            print(f"{part}: {c['dropped']} telemetry messages dropped (load {os.getloadavg()})")
     truth = log["CB_TRUTH"]
     active = truth.push_active.astype(bool)
     assert active.any() and (truth.push_link[active] == session["plan"]["link"]).all()

@@ -160,10 +160,12 @@ def test_push_never_blocks_with_hub_stopped(tmp_path):
     assert demo.returncode == 0
     assert int(st["dropped"]) > 1000, st          # the ring filled and dropped
     assert int(st["published"]) > 0
-    # loop timing unaffected: 3 s of 1 ms ticks took ~3 s, plus <= 2 s bounded stop
-    assert float(st["seconds_wall"]) < 3.5, st
-    assert wall < 3.0 + 2.5 + 1.0
-    assert int(st["push_ns_p99"]) < 200000, st     # loose: shared 2-core machine
-    assert int(st["push_ns_max"]) < 20000000, st
+    # never blocked: every one of the 3000 ticks ran and the loop ended while the hub was still
+    # stopped (a blocking push would hang until the resume after communicate: its 30 s timeout).
+    # Its timing is a benchmark (bench_tlm_push, docs/performance.md), not asserted here: wall
+    # bounds flaked at load 30 on the shared 2-core machine (issue 16)
+    assert int(st["ticks"]) == 3000, st
+    assert st["stop"] in ("CB_OK", "CB_ERR_TIMEOUT"), st  # the side thread: bounded stop
     print(f"\nhub stopped: push p50={st['push_ns_p50']} ns p99={st['push_ns_p99']} ns "
-          f"max={st['push_ns_max']} ns dropped={st['dropped']} published={st['published']}")
+          f"max={st['push_ns_max']} ns dropped={st['dropped']} published={st['published']} "
+          f"loop {st['seconds_wall']} s, all {wall:.2f} s")

@@ -104,20 +104,23 @@ static void test_push_never_blocks_on_stalled_consumer(void **st)
     static cblcm_joint_status js;
     memset(&js, 0, sizeof js);
     const int n = 200000;
+    /* a blocked push never returns: the watchdog ends the test (200000 pushes take ~10 ms;
+     * no per-push time bound: a timed unit test flakes on the shared machine, the push cost is
+     * a benchmark, bench_tlm_push) */
+    alarm(120);
     int64_t worst = 0, t0 = now_ns();
     for (int i = 0; i < n; i++) {
         int64_t a = now_ns();
-        tlm_queue_push(&q, TLM_JOINTS, &js);
+        assert_int_equal(tlm_queue_push(&q, TLM_JOINTS, &js),
+                         i < TLM_QUEUE_LEN - 1 ? CB_OK : CB_ERR_RANGE);
         int64_t d = now_ns() - a;
         if (d > worst)
             worst = d;
     }
+    alarm(0);
     int64_t total = now_ns() - t0;
     assert_int_equal(tlm_queue_pushed(&q) + tlm_queue_dropped(&q), n);
     assert_int_equal(tlm_queue_dropped(&q), n - (TLM_QUEUE_LEN - 1));
-    /* loose bounds (shared 2-core machine): a blocked push would never return at all */
-    assert_true(worst < 20 * 1000000LL);
-    assert_true(total < 2 * 1000000000LL);
     print_message("      stalled consumer: %d pushes in %.1f ms, worst %lld ns\n", n, total * 1e-6,
                   (long long)worst);
 }

@@ -129,18 +129,14 @@ static void test_watched_dead_peer_is_noticed_at_once(void **state)
     assert_false(cb_ls_is_dead(&ls, CB_LS_ROLE_JOINT));
     cb_status_t st = CB_OK;
     uint64_t k = 0;
-    struct timespec t0, t1;
     for (; k < 10 && st == CB_OK; ++k) {
         cb_ls_go(&ls, CB_LS_ROLE_JOINT, k);
-        clock_gettime(CLOCK_MONOTONIC, &t0);
         st = cb_ls_wait_done(&ls, CB_LS_ROLE_JOINT, k, 5000);
-        clock_gettime(CLOCK_MONOTONIC, &t1);
     }
+    /* noticed, not timed out: a timeout returns CB_ERR_TIMEOUT and writes the fault text (no
+     * wall-clock bound here: that flaked at load 30 on the shared 2-core machine) */
     assert_int_equal(st, CB_ERR_FAULT);
     assert_int_equal(k, 3); /* the peer exited in tick 2 */
-    const double waited_s =
-        (double)(t1.tv_sec - t0.tv_sec) + 1e-9 * (double)(t1.tv_nsec - t0.tv_nsec);
-    assert_true(waited_s < 1.0); /* noticed, not timed out (5 s) */
     assert_true(cb_ls_is_dead(&ls, CB_LS_ROLE_JOINT));
     assert_true(cb_ls_peer_exited(&ls, CB_LS_ROLE_JOINT));
     assert_int_equal(ls.shm->dead_t_us[CB_LS_ROLE_JOINT], 2 * CB_JOINT_PERIOD_US);

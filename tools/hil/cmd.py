@@ -30,6 +30,8 @@ from cbtools.hil import live
 
 # cmd_reason_t CMD_REJ_AUTH, cmd_field_t CMD_F_T_US / CMD_F_SEQ (firmware/command/cmd_sm.h)
 REJ_AUTH, F_T_US, F_SEQ = 13, 0, 1
+# sends of one command refused for its time or seq (each re-read and re-signed; see the loop)
+STALE_TRIES = 4
 MODES = {"IDLE": 1, "GCOMP_HUNG": 2, "GCOMP": 3, "BALANCE": 4, "FAULT": 5}
 # docs/lcm.md "Commands", cmd_limits_default
 LIMITS = {"com_xy": 0.5, "com_z": (0.40, 1.00), "kp": (0.0, 20000.0), "kd": (0.0, 2000.0)}
@@ -105,9 +107,9 @@ def main(argv):
         except cbauth.KeyError_ as e:
             print(f"cmd: {e}", file=sys.stderr)
             return 2
-    w = live.wait_for(lc, "CB_WBC", wbc_state.decode, timeout=3.0)
+    w = live.wait_for(lc, "CB_WBC", wbc_state.decode, timeout=max(3.0, a.timeout))
     if w is None:
-        print(f"cmd: no CB_WBC on {live.url_of(a.url)} within 3 s: no WBC running there",
+        print(f"cmd: no CB_WBC on {live.url_of(a.url)} within {max(3.0, a.timeout):g} s: no WBC running there",
               file=sys.stderr)
         return 2
 
@@ -128,12 +130,22 @@ def main(argv):
     got = []
     sub = lc.subscribe("CB_CMD_ACK", lambda ch, d: got.append(command_ack.decode(d)))
     ack = None
-    for attempt in range(2):
+    refused = []  # (local time sent, WBC time in its ack) of each command refused for its time
+    for attempt in range(STALE_TRIES):
         w = newest_wbc(w)
         m = command()
-        # the firmware refuses t_us more than 500 ms away from its time; after a refusal the
-        # WBC's time in its ack is the better estimate (a hub that delivers late)
-        m.t_us = max(w.t_us, ack.t_us if ack is not None else 0)
+        # the firmware refuses t_us more than 500 ms away from its time. The newest CB_WBC's is
+        # the first guess. After a refusal the ack holds the WBC's time when it refused, about
+        # when the refused command reached it; the hub may deliver that ack late (at load 20-35
+        # on 2 cores CB_WBC and acks came seconds late, tests/hil/test_live_push.py), so the
+        # WBC's time now is that plus what has passed here since, at the run's real-time
+        # factor: 1 until two refusals measure it (a live run is paced to real time but falls
+        # behind it on a starved machine; a lockstep run goes faster).
+        m.t_us = w.t_us
+        if refused:
+            (s0, w0), (s1, w1) = refused[0], refused[-1]
+            rtf = min(max((w1 - w0) * 1e-6 / (s1 - s0), 0.02), 5.0) if s1 > s0 else 1.0
+            m.t_us = int(w1 + (time.monotonic() - s1) * rtf * 1e6)
         # newer than the last authenticated seq, and ahead of the scripted operator's next
         # ones (it streams every 10 ms and numbers its commands after the WBC's cmd_seq)
         m.seq = min(int(w.cmd_seq) + 1000 + attempt, 2**31 - 1)
@@ -147,6 +159,7 @@ def main(argv):
         if key is not None:
             cbauth.sign(m, key, w.boot_nonce)
         lc.publish("CB_CMD", m.encode())
+        t_sent = time.monotonic()
         deadline = time.time() + a.timeout
         while time.time() < deadline and not any(x.seq == m.seq for x in got):
             live.handle_for(lc, 0.05)
@@ -155,6 +168,11 @@ def main(argv):
         if ack is None or ack.accepted or not (ack.reason == REJ_AUTH and
                                                ack.field in (F_T_US, F_SEQ)):
             break
+        why = bytes(ack.text).split(b"\0")[0].decode(errors="replace")
+        print(f"cmd: seq {m.seq} refused ({why}; t_us {m.t_us}, WBC at {ack.t_us}): "
+              f"re-reading the WBC's time and sending again", file=sys.stderr)
+        if ack.field == F_T_US:
+            refused.append((t_sent, ack.t_us))
     lc.unsubscribe(sub)
     if ack is None:
         print(f"cmd: no CB_CMD_ACK for seq {m.seq} within {a.timeout:g} s", file=sys.stderr)

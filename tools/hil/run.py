@@ -89,6 +89,33 @@ def start_lcm(su, run_dir, url):
     return url
 
 
+def wait_lcm_log(su, run_dir, log_path, url, timeout_s=120.0):
+    """Every message the WBC and the emulator published is in lcm.log before the logger is
+    stopped: their own counts at exit ("LCM ... published N") against the log's events.
+    Outside publishers (a live push, a command) only add to the log. A log still short after
+    timeout_s is reported, not hidden: summary.json lcm_log.complete = false."""
+    from cbtools.lcm import cbhub
+    expected, parts = 0, {}
+    for part, name in (("wbc", "cb_wbc_fw.log"), ("emulator", "emulator.out"),
+                       ("emulator", "emulator.log")):
+        p = os.path.join(run_dir, name)
+        if os.path.exists(p):
+            for m in re.finditer(r"LCM pushed (\d+) dropped (\d+) published (\d+)",
+                                 open(p, errors="replace").read()):
+                # pushed: into the part's wait-free queue; dropped: the queue was full (the
+                # control loop never waits on telemetry); published: handed to the hub
+                parts[part] = dict(zip(("pushed", "dropped", "published"), map(int, m.groups())))
+                expected += parts[part]["published"]
+    logger = next((p for name, p, *_ in su.parts if name == "lcm-logger"), None)
+    n, waited = cbhub.wait_logged(log_path, expected, timeout_s, proc=logger, url=url)
+    out = {"expected_from_parts": expected, "logged": n, "wait_s": round(waited, 3),
+           "complete": n >= expected, "parts": parts}
+    if n < expected:
+        print(f"hil: WARNING: lcm.log holds {n} of the {expected} messages the WBC and the "
+              f"emulator published after {timeout_s:g} s (hub or logger behind)", file=sys.stderr)
+    return out
+
+
 def _port_free(port):
     import socket
     s = socket.socket()
@@ -382,8 +409,12 @@ def run(args):
             env["CB_LS_SPIN"] = os.environ.get("CB_LS_SPIN", "0")
         env["CB_ROBOT_KEY"] = _robot_key(run_dir, interactive)  # issue 11 (cbauth.py)
         result["lcm_url"] = url
-        if not args.lean:
-            time.sleep(0.5)  # let lcm-logger subscribe before the first message
+        log_path = os.path.join(run_dir, "lcm.log")
+        if not args.lean and shutil.which("lcm-logger"):
+            # the logger is subscribed once a probe it was sent is in its file (a sleep here
+            # lost the start of the log on a loaded machine)
+            from cbtools.lcm import cbhub
+            cbhub.wait_recording(url, log_path, timeout=60)
         common = ["--shm", shm, "--run-dir", run_dir, "--scenario", scen_file]
         if args.short:
             common.append("--short")
@@ -471,7 +502,8 @@ def run(args):
             su.mark_done(part)
             if su.wait(part, timeout=5) not in (0,) and not su.died_as_scripted(part):
                 raise sup.PartFailed(part, "non-zero exit", "see its log in the run folder")
-        time.sleep(0.3)  # let the logger flush the last messages
+        if not args.lean and shutil.which("lcm-logger"):
+            result["lcm_log"] = wait_lcm_log(su, run_dir, log_path, url)
         if record:
             su.mark_done("can-recorder")
         su.stop_all()  # the recorder drains on SIGTERM

@@ -199,6 +199,71 @@ def wait_recording(url: str, path: str, timeout: float, proc=None):
             raise RuntimeError(f"lcm-logger on {url} wrote nothing to {path} in {timeout} s")
 
 
+LOG_SYNC = 0xEDA1DA01  # lcm eventlog: every event starts with this big-endian word
+
+
+class EventCounter:
+    """Counts the events of an lcm-logger file as it grows, from where it last stopped: the
+    header of each event (sync, event number, timestamp, channel and data lengths) gives the
+    next one; a partly written event at the end is read again next time."""
+
+    def __init__(self, path: str, skip_channels=(PROBE_CHANNEL,)):
+        self.path, self.skip = path, {c.encode() for c in skip_channels}
+        self.offset, self.n, self.skipped = 0, 0, 0
+
+    def update(self) -> int:
+        import struct
+        try:
+            with open(self.path, "rb") as f:
+                f.seek(self.offset)
+                buf = f.read()
+        except FileNotFoundError:
+            return self.n
+        i = 0
+        while len(buf) - i >= 28:
+            sync, _, _, clen, dlen = struct.unpack_from(">IqqII", buf, i)
+            if sync != LOG_SYNC:
+                raise RuntimeError(f"{self.path}: no event at byte {self.offset + i}")
+            end = i + 28 + clen + dlen
+            if end > len(buf):
+                break
+            if buf[i + 28:i + 28 + clen] in self.skip:
+                self.skipped += 1
+            else:
+                self.n += 1
+            i = end
+        self.offset += i
+        return self.n
+
+
+def wait_logged(path: str, expected: int, timeout: float, proc=None, url: Optional[str] = None):
+    """Wait until the log at `path` holds at least `expected` events (probes not counted): the
+    end of a run hands over on a count, not on a sleep, because on a loaded machine the hub and
+    the logger can be seconds behind the publishers. With `url`, a probe is published every
+    0.1 s meanwhile: lcm-logger flushes its file only when it writes an event, so without new
+    traffic the last events of a run stay in its buffer until it is stopped.
+    Returns (events logged, seconds waited)."""
+    t0 = time.monotonic()
+    c = EventCounter(path)
+    lc = None
+    if url is not None:
+        import lcm
+        lc = lcm.LCM(url)
+    t_probe = 0.0
+    while c.update() < expected:
+        if proc is not None and proc.poll() is not None:
+            c.update()
+            break
+        now = time.monotonic()
+        if now - t0 > timeout:
+            break
+        if lc is not None and now - t_probe >= 0.1:
+            lc.publish(PROBE_CHANNEL, b"probe")
+            t_probe = now
+        time.sleep(0.02)
+    return c.n, time.monotonic() - t0
+
+
 def _write_pid(d, name, pid):
     os.makedirs(d, exist_ok=True)
     with open(os.path.join(d, name + ".pid"), "w") as f:
