@@ -69,13 +69,19 @@ def session(tmp_path_factory):
                                         "--t", f"{t_push:.4f}"])
             plan = pushtool.plan(args)
             pushtool.send(lc, plan, seq=7)
-            cmd = subprocess.run([sys.executable, os.path.join(ROOT, "tools", "hil", "cmd.py"),
-                                  "gains", "400", "300", "5000", "500", "--url", hub.url,
-                                  "--key", str(d / "robot.key"),  # the run's key (issue 11)
-                                  # wall-clock: at load 25-35 the hub delivered acks > 3 s late
-                                  # (the CLI's default wait), the run going at RTF 0.1
-                                  "--timeout", "30"],
-                                 capture_output=True, text=True, timeout=150)
+            # a retry, with its reason: the CLI stamps the WBC's time as the hub delivers it,
+            # and at load 10-35 the Java hub was seen 1.7 s behind the WBC's telemetry (the
+            # firmware's freshness window is 500 ms). Up to 3 calls while the run lasts.
+            for _ in range(3):
+                cmd = subprocess.run(
+                    [sys.executable, os.path.join(ROOT, "tools", "hil", "cmd.py"),
+                     "gains", "400", "300", "5000", "500", "--url", hub.url,
+                     "--key", str(d / "robot.key"),  # the run's key (issue 11)
+                     "--timeout", "30"],  # wall-clock: acks came > 3 s late at load 25-35
+                    capture_output=True, text=True, timeout=150)
+                if cmd.returncode == 0 or "stale t_us" not in cmd.stdout + cmd.stderr \
+                        or proc.poll() is not None:
+                    break
             out, _ = proc.communicate(timeout=600)
         finally:
             if proc.poll() is None:
@@ -129,14 +135,17 @@ def test_lcm_log_has_every_channel_at_its_rate(session):
         assert t[0] >= 0 and t[-1] <= DURATION_S * 1e6, (ch, t[0], t[-1])  # truth: end of step
         n_periods[ch] = round(DURATION_S * hz)
         assert len(t) <= n_periods[ch]
-    for part, chans in (("wbc", ("CB_STATE", "CB_WBC", "CB_JOINTS", "CB_CMD_ACK")),
-                        ("emulator", ("CB_TRUTH",))):
-        c = lcm_log["parts"][part]
-        logged = sum(len(log[ch].t_us) for ch in chans)
-        assert logged == c["published"] == c["pushed"], (part, logged, c)
-        # what it tried to send: one message per period of each channel (+ acks)
-        missing = sum(n_periods[ch] - len(log[ch].t_us) for ch in chans if ch in n_periods)
-        # the rest of the drops can only be acks, one per command (a handful in this run)
+    # what the WBC and the emulator sent (CB_FAULT may come from either) is what was logged
+    parts = lcm_log["parts"]
+    sent = ("CB_STATE", "CB_WBC", "CB_JOINTS", "CB_CMD_ACK", "CB_TRUTH", "CB_FAULT")
+    logged = sum(len(log[ch].t_us) for ch in sent if ch in log)
+    assert logged == sum(c["published"] for c in parts.values()), (logged, parts)
+    for part, periodic in (("wbc", ("CB_STATE", "CB_WBC", "CB_JOINTS")), ("emulator", ("CB_TRUTH",))):
+        c = parts[part]
+        assert c["published"] == c["pushed"], (part, c)  # the side thread sent all it queued
+        # what it tried to send: one message per period of each channel; the rest of the drops
+        # can only be acks and fault reports (a handful in this run)
+        missing = sum(n_periods[ch] - len(log[ch].t_us) for ch in periodic)
         assert missing <= c["dropped"] <= missing + 16, (part, missing, c)
         if c["dropped"]:
             print(f"{part}: {c['dropped']} telemetry messages dropped (load {os.getloadavg()})")
