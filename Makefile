@@ -248,6 +248,13 @@ lint: $(STAMP_SETUP) $(GENERATED_HEADERS)
 	@! grep -rn --include='*.py' -E 'sys\.path\.(insert|append)|sys\.path *\+?=' tools tests \
 	  || { echo "lint: tools are imported as the cbtools package (docs/dev/tools.md), not via sys.path"; exit 1; }
 
+# Behaviour unchanged bit for bit (issue 23): reruns push_back and four fault cases and compares
+# truth.bin, wbc.rec, the golden vectors and faults_wbc.jsonl with a recorded baseline
+# (tools/dev/check_bitwise.sh record DIR first; about 1 min; not part of make test).
+.PHONY: check-bitwise
+check-bitwise: $(STAMP_SETUP) all
+	bash tools/dev/check_bitwise.sh check $(BITWISE_DIR)
+
 clean:
 	rm -rf build
 

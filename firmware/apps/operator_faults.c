@@ -41,7 +41,8 @@ void op_faults_sign(const op_faults_t *f, const cmd_auth_t *auth, cb_command_t *
 }
 
 /* A valid, harmless command: KEEP + SET_DAMPING with the damping already in force (the
- * controller does not use commanded damping: wbc_fw_main.c apply_setpoints). */
+ * controller does not use commanded damping: wbc_board_prepare in firmware/wbc_board/wbc_board.c).
+ */
 static void harmless(const cmd_sm_t *sm, int64_t t_us, cb_command_t *c)
 {
     memset(c, 0, sizeof *c);

@@ -20,6 +20,10 @@
 
 #include "cb_model.h"
 
+#ifndef M_PI /* strict C11 (the bare-metal build) has no M_PI */
+#define M_PI 3.14159265358979323846
+#endif
+
 #define POSBAL_G 9.81
 
 void posbal_config_default(posbal_config_t *cfg)

@@ -426,7 +426,7 @@ typedef struct {
 
 static path_t P; /* ~300 KB: static, as in the WBC image */
 
-/* handle() of firmware/apps/wbc_fw_main.c: auth first, then the mode machine */
+/* wbc_board_command() of firmware/wbc_board/wbc_board.c: auth first, then the mode machine */
 static int path_handle(path_t *p, const cb_command_t *c, int64_t t_us, cmd_result_t *r)
 {
     if (!cmd_auth_passes(cmd_auth_check(&p->auth, c, t_us, &p->sm, r))) {

@@ -214,7 +214,7 @@ def test_joint_process_death_survivors_run_valves_null(tmp_path):
 def test_fault_names_agree_with_cb_fault():
     """The kind / reaction names of the JSON reports index the CB_FAULT constants."""
     from cbtools.lcm import lcmtypes as cblcm
-    src = open(os.path.join(ROOT, "firmware", "apps", "wbc_fw_main.c")).read()
+    src = open(os.path.join(ROOT, "firmware", "apps", "wbc_fw_port.c")).read()
 
     def table(name):
         body = re.search(name + r"\[\] = \{(.*?)\};", src, re.S).group(1)

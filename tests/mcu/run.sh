@@ -27,9 +27,10 @@ CB_SETUP_EXTRA=mcu bash tools/setup.sh | sed 's/^/test-mcu: /'
 mkdir -p build && touch build/.setup-mcu-stamp
 BIN=build/rel/bin
 make --no-print-directory -j2 VARIANT=rel $BIN/jgolden_gen $BIN/jgolden_cmp $BIN/cb_joint_replay_host \
-  $BIN/cb_wbc_replay_host $BIN/wgolden_cmp mcu \
+  $BIN/cb_wbc_replay_host $BIN/wgolden_cmp $BIN/cb_wbc_board_host mcu \
   | grep -v '^\(gcc\|arm-none-eabi-gcc\|ar\) ' || true
-test -x $BIN/jgolden_gen && test -f build/mcu/cb_joint_m4.elf && test -f build/mcu/cb_wbc_m7.elf
+test -x $BIN/jgolden_gen && test -f build/mcu/cb_joint_m4.elf && test -f build/mcu/cb_wbc_m7.elf &&
+  test -f build/mcu/cb_wbc_board_m7.elf
 G=build/mcu/golden
 REPORT=build/mcu/report.txt
 mkdir -p $G
@@ -161,6 +162,39 @@ fi
 grep -q 'tick 1500 com_w_m\[2\]' $G/wbch_bent.log || { cat $G/wbch_bent.log; exit 1; }
 say "WBC comparator self-check: a 1-ulp change fails bitwise, a 1e-8 change fails --rel 1e-9"
 
+# ---- WBC board image: the supervisor (firmware/wbc_board) on the M7 against the host ---------
+# The same app and QEMU board (board_wbc_qemu.c: stand-in limb buses, scripted faults) on the
+# host and on the M7; every fault report (integers) must be the same, and the expected ones
+# must be there: r_elbow silent at 1.002 s (2 ms after its first missing frame) and back at
+# 1.5 s, l_knee latched (ENCODER|LATCHED = 2049) at 2.0 s, supply low a few ms after 2.5 s.
+$BIN/cb_wbc_board_host cb_wbc_board 3000 >$G/wbcb_host.log
+say "QEMU mps2-an500 (Cortex-M7): WBC board image, 3000 ticks"
+set +e
+timeout 300 qemu-system-arm -M mps2-an500 -cpu cortex-m7 -nographic -monitor none -serial none \
+  -icount shift=0,sleep=off -semihosting-config enable=on,target=native,arg=cb_wbc_board_m7,arg=3000 \
+  -kernel build/mcu/cb_wbc_board_m7.elf >$G/wbcb_m7.log 2>&1
+rc=$?
+set -e
+((rc == 0)) || { cat $G/wbcb_m7.log; say "FAIL: the M7 WBC board image exited with $rc"; exit 1; }
+cmp -s <(grep -E '^(fault|board):' $G/wbcb_host.log) <(grep -E '^(fault|board):' $G/wbcb_m7.log) ||
+  { diff <(grep -E '^(fault|board):' $G/wbcb_host.log) <(grep -E '^(fault|board):' $G/wbcb_m7.log);
+    say "FAIL: the M7 WBC board reported other faults than the host build"; exit 1; }
+python3 - $G/wbcb_m7.log <<'PY'
+import sys
+rows = [list(map(int, l.split()[1:])) for l in open(sys.argv[1]) if l.startswith("fault:")]
+# t_us seq kind target reaction mode latency detail msg
+want = [(1002000, 1, 20, 2000), (1500000, 3, 20, -1), (2000000, 2, 10, -1)]
+got = [(r[0], r[2], r[3], r[6]) for r in rows[:3]]
+assert got == want, f"wbc board faults {got}, expected {want}"
+assert rows[2][7] == 2049, rows[2]
+assert len(rows) == 4 and rows[3][2] == 6 and 2500000 < rows[3][0] <= 2520000, rows
+PY
+bmax=$(awk '/^cost: tick max /{print $NF}' $G/wbcb_m7.log)
+bmean=$(awk '/^cost: tick mean /{print $NF}' $G/wbcb_m7.log)
+smax=$(awk '/^cost: wbc_step max /{print $NF}' $G/wbcb_m7.log)
+log "wbc-board-m7: 4 fault reports identical to the host build; whole tick (CAN drain + health + wbc_step + 5 command frames, IDLE) max $bmax mean $bmean instructions (wbc_step max $smax; target <= 400000)"
+if ((bmax > 400000)); then say "FAIL: WBC board tick max $bmax instructions > 400000"; exit 1; fi
+
 # ---- size, RAM, libraries, stack -------------------------------------------------------------
 check() { # ELF OBJDIR FLASH_MAX RAM_MAX [extra args]
   local rc=0
@@ -171,5 +205,7 @@ check() { # ELF OBJDIR FLASH_MAX RAM_MAX [extra args]
 check build/mcu/cb_joint_m4.elf --objdir build/mcu/m4/obj --flash-max 65536 --ram-max 16384 \
   --isr cm_systick_isr
 check build/mcu/cb_wbc_m7.elf --objdir build/mcu/m7/obj --flash-max 524288 --ram-max 262144 \
+  --stack-max 8192 --isr cm_systick_isr
+check build/mcu/cb_wbc_board_m7.elf --objdir build/mcu/m7b/obj --flash-max 524288 --ram-max 262144 \
   --stack-max 8192 --isr cm_systick_isr
 say "all checks passed in $(($(date +%s) - t0)) s (summary: $REPORT)"

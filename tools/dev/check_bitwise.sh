@@ -21,7 +21,8 @@ dir=${2:-${CB_BITWISE_DIR:-$(cd .. && pwd)/board-baseline}}
 py=.venv/bin/python
 case $mode in record|check) ;; *) echo "usage: $0 record|check [DIR]" >&2; exit 2 ;; esac
 work=$(mktemp -d /tmp/cb_bitwise.XXXXXX)
-trap 'rm -rf "$work"' EXIT
+keep=0
+trap '[ $keep = 1 ] || rm -rf "$work"' EXIT
 $py - "$work" <<'PY'
 import json, sys
 from cbtools.hil import faults, scenario as scen
@@ -45,7 +46,7 @@ run_one() {
     [ -f "$work/$name.json" ] && scen="$work/$name.json"
     $py tools/hil/run.py --scenario "$scen" --lean --record-wbc --quiet \
         --run-dir "$work/$name" > "$work/$name.log" 2>&1 || true
-    [ -s "$work/$name/truth.bin" ] || { echo "$name: no truth.bin (see below)"; tail -20 "$work/$name.log"; return 1; }
+    [ -s "$work/$name/truth.bin" ] || { echo "FAILED  $name: no truth.bin (see below)"; tail -20 "$work/$name.log"; }
 }
 pids=()
 n=0
@@ -71,4 +72,5 @@ for c in $cases; do
         if cmp -s "$dir/$c/$f" "$work/$c/$f"; then echo "same    $c/$f"; else echo "DIFFER  $c/$f"; bad=1; fi
     done
 done
+if [ $bad = 1 ]; then keep=1; echo "runs kept in $work"; fi
 exit $bad

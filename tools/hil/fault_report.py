@@ -32,7 +32,7 @@ import re
 HERE = os.path.dirname(os.path.abspath(__file__))
 
 SUPPLY_NOMINAL_MPA = 21.0
-SUPPLY_LOW_MPA = 18.0  # CB_WBC_SUPPLY_LOW_PA (firmware/apps/wbc_fw_main.c)
+SUPPLY_LOW_MPA = 18.0  # WBC_BOARD_SUPPLY_LOW_PA (firmware/wbc_board/wbc_board.h)
 TARGET_KEYS = ("bus", "joint", "axis")
 NOT_DETECTIONS = ("board_recovered", "supply_ok")
 CAN_KINDS = ("can_loss", "can_corrupt", "can_duplicate", "can_reorder", "can_delay", "bus_off")

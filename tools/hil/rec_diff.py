@@ -4,7 +4,7 @@
     tools/hil/rec_diff.py A B [--ignore FIELD ...] [--quiet]
 
 A and B are wbc.rec files or run directories holding one. A record is a sequence of
-u32 little-endian length + LCM-encoded cblcm.wbc_state (firmware/apps/wbc_fw_main.c), one
+u32 little-endian length + LCM-encoded cblcm.wbc_state (firmware/apps/wbc_fw_tlm.c), one
 per WBC cycle in lockstep order; messages are decoded with tools/lcm/cblog.py, as
 tools/hil/metrics.py does. For every field the tool prints the max |A - B| over all cycles
 and elements and the first cycle (index and t_us of A) where they differ; NaNs compare

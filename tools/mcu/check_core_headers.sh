@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The control cores include no OS header (docs/mcu.md): only these C library headers are
-# allowed in firmware/{wbc,joint,can,command,common}. Run by `make lint`.
+# allowed in firmware/{wbc,joint,can,command,common} and the WBC board (wbc_board.[ch]; its
+# text renderer wbc_board_text.c is for hosted ports). Run by `make lint`.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 allowed='^(stdint|stddef|stdbool|string|math|float|limits)\.h$'
@@ -12,6 +13,6 @@ while IFS=: read -r file line inc; do
     bad=1
   fi
 done < <(grep -n '^[[:space:]]*#[[:space:]]*include[[:space:]]*<' firmware/wbc/*.[ch] firmware/joint/*.[ch] \
-  firmware/can/*.[ch] firmware/command/*.[ch] firmware/common/*.[ch] || true)
-((bad == 0)) && echo "check-core-headers: firmware/{wbc,joint,can,command,common}: no OS header"
+  firmware/can/*.[ch] firmware/command/*.[ch] firmware/common/*.[ch] firmware/wbc_board/wbc_board.[ch] || true)
+((bad == 0)) && echo "check-core-headers: firmware/{wbc,joint,can,command,common}, wbc_board: no OS header"
 exit $bad

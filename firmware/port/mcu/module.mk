@@ -68,3 +68,23 @@ $(MCU_OUT)/cb_wbc_a64: $(WBC_A64_SRCS) $(GENERATED_HEADERS) tests/mcu/wgolden.h 
 	  -Itests/mcu -Dmain=cb_app_main -static -o $@ $(filter %.c,$^) -lm
 
 mcu: $(MCU_OUT)/cb_wbc_m7.elf $(MCU_OUT)/cb_wbc_a64
+
+# WBC board image (docs/mcu.md): the portable WBC board (firmware/wbc_board: supervisor,
+# health, supply, DESCENT, commands, CAN schedule) around wbc_step, on the QEMU WBC board
+# (board_wbc_qemu.c: stand-in limb buses with a scripted fault sequence), Cortex-M7.
+WBC_BOARD_M7_SRCS := firmware/apps/wbc_board_main.c firmware/wbc_board/wbc_board.c $(WBC_CORE_SRCS) \
+  firmware/wbc/posbal.c firmware/command/cmd_sm.c firmware/command/cmd_auth.c \
+  firmware/can/cb_can_frames.c firmware/can/cb_can_rx.c firmware/can/cb_can_guard.c \
+  firmware/common/cb_status.c firmware/common/cb_assert.c build/gen/cb_model.c \
+  firmware/port/mcu/board_wbc_qemu.c firmware/port/mcu/cm_can_mailbox.c \
+  firmware/port/mcu/cm_semihost.c firmware/port/mcu/cm_startup.c firmware/port/mcu/cm_systick.c
+WBC_BOARD_M7_OBJS := $(patsubst %.c,$(MCU_OUT)/m7b/obj/%.o,$(WBC_BOARD_M7_SRCS))
+$(MCU_OUT)/m7b/obj/%.o: %.c $(GENERATED_HEADERS) | $(STAMP_MCU) gen-headers
+	@mkdir -p $(@D)
+	$(MCU_CC) $(MCU_CFLAGS) $(M7_CPU) -fconserve-stack -fno-inline-functions-called-once \
+	  -Wstack-usage=$(M7_FRAME_MAX) -c $< -o $@
+$(MCU_OUT)/cb_wbc_board_m7.elf: $(WBC_BOARD_M7_OBJS) firmware/port/mcu/wbc_m7.ld firmware/port/mcu/cm_sections.ld
+	$(MCU_CC) $(M7_CPU) -nostdlib -nostartfiles -T firmware/port/mcu/wbc_m7.ld -Lfirmware/port/mcu \
+	  -Wl,--gc-sections -Wl,-Map=$(@:.elf=.map) -o $@ $(WBC_BOARD_M7_OBJS) $(MCU_LDLIBS)
+
+mcu: $(MCU_OUT)/cb_wbc_board_m7.elf

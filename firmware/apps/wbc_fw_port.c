@@ -1,0 +1,167 @@
+/* cb_wbc_fw's implementation of the WBC board's I/O (firmware/port/cb_board_wbc.h) on the HIL
+ * target, and the operator command sources (wbc_fw.h). */
+#include <stdio.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "apps/wbc_fw.h"
+#include "command/cmd_auth.h"
+
+wbc_fw_t g_fw = {.fault_fd = -1};
+
+/* the board's report values are the LCM ones (cblcm.fault) */
+_Static_assert(CB_WBC_FAULT_BOARD_SILENT == CBLCM_FAULT_KIND_BOARD_SILENT &&
+                   CB_WBC_FAULT_BOARD_FAULT == CBLCM_FAULT_KIND_BOARD_FAULT &&
+                   CB_WBC_FAULT_BOARD_RECOVERED == CBLCM_FAULT_KIND_BOARD_RECOVERED &&
+                   CB_WBC_FAULT_WBC_OVERRUN == CBLCM_FAULT_KIND_WBC_OVERRUN &&
+                   CB_WBC_FAULT_SUPPLY_LOW == CBLCM_FAULT_KIND_SUPPLY_LOW &&
+                   CB_WBC_FAULT_SUPPLY_OK == CBLCM_FAULT_KIND_SUPPLY_OK &&
+                   CB_WBC_FAULT_NAN_CAN == CBLCM_FAULT_KIND_NAN_CAN &&
+                   CB_WBC_FAULT_ASSERT == CBLCM_FAULT_KIND_ASSERT &&
+                   CB_WBC_FAULT_CMD_REJECTED == CBLCM_FAULT_KIND_CMD_REJECTED &&
+                   CB_WBC_FAULT_TOO_MANY_FAULTS == CBLCM_FAULT_KIND_TOO_MANY_FAULTS &&
+                   CB_WBC_FAULT_WBC_STEP_FAILED == CBLCM_FAULT_KIND_WBC_STEP_FAILED,
+               "fault kinds = cblcm.fault KIND_*");
+_Static_assert(CB_WBC_REACTION_NONE == CBLCM_FAULT_REACTION_NONE &&
+                   CB_WBC_REACTION_JOINT_INACTIVE == CBLCM_FAULT_REACTION_JOINT_INACTIVE &&
+                   CB_WBC_REACTION_DESCENT == CBLCM_FAULT_REACTION_DESCENT &&
+                   CB_WBC_REACTION_TORQUE_SCALED == CBLCM_FAULT_REACTION_TORQUE_SCALED &&
+                   CB_WBC_REACTION_SAFE_VALUE == CBLCM_FAULT_REACTION_SAFE_VALUE &&
+                   CB_WBC_REACTION_REJECTED == CBLCM_FAULT_REACTION_REJECTED &&
+                   CB_WBC_REACTION_JOINT_ACTIVE == CBLCM_FAULT_REACTION_JOINT_ACTIVE,
+               "reactions = cblcm.fault REACTION_*");
+
+void cb_board_wbc_sample(cb_board_wbc_sensors_t *s)
+{
+    const cb_ls_shm_t *w = g_fw.ls->shm;
+    memcpy(s->gyro_rad_s, w->gyro_rad_s, sizeof s->gyro_rad_s);
+    memcpy(s->accel_m_s2, w->accel_m_s2, sizeof s->accel_m_s2);
+    s->supply_Pa = w->supply_Pa;
+    memcpy(s->sole_force_N, w->sole_ft_force_N, sizeof s->sole_force_N);
+    memcpy(s->sole_moment_Nm, w->sole_ft_moment_Nm, sizeof s->sole_moment_Nm);
+}
+
+int cb_board_wbc_can_recv(int bus, cb_can_frame_t *f, int64_t *t_us)
+{
+    return cb_can_port_recv(&g_fw.port[bus], f, t_us);
+}
+
+void cb_board_wbc_can_send(int bus, const cb_can_frame_t *f, int64_t now_us)
+{
+    if (g_fw.hold) { /* a scripted overrun: the frames go out when the late tick ends */
+        g_fw.held[bus] = *f;
+    } else {
+        cb_can_port_send(&g_fw.port[bus], f, now_us);
+    }
+}
+
+static const char *const s_reaction_names[] = {
+    "none",       "joint_inactive", "descent",  "board_safe_damp", "valve_null", "torque_scaled",
+    "safe_value", "continue",       "rejected", "joint_active",    "fault_stop"};
+static const char *const s_kind_names[] = {
+    "?",           "board_silent", "board_fault",     "board_recovered", "peer_dead",
+    "wbc_overrun", "supply_low",   "supply_ok",       "nan_valve",       "nan_can",
+    "assert",      "cmd_rejected", "too_many_faults", "wbc_step_failed"};
+
+/** One detection: CB_FAULT, stderr, DIR/faults_wbc.jsonl (one write(2) each, so a SIGKILL
+ *  loses none of them). */
+void cb_board_wbc_fault(const cb_board_wbc_fault_t *f)
+{
+    char text[96]; /* = cblcm.fault.text */
+    wbc_board_fault_text(f, text, sizeof text);
+    static cblcm_fault m;
+    memset(&m, 0, sizeof m);
+    m.t_us = f->t_us;
+    m.seq = f->seq;
+    m.source = CBLCM_FAULT_SOURCE_WBC;
+    m.kind = (int16_t)f->kind;
+    m.target = (int16_t)f->target;
+    m.reaction = (int8_t)f->reaction;
+    m.mode = (int8_t)f->mode;
+    m.latency_us = f->latency_us;
+    m.detail = f->detail;
+    snprintf((char *)m.target_name, sizeof m.target_name, "%s", f->target_name);
+    snprintf((char *)m.text, sizeof m.text, "%s", text);
+    tlm_push(&g_fw.tlm, TLM_FAULT, &m);
+    const int kind = f->kind, reaction = f->reaction;
+    const char *kn = kind >= 0 && kind < (int)(sizeof s_kind_names / sizeof s_kind_names[0])
+                         ? s_kind_names[kind]
+                         : "?";
+    const char *rn =
+        reaction >= 0 && reaction < (int)(sizeof s_reaction_names / sizeof s_reaction_names[0])
+            ? s_reaction_names[reaction]
+            : "?";
+    fprintf(stderr, "cb_wbc_fw: t=%.4f s FAULT %s %s -> %s (%s)\n", f->t_us * 1e-6, kn,
+            f->target_name, rn, text);
+    if (g_fw.fault_fd >= 0) {
+        char line[512], lat[32];
+        if (f->latency_us >= 0) {
+            snprintf(lat, sizeof lat, "%.3f", f->latency_us * 1e-3);
+        } else {
+            snprintf(lat, sizeof lat, "null");
+        }
+        const int n = snprintf(line, sizeof line,
+                               "{\"t_s\": %.6f, \"source\": \"wbc\", \"kind\": \"%s\", "
+                               "\"target\": \"%s\", \"reaction\": \"%s\", \"latency_ms\": "
+                               "%s, \"detail\": %d, \"mode\": \"%s\", \"text\": \"%s\"}\n",
+                               f->t_us * 1e-6, kn, f->target_name, rn, lat, (int)f->detail,
+                               cmd_mode_name(f->mode), text);
+        if (n > 0 && write(g_fw.fault_fd, line,
+                           (size_t)(n < (int)sizeof line ? n : (int)sizeof line - 1)) < 0) {
+            g_fw.fault_fd = -1;
+        }
+    }
+}
+
+void wbc_fw_handle(const cb_command_t *c, int64_t t_us)
+{
+    wbc_board_t *b = &g_fw.b;
+    cmd_result_t r;
+    const int verdict = wbc_board_command(b, c, t_us, &r);
+    tlm_push_result(&g_fw.tlm, &r, t_us);
+    op_faults_observe(&g_fw.opf, c, &r); /* issue 11: replay source, range-edge expectations */
+    if (cmd_auth_passes(verdict)) {
+        fprintf(stderr, "cb_wbc_fw: t=%.3f s command seq %d: %s\n", t_us * 1e-6, (int)c->seq,
+                r.text);
+        return;
+    }
+    const uint32_t n = b->auth.st.rejected; /* a flood must not flood the log */
+    if (n <= 20 || n % 1000 == 0) {
+        fprintf(stderr, "cb_wbc_fw: t=%.3f s command seq %d: %s (%u so far)\n", t_us * 1e-6,
+                (int)c->seq, r.text, n);
+        /* CB_FAULT too, as rate-limited as the log (detail: the cmd_auth verdict) */
+        char text[96];
+        snprintf(text, sizeof text, "command seq %d %s (%u rejected so far)", (int)c->seq,
+                 cmd_auth_verdict_name(verdict), n);
+        wbc_board_fault(b, t_us, CB_WBC_FAULT_CMD_REJECTED, -1, "operator",
+                        CB_WBC_REACTION_REJECTED, -1, verdict, text);
+    }
+}
+
+void wbc_fw_commands(int64_t now_us)
+{
+    wbc_board_t *b = &g_fw.b;
+    cb_command_t c;
+    /* scripted timeline first (deterministic), then live LCM commands */
+    while (op_script_due(&g_fw.script, now_us, &b->out, &c)) {
+        op_faults_sign(&g_fw.opf, &b->auth, &c); /* issue 11: signed with the run's key */
+        wbc_fw_handle(&c, now_us);
+    }
+    /* issue 11: at most CMD_AUTH_MAX_PER_TICK commands from the network (and the injected
+     * operator faults) per tick; the rest of the backlog is shed and counted, except the
+     * tick's first plain stop, which is always handled */
+    int budget = CMD_AUTH_MAX_PER_TICK, stops = 0;
+    while (op_faults_due(&g_fw.opf, now_us, budget, &b->auth, &b->sm, &b->in, &c)) {
+        wbc_fw_handle(&c, now_us);
+        budget--;
+    }
+    for (int k = 0; k < TLM_QUEUE_LEN && tlm_poll_cmd(&g_fw.tlm, &c); ++k) {
+        if (budget > 0 || (cmd_auth_is_plain_stop(&c) && stops == 0)) {
+            stops += cmd_auth_is_plain_stop(&c);
+            wbc_fw_handle(&c, now_us);
+            budget--;
+        } else {
+            b->auth.st.shed++;
+        }
+    }
+}
