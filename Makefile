@@ -39,7 +39,7 @@ else
   OPT := -O2
   LDSAN :=
 endif
-CFLAGS := $(CFLAGS_BASE) $(OPT) -I$(GEN) -Ifirmware -Ifirmware/common -Itests $(EXTRA_CFLAGS)
+CFLAGS := $(CFLAGS_BASE) $(OPT) -I$(GEN) -Ifirmware -Ifirmware/common -Ihil -Itests $(EXTRA_CFLAGS)
 CXXFLAGS := $(CXXFLAGS_BASE) $(OPT) -I$(GEN) -Ifirmware -Ifirmware/common -Itests -I/usr/include/eigen3
 LDFLAGS := $(LDSAN)
 

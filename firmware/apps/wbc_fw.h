@@ -11,8 +11,8 @@
 
 #include <stdint.h>
 
-#include "apps/operator_faults.h"
-#include "apps/operator_script.h"
+#include "operator/operator_faults.h"
+#include "operator/operator_script.h"
 #include "port/cb_can_port.h"
 #include "port/hil/cb_fault_plan.h"
 #include "port/hil/cb_lockstep.h"

@@ -41,7 +41,7 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "apps/posbal_app.h"
+#include "operator/posbal_app.h"
 #include "apps/robot_key.h"
 #include "apps/wbc_fw.h"
 #include "cb_assert.h"
@@ -99,12 +99,12 @@ static int parse_args(int argc, char **argv, args_t *a)
 }
 
 /* The scenario's sections, the robot key and the boot nonce -> the board. 0 or exit code. */
-static int setup_board(const args_t *a)
+static int setup_board(const args_t *a, const cb_scenario_t *sc)
 {
     static wbc_board_config_t bc;
     wbc_config_default(&bc.wbc);
     char err[200];
-    if (cb_fault_plan_load(&g_fw.plan, a->scenario, err, sizeof err) != CB_OK) {
+    if (cb_fault_plan_from_scenario(&g_fw.plan, sc, err, sizeof err) != CB_OK) {
         fprintf(stderr, "cb_wbc_fw: scenario faults: %s\n", err);
         return 2;
     }
@@ -132,12 +132,10 @@ static int setup_board(const args_t *a)
     }
     bc.key = have_key ? key : NULL;
     int rc = 0;
-    if (op_faults_load(&g_fw.opf, a->scenario, bc.key, err, sizeof err) != CB_OK) {
-        fprintf(stderr, "cb_wbc_fw: scenario faults: %s\n", err);
-        rc = 2;
-    } else if (op_script_load(&g_fw.script, a->scenario, err, sizeof err) != CB_OK ||
-               posbal_app_load(a->scenario, &bc.posbal, &bc.posbal_cfg, err, sizeof err) !=
-                   CB_OK) { /* "controller" (issue 14) */
+    op_faults_init(&g_fw.opf, &g_fw.plan, bc.key);
+    if (op_script_from_scenario(&g_fw.script, sc, err, sizeof err) != CB_OK ||
+        posbal_app_from_scenario(sc, &bc.posbal, &bc.posbal_cfg, err, sizeof err) !=
+            CB_OK) { /* "controller" (issue 14) */
         fprintf(stderr, "cb_wbc_fw: scenario: %s\n", err);
         rc = 2;
     }
@@ -371,7 +369,16 @@ int main(int argc, char **argv)
     }
     signal(SIGINT, on_signal);
     signal(SIGTERM, on_signal);
-    if ((rc = setup_board(&a)) != 0 || (rc = setup_io(&a)) != 0) {
+    /* the scenario, read once: its sections to the fault plan, the operator, the baseline */
+    cb_scenario_t sc;
+    char err[200];
+    if (cb_scenario_open(&sc, a.scenario, err, sizeof err) != CB_OK) {
+        fprintf(stderr, "cb_wbc_fw: scenario: %s\n", err);
+        return 2;
+    }
+    rc = setup_board(&a, &sc);
+    cb_scenario_close(&sc);
+    if (rc != 0 || (rc = setup_io(&a)) != 0) {
         return rc;
     }
     cb_ls_t ls;

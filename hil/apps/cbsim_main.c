@@ -418,14 +418,20 @@ int main(int argc, char **argv)
 
     static scenario_cfg_t sc;
     char err[256];
-    if (scenario_cfg_load(scen_path, short_run, &sc, err, sizeof err) != CB_OK) {
-        fprintf(stderr, "cbsim: scenario error: %s\n", err);
-        return 2;
-    }
     static cb_fault_plan_t plan; /* the scenario's faults: sensors and hydraulics here */
     static sim_faults_t sf;
-    if (cb_fault_plan_load(&plan, scen_path, err, sizeof err) != CB_OK) {
-        fprintf(stderr, "cbsim: scenario error: %s\n", err);
+    cb_scenario_t doc; /* read once: the emulator's sections and the fault plan */
+    cb_status_t lst =
+        scen_path != NULL ? cb_scenario_open(&doc, scen_path, err, sizeof err) : CB_ERR_IO;
+    if (lst == CB_OK) {
+        lst = scenario_cfg_from_scenario(&doc, short_run, &sc, err, sizeof err);
+        if (lst == CB_OK) {
+            lst = cb_fault_plan_from_scenario(&plan, &doc, err, sizeof err);
+        }
+        cb_scenario_close(&doc);
+    }
+    if (lst != CB_OK) {
+        fprintf(stderr, "cbsim: scenario error: %s\n", scen_path ? err : "no scenario file");
         return 2;
     }
     sim_faults_init(&sf, &plan);

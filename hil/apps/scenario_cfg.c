@@ -97,45 +97,30 @@ static int link_of(ctx_t *c, const cJSON *o)
     return i;
 }
 
-static char *read_file(const char *path)
-{
-    FILE *f = fopen(path, "rb");
-    if (f == NULL) {
-        return NULL;
-    }
-    fseek(f, 0, SEEK_END);
-    long n = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    char *buf = n >= 0 ? malloc((size_t)n + 1) : NULL;
-    if (buf != NULL && fread(buf, 1, (size_t)n, f) == (size_t)n) {
-        buf[n] = '\0';
-    } else {
-        free(buf);
-        buf = NULL;
-    }
-    fclose(f);
-    return buf;
-}
-
 cb_status_t scenario_cfg_load(const char *path, int short_run, scenario_cfg_t *out, char *err,
                               int err_len)
 {
-    ctx_t c = {err, err_len, 0};
-    char *text = read_file(path);
-    if (text == NULL) {
-        snprintf(err, (size_t)err_len, "cannot read scenario file %s", path);
-        return CB_ERR_IO;
+    cb_scenario_t sc;
+    cb_status_t st = path != NULL ? cb_scenario_open(&sc, path, err, err_len) : CB_ERR_IO;
+    if (path == NULL) {
+        snprintf(err, (size_t)err_len, "cannot read scenario file (none given)");
     }
-    cJSON *root = cJSON_Parse(text);
-    if (root == NULL || !cJSON_IsObject(root)) {
-        /* the error pointer points into text: print it before freeing text */
-        snprintf(err, (size_t)err_len, "%s: not a JSON object (near '%.20s')", path,
-                 root == NULL && cJSON_GetErrorPtr() ? cJSON_GetErrorPtr() : "?");
-        free(text);
-        cJSON_Delete(root);
+    if (st == CB_OK) {
+        st = scenario_cfg_from_scenario(&sc, short_run, out, err, err_len);
+        cb_scenario_close(&sc);
+    }
+    return st;
+}
+
+cb_status_t scenario_cfg_from_scenario(const cb_scenario_t *sc, int short_run, scenario_cfg_t *out,
+                                       char *err, int err_len)
+{
+    ctx_t c = {err, err_len, 0};
+    if (sc->root == NULL) {
+        snprintf(err, (size_t)err_len, "no scenario");
         return CB_ERR_ARG;
     }
-    free(text);
+    const cJSON *root = sc->root;
     scenario_cfg_t s; /* filled completely, copied out only when valid */
     memset(&s, 0, sizeof s);
     cbsim_config_default(&s.sim);
@@ -258,7 +243,6 @@ cb_status_t scenario_cfg_load(const char *path, int short_run, scenario_cfg_t *o
         h->t_stop_s = num(&c, it, "t_stop_s", 600.0, 0.0, 600.0);
         h->push_only = cJSON_IsTrue(cJSON_GetObjectItemCaseSensitive(it, "push_only"));
     }
-    cJSON_Delete(root);
     if (c.failed) {
         return CB_ERR_RANGE;
     }

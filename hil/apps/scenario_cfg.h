@@ -7,6 +7,7 @@
 #ifndef SCENARIO_CFG_H
 #define SCENARIO_CFG_H
 
+#include "port/hil/cb_scenario.h"
 #include "cbsim.h"
 
 typedef struct {
@@ -22,6 +23,9 @@ typedef struct {
  *  CB_ERR_RANGE / CB_ERR_IO and writes a message into err. */
 cb_status_t scenario_cfg_load(const char *path, int short_run, scenario_cfg_t *out, char *err,
                               int err_len);
+/** The same from the scenario parsed once (cb_scenario.h), e.g. with its fault plan. */
+cb_status_t scenario_cfg_from_scenario(const cb_scenario_t *sc, int short_run, scenario_cfg_t *out,
+                                       char *err, int err_len);
 
 /** Index of a link / joint by name, or -1. */
 int scenario_link_index(const char *name);

@@ -1,5 +1,5 @@
 /* Command authentication (firmware/command/cmd_auth.h) and the WBC's command path (cmd_auth
- * before cmd_sm, the operator side in firmware/apps/operator_faults.c).
+ * before cmd_sm, the operator side in hil/operator/operator_faults.c).
  * References: the NIST FIPS 180-4 example digests (csrc.nist.gov "SHA256.pdf": "abc", the
  * 448-bit message, one million 'a'), the RFC 4231 HMAC-SHA256 test cases 1-7, lcm-gen's own
  * C encoder and fingerprint of cblcm.command (the signed bytes must be its encoding), and the
@@ -10,7 +10,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "apps/operator_faults.h"
+#include "operator/operator_faults.h"
 #include "cb_status.h"
 #include "cb_test.h"
 #include "command/cmd_auth.h"

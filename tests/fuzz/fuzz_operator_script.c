@@ -1,6 +1,6 @@
 /**
  * @file fuzz_operator_script.c
- * @brief libFuzzer: the WBC's scripted operator (firmware/apps/operator_script.c): a scenario
+ * @brief libFuzzer: the WBC's scripted operator (hil/operator/operator_script.c): a scenario
  *        file's command timeline loaded, then played through op_script_due at the times it
  *        names, every command it emits going through cmd_sm_handle (properties of
  *        fuzz_cmd_check.h), and the joint trajectories through op_script_joint_targets.
@@ -8,7 +8,7 @@
  * ordered, its indices are valid; op_script_due ends (returns 0) at every time; its commands
  * are stamped now with increasing seq; joint targets are finite and inside the joint limits.
  */
-#include "apps/operator_script.h"
+#include "operator/operator_script.h"
 #include "fuzz_cmd_check.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);

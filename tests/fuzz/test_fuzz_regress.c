@@ -6,7 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "apps/operator_script.h"
+#include "operator/operator_script.h"
 #include "can/cb_can_frames.h"
 #include "can/cb_can_rx.h"
 #include "cb_test.h"

@@ -274,7 +274,7 @@ def ls_seeds(out):
 def dicts(out):
     """The JSON keys each loader looks up (string literals of its source) + JSON tokens."""
     srcs = {"scenario_cfg": ["hil/apps/scenario_cfg.c"],
-            "operator_script": ["firmware/apps/operator_script.c"],
+            "operator_script": ["hil/operator/operator_script.c"],
             "fault_plan": ["firmware/port/hil/cb_fault_plan.c"],
             "wbc_probe_json": ["tools/wbc_probe/wbc_probe.c"]}
     tokens = ['"{"', '"}"', '"["', '"]"', '":"', '","', '"\\""', '"true"', '"false"', '"null"',

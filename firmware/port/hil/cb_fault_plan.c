@@ -220,23 +220,17 @@ static cb_status_t parse_one(const cJSON *e, int idx, uint32_t seed, cb_fault_t 
     return CB_OK;
 }
 
-cb_status_t cb_fault_plan_parse(cb_fault_plan_t *plan, const char *json_text, char *err,
-                                int err_len)
+cb_status_t cb_fault_plan_from_scenario(cb_fault_plan_t *plan, const cb_scenario_t *sc, char *err,
+                                        int err_len)
 {
-    cJSON *root = json_text != NULL ? cJSON_Parse(json_text) : NULL;
-    if (!cJSON_IsObject(root)) {
-        say(err, err_len, "scenario: not a JSON object");
-        cJSON_Delete(root);
-        return CB_ERR_ARG;
-    }
     static cb_fault_plan_t tmp; /* filled completely, copied out only when valid */
     memset(&tmp, 0, sizeof tmp);
     cb_status_t st = CB_OK;
-    const cJSON *js = cJSON_GetObjectItemCaseSensitive(root, "seed");
+    const cJSON *js = cb_scenario_get(sc, "seed");
     uint32_t seed = cJSON_IsNumber(js) && js->valuedouble >= 0 && js->valuedouble < 4294967296.0
                         ? (uint32_t)js->valuedouble
                         : 1u;
-    const cJSON *faults = cJSON_GetObjectItemCaseSensitive(root, "faults");
+    const cJSON *faults = cb_scenario_get(sc, "faults");
     if (faults != NULL && !cJSON_IsArray(faults)) {
         say(err, err_len, "'faults' must be a list");
         st = CB_ERR_ARG;
@@ -256,34 +250,35 @@ cb_status_t cb_fault_plan_parse(cb_fault_plan_t *plan, const char *json_text, ch
         st = parse_one(e, idx++, seed, &tmp.f[tmp.n], err, err_len);
         tmp.n += st == CB_OK;
     }
-    cJSON_Delete(root);
     if (st == CB_OK) {
         *plan = tmp;
     }
     return st;
 }
 
+cb_status_t cb_fault_plan_parse(cb_fault_plan_t *plan, const char *json_text, char *err,
+                                int err_len)
+{
+    cb_scenario_t sc;
+    if (json_text == NULL || cb_scenario_from_text(&sc, json_text, NULL, err, err_len) != CB_OK) {
+        say(err, err_len, "scenario: not a JSON object");
+        return CB_ERR_ARG;
+    }
+    const cb_status_t st = cb_fault_plan_from_scenario(plan, &sc, err, err_len);
+    cb_scenario_close(&sc);
+    return st;
+}
+
 cb_status_t cb_fault_plan_load(cb_fault_plan_t *plan, const char *scenario_path, char *err,
                                int err_len)
 {
-    if (scenario_path == NULL) {
-        memset(plan, 0, sizeof *plan);
-        return CB_OK;
+    cb_scenario_t sc;
+    cb_status_t st = cb_scenario_open(&sc, scenario_path, err, err_len);
+    if (st == CB_OK) {
+        st = cb_fault_plan_from_scenario(plan, &sc, err, err_len);
     }
-    static char text[1 << 18]; /* static: no heap under firmware/ */
-    FILE *fp = fopen(scenario_path, "rb");
-    if (fp == NULL) {
-        say(err, err_len, "cannot read %s", scenario_path);
-        return CB_ERR_IO;
-    }
-    size_t n = fread(text, 1, sizeof text - 1, fp);
-    fclose(fp);
-    if (n == sizeof text - 1) {
-        say(err, err_len, "%s is larger than %zu bytes", scenario_path, sizeof text - 1);
-        return CB_ERR_IO;
-    }
-    text[n] = '\0';
-    return cb_fault_plan_parse(plan, text, err, err_len);
+    cb_scenario_close(&sc);
+    return st;
 }
 
 const cb_fault_t *cb_fault_active(const cb_fault_plan_t *plan, cb_fault_kind_t kind, int target,

@@ -35,6 +35,7 @@
 #include <stdint.h>
 
 #include "cb_status.h"
+#include "port/hil/cb_scenario.h"
 
 typedef enum {
     CB_FAULT_NONE = 0,
@@ -121,12 +122,18 @@ const cb_fault_kind_info_t *cb_fault_kind_info(cb_fault_kind_t kind);
 cb_fault_kind_t cb_fault_kind_by_name(const char *name);
 const char *cb_fault_layer_name(cb_fault_layer_t layer);
 
+/** The `faults` list (and `seed`) of a parsed scenario (cb_scenario.h; no scenario or no
+ *  `faults` key: an empty plan). @return CB_OK; CB_ERR_ARG / CB_ERR_RANGE with a message in
+ *  err; *plan untouched on failure. */
+cb_status_t cb_fault_plan_from_scenario(cb_fault_plan_t *plan, const cb_scenario_t *sc, char *err,
+                                        int err_len);
 /** Parse the `faults` list (and `seed`) of a whole scenario file's text. No `faults` key: an
  *  empty plan. @return CB_OK; CB_ERR_ARG / CB_ERR_RANGE with a message in err (entry index,
  *  key, value); *plan untouched on failure. */
 cb_status_t cb_fault_plan_parse(cb_fault_plan_t *plan, const char *json_text, char *err,
                                 int err_len);
-/** The same from a file (NULL path: an empty plan). CB_ERR_IO if unreadable or too large. */
+/** The same from a file (NULL path: an empty plan). CB_ERR_IO if unreadable, CB_ERR_RANGE if
+ *  too large. */
 cb_status_t cb_fault_plan_load(cb_fault_plan_t *plan, const char *scenario_path, char *err,
                                int err_len);
 

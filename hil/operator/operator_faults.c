@@ -1,6 +1,6 @@
 /* Operator side of CB_CMD in the WBC image: scripted-command signing and the operator faults
  * of the scenario's fault plan (operator_faults.h). Host port code, static allocation. */
-#include "apps/operator_faults.h"
+#include "operator/operator_faults.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -9,15 +9,24 @@
 cb_status_t op_faults_load(op_faults_t *f, const char *scenario, const uint8_t *key, char *err,
                            int err_len)
 {
+    static cb_fault_plan_t plan;
+    memset(f, 0, sizeof *f);
+    const cb_status_t st = cb_fault_plan_load(&plan, scenario, err, err_len);
+    if (st != CB_OK) {
+        return st;
+    }
+    op_faults_init(f, &plan, key);
+    return CB_OK;
+}
+
+void op_faults_init(op_faults_t *f, const cb_fault_plan_t *plan, const uint8_t *key)
+{
     memset(f, 0, sizeof *f);
     if (key != NULL) {
         cmd_hmac_key(&f->key, key, CMD_AUTH_KEY_LEN);
         f->have_key = 1;
     }
-    cb_status_t st = cb_fault_plan_load(&f->plan, scenario, err, err_len);
-    if (st != CB_OK) {
-        return st;
-    }
+    f->plan = *plan;
     for (int i = 0; i < f->plan.n; ++i) {
         const cb_fault_kind_info_t *k = cb_fault_kind_info(f->plan.f[i].kind);
         if (k != NULL && k->layer == CB_FAULT_LAYER_OPERATOR) {
@@ -25,7 +34,6 @@ cb_status_t op_faults_load(op_faults_t *f, const char *scenario, const uint8_t *
             f->next_us[i] = f->plan.f[i].t0_us;
         }
     }
-    return CB_OK;
 }
 
 void op_faults_sign(const op_faults_t *f, const cmd_auth_t *auth, cb_command_t *c)

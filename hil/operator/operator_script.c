@@ -1,6 +1,6 @@
 /* Scripted operator (operator_script.h). cJSON (Debian libcjson) parses the file once at
  * start; this is the HIL port of the operator console, not control code. */
-#include "apps/operator_script.h"
+#include "operator/operator_script.h"
 
 #include <cjson/cJSON.h>
 #include <math.h>
@@ -13,7 +13,6 @@
 #define OP_MAX_FREQ_HZ 100.0
 
 /* The whole scenario file is read into this static buffer: no heap use in this object. */
-static char s_text[1 << 16];
 
 static int mode_of(const char *name)
 {
@@ -68,26 +67,23 @@ cb_status_t op_script_load(op_script_t *s, const char *path, char *err, int err_
 {
     memset(s, 0, sizeof *s);
     wbc_config_default(&s->wbc_defaults);
-    if (path == NULL) {
+    cb_scenario_t sc;
+    cb_status_t st = cb_scenario_open(&sc, path, err, err_len);
+    if (st == CB_OK) {
+        st = op_script_from_scenario(s, &sc, err, err_len);
+    }
+    cb_scenario_close(&sc);
+    return st;
+}
+
+cb_status_t op_script_from_scenario(op_script_t *s, const cb_scenario_t *sc, char *err, int err_len)
+{
+    memset(s, 0, sizeof *s);
+    wbc_config_default(&s->wbc_defaults);
+    if (sc->root == NULL) {
         return CB_OK;
     }
-    FILE *f = fopen(path, "rb");
-    if (f == NULL) {
-        snprintf(err, (size_t)err_len, "cannot read %s", path);
-        return CB_ERR_IO;
-    }
-    size_t n = fread(s_text, 1, sizeof s_text - 1, f);
-    fclose(f);
-    if (n == sizeof s_text - 1) {
-        snprintf(err, (size_t)err_len, "%s is larger than %zu bytes", path, sizeof s_text - 1);
-        return CB_ERR_RANGE;
-    }
-    s_text[n] = '\0';
-    cJSON *root = cJSON_Parse(s_text);
-    if (root == NULL) {
-        snprintf(err, (size_t)err_len, "%s: not valid JSON", path);
-        return CB_ERR_ARG;
-    }
+    const cJSON *root = sc->root;
     op_script_t tmp; /* filled completely, copied out only when valid */
     memset(&tmp, 0, sizeof tmp);
     wbc_config_default(&tmp.wbc_defaults);
@@ -244,7 +240,6 @@ cb_status_t op_script_load(op_script_t *s, const char *path, char *err, int err_
         tmp.kp_com_N_m[2] = num(g, "kp_com_z_N_m", d->kp_com_z_N_m);
         tmp.kd_com_N_s_m[2] = num(g, "kd_com_z_N_s_m", d->kd_com_z_N_s_m);
     }
-    cJSON_Delete(root);
     if (st == CB_OK) {
         *s = tmp;
     }

@@ -13,6 +13,7 @@
 #include <stdint.h>
 
 #include "command/cmd_sm.h"
+#include "port/hil/cb_scenario.h"
 #include "wbc/wbc.h"
 
 #define OP_MAX_CMDS 64
@@ -63,6 +64,11 @@ typedef struct {
     double joint_ref_rad[CB_N_JOINTS]; /**< angle of a trajectory joint when it started */
     uint8_t joint_started[CB_N_JOINTS];
 } op_script_t;
+
+/** The timeline of a parsed scenario (cb_scenario.h; no scenario: the empty script). Same
+ *  checks and errors as op_script_load; *s is the empty script on failure. */
+cb_status_t op_script_from_scenario(op_script_t *s, const cb_scenario_t *sc, char *err,
+                                    int err_len);
 
 /** Load the timeline of `path` (NULL: empty script). CB_ERR_ARG / CB_ERR_RANGE / CB_ERR_IO
  *  with a message in err. */

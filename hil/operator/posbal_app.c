@@ -1,7 +1,7 @@
 /* HIL glue of the position-based baseline (posbal_app.h). cJSON parses the scenario once at
  * start (port layer, like operator_script.c); the control law is firmware/wbc/posbal.c, run
  * by the WBC board (firmware/wbc_board). */
-#include "apps/posbal_app.h"
+#include "operator/posbal_app.h"
 
 #include <cjson/cJSON.h>
 #include <math.h>
@@ -12,7 +12,6 @@
 #include "wbc/posbal.h"
 #include "wbc_board/wbc_board.h"
 
-static char s_text[1 << 16];
 static FILE *s_log; /* DIR/posbal.csv at 100 Hz (diagnostics; stdio-buffered, HIL port) */
 static int s_log_div;
 
@@ -31,32 +30,19 @@ static int num(const cJSON *o, const char *key, double *v, double lo, double hi,
     return 1;
 }
 
-cb_status_t posbal_app_load(const char *path, int *enabled, posbal_config_t *cfg_out, char *err,
-                            int err_len)
+cb_status_t posbal_app_from_scenario(const cb_scenario_t *sc, int *enabled,
+                                     posbal_config_t *cfg_out, char *err, int err_len)
 {
     int on = 0;
     posbal_config_t cfg;
     posbal_config_default(&cfg);
     *enabled = 0;
     *cfg_out = cfg;
-    if (path == NULL) {
+    if (sc->root == NULL) {
         return CB_OK;
     }
-    FILE *f = fopen(path, "rb");
-    if (f == NULL) {
-        snprintf(err, (size_t)err_len, "cannot read %s", path);
-        return CB_ERR_IO;
-    }
-    size_t n = fread(s_text, 1, sizeof s_text - 1, f);
-    fclose(f);
-    s_text[n] = '\0';
-    cJSON *root = cJSON_Parse(s_text);
-    if (root == NULL) {
-        snprintf(err, (size_t)err_len, "%s: not valid JSON", path);
-        return CB_ERR_ARG;
-    }
     cb_status_t st = CB_OK;
-    const cJSON *ctl = cJSON_GetObjectItemCaseSensitive(root, "controller");
+    const cJSON *ctl = cb_scenario_get(sc, "controller");
     if (ctl != NULL) {
         const char *name = cJSON_GetStringValue(ctl);
         if (name != NULL && strcmp(name, "position") == 0) {
@@ -66,7 +52,7 @@ cb_status_t posbal_app_load(const char *path, int *enabled, posbal_config_t *cfg
             st = CB_ERR_ARG;
         }
     }
-    const cJSON *pb = cJSON_GetObjectItemCaseSensitive(root, "posbal");
+    const cJSON *pb = cb_scenario_get(sc, "posbal");
     if (st == CB_OK && pb != NULL) {
         struct {
             const char *key;
@@ -104,7 +90,6 @@ cb_status_t posbal_app_load(const char *path, int *enabled, posbal_config_t *cfg
             }
         }
     }
-    cJSON_Delete(root);
     const char *dir = getenv("CB_RUN_DIR");
     if (st == CB_OK && on && dir != NULL && *dir) {
         char lp[512];

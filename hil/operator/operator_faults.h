@@ -67,6 +67,8 @@ typedef struct {
  *  injected commands go out unsigned. CB_ERR_* with a message in err. */
 cb_status_t op_faults_load(op_faults_t *f, const char *scenario, const uint8_t *key, char *err,
                            int err_len);
+/** The same from a fault plan already read (the scenario parsed once, cb_scenario.h). */
+void op_faults_init(op_faults_t *f, const cb_fault_plan_t *plan, const uint8_t *key);
 
 /** Operator side of a scripted command: a seq newer than the WBC's last authenticated one
  *  (what CB_WBC publishes as cmd_seq), the WBC's nonce, the signature. Unsigned if no key. */
