@@ -52,7 +52,7 @@ else
   OPT := -O2
   LDSAN :=
 endif
-CFLAGS := $(CFLAGS_BASE) $(OPT) -I$(GEN) -Ifirmware -Ifirmware/common -Itests $(EXTRA_CFLAGS)
+CFLAGS := $(CFLAGS_BASE) $(OPT) -I$(GEN) -Ifirmware -Ifirmware/common -Ihil -Itests $(EXTRA_CFLAGS)
 CXXFLAGS := $(CXXFLAGS_BASE) $(OPT) -I$(GEN) -Ifirmware -Ifirmware/common -Itests -I/usr/include/eigen3
 LDFLAGS := $(LDSAN)
 
@@ -273,6 +273,13 @@ lint: $(STAMP_SETUP) $(GENERATED_HEADERS)
 	@# no build product in git (issue 16: an egg-info was tracked)
 	@! git ls-files 2>/dev/null | grep -E '(^|/)(build|runs|__pycache__|\.venv|[^/]*\.egg-info)/|\.(o|a|so|pyc|elf|su|ci)$$' \
 	  || { echo "lint: build products are tracked by git (above): git rm --cached them"; exit 1; }
+
+# Behaviour unchanged bit for bit (issue 23): reruns push_back and four fault cases and compares
+# truth.bin, wbc.rec, the golden vectors and faults_wbc.jsonl with a recorded baseline
+# (tools/dev/check_bitwise.sh record DIR first; about 1 min; not part of make test).
+.PHONY: check-bitwise
+check-bitwise: $(STAMP_SETUP) all
+	bash tools/dev/check_bitwise.sh check $(BITWISE_DIR)
 
 clean:
 	rm -rf build

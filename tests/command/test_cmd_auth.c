@@ -1,5 +1,5 @@
 /* Command authentication (firmware/command/cmd_auth.h) and the WBC's command path (cmd_auth
- * before cmd_sm, the operator side in firmware/apps/operator_faults.c).
+ * before cmd_sm, the operator side in hil/operator/operator_faults.c).
  * References: the NIST FIPS 180-4 example digests (csrc.nist.gov "SHA256.pdf": "abc", the
  * 448-bit message, one million 'a'), the RFC 4231 HMAC-SHA256 test cases 1-7, lcm-gen's own
  * C encoder and fingerprint of cblcm.command (the signed bytes must be its encoding), and the
@@ -10,7 +10,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "apps/operator_faults.h"
+#include "operator/operator_faults.h"
 #include "cb_status.h"
 #include "cb_test.h"
 #include "command/cmd_auth.h"
@@ -426,7 +426,7 @@ typedef struct {
 
 static path_t P; /* ~300 KB: static, as in the WBC image */
 
-/* handle() of firmware/apps/wbc_fw_main.c: auth first, then the mode machine */
+/* wbc_board_command() of firmware/wbc_board/wbc_board.c: auth first, then the mode machine */
 static int path_handle(path_t *p, const cb_command_t *c, int64_t t_us, cmd_result_t *r)
 {
     if (!cmd_auth_passes(cmd_auth_check(&p->auth, c, t_us, &p->sm, r))) {
