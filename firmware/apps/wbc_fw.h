@@ -61,7 +61,8 @@ extern wbc_fw_t g_fw;
 
 /* wbc_fw_port.c */
 /** One operator command through the board, its ack on CB_CMD_ACK and the log line. */
-void wbc_fw_handle(const cb_command_t *c, int64_t t_us);
+/** @return the cmd_auth verdict. */
+int wbc_fw_handle(const cb_command_t *c, int64_t t_us);
 /** The tick's operator commands: scripted timeline, injected operator faults, live LCM. */
 void wbc_fw_commands(int64_t now_us);
 

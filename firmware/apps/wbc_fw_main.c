@@ -140,6 +140,7 @@ static int setup_board(const args_t *a, const cb_scenario_t *sc)
         rc = 2;
     }
     bc.cmd_flags = g_fw.script.wbc_flags;
+    bc.heartbeat_timeout_us = g_fw.script.heartbeat_timeout_us; /* issue 21, opt-in */
     /* the scenario's footnote-2 contact weights ("normal_weights") go into the config */
     memcpy(bc.wbc.normal_weight, g_fw.script.wbc_defaults.normal_weight,
            sizeof bc.wbc.normal_weight);

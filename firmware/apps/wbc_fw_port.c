@@ -20,7 +20,8 @@ _Static_assert(CB_WBC_FAULT_BOARD_SILENT == CBLCM_FAULT_KIND_BOARD_SILENT &&
                    CB_WBC_FAULT_ASSERT == CBLCM_FAULT_KIND_ASSERT &&
                    CB_WBC_FAULT_CMD_REJECTED == CBLCM_FAULT_KIND_CMD_REJECTED &&
                    CB_WBC_FAULT_TOO_MANY_FAULTS == CBLCM_FAULT_KIND_TOO_MANY_FAULTS &&
-                   CB_WBC_FAULT_WBC_STEP_FAILED == CBLCM_FAULT_KIND_WBC_STEP_FAILED,
+                   CB_WBC_FAULT_WBC_STEP_FAILED == CBLCM_FAULT_KIND_WBC_STEP_FAILED &&
+                   CB_WBC_FAULT_PROTECTIVE_STOP == CBLCM_FAULT_KIND_PROTECTIVE_STOP,
                "fault kinds = cblcm.fault KIND_*");
 _Static_assert(CB_WBC_REACTION_NONE == CBLCM_FAULT_REACTION_NONE &&
                    CB_WBC_REACTION_JOINT_INACTIVE == CBLCM_FAULT_REACTION_JOINT_INACTIVE &&
@@ -28,7 +29,9 @@ _Static_assert(CB_WBC_REACTION_NONE == CBLCM_FAULT_REACTION_NONE &&
                    CB_WBC_REACTION_TORQUE_SCALED == CBLCM_FAULT_REACTION_TORQUE_SCALED &&
                    CB_WBC_REACTION_SAFE_VALUE == CBLCM_FAULT_REACTION_SAFE_VALUE &&
                    CB_WBC_REACTION_REJECTED == CBLCM_FAULT_REACTION_REJECTED &&
-                   CB_WBC_REACTION_JOINT_ACTIVE == CBLCM_FAULT_REACTION_JOINT_ACTIVE,
+                   CB_WBC_REACTION_JOINT_ACTIVE == CBLCM_FAULT_REACTION_JOINT_ACTIVE &&
+                   CB_WBC_REACTION_HOLD == CBLCM_FAULT_REACTION_HOLD &&
+                   CB_WBC_REACTION_REARMED == CBLCM_FAULT_REACTION_REARMED,
                "reactions = cblcm.fault REACTION_*");
 
 void cb_board_wbc_sample(cb_board_wbc_sensors_t *s)
@@ -56,12 +59,13 @@ void cb_board_wbc_can_send(int bus, const cb_can_frame_t *f, int64_t now_us)
 }
 
 static const char *const s_reaction_names[] = {
-    "none",       "joint_inactive", "descent",  "board_safe_damp", "valve_null", "torque_scaled",
-    "safe_value", "continue",       "rejected", "joint_active",    "fault_stop"};
+    "none",          "joint_inactive", "descent",  "board_safe_damp", "valve_null",
+    "torque_scaled", "safe_value",     "continue", "rejected",        "joint_active",
+    "fault_stop",    "hold",           "rearmed"};
 static const char *const s_kind_names[] = {
     "?",           "board_silent", "board_fault",     "board_recovered", "peer_dead",
     "wbc_overrun", "supply_low",   "supply_ok",       "nan_valve",       "nan_can",
-    "assert",      "cmd_rejected", "too_many_faults", "wbc_step_failed"};
+    "assert",      "cmd_rejected", "too_many_faults", "wbc_step_failed", "protective_stop"};
 
 /** One detection: CB_FAULT, stderr, DIR/faults_wbc.jsonl (one write(2) each, so a SIGKILL
  *  loses none of them). */
@@ -113,19 +117,46 @@ void cb_board_wbc_fault(const cb_board_wbc_fault_t *f)
     }
 }
 
-void wbc_fw_handle(const cb_command_t *c, int64_t t_us)
+/* Accepted-command log lines (issue 21: a stream of 4 commands per tick is ~1 GB/h of log):
+ * every mode change, the first 50, then at most one per second of simulated time with the
+ * count of lines left out. */
+static int log_accepted(const cmd_result_t *r, int64_t t_us)
+{
+    static int64_t last_us = INT64_MIN;
+    static uint32_t n_lines, n_quiet;
+    if (r->mode_before != r->mode_after || n_lines < 50 || t_us - last_us >= 1000000) {
+        n_lines++;
+        last_us = t_us;
+        const uint32_t q = n_quiet;
+        n_quiet = 0;
+        return q == 0 ? 1 : (int)(q + 1u);
+    }
+    n_quiet++;
+    return 0;
+}
+
+int wbc_fw_handle(const cb_command_t *c, int64_t t_us)
 {
     wbc_board_t *b = &g_fw.b;
     cmd_result_t r;
     const int verdict = wbc_board_command(b, c, t_us, &r);
-    tlm_push_result(&g_fw.tlm, &r, t_us);
     op_faults_observe(&g_fw.opf, c, &r); /* issue 11: replay source, range-edge expectations */
     if (cmd_auth_passes(verdict)) {
-        fprintf(stderr, "cb_wbc_fw: t=%.3f s command seq %d: %s\n", t_us * 1e-6, (int)c->seq,
-                r.text);
-        return;
+        tlm_push_result(&g_fw.tlm, &r, t_us);
+        const int lg = log_accepted(&r, t_us);
+        if (lg == 1) {
+            fprintf(stderr, "cb_wbc_fw: t=%.3f s command seq %d: %s\n", t_us * 1e-6, (int)c->seq,
+                    r.text);
+        } else if (lg > 1) {
+            fprintf(stderr, "cb_wbc_fw: t=%.3f s command seq %d: %s (%d lines left out)\n",
+                    t_us * 1e-6, (int)c->seq, r.text, lg - 1);
+        }
+        return verdict;
     }
-    const uint32_t n = b->auth.st.rejected; /* a flood must not flood the log */
+    const uint32_t n = b->auth.st.rejected; /* a flood must not flood the log nor the acks */
+    if (n <= 64 || n % 1000 == 0) {
+        tlm_push_result(&g_fw.tlm, &r, t_us);
+    }
     if (n <= 20 || n % 1000 == 0) {
         fprintf(stderr, "cb_wbc_fw: t=%.3f s command seq %d: %s (%u so far)\n", t_us * 1e-6,
                 (int)c->seq, r.text, n);
@@ -136,6 +167,26 @@ void wbc_fw_handle(const cb_command_t *c, int64_t t_us)
         wbc_board_fault(b, t_us, CB_WBC_FAULT_CMD_REJECTED, -1, "operator",
                         CB_WBC_REACTION_REJECTED, -1, verdict, text);
     }
+    return verdict;
+}
+
+/* An authenticated command over this tick's budget: shed, and told so (issue 21). */
+static void shed_ack(const cb_command_t *c, int64_t now_us)
+{
+    wbc_board_t *b = &g_fw.b;
+    cmd_result_t r;
+    memset(&r, 0, sizeof r);
+    r.status = CB_ERR_STATE;
+    r.reason = CMD_REJ_SHED;
+    r.field = CMD_F_NONE;
+    r.index = -1;
+    r.seq = c->seq;
+    r.mode_before = r.mode_after = cmd_sm_mode(&b->sm);
+    r.n_accepted = b->sm.n_accepted;
+    r.n_rejected = b->sm.n_rejected + (int32_t)b->auth.st.rejected;
+    snprintf(r.text, sizeof r.text, "rejected: shed: over %d commands this tick, send again",
+             CMD_AUTH_MAX_PER_TICK);
+    tlm_push_result(&g_fw.tlm, &r, now_us);
 }
 
 void wbc_fw_commands(int64_t now_us)
@@ -147,19 +198,31 @@ void wbc_fw_commands(int64_t now_us)
         op_faults_sign(&g_fw.opf, &b->auth, &c); /* issue 11: signed with the run's key */
         wbc_fw_handle(&c, now_us);
     }
-    /* issue 11: at most CMD_AUTH_MAX_PER_TICK commands from the network (and the injected
-     * operator faults) per tick; the rest of the backlog is shed and counted, except the
-     * tick's first plain stop, which is always handled */
-    int budget = CMD_AUTH_MAX_PER_TICK, stops = 0;
-    while (op_faults_due(&g_fw.opf, now_us, budget, &b->auth, &b->sm, &b->in, &c)) {
-        wbc_fw_handle(&c, now_us);
-        budget--;
+    /* issue 11/21: at most CMD_AUTH_MAX_PER_TICK authenticated commands from the network (and
+     * the injected operator faults) per tick, and at most CMD_AUTH_MAX_VERIFY_PER_TICK
+     * signature checks; a message failing its MAC uses only the latter. Beyond the budget an
+     * authenticated command is shed with a CMD_REJ_SHED ack (while checks are left), the rest
+     * is dropped unread; all counted as shed. The tick's first plain stop is always handled. */
+    int budget = CMD_AUTH_MAX_PER_TICK, verify = CMD_AUTH_MAX_VERIFY_PER_TICK, stops = 0;
+    while (op_faults_due(&g_fw.opf, now_us, budget > 0 && verify > 0 ? budget : 0, &b->auth, &b->sm,
+                         &b->in, &c)) {
+        verify--;
+        budget -= cmd_auth_passes(wbc_fw_handle(&c, now_us));
     }
     for (int k = 0; k < TLM_QUEUE_LEN && tlm_poll_cmd(&g_fw.tlm, &c); ++k) {
-        if (budget > 0 || (cmd_auth_is_plain_stop(&c) && stops == 0)) {
-            stops += cmd_auth_is_plain_stop(&c);
+        if (cmd_auth_is_plain_stop(&c) && stops == 0) {
+            stops++;
+            verify--;
             wbc_fw_handle(&c, now_us);
-            budget--;
+        } else if (budget > 0 && verify > 0) {
+            verify--;
+            budget -= cmd_auth_passes(wbc_fw_handle(&c, now_us));
+        } else if (verify > 0 && !cmd_auth_is_plain_stop(&c)) {
+            verify--;
+            b->auth.st.shed++;
+            if (cmd_auth_peek(&b->auth, &c, now_us) == CMD_AUTH_OK) {
+                shed_ack(&c, now_us);
+            }
         } else {
             b->auth.st.shed++;
         }

@@ -329,34 +329,40 @@ const cmd_auth_stats_t *cmd_auth_stats(const cmd_auth_t *self)
     return &self->st;
 }
 
-static cmd_auth_verdict_t verdict(cmd_auth_t *self, const cb_command_t *c, int64_t now_us)
+static cmd_auth_verdict_t verdict(const cmd_auth_t *self, const cb_command_t *c, int64_t now_us)
 {
-    if (cmd_auth_is_plain_stop(c))
-        return CMD_AUTH_ESTOP;
+    /* a plain stop is never refused (check 0): one that fails any check below is still a
+     * stop, the keyless (protective) one; one that passes them all is an authenticated stop */
+    const int stop = cmd_auth_is_plain_stop(c);
+#define CMD_AUTH_DENY(v) return stop ? CMD_AUTH_ESTOP : (v)
     uint8_t any = 0;
     for (int i = 0; i < CMD_AUTH_SIG_LEN; ++i)
         any |= c->sig[i];
     if (!any)
-        return CMD_AUTH_UNSIGNED;
+        CMD_AUTH_DENY(CMD_AUTH_UNSIGNED);
     if (!self->have_key)
-        return CMD_AUTH_NO_KEY;
+        CMD_AUTH_DENY(CMD_AUTH_NO_KEY);
     uint8_t tag[CMD_AUTH_SIG_LEN];
     tag_of(&self->key, c, tag);
     /* the signature first: nothing about the nonce or seq is told to an unauthenticated sender */
     if (!cmd_auth_ct_equal(tag, c->sig, CMD_AUTH_SIG_LEN))
-        return CMD_AUTH_BAD_SIG;
+        CMD_AUTH_DENY(CMD_AUTH_BAD_SIG);
     if (c->nonce != self->nonce)
-        return CMD_AUTH_NONCE;
+        CMD_AUTH_DENY(CMD_AUTH_NONCE);
     if (self->have_seq && c->seq <= self->last_seq)
-        return CMD_AUTH_REPLAY;
+        CMD_AUTH_DENY(CMD_AUTH_REPLAY);
     /* |t_us - now| > window, without overflow for any pair of int64 */
     const uint64_t age = c->t_us < now_us ? (uint64_t)now_us - (uint64_t)c->t_us
                                           : (uint64_t)c->t_us - (uint64_t)now_us;
     if (age > (uint64_t)self->window_us)
-        return CMD_AUTH_STALE;
-    self->have_seq = 1;
-    self->last_seq = c->seq;
+        CMD_AUTH_DENY(CMD_AUTH_STALE);
+#undef CMD_AUTH_DENY
     return CMD_AUTH_OK;
+}
+
+cmd_auth_verdict_t cmd_auth_peek(const cmd_auth_t *self, const cb_command_t *c, int64_t now_us)
+{
+    return (self && c) ? verdict(self, c, now_us) : CMD_AUTH_NO_KEY;
 }
 
 static void put(char *buf, int *len, const char *s)
@@ -372,6 +378,10 @@ cmd_auth_verdict_t cmd_auth_check(cmd_auth_t *self, const cb_command_t *c, int64
     if (!self || !c)
         return CMD_AUTH_NO_KEY;
     const cmd_auth_verdict_t v = verdict(self, c, now_us);
+    if (v == CMD_AUTH_OK) { /* good for one use only */
+        self->have_seq = 1;
+        self->last_seq = c->seq;
+    }
     self->st.n[v]++;
     if (cmd_auth_passes(v))
         return v;

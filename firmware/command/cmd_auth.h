@@ -26,8 +26,12 @@
  * signature to one boot of the WBC.
  *
  * Checks (cmd_auth_check), in order; the first failure rejects the command whole:
- *   0. a plain stop (mode FAULT, set_mask 0) passes unsigned, from anyone: an e-stop must
- *      always work (CMD_AUTH_ESTOP; nothing else is looked at, no state changes);
+ *   0. a plain stop (mode FAULT, set_mask 0) is never refused: one that passes every check
+ *      below is an authenticated stop (CMD_AUTH_OK, cmd_sm's FAULT: the operator's own stop);
+ *      one that fails any of them (unsigned, forged, replayed, stale: from anyone) passes as
+ *      CMD_AUTH_ESTOP, the keyless stop, which the WBC board turns into a protective stop
+ *      that holds the robot up (wbc_board.h, docs/faults.md "Stop policy"; no state changes
+ *      here);
  *   1. sig all zero -> CMD_AUTH_UNSIGNED;
  *   2. no key loaded -> CMD_AUTH_NO_KEY (the robot stays stoppable, nothing else);
  *   3. HMAC mismatch (forged, altered, or another key) -> CMD_AUTH_BAD_SIG, compared in
@@ -58,9 +62,15 @@
  *  late), narrow enough that a command held back and released later is refused. Replays are
  *  stopped by seq and nonce, not by this window. */
 #define CMD_AUTH_WINDOW_US 500000
-/** Commands handled per WBC tick from the network (and injected operator faults); the rest of
- *  a tick's backlog is shed and counted (a plain stop is never shed). */
+/** Authenticated commands handled per WBC tick from the network (and injected operator
+ *  faults); the rest of a tick's backlog is shed and counted, an authenticated one shed gets a
+ *  CMD_REJ_SHED ack (the tick's first plain stop is never shed). A message that fails its MAC
+ *  does not use this budget (issue 21: junk must not starve the operator) but the one below. */
 #define CMD_AUTH_MAX_PER_TICK 4
+/** Signature checks (HMACs) per WBC tick from the network, whatever their outcome: the CPU
+ *  bound of a flood (about 16 x 5 us); beyond it a tick's backlog is dropped unread and
+ *  counted as shed. 16 per ms is ~90 Mbit/s of 725-byte commands. */
+#define CMD_AUTH_MAX_VERIFY_PER_TICK 16
 
 /* ---- SHA-256 (FIPS 180-4) and HMAC-SHA256 (RFC 2104) -------------------------------------- */
 
@@ -97,14 +107,15 @@ int cmd_auth_ct_equal(const uint8_t *a, const uint8_t *b, size_t n);
 
 /** The signed message of a command (layout above). Returns CMD_AUTH_MSG_LEN. */
 int cmd_auth_encode(const cb_command_t *c, uint8_t out[CMD_AUTH_MSG_LEN]);
-/** 1 for a plain stop (mode FAULT, nothing set): accepted from anyone, unsigned. */
+/** 1 for a plain stop (mode FAULT, nothing set): accepted from anyone, unsigned (then as the
+ *  keyless protective stop, CMD_AUTH_ESTOP). */
 int cmd_auth_is_plain_stop(const cb_command_t *c);
 /** Sender side: c->nonce = nonce, c->sig = tag of the rest. */
 void cmd_auth_sign(const cmd_hmac_key_t *k, int64_t nonce, cb_command_t *c);
 
 typedef enum {
     CMD_AUTH_OK = 0,   /**< authenticated and fresh */
-    CMD_AUTH_ESTOP,    /**< a plain stop: passed on unsigned */
+    CMD_AUTH_ESTOP,    /**< a plain stop not authenticated: the keyless (protective) stop */
     CMD_AUTH_UNSIGNED, /**< sig all zero on a command that needs one */
     CMD_AUTH_NO_KEY,   /**< the WBC has no key: only a plain stop is accepted */
     CMD_AUTH_BAD_SIG,  /**< tag mismatch: forged, altered or signed with another key */
@@ -145,6 +156,11 @@ int cmd_auth_init(cmd_auth_t *self, const uint8_t key[CMD_AUTH_KEY_LEN], int64_t
  *  passes the command on to cmd_sm_handle. sm, rej may be NULL. O(message length). */
 cmd_auth_verdict_t cmd_auth_check(cmd_auth_t *self, const cb_command_t *c, int64_t now_us,
                                   const cmd_sm_t *sm, cmd_result_t *rej);
+
+/** The verdict cmd_auth_check would give, with no effect at all (no seq advanced, nothing
+ *  counted): for a caller that must tell an authenticated command it sheds (CMD_REJ_SHED ack)
+ *  from junk. Same cost as a check (one HMAC). */
+cmd_auth_verdict_t cmd_auth_peek(const cmd_auth_t *self, const cb_command_t *c, int64_t now_us);
 
 /** 1 if the verdict lets the command through to cmd_sm. */
 static inline int cmd_auth_passes(cmd_auth_verdict_t v)

@@ -50,7 +50,9 @@ static const char *const reason_names[CMD_REASON_COUNT] = {"CMD_OK",
                                                            "CMD_REJ_NOT_IN_MODE",
                                                            "CMD_REJ_STALE_SEQ",
                                                            "CMD_REJ_STALE_TIME",
-                                                           "CMD_REJ_AUTH"};
+                                                           "CMD_REJ_AUTH",
+                                                           "CMD_REJ_PSTOP",
+                                                           "CMD_REJ_SHED"};
 static const char *const reason_text[CMD_REASON_COUNT] = {"accepted",
                                                           "empty command (no mode, nothing set)",
                                                           "NaN/Inf",
@@ -64,7 +66,9 @@ static const char *const reason_text[CMD_REASON_COUNT] = {"accepted",
                                                           "not accepted in this mode",
                                                           "stale seq",
                                                           "stale t_us",
-                                                          "not authenticated"};
+                                                          "not authenticated",
+                                                          "protective stop: re-arm first",
+                                                          "shed: over the per-tick budget"};
 static const char *const field_names[CMD_FIELD_COUNT] = {"t_us",
                                                          "seq",
                                                          "arm_key",

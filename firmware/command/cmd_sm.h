@@ -140,6 +140,8 @@ typedef enum {
     CMD_REJ_STALE_SEQ,    /**< seq not newer than the last accepted one while actuating */
     CMD_REJ_STALE_TIME,   /**< t_us too far from now */
     CMD_REJ_AUTH,         /**< not authenticated (cmd_auth.h: index = cmd_auth_verdict_t) */
+    CMD_REJ_PSTOP,        /**< protective stop: re-arm first (wbc_board.h, arm_key) */
+    CMD_REJ_SHED,         /**< authenticated, but over CMD_AUTH_MAX_PER_TICK this tick */
     CMD_REASON_COUNT
 } cmd_reason_t;
 

@@ -41,6 +41,7 @@ enum {
     CB_WBC_FAULT_CMD_REJECTED = 11,
     CB_WBC_FAULT_TOO_MANY_FAULTS = 12,
     CB_WBC_FAULT_WBC_STEP_FAILED = 13,
+    CB_WBC_FAULT_PROTECTIVE_STOP = 14,
 };
 enum {
     CB_WBC_REACTION_NONE = 0,
@@ -50,6 +51,8 @@ enum {
     CB_WBC_REACTION_SAFE_VALUE = 6,
     CB_WBC_REACTION_REJECTED = 8,
     CB_WBC_REACTION_JOINT_ACTIVE = 9,
+    CB_WBC_REACTION_HOLD = 11,
+    CB_WBC_REACTION_REARMED = 12,
 };
 
 /** Which explanation a report carries (the board formats no text: no stdio on bare metal;
@@ -67,6 +70,8 @@ typedef enum {
     CB_WBC_MSG_ASSERT,      /**< s[0] = file, i[0] = line, s[1] = expression */
     CB_WBC_MSG_STEP_FAILED, /**< i[0] = ticks failed, s[0] = status name */
     CB_WBC_MSG_NAN_CAN,
+    CB_WBC_MSG_PSTOP,   /**< i[0] = cause (wbc_board.h WBC_PSTOP_*), i[1] = ms since heartbeat */
+    CB_WBC_MSG_REARMED, /**< i[0] = ms the protective stop held */
 } cb_wbc_msg_t;
 
 /** One detection of the WBC board (the strings live for the call only). */

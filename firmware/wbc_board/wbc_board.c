@@ -39,6 +39,8 @@ cb_status_t wbc_board_init(wbc_board_t *b, const wbc_board_config_t *cfg)
     b->sp_last_t_us = -1;
     b->sp_prev_t_us = -1;
     b->pb_status = CB_ERR_STATE;
+    b->hb_timeout_us = cfg->heartbeat_timeout_us > 0 ? cfg->heartbeat_timeout_us : 0;
+    b->hb_last_us = -1;
     return CB_OK;
 }
 
@@ -86,6 +88,8 @@ static void enter_descent(wbc_board_t *b, int64_t t_us, int kind, int target,
         report(b, &f);
     }
 }
+
+static void protective_stop(wbc_board_t *b, int64_t t_us, int why);
 
 static int joint_is_essential(int j)
 {
@@ -271,10 +275,63 @@ void wbc_board_sense(wbc_board_t *b, int64_t now_us, int startup_done,
         b->in.dq_rad_s[j] = b->joint[j].st.dq_rad_s;
     }
     update_health(b, now_us, startup_done);
+    /* operator heartbeat (opt-in): none for hb_timeout_us while actuating -> protective stop */
+    if (b->hb_timeout_us > 0 && !b->pstop && b->hb_last_us >= 0 && wbc_board_actuating(b) &&
+        now_us - b->hb_last_us > b->hb_timeout_us) {
+        protective_stop(b, now_us, WBC_PSTOP_HEARTBEAT);
+    }
     update_supply(b, now_us, s->supply_Pa);
     check_assert(b, now_us);
     memcpy(b->in.gyro_rad_s, s->gyro_rad_s, sizeof b->in.gyro_rad_s);
     memcpy(b->in.accel_m_s2, s->accel_m_s2, sizeof b->in.accel_m_s2);
+}
+
+/* Protective stop (issue 21): the mode and setpoints stay, a streamed CoM target stops where
+ * it is; reported once per stop. */
+static void protective_stop(wbc_board_t *b, int64_t t_us, int why)
+{
+    if (b->pstop) {
+        return;
+    }
+    b->pstop = 1;
+    b->pstop_why = why;
+    b->pstop_since_us = t_us;
+    b->n_pstop++;
+    b->sp_prev_t_us = -1; /* no velocity feed-forward: the target holds */
+    cb_board_wbc_fault_t f = event(t_us, CB_WBC_FAULT_PROTECTIVE_STOP, -1, "operator",
+                                   CB_WBC_REACTION_HOLD, -1, why, CB_WBC_MSG_PSTOP);
+    f.i[0] = why;
+    f.i[1] = b->hb_last_us < 0 ? -1 : (t_us - b->hb_last_us) / 1000;
+    report(b, &f);
+}
+
+/* The ack of a command the board answers itself (heartbeat, re-arm, protective stop). */
+static void board_result(const wbc_board_t *b, const cb_command_t *c, int accepted,
+                         cmd_reason_t reason, const char *text, cmd_result_t *r)
+{
+    memset(r, 0, sizeof *r);
+    r->accepted = accepted;
+    r->status = accepted ? CB_OK : CB_ERR_STATE;
+    r->reason = reason;
+    r->field = accepted ? CMD_F_NONE : CMD_F_ARM_KEY;
+    r->index = -1;
+    r->seq = c->seq;
+    r->mode_before = r->mode_after = cmd_sm_mode(&b->sm);
+    r->n_accepted = b->sm.n_accepted;
+    r->n_rejected = b->sm.n_rejected + (int32_t)b->auth.st.rejected;
+    size_t i = 0;
+    for (; text[i] != '\0' && i < CMD_TEXT_LEN - 1; ++i) {
+        r->text[i] = text[i];
+    }
+    r->text[i] = '\0';
+}
+
+/* A step down to safety (IDLE, FAULT, DESCENT with nothing set): allowed in a protective stop
+ * without re-arming (cmd_sm still checks the transition). */
+static int step_down(const cb_command_t *c)
+{
+    return c->set_mask == 0 &&
+           (c->mode == CMD_MODE_IDLE || c->mode == CMD_MODE_FAULT || c->mode == CMD_MODE_DESCENT);
 }
 
 int wbc_board_command(wbc_board_t *b, const cb_command_t *c, int64_t t_us, cmd_result_t *r)
@@ -290,9 +347,42 @@ int wbc_board_command(wbc_board_t *b, const cb_command_t *c, int64_t t_us, cmd_r
     }
     /* issue 11: authentication before the mode machine (cmd_auth.h) */
     const int verdict = cmd_auth_check(&b->auth, c, t_us, &b->sm, r);
-    if (cmd_auth_passes(verdict)) {
-        cmd_sm_handle(&b->sm, c, &sup, t_us, r);
+    if (verdict == CMD_AUTH_ESTOP) { /* the keyless stop: protective, held up (issue 21) */
+        protective_stop(b, t_us, WBC_PSTOP_KEYLESS);
+        board_result(b, c, 1, CMD_OK,
+                     "accepted: protective stop (unauthenticated stop): held up, re-arm with a "
+                     "signed arm_key",
+                     r);
+        return verdict;
     }
+    if (verdict != CMD_AUTH_OK) {
+        return verdict;
+    }
+    b->hb_last_us = t_us; /* any authenticated command is a heartbeat */
+    if (b->pstop && c->arm_key == CMD_ARM_KEY) {
+        b->pstop = 0;
+        cb_board_wbc_fault_t f = event(t_us, CB_WBC_FAULT_PROTECTIVE_STOP, -1, "operator",
+                                       CB_WBC_REACTION_REARMED, -1, 0, CB_WBC_MSG_REARMED);
+        f.i[0] = (t_us - b->pstop_since_us) / 1000;
+        report(b, &f);
+        if (c->mode == CMD_MODE_KEEP && c->set_mask == 0) {
+            board_result(b, c, 1, CMD_OK, "accepted: re-armed (protective stop cleared)", r);
+            return verdict;
+        }
+    }
+    if (c->mode == CMD_MODE_KEEP && c->set_mask == 0) {
+        board_result(b, c, 1, CMD_OK,
+                     b->pstop ? "accepted: heartbeat (protective stop: re-arm with arm_key)"
+                              : "accepted: heartbeat",
+                     r);
+        return verdict;
+    }
+    if (b->pstop && !step_down(c)) {
+        board_result(b, c, 0, CMD_REJ_PSTOP,
+                     "rejected: protective stop: re-arm first (signed, arm_key)", r);
+        return verdict;
+    }
+    cmd_sm_handle(&b->sm, c, &sup, t_us, r);
     return verdict;
 }
 

@@ -27,6 +27,16 @@
  *  - commands: authentication (cmd_auth) then the mode machine (cmd_sm); accepted setpoints
  *    -> wbc_command_t (CoM target with the streamed velocity feed-forward of (29), gains,
  *    tasks, swing feet);
+ *  - the stop policy (issue 21, docs/faults.md "Stop policy"): a plain stop that is not
+ *    authenticated (CMD_AUTH_ESTOP: from anyone) is a PROTECTIVE STOP, not FAULT: the mode
+ *    stays, the robot keeps balancing on the setpoints it had (a streamed CoM target stops
+ *    where it is), and every command is refused (CMD_REJ_PSTOP) except a step down (IDLE,
+ *    FAULT, DESCENT, nothing set) and a signed one carrying arm_key = CMD_ARM_KEY, which
+ *    re-arms (and is then handled as usual). An authenticated plain stop is the operator's
+ *    own stop: FAULT as before. A signed command with mode KEEP and nothing set is the
+ *    operator HEARTBEAT (accepted, changes nothing); with heartbeat_timeout_us > 0 (the
+ *    scenario's operator.heartbeat_timeout_s, opt-in) an actuating WBC that has had no
+ *    authenticated command for that long goes into a protective stop;
  *  - the CAN schedule: one command frame per bus per tick (torque mode while actuating,
  *    position mode for trajectory joints and for the position-based baseline, velocity-mode
  *    damping for inactive joints and in DESCENT, CLEAR_FAULTS, OFF otherwise); no NaN
@@ -107,7 +117,13 @@ typedef struct {
     int64_t nonce;      /**< this boot's nonce */
     int posbal;         /**< 1: the position-based baseline drives the boards */
     posbal_config_t posbal_cfg;
+    /** operator heartbeat: no authenticated command for this long while actuating ->
+     *  protective stop. 0: no heartbeat required (scripted scenarios have no source). */
+    int64_t heartbeat_timeout_us;
 } wbc_board_config_t;
+
+/** Causes of a protective stop (cblcm.fault detail of KIND_PROTECTIVE_STOP). */
+enum { WBC_PSTOP_KEYLESS = 1, WBC_PSTOP_HEARTBEAT = 2 };
 
 typedef struct {
     wbc_t wbc;
@@ -145,6 +161,13 @@ typedef struct {
     int pb_stepped;              /**< posbal_step ran this tick */
     cb_status_t pb_status;       /**< its status */
     cb_board_wbc_sensors_t sens; /**< this tick's sample */
+    /* stop policy (issue 21): protective stop, operator heartbeat */
+    uint8_t pstop;          /**< 1: protective stop (held up, re-arm needed) */
+    int pstop_why;          /**< WBC_PSTOP_* */
+    int64_t pstop_since_us; /**< when it began */
+    uint32_t n_pstop;       /**< protective stops entered */
+    int64_t hb_timeout_us;  /**< 0: no heartbeat required */
+    int64_t hb_last_us;     /**< last authenticated command (-1: none yet) */
 } wbc_board_t;
 
 /** wbc_init, cmd_sm_init, cmd_auth_init, posbal_init, the CAN validators.
@@ -157,8 +180,9 @@ cb_status_t wbc_board_init(wbc_board_t *b, const wbc_board_config_t *cfg);
 void wbc_board_sense(wbc_board_t *b, int64_t now_us, int startup_done,
                      const cb_board_wbc_sensors_t *s);
 
-/** One operator command: authentication, then the mode machine. *r gets the outcome.
- *  @return the cmd_auth verdict (cmd_auth_passes() tells whether the mode machine saw it). */
+/** One operator command: authentication, then the stop policy (protective stop, heartbeat,
+ *  re-arm: above), then the mode machine. *r gets the outcome (the ack).
+ *  @return the cmd_auth verdict (cmd_auth_passes(): it was authenticated or a plain stop). */
 int wbc_board_command(wbc_board_t *b, const cb_command_t *c, int64_t t_us, cmd_result_t *r);
 
 /** Accepted setpoints -> the controller's command (mode, CoM target, gains, tasks, swing). */

@@ -39,6 +39,18 @@ void wbc_board_fault_text(const cb_board_wbc_fault_t *f, char *buf, int len)
     case CB_WBC_MSG_NAN_CAN:
         snprintf(buf, n, "non-finite command replaced by board damping");
         break;
+    case CB_WBC_MSG_PSTOP:
+        if (f->i[0] == 2) {
+            snprintf(buf, n, "operator heartbeat lost (%lld ms): protective stop, held up",
+                     (long long)f->i[1]);
+        } else {
+            snprintf(buf, n, "unauthenticated stop: protective stop, held up; re-arm signed");
+        }
+        break;
+    case CB_WBC_MSG_REARMED:
+        snprintf(buf, n, "signed re-arm: protective stop cleared after %lld ms",
+                 (long long)f->i[0]);
+        break;
     case CB_WBC_MSG_TEXT:
     default: snprintf(buf, n, "%s", f->text != NULL ? f->text : ""); break;
     }

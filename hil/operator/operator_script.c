@@ -231,6 +231,22 @@ cb_status_t op_script_from_scenario(op_script_t *s, const cb_scenario_t *sc, cha
             }
         }
     }
+    /* issue 21: "operator": {"heartbeat_timeout_s": T}: the WBC requires a signed command (a
+     * heartbeat) at least every T s while actuating (opt-in; 0 or absent: none) */
+    const cJSON *op = cJSON_GetObjectItemCaseSensitive(root, "operator");
+    if (op != NULL && st == CB_OK) {
+        const cJSON *hb = cJSON_GetObjectItemCaseSensitive(op, "heartbeat_timeout_s");
+        if (!cJSON_IsObject(op) ||
+            (hb != NULL &&
+             (!cJSON_IsNumber(hb) || !isfinite(hb->valuedouble) ||
+              !(hb->valuedouble == 0.0 || (hb->valuedouble >= 0.05 && hb->valuedouble <= 10.0))))) {
+            snprintf(err, (size_t)err_len,
+                     "operator.heartbeat_timeout_s must be 0 (off) or 0.05 .. 10 s");
+            st = CB_ERR_RANGE;
+        } else if (hb != NULL) {
+            tmp.heartbeat_timeout_us = llround(hb->valuedouble * 1e6);
+        }
+    }
     const cJSON *g = cJSON_GetObjectItemCaseSensitive(root, "gains");
     if (g != NULL && st == CB_OK) {
         const wbc_config_t *d = &tmp.wbc_defaults;

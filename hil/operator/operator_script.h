@@ -58,7 +58,8 @@ typedef struct {
     double task_kp[CB_MAX_TASKS], task_kd[CB_MAX_TASKS];
     int32_t seq;
     int64_t last_traj_us;
-    uint32_t wbc_flags; /**< "wbc_flags": WBC_CMD_* options of the run (wbc.h) */
+    uint32_t wbc_flags;           /**< "wbc_flags": WBC_CMD_* options of the run (wbc.h) */
+    int64_t heartbeat_timeout_us; /**< "operator.heartbeat_timeout_s" (0: no heartbeat) */
     wbc_config_t
         wbc_defaults; /**< controller defaults (task/contact points, gains), read at load */
     double joint_ref_rad[CB_N_JOINTS]; /**< angle of a trajectory joint when it started */

@@ -399,6 +399,54 @@ static void test_no_key_only_stops(void **state)
     assert_int_equal(cmd_auth_check(&a, &stop, T0, NULL, &r), CMD_AUTH_ESTOP);
 }
 
+/* issue 21: a plain stop is never refused, but only one that passes every check is the
+ * authenticated stop (OK, advances seq); cmd_auth_peek has no effect at all. */
+static void test_signed_stop_and_peek(void **state)
+{
+    (void)state;
+    cmd_auth_t a;
+    assert_int_equal(cmd_auth_init(&a, KEY, NONCE, 0), CB_OK);
+    const cmd_hmac_key_t hk = key_of(KEY);
+    cb_command_t stop;
+    memset(&stop, 0, sizeof stop);
+    stop.mode = CMD_MODE_FAULT;
+    stop.seq = 5;
+    stop.t_us = T0;
+    cmd_auth_sign(&hk, NONCE, &stop);
+    cb_command_t g = gains_cmd(6, T0);
+    cmd_auth_sign(&hk, NONCE, &g);
+    /* peek: the verdict, nothing counted, seq not advanced (twice the same answer) */
+    assert_int_equal(cmd_auth_peek(&a, &stop, T0), CMD_AUTH_OK);
+    assert_int_equal(cmd_auth_peek(&a, &stop, T0), CMD_AUTH_OK);
+    assert_int_equal(a.have_seq, 0);
+    assert_int_equal(cmd_auth_stats(&a)->n[CMD_AUTH_OK], 0);
+    cb_command_t bad = g;
+    bad.sig[1] ^= 0x10;
+    assert_int_equal(cmd_auth_peek(&a, &bad, T0), CMD_AUTH_BAD_SIG);
+    assert_int_equal(cmd_auth_stats(&a)->rejected, 0);
+    /* the signed stop: authenticated, one use */
+    assert_int_equal(cmd_auth_check(&a, &stop, T0, NULL, NULL), CMD_AUTH_OK);
+    assert_int_equal(a.last_seq, 5);
+    /* again (a replay), forged, another boot, stale: still a stop, the keyless one */
+    assert_int_equal(cmd_auth_check(&a, &stop, T0, NULL, NULL), CMD_AUTH_ESTOP);
+    cb_command_t s2 = stop;
+    s2.seq = 9;
+    s2.sig[0] ^= 1;
+    assert_int_equal(cmd_auth_check(&a, &s2, T0, NULL, NULL), CMD_AUTH_ESTOP);
+    s2 = stop;
+    s2.seq = 10;
+    cmd_auth_sign(&hk, NONCE + 1, &s2);
+    assert_int_equal(cmd_auth_check(&a, &s2, T0, NULL, NULL), CMD_AUTH_ESTOP);
+    s2 = stop;
+    s2.seq = 11;
+    s2.t_us = T0 - 2 * CMD_AUTH_WINDOW_US;
+    cmd_auth_sign(&hk, NONCE, &s2);
+    assert_int_equal(cmd_auth_check(&a, &s2, T0, NULL, NULL), CMD_AUTH_ESTOP);
+    assert_int_equal(a.last_seq, 5); /* none of those moved the seq */
+    assert_int_equal(cmd_auth_stats(&a)->rejected, 0);
+    assert_int_equal(cmd_auth_stats(&a)->n[CMD_AUTH_ESTOP], 4);
+}
+
 /* ---- the WBC's command path: operator side -> cmd_auth -> cmd_sm ------------------------ */
 
 static cmd_support_t two_feet(void)
@@ -635,6 +683,7 @@ int main(void)
         cmocka_unit_test(test_encoding_is_lcm),
         cmocka_unit_test(test_verifier),
         cmocka_unit_test(test_no_key_only_stops),
+        cmocka_unit_test(test_signed_stop_and_peek),
         cmocka_unit_test(test_path_forged_replayed_unsigned_stop),
         cmocka_unit_test(test_path_range_edge),
         cmocka_unit_test(test_path_injected_faults),

@@ -2,7 +2,8 @@
 CLI) sends CB_CMD messages to the WBC of a running HIL (the interactive scenario, 12 s, real
 time) and reads its CB_CMD_ACK: unsigned, forged, wrong-key, replayed, old-nonce and stale
 commands are refused whole with their reason, a correctly signed one is applied, and an
-unsigned plain stop is accepted from anyone. The robot key never shows in the LCM log, the
+unsigned plain stop is accepted from anyone, as a protective stop that keeps the robot up
+(issue 21; tests/hil/test_stop_flood_live.py covers the re-arm, heartbeat and flood). The robot key never shows in the LCM log, the
 logs or summary.json. The signature is computed here with Python's hmac over python-lcm's
 encoding: independent of the firmware's own C code."""
 import hashlib
@@ -198,13 +199,14 @@ def test_signed_command_applied_and_stop_from_anyone(session):
     assert g is not None and g.accepted, text(g) if g else "no ack"
     # CB_WBC publishes the last authenticated seq (a resent good one is newer still)
     assert session["cmd_seq_after"] == session["good_seq"]
-    assert s is not None and s.accepted and s.mode_after == MODE_FAULT, text(s) if s else "-"
+    # the keyless stop is a protective stop: still BALANCE, held up (issue 21)
+    assert s is not None and s.accepted and s.mode_after == MODE_BALANCE, text(s) if s else "-"
+    assert "protective stop" in text(s), text(s)
     assert len(session["nonces"]) == 1 and 0 not in session["nonces"]
 
 
 def test_rejections_counted_and_key_never_leaked(session):
-    # the run completes (its verdict is not this test's: after the e-stop the robot is limp
-    # and may well fall before the end, as a stopped robot does)
+    # the run completes (its verdict is not this test's)
     d = session["dir"]
     assert (d / "summary.json").exists() and "judged on the emulator's truth" in session["out"], \
         session["out"]

@@ -68,6 +68,14 @@ def validate(s, path="<scenario>"):
         w = _vec(s["normal_weights"], 8, f"{path}: normal_weights")
         if min(w) <= 0:
             raise ScenarioError(f"{path}: normal_weights must all be > 0")
+    if "operator" in s:  # issue 21: the operator heartbeat (docs/faults.md "Stop policy")
+        op = s["operator"]
+        if not isinstance(op, dict) or set(op) - {"heartbeat_timeout_s"}:
+            raise ScenarioError(f"{path}: operator: expected {{'heartbeat_timeout_s': T}}")
+        t = _finite(op.get("heartbeat_timeout_s", 0.0), f"{path}: operator.heartbeat_timeout_s")
+        if not (t == 0.0 or 0.05 <= t <= 10.0):
+            raise ScenarioError(f"{path}: operator.heartbeat_timeout_s must be 0 (off) or "
+                                f"0.05 .. 10 s, got {t}")
     if "model_error" in s:
         _validate_model_error(s["model_error"], f"{path}: model_error")
     _validate_pass(s["pass"], f"{path}: pass")
