@@ -79,16 +79,6 @@ void wbc_board_fault(wbc_board_t *b, int64_t t_us, int kind, int target, const c
     report(b, &f);
 }
 
-static void enter_descent(wbc_board_t *b, int64_t t_us, int kind, int target,
-                          const char *target_name, int32_t detail, cb_wbc_msg_t why)
-{
-    if (cmd_sm_descent(&b->sm, t_us) == 1) {
-        cb_board_wbc_fault_t f =
-            event(t_us, kind, target, target_name, CB_WBC_REACTION_DESCENT, -1, detail, why);
-        report(b, &f);
-    }
-}
-
 static void protective_stop(wbc_board_t *b, int64_t t_us, int why);
 
 static int joint_is_essential(int j)
@@ -185,27 +175,28 @@ static void update_health(wbc_board_t *b, int64_t now_us, int startup_done)
             h->clear_now = 1; /* its only fault is a command timeout: clear it */
             h->clear_tries++;
         }
-        if (h->lost) {
-            /* counted once lost for the confirmation time (a short gap: a burst of lost or
-             * late frames, a board being cleared of a command timeout, is expected back) */
-            n_lost += now_us - h->since_us >= confirm_us;
-            if (actuating && joint_is_essential(j)) {
-                const int hard = latched && !timeout_only;
-                if (hard || now_us - h->since_us >= confirm_us) {
-                    enter_descent(b, now_us,
-                                  hard ? CB_WBC_FAULT_BOARD_FAULT : CB_WBC_FAULT_BOARD_SILENT, j,
-                                  name, fl, hard ? CB_WBC_MSG_LEG_FAULTED : CB_WBC_MSG_LEG_LOST);
-                }
-            }
+        if (h->lost && joint_is_essential(j)) {
+            /* issue 21, the loss rule by role: a lost leg/torso board leaves its cylinder
+             * locked (valve null: the board's own fallback or no current at all), so the
+             * joint stays in the WBC as a rigid one (q held, dq 0, wbc_board_sense) and the
+             * other joints balance. Counted once lost for the confirmation time (a short gap,
+             * a burst of lost frames or a board being cleared, is expected back); more than
+             * WBC_BOARD_MAX_LOCKED at once -> DESCENT. Arm and neck boards never count: the
+             * robot needs no arm to stand (P4, inactive above). */
+            h->locked = now_us - h->since_us >= confirm_us;
+            n_lost += h->locked;
+        }
+        if (!h->lost) {
+            h->locked = 0;
         }
     }
-    if (n_lost > WBC_BOARD_MAX_LOST && cmd_mode_actuates(cmd_sm_mode(&b->sm))) {
+    if (n_lost > WBC_BOARD_MAX_LOCKED && cmd_mode_actuates(cmd_sm_mode(&b->sm))) {
         if (cmd_sm_descent(&b->sm, now_us) == 1) {
             cb_board_wbc_fault_t f =
                 event(now_us, CB_WBC_FAULT_TOO_MANY_FAULTS, -1, "boards", CB_WBC_REACTION_DESCENT,
                       -1, n_lost, CB_WBC_MSG_TOO_MANY);
             f.i[0] = n_lost;
-            f.i[1] = WBC_BOARD_MAX_LOST;
+            f.i[1] = WBC_BOARD_MAX_LOCKED;
             report(b, &f);
         }
     }
@@ -270,11 +261,12 @@ void wbc_board_sense(wbc_board_t *b, int64_t now_us, int startup_done,
     b->sens = *s;
     drain_buses(b, now_us);
     /* joint state -> controller input; board health (silent, latched) -> P4 / DESCENT */
+    update_health(b, now_us, startup_done);
     for (int j = 0; j < CB_N_JOINTS; ++j) {
         b->in.q_rad[j] = b->joint[j].st.q_rad;
-        b->in.dq_rad_s[j] = b->joint[j].st.dq_rad_s;
+        /* a lost leg/torso board: its cylinder is locked, the joint does not move */
+        b->in.dq_rad_s[j] = b->health[j].locked ? 0.0 : b->joint[j].st.dq_rad_s;
     }
-    update_health(b, now_us, startup_done);
     /* operator heartbeat (opt-in): none for hb_timeout_us while actuating -> protective stop */
     if (b->hb_timeout_us > 0 && !b->pstop && b->hb_last_us >= 0 && wbc_board_actuating(b) &&
         now_us - b->hb_last_us > b->hb_timeout_us) {
@@ -569,6 +561,14 @@ static void joint_slot(const wbc_board_t *b, int j, int actuate, int damp, int64
         s->mode = CB_CAN_MODE_VELOCITY;
         s->tau_des_Nm =
             damp && b->out.status == CB_OK ? (float)(descent_ff(b, now_us) * tau) : 0.0f;
+        s->q_des_rad = 0.0f;
+        s->dq_des_rad_s = 0.0f;
+    }
+    if (actuate && b->health[j].locked) {
+        /* issue 21: a lost leg/torso joint is locked: valve null (a board that is only silent
+         * may still hear us; a dead one has no current anyway), the WBC treats it as rigid */
+        s->mode = CB_CAN_MODE_OFF;
+        s->tau_des_Nm = 0.0f;
         s->q_des_rad = 0.0f;
         s->dq_des_rad_s = 0.0f;
     }

@@ -13,10 +13,12 @@
  *  - board health: a board silent for WBC_BOARD_STATE_TIMEOUT_TICKS ms (3 consecutive state
  *    frames missing) or reporting a latched fault is "lost": an arm or neck joint becomes
  *    inactive at once (P4, paper §II-D: joint_active = 0, a damping command to its board) and
- *    the robot keeps balancing on the others; a leg or torso joint lost for
- *    WBC_BOARD_LEG_CONFIRM_TICKS ms (at once for a latched fault other than a command timeout),
- *    or more than WBC_BOARD_MAX_LOST boards lost, starts a controlled damped descent (mode
- *    DESCENT: joint-space damping on every healthy board, latched until IDLE). A board whose
+ *    the robot keeps balancing on the others, however many (a whole arm bus); a lost leg or
+ *    torso board leaves its cylinder locked (valve null), so its joint stays in the WBC as a
+ *    rigid one (q held, dq = 0) and the others balance (issue 21: the loss rule by role);
+ *    more than WBC_BOARD_MAX_LOCKED leg/torso boards lost for WBC_BOARD_LEG_CONFIRM_TICKS ms
+ *    starts a controlled damped descent (mode DESCENT: joint-space damping on every healthy
+ *    board, latched until IDLE). A board whose
  *    only latched fault is a command timeout gets CLEAR_FAULTS and comes back; a board back
  *    from silence is active again;
  *  - supply monitor: the manifold pressure is low-pass filtered (WBC_BOARD_SUPPLY_TAU_S); below
@@ -63,11 +65,11 @@
  *  3 ms, the boards' own command timeout) is lost. Detection latency <= 3 ms from the first
  *  missing frame. */
 #define WBC_BOARD_STATE_TIMEOUT_TICKS 3
-/** A leg or torso board lost this long (ms) -> DESCENT (a short gap, e.g. a burst of lost
- *  frames, only holds its last state meanwhile). */
+/** A leg or torso board counts as lost (locked) after this long (ms; a short gap, e.g. a
+ *  burst of lost frames, only holds its last state meanwhile). */
 #define WBC_BOARD_LEG_CONFIRM_TICKS 10
-/** More lost boards than this at once -> DESCENT. */
-#define WBC_BOARD_MAX_LOST 3
+/** More leg/torso boards lost (locked joints) than this at once -> DESCENT. */
+#define WBC_BOARD_MAX_LOCKED 1
 /** wbc_step failing this many ticks in a row while actuating -> DESCENT. */
 #define WBC_BOARD_STEP_FAIL_TICKS 3
 /** CLEAR_FAULTS attempts per board for a latched command timeout. */
@@ -105,6 +107,7 @@ typedef struct {
     uint8_t inactive;    /**< 1: joint_active = 0 in the WBC (P4) */
     uint8_t clear_tries; /**< CLEAR_FAULTS attempts for a latched command timeout */
     uint8_t clear_now;   /**< send CLEAR_FAULTS in this tick's command */
+    uint8_t locked;      /**< leg/torso lost >= WBC_BOARD_LEG_CONFIRM_TICKS: rigid, valve null */
     int64_t since_us;    /**< when it was lost */
     uint16_t faults;     /**< CAN fault bits at the detection */
 } wbc_board_health_t;

@@ -10,7 +10,7 @@ void wbc_board_fault_text(const cb_board_wbc_fault_t *f, char *buf, int len)
     switch (f->msg) {
     case CB_WBC_MSG_SILENT:
         snprintf(buf, n, "no state frame for %lld us%s", (long long)f->i[0],
-                 f->i[1] ? "; leg/torso: descent if it stays silent" : "");
+                 f->i[1] ? "; leg/torso: held as a locked joint" : "");
         break;
     case CB_WBC_MSG_LATCHED:
         snprintf(buf, n, "board reports latched faults 0x%03x%s", (unsigned)f->i[0],

@@ -112,25 +112,29 @@ def test_silent_board_latency_on_cb_fault(arm_dead):
     assert abs(t_det - detections(s, "board_silent", "r_elbow")[0]["t_s"]) < 1e-9
 
 
-def test_leg_board_dead_controlled_descent_not_all_off(tmp_path):
+def test_leg_board_dead_locked_joint_robot_keeps_balancing(tmp_path):
+    """Issue 21, the loss rule by role: a single dead leg board leaves its cylinder locked
+    (valve at 0 A); the WBC keeps it as a rigid joint and balances on the others -- no
+    DESCENT, judged on truth."""
     p, d, s = run(tmp_path, "fault_leg_dead", *LEAN)
     tr = truth(d)
     det = detections(s, "board_silent", "r_knee")
-    assert [e["reaction"] for e in det] == ["none", "descent"], s["faults"]
-    assert det[0]["latency_ms"] <= 3.0 and det[1]["latency_ms"] <= 12.0
-    t_desc = det[1]["t_s"]
-    # the WBC reports DESCENT (command.MODE_DESCENT = 6) from then on
+    assert [e["reaction"] for e in det] == ["none"], s["faults"]
+    assert det[0]["latency_ms"] <= 3.0
+    assert not [e for e in s["faults"]["detected"] if e["reaction"] == "descent"], s["faults"]
+    t_det = det[0]["t_s"]
+    # the WBC stays in BALANCE (command.MODE_BALANCE = 4)
     from cbtools.hil import rec_diff
     rec = rec_diff.read_rec(str(d))
-    modes = rec["mode"][rec["t_us"] >= t_desc * 1e6 + 1000]
-    assert modes.size > 1000 and np.all(modes == 6)
-    # truth: not all valves off -- every healthy board drives its valve, the dead one is at 0
+    modes = rec["mode"][rec["t_us"] >= t_det * 1e6 + 1000]
+    assert modes.size > 1000 and np.all(modes == 4)
+    # truth: the dead board's valve at 0 A, every healthy board drives its valve
     j = joint("r_knee")
-    m = tr["t"] >= t_desc + 0.002
+    m = tr["t"] >= t_det + 0.002
     assert np.all(tr["valve_current_A"][m, j] == 0.0)
     healthy = np.delete(tr["valve_current_A"][m], j, axis=1)
     assert np.all(np.count_nonzero(healthy, axis=1) == healthy.shape[1])
-    # and it is controlled: no fall, the CoM does not drop or slide more than 2 cm meanwhile
+    # the robot is up and balanced: no fall, the CoM within 2 cm of where it was
     assert tr["fallen"][:, 0].max() == 0
     i0 = np.searchsorted(tr["t"], T_FAULT)
     assert np.abs(tr["com_w"][m] - tr["com_w"][i0]).max() < 0.02
@@ -202,7 +206,8 @@ def test_joint_process_death_survivors_run_valves_null(tmp_path):
     assert np.all(tr["valve_current_A"][m] == 0.0)  # no board: every spool centred
     emu = detections(s, "peer_dead", "joint firmware")
     assert len(emu) == 1 and emu[0]["latency_ms"] == 0.0
-    # the WBC saw every board go silent within 3 ms and gave up balancing 10 ms later
+    # the WBC saw every board go silent within 3 ms and gave up balancing 10 ms later (more
+    # than one leg/torso joint locked: DESCENT)
     silent = detections(s, "board_silent")
     assert len({e["target"] for e in silent}) == 34
     assert max(e["latency_ms"] for e in silent if e["reaction"] != "descent") <= 3.0
