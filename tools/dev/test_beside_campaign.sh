@@ -10,6 +10,8 @@
 # over, the other `make test` ROUNDS times, stopping at the first failure. Report (rounds, wall
 # times, load averages) -> build/soak/<ts>/report.md, logs beside it. Ctrl-C or the end stops the
 # campaign's whole process group; the clones are removed unless SOAK_KEEP=1.
+# SOAK_CAMPAIGN=none: no campaign of its own (when one already runs on the machine; the report
+# then records only the load averages).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 HERE=$PWD
@@ -34,16 +36,28 @@ cleanup() {
     for _ in $(seq 20); do kill -0 "$camp_pid" 2>/dev/null || break; sleep 0.5; done
     kill -KILL -- "-$camp_pid" 2>/dev/null || true
   fi
+  # anything still working in the clones (a build, a test run of an interrupted round)
+  local p pids=()
+  for p in /proc/[0-9]*; do
+    [[ $(readlink "$p/cwd" 2>/dev/null) == "$W"* && ${p#/proc/} != "$$" ]] && pids+=("${p#/proc/}")
+  done
+  if ((${#pids[@]})); then
+    kill -TERM "${pids[@]}" 2>/dev/null || true
+    sleep 2
+    kill -KILL "${pids[@]}" 2>/dev/null || true
+  fi
   [[ ${SOAK_KEEP:-0} == 1 ]] || rm -rf --one-file-system "$W"
   exit "$rc"
 }
 trap cleanup EXIT
 trap 'say "interrupted"; exit 130' INT TERM
 
-for c in test campaign; do
+clones=(test); [[ $CAMP == none ]] || clones+=(campaign)
+for c in "${clones[@]}"; do
   git clone --quiet --no-hardlinks "$HERE" "$W/$c"
   git -C "$W/$c" checkout --quiet "$commit"
 done
+if [[ $CAMP != none ]]; then
 say "clones of ${commit:0:10} in $W; building the campaign clone"
 (cd "$W/campaign" && make --no-print-directory hil) >"$OUT/campaign-build.log" 2>&1
 # the campaign, over and over, in its own process group (setsid) so it can be stopped whole
@@ -53,12 +67,17 @@ setsid bash -c "cd '$W/campaign' && n=0; while true; do n=\$((n+1));
   >"$OUT/campaign.log" 2>&1 &
 camp_pid=$!
 say "campaign $CAMP running beside (log: $OUT/campaign.log)"
+fi
 
 passed=0
 {
   echo "# make test beside a campaign, $ts"
   echo
-  echo "Commit \`${commit:0:10}\`; beside it \`make campaign CAMPAIGN=$CAMP WORKERS=2\` in a loop."
+  if [[ $CAMP == none ]]; then
+    echo "Commit \`${commit:0:10}\`; no campaign of its own (SOAK_CAMPAIGN=none): what else ran is in the load column."
+  else
+    echo "Commit \`${commit:0:10}\`; beside it \`make campaign CAMPAIGN=$CAMP WORKERS=2\` in a loop."
+  fi
   echo
   echo "| round | result | wall time | load avg at the end (1/5/15 min) |"
   echo "|---|---|---|---|"
@@ -81,6 +100,6 @@ for r in $(seq "$ROUNDS"); do
   passed=$((passed + 1))
 done
 echo >>"$OUT/report.md"
-echo "Campaign rounds started: $(grep -c '^campaign round [0-9]* [0-9]' "$OUT/campaign.log" || true)." >>"$OUT/report.md"
+[[ $CAMP == none ]] || echo "Campaign rounds started: $(grep -c '^campaign round [0-9]* [0-9]' "$OUT/campaign.log" || true)." >>"$OUT/report.md"
 sed 's/^/test-soak: /' "$OUT/report.md"
 ((passed == ROUNDS))
