@@ -23,7 +23,7 @@
  *
  * --record-board JOINT (index or name): golden vectors for the bare-metal image (docs/mcu.md).
  * That board's inputs (wiring sample, frames delivered) and outputs per tick go into static
- * buffers in the replay format (firmware/port/mcu/cm_replay.h), written to
+ * buffers in the replay format (firmware/replay/cm_replay.h), written to
  * <run-dir>/joint_<name>_in.bin and _hil.bin when the run ends (no file I/O in the loop).
  */
 #include <fcntl.h>
@@ -43,7 +43,7 @@
 #include "port/cb_can_port.h"
 #include "port/hil/cb_fault_plan.h"
 #include "port/hil/cb_lockstep.h"
-#include "port/mcu/cm_replay.h"
+#include "replay/cm_replay.h"
 
 static volatile sig_atomic_t s_stop;
 static void on_signal(int sig)

@@ -16,10 +16,10 @@
 #include "port/cb_can_port.h"
 #include "port/hil/cb_fault_plan.h"
 #include "port/hil/cb_lockstep.h"
-#include "port/linux/cb_rawrec.h"
-#include "port/linux/cb_recorder.h"
-#include "port/linux/tlm.h"
-#include "port/mcu/cm_wbc_replay.h"
+#include "telemetry/cb_rawrec.h"
+#include "telemetry/cb_recorder.h"
+#include "telemetry/tlm.h"
+#include "replay/cm_wbc_replay.h"
 #include "wbc_board/wbc_board.h"
 
 /** Longest wait for a full flight-recorder ring (us) before a record is dropped. */

@@ -9,7 +9,7 @@
  * arrive over LCM (CB_CMD) and, for scenario runs, from the scenario's command timeline
  * (operator_script.c), replayed at exact simulated times; both go through the board's
  * validator and mode state machine (firmware/command). Telemetry leaves through the
- * non-blocking LCM queue (firmware/port/linux/tlm), never on the control path (wbc_fw_tlm.c).
+ * non-blocking LCM queue (firmware/telemetry/tlm), never on the control path (wbc_fw_tlm.c).
  *
  * Per WBC tick: wbc_board_sense (CAN drain, health, supply, IMU), commands, wbc_board_prepare
  * (setpoints), trajectory joints of the script, wbc_board_control (wbc_step), --record-golden,
@@ -27,7 +27,7 @@
  * --record-golden: golden vectors for the bare-metal WBC images (docs/mcu.md). Every tick,
  * right after wbc_step, the whole wbc_input_t it received (operator commands and mode changes
  * reach it only through in.cmd) and the whole wbc_output_t are packed in the replay format
- * (firmware/port/mcu/cm_wbc_replay.h) straight into a wait-free ring; a writer thread
+ * (firmware/replay/cm_wbc_replay.h) straight into a wait-free ring; a writer thread
  * appends them to DIR/wbc_in.bin (header: the wbc_config_t given to wbc_init) and
  * DIR/wbc_hil.bin. A full ring holds the tick (bounded, lockstep time stands still); a
  * record lost anyway is counted and makes the image exit with status 4 (the run fails).

@@ -29,7 +29,7 @@
 #include "cbsim.h"
 #include "port/hil/cb_lockstep.h"
 #include "port/hil/cb_fault_plan.h"
-#include "port/linux/tlm.h"
+#include "telemetry/tlm.h"
 #include "scenario_cfg.h"
 #include "sim_faults.h"
 

@@ -13,7 +13,7 @@
 
 #include "command/cmd_auth.h"
 #include "lcm/c/cblcm_command.h"
-#include "port/linux/tlm.h"
+#include "telemetry/tlm.h"
 
 static uint8_t s_a[1 << 16], s_b[1 << 16];
 static char s_line[1 << 18];

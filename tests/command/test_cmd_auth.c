@@ -193,7 +193,7 @@ static void random_cmd(cblcm_command *m, cb_command_t *c)
         }
     }
     m->nonce = (int64_t)(((uint64_t)rand() << 40) ^ ((uint64_t)rand() << 20) ^ (uint64_t)rand());
-    /* the same conversion the telemetry layer does (firmware/port/linux/tlm.c) */
+    /* the same conversion the telemetry layer does (firmware/telemetry/tlm.c) */
     memset(c, 0, sizeof *c);
     c->t_us = m->t_us;
     c->seq = m->seq;

@@ -14,7 +14,7 @@
 #include "fuzz_cmd_check.h"
 #include "lcm/c/cblcm_command.h"
 #include "lcm/c/cblcm_command_ack.h"
-#include "port/linux/tlm.h"
+#include "telemetry/tlm.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 

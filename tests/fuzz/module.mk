@@ -55,7 +55,7 @@ FUZZ_BINS :=
 $(eval $(call fuzz_target,can_vbus,$(FUZZ_CAN_SRCS) firmware/port/can/cb_can_port.c \
   firmware/port/socketcan/cb_can_socketcan.c,,-lrt))
 $(eval $(call fuzz_target,can_socketcan,$(FUZZ_CAN_SRCS) firmware/port/socketcan/cb_can_socketcan.c,,))
-$(eval $(call fuzz_target,lcm_cmd,$(LCM_C_SRCS) firmware/port/linux/tlm.c firmware/port/linux/tlm_queue.c \
+$(eval $(call fuzz_target,lcm_cmd,$(LCM_C_SRCS) firmware/telemetry/tlm.c firmware/telemetry/tlm_queue.c \
   firmware/command/cmd_sm.c firmware/wbc/wbc_dist.c firmware/common/cb_status.c,cbwbc cbmodel,$(LCM_LDLIBS)))
 $(eval $(call fuzz_target,scenario_cfg,hil/apps/scenario_cfg.c firmware/port/hil/cb_scenario.c tests/fuzz/fuzz_file.c,$(CBSIM_LIBS),$(CBSIM_LDLIBS) -lcjson))
 $(eval $(call fuzz_target,operator_script,hil/operator/operator_script.c firmware/port/hil/cb_scenario.c firmware/command/cmd_sm.c firmware/wbc/wbc_dist.c \

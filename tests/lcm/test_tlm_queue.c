@@ -1,4 +1,4 @@
-/* Telemetry ring (firmware/port/linux/tlm_queue.h) and publisher (tlm.h):
+/* Telemetry ring (firmware/telemetry/tlm_queue.h) and publisher (tlm.h):
  * FIFO order and content, drop-and-count when full, wait-free push while the consumer is
  * stalled, concurrent producer/consumer integrity, and the publisher end to end through
  * LCM's memq:// and file:// providers (the log is read back with liblcm's eventlog reader
@@ -15,7 +15,7 @@
 
 #include "cb_status.h"
 #include "cb_test.h"
-#include "port/linux/tlm.h"
+#include "telemetry/tlm.h"
 
 static tlm_queue_t q;
 static tlm_t tlm;

@@ -15,7 +15,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "port/mcu/cm_replay.h"
+#include "replay/cm_replay.h"
 
 enum { F_VALVE, F_Q, F_DQ, F_TAU, F_FDES, F_FMEAS, N_FLOAT };
 static const char *const kFloatName[N_FLOAT] = {"valve_current_A", "q_rad",       "dq_rad_s",

@@ -21,7 +21,7 @@
 #include "hyd.h"
 #include "jl_plant.h"
 #include "joint/jboard.h"
-#include "port/mcu/cm_replay.h"
+#include "replay/cm_replay.h"
 
 #define N_TICKS 16000
 

@@ -1,5 +1,5 @@
 /* The WBC golden-vector recording (docs/mcu.md): the record format of
- * firmware/port/mcu/cm_wbc_replay.h and the recorder firmware/port/linux/cb_rawrec.h.
+ * firmware/replay/cm_wbc_replay.h and the recorder firmware/telemetry/cb_rawrec.h.
  *  - every byte of wbc_input_t / wbc_config_t outside struct padding survives pack + unpack
  *    (a field missing from the packer leaves its bytes zero: the count of differing bytes
  *    then exceeds the padding, sizeof minus the packed length);
@@ -20,8 +20,8 @@
 
 #include "cb_status.h"
 #include "cb_test.h"
-#include "port/linux/cb_rawrec.h"
-#include "port/mcu/cm_wbc_replay.h"
+#include "telemetry/cb_rawrec.h"
+#include "replay/cm_wbc_replay.h"
 
 static uint32_t s_lcg = 12345u;
 static uint8_t rnd_nonzero(void)

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """The committed WBC input recording (tests/mcu/wbc_hil_in.xz, docs/mcu.md): the first N ticks
-of a cb_wbc_fw --record-golden input file (wbc_in.bin, firmware/port/mcu/cm_wbc_replay.h),
+of a cb_wbc_fw --record-golden input file (wbc_in.bin, firmware/replay/cm_wbc_replay.h),
 stored byte-transposed (byte k of every record, then byte k+1, ...: constant and slowly
 changing bytes become long runs) and xz-compressed (delta + LZMA2). Standard library only.
 

@@ -12,7 +12,7 @@
  * override, the hung mode, NaN inputs (safe damping) and a time reset -- paths a push_back
  * HIL run does not visit.
  * Replay: IN_FILE is the recorded config and, per tick, the whole wbc_input_t the HIL image
- * gave wbc_step (firmware/port/mcu/cm_wbc_replay.h); wbc_init with that config, then one
+ * gave wbc_step (firmware/replay/cm_wbc_replay.h); wbc_init with that config, then one
  * wbc_step per record, in order (the record's tick counter must start at 0 and have no gap).
  * Outputs (the whole wbc_output_t, cm_wbc_pack_out) go to OUT_FILE; tests/mcu/wgolden_cmp.c
  * compares them. Cost per wbc_step in instructions (cm_timer_cycles) is printed on Cortex-M. */
@@ -20,7 +20,7 @@
 #include <string.h>
 
 #include "port/mcu/cm_hostio.h"
-#include "port/mcu/cm_wbc_replay.h"
+#include "replay/cm_wbc_replay.h"
 #include "wbc/wbc.h"
 #include "wgolden.h"
 

@@ -1,5 +1,5 @@
 /* The wbc_step golden runs (tests/mcu/wbc_replay.c, wgolden_cmp.c): the record formats are
- * firmware/port/mcu/cm_wbc_replay.h; this is the synthetic run's length and the console
+ * firmware/replay/cm_wbc_replay.h; this is the synthetic run's length and the console
  * helper of the images. */
 #ifndef WGOLDEN_H
 #define WGOLDEN_H
@@ -8,7 +8,7 @@
 #include <string.h>
 
 #include "port/mcu/cm_hostio.h"
-#include "port/mcu/cm_wbc_replay.h"
+#include "replay/cm_wbc_replay.h"
 
 #define WG_TICKS 3000 /* the synthetic run */
 

@@ -1,5 +1,5 @@
 /* wgolden_cmp: compares two wbc_step output traces (cm_wbc_pack_out records of
- * firmware/port/mcu/cm_wbc_replay.h: a replay image's, or the HIL image's --record-golden
+ * firmware/replay/cm_wbc_replay.h: a replay image's, or the HIL image's --record-golden
  * wbc_hil.bin) field by field.
  *
  *   wgolden_cmp EXPECT_FILE ACTUAL_FILE [--rel R] [--label NAME]
@@ -18,7 +18,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "port/mcu/cm_wbc_replay.h"
+#include "replay/cm_wbc_replay.h"
 
 static uint8_t *slurp(const char *path, long *n)
 {

@@ -14,7 +14,7 @@
 #include <unistd.h>
 
 #include "cb_status.h"
-#include "port/linux/tlm.h"
+#include "telemetry/tlm.h"
 
 static tlm_t tlm;
 static cblcm_robot_state st;

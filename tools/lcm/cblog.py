@@ -27,7 +27,7 @@ GEN_PY = os.path.join(ROOT, "build", "gen", "lcm", "python")
 import lcm  # noqa: E402
 from cbtools.lcm import lcmtypes as cblcm
 
-#: Channel name -> LCM type (class). Same names as firmware/port/linux/tlm_channels.h
+#: Channel name -> LCM type (class). Same names as firmware/telemetry/tlm_channels.h
 #: (tests/lcm checks that the two lists agree).
 CHANNELS = {
     "CB_STATE": cblcm.robot_state,

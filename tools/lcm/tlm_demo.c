@@ -16,7 +16,7 @@
 
 #include "cb_status.h"
 #include "command/cmd_sm.h"
-#include "port/linux/tlm.h"
+#include "telemetry/tlm.h"
 
 static tlm_t tlm;
 static cmd_sm_t sm;

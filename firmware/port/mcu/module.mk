@@ -17,7 +17,7 @@ MCU_LDLIBS := -Wl,--no-enum-size-warning -Wl,--start-group -lc -lm -lgcc -Wl,--e
 JOINT_M4_SRCS := firmware/apps/joint_board_main.c firmware/joint/jboard.c firmware/joint/jctl.c \
   firmware/joint/jctl_linkage.c build/gen/cb_linkage_poly.c firmware/can/cb_can_frames.c \
   firmware/can/cb_can_rx.c firmware/common/cb_status.c build/gen/cb_model.c \
-  firmware/port/mcu/board_replay.c firmware/port/mcu/cm_can_mailbox.c \
+  firmware/replay/board_replay.c firmware/port/mcu/cm_can_mailbox.c \
   firmware/port/mcu/cm_semihost.c firmware/port/mcu/cm_startup.c firmware/port/mcu/cm_systick.c
 JOINT_M4_OBJS := $(patsubst %.c,$(MCU_OUT)/m4/obj/%.o,$(JOINT_M4_SRCS))
 
@@ -62,7 +62,7 @@ A64_CC := aarch64-linux-gnu-gcc
 WBC_A64_SRCS := tests/mcu/wbc_replay.c $(WBC_CORE_SRCS) firmware/common/cb_status.c build/gen/cb_model.c \
   tests/mcu/cm_hostio_posix.c
 $(MCU_OUT)/cb_wbc_a64: $(WBC_A64_SRCS) $(GENERATED_HEADERS) tests/mcu/wgolden.h \
-  firmware/port/mcu/cm_wbc_replay.h $(wildcard firmware/wbc/*.h) | $(STAMP_MCU) gen-headers
+  firmware/replay/cm_wbc_replay.h $(wildcard firmware/wbc/*.h) | $(STAMP_MCU) gen-headers
 	@mkdir -p $(@D)
 	$(A64_CC) -std=c11 $(WARN) -O2 -D_DEFAULT_SOURCE -fno-math-errno -I$(GEN) -Ifirmware -Ifirmware/common \
 	  -Itests/mcu -Dmain=cb_app_main -static -o $@ $(filter %.c,$^) -lm

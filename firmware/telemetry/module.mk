@@ -3,7 +3,7 @@
 # thread: no file I/O on the 1 kHz loop), and cb_rawrec (fixed-size binary records, a ring of
 # slots filled in place, a writer thread: the WBC golden vectors of docs/mcu.md).
 # Link: cbtelemetry cbcommand cbwbc cblcmtypes cbmodel cbcommon, LDLIBS $(LCM_LDLIBS).
-TLM_SRCS := firmware/port/linux/tlm_queue.c firmware/port/linux/tlm.c firmware/port/linux/cb_recorder.c \
-  firmware/port/linux/cb_rawrec.c
+TLM_SRCS := firmware/telemetry/tlm_queue.c firmware/telemetry/tlm.c firmware/telemetry/cb_recorder.c \
+  firmware/telemetry/cb_rawrec.c
 $(call objs,$(TLM_SRCS)): $(LCM_C_HDRS)
 $(eval $(call add_lib,cbtelemetry,$(TLM_SRCS)))

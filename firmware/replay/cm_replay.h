@@ -14,6 +14,7 @@
 
 #include "can/cb_can_frames.h"
 #include "joint/jboard.h"
+#include "port/cb_board_joint.h"
 
 #define CM_REPLAY_MAGIC_IN "CBJGIN01"
 #define CM_REPLAY_MAGIC_OUT "CBJGOUT1"
@@ -172,6 +173,31 @@ static inline void cm_replay_out_fill(cm_replay_out_t *o, const jboard_t *b, cb_
     o->rx_accepted = b->rx.stats.accepted;
     o->rx_rejected = b->rx.stats.rejected_total;
     o->rx_ignored = b->rx.stats.ignored;
+    if (sf != NULL) {
+        o->state_sent = 1;
+        o->state_id = sf->can_id;
+        memcpy(o->state_data, sf->data, CB_CAN_STATE_LEN);
+    }
+}
+
+/** The same from the board interface's output (the replay board, cb_board_joint_output). */
+static inline void cm_replay_out_from_board(cm_replay_out_t *o, const cb_board_joint_out_t *b,
+                                            const cb_can_frame_t *sf)
+{
+    memset(o, 0, sizeof(*o));
+    o->valve_current_A = b->valve_current_A;
+    o->q_rad = b->q_rad;
+    o->dq_rad_s = b->dq_rad_s;
+    o->tau_meas_Nm = b->tau_meas_Nm;
+    o->force_des_N = b->force_des_N;
+    o->force_meas_N = b->force_meas_N;
+    o->faults = b->faults;
+    o->flags = b->flags;
+    o->active = b->active;
+    o->status = b->status;
+    o->rx_accepted = b->rx_accepted;
+    o->rx_rejected = b->rx_rejected;
+    o->rx_ignored = b->rx_ignored;
     if (sf != NULL) {
         o->state_sent = 1;
         o->state_id = sf->can_id;

@@ -9,10 +9,10 @@
  * Command line: <name> IN_FILE OUT_FILE  (QEMU: -semihosting-config ...,arg=...). */
 #include <string.h>
 
-#include "cm_can_mailbox.h"
-#include "cm_hostio.h"
-#include "cm_replay.h"
 #include "port/cb_board_joint.h"
+#include "port/mcu/cm_can_mailbox.h"
+#include "port/mcu/cm_hostio.h"
+#include "replay/cm_replay.h"
 
 #define IN_BUF 2048u
 #define OUT_BUF 2048u
@@ -206,7 +206,7 @@ int cb_board_joint_id(void)
     return s_joint;
 }
 
-int cb_board_joint_sample(jboard_sensors_t *s, int64_t *t_us)
+int cb_board_joint_sample(cb_board_joint_sample_t *s, int64_t *t_us)
 {
     s->encoder_counts = s_rec.encoder_counts;
     s->rod_force_N = s_rec.rod_force_N;
@@ -217,7 +217,7 @@ int cb_board_joint_sample(jboard_sensors_t *s, int64_t *t_us)
     return CB_OK;
 }
 
-void cb_board_joint_output(const jboard_t *b, cb_status_t status)
+void cb_board_joint_output(const cb_board_joint_out_t *b)
 {
     cm_replay_out_t o;
     cb_can_frame_t f, sent;
@@ -227,7 +227,7 @@ void cb_board_joint_output(const jboard_t *b, cb_status_t status)
         sent = f;
         n_sent++;
     }
-    cm_replay_out_fill(&o, b, status, n_sent ? &sent : NULL);
+    cm_replay_out_from_board(&o, b, n_sent ? &sent : NULL);
     if (s_out_len + CM_REPLAY_OUT_LEN > OUT_BUF) {
         out_flush();
     }
