@@ -8,7 +8,7 @@
 #include <string.h>
 
 #include "cb_status.h"
-#include "wbc/wbc_dist.h"
+#include "math/cb_hull.h"
 
 /* ---- tables ------------------------------------------------------------------------------ */
 
@@ -213,7 +213,7 @@ int cmd_sm_descent(cmd_sm_t *self, int64_t t_us)
 }
 
 /* ---- support hull ------------------------------------------------------------------------ */
-/* The one convex hull of the project: wbc_hull_build (firmware/wbc/wbc_dist.h), the hull the
+/* The one convex hull of the project: cb_hull_build (firmware/math/cb_hull.h), the hull the
  * WBC clamps the CoP into, so a CoM target is judged against exactly that polygon (Andrew's
  * monotone chain, CCW, duplicates and collinear points dropped: no zero-length edge). */
 
@@ -229,8 +229,8 @@ int cmd_point_in_support(const cmd_support_t *support, double x, double y, doubl
         px[i] = support->xy_m[i][0];
         py[i] = support->xy_m[i][1];
     }
-    wbc_hull_t h;
-    wbc_hull_build(&h, support->n, px, py);
+    cb_hull_t h;
+    cb_hull_build(&h, support->n, px, py);
     if (h.n < 3 || h.area_m2 < min_area_m2)
         return -1;
     for (int i = 0; i < h.n; i++) {

@@ -19,6 +19,7 @@
 #include <string.h>
 
 #include "cb_model.h"
+#include "math/cb_math3.h"
 
 #ifndef M_PI /* strict C11 (the bare-metal build) has no M_PI */
 #define M_PI 3.14159265358979323846
@@ -131,17 +132,6 @@ static void rpy_to_R(const double rpy[3], double R[9])
     R[8] = cp * cr;
 }
 
-static void m3_mul(const double A[9], const double B[9], double C[9])
-{
-    double T[9];
-    for (int i = 0; i < 3; ++i) {
-        for (int j = 0; j < 3; ++j) {
-            T[3 * i + j] = A[3 * i] * B[j] + A[3 * i + 1] * B[3 + j] + A[3 * i + 2] * B[6 + j];
-        }
-    }
-    memcpy(C, T, sizeof T);
-}
-
 /* Orientation error as a rotation vector (world), small-angle form: e = 1/2 sum_i r_i x rd_i
  * (Luh, Walker, Paul 1980), r_i the columns of the current R, rd_i of the desired. */
 static void orient_err(const double R[9], const double Rd[9], double e[3])
@@ -150,7 +140,7 @@ static void orient_err(const double R[9], const double Rd[9], double e[3])
     for (int i = 0; i < 3; ++i) {
         const double r[3] = {R[i], R[3 + i], R[6 + i]}, rd[3] = {Rd[i], Rd[3 + i], Rd[6 + i]};
         double c[3];
-        wbc_v3_cross(r, rd, c);
+        cb_v3_cross(r, rd, c);
         for (int k = 0; k < 3; ++k) {
             e[k] += 0.5 * c[k];
         }
@@ -160,17 +150,14 @@ static void orient_err(const double R[9], const double Rd[9], double e[3])
 /* R <- Rot(w) R, Rodrigues, w a rotation vector in the world frame */
 static void rotate_world(double R[9], const double w[3])
 {
-    const double th = sqrt(wbc_v3_dot(w, w));
+    const double th = sqrt(cb_v3_dot(w, w));
     if (th < 1e-12) {
         return;
     }
     const double u[3] = {w[0] / th, w[1] / th, w[2] / th};
-    const double c = cos(th), s = sin(th), v = 1.0 - c;
-    const double Q[9] = {
-        c + u[0] * u[0] * v,        u[0] * u[1] * v - u[2] * s, u[0] * u[2] * v + u[1] * s,
-        u[1] * u[0] * v + u[2] * s, c + u[1] * u[1] * v,        u[1] * u[2] * v - u[0] * s,
-        u[2] * u[0] * v - u[1] * s, u[2] * u[1] * v + u[0] * s, c + u[2] * u[2] * v};
-    m3_mul(Q, R, R);
+    double Q[9];
+    cb_rot_axis_angle(u, th, Q);
+    cb_m3_mul(Q, R, R);
 }
 
 /* In-place Cholesky solve of the SPD n x n system A x = b (A overwritten). 0 on success. */
@@ -235,8 +222,8 @@ static void sole_pose(const posbal_t *self, int s, double rel_com_w[3], double R
     for (int i = 0; i < 3; ++i) {
         d[i] = pb[i] - k->com_b_m[i];
     }
-    wbc_m3_mul_v(self->R, d, rel_com_w);
-    m3_mul(self->R, k->R_b[cb_soles[s].link], Rs);
+    cb_m3_mul_v(self->R, d, rel_com_w);
+    cb_m3_mul(self->R, k->R_b[cb_soles[s].link], Rs);
 }
 
 static void start(posbal_t *self, const posbal_input_t *in)
@@ -276,7 +263,7 @@ static void start(posbal_t *self, const posbal_input_t *in)
             for (int i = 0; i < 3; ++i) {
                 d[i] = cb_contacts[c].pos_m[i] - pl[i];
             }
-            wbc_m3_mul_v(self->footR0[s], d, dw);
+            cb_m3_mul_v(self->footR0[s], d, dw);
             for (int i = 0; i < 2; ++i) {
                 const double x = self->foot0_m[s][i] + dw[i];
                 self->box_lo[i] = x < self->box_lo[i] ? x : self->box_lo[i];
@@ -313,7 +300,7 @@ static int sensed_zmp(const posbal_t *self, const posbal_input_t *in, double p[2
         }
         const double cop_f[3] = {-M[1] / F[2], M[0] / F[2], 0.0};
         double cw[3];
-        wbc_m3_mul_v(self->footR0[s], cop_f, cw);
+        cb_m3_mul_v(self->footR0[s], cop_f, cw);
         for (int i = 0; i < 2; ++i) {
             acc[i] += F[2] * (self->foot0_m[s][i] + cw[i]);
         }
@@ -470,7 +457,7 @@ cb_status_t posbal_step(posbal_t *self, const posbal_input_t *in, posbal_output_
         const double cr = cos(self->th[s][0]), sr = sin(self->th[s][0]);
         const double cp = cos(self->th[s][1]), sp = sin(self->th[s][1]);
         const double Rl[9] = {cp, 0.0, sp, sr * sp, cr, -sr * cp, -cr * sp, sr, cr * cp};
-        m3_mul(self->footR0[s], Rl, footR_des[s]); /* Rx(roll) Ry(pitch), sole frame */
+        cb_m3_mul(self->footR0[s], Rl, footR_des[s]); /* Rx(roll) Ry(pitch), sole frame */
     }
 
     /* 3. (43) on the reference model: rows = sole positions relative to the CoM (their
@@ -514,7 +501,7 @@ cb_status_t posbal_step(posbal_t *self, const posbal_input_t *in, posbal_output_
                 continue;
             }
             double aw[3];
-            wbc_m3_mul_v(self->R, self->kin.a_b[j], aw);
+            cb_m3_mul_v(self->R, self->kin.a_b[j], aw);
             for (int r = 0; r < 3; ++r) {
                 J[(6 + 3 * s + r) * POSBAL_N_SOLVE + u] = aw[r];
             }

@@ -398,7 +398,7 @@ typedef struct {
     int comp35;
     double mFx, mFy; /* task moment about the CoM, balanced by the ZMP when (35) is on */
     double x_P, y_P, z_P;
-    wbc_hull_t hull;
+    cb_hull_t hull;
     /* moments, P5 */
     int use_yaw;
     double T_cop, T_com;
@@ -409,7 +409,7 @@ typedef struct {
 /* base-frame point -> Σ_W */
 static void to_w(const step_t *s, const double pb[3], double pw[3])
 {
-    wbc_m3_mul_v(s->R_wb, pb, pw);
+    cb_m3_mul_v(s->R_wb, pb, pw);
     pw[0] -= s->org_w[0];
     pw[1] -= s->org_w[1];
     pw[2] -= s->org_w[2];
@@ -526,7 +526,7 @@ static cb_status_t step_attitude(wbc_t *self, const wbc_input_t *in, wbc_output_
     }
     memcpy(out->quat_wb, self->est.q_wb, sizeof out->quat_wb);
     memcpy(out->gyro_bias_rad_s, self->est.bias_rad_s, sizeof out->gyro_bias_rad_s);
-    wbc_quat_to_R(self->est.q_wb, s->R_est);
+    cb_quat_to_R(self->est.q_wb, s->R_est);
     return CB_OK;
 }
 
@@ -550,7 +550,7 @@ static void p1_kinematics(wbc_t *self, const wbc_input_t *in, wbc_output_t *out,
         int l = cb_soles[sl].link;
         double v[3], xa_b[3] = {k->R_b[l][0], k->R_b[l][3], k->R_b[l][6]}, xa[3];
         wbc_kin_point_vel_b(k, l, s->sole_b[sl], v);
-        wbc_m3_mul_v(R_est, xa_b, xa);
+        cb_m3_mul_v(R_est, xa_b, xa);
         hx += xa[0];
         hy += xa[1];
         for (int i = 0; i < 3; ++i) {
@@ -559,9 +559,9 @@ static void p1_kinematics(wbc_t *self, const wbc_input_t *in, wbc_output_t *out,
     }
     double psi = (hx * hx + hy * hy > 1e-12) ? atan2(hy, hx) : atan2(R_est[3], R_est[0]);
     rz_mul(-psi, R_est, s->R_wb); /* R_wb = Rz(-psi) R_est */
-    wbc_m3_mul_v(s->R_wb, org_b, s->org_w);
+    cb_m3_mul_v(s->R_wb, org_b, s->org_w);
     out->world_yaw_rad = psi;
-    wbc_m3_mul_v(R_est, org_b, out->origin_est_m);
+    cb_m3_mul_v(R_est, org_b, out->origin_est_m);
 
     double *com_w = s->com_w, vcom_b[3], vrel_b[3], vjac_w[3];
     to_w(s, k->com_b_m, com_w);
@@ -570,7 +570,7 @@ static void p1_kinematics(wbc_t *self, const wbc_input_t *in, wbc_output_t *out,
         for (int i = 0; i < 3; ++i) {
             vrel_b[i] = vcom_b[i] - s->org_v_b[i];
         }
-        wbc_m3_mul_v(s->R_wb, vrel_b, vjac_w);
+        cb_m3_mul_v(s->R_wb, vrel_b, vjac_w);
     } else {
         vjac_w[0] = vjac_w[1] = vjac_w[2] = 0.0;
     }
@@ -646,7 +646,7 @@ static void tasks_33(const wbc_t *self, const wbc_input_t *in, wbc_output_t *out
         for (int i = 0; i < 3; ++i) {
             vrel[i] = vb[i] - s->org_v_b[i];
         }
-        wbc_m3_mul_v(s->R_wb, vrel, vw);
+        cb_m3_mul_v(s->R_wb, vrel, vw);
         for (int i = 0; i < 3; ++i) {
             out->f_F_N[t][i] = -tc->kp_N_m[i] * (out->task_w_m[t][i] - tc->target_w_m[i]) -
                                tc->kd_N_s_m[i] * (vw[i] - tc->target_vel_w_m_s[i]) +
@@ -658,7 +658,7 @@ static void tasks_33(const wbc_t *self, const wbc_input_t *in, wbc_output_t *out
         for (int i = 0; i < 3; ++i) {
             r[i] = out->task_w_m[t][i] - s->com_w[i];
         }
-        wbc_v3_cross(r, out->f_F_N[t], m);
+        cb_v3_cross(r, out->f_F_N[t], m);
         for (int i = 0; i < 3; ++i) {
             s->mt_com[i] += m[i];
         }
@@ -747,7 +747,7 @@ static void zmp_cop_31_32(const wbc_t *self, wbc_output_t *out, step_t *s, int u
     }
     x_P = cx - com_w[0];
     y_P = cy - com_w[1];
-    clamped |= wbc_hull_clamp(&s->hull, cfg->hull_margin_m, &x_P, &y_P);
+    clamped |= cb_hull_clamp(&s->hull, cfg->hull_margin_m, &x_P, &y_P);
     if (clamped) {
         out->flags |= WBC_OUT_COP_CLAMPED;
         f_P[0] = (x_P * f_P[2] - mFy) / z_P;
@@ -786,13 +786,13 @@ static void moment_orient_42(const wbc_t *self, const wbc_input_t *in, wbc_outpu
     double zt[3] = {cos(yaw) * zt0[0] - sin(yaw) * zt0[1], sin(yaw) * zt0[0] + cos(yaw) * zt0[1],
                     zt0[2]};
     double e[3], wl_w[3];
-    wbc_v3_cross(zc, zt, e);
-    wbc_m3_mul_v(R_wb, k->w_b_rad_s[cfg->orient_link], wl_w);
+    cb_v3_cross(zc, zt, e);
+    cb_m3_mul_v(R_wb, k->w_b_rad_s[cfg->orient_link], wl_w);
     double To_x = cmd->kp_orient_Nm_rad * e[0] - cmd->kd_orient_Nm_s_rad * wl_w[0];
     double To_y = cmd->kp_orient_Nm_rad * e[1] - cmd->kd_orient_Nm_s_rad * wl_w[1];
     s->x_P += To_y / s->f_P[2];
     s->y_P += -To_x / s->f_P[2];
-    if (wbc_hull_clamp(&s->hull, cfg->hull_margin_m, &s->x_P, &s->y_P)) {
+    if (cb_hull_clamp(&s->hull, cfg->hull_margin_m, &s->x_P, &s->y_P)) {
         out->flags |= WBC_OUT_COP_CLAMPED;
     }
 }
@@ -807,7 +807,7 @@ static void moment_yaw_36_41(const wbc_t *self, const wbc_input_t *in, wbc_outpu
     double T_cop = 0.0;
     if (cmd->flags & WBC_CMD_YAW_CONTROL) {
         double wz_w[3];
-        wbc_m3_mul_v(s->R_wb, self->kin.w_b_rad_s[0], wz_w);
+        cb_m3_mul_v(s->R_wb, self->kin.w_b_rad_s[0], wz_w);
         double e3 = out->base_rpy_w_rad[2] - cmd->heading_target_rad;
         e3 = atan2(sin(e3), cos(e3));
         double Tz1 = -cmd->kp_yaw_Nm_rad * e3 - cmd->kd_yaw_Nm_s_rad * wz_w[2]; /* (40) */
@@ -923,7 +923,7 @@ static void p6_torques(wbc_t *self, const wbc_input_t *in, wbc_output_t *out, st
             fg_P[i] = Mg[i] - (comp35 ? s->ft_sum[i] : 0.0);
         }
         double gx = (z_P * fg_P[0] + mFy) / fg_P[2], gy = (z_P * fg_P[1] - mFx) / fg_P[2];
-        wbc_hull_clamp(&s->hull, cfg->hull_margin_m, &gx, &gy);
+        cb_hull_clamp(&s->hull, cfg->hull_margin_m, &gx, &gy);
         fg_P[0] = (gx * fg_P[2] - mFy) / z_P;
         fg_P[1] = (gy * fg_P[2] + mFx) / z_P;
         int r2 = 0;
@@ -1020,7 +1020,7 @@ cb_status_t wbc_step(wbc_t *self, const wbc_input_t *in, wbc_output_t *out)
         if (s.cs.n < 3) {
             return safe_output(self, in, out, CB_ERR_SINGULAR);
         }
-        wbc_hull_build(&s.hull, s.cs.n, s.cs.x, s.cs.y);
+        cb_hull_build(&s.hull, s.cs.n, s.cs.x, s.cs.y);
         if (s.hull.n < 3 || s.hull.area_m2 < 1e-6) {
             return safe_output(self, in, out, CB_ERR_SINGULAR); /* collinear: A_z A_z^T */
         }

@@ -13,6 +13,7 @@
 
 #include "cb_config.h"
 #include "cb_status.h"
+#include "math/cb_hull.h"
 
 /**
  * Weighted minimum-norm solution of A f = b, f = W^-1 A^T (A W^-1 A^T)^-1 b (footnote 2;
@@ -59,26 +60,5 @@ cb_status_t wbc_dist_normal_unilateral(int n, const double x[], const double y[]
 cb_status_t wbc_dist_normal_unilateral_w(int n, const double x[], const double y[],
                                          const double *winv, double x_P, double y_P, double f_zP,
                                          double f_z[], int *redistributed);
-
-/** Convex hull of n <= CB_MAX_CONTACTS points (x, y), counter-clockwise, collinear points
- *  dropped. */
-typedef struct {
-    int n;
-    double x[CB_MAX_CONTACTS], y[CB_MAX_CONTACTS];
-    double area_m2;
-} wbc_hull_t;
-
-/** Builds the hull (Andrew's monotone chain). */
-void wbc_hull_build(wbc_hull_t *h, int n, const double x[], const double y[]);
-
-/**
- * Clamps (x, y) into the hull shrunk by margin_m (edges moved inward; if the shrunk polygon
- * is empty the hull itself is used). Returns 1 if the point moved. Hulls with n < 3 clamp to
- * the segment / point.
- */
-int wbc_hull_clamp(const wbc_hull_t *h, double margin_m, double *x, double *y);
-
-/** 1 if (x, y) is inside the hull (boundary within tol_m counts as inside). */
-int wbc_hull_contains(const wbc_hull_t *h, double x, double y, double tol_m);
 
 #endif /* WBC_DIST_H */

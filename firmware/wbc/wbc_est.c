@@ -1,6 +1,8 @@
 /* Base attitude estimator (explicit complementary filter). See wbc_est.h. */
 #include "wbc_est.h"
 
+#include "math/cb_math3.h"
+
 #include <math.h>
 #include <string.h>
 
@@ -40,20 +42,6 @@ cb_status_t wbc_est_update(wbc_est_t *e, const wbc_est_config_t *cfg, const doub
     return wbc_est_update_aided(e, cfg, gyro_rad_s, accel_m_s2, NULL, 0, dt_s);
 }
 
-/* R (base -> estimator frame) of a unit quaternion (w, x, y, z) */
-static void quat_R(const double q[4], double R[9])
-{
-    R[0] = 1 - 2 * (q[2] * q[2] + q[3] * q[3]);
-    R[1] = 2 * (q[1] * q[2] - q[0] * q[3]);
-    R[2] = 2 * (q[1] * q[3] + q[0] * q[2]);
-    R[3] = 2 * (q[1] * q[2] + q[0] * q[3]);
-    R[4] = 1 - 2 * (q[1] * q[1] + q[3] * q[3]);
-    R[5] = 2 * (q[2] * q[3] - q[0] * q[1]);
-    R[6] = 2 * (q[1] * q[3] - q[0] * q[2]);
-    R[7] = 2 * (q[2] * q[3] + q[0] * q[1]);
-    R[8] = 1 - 2 * (q[1] * q[1] + q[2] * q[2]);
-}
-
 /* Kinematic aid: gravity ("up" specific force) seen from the base, g_b = R^T H (R f - s^2 p),
  * p = -R stance_b. H = (w / (s + w))^2 in backward Euler on p and on f alike, so
  * w^2 (p - 2 x1 + x2) is exactly H applied to the backward second difference of p: the two
@@ -62,7 +50,7 @@ static void kin_gravity(wbc_est_t *e, const wbc_est_config_t *cfg, const double 
                         const double stance_b[3], int stance_changed, double dt_s, double g_b[3])
 {
     double R[9], p[3], f[3];
-    quat_R(e->q_wb, R);
+    cb_quat_to_R(e->q_wb, R); /* base -> estimator frame */
     for (int i = 0; i < 3; ++i) {
         p[i] = -(R[3 * i] * stance_b[0] + R[3 * i + 1] * stance_b[1] + R[3 * i + 2] * stance_b[2]);
         f[i] = R[3 * i] * f_b[0] + R[3 * i + 1] * f_b[1] + R[3 * i + 2] * f_b[2];

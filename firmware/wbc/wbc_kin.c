@@ -17,20 +17,6 @@ static int is_zero3(const double v[3])
     return v[0] == 0.0 && v[1] == 0.0 && v[2] == 0.0;
 }
 
-void wbc_quat_to_R(const double q[4], double R[9])
-{
-    double w = q[0], x = q[1], y = q[2], z = q[3];
-    R[0] = 1 - 2 * (y * y + z * z);
-    R[1] = 2 * (x * y - w * z);
-    R[2] = 2 * (x * z + w * y);
-    R[3] = 2 * (x * y + w * z);
-    R[4] = 1 - 2 * (x * x + z * z);
-    R[5] = 2 * (y * z - w * x);
-    R[6] = 2 * (x * z - w * y);
-    R[7] = 2 * (y * z + w * x);
-    R[8] = 1 - 2 * (x * x + y * y);
-}
-
 /* columns (x, y) of the rows of R rotated by (c, s): x' = c x + s y, y' = -s x + c y */
 #define WBC_ROT_COLS(x0, y0, x1, y1, x2, y2)                                                       \
     do {                                                                                           \
@@ -66,7 +52,7 @@ void wbc_kin_fk(wbc_kin_t *k, const double q_rad[CB_N_JOINTS])
             }
             /* o += R_p origin with the zero components of the origin skipped (most joint
              * origins and link CoMs of the model have one nonzero component or none): the
-             * terms left are summed in the order of wbc_m3_mul_v, so the bits are the same
+             * terms left are summed in the order of cb_m3_mul_v, so the bits are the same
              * (up to the sign of a zero) */
             const double *v = jd->origin_m;
             double d0 = 0.0, d1 = 0.0, d2 = 0.0;
@@ -220,13 +206,13 @@ static void com_col_b(const wbc_kin_t *k, int j, double out[3])
     for (int i = 0; i < 3; ++i) {
         d[i] = (k->ssub_b[l][i] - k->msub_kg[l] * k->o_b_m[l][i]) / k->msub_kg[0];
     }
-    wbc_v3_cross(k->a_b[j], d, out);
+    cb_v3_cross(k->a_b[j], d, out);
 }
 
 void wbc_kin_com_jacobian(const wbc_kin_t *k, const double R_wb[9], double J[3 * WBC_NDOF])
 {
     double c_w[3];
-    wbc_m3_mul_v(R_wb, k->com_b_m, c_w);
+    cb_m3_mul_v(R_wb, k->com_b_m, c_w);
     /* base rotation about the base origin: omega x c  ->  -[c]x */
     double S[9] = {0, c_w[2], -c_w[1], -c_w[2], 0, c_w[0], c_w[1], -c_w[0], 0};
     for (int r = 0; r < 3; ++r) {
@@ -237,7 +223,7 @@ void wbc_kin_com_jacobian(const wbc_kin_t *k, const double R_wb[9], double J[3 *
     for (int j = 0; j < CB_N_JOINTS; ++j) {
         double cb[3], cw[3];
         com_col_b(k, j, cb);
-        wbc_m3_mul_v(R_wb, cb, cw);
+        cb_m3_mul_v(R_wb, cb, cw);
         for (int r = 0; r < 3; ++r) {
             J[r * WBC_NDOF + 3 + j] = cw[r];
         }
@@ -252,7 +238,7 @@ void wbc_kin_jacobian(const wbc_kin_t *k, const double R_wb[9], int link, const 
     for (int i = 0; i < 3; ++i) {
         r_b[i] = p_b[i] - (com_relative ? k->com_b_m[i] : 0.0);
     }
-    wbc_m3_mul_v(R_wb, r_b, r_w);
+    cb_m3_mul_v(R_wb, r_b, r_w);
     double S[9] = {0, r_w[2], -r_w[1], -r_w[2], 0, r_w[0], r_w[1], -r_w[0], 0};
     for (int r = 0; r < 3; ++r) {
         for (int c = 0; c < 3; ++c) {
@@ -266,7 +252,7 @@ void wbc_kin_jacobian(const wbc_kin_t *k, const double R_wb[9], int link, const 
             for (int i = 0; i < 3; ++i) {
                 d[i] = p_b[i] - k->o_b_m[j + 1][i];
             }
-            wbc_v3_cross(k->a_b[j], d, col_b);
+            cb_v3_cross(k->a_b[j], d, col_b);
         }
         if (com_relative) {
             double cc[3];
@@ -275,7 +261,7 @@ void wbc_kin_jacobian(const wbc_kin_t *k, const double R_wb[9], int link, const 
                 col_b[i] -= cc[i];
             }
         }
-        wbc_m3_mul_v(R_wb, col_b, col_w);
+        cb_m3_mul_v(R_wb, col_b, col_w);
         for (int r = 0; r < 3; ++r) {
             J[r * WBC_NDOF + 3 + j] = col_w[r];
         }
@@ -302,14 +288,14 @@ void wbc_kin_jtf(const wbc_kin_t *k, const double R_wb[9], int n, const int link
             ft_w[1] += f_w_N[i][1];
             ft_w[2] += f_w_N[i][2];
         }
-        wbc_m3t_mul_v(R_wb, ft_w, ft);
+        cb_m3t_mul_v(R_wb, ft_w, ft);
         const double Minv = 1.0 / k->msub_kg[0];
         const double g[3] = {ft[0] * Minv, ft[1] * Minv, ft[2] * Minv};
         for (int l = 0; l < CB_N_LINKS; ++l) {
             const double m = cb_links[l].mass_kg;
             const double f[3] = {-m * g[0], -m * g[1], -m * g[2]};
             double n_l[3];
-            wbc_v3_cross(k->c_b_m[l], f, n_l);
+            cb_v3_cross(k->c_b_m[l], f, n_l);
             F[l][0] = f[0], F[l][1] = f[1], F[l][2] = f[2];
             N[l][0] = n_l[0], N[l][1] = n_l[1], N[l][2] = n_l[2];
         }
@@ -319,8 +305,8 @@ void wbc_kin_jtf(const wbc_kin_t *k, const double R_wb[9], int n, const int link
     }
     for (int i = 0; i < n; ++i) {
         double f_b[3], m[3];
-        wbc_m3t_mul_v(R_wb, f_w_N[i], f_b);
-        wbc_v3_cross(p_b_m[i], f_b, m);
+        cb_m3t_mul_v(R_wb, f_w_N[i], f_b);
+        cb_v3_cross(p_b_m[i], f_b, m);
         const int l = link[i];
         F[l][0] += f_b[0], F[l][1] += f_b[1], F[l][2] += f_b[2];
         N[l][0] += m[0], N[l][1] += m[1], N[l][2] += m[2];
@@ -333,9 +319,9 @@ void wbc_kin_jtf(const wbc_kin_t *k, const double R_wb[9], int n, const int link
         const double Fl[3] = {F[l][0] + cF[0], F[l][1] + cF[1], F[l][2] + cF[2]};
         const double Nl[3] = {N[l][0] + cN[0], N[l][1] + cN[1], N[l][2] + cN[2]};
         double oxF[3];
-        wbc_v3_cross(k->o_b_m[l], Fl, oxF);
+        cb_v3_cross(k->o_b_m[l], Fl, oxF);
         const double mom[3] = {Nl[0] - oxF[0], Nl[1] - oxF[1], Nl[2] - oxF[2]};
-        const double t = wbc_v3_dot(k->a_b[j], mom);
+        const double t = cb_v3_dot(k->a_b[j], mom);
         tau_out[3 + j] = accumulate ? tau_out[3 + j] + t : t;
         if (p == l - 1) {
             memcpy(cF, Fl, sizeof cF);
@@ -352,7 +338,7 @@ void wbc_kin_jtf(const wbc_kin_t *k, const double R_wb[9], int n, const int link
     }
     /* base attitude rows: sum (p - c) x f (com_relative) or sum p x f, in the world frame */
     double mw[3];
-    wbc_m3_mul_v(R_wb, N[0], mw);
+    cb_m3_mul_v(R_wb, N[0], mw);
     for (int c = 0; c < 3; ++c) {
         tau_out[c] = accumulate ? tau_out[c] + mw[c] : mw[c];
     }
@@ -362,20 +348,20 @@ void wbc_kin_gravity_comp(const wbc_kin_t *k, const double R_wb[9], const double
                           double tau_out[WBC_NDOF])
 {
     double g_b[3];
-    wbc_m3t_mul_v(R_wb, g_w_m_s2, g_b);
+    cb_m3t_mul_v(R_wb, g_w_m_s2, g_b);
     for (int j = 0; j < CB_N_JOINTS; ++j) {
         int l = j + 1;
         double d[3], dxg[3];
         for (int c = 0; c < 3; ++c) {
             d[c] = k->ssub_b[l][c] - k->msub_kg[l] * k->o_b_m[l][c];
         }
-        wbc_v3_cross(d, g_b, dxg);
-        tau_out[3 + j] -= wbc_v3_dot(k->a_b[j], dxg); /* -(gravity torque of the subtree) */
+        cb_v3_cross(d, g_b, dxg);
+        tau_out[3 + j] -= cb_v3_dot(k->a_b[j], dxg); /* -(gravity torque of the subtree) */
     }
     double cxg[3], cw[3];
     double mc[3] = {k->ssub_b[0][0], k->ssub_b[0][1], k->ssub_b[0][2]};
-    wbc_v3_cross(mc, g_b, cxg);
-    wbc_m3_mul_v(R_wb, cxg, cw);
+    cb_v3_cross(mc, g_b, cxg);
+    cb_m3_mul_v(R_wb, cxg, cw);
     for (int c = 0; c < 3; ++c) {
         tau_out[c] -= cw[c];
     }
@@ -392,7 +378,7 @@ static void composite_inertia(const wbc_kin_t *k, double Io[][9])
         const double *in = cb_links[l].inertia_kgm2; /* ixx iyy izz ixy ixz iyz */
         const double Il[9] = {in[0], in[3], in[4], in[3], in[1], in[5], in[4], in[5], in[2]};
         const double *R = k->R_b[l], *c = k->c_b_m[l];
-        const double m = cb_links[l].mass_kg, cc = wbc_v3_dot(c, c);
+        const double m = cb_links[l].mass_kg, cc = cb_v3_dot(c, c);
         double T[9];
         for (int r = 0; r < 3; ++r) { /* T = R Il */
             for (int s = 0; s < 3; ++s) {
@@ -429,9 +415,9 @@ static void joint_momentum(const wbc_kin_t *k, const double Io[][9], int j, cons
     const double *a = k->a_b[j], *s = k->ssub_b[l];
     const double m = k->msub_kg[l];
     double Ia[3], sxv[3], sxa[3];
-    wbc_m3_mul_v(Io[l], a, Ia);
-    wbc_v3_cross(s, v, sxv);
-    wbc_v3_cross(s, a, sxa);
+    cb_m3_mul_v(Io[l], a, Ia);
+    cb_v3_cross(s, v, sxv);
+    cb_v3_cross(s, a, sxa);
     for (int c = 0; c < 3; ++c) {
         L[c] = Ia[c] + sxv[c];
         P[c] = m * v[c] - sxa[c];
@@ -456,13 +442,13 @@ void wbc_kin_inertia(const wbc_kin_t *k, const double R_wb[9], int com_locked,
     /* CRBA: joint e against itself, its ancestor joints and the base attitude dofs */
     for (int e = 0; e < CB_N_JOINTS; ++e) {
         double v[3], L[3], P[3];
-        wbc_v3_cross(k->o_b_m[e + 1], k->a_b[e], v);
+        cb_v3_cross(k->o_b_m[e + 1], k->a_b[e], v);
         joint_momentum(k, (const double(*)[9])Io, e, v, L, P);
         const int row = 3 + e;
         for (int d = e, l = e + 1; l > 0; l = cb_joints[l - 1].parent_link, d = l - 1) {
             double vd[3];
-            wbc_v3_cross(k->o_b_m[l], k->a_b[d], vd);
-            const double h = wbc_v3_dot(k->a_b[d], L) + wbc_v3_dot(vd, P);
+            cb_v3_cross(k->o_b_m[l], k->a_b[d], vd);
+            const double h = cb_v3_dot(k->a_b[d], L) + cb_v3_dot(vd, P);
             Hb[row * WBC_NDOF + 3 + d] = h;
             Hb[(3 + d) * WBC_NDOF + row] = h;
         }
@@ -477,7 +463,7 @@ void wbc_kin_inertia(const wbc_kin_t *k, const double R_wb[9], int com_locked,
         for (int d = 0; d < 3; ++d) {
             double u[3] = {0, 0, 0}, col[3];
             u[d] = 1.0;
-            wbc_v3_cross(u, k->com_b_m, col);
+            cb_v3_cross(u, k->com_b_m, col);
             for (int r = 0; r < 3; ++r) {
                 Jc[r][d] = col[r];
             }
@@ -551,7 +537,7 @@ void wbc_kin_jacobian_sum_b(const wbc_kin_t *k, int n, const int link[], const d
             S[p][c] += S[l][c];
         }
         W[p] += Wl;
-        wbc_v3_cross(k->a_b[j], X, JT[3 + j]);
+        cb_v3_cross(k->a_b[j], X, JT[3 + j]);
     }
     /* base attitude columns: e_d x (S - W_tot c) */
     double r[3];
@@ -605,7 +591,7 @@ int wbc_kin_inv_inertia_3(const wbc_kin_t *k, const uint8_t joint_active[CB_N_JO
     for (int r = 0; r < 3; ++r) {
         double e[3] = {0.0, 0.0, 0.0}, P[3];
         e[r] = 1.0;
-        wbc_v3_cross(e, s0, P);
+        cb_v3_cross(e, s0, P);
         for (int t = 0; t < 3; ++t) {
             A[(3 + r) * NF + t] = P[t];
         }
@@ -616,10 +602,10 @@ int wbc_kin_inv_inertia_3(const wbc_kin_t *k, const uint8_t joint_active[CB_N_JO
     for (int i = 6; i < m; ++i) {
         const int j = jof[i];
         double L[3], P[3];
-        wbc_v3_cross(k->o_b_m[j + 1], k->a_b[j], V[i]);
+        cb_v3_cross(k->o_b_m[j + 1], k->a_b[j], V[i]);
         joint_momentum(k, (const double(*)[9])Io, j, V[i], L, P);
         for (int d = i; d >= 6; d = lam[d]) { /* parents before children: V[d] is set */
-            A[i * NF + d] = wbc_v3_dot(k->a_b[jof[d]], L) + wbc_v3_dot(V[d], P);
+            A[i * NF + d] = cb_v3_dot(k->a_b[jof[d]], L) + cb_v3_dot(V[d], P);
         }
         for (int c = 0; c < 3; ++c) {
             A[i * NF + c] = P[c];

@@ -18,6 +18,7 @@
 #include <stdint.h>
 
 #include "cb_config.h"
+#include "math/cb_math3.h"
 
 /** Number of generalised velocity coordinates: base angular velocity (3) + joints. */
 #define WBC_NDOF (3 + CB_N_JOINTS)
@@ -139,40 +140,7 @@ int wbc_kin_inv_inertia_3(const wbc_kin_t *k, const uint8_t joint_active[CB_N_JO
                           const double JT[WBC_NDOF][3], double G[9],
                           double work[WBC_KIN_INV_INERTIA_WORK]);
 
-/* --- small 3-D helpers shared by the WBC sources ------------------------------------ */
-static inline void wbc_v3_cross(const double a[3], const double b[3], double out[3])
-{
-    double x = a[1] * b[2] - a[2] * b[1];
-    double y = a[2] * b[0] - a[0] * b[2];
-    double z = a[0] * b[1] - a[1] * b[0];
-    out[0] = x;
-    out[1] = y;
-    out[2] = z;
-}
-static inline double wbc_v3_dot(const double a[3], const double b[3])
-{
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
-/** out = R v */
-static inline void wbc_m3_mul_v(const double R[9], const double v[3], double out[3])
-{
-    double x = R[0] * v[0] + R[1] * v[1] + R[2] * v[2];
-    double y = R[3] * v[0] + R[4] * v[1] + R[5] * v[2];
-    double z = R[6] * v[0] + R[7] * v[1] + R[8] * v[2];
-    out[0] = x;
-    out[1] = y;
-    out[2] = z;
-}
-/** out = R^T v */
-static inline void wbc_m3t_mul_v(const double R[9], const double v[3], double out[3])
-{
-    double x = R[0] * v[0] + R[3] * v[1] + R[6] * v[2];
-    double y = R[1] * v[0] + R[4] * v[1] + R[7] * v[2];
-    double z = R[2] * v[0] + R[5] * v[1] + R[8] * v[2];
-    out[0] = x;
-    out[1] = y;
-    out[2] = z;
-}
+/* --- small 3-D helpers: firmware/math/cb_math3.h (cb_v3_*, cb_m3_*, cb_quat_to_R) --- */
 /* (the two below spell the products out: an inline definition with external linkage may not
  * call the static helpers above, C11 6.7.4) */
 inline void wbc_kin_point_b(const wbc_kin_t *k, int link, const double p_local_m[3],
@@ -197,8 +165,5 @@ inline void wbc_kin_point_vel_b(const wbc_kin_t *k, int link, const double p_b_m
     v_b_m_s[1] = v[1] + y;
     v_b_m_s[2] = v[2] + z;
 }
-
-/** Rotation matrix (row-major) of a unit quaternion q = (w, x, y, z). */
-void wbc_quat_to_R(const double q[4], double R[9]);
 
 #endif /* WBC_KIN_H */

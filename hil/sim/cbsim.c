@@ -10,6 +10,7 @@
 #include <ode/ode.h>
 
 #include "cbsim_hyd.h"
+#include "math/cb_math3.h"
 #include "cbsim_phys.h"
 
 #define H_S CB_JOINT_DT_S
@@ -70,52 +71,7 @@ struct cbsim_priv {
     cbsim_profile_t prof;
 };
 
-/* ---- small maths ------------------------------------------------------------------------ */
-
-static void mat_mul(const double a[9], const double b[9], double r[9])
-{
-    for (int i = 0; i < 3; ++i) {
-        for (int j = 0; j < 3; ++j) {
-            r[3 * i + j] = a[3 * i] * b[j] + a[3 * i + 1] * b[3 + j] + a[3 * i + 2] * b[6 + j];
-        }
-    }
-}
-
-static void mat_vec(const double a[9], const double v[3], double r[3])
-{
-    for (int i = 0; i < 3; ++i) {
-        r[i] = a[3 * i] * v[0] + a[3 * i + 1] * v[1] + a[3 * i + 2] * v[2];
-    }
-}
-
-static void mat_tvec(const double a[9], const double v[3], double r[3])
-{
-    for (int i = 0; i < 3; ++i) {
-        r[i] = a[i] * v[0] + a[3 + i] * v[1] + a[6 + i] * v[2];
-    }
-}
-
-static void cross3(const double a[3], const double b[3], double r[3])
-{
-    r[0] = a[1] * b[2] - a[2] * b[1];
-    r[1] = a[2] * b[0] - a[0] * b[2];
-    r[2] = a[0] * b[1] - a[1] * b[0];
-}
-
-/* Rodrigues: rotation by angle q about unit axis u. */
-static void axis_angle(const double u[3], double q, double r[9])
-{
-    double c = cos(q), s = sin(q), v = 1.0 - c;
-    r[0] = c + u[0] * u[0] * v;
-    r[1] = u[0] * u[1] * v - u[2] * s;
-    r[2] = u[0] * u[2] * v + u[1] * s;
-    r[3] = u[1] * u[0] * v + u[2] * s;
-    r[4] = c + u[1] * u[1] * v;
-    r[5] = u[1] * u[2] * v - u[0] * s;
-    r[6] = u[2] * u[0] * v - u[1] * s;
-    r[7] = u[2] * u[1] * v + u[0] * s;
-    r[8] = c + u[2] * u[2] * v;
-}
+/* ---- small maths (vectors, 3x3, rotations: firmware/math/cb_math3.h) ---------------------- */
 
 static void to_dmat(const double r[9], dMatrix3 m)
 {
@@ -134,11 +90,6 @@ static void from_dmat(const dReal *m, double r[9])
             r[3 * i + j] = m[4 * i + j];
         }
     }
-}
-
-static double norm3(const double v[3])
-{
-    return sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
 }
 
 /* ---- deterministic noise: splitmix64 + Box-Muller ----------------------------------------- */
@@ -179,9 +130,9 @@ static void link_frames(const double *q, const double R0[9], const double p0[3],
         const cb_joint_desc_t *j = &cb_joints[k];
         int a = j->parent_link, c = j->child_link;
         double rq[9], o[3];
-        axis_angle(j->axis, q[k], rq);
-        mat_mul(R[a], rq, R[c]);
-        mat_vec(R[a], j->origin_m, o);
+        cb_rot_axis_angle(j->axis, q[k], rq);
+        cb_m3_mul(R[a], rq, R[c]);
+        cb_m3_mul_v(R[a], j->origin_m, o);
         for (int i = 0; i < 3; ++i) {
             p[c][i] = p[a][i] + o[i];
         }
@@ -375,8 +326,8 @@ static void add_body_geoms(struct cbsim_priv *p)
                 continue;
             }
             n_child++;
-            if (norm3(cb_joints[k].origin_m) > dn) {
-                dn = norm3(cb_joints[k].origin_m);
+            if (cb_v3_norm(cb_joints[k].origin_m) > dn) {
+                dn = cb_v3_norm(cb_joints[k].origin_m);
                 memcpy(d, cb_joints[k].origin_m, sizeof d);
             }
         }
@@ -430,7 +381,7 @@ static void set_body_pose(struct cbsim_priv *p, int l, const double R[9], const 
 {
     double c[3];
     dMatrix3 m;
-    mat_vec(R, p->link_com[l], c);
+    cb_m3_mul_v(R, p->link_com[l], c);
     dBodySetPosition(p->body[l], o[0] + c[0], o[1] + c[1], o[2] + c[2]);
     to_dmat(R, m);
     dBodySetRotation(p->body[l], m);
@@ -451,7 +402,7 @@ static double sole_clearance(const cbsim_ground_cfg_t *g, double R[CB_N_LINKS][9
                                 sd->center_m[1] + 0.5 * iy * sd->size_m[1],
                                 sd->center_m[2] - 0.5 * sd->size_m[2]};
                 double pw[3];
-                mat_vec(R[sd->link], pl, pw);
+                cb_m3_mul_v(R[sd->link], pl, pw);
                 for (int i = 0; i < 3; ++i) {
                     pw[i] += o[sd->link][i];
                 }
@@ -595,7 +546,7 @@ static void fill_truth(struct cbsim_priv *p)
     for (int i = 0; i < 3; ++i) {
         t->base_omega_w[i] = w0[i];
     }
-    mat_tvec(t->base_R_w, t->base_omega_w, t->base_omega_b);
+    cb_m3t_mul_v(t->base_R_w, t->base_omega_w, t->base_omega_b);
 
     double maxerr = 0.0;
     for (int k = 0; k < CB_N_JOINTS; ++k) {
@@ -610,7 +561,7 @@ static void fill_truth(struct cbsim_priv *p)
         dJointGetHingeAnchor(p->joint[k], a1);
         dJointGetHingeAnchor2(p->joint[k], a2);
         double e[3] = {a1[0] - a2[0], a1[1] - a2[1], a1[2] - a2[2]};
-        maxerr = fmax(maxerr, norm3(e));
+        maxerr = fmax(maxerr, cb_v3_norm(e));
     }
     t->max_joint_error_m = maxerr;
 
@@ -629,7 +580,7 @@ static void fill_truth(struct cbsim_priv *p)
             ww[i] = w[i];
         }
         from_dmat(dBodyGetRotation(p->body[l]), Rl);
-        mat_tvec(Rl, ww, wl);
+        cb_m3t_mul_v(Rl, ww, wl);
         wb[0] = I[0] * wl[0] + I[3] * wl[1] + I[4] * wl[2];
         wb[1] = I[3] * wl[0] + I[1] * wl[1] + I[5] * wl[2];
         wb[2] = I[4] * wl[0] + I[5] * wl[1] + I[2] * wl[2];
@@ -674,7 +625,7 @@ static void fill_truth(struct cbsim_priv *p)
             sole_fn[s] += fn;
             {
                 double pos[3] = {cg->pos[0], cg->pos[1], cg->pos[2]}, m[3];
-                cross3(pos, f, m);
+                cb_v3_cross(pos, f, m);
                 for (int i = 0; i < 3; ++i) {
                     sole_mo[s][i] += m[i];
                 }
@@ -686,15 +637,15 @@ static void fill_truth(struct cbsim_priv *p)
             for (int i = 0; i < 3; ++i) {
                 d[i] = cg->pos[i] - lo[i];
             }
-            mat_tvec(Rl, d, pl);
+            cb_m3t_mul_v(Rl, d, pl);
             for (int k = 0; k < CB_N_CONTACTS; ++k) {
                 if (cb_contacts[k].link != rg->link) {
                     continue;
                 }
                 double e[3] = {pl[0] - cb_contacts[k].pos_m[0], pl[1] - cb_contacts[k].pos_m[1],
                                pl[2] - cb_contacts[k].pos_m[2]};
-                if (norm3(e) < best) {
-                    best = norm3(e);
+                if (cb_v3_norm(e) < best) {
+                    best = cb_v3_norm(e);
                     corner = k;
                 }
             }
@@ -732,12 +683,12 @@ static void fill_truth(struct cbsim_priv *p)
         t->sole_x_w[s][2] = Rs[6];
         /* foot F/T sensor: wrench about the sole centre, M = sum (p - c) x f, foot frame */
         double cxf[3], mc[3];
-        cross3(t->sole_center_w[s], t->sole_force_w[s], cxf);
+        cb_v3_cross(t->sole_center_w[s], t->sole_force_w[s], cxf);
         for (int i = 0; i < 3; ++i) {
             mc[i] = sole_mo[s][i] - cxf[i];
         }
-        mat_tvec(Rs, t->sole_force_w[s], t->sole_ft_force_s_N[s]);
-        mat_tvec(Rs, mc, t->sole_ft_moment_s_Nm[s]);
+        cb_m3t_mul_v(Rs, t->sole_force_w[s], t->sole_ft_force_s_N[s]);
+        cb_m3t_mul_v(Rs, mc, t->sole_ft_moment_s_Nm[s]);
     }
     for (int s = 0; s < CB_N_SOLES; ++s) {
         t->sole_in_contact[s] = sole_fn[s] > 0.0;
@@ -833,7 +784,7 @@ static void fill_sensors(struct cbsim_priv *p)
     }
     double sf_w[3] = {p->imu_acc_w[0], p->imu_acc_w[1], p->imu_acc_w[2] + CB_GRAVITY_M_S2};
     double sf_b[3];
-    mat_tvec(t->base_R_w, sf_w, sf_b);
+    cb_m3t_mul_v(t->base_R_w, sf_w, sf_b);
     for (int i = 0; i < 3; ++i) {
         double g = t->base_omega_b[i] + sc->gyro_bias_rad_s[i];
         double a = sf_b[i] + sc->acc_bias_m_s2[i];

@@ -13,7 +13,7 @@
 $(OUT)/obj/tests/fuzz/test_fuzz_regress.o: CFLAGS += -Itools/wbc_probe
 $(OUT)/obj/tests/fuzz/test_fuzz_regress.o: $(LCM_C_HDRS)
 $(eval $(call add_test,test_fuzz_regress,tests/fuzz/test_fuzz_regress.c tools/wbc_probe/jsonl.c \
-  hil/operator/operator_script.c,cbfaultplan cbcommand cbwbc cbcan cbmodel cbcommon,-lcjson))
+  hil/operator/operator_script.c,cbfaultplan cbcommand cbwbc cbmath cbcan cbmodel cbcommon,-lcjson))
 
 ifeq ($(VARIANT),rel)
 FUZZ_TARGETS_ALL := can_vbus can_socketcan lcm_cmd scenario_cfg operator_script fault_plan \
@@ -56,10 +56,10 @@ $(eval $(call fuzz_target,can_vbus,$(FUZZ_CAN_SRCS) firmware/port/can/cb_can_por
   firmware/port/socketcan/cb_can_socketcan.c,,-lrt))
 $(eval $(call fuzz_target,can_socketcan,$(FUZZ_CAN_SRCS) firmware/port/socketcan/cb_can_socketcan.c,,))
 $(eval $(call fuzz_target,lcm_cmd,$(LCM_C_SRCS) firmware/telemetry/tlm.c firmware/telemetry/tlm_queue.c \
-  firmware/command/cmd_sm.c firmware/wbc/wbc_dist.c firmware/common/cb_status.c,cbwbc cbmodel,$(LCM_LDLIBS)))
+  firmware/command/cmd_sm.c firmware/math/cb_hull.c firmware/common/cb_status.c,cbmodel,$(LCM_LDLIBS)))
 $(eval $(call fuzz_target,scenario_cfg,hil/apps/scenario_cfg.c firmware/port/hil/cb_scenario.c tests/fuzz/fuzz_file.c,$(CBSIM_LIBS),$(CBSIM_LDLIBS) -lcjson))
-$(eval $(call fuzz_target,operator_script,hil/operator/operator_script.c firmware/port/hil/cb_scenario.c firmware/command/cmd_sm.c firmware/wbc/wbc_dist.c \
-  tests/fuzz/fuzz_file.c,cbwbc cbmodel cbcommon,-lcjson))
+$(eval $(call fuzz_target,operator_script,hil/operator/operator_script.c firmware/port/hil/cb_scenario.c firmware/command/cmd_sm.c firmware/math/cb_hull.c \
+  tests/fuzz/fuzz_file.c,cbwbc cbmath cbmodel cbcommon,-lcjson))
 $(eval $(call fuzz_target,fault_plan,firmware/port/hil/cb_fault_plan.c firmware/port/hil/cb_scenario.c $(FUZZ_CAN_SRCS),,-lcjson))
 $(eval $(call fuzz_target,wbc_probe_json,tools/wbc_probe/jsonl.c,,))
 $(eval $(call fuzz_target,lockstep_hdr,firmware/port/hil/cb_lockstep.c firmware/common/cb_status.c,,-pthread -lrt))

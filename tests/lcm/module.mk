@@ -2,4 +2,4 @@
 $(call objs,tests/lcm/lcm_echo.c): $(LCM_C_HDRS)
 $(eval $(call add_prog,cb_lcm_echo,tests/lcm/lcm_echo.c,cblcmtypes,))
 $(call objs,tests/lcm/test_tlm_queue.c): $(LCM_C_HDRS)
-$(eval $(call add_test,test_tlm_queue,tests/lcm/test_tlm_queue.c,cbtelemetry cbcommand cbwbc cblcmtypes cbmodel cbcommon,$(LCM_LDLIBS)))
+$(eval $(call add_test,test_tlm_queue,tests/lcm/test_tlm_queue.c,cbtelemetry cbcommand cbwbc cbmath cblcmtypes cbmodel cbcommon,$(LCM_LDLIBS)))

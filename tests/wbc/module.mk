@@ -1,10 +1,10 @@
 # WBC tests: cmocka (C), Eigen references (C++); Pinocchio checks are pytest files here.
-$(eval $(call add_test,test_wbc_kin,tests/wbc/test_wbc_kin.c tests/wbc/wbc_inertia_ref.c,cbwbc cbmodel cbcommon,))
-$(eval $(call add_cxx_test,test_wbc_dist_eigen,tests/wbc/test_wbc_dist_eigen.cpp,cbwbc cbmodel cbcommon,))
-$(eval $(call add_test,test_wbc_ctrl,tests/wbc/test_wbc_ctrl.c,cbwbc cbmodel cbcommon,))
-$(eval $(call add_test,test_posbal,tests/wbc/test_posbal.c,cbwbc cbmodel cbcommon,))
+$(eval $(call add_test,test_wbc_kin,tests/wbc/test_wbc_kin.c tests/wbc/wbc_inertia_ref.c,cbwbc cbmath cbmodel cbcommon,))
+$(eval $(call add_cxx_test,test_wbc_dist_eigen,tests/wbc/test_wbc_dist_eigen.cpp,cbwbc cbmath cbmodel cbcommon,))
+$(eval $(call add_test,test_wbc_ctrl,tests/wbc/test_wbc_ctrl.c,cbwbc cbmath cbmodel cbcommon,))
+$(eval $(call add_test,test_posbal,tests/wbc/test_posbal.c,cbwbc cbmath cbmodel cbcommon,))
 # Benchmarks (make bench): wbc_step timing + heap allocation count (malloc wrapped by ld).
-$(eval $(call add_prog,bench_wbc,tests/wbc/bench_wbc.c,cbwbc cbmodel cbcommon,-Xlinker --wrap=malloc -Xlinker --wrap=calloc -Xlinker --wrap=realloc -Xlinker --wrap=free))
+$(eval $(call add_prog,bench_wbc,tests/wbc/bench_wbc.c,cbwbc cbmath cbmodel cbcommon,-Xlinker --wrap=malloc -Xlinker --wrap=calloc -Xlinker --wrap=realloc -Xlinker --wrap=free))
 # Pinocchio C++ comparison (DESIGN.md §3 build notes), only where the venv's pin wheel exists.
 # Not in ALL_BINS: the Pinocchio headers take minutes to compile, so only `make bench` builds
 # it (release variant).

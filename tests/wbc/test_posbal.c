@@ -42,7 +42,7 @@ static void fk_soles(const double q[CB_N_JOINTS], const double R[9], double rel[
         for (int i = 0; i < 3; ++i) {
             d[i] = pb[i] - k.com_b_m[i];
         }
-        wbc_m3_mul_v(R, d, rel[s]);
+        cb_m3_mul_v(R, d, rel[s]);
         const double *Rl = k.R_b[cb_soles[s].link];
         for (int i = 0; i < 3; ++i) {
             for (int j = 0; j < 3; ++j) {

@@ -588,7 +588,7 @@ static void zmp_of_gaf(const double f_P[3], const double com[3], double *x, doub
 
 static int cop_in_hull(double x, double y, double tol)
 {
-    wbc_hull_t h;
+    cb_hull_t h;
     double cx[CB_MAX_CONTACTS], cy[CB_MAX_CONTACTS];
     int n = 0;
     for (int i = 0; i < g_cfg.n_contacts; ++i) {
@@ -597,8 +597,8 @@ static int cop_in_hull(double x, double y, double tol)
             cy[n++] = g_out.contact_w_m[i][1];
         }
     }
-    wbc_hull_build(&h, n, cx, cy);
-    return wbc_hull_contains(&h, x, y, tol);
+    cb_hull_build(&h, n, cx, cy);
+    return cb_hull_contains(&h, x, y, tol);
 }
 
 /* (8)-(9): the corrected GAF M g - f_v gets its own ZMP (31), re-clamped (32), and is
@@ -705,7 +705,7 @@ static void test_hung_mode_is_gravity_compensation(void **state)
 static void quat_to_rp(const double q[4], double *roll, double *pitch)
 {
     double R[9];
-    wbc_quat_to_R(q, R);
+    cb_quat_to_R(q, R);
     *roll = atan2(R[7], R[8]);
     *pitch = asin(-R[6]);
 }
@@ -749,7 +749,7 @@ static void test_estimator_tracks_known_rotations(void **state)
         wbc_est_update(&e, &c, wz, g0, 1e-3);
     }
     double R[9];
-    wbc_quat_to_R(e.q_wb, R);
+    cb_quat_to_R(e.q_wb, R);
     assert_near(atan2(R[3], R[0]), 1.0, 1e-9);
     /* roll at 0.2 rad/s for 2 s with consistent accelerometer: roll = 0.4 at the end */
     wbc_est_reset(&e);

@@ -231,14 +231,14 @@ void test_unilateral_matches_brute_force(void **)
     for (int trial = 0; trial < 150; ++trial) {
         int n = 3 + trial % 8; // up to 10 points: 1023 subsets
         Set s = random_set(n);
-        wbc_hull_t h;
-        wbc_hull_build(&h, n, s.x.data(), s.y.data());
+        cb_hull_t h;
+        cb_hull_build(&h, n, s.x.data(), s.y.data());
         if (h.area_m2 < 1e-4) {
             continue;
         }
         // CoP anywhere in the hull, often near its edges (where (22) pulls)
         double xp = uni(-0.3, 0.3), yp = uni(-0.25, 0.25);
-        wbc_hull_clamp(&h, 1e-3, &xp, &yp);
+        cb_hull_clamp(&h, 1e-3, &xp, &yp);
         double fzP = -uni(200, 1200);
         std::vector<double> fz(n);
         int redis = 0;
@@ -328,13 +328,13 @@ void test_weighted_unilateral_footnote2(void **)
     for (int trial = 0; trial < 150; ++trial) {
         int n = 3 + trial % 8;
         Set s = random_set(n);
-        wbc_hull_t h;
-        wbc_hull_build(&h, n, s.x.data(), s.y.data());
+        cb_hull_t h;
+        cb_hull_build(&h, n, s.x.data(), s.y.data());
         if (h.area_m2 < 1e-4) {
             continue;
         }
         double xp = uni(-0.3, 0.3), yp = uni(-0.25, 0.25);
-        wbc_hull_clamp(&h, 1e-3, &xp, &yp);
+        cb_hull_clamp(&h, 1e-3, &xp, &yp);
         double fzP = -uni(200, 1200);
         std::vector<double> winv(n), fz(n), f22(n);
         for (auto &w : winv) {
@@ -426,16 +426,16 @@ void test_hull_clamp_is_closest_point(void **)
     for (int trial = 0; trial < 200; ++trial) {
         int n = 3 + trial % 14;
         Set s = random_set(n);
-        wbc_hull_t h;
-        wbc_hull_build(&h, n, s.x.data(), s.y.data());
+        cb_hull_t h;
+        cb_hull_build(&h, n, s.x.data(), s.y.data());
         // every input point is inside the hull, hull vertices are input points
         for (int i = 0; i < n; ++i) {
-            assert_true(wbc_hull_contains(&h, s.x[i], s.y[i], 1e-12));
+            assert_true(cb_hull_contains(&h, s.x[i], s.y[i], 1e-12));
         }
         double px = uni(-0.6, 0.6), py = uni(-0.6, 0.6), qx = px, qy = py;
-        int moved = wbc_hull_clamp(&h, 0.0, &qx, &qy);
-        assert_true(wbc_hull_contains(&h, qx, qy, 1e-12));
-        assert_int_equal(moved, !wbc_hull_contains(&h, px, py, 0.0) ? 1 : moved);
+        int moved = cb_hull_clamp(&h, 0.0, &qx, &qy);
+        assert_true(cb_hull_contains(&h, qx, qy, 1e-12));
+        assert_int_equal(moved, !cb_hull_contains(&h, px, py, 0.0) ? 1 : moved);
         double dq = std::hypot(qx - px, qy - py);
         for (int k = 0; k < 300; ++k) { // no sampled hull point is closer
             double sx, sy;
@@ -467,7 +467,7 @@ void test_hull_clamp_is_closest_point(void **)
         if (best > 2 * margin) {
             qx = px;
             qy = py;
-            wbc_hull_clamp(&h, margin, &qx, &qy);
+            cb_hull_clamp(&h, margin, &qx, &qy);
             assert_true(edge_dist(qx, qy) >= margin - 1e-12);
             if (edge_dist(px, py) >= margin) { // already inside the shrunk hull: unchanged
                 assert_true(qx == px && qy == py);

@@ -51,12 +51,12 @@ static void fk_point(const double q[CB_N_JOINTS], const double quat[4], int link
     static wbc_kin_t k;
     double R[9], pb[3];
     wbc_kin_fk(&k, q);
-    wbc_quat_to_R(quat, R);
+    cb_quat_to_R(quat, R);
     wbc_kin_point_b(&k, link, pl, pb);
     for (int i = 0; i < 3; ++i) {
         pb[i] -= com_rel ? k.com_b_m[i] : 0.0;
     }
-    wbc_m3_mul_v(R, pb, out);
+    cb_m3_mul_v(R, pb, out);
 }
 
 static void fd_check(int link, const double pl[3], int com_rel, unsigned seed)
@@ -66,7 +66,7 @@ static void fd_check(int link, const double pl[3], int com_rel, unsigned seed)
     unsigned s = seed;
     random_posture(&s, q, quat);
     wbc_kin_fk(&k, q);
-    wbc_quat_to_R(quat, R);
+    cb_quat_to_R(quat, R);
     wbc_kin_jacobian(&k, R, link, pl, com_rel, J);
     const double h = 1e-6;
     for (int d = 0; d < WBC_NDOF; ++d) {
@@ -118,7 +118,7 @@ static void test_com_jacobian_matches_fd(void **state)
     unsigned s = 9;
     random_posture(&s, q, quat);
     wbc_kin_fk(&k, q);
-    wbc_quat_to_R(quat, R);
+    cb_quat_to_R(quat, R);
     wbc_kin_com_jacobian(&k, R, J);
     const double h = 1e-6;
     for (int j = 0; j < CB_N_JOINTS; ++j) {
@@ -126,10 +126,10 @@ static void test_com_jacobian_matches_fd(void **state)
         memcpy(q2, q, sizeof q2);
         q2[j] += h;
         wbc_kin_fk(&k, q2);
-        wbc_m3_mul_v(R, k.com_b_m, cp);
+        cb_m3_mul_v(R, k.com_b_m, cp);
         q2[j] -= 2 * h;
         wbc_kin_fk(&k, q2);
-        wbc_m3_mul_v(R, k.com_b_m, cm);
+        cb_m3_mul_v(R, k.com_b_m, cm);
         for (int r = 0; r < 3; ++r) {
             assert_near(J[r * WBC_NDOF + 3 + j], (cp[r] - cm[r]) / (2 * h), 1e-6);
         }
@@ -143,7 +143,7 @@ static void jtf_vs_explicit(int com_rel, unsigned seed)
     unsigned s = seed;
     random_posture(&s, q, quat);
     wbc_kin_fk(&k, q);
-    wbc_quat_to_R(quat, R);
+    cb_quat_to_R(quat, R);
     enum { NP = CB_N_CONTACTS + 2 };
     int link[NP];
     double pl[NP][3], pb[NP][3], f[NP][3];
@@ -195,7 +195,7 @@ static void test_gravity_comp_matches_link_jacobians(void **state)
     unsigned s = 4242;
     random_posture(&s, q, quat);
     wbc_kin_fk(&k, q);
-    wbc_quat_to_R(quat, R);
+    cb_quat_to_R(quat, R);
     double tau[WBC_NDOF] = {0}, ref[WBC_NDOF] = {0}, J[3 * WBC_NDOF];
     const double g[3] = {0, 0, -CB_GRAVITY_M_S2};
     wbc_kin_gravity_comp(&k, R, g, tau);
@@ -226,16 +226,16 @@ static void test_velocities_match_jacobian(void **state)
         wb[i] = urand(&s, -1, 1);
     }
     wbc_kin_fk(&k, q);
-    wbc_quat_to_R(quat, R);
+    cb_quat_to_R(quat, R);
     wbc_kin_vel(&k, wb, dq);
-    wbc_m3_mul_v(R, wb, nu);
+    cb_m3_mul_v(R, wb, nu);
     memcpy(nu + 3, dq, sizeof dq);
     double J[3 * WBC_NDOF];
     for (int f = 0; f < CB_N_FRAMES; ++f) {
         double pb[3], vb[3], vw[3];
         wbc_kin_point_b(&k, cb_frames[f].link, cb_frames[f].pos_m, pb);
         wbc_kin_point_vel_b(&k, cb_frames[f].link, pb, vb);
-        wbc_m3_mul_v(R, vb, vw);
+        cb_m3_mul_v(R, vb, vw);
         wbc_kin_jacobian(&k, R, cb_frames[f].link, cb_frames[f].pos_m, 0, J);
         for (int r = 0; r < 3; ++r) {
             double v = 0;
@@ -247,7 +247,7 @@ static void test_velocities_match_jacobian(void **state)
     }
     double vc[3], vcw[3];
     wbc_kin_com_vel_b(&k, vc);
-    wbc_m3_mul_v(R, vc, vcw);
+    cb_m3_mul_v(R, vc, vcw);
     wbc_kin_com_jacobian(&k, R, J);
     for (int r = 0; r < 3; ++r) {
         double v = 0;
@@ -276,21 +276,21 @@ static void test_inertia_is_kinetic_energy(void **state)
             wb[i] = urand(&s, -1, 1);
         }
         wbc_kin_fk(&k, q);
-        wbc_quat_to_R(quat, R);
+        cb_quat_to_R(quat, R);
         wbc_kin_vel(&k, wb, dq);
-        wbc_m3_mul_v(R, wb, nu);
+        cb_m3_mul_v(R, wb, nu);
         memcpy(nu + 3, dq, sizeof dq);
         double T = 0;
         for (int l = 0; l < CB_N_LINKS; ++l) {
             double v[3], wl[3];
             wbc_kin_point_vel_b(&k, l, k.c_b_m[l], v);
             /* omega in the link frame: R_l^T w */
-            wbc_m3t_mul_v(k.R_b[l], k.w_b_rad_s[l], wl);
+            cb_m3t_mul_v(k.R_b[l], k.w_b_rad_s[l], wl);
             const double *in = cb_links[l].inertia_kgm2;
             double Iw[3] = {in[0] * wl[0] + in[3] * wl[1] + in[4] * wl[2],
                             in[3] * wl[0] + in[1] * wl[1] + in[5] * wl[2],
                             in[4] * wl[0] + in[5] * wl[1] + in[2] * wl[2]};
-            T += 0.5 * cb_links[l].mass_kg * wbc_v3_dot(v, v) + 0.5 * wbc_v3_dot(wl, Iw);
+            T += 0.5 * cb_links[l].mass_kg * cb_v3_dot(v, v) + 0.5 * cb_v3_dot(wl, Iw);
         }
         static double work[WBC_KIN_INERTIA_WORK];
         wbc_kin_inertia(&k, R, 0, H, work);
@@ -305,7 +305,7 @@ static void test_inertia_is_kinetic_energy(void **state)
         }
         double vc[3];
         wbc_kin_com_vel_b(&k, vc);
-        double Tc = 0.5 * k.msub_kg[0] * wbc_v3_dot(vc, vc);
+        double Tc = 0.5 * k.msub_kg[0] * cb_v3_dot(vc, vc);
         assert_rel_near(TH, T, 1e-11, 1e-9);
         assert_rel_near(TI, T - Tc, 1e-11, 1e-9);
     }
@@ -333,7 +333,7 @@ static void test_crba_matches_reference(void **state)
         double q[CB_N_JOINTS], quat[4], R[9];
         random_posture(&s, q, quat);
         wbc_kin_fk(&k, q);
-        wbc_quat_to_R(quat, R);
+        cb_quat_to_R(quat, R);
         for (int locked = 0; locked <= 1; ++locked) {
             wbc_kin_inertia(&k, R, locked, H, work);
             ref_kin_inertia(&k, R, locked, Hr, work);
@@ -403,7 +403,7 @@ static void test_inv_inertia_matches_dense(void **state)
         uint8_t active[CB_N_JOINTS];
         random_posture(&s, q, quat);
         wbc_kin_fk(&k, q);
-        wbc_quat_to_R(quat, R);
+        cb_quat_to_R(quat, R);
         for (int j = 0; j < CB_N_JOINTS; ++j) {
             active[j] = trial % 3 == 0 ? 1 : urand(&s, 0, 1) < 0.8;
         }

@@ -12,13 +12,13 @@ static void com_col_b(const wbc_kin_t *k, int j, double out[3])
     for (int i = 0; i < 3; ++i) {
         d[i] = (k->ssub_b[l][i] - k->msub_kg[l] * k->o_b_m[l][i]) / k->msub_kg[0];
     }
-    wbc_v3_cross(k->a_b[j], d, out);
+    cb_v3_cross(k->a_b[j], d, out);
 }
 
 /* symmetric 3x3 stored full, row-major */
 static void sym_add_point(double I[9], double m, const double c[3])
 {
-    double cc = wbc_v3_dot(c, c);
+    double cc = cb_v3_dot(c, c);
     for (int r = 0; r < 3; ++r) {
         for (int s = 0; s < 3; ++s) {
             I[3 * r + s] += m * ((r == s ? cc : 0.0) - c[r] * c[s]);
@@ -95,18 +95,18 @@ void ref_kin_inertia(const wbc_kin_t *k, const double R_wb[9], int com_locked,
              * (because sum m x x (ud x x) = -[sum m (x.x)I - x x^T] ud ... included in Io).
              * Then about oe: L_oe = L_0 - oe x P, P = ud x (s - me od). */
             double Iu[3], uxo[3], sxuo[3], P[3], d2[3], oexP[3], L[3];
-            wbc_m3_mul_v(Io[Le], ud, Iu);
-            wbc_v3_cross(ud, od, uxo);
-            wbc_v3_cross(se, uxo, sxuo);
+            cb_m3_mul_v(Io[Le], ud, Iu);
+            cb_v3_cross(ud, od, uxo);
+            cb_v3_cross(se, uxo, sxuo);
             for (int c = 0; c < 3; ++c) {
                 d2[c] = se[c] - me * od[c];
             }
-            wbc_v3_cross(ud, d2, P);
-            wbc_v3_cross(oe, P, oexP);
+            cb_v3_cross(ud, d2, P);
+            cb_v3_cross(oe, P, oexP);
             for (int c = 0; c < 3; ++c) {
                 L[c] = Iu[c] - sxuo[c] - oexP[c];
             }
-            double h = wbc_v3_dot(ue, L);
+            double h = cb_v3_dot(ue, L);
             Hb[e * WBC_NDOF + d] = h;
             Hb[d * WBC_NDOF + e] = h;
         }
@@ -117,7 +117,7 @@ void ref_kin_inertia(const wbc_kin_t *k, const double R_wb[9], int com_locked,
         for (int d = 0; d < 3; ++d) {
             double u[3] = {0, 0, 0}, col[3];
             u[d] = 1.0;
-            wbc_v3_cross(u, k->com_b_m, col);
+            cb_v3_cross(u, k->com_b_m, col);
             for (int r = 0; r < 3; ++r) {
                 Jc[r][d] = col[r];
             }

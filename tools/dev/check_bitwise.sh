@@ -44,9 +44,14 @@ cases="push_back board_dead_leg wbc_overrun_5 can_loss_r_leg supply_15MPa"
 run_one() {
     local name=$1 scen=$1
     [ -f "$work/$name.json" ] && scen="$work/$name.json"
+    local rc=0
     $py tools/hil/run.py --scenario "$scen" --lean --record-wbc --quiet \
-        --run-dir "$work/$name" > "$work/$name.log" 2>&1 || true
-    [ -s "$work/$name/truth.bin" ] || { echo "FAILED  $name: no truth.bin (see below)"; tail -20 "$work/$name.log"; }
+        --run-dir "$work/$name" > "$work/$name.log" 2>&1 || rc=$?
+    # 0 pass, 1 criteria failed (a verdict: the files are complete); anything else: no run
+    if [ $rc -gt 1 ] || [ ! -s "$work/$name/truth.bin" ]; then
+        echo "FAILED  $name: run.py exit $rc, the comparison below means nothing (a loaded"
+        echo "        machine can starve the lockstep: rerun)"; tail -5 "$work/$name.log"
+    fi
 }
 pids=()
 n=0

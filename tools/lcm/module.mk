@@ -23,6 +23,6 @@ spy-shot-demo: $(LCM_TYPES_JAR) $(LCM_PY) $(OUT)/bin/cb_tlm_demo | $(STAMP_SETUP
 
 # ---- demo publisher + push benchmark -------------------------------------------------------
 $(call objs,tools/lcm/tlm_demo.c tools/lcm/bench_tlm_push.c): $(LCM_C_HDRS)
-TLM_LIBS := cbtelemetry cbcommand cbwbc cblcmtypes cbmodel cbcommon
+TLM_LIBS := cbtelemetry cbcommand cbmath cblcmtypes cbmodel cbcommon
 $(eval $(call add_prog,cb_tlm_demo,tools/lcm/tlm_demo.c,$(TLM_LIBS),$(LCM_LDLIBS)))
 $(eval $(call add_prog,bench_tlm_push,tools/lcm/bench_tlm_push.c,$(TLM_LIBS),$(LCM_LDLIBS)))

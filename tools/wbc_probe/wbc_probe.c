@@ -231,7 +231,7 @@ static void print_inv_inertia(const double *w)
     static double work[WBC_KIN_INV_INERTIA_WORK];
     int link[CB_MAX_CONTACTS];
     double pb[CB_MAX_CONTACTS][3], JT[WBC_NDOF][3], Gb[9], T[9], G[9], R[9];
-    wbc_quat_to_R(g_wbc.est.q_wb, R);
+    cb_quat_to_R(g_wbc.est.q_wb, R);
     for (int i = 0; i < g_cfg.n_contacts; ++i) {
         link[i] = g_cfg.contact[i].link;
         wbc_kin_point_b(&g_wbc.kin, link[i], g_cfg.contact[i].p_local_m, pb[i]);
@@ -288,7 +288,7 @@ static void print_output(const wbc_output_t *o, int dump_inertia, int dump_jac, 
         /* debug dumps in the estimator frame (base attitude = quat, no yaw change) */
         static double H[WBC_NDOF * WBC_NDOF], J[3 * WBC_NDOF], work[WBC_KIN_INERTIA_WORK];
         double R[9];
-        wbc_quat_to_R(g_wbc.est.q_wb, R);
+        cb_quat_to_R(g_wbc.est.q_wb, R);
         if (dump_inertia) {
             wbc_kin_inertia(&g_wbc.kin, R, 0, H, work);
             pvec("H", H, WBC_NDOF * WBC_NDOF);

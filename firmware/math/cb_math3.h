@@ -1,0 +1,104 @@
+/**
+ * @file cb_math3.h
+ * @brief The project's one small 3-D math layer: vectors, 3x3 matrices (row-major double[9]),
+ *        unit quaternions (w, x, y, z), rotations. Header-only, static inline, pure C11, no
+ *        heap; used by the WBC (wbc_kin, wbc_est, wbc, posbal) and the emulator (hil/sim).
+ *        The convex hull of the support is cb_hull.h.
+ *
+ * Every function computes into temporaries first, so an output may alias an input, and sums
+ * in index order: code that spelled these products out gets the same bits from them.
+ */
+#ifndef CB_MATH3_H
+#define CB_MATH3_H
+
+#include <math.h>
+#include <string.h>
+
+/** out = a x b */
+static inline void cb_v3_cross(const double a[3], const double b[3], double out[3])
+{
+    double x = a[1] * b[2] - a[2] * b[1];
+    double y = a[2] * b[0] - a[0] * b[2];
+    double z = a[0] * b[1] - a[1] * b[0];
+    out[0] = x;
+    out[1] = y;
+    out[2] = z;
+}
+
+/** a . b */
+static inline double cb_v3_dot(const double a[3], const double b[3])
+{
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+/** |v| */
+static inline double cb_v3_norm(const double v[3])
+{
+    return sqrt(cb_v3_dot(v, v));
+}
+
+/** out = R v */
+static inline void cb_m3_mul_v(const double R[9], const double v[3], double out[3])
+{
+    double x = R[0] * v[0] + R[1] * v[1] + R[2] * v[2];
+    double y = R[3] * v[0] + R[4] * v[1] + R[5] * v[2];
+    double z = R[6] * v[0] + R[7] * v[1] + R[8] * v[2];
+    out[0] = x;
+    out[1] = y;
+    out[2] = z;
+}
+
+/** out = R^T v */
+static inline void cb_m3t_mul_v(const double R[9], const double v[3], double out[3])
+{
+    double x = R[0] * v[0] + R[3] * v[1] + R[6] * v[2];
+    double y = R[1] * v[0] + R[4] * v[1] + R[7] * v[2];
+    double z = R[2] * v[0] + R[5] * v[1] + R[8] * v[2];
+    out[0] = x;
+    out[1] = y;
+    out[2] = z;
+}
+
+/** C = A B (C may be A or B) */
+static inline void cb_m3_mul(const double A[9], const double B[9], double C[9])
+{
+    double T[9];
+    for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j < 3; ++j) {
+            T[3 * i + j] = A[3 * i] * B[j] + A[3 * i + 1] * B[3 + j] + A[3 * i + 2] * B[6 + j];
+        }
+    }
+    memcpy(C, T, sizeof T);
+}
+
+/** R of a unit quaternion q = (w, x, y, z): v_outer = R v_inner. */
+static inline void cb_quat_to_R(const double q[4], double R[9])
+{
+    const double w = q[0], x = q[1], y = q[2], z = q[3];
+    R[0] = 1 - 2 * (y * y + z * z);
+    R[1] = 2 * (x * y - w * z);
+    R[2] = 2 * (x * z + w * y);
+    R[3] = 2 * (x * y + w * z);
+    R[4] = 1 - 2 * (x * x + z * z);
+    R[5] = 2 * (y * z - w * x);
+    R[6] = 2 * (x * z - w * y);
+    R[7] = 2 * (y * z + w * x);
+    R[8] = 1 - 2 * (x * x + y * y);
+}
+
+/** Rodrigues: R of the rotation by `angle` (rad) about the unit axis u. */
+static inline void cb_rot_axis_angle(const double u[3], double angle, double R[9])
+{
+    const double c = cos(angle), s = sin(angle), v = 1.0 - c;
+    R[0] = c + u[0] * u[0] * v;
+    R[1] = u[0] * u[1] * v - u[2] * s;
+    R[2] = u[0] * u[2] * v + u[1] * s;
+    R[3] = u[1] * u[0] * v + u[2] * s;
+    R[4] = c + u[1] * u[1] * v;
+    R[5] = u[1] * u[2] * v - u[0] * s;
+    R[6] = u[2] * u[0] * v - u[1] * s;
+    R[7] = u[2] * u[1] * v + u[0] * s;
+    R[8] = c + u[2] * u[2] * v;
+}
+
+#endif /* CB_MATH3_H */
