@@ -221,200 +221,164 @@ static void send_states(int64_t now_us)
     }
 }
 
-int main(int argc, char **argv)
-{
-    const char *shm = NULL, *run_dir = NULL, *scenario = NULL;
-    int ideal_torque = 0;
+typedef struct {
+    const char *shm, *run_dir, *scenario;
+    int ideal_torque;
     /* --pos-gains kp0,kd0,..,kp3,kd3: position-mode gains per actuator class (issue 14's
      * position-based baseline runs its boards stiff; default: jctl_config_default) */
     float pos_gains[8];
-    int have_pos_gains = 0;
+    int have_pos_gains;
+} args_t;
+
+/* The command line. @return 0, or the exit code (2) */
+static int parse_args(int argc, char **argv, args_t *a)
+{
+    memset(a, 0, sizeof *a);
     for (int i = 1; i < argc; ++i) {
         if (!strcmp(argv[i], "--shm") && i + 1 < argc) {
-            shm = argv[++i];
+            a->shm = argv[++i];
         } else if (!strcmp(argv[i], "--ideal-torque")) {
-            ideal_torque = 1;
+            a->ideal_torque = 1;
         } else if (!strcmp(argv[i], "--run-dir") && i + 1 < argc) {
-            run_dir = argv[++i];
+            a->run_dir = argv[++i];
         } else if (!strcmp(argv[i], "--record-board") && i + 1 < argc) {
-            const char *a = argv[++i];
+            const char *v_arg = argv[++i];
             char *end;
-            const long v = strtol(a, &end, 10);
-            s_rec.joint = *a && !*end ? (int)v : -1;
+            const long v = strtol(v_arg, &end, 10);
+            s_rec.joint = *v_arg && !*end ? (int)v : -1;
             for (int j = 0; j < CB_N_JOINTS && *end; ++j) {
-                s_rec.joint = strcmp(cb_joints[j].name, a) ? s_rec.joint : j;
+                s_rec.joint = strcmp(cb_joints[j].name, v_arg) ? s_rec.joint : j;
             }
             if (s_rec.joint < 0 || s_rec.joint >= CB_N_JOINTS) {
-                fprintf(stderr, "cb_joint_fw: --record-board %s: no such joint\n", a);
+                fprintf(stderr, "cb_joint_fw: --record-board %s: no such joint\n", v_arg);
                 return 2;
             }
         } else if (!strcmp(argv[i], "--pos-gains") && i + 1 < argc) {
-            const char *a = argv[++i];
+            const char *g = argv[++i];
             char *end = NULL;
             for (int k = 0; k < 8; ++k) {
-                pos_gains[k] = strtof(a, &end);
-                if (end == a || !(pos_gains[k] >= 0.0f) || (k < 7 && *end != ',')) {
+                a->pos_gains[k] = strtof(g, &end);
+                if (end == g || !(a->pos_gains[k] >= 0.0f) || (k < 7 && *end != ',')) {
                     fprintf(stderr, "cb_joint_fw: --pos-gains: expected 8 numbers >= 0\n");
                     return 2;
                 }
-                a = end + (k < 7);
+                g = end + (k < 7);
             }
-            have_pos_gains = 1;
+            a->have_pos_gains = 1;
         } else if (!strcmp(argv[i], "--scenario") && i + 1 < argc) {
-            scenario = argv[++i]; /* the boards need only its fault plan */
+            a->scenario = argv[++i]; /* the boards need only its fault plan */
         } else if (!strcmp(argv[i], "--short")) {
         } else {
             fprintf(stderr, "usage: cb_joint_fw --shm /NAME [--ideal-torque]\n");
             return 2;
         }
     }
-    if (shm == NULL) {
+    if (a->shm == NULL) {
         fprintf(stderr, "usage: cb_joint_fw --shm /NAME [--ideal-torque]\n");
         return 2;
     }
-    signal(SIGINT, on_signal);
-    signal(SIGTERM, on_signal);
-    char err[200];
-    if (cb_fault_plan_load(&s_plan, scenario, err, sizeof err) != CB_OK) {
-        fprintf(stderr, "cb_joint_fw: scenario faults: %s\n", err);
-        return 2;
-    }
-    cb_assert_set_handler(on_assert);
-    if (run_dir != NULL) {
-        char path[600];
-        snprintf(path, sizeof path, "%s/faults_joint.jsonl", run_dir);
-        s_fault_fd = open(path, O_WRONLY | O_CREAT | O_TRUNC | O_APPEND | O_CLOEXEC, 0644);
-    }
+    return 0;
+}
+
+/* jboard_init for the 34 boards (and --pos-gains). @return 0, or the exit code (2) */
+static int init_boards(const args_t *a)
+{
     for (int j = 0; j < CB_N_JOINTS; ++j) {
         if (jboard_init(&s_board[j], j) != CB_OK) {
             fprintf(stderr, "cb_joint_fw: jboard_init failed for %s\n", cb_joints[j].name);
             return 2;
         }
-        if (have_pos_gains) {
+        if (a->have_pos_gains) {
             jctl_config_t jc;
             const int c = cb_joint_hw[j].actuator_class;
             jctl_config_default(&jc, j);
-            jc.pos_kp_Nm_rad = pos_gains[2 * (c >= 0 && c < 4 ? c : 3)];
-            jc.pos_kd_Nms_rad = pos_gains[2 * (c >= 0 && c < 4 ? c : 3) + 1];
+            jc.pos_kp_Nm_rad = a->pos_gains[2 * (c >= 0 && c < 4 ? c : 3)];
+            jc.pos_kd_Nms_rad = a->pos_gains[2 * (c >= 0 && c < 4 ? c : 3) + 1];
             if (jctl_init(&s_board[j].ctl, j, &jc) != CB_OK) {
                 fprintf(stderr, "cb_joint_fw: --pos-gains rejected for %s\n", cb_joints[j].name);
                 return 2;
             }
         }
     }
-    for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
-        unsigned flags = b == 0 ? 0u : CB_CAN_PORT_QUIET; /* say the backend once */
-        if (cb_can_port_open(&s_port[b], NULL, cb_can_bus_name(b), flags) != CB_OK ||
-            cb_can_port_set_faults(&s_port[b], &s_plan, CB_CAN_FAULT_NODE_BOARDS) != CB_OK) {
-            fprintf(stderr, "cb_joint_fw: cannot open CAN bus %s: %s\n", cb_can_bus_name(b),
-                    s_port[b].errmsg);
-            return 3;
-        }
+    return 0;
+}
+
+/* The plan's process faults of this tick (joint_fw_die, board_dead) and a failed assert. */
+static void tick_faults(int64_t now_us)
+{
+    if (cb_fault_active(&s_plan, CB_FAULT_JOINT_FW_DIE, -1, now_us) != NULL) {
+        fprintf(stderr, "cb_joint_fw: t=%.4f s scripted fault joint_fw_die: SIGKILL\n",
+                now_us * 1e-6);
+        kill(getpid(), SIGKILL);
     }
-    cb_ls_t ls;
-    if (cb_ls_attach(&ls, shm, CB_LS_ROLE_JOINT, 10000) != CB_OK) {
-        fprintf(stderr, "cb_joint_fw: cannot attach to lockstep %s\n", shm);
-        return 3;
+    for (int j = 0; j < CB_N_JOINTS; ++j) {
+        const int dead = cb_fault_active(&s_plan, CB_FAULT_BOARD_DEAD, j, now_us) != NULL;
+        if (dead && !s_dead[j]) {
+            fprintf(stderr, "cb_joint_fw: t=%.4f s scripted fault board_dead: %s stops\n",
+                    now_us * 1e-6, cb_joints[j].name);
+        }
+        s_dead[j] = (uint8_t)dead;
     }
-    fprintf(stderr, "cb_joint_fw: %d boards on %d buses, lockstep %s%s\n", CB_N_JOINTS,
-            CB_CAN_N_BUSES, shm, ideal_torque ? ", IDEAL-TORQUE debugging path" : "");
-    int rc = 0;
-    while (!s_stop) {
-        uint64_t tick;
-        cb_status_t st = cb_ls_wait_go(&ls, CB_LS_ROLE_JOINT, &tick, 10000);
-        if (st == CB_ERR_STATE) {
-            break; /* the emulator ended the run */
-        }
-        if (st != CB_OK) {
-            fprintf(stderr, "cb_joint_fw: emulator silent for 10 s, stopping\n");
-            rc = 3;
-            break;
-        }
-        const int64_t now_us = ls.shm->t_us;
-        if (cb_fault_active(&s_plan, CB_FAULT_JOINT_FW_DIE, -1, now_us) != NULL) {
-            fprintf(stderr, "cb_joint_fw: t=%.4f s scripted fault joint_fw_die: SIGKILL\n",
-                    now_us * 1e-6);
-            kill(getpid(), SIGKILL);
-        }
-        for (int j = 0; j < CB_N_JOINTS; ++j) {
-            const int dead = cb_fault_active(&s_plan, CB_FAULT_BOARD_DEAD, j, now_us) != NULL;
-            if (dead && !s_dead[j]) {
-                fprintf(stderr, "cb_joint_fw: t=%.4f s scripted fault board_dead: %s stops\n",
-                        now_us * 1e-6, cb_joints[j].name);
-            }
-            s_dead[j] = (uint8_t)dead;
-        }
-        if (s_assert_failed == 1) {
-            int line = 0;
-            const char *file = cb_assert_last(&line);
-            char text[96];
-            snprintf(text, sizeof text, "%s:%d", file ? file : "?", line);
-            fprintf(stderr,
-                    "cb_joint_fw: t=%.4f s CB_ASSERT failed (%s %s): commands ignored, "
-                    "boards to safe damping\n",
-                    now_us * 1e-6, text, cb_assert_last_expr());
-            fault_line(now_us, "assert", "joint firmware", "board_safe_damp", text);
-            s_assert_failed = 2;
-        }
-        if (s_rec.joint >= 0 && !s_rec.on && !s_rec.truncated && tick % CB_WBC_DIVISOR == 0) {
-            s_rec.on = 1; /* the replay app sends states on its ticks 0, 5, 10, ... */
-            rec_header(s_rec.in_buf, CM_REPLAY_MAGIC_IN, s_rec.joint);
-            rec_header(s_rec.out_buf, CM_REPLAY_MAGIC_OUT, s_rec.joint);
-            s_rec.in_len = s_rec.out_len = CM_REPLAY_HDR_LEN;
-        }
-        memset(&s_rec.in, 0, sizeof s_rec.in);
-        s_rec.state_sent = 0;
-        for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
-            cb_can_port_poll(&s_port[b], now_us); /* faults: held frames due, junk */
-            drain_bus(b, now_us);
-        }
-        for (int j = 0; j < CB_N_JOINTS; ++j) {
-            const cb_wire_joint_sensor_t *w = &ls.shm->joint[j];
-            const jboard_sensors_t sens = {
-                .encoder_counts = w->encoder_counts,
-                .rod_force_N = (float)w->rod_force_N,
-                .p_a_Pa = (float)w->p_a_Pa,
-                .p_b_Pa = (float)w->p_b_Pa,
-                .has_pressure = w->p_a_Pa > 0.0,
-            };
-            if (s_dead[j]) {
-                ls.shm->valve_current_A[j] = 0.0; /* board_dead: the valve driver is off */
-                ls.shm->tau_ideal_Nm[j] = 0.0;
-                continue;
-            }
-            const cb_status_t jst = jboard_step(&s_board[j], &sens, now_us, NULL);
-            if (j == s_rec.joint) {
-                s_rec.in.t_us = now_us;
-                s_rec.in.encoder_counts = sens.encoder_counts;
-                s_rec.in.rod_force_N = sens.rod_force_N;
-                s_rec.in.p_a_Pa = sens.p_a_Pa;
-                s_rec.in.p_b_Pa = sens.p_b_Pa;
-                s_rec.in.has_pressure = sens.has_pressure;
-                s_rec.status = jst;
-            }
-            const jctl_command_t *c = &s_board[j].cmd;
-            float i_valve = s_board[j].out.valve_current_A;
-            if (cb_guard_valve_current(&i_valve)) { /* never a NaN to the valve driver */
-                s_nan_valve++;
-                if (!(s_nan_reported[j] & 1u)) {
-                    s_nan_reported[j] |= 1u;
-                    fault_line(now_us, "nan_valve", cb_joints[j].name, "safe_value",
-                               "non-finite valve current replaced by 0 A");
-                }
-            }
-            ls.shm->valve_current_A[j] = i_valve;
-            ls.shm->tau_ideal_Nm[j] =
-                (ideal_torque && c->mode == JCTL_MODE_TORQUE) ? c->tau_des_Nm : 0.0;
-        }
-        if (tick % CB_WBC_DIVISOR == 0) {
-            send_states(now_us);
-        }
-        rec_tick_end(s_rec.status);
-        if (cb_ls_done(&ls, CB_LS_ROLE_JOINT, tick) != CB_OK) {
-            rc = 3;
-            break;
-        }
+    if (s_assert_failed == 1) {
+        int line = 0;
+        const char *file = cb_assert_last(&line);
+        char text[96];
+        snprintf(text, sizeof text, "%s:%d", file ? file : "?", line);
+        fprintf(stderr,
+                "cb_joint_fw: t=%.4f s CB_ASSERT failed (%s %s): commands ignored, "
+                "boards to safe damping\n",
+                now_us * 1e-6, text, cb_assert_last_expr());
+        fault_line(now_us, "assert", "joint firmware", "board_safe_damp", text);
+        s_assert_failed = 2;
     }
+}
+
+/* Every live board: sensors from the wiring, jboard_step, the valve current to the wiring. */
+static void step_boards(cb_ls_t *ls, int64_t now_us, int ideal_torque)
+{
+    for (int j = 0; j < CB_N_JOINTS; ++j) {
+        const cb_wire_joint_sensor_t *w = &ls->shm->joint[j];
+        const jboard_sensors_t sens = {
+            .encoder_counts = w->encoder_counts,
+            .rod_force_N = (float)w->rod_force_N,
+            .p_a_Pa = (float)w->p_a_Pa,
+            .p_b_Pa = (float)w->p_b_Pa,
+            .has_pressure = w->p_a_Pa > 0.0,
+        };
+        if (s_dead[j]) {
+            ls->shm->valve_current_A[j] = 0.0; /* board_dead: the valve driver is off */
+            ls->shm->tau_ideal_Nm[j] = 0.0;
+            continue;
+        }
+        const cb_status_t jst = jboard_step(&s_board[j], &sens, now_us, NULL);
+        if (j == s_rec.joint) {
+            s_rec.in.t_us = now_us;
+            s_rec.in.encoder_counts = sens.encoder_counts;
+            s_rec.in.rod_force_N = sens.rod_force_N;
+            s_rec.in.p_a_Pa = sens.p_a_Pa;
+            s_rec.in.p_b_Pa = sens.p_b_Pa;
+            s_rec.in.has_pressure = sens.has_pressure;
+            s_rec.status = jst;
+        }
+        const jctl_command_t *c = &s_board[j].cmd;
+        float i_valve = s_board[j].out.valve_current_A;
+        if (cb_guard_valve_current(&i_valve)) { /* never a NaN to the valve driver */
+            s_nan_valve++;
+            if (!(s_nan_reported[j] & 1u)) {
+                s_nan_reported[j] |= 1u;
+                fault_line(now_us, "nan_valve", cb_joints[j].name, "safe_value",
+                           "non-finite valve current replaced by 0 A");
+            }
+        }
+        ls->shm->valve_current_A[j] = i_valve;
+        ls->shm->tau_ideal_Nm[j] =
+            (ideal_torque && c->mode == JCTL_MODE_TORQUE) ? c->tau_des_Nm : 0.0;
+    }
+}
+
+/* End of the run: counters, CAN ports, the recorder. @return rc, or 3 if the record failed */
+static int shutdown_run(const char *run_dir, int rc)
+{
     cb_can_fault_print(stderr, "cb_joint_fw", s_port, CB_CAN_N_BUSES);
     uint32_t rej = 0;
     for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
@@ -432,6 +396,84 @@ int main(int argc, char **argv)
     if (rec_write(run_dir) != 0) {
         rc = 3;
     }
+    return rc;
+}
+
+int main(int argc, char **argv)
+{
+    args_t a;
+    int rc = parse_args(argc, argv, &a);
+    if (rc != 0) {
+        return rc;
+    }
+    signal(SIGINT, on_signal);
+    signal(SIGTERM, on_signal);
+    char err[200];
+    if (cb_fault_plan_load(&s_plan, a.scenario, err, sizeof err) != CB_OK) {
+        fprintf(stderr, "cb_joint_fw: scenario faults: %s\n", err);
+        return 2;
+    }
+    cb_assert_set_handler(on_assert);
+    if (a.run_dir != NULL) {
+        char path[600];
+        snprintf(path, sizeof path, "%s/faults_joint.jsonl", a.run_dir);
+        s_fault_fd = open(path, O_WRONLY | O_CREAT | O_TRUNC | O_APPEND | O_CLOEXEC, 0644);
+    }
+    if ((rc = init_boards(&a)) != 0) {
+        return rc;
+    }
+    for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
+        unsigned flags = b == 0 ? 0u : CB_CAN_PORT_QUIET; /* say the backend once */
+        if (cb_can_port_open(&s_port[b], NULL, cb_can_bus_name(b), flags) != CB_OK ||
+            cb_can_port_set_faults(&s_port[b], &s_plan, CB_CAN_FAULT_NODE_BOARDS) != CB_OK) {
+            fprintf(stderr, "cb_joint_fw: cannot open CAN bus %s: %s\n", cb_can_bus_name(b),
+                    s_port[b].errmsg);
+            return 3;
+        }
+    }
+    cb_ls_t ls;
+    if (cb_ls_attach(&ls, a.shm, CB_LS_ROLE_JOINT, 10000) != CB_OK) {
+        fprintf(stderr, "cb_joint_fw: cannot attach to lockstep %s\n", a.shm);
+        return 3;
+    }
+    fprintf(stderr, "cb_joint_fw: %d boards on %d buses, lockstep %s%s\n", CB_N_JOINTS,
+            CB_CAN_N_BUSES, a.shm, a.ideal_torque ? ", IDEAL-TORQUE debugging path" : "");
+    while (!s_stop) {
+        uint64_t tick;
+        cb_status_t st = cb_ls_wait_go(&ls, CB_LS_ROLE_JOINT, &tick, 10000);
+        if (st == CB_ERR_STATE) {
+            break; /* the emulator ended the run */
+        }
+        if (st != CB_OK) {
+            fprintf(stderr, "cb_joint_fw: emulator silent for 10 s, stopping\n");
+            rc = 3;
+            break;
+        }
+        const int64_t now_us = ls.shm->t_us;
+        tick_faults(now_us);
+        if (s_rec.joint >= 0 && !s_rec.on && !s_rec.truncated && tick % CB_WBC_DIVISOR == 0) {
+            s_rec.on = 1; /* the replay app sends states on its ticks 0, 5, 10, ... */
+            rec_header(s_rec.in_buf, CM_REPLAY_MAGIC_IN, s_rec.joint);
+            rec_header(s_rec.out_buf, CM_REPLAY_MAGIC_OUT, s_rec.joint);
+            s_rec.in_len = s_rec.out_len = CM_REPLAY_HDR_LEN;
+        }
+        memset(&s_rec.in, 0, sizeof s_rec.in);
+        s_rec.state_sent = 0;
+        for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
+            cb_can_port_poll(&s_port[b], now_us); /* faults: held frames due, junk */
+            drain_bus(b, now_us);
+        }
+        step_boards(&ls, now_us, a.ideal_torque);
+        if (tick % CB_WBC_DIVISOR == 0) {
+            send_states(now_us);
+        }
+        rec_tick_end(s_rec.status);
+        if (cb_ls_done(&ls, CB_LS_ROLE_JOINT, tick) != CB_OK) {
+            rc = 3;
+            break;
+        }
+    }
+    rc = shutdown_run(a.run_dir, rc);
     cb_ls_close(&ls);
     return rc;
 }

@@ -191,17 +191,9 @@ static uint32_t present_faults(jctl_t *s, const jctl_input_t *in, float q, int n
     return f;
 }
 
-cb_status_t jctl_step(jctl_t *s, const jctl_input_t *in, jctl_output_t *out)
+/* Time and differentiation of the encoder. @return the step's dt (s), 0 after a gap */
+static float update_rate(jctl_t *s, const jctl_input_t *in, float q)
 {
-    if (out != NULL) {
-        memset(out, 0, sizeof(*out));
-    }
-    if (s == NULL || in == NULL || out == NULL) {
-        return CB_ERR_ARG;
-    }
-    const cb_joint_hw_t *hw = s->hw;
-    const float q = jctl_counts_to_rad(s, in->encoder_counts);
-
     /* time and differentiation of the encoder (backward difference + first-order low-pass) */
     int64_t dt_us = s->have_sample ? in->t_us - s->t_prev_us : 0;
     if (dt_us > 0 && dt_us <= JCTL_MAX_GAP_US) {
@@ -216,8 +208,12 @@ cb_status_t jctl_step(jctl_t *s, const jctl_input_t *in, jctl_output_t *out)
         s->dq_f = 0.0f;
         s->ddq_f = 0.0f;
     }
-    const float dt_s = (dt_us > 0 && dt_us <= JCTL_MAX_GAP_US) ? (float)dt_us * 1.0e-6f : 0.0f;
+    return (dt_us > 0 && dt_us <= JCTL_MAX_GAP_US) ? (float)dt_us * 1.0e-6f : 0.0f;
+}
 
+/* Command bookkeeping, latched faults, mode selection. @return the active mode; *flags */
+static jctl_active_t supervise(jctl_t *s, const jctl_input_t *in, float q, uint32_t *flags_out)
+{
     /* command bookkeeping: t_us <= 0 means "no command yet" (zeroed slot) */
     int new_cmd = 0;
     if (in->cmd.t_us > 0 && (!s->have_cmd || in->cmd.t_us != s->cmd_t_us)) {
@@ -254,7 +250,15 @@ cb_status_t jctl_step(jctl_t *s, const jctl_input_t *in, jctl_output_t *out)
     if (s->faults & JCTL_FAULT_CMD_TIMEOUT) {
         flags |= JCTL_FLAG_CMD_STALE;
     }
+    *flags_out = flags;
+    return act;
+}
 
+/* Actuator-space and sensor kinematics at q (polynomials, §IV-A): rod length L, moment arm
+ * r, sensor gain g(q) and its inverse h(q). */
+static void kinematics(const jctl_t *s, float q, float *L_out, float *r_out, float *g_out,
+                       float *h_out)
+{
     /* actuator-space and sensor kinematics (polynomials, §IV-A) */
     float L, r, g_s, h_s;
     jlink_eval_all(s->lp, q, &L, &r, &g_s, &h_s);
@@ -268,28 +272,18 @@ cb_status_t jctl_step(jctl_t *s, const jctl_input_t *in, jctl_output_t *out)
     /* the tables keep g in [0.42, 1] over the range; guard the extrapolation beyond it */
     g_s = clampf(g_s, JCTL_MIN_SENSOR_GAIN, 1.5f);
     h_s = clampf(h_s, 1.0f / 1.5f, 1.0f / JCTL_MIN_SENSOR_GAIN);
-    const float vL = r * s->dq_f; /* rod velocity dL/dt */
-    /* L3: sensor reading -> actuator reaction force, F = h(q) F_s */
-    const float f_meas = h_s * in->rod_force_N;
+    *L_out = L;
+    *r_out = r;
+    *g_out = g_s;
+    *h_out = h_s;
+}
 
-    out->q_rad = q;
-    out->dq_rad_s = s->dq_f;
-    out->force_meas_N = f_meas;
-    out->tau_meas_Nm = r * f_meas;
-    out->faults = s->faults;
-    out->active = (uint8_t)act;
-    if ((uint8_t)act != s->prev_active) {
-        s->integ = 0.0f;
-        s->f_ref = f_meas;
-        s->prev_active = (uint8_t)act;
-    }
-
-    if (act == JCTL_ACTIVE_OFF || act == JCTL_ACTIVE_NULL) {
-        s->integ = 0.0f;
-        out->flags = flags;
-        return s->faults ? CB_ERR_FAULT : CB_OK;
-    }
-
+/* L1 (+ the outer loops in actuator space): the actuator force setpoint F_des = tau / r(q)
+ * plus position / velocity / damping terms, soft limits, the supply's force capacity. */
+static float l1_force(jctl_t *s, const jctl_input_t *in, jctl_active_t act, float q, float L,
+                      float r, float vL, uint32_t *flags)
+{
+    const cb_joint_hw_t *hw = s->hw;
     /* L1 (+ outer loops in actuator space) */
     const jctl_command_t *c = &in->cmd;
     float f_des = 0.0f;
@@ -298,7 +292,7 @@ cb_status_t jctl_step(jctl_t *s, const jctl_input_t *in, jctl_output_t *out)
         tau_ff = c->tau_des_Nm;
         if (fabsf(tau_ff) > hw->effort_Nm) {
             tau_ff = clampf(tau_ff, -hw->effort_Nm, hw->effort_Nm);
-            flags |= JCTL_FLAG_TAU_LIMIT;
+            *flags |= JCTL_FLAG_TAU_LIMIT;
         }
         f_des = tau_ff / r; /* L1: F = tau / r(q) */
     }
@@ -331,16 +325,20 @@ cb_status_t jctl_step(jctl_t *s, const jctl_input_t *in, jctl_output_t *out)
         if (vL * dL < 0.0f) {
             f_des -= s->kd_L_N_s_m * vL;
         }
-        flags |= JCTL_FLAG_SOFT_LIMIT;
+        *flags |= JCTL_FLAG_SOFT_LIMIT;
     }
     const float f_cap_ext = CB_HW_SUPPLY_PA * hw->area_a_m2;
     const float f_cap_ret = CB_HW_SUPPLY_PA * hw->area_b_m2;
     f_des = clampf(f_des, -f_cap_ret, f_cap_ext);
-    /* L2: desired reaction on the force sensor, F_s,des = g(q) F_des. The loop below tracks
-     * the L3 actuator reaction to the L1 actuator force (§IV-A step iv) in actuator space,
-     * which keeps the response flat; fs_des is what the sensor reads at perfect tracking. */
-    const float fs_des = g_s * f_des;
+    return f_des;
+}
 
+/* L4: the force loop in actuator space, F_des -> servo-valve spool (fraction of rated). */
+static float l4_force_loop(jctl_t *s, const jctl_input_t *in, float f_des, float f_meas, float L,
+                           float r, float vL, float dt_s, uint32_t *flags)
+{
+    const cb_joint_hw_t *hw = s->hw;
+    const float f_cap_ext = CB_HW_SUPPLY_PA * hw->area_a_m2;
     /* L4: force loop in actuator space */
     /* 2-DOF loop: the setpoint (1 kHz staircase from the WBC) goes through a first-order
      * reference filter at ref_bw_hz; its derivative is fed forward, so the nominal response
@@ -405,8 +403,56 @@ cb_status_t jctl_step(jctl_t *s, const jctl_input_t *in, jctl_output_t *out)
         s->integ = clampf(s->integ + s->omega_i * e * dt_s, -f_cap_ext, f_cap_ext);
     }
     if (sat) {
-        flags |= JCTL_FLAG_I_SAT;
+        *flags |= JCTL_FLAG_I_SAT;
     }
+    return spool;
+}
+
+cb_status_t jctl_step(jctl_t *s, const jctl_input_t *in, jctl_output_t *out)
+{
+    if (out != NULL) {
+        memset(out, 0, sizeof(*out));
+    }
+    if (s == NULL || in == NULL || out == NULL) {
+        return CB_ERR_ARG;
+    }
+    const float q = jctl_counts_to_rad(s, in->encoder_counts);
+    const float dt_s = update_rate(s, in, q);
+
+    uint32_t flags;
+    const jctl_active_t act = supervise(s, in, q, &flags);
+
+    float L, r, g_s, h_s;
+    kinematics(s, q, &L, &r, &g_s, &h_s);
+    const float vL = r * s->dq_f; /* rod velocity dL/dt */
+    /* L3: sensor reading -> actuator reaction force, F = h(q) F_s */
+    const float f_meas = h_s * in->rod_force_N;
+
+    out->q_rad = q;
+    out->dq_rad_s = s->dq_f;
+    out->force_meas_N = f_meas;
+    out->tau_meas_Nm = r * f_meas;
+    out->faults = s->faults;
+    out->active = (uint8_t)act;
+    if ((uint8_t)act != s->prev_active) {
+        s->integ = 0.0f;
+        s->f_ref = f_meas;
+        s->prev_active = (uint8_t)act;
+    }
+
+    if (act == JCTL_ACTIVE_OFF || act == JCTL_ACTIVE_NULL) {
+        s->integ = 0.0f;
+        out->flags = flags;
+        return s->faults ? CB_ERR_FAULT : CB_OK;
+    }
+
+    const float f_des = l1_force(s, in, act, q, L, r, vL, &flags);
+    /* L2: desired reaction on the force sensor, F_s,des = g(q) F_des. The loop below tracks
+     * the L3 actuator reaction to the L1 actuator force (§IV-A step iv) in actuator space,
+     * which keeps the response flat; fs_des is what the sensor reads at perfect tracking. */
+    const float fs_des = g_s * f_des;
+
+    const float spool = l4_force_loop(s, in, f_des, f_meas, L, r, vL, dt_s, &flags);
     out->valve_current_A = spool * s->i_rated;
     out->force_des_N = f_des;
     out->sensor_des_N = fs_des;

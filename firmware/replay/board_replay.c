@@ -10,13 +10,13 @@
 #include <string.h>
 
 #include "port/cb_board_joint.h"
+#include "port/mcu/cm_board_util.h"
 #include "port/mcu/cm_can_mailbox.h"
 #include "port/mcu/cm_hostio.h"
 #include "replay/cm_replay.h"
 
 #define IN_BUF 2048u
 #define OUT_BUF 2048u
-#define N_COST 4
 
 static cm_can_mailbox_t s_mb;
 static uint8_t s_in_buf[IN_BUF];
@@ -27,38 +27,6 @@ static int s_in_fd = -1, s_out_fd = -1, s_joint = -1, s_io_err;
 static cm_replay_in_t s_rec;
 static int64_t s_now_us;
 static uint32_t s_ticks_done, s_overruns;
-static struct {
-    const char *name;
-    uint32_t n, max;
-    uint64_t sum;
-} s_cost[N_COST];
-
-static void put_kv(const char *key, int64_t value)
-{
-    char buf[112];
-    size_t n = strlen(key);
-    if (n > sizeof(buf) - 24) {
-        n = sizeof(buf) - 24;
-    }
-    memcpy(buf, key, n);
-    buf[n++] = ' ';
-    uint64_t u = value < 0 ? (uint64_t)(-(value + 1)) + 1u : (uint64_t)value;
-    if (value < 0) {
-        buf[n++] = '-';
-    }
-    char digits[21];
-    int k = 0;
-    do {
-        digits[k++] = (char)('0' + (int)(u % 10u));
-        u /= 10u;
-    } while (u != 0u);
-    while (k > 0) {
-        buf[n++] = digits[--k];
-    }
-    buf[n++] = '\n';
-    buf[n] = '\0';
-    cm_io_puts(buf);
-}
 
 static void fail(const char *why)
 {
@@ -145,13 +113,7 @@ int cb_board_init(uint32_t tick_period_us)
     s_out_len = sizeof(hdr);
     cm_can_mb_init(&s_mb);
     const int rc = cm_timer_start(tick_period_us);
-#if defined(__arm__)
-    /* calibration of the cost counter: a loop of exactly 2 x 50000 instructions */
-    const uint32_t c0 = cm_timer_cycles();
-    uint32_t n = 50000u;
-    __asm__ volatile("1: subs %0, %0, #1\n\tbne 1b" : "+r"(n) : : "cc");
-    put_kv("calib: insn_loop_100000", (int64_t)cm_timer_since(c0));
-#endif
+    cm_cost_calibrate(); /* the cost counter's calibration */
     return rc;
 }
 
@@ -236,44 +198,15 @@ void cb_board_joint_output(const cb_board_joint_out_t *b)
     s_ticks_done++;
 }
 
-void cb_board_cost(const char *section, uint32_t cycles)
-{
-    for (int k = 0; k < N_COST; ++k) {
-        if (s_cost[k].name == NULL) {
-            s_cost[k].name = section;
-        }
-        if (s_cost[k].name == section) {
-            s_cost[k].n++;
-            s_cost[k].sum += cycles;
-            s_cost[k].max = cycles > s_cost[k].max ? cycles : s_cost[k].max;
-            return;
-        }
-    }
-}
-
-void cb_board_log(const char *line)
-{
-    cm_io_puts(line);
-    cm_io_puts("\n");
-}
-
 void cb_board_halt(int code)
 {
     out_flush();
     cm_io_close(s_out_fd);
     cm_io_close(s_in_fd);
-    put_kv("replay: ticks", s_ticks_done);
-    put_kv("replay: overruns", s_overruns);
-    put_kv("replay: can_rx_overruns", s_mb.rx_overruns);
-    for (int k = 0; k < N_COST && s_cost[k].name != NULL; ++k) {
-        char key[80] = "cost: ";
-        strncat(key, s_cost[k].name, sizeof(key) - 20);
-        const size_t n = strlen(key);
-        memcpy(key + n, " max", 5);
-        put_kv(key, s_cost[k].max);
-        memcpy(key + n, " mean", 6);
-        put_kv(key, (int64_t)(s_cost[k].sum / (s_cost[k].n ? s_cost[k].n : 1u)));
-    }
+    cm_put_kv("replay: ticks", s_ticks_done);
+    cm_put_kv("replay: overruns", s_overruns);
+    cm_put_kv("replay: can_rx_overruns", s_mb.rx_overruns);
+    cm_cost_report();
     if (s_io_err) {
         fail("writing the output trace");
     }

@@ -314,11 +314,9 @@ static int sensed_zmp(const posbal_t *self, const posbal_input_t *in, double p[2
     return 1;
 }
 
-cb_status_t posbal_step(posbal_t *self, const posbal_input_t *in, posbal_output_t *out)
+/* posbal_step's input check: 1 if any input is not finite */
+static int inputs_bad(const posbal_input_t *in)
 {
-    if (self == NULL || in == NULL || out == NULL) {
-        return CB_ERR_ARG;
-    }
     int bad = 0;
     for (int j = 0; j < CB_N_JOINTS; ++j) {
         bad |= !isfinite(in->q_rad[j]);
@@ -330,37 +328,16 @@ cb_status_t posbal_step(posbal_t *self, const posbal_input_t *in, posbal_output_
         }
     }
     bad |= !isfinite(in->com_offset_m[0]) || !isfinite(in->com_offset_m[1]);
-    if (!self->started && bad) {
-        memset(out, 0, sizeof *out);
-        out->status = CB_ERR_NAN;
-        return CB_ERR_NAN; /* nothing to hold yet: the caller keeps the boards off */
-    }
-    if (!self->started) {
-        start(self, in);
-        self->t_prev_us = in->t_us - CB_WBC_PERIOD_US;
-    }
-    memset(out, 0, sizeof *out);
+    return bad;
+}
+
+/* 2. ZMP feedback on the CoM reference and the critically damped reference model */
+static void zmp_feedback(posbal_t *self, const posbal_input_t *in, double dt, const double p_s[2],
+                         double p_m[2], posbal_output_t *out)
+{
     const posbal_config_t *c = &self->cfg;
-    double dt = (double)(in->t_us - self->t_prev_us) * 1e-6;
-    if (bad || !(dt > 0.0)) {
-        out->status = bad ? CB_ERR_NAN : CB_ERR_ARG; /* hold the references */
-        memcpy(out->q_des_rad, self->q_ref, sizeof out->q_des_rad);
-        return out->status;
-    }
-    self->t_prev_us = in->t_us;
-    dt = dt > 0.01 ? 0.01 : dt;
-
-    /* 1. sensed ZMP (foot F/T sensors) */
-    double p_s[2] = {0, 0};
-    out->zmp_valid = (uint8_t)sensed_zmp(self, in, p_s, out->fz_N);
-
-    /* 2. ZMP feedback on the CoM reference ([13] as described in §V-A). The ZMP that the
-     * reference motion produces by itself, cart-table model of [12]/[13]:
-     *     p_model = r_d - (z_c / g) r''_d,
-     * so d = p_sensed - p_model is the part of the ZMP the reference does not explain
-     * (external force, model error, servo sag). */
     const double a_f = 1.0 - exp(-2.0 * M_PI * c->zmp_filter_hz * dt);
-    double p_m[2], tgt[2];
+    double tgt[2];
     for (int i = 0; i < 2; ++i) {
         p_m[i] = self->r_d[i] - self->z_c / POSBAL_G * self->a_d[i];
         if (out->zmp_valid && in->balance) {
@@ -386,13 +363,13 @@ cb_status_t posbal_step(posbal_t *self, const posbal_input_t *in, posbal_output_
         out->zmp_err_f_m[i] = self->d_f[i];
         out->com_tgt_m[i] = tgt[i];
     }
-    self->v_d[2] = self->a_d[2] = 0.0; /* height held */
+}
 
-    /* 4. ground reaction force control ([13]; [K10]'s discrete form), while balancing and
-     * while the sensors see the robot standing. It tracks the model's ZMP p_model (the
-     * desired ZMP of [13]; ZMP feedback above moves the model): p_model's lateral position
-     * between the sole centres shares the sensed total normal force between the soles
-     * (alpha: share of the left sole), its x is each sole's own CoP target. */
+/* 4. ground reaction force control: foot force difference and foot damping */
+static void grf_control(posbal_t *self, const posbal_input_t *in, const double p_m[2], double dt,
+                        posbal_output_t *out)
+{
+    const posbal_config_t *c = &self->cfg;
     const double fz_tot = out->fz_N[0] + out->fz_N[1];
     if (in->balance && fz_tot > 2.0 * c->fz_min_N) {
         const double yr = self->foot0_m[0][1], yl = self->foot0_m[1][1];
@@ -425,8 +402,13 @@ cb_status_t posbal_step(posbal_t *self, const posbal_input_t *in, posbal_output_
         self->dz = 0.0;
         memset(self->th, 0, sizeof self->th);
     }
-    /* 5. body inclination control: measured pelvis roll/pitch (IMU) against the reference's
-     * (R = Rz Ry Rx: pitch = -asin R31, roll = atan2(R32, R33)) */
+}
+
+/* 5. body inclination control; Rb_des: the pelvis target */
+static void body_inclination(posbal_t *self, const posbal_input_t *in, double dt,
+                             posbal_output_t *out, double Rb_des[9])
+{
+    const posbal_config_t *c = &self->cfg;
     if (in->balance) {
         const double ref_rp[2] = {atan2(self->R[7], self->R[8]), -asin(clampd(self->R[6], -1, 1))};
         for (int a = 0; a < 2; ++a) {
@@ -440,17 +422,21 @@ cb_status_t posbal_step(posbal_t *self, const posbal_input_t *in, posbal_output_
     }
     out->body_rot_rad[0] = self->phi[0];
     out->body_rot_rad[1] = self->phi[1];
-    double Rb_des[9];
     {
         /* pelvis target: R0 turned by phi about the world x (roll) and y (pitch) axes */
         const double w[3] = {self->phi[0], self->phi[1], 0.0};
-        memcpy(Rb_des, self->R0, sizeof Rb_des);
+        memcpy(Rb_des, self->R0, sizeof self->R0);
         rotate_world(Rb_des, w);
     }
+}
+
+/* the sole targets of (43) from the force control's dz and foot rotations */
+static void sole_targets(const posbal_t *self, posbal_output_t *out, double foot_des[2][3],
+                         double footR_des[2][9])
+{
     out->foot_dz_m = self->dz;
     memcpy(out->foot_rot_rad, self->th, sizeof out->foot_rot_rad);
     /* the sole targets of (43): heights apart by dz, orientations rotated in the sole frame */
-    double foot_des[2][3], footR_des[2][9];
     for (int s = 0; s < 2; ++s) {
         memcpy(foot_des[s], self->foot0_m[s], sizeof foot_des[s]);
         foot_des[s][2] += (s == 1 ? 0.5 : -0.5) * self->dz;
@@ -459,12 +445,14 @@ cb_status_t posbal_step(posbal_t *self, const posbal_input_t *in, posbal_output_
         const double Rl[9] = {cp, 0.0, sp, sr * sp, cr, -sr * cp, -cr * sp, sr, cr * cp};
         cb_m3_mul(self->footR0[s], Rl, footR_des[s]); /* Rx(roll) Ry(pitch), sole frame */
     }
+}
 
-    /* 3. (43) on the reference model: rows = sole positions relative to the CoM (their
-     * desired rate is -r'_d, [33]'s "-r'_P"), sole orientations and pelvis orientation held;
-     * each with the closed-loop IK error term clik * (desired - current). */
+/* 3. (43)'s task rows x' and J on the reference model. @return the largest task error */
+static double task_rows(posbal_t *self, double foot_des[2][3], double footR_des[2][9],
+                        const double Rb_des[9], double xdot[POSBAL_N_ROWS])
+{
+    const posbal_config_t *c = &self->cfg;
     wbc_kin_fk(&self->kin, self->q_ref);
-    double xdot[POSBAL_N_ROWS];
     double *J = self->J;
     memset(J, 0, sizeof self->J);
     double emax = 0.0;
@@ -516,7 +504,15 @@ cb_status_t posbal_step(posbal_t *self, const posbal_input_t *in, posbal_output_
             J[(12 + r) * POSBAL_N_SOLVE + r] = 1.0;
         }
     }
-    out->task_err_max = emax;
+    return emax;
+}
+
+/* (43): q' = J_P# x' + (I - J_P# J_P) z, weighted, damped; *scale_out: the rate limit */
+static cb_status_t solve_rates(posbal_t *self, const double xdot[POSBAL_N_ROWS],
+                               double qd[POSBAL_N_SOLVE], double *scale_out, posbal_output_t *out)
+{
+    const posbal_config_t *c = &self->cfg;
+    const double *J = self->J;
     /* W: (43)'s weighting. waist ([13]): legs cheap, torso expensive; trunk ([12]): reverse */
     double winv[POSBAL_N_SOLVE];
     for (int u = 0; u < POSBAL_N_SOLVE; ++u) {
@@ -558,7 +554,6 @@ cb_status_t posbal_step(posbal_t *self, const posbal_input_t *in, posbal_output_
         memcpy(out->q_des_rad, self->q_ref, sizeof out->q_des_rad);
         return out->status;
     }
-    double qd[POSBAL_N_SOLVE];
     double scale = 1.0;
     for (int u = 0; u < POSBAL_N_SOLVE; ++u) {
         double s = z[u];
@@ -570,7 +565,14 @@ cb_status_t posbal_step(posbal_t *self, const posbal_input_t *in, posbal_output_
             scale = c->dq_max_rad_s / fabs(s);
         }
     }
-    out->rate_limited = scale < 1.0;
+    *scale_out = scale;
+    return CB_OK;
+}
+
+/* integrate the reference (joints within their limits, the pelvis attitude) */
+static void integrate(posbal_t *self, const double qd[POSBAL_N_SOLVE], double scale, double dt,
+                      posbal_output_t *out)
+{
     /* integrate the reference: joints, and the pelvis attitude the feet constraints imply */
     double w[3];
     for (int r = 0; r < 3; ++r) {
@@ -591,6 +593,71 @@ cb_status_t posbal_step(posbal_t *self, const posbal_input_t *in, posbal_output_
     for (int i = 0; i < 3; ++i) {
         out->com_ref_m[i] = self->r_d[i];
     }
+}
+
+cb_status_t posbal_step(posbal_t *self, const posbal_input_t *in, posbal_output_t *out)
+{
+    if (self == NULL || in == NULL || out == NULL) {
+        return CB_ERR_ARG;
+    }
+    const int bad = inputs_bad(in);
+    if (!self->started && bad) {
+        memset(out, 0, sizeof *out);
+        out->status = CB_ERR_NAN;
+        return CB_ERR_NAN; /* nothing to hold yet: the caller keeps the boards off */
+    }
+    if (!self->started) {
+        start(self, in);
+        self->t_prev_us = in->t_us - CB_WBC_PERIOD_US;
+    }
+    memset(out, 0, sizeof *out);
+    double dt = (double)(in->t_us - self->t_prev_us) * 1e-6;
+    if (bad || !(dt > 0.0)) {
+        out->status = bad ? CB_ERR_NAN : CB_ERR_ARG; /* hold the references */
+        memcpy(out->q_des_rad, self->q_ref, sizeof out->q_des_rad);
+        return out->status;
+    }
+    self->t_prev_us = in->t_us;
+    dt = dt > 0.01 ? 0.01 : dt;
+
+    /* 1. sensed ZMP (foot F/T sensors) */
+    double p_s[2] = {0, 0};
+    out->zmp_valid = (uint8_t)sensed_zmp(self, in, p_s, out->fz_N);
+
+    /* 2. ZMP feedback on the CoM reference ([13] as described in §V-A). The ZMP that the
+     * reference motion produces by itself, cart-table model of [12]/[13]:
+     *     p_model = r_d - (z_c / g) r''_d,
+     * so d = p_sensed - p_model is the part of the ZMP the reference does not explain
+     * (external force, model error, servo sag). */
+    double p_m[2];
+    zmp_feedback(self, in, dt, p_s, p_m, out);
+    self->v_d[2] = self->a_d[2] = 0.0; /* height held */
+
+    /* 4. ground reaction force control ([13]; [K10]'s discrete form), while balancing and
+     * while the sensors see the robot standing. It tracks the model's ZMP p_model (the
+     * desired ZMP of [13]; ZMP feedback above moves the model): p_model's lateral position
+     * between the sole centres shares the sensed total normal force between the soles
+     * (alpha: share of the left sole), its x is each sole's own CoP target. */
+    grf_control(self, in, p_m, dt, out);
+    /* 5. body inclination control: measured pelvis roll/pitch (IMU) against the reference's
+     * (R = Rz Ry Rx: pitch = -asin R31, roll = atan2(R32, R33)) */
+    double Rb_des[9];
+    body_inclination(self, in, dt, out, Rb_des);
+    double foot_des[2][3], footR_des[2][9];
+    sole_targets(self, out, foot_des, footR_des);
+
+    /* 3. (43) on the reference model: rows = sole positions relative to the CoM (their
+     * desired rate is -r'_d, [33]'s "-r'_P"), sole orientations and pelvis orientation held;
+     * each with the closed-loop IK error term clik * (desired - current). */
+    double xdot[POSBAL_N_ROWS];
+    out->task_err_max = task_rows(self, foot_des, footR_des, Rb_des, xdot);
+    double qd[POSBAL_N_SOLVE], scale = 1.0;
+    const cb_status_t st = solve_rates(self, xdot, qd, &scale, out);
+    if (st != CB_OK) {
+        return st;
+    }
+    out->rate_limited = scale < 1.0;
+    integrate(self, qd, scale, dt, out);
     out->status = CB_OK;
     return CB_OK;
 }

@@ -76,32 +76,24 @@ cb_status_t op_script_load(op_script_t *s, const char *path, char *err, int err_
     return st;
 }
 
-cb_status_t op_script_from_scenario(op_script_t *s, const cb_scenario_t *sc, char *err, int err_len)
+/* "commands": the timeline. @return CB_OK or CB_ERR_RANGE with err set */
+static cb_status_t parse_commands(op_script_t *tmp, const cJSON *root, char *err, int err_len)
 {
-    memset(s, 0, sizeof *s);
-    wbc_config_default(&s->wbc_defaults);
-    if (sc->root == NULL) {
-        return CB_OK;
-    }
-    const cJSON *root = sc->root;
-    op_script_t tmp; /* filled completely, copied out only when valid */
-    memset(&tmp, 0, sizeof tmp);
-    wbc_config_default(&tmp.wbc_defaults);
     cb_status_t st = CB_OK;
     const cJSON *it;
     cJSON_ArrayForEach(it, cJSON_GetObjectItemCaseSensitive(root, "commands"))
     {
-        if (tmp.n_cmds >= OP_MAX_CMDS) {
+        if (tmp->n_cmds >= OP_MAX_CMDS) {
             snprintf(err, (size_t)err_len, "more than %d commands", OP_MAX_CMDS);
             st = CB_ERR_RANGE;
             break;
         }
-        op_cmd_t *c = &tmp.cmd[tmp.n_cmds];
+        op_cmd_t *c = &tmp->cmd[tmp->n_cmds];
         double t = num(it, "t_s", NAN);
         if (!isfinite(t) || t < 0 || t > OP_MAX_TIME_S ||
-            (tmp.n_cmds && t * 1e6 < (double)tmp.cmd[tmp.n_cmds - 1].t_us)) {
+            (tmp->n_cmds && t * 1e6 < (double)tmp->cmd[tmp->n_cmds - 1].t_us)) {
             snprintf(err, (size_t)err_len, "commands[%d].t_s missing, negative or out of order",
-                     tmp.n_cmds);
+                     tmp->n_cmds);
             st = CB_ERR_RANGE;
             break;
         }
@@ -111,7 +103,7 @@ cb_status_t op_script_from_scenario(op_script_t *s, const cb_scenario_t *sc, cha
         if (m != NULL) {
             int mv = cJSON_IsString(m) ? mode_of(m->valuestring) : -1;
             if (mv < 0) {
-                snprintf(err, (size_t)err_len, "commands[%d].mode unknown", tmp.n_cmds);
+                snprintf(err, (size_t)err_len, "commands[%d].mode unknown", tmp->n_cmds);
                 st = CB_ERR_RANGE;
                 break;
             }
@@ -119,7 +111,7 @@ cb_status_t op_script_from_scenario(op_script_t *s, const cb_scenario_t *sc, cha
         }
         c->ramp_s = num(it, "ramp_s", 0.0);
         if (!(c->ramp_s >= 0.0 && c->ramp_s <= OP_MAX_TIME_S)) {
-            snprintf(err, (size_t)err_len, "commands[%d].ramp_s outside [0, %g] s", tmp.n_cmds,
+            snprintf(err, (size_t)err_len, "commands[%d].ramp_s outside [0, %g] s", tmp->n_cmds,
                      OP_MAX_TIME_S);
             st = CB_ERR_RANGE;
             break;
@@ -131,7 +123,7 @@ cb_status_t op_script_from_scenario(op_script_t *s, const cb_scenario_t *sc, cha
                 task_slot(cJSON_GetStringValue(cJSON_GetObjectItemCaseSensitive(task, "frame")));
             if (c->task < 0 || vec3(task, "offset_m", c->task_offset_m) < 0) {
                 snprintf(err, (size_t)err_len, "commands[%d].task: unknown frame or bad offset_m",
-                         tmp.n_cmds);
+                         tmp->n_cmds);
                 st = CB_ERR_RANGE;
                 break;
             }
@@ -141,18 +133,26 @@ cb_status_t op_script_from_scenario(op_script_t *s, const cb_scenario_t *sc, cha
         c->has_offset = vec3(it, "com_offset_m", c->offset_m);
         if (c->has_offset < 0) {
             snprintf(err, (size_t)err_len, "commands[%d].com_offset_m must be [x, y, z]",
-                     tmp.n_cmds);
+                     tmp->n_cmds);
             st = CB_ERR_RANGE;
             break;
         }
-        tmp.n_cmds++;
+        tmp->n_cmds++;
     }
+    return st;
+}
+
+/* "trajectories" (parsed while st is CB_OK). @return st, or CB_ERR_RANGE with err set */
+static cb_status_t parse_trajectories(op_script_t *tmp, const cJSON *root, cb_status_t st,
+                                      char *err, int err_len)
+{
+    const cJSON *it;
     cJSON_ArrayForEach(it, cJSON_GetObjectItemCaseSensitive(root, "trajectories"))
     {
-        if (st != CB_OK || tmp.n_traj >= OP_MAX_TRAJ) {
+        if (st != CB_OK || tmp->n_traj >= OP_MAX_TRAJ) {
             break;
         }
-        op_traj_t *tr = &tmp.traj[tmp.n_traj++];
+        op_traj_t *tr = &tmp->traj[tmp->n_traj++];
         const double t0 = num(it, "t_s", 0.0), t1 = num(it, "t_stop_s", 1e3);
         const int times_ok = t0 >= 0.0 && t0 <= OP_MAX_TIME_S && t1 >= 0.0 && t1 <= OP_MAX_TIME_S;
         tr->t0_us = times_ok ? llround(t0 * 1e6) : 0;
@@ -181,10 +181,18 @@ cb_status_t op_script_from_scenario(op_script_t *s, const cb_scenario_t *sc, cha
             bad = 1;
         }
         if (bad || !times_ok || !(tr->freq_hz >= 0.0 && tr->freq_hz <= OP_MAX_FREQ_HZ)) {
-            snprintf(err, (size_t)err_len, "trajectories[%d] malformed", tmp.n_traj - 1);
+            snprintf(err, (size_t)err_len, "trajectories[%d] malformed", tmp->n_traj - 1);
             st = CB_ERR_RANGE;
         }
     }
+    return st;
+}
+
+/* "wbc_flags". @return st, or CB_ERR_RANGE with err set */
+static cb_status_t parse_flags(op_script_t *tmp, const cJSON *root, cb_status_t st, char *err,
+                               int err_len)
+{
+    const cJSON *it;
     static const struct {
         const char *name;
         uint32_t bit;
@@ -211,35 +219,60 @@ cb_status_t op_script_from_scenario(op_script_t *s, const cb_scenario_t *sc, cha
             st = CB_ERR_RANGE;
             break;
         }
-        tmp.wbc_flags |= flag_names[k].bit;
+        tmp->wbc_flags |= flag_names[k].bit;
     }
+    return st;
+}
+
+/* "normal_weights" and "gains" (while st is CB_OK). @return st, or CB_ERR_RANGE */
+static cb_status_t parse_weights_gains(op_script_t *tmp, const cJSON *root, cb_status_t st,
+                                       char *err, int err_len)
+{
     /* footnote 2 weights W_jj of the preset contacts on (22) (used with NORMAL_WEIGHT) */
     const cJSON *nw = cJSON_GetObjectItemCaseSensitive(root, "normal_weights");
     if (nw != NULL && st == CB_OK) {
-        if (!cJSON_IsArray(nw) || cJSON_GetArraySize(nw) != tmp.wbc_defaults.n_contacts) {
+        if (!cJSON_IsArray(nw) || cJSON_GetArraySize(nw) != tmp->wbc_defaults.n_contacts) {
             snprintf(err, (size_t)err_len, "normal_weights: expected %d numbers (one per contact)",
-                     tmp.wbc_defaults.n_contacts);
+                     tmp->wbc_defaults.n_contacts);
             st = CB_ERR_RANGE;
         }
-        for (int i = 0; st == CB_OK && i < tmp.wbc_defaults.n_contacts; ++i) {
+        for (int i = 0; st == CB_OK && i < tmp->wbc_defaults.n_contacts; ++i) {
             const cJSON *e = cJSON_GetArrayItem(nw, i);
             if (!cJSON_IsNumber(e) || !isfinite(e->valuedouble) || !(e->valuedouble > 0.0)) {
                 snprintf(err, (size_t)err_len, "normal_weights[%d] must be a number > 0", i);
                 st = CB_ERR_RANGE;
             } else {
-                tmp.wbc_defaults.normal_weight[i] = e->valuedouble;
+                tmp->wbc_defaults.normal_weight[i] = e->valuedouble;
             }
         }
     }
     const cJSON *g = cJSON_GetObjectItemCaseSensitive(root, "gains");
     if (g != NULL && st == CB_OK) {
-        const wbc_config_t *d = &tmp.wbc_defaults;
-        tmp.have_gains = 1;
-        tmp.kp_com_N_m[0] = tmp.kp_com_N_m[1] = num(g, "kp_com_xy_N_m", d->kp_com_xy_N_m);
-        tmp.kd_com_N_s_m[0] = tmp.kd_com_N_s_m[1] = num(g, "kd_com_xy_N_s_m", d->kd_com_xy_N_s_m);
-        tmp.kp_com_N_m[2] = num(g, "kp_com_z_N_m", d->kp_com_z_N_m);
-        tmp.kd_com_N_s_m[2] = num(g, "kd_com_z_N_s_m", d->kd_com_z_N_s_m);
+        const wbc_config_t *d = &tmp->wbc_defaults;
+        tmp->have_gains = 1;
+        tmp->kp_com_N_m[0] = tmp->kp_com_N_m[1] = num(g, "kp_com_xy_N_m", d->kp_com_xy_N_m);
+        tmp->kd_com_N_s_m[0] = tmp->kd_com_N_s_m[1] = num(g, "kd_com_xy_N_s_m", d->kd_com_xy_N_s_m);
+        tmp->kp_com_N_m[2] = num(g, "kp_com_z_N_m", d->kp_com_z_N_m);
+        tmp->kd_com_N_s_m[2] = num(g, "kd_com_z_N_s_m", d->kd_com_z_N_s_m);
     }
+    return st;
+}
+
+cb_status_t op_script_from_scenario(op_script_t *s, const cb_scenario_t *sc, char *err, int err_len)
+{
+    memset(s, 0, sizeof *s);
+    wbc_config_default(&s->wbc_defaults);
+    if (sc->root == NULL) {
+        return CB_OK;
+    }
+    const cJSON *root = sc->root;
+    op_script_t tmp; /* filled completely, copied out only when valid */
+    memset(&tmp, 0, sizeof tmp);
+    wbc_config_default(&tmp.wbc_defaults);
+    cb_status_t st = parse_commands(&tmp, root, err, err_len);
+    st = parse_trajectories(&tmp, root, st, err, err_len);
+    st = parse_flags(&tmp, root, st, err, err_len);
+    st = parse_weights_gains(&tmp, root, st, err, err_len);
     if (st == CB_OK) {
         *s = tmp;
     }

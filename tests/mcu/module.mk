@@ -7,10 +7,10 @@ $(eval $(call add_prog,jgolden_gen,tests/mcu/jgolden_gen.c tests/joint/jl_plant.
 $(eval $(call add_prog,jgolden_cmp,tests/mcu/jgolden_cmp.c,,))
 # The joint board app and the replay board built for the host (same sources as the M4F image).
 $(OUT)/obj/firmware/apps/joint_board_main.o: CFLAGS += -Dmain=cb_app_main
-$(eval $(call add_prog,cb_joint_replay_host,firmware/apps/joint_board_main.c firmware/replay/board_replay.c firmware/port/mcu/cm_can_mailbox.c tests/mcu/cm_hostio_posix.c,cbjoint cbcan cbmodel cbcommon,))
+$(eval $(call add_prog,cb_joint_replay_host,firmware/apps/joint_board_main.c firmware/replay/board_replay.c firmware/port/mcu/cm_can_mailbox.c firmware/port/mcu/cm_board_util.c tests/mcu/cm_hostio_posix.c,cbjoint cbcan cbmodel cbcommon,))
 # The WBC board app and its QEMU board built for the host (same sources as the M7 board image).
 $(OUT)/obj/firmware/apps/wbc_board_main.o: CFLAGS += -Dmain=cb_app_main
-$(eval $(call add_prog,cb_wbc_board_host,firmware/apps/wbc_board_main.c firmware/port/mcu/board_wbc_qemu.c firmware/port/mcu/cm_can_mailbox.c tests/mcu/cm_hostio_posix.c,cbwbcboard cbcommand cbwbc cbmath cbcan cbmodel cbcommon,))
+$(eval $(call add_prog,cb_wbc_board_host,firmware/apps/wbc_board_main.c firmware/port/mcu/board_wbc_qemu.c firmware/port/mcu/cm_can_mailbox.c firmware/port/mcu/cm_board_util.c tests/mcu/cm_hostio_posix.c,cbwbcboard cbcommand cbwbc cbmath cbcan cbmodel cbcommon,))
 
 .PHONY: test-mcu
 test-mcu: $(STAMP_SETUP)

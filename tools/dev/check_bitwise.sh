@@ -13,6 +13,8 @@
 #   wbc_overrun_5   WBC tick 5 ticks late at 1.5 s: held commands, missed ticks (faults.yaml)
 #   can_loss_r_leg  5 % bursty frame loss on r_leg from 1.5 s: silent/recovered boards
 #   supply_15MPa    supply drop to 15 MPa over 0.5 s: torque-limit scaling (faults.yaml)
+#   posbal_sanity   the position-based baseline (controller "position"), its whole scenario
+# CB_BITWISE_CASES="a b" limits the run to those cases (e.g. to record one new baseline).
 # Each fault case is push_back's first 6 s with the case's faults (tools/hil/faults.py).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -40,7 +42,7 @@ for cs, s in faults.scenarios(c, base):
         s["name"] = want[cs["name"]]
         json.dump(s, open(f"{out}/{want[cs['name']]}.json", "w"), indent=1)
 PY
-cases="push_back board_dead_leg wbc_overrun_5 can_loss_r_leg supply_15MPa"
+cases=${CB_BITWISE_CASES:-"push_back board_dead_leg wbc_overrun_5 can_loss_r_leg supply_15MPa posbal_sanity"}
 run_one() {
     local name=$1 scen=$1
     [ -f "$work/$name.json" ] && scen="$work/$name.json"
@@ -65,7 +67,7 @@ files="truth.bin wbc.rec wbc_in.bin wbc_hil.bin faults_wbc.jsonl"
 if [ "$mode" = record ]; then
     for c in $cases; do
         mkdir -p "$dir/$c"
-        for f in $files; do cp "$work/$c/$f" "$dir/$c/$f"; done
+        for f in $files; do cp "$work/$c/$f" "$dir/$c/$f" 2>/dev/null || : >"$dir/$c/$f"; done
         cp "$work/$c.log" "$dir/$c/run.log"
     done
     echo "baseline recorded in $dir"

@@ -14,12 +14,12 @@
  * Command line: <name> [TICKS] (default 3000 ticks = 3 s). */
 #include <string.h>
 
+#include "cm_board_util.h"
 #include "cm_can_mailbox.h"
 #include "cm_hostio.h"
 #include "port/cb_board.h"
 #include "port/cb_board_wbc.h"
 
-#define N_COST 4
 #define SILENT_JOINT CB_J_R_ELBOW
 #define FAULT_JOINT CB_J_L_KNEE
 
@@ -27,38 +27,6 @@ static cm_can_mailbox_t s_mb[CB_CAN_N_BUSES];
 static uint8_t s_state_seq[CB_N_JOINTS];
 static int64_t s_now_us;
 static uint32_t s_tick, s_ticks, s_overruns, s_faults;
-static struct {
-    const char *name;
-    uint32_t n, max;
-    uint64_t sum;
-} s_cost[N_COST];
-
-/* "<key> <v0> <v1> ..." with integers only (no printf on the target) */
-static void put_ints(const char *key, const int64_t *v, int n)
-{
-    char buf[240];
-    size_t len = strlen(key);
-    memcpy(buf, key, len);
-    for (int i = 0; i < n; ++i) {
-        buf[len++] = ' ';
-        uint64_t u = v[i] < 0 ? (uint64_t)(-(v[i] + 1)) + 1u : (uint64_t)v[i];
-        if (v[i] < 0) {
-            buf[len++] = '-';
-        }
-        char digits[21];
-        int k = 0;
-        do {
-            digits[k++] = (char)('0' + (int)(u % 10u));
-            u /= 10u;
-        } while (u != 0u);
-        while (k > 0) {
-            buf[len++] = digits[--k];
-        }
-    }
-    buf[len++] = '\n';
-    buf[len] = '\0';
-    cm_io_puts(buf);
-}
 
 int cb_board_init(uint32_t tick_period_us)
 {
@@ -83,14 +51,7 @@ int cb_board_init(uint32_t tick_period_us)
         cm_can_mb_init(&s_mb[b]);
     }
     const int rc = cm_timer_start(tick_period_us);
-#if defined(__arm__)
-    /* calibration of the cost counter: a loop of exactly 2 x 50000 instructions */
-    const uint32_t c0 = cm_timer_cycles();
-    uint32_t n = 50000u;
-    __asm__ volatile("1: subs %0, %0, #1\n\tbne 1b" : "+r"(n) : : "cc");
-    const int64_t calib = (int64_t)cm_timer_since(c0);
-    put_ints("calib: insn_loop_100000", &calib, 1);
-#endif
+    cm_cost_calibrate(); /* the cost counter's calibration */
     return rc;
 }
 
@@ -178,47 +139,16 @@ void cb_board_wbc_fault(const cb_board_wbc_fault_t *f)
 {
     const int64_t v[9] = {f->t_us, f->seq,        f->kind,   f->target,      f->reaction,
                           f->mode, f->latency_us, f->detail, (int64_t)f->msg};
-    put_ints("fault:", v, 9);
+    cm_put_ints("fault:", v, 9);
     s_faults++;
-}
-
-void cb_board_cost(const char *section, uint32_t cycles)
-{
-    for (int k = 0; k < N_COST; ++k) {
-        if (s_cost[k].name == NULL) {
-            s_cost[k].name = section;
-        }
-        if (s_cost[k].name == section) {
-            s_cost[k].n++;
-            s_cost[k].sum += cycles;
-            s_cost[k].max = cycles > s_cost[k].max ? cycles : s_cost[k].max;
-            return;
-        }
-    }
-}
-
-void cb_board_log(const char *line)
-{
-    cm_io_puts(line);
-    cm_io_puts("\n");
 }
 
 void cb_board_halt(int code)
 {
     const int64_t t[2] = {s_tick, s_faults};
-    put_ints("board: ticks faults", t, 2);
+    cm_put_ints("board: ticks faults", t, 2);
     const int64_t o = s_overruns;
-    put_ints("board: overruns", &o, 1);
-    for (int k = 0; k < N_COST && s_cost[k].name != NULL; ++k) {
-        char key[80] = "cost: ";
-        strncat(key, s_cost[k].name, sizeof(key) - 20);
-        const size_t n = strlen(key);
-        const int64_t mx = s_cost[k].max;
-        const int64_t mean = (int64_t)(s_cost[k].sum / (s_cost[k].n ? s_cost[k].n : 1u));
-        memcpy(key + n, " max", 5);
-        put_ints(key, &mx, 1);
-        memcpy(key + n, " mean", 6);
-        put_ints(key, &mean, 1);
-    }
+    cm_put_ints("board: overruns", &o, 1);
+    cm_cost_report();
     cm_io_exit(code);
 }

@@ -17,7 +17,7 @@ MCU_LDLIBS := -Wl,--no-enum-size-warning -Wl,--start-group -lc -lm -lgcc -Wl,--e
 JOINT_M4_SRCS := firmware/apps/joint_board_main.c firmware/joint/jboard.c firmware/joint/jctl.c \
   firmware/joint/jctl_linkage.c build/gen/cb_linkage_poly.c firmware/can/cb_can_frames.c \
   firmware/can/cb_can_rx.c firmware/common/cb_status.c build/gen/cb_model.c \
-  firmware/replay/board_replay.c firmware/port/mcu/cm_can_mailbox.c \
+  firmware/replay/board_replay.c firmware/port/mcu/cm_can_mailbox.c firmware/port/mcu/cm_board_util.c \
   firmware/port/mcu/cm_semihost.c firmware/port/mcu/cm_startup.c firmware/port/mcu/cm_systick.c
 JOINT_M4_OBJS := $(patsubst %.c,$(MCU_OUT)/m4/obj/%.o,$(JOINT_M4_SRCS))
 
@@ -76,7 +76,7 @@ WBC_BOARD_M7_SRCS := firmware/apps/wbc_board_main.c firmware/wbc_board/wbc_board
   firmware/wbc/posbal.c firmware/command/cmd_sm.c firmware/command/cmd_auth.c \
   firmware/can/cb_can_frames.c firmware/can/cb_can_rx.c firmware/can/cb_can_guard.c \
   firmware/common/cb_status.c firmware/common/cb_assert.c build/gen/cb_model.c \
-  firmware/port/mcu/board_wbc_qemu.c firmware/port/mcu/cm_can_mailbox.c \
+  firmware/port/mcu/board_wbc_qemu.c firmware/port/mcu/cm_can_mailbox.c firmware/port/mcu/cm_board_util.c \
   firmware/port/mcu/cm_semihost.c firmware/port/mcu/cm_startup.c firmware/port/mcu/cm_systick.c
 WBC_BOARD_M7_OBJS := $(patsubst %.c,$(MCU_OUT)/m7b/obj/%.o,$(WBC_BOARD_M7_SRCS))
 $(MCU_OUT)/m7b/obj/%.o: %.c $(GENERATED_HEADERS) | $(STAMP_MCU) gen-headers

@@ -1,0 +1,23 @@
+/**
+ * @file cm_board_util.h
+ * @brief What the QEMU boards share (board_replay.c, board_wbc_qemu.c): integer console lines
+ *        (no printf on the target), the cost-counter calibration and the per-section cost
+ *        table behind cb_board_cost(). This file also implements cb_board_cost() and
+ *        cb_board_log() of firmware/port/cb_board.h for both.
+ */
+#ifndef CM_BOARD_UTIL_H
+#define CM_BOARD_UTIL_H
+
+#include <stdint.h>
+
+/** "<key> <v0> <v1> ...\n" to the console. */
+void cm_put_ints(const char *key, const int64_t *v, int n);
+/** "<key> <value>\n" to the console. */
+void cm_put_kv(const char *key, int64_t value);
+/** Cortex-M: prints "calib: insn_loop_100000 N", the cost of a loop of exactly 100000
+ *  instructions (N = 100000 under QEMU -icount shift=0); nothing on the host. */
+void cm_cost_calibrate(void);
+/** "cost: <section> max N" and "... mean N" for every section given to cb_board_cost(). */
+void cm_cost_report(void);
+
+#endif /* CM_BOARD_UTIL_H */
