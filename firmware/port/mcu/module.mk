@@ -16,7 +16,7 @@ MCU_LDLIBS := -Wl,--no-enum-size-warning -Wl,--start-group -lc -lm -lgcc -Wl,--e
 JOINT_M4_SRCS := firmware/apps/joint_board_main.c firmware/joint/jboard.c firmware/joint/jctl.c \
   firmware/joint/jctl_linkage.c build/gen/cb_linkage_poly.c firmware/can/cb_can_frames.c \
   firmware/can/cb_can_rx.c firmware/common/cb_status.c build/gen/cb_model.c \
-  firmware/port/mcu/board_replay.c firmware/port/mcu/cm_can_mailbox.c \
+  firmware/replay/board_replay.c firmware/port/mcu/cm_can_mailbox.c firmware/port/mcu/cm_board_util.c \
   firmware/port/mcu/cm_semihost.c firmware/port/mcu/cm_startup.c firmware/port/mcu/cm_systick.c
 JOINT_M4_OBJS := $(patsubst %.c,$(MCU_OUT)/m4/obj/%.o,$(JOINT_M4_SRCS))
 
@@ -40,7 +40,7 @@ M7_CPU := -mcpu=cortex-m7 -mthumb -mfpu=fpv5-d16 -mfloat-abi=hard
 M7_FRAME_MAX := 4096
 # wbc_step is a sequence of static step functions, one per §II-D step, each called once: inlined
 # they would share one 5.8 KB frame; kept apart, the deepest path stays within the 8 KB budget.
-WBC_CORE_SRCS := firmware/wbc/wbc.c firmware/wbc/wbc_kin.c firmware/wbc/wbc_dist.c firmware/wbc/wbc_est.c
+WBC_CORE_SRCS := firmware/wbc/wbc.c firmware/wbc/wbc_kin.c firmware/wbc/wbc_dist.c firmware/wbc/wbc_est.c firmware/math/cb_hull.c
 WBC_M7_SRCS := tests/mcu/wbc_replay.c $(WBC_CORE_SRCS) firmware/common/cb_status.c build/gen/cb_model.c \
   firmware/port/mcu/cm_semihost.c firmware/port/mcu/cm_startup.c firmware/port/mcu/cm_systick.c
 WBC_M7_OBJS := $(patsubst %.c,$(MCU_OUT)/m7/obj/%.o,$(WBC_M7_SRCS))
@@ -57,7 +57,7 @@ A64_CC := aarch64-linux-gnu-gcc
 WBC_A64_SRCS := tests/mcu/wbc_replay.c $(WBC_CORE_SRCS) firmware/common/cb_status.c build/gen/cb_model.c \
   tests/mcu/cm_hostio_posix.c
 $(MCU_OUT)/cb_wbc_a64: $(WBC_A64_SRCS) $(GENERATED_HEADERS) tests/mcu/wgolden.h \
-  firmware/port/mcu/cm_wbc_replay.h $(wildcard firmware/wbc/*.h) | $(STAMP_MCU) gen-headers
+  firmware/replay/cm_wbc_replay.h $(wildcard firmware/wbc/*.h) | $(STAMP_MCU) gen-headers
 	@mkdir -p $(@D)
 	$(A64_CC) -std=c11 $(WARN) -O2 -D_DEFAULT_SOURCE -fno-math-errno -I$(GEN) -Ifirmware -Ifirmware/common \
 	  -Itests/mcu -Dmain=cb_app_main -static -o $@ $(filter %.c,$^) -lm
@@ -71,7 +71,7 @@ WBC_BOARD_M7_SRCS := firmware/apps/wbc_board_main.c firmware/wbc_board/wbc_board
   firmware/wbc/posbal.c firmware/command/cmd_sm.c firmware/command/cmd_auth.c \
   firmware/can/cb_can_frames.c firmware/can/cb_can_rx.c firmware/can/cb_can_guard.c \
   firmware/common/cb_status.c firmware/common/cb_assert.c build/gen/cb_model.c \
-  firmware/port/mcu/board_wbc_qemu.c firmware/port/mcu/cm_can_mailbox.c \
+  firmware/port/mcu/board_wbc_qemu.c firmware/port/mcu/cm_can_mailbox.c firmware/port/mcu/cm_board_util.c \
   firmware/port/mcu/cm_semihost.c firmware/port/mcu/cm_startup.c firmware/port/mcu/cm_systick.c
 WBC_BOARD_M7_OBJS := $(patsubst %.c,$(MCU_OUT)/m7b/obj/%.o,$(WBC_BOARD_M7_SRCS))
 $(MCU_OUT)/m7b/obj/%.o: %.c $(GENERATED_HEADERS) | $(STAMP_MCU) gen-headers
