@@ -19,6 +19,7 @@
 #include <string.h>
 
 #include "cb_model.h"
+#include "math/cb_math3.h"
 
 #ifndef M_PI /* strict C11 (the bare-metal build) has no M_PI */
 #define M_PI 3.14159265358979323846
@@ -131,17 +132,6 @@ static void rpy_to_R(const double rpy[3], double R[9])
     R[8] = cp * cr;
 }
 
-static void m3_mul(const double A[9], const double B[9], double C[9])
-{
-    double T[9];
-    for (int i = 0; i < 3; ++i) {
-        for (int j = 0; j < 3; ++j) {
-            T[3 * i + j] = A[3 * i] * B[j] + A[3 * i + 1] * B[3 + j] + A[3 * i + 2] * B[6 + j];
-        }
-    }
-    memcpy(C, T, sizeof T);
-}
-
 /* Orientation error as a rotation vector (world), small-angle form: e = 1/2 sum_i r_i x rd_i
  * (Luh, Walker, Paul 1980), r_i the columns of the current R, rd_i of the desired. */
 static void orient_err(const double R[9], const double Rd[9], double e[3])
@@ -150,7 +140,7 @@ static void orient_err(const double R[9], const double Rd[9], double e[3])
     for (int i = 0; i < 3; ++i) {
         const double r[3] = {R[i], R[3 + i], R[6 + i]}, rd[3] = {Rd[i], Rd[3 + i], Rd[6 + i]};
         double c[3];
-        wbc_v3_cross(r, rd, c);
+        cb_v3_cross(r, rd, c);
         for (int k = 0; k < 3; ++k) {
             e[k] += 0.5 * c[k];
         }
@@ -160,17 +150,14 @@ static void orient_err(const double R[9], const double Rd[9], double e[3])
 /* R <- Rot(w) R, Rodrigues, w a rotation vector in the world frame */
 static void rotate_world(double R[9], const double w[3])
 {
-    const double th = sqrt(wbc_v3_dot(w, w));
+    const double th = sqrt(cb_v3_dot(w, w));
     if (th < 1e-12) {
         return;
     }
     const double u[3] = {w[0] / th, w[1] / th, w[2] / th};
-    const double c = cos(th), s = sin(th), v = 1.0 - c;
-    const double Q[9] = {
-        c + u[0] * u[0] * v,        u[0] * u[1] * v - u[2] * s, u[0] * u[2] * v + u[1] * s,
-        u[1] * u[0] * v + u[2] * s, c + u[1] * u[1] * v,        u[1] * u[2] * v - u[0] * s,
-        u[2] * u[0] * v - u[1] * s, u[2] * u[1] * v + u[0] * s, c + u[2] * u[2] * v};
-    m3_mul(Q, R, R);
+    double Q[9];
+    cb_rot_axis_angle(u, th, Q);
+    cb_m3_mul(Q, R, R);
 }
 
 /* In-place Cholesky solve of the SPD n x n system A x = b (A overwritten). 0 on success. */
@@ -235,8 +222,8 @@ static void sole_pose(const posbal_t *self, int s, double rel_com_w[3], double R
     for (int i = 0; i < 3; ++i) {
         d[i] = pb[i] - k->com_b_m[i];
     }
-    wbc_m3_mul_v(self->R, d, rel_com_w);
-    m3_mul(self->R, k->R_b[cb_soles[s].link], Rs);
+    cb_m3_mul_v(self->R, d, rel_com_w);
+    cb_m3_mul(self->R, k->R_b[cb_soles[s].link], Rs);
 }
 
 static void start(posbal_t *self, const posbal_input_t *in)
@@ -276,7 +263,7 @@ static void start(posbal_t *self, const posbal_input_t *in)
             for (int i = 0; i < 3; ++i) {
                 d[i] = cb_contacts[c].pos_m[i] - pl[i];
             }
-            wbc_m3_mul_v(self->footR0[s], d, dw);
+            cb_m3_mul_v(self->footR0[s], d, dw);
             for (int i = 0; i < 2; ++i) {
                 const double x = self->foot0_m[s][i] + dw[i];
                 self->box_lo[i] = x < self->box_lo[i] ? x : self->box_lo[i];
@@ -313,7 +300,7 @@ static int sensed_zmp(const posbal_t *self, const posbal_input_t *in, double p[2
         }
         const double cop_f[3] = {-M[1] / F[2], M[0] / F[2], 0.0};
         double cw[3];
-        wbc_m3_mul_v(self->footR0[s], cop_f, cw);
+        cb_m3_mul_v(self->footR0[s], cop_f, cw);
         for (int i = 0; i < 2; ++i) {
             acc[i] += F[2] * (self->foot0_m[s][i] + cw[i]);
         }
@@ -327,11 +314,9 @@ static int sensed_zmp(const posbal_t *self, const posbal_input_t *in, double p[2
     return 1;
 }
 
-cb_status_t posbal_step(posbal_t *self, const posbal_input_t *in, posbal_output_t *out)
+/* posbal_step's input check: 1 if any input is not finite */
+static int inputs_bad(const posbal_input_t *in)
 {
-    if (self == NULL || in == NULL || out == NULL) {
-        return CB_ERR_ARG;
-    }
     int bad = 0;
     for (int j = 0; j < CB_N_JOINTS; ++j) {
         bad |= !isfinite(in->q_rad[j]);
@@ -343,37 +328,16 @@ cb_status_t posbal_step(posbal_t *self, const posbal_input_t *in, posbal_output_
         }
     }
     bad |= !isfinite(in->com_offset_m[0]) || !isfinite(in->com_offset_m[1]);
-    if (!self->started && bad) {
-        memset(out, 0, sizeof *out);
-        out->status = CB_ERR_NAN;
-        return CB_ERR_NAN; /* nothing to hold yet: the caller keeps the boards off */
-    }
-    if (!self->started) {
-        start(self, in);
-        self->t_prev_us = in->t_us - CB_WBC_PERIOD_US;
-    }
-    memset(out, 0, sizeof *out);
+    return bad;
+}
+
+/* 2. ZMP feedback on the CoM reference and the critically damped reference model */
+static void zmp_feedback(posbal_t *self, const posbal_input_t *in, double dt, const double p_s[2],
+                         double p_m[2], posbal_output_t *out)
+{
     const posbal_config_t *c = &self->cfg;
-    double dt = (double)(in->t_us - self->t_prev_us) * 1e-6;
-    if (bad || !(dt > 0.0)) {
-        out->status = bad ? CB_ERR_NAN : CB_ERR_ARG; /* hold the references */
-        memcpy(out->q_des_rad, self->q_ref, sizeof out->q_des_rad);
-        return out->status;
-    }
-    self->t_prev_us = in->t_us;
-    dt = dt > 0.01 ? 0.01 : dt;
-
-    /* 1. sensed ZMP (foot F/T sensors) */
-    double p_s[2] = {0, 0};
-    out->zmp_valid = (uint8_t)sensed_zmp(self, in, p_s, out->fz_N);
-
-    /* 2. ZMP feedback on the CoM reference ([13] as described in §V-A). The ZMP that the
-     * reference motion produces by itself, cart-table model of [12]/[13]:
-     *     p_model = r_d - (z_c / g) r''_d,
-     * so d = p_sensed - p_model is the part of the ZMP the reference does not explain
-     * (external force, model error, servo sag). */
     const double a_f = 1.0 - exp(-2.0 * M_PI * c->zmp_filter_hz * dt);
-    double p_m[2], tgt[2];
+    double tgt[2];
     for (int i = 0; i < 2; ++i) {
         p_m[i] = self->r_d[i] - self->z_c / POSBAL_G * self->a_d[i];
         if (out->zmp_valid && in->balance) {
@@ -399,13 +363,13 @@ cb_status_t posbal_step(posbal_t *self, const posbal_input_t *in, posbal_output_
         out->zmp_err_f_m[i] = self->d_f[i];
         out->com_tgt_m[i] = tgt[i];
     }
-    self->v_d[2] = self->a_d[2] = 0.0; /* height held */
+}
 
-    /* 4. ground reaction force control ([13]; [K10]'s discrete form), while balancing and
-     * while the sensors see the robot standing. It tracks the model's ZMP p_model (the
-     * desired ZMP of [13]; ZMP feedback above moves the model): p_model's lateral position
-     * between the sole centres shares the sensed total normal force between the soles
-     * (alpha: share of the left sole), its x is each sole's own CoP target. */
+/* 4. ground reaction force control: foot force difference and foot damping */
+static void grf_control(posbal_t *self, const posbal_input_t *in, const double p_m[2], double dt,
+                        posbal_output_t *out)
+{
+    const posbal_config_t *c = &self->cfg;
     const double fz_tot = out->fz_N[0] + out->fz_N[1];
     if (in->balance && fz_tot > 2.0 * c->fz_min_N) {
         const double yr = self->foot0_m[0][1], yl = self->foot0_m[1][1];
@@ -438,8 +402,13 @@ cb_status_t posbal_step(posbal_t *self, const posbal_input_t *in, posbal_output_
         self->dz = 0.0;
         memset(self->th, 0, sizeof self->th);
     }
-    /* 5. body inclination control: measured pelvis roll/pitch (IMU) against the reference's
-     * (R = Rz Ry Rx: pitch = -asin R31, roll = atan2(R32, R33)) */
+}
+
+/* 5. body inclination control; Rb_des: the pelvis target */
+static void body_inclination(posbal_t *self, const posbal_input_t *in, double dt,
+                             posbal_output_t *out, double Rb_des[9])
+{
+    const posbal_config_t *c = &self->cfg;
     if (in->balance) {
         const double ref_rp[2] = {atan2(self->R[7], self->R[8]), -asin(clampd(self->R[6], -1, 1))};
         for (int a = 0; a < 2; ++a) {
@@ -453,31 +422,37 @@ cb_status_t posbal_step(posbal_t *self, const posbal_input_t *in, posbal_output_
     }
     out->body_rot_rad[0] = self->phi[0];
     out->body_rot_rad[1] = self->phi[1];
-    double Rb_des[9];
     {
         /* pelvis target: R0 turned by phi about the world x (roll) and y (pitch) axes */
         const double w[3] = {self->phi[0], self->phi[1], 0.0};
-        memcpy(Rb_des, self->R0, sizeof Rb_des);
+        memcpy(Rb_des, self->R0, sizeof self->R0);
         rotate_world(Rb_des, w);
     }
+}
+
+/* the sole targets of (43) from the force control's dz and foot rotations */
+static void sole_targets(const posbal_t *self, posbal_output_t *out, double foot_des[2][3],
+                         double footR_des[2][9])
+{
     out->foot_dz_m = self->dz;
     memcpy(out->foot_rot_rad, self->th, sizeof out->foot_rot_rad);
     /* the sole targets of (43): heights apart by dz, orientations rotated in the sole frame */
-    double foot_des[2][3], footR_des[2][9];
     for (int s = 0; s < 2; ++s) {
         memcpy(foot_des[s], self->foot0_m[s], sizeof foot_des[s]);
         foot_des[s][2] += (s == 1 ? 0.5 : -0.5) * self->dz;
         const double cr = cos(self->th[s][0]), sr = sin(self->th[s][0]);
         const double cp = cos(self->th[s][1]), sp = sin(self->th[s][1]);
         const double Rl[9] = {cp, 0.0, sp, sr * sp, cr, -sr * cp, -cr * sp, sr, cr * cp};
-        m3_mul(self->footR0[s], Rl, footR_des[s]); /* Rx(roll) Ry(pitch), sole frame */
+        cb_m3_mul(self->footR0[s], Rl, footR_des[s]); /* Rx(roll) Ry(pitch), sole frame */
     }
+}
 
-    /* 3. (43) on the reference model: rows = sole positions relative to the CoM (their
-     * desired rate is -r'_d, [33]'s "-r'_P"), sole orientations and pelvis orientation held;
-     * each with the closed-loop IK error term clik * (desired - current). */
+/* 3. (43)'s task rows x' and J on the reference model. @return the largest task error */
+static double task_rows(posbal_t *self, double foot_des[2][3], double footR_des[2][9],
+                        const double Rb_des[9], double xdot[POSBAL_N_ROWS])
+{
+    const posbal_config_t *c = &self->cfg;
     wbc_kin_fk(&self->kin, self->q_ref);
-    double xdot[POSBAL_N_ROWS];
     double *J = self->J;
     memset(J, 0, sizeof self->J);
     double emax = 0.0;
@@ -514,7 +489,7 @@ cb_status_t posbal_step(posbal_t *self, const posbal_input_t *in, posbal_output_
                 continue;
             }
             double aw[3];
-            wbc_m3_mul_v(self->R, self->kin.a_b[j], aw);
+            cb_m3_mul_v(self->R, self->kin.a_b[j], aw);
             for (int r = 0; r < 3; ++r) {
                 J[(6 + 3 * s + r) * POSBAL_N_SOLVE + u] = aw[r];
             }
@@ -529,7 +504,15 @@ cb_status_t posbal_step(posbal_t *self, const posbal_input_t *in, posbal_output_
             J[(12 + r) * POSBAL_N_SOLVE + r] = 1.0;
         }
     }
-    out->task_err_max = emax;
+    return emax;
+}
+
+/* (43): q' = J_P# x' + (I - J_P# J_P) z, weighted, damped; *scale_out: the rate limit */
+static cb_status_t solve_rates(posbal_t *self, const double xdot[POSBAL_N_ROWS],
+                               double qd[POSBAL_N_SOLVE], double *scale_out, posbal_output_t *out)
+{
+    const posbal_config_t *c = &self->cfg;
+    const double *J = self->J;
     /* W: (43)'s weighting. waist ([13]): legs cheap, torso expensive; trunk ([12]): reverse */
     double winv[POSBAL_N_SOLVE];
     for (int u = 0; u < POSBAL_N_SOLVE; ++u) {
@@ -571,7 +554,6 @@ cb_status_t posbal_step(posbal_t *self, const posbal_input_t *in, posbal_output_
         memcpy(out->q_des_rad, self->q_ref, sizeof out->q_des_rad);
         return out->status;
     }
-    double qd[POSBAL_N_SOLVE];
     double scale = 1.0;
     for (int u = 0; u < POSBAL_N_SOLVE; ++u) {
         double s = z[u];
@@ -583,7 +565,14 @@ cb_status_t posbal_step(posbal_t *self, const posbal_input_t *in, posbal_output_
             scale = c->dq_max_rad_s / fabs(s);
         }
     }
-    out->rate_limited = scale < 1.0;
+    *scale_out = scale;
+    return CB_OK;
+}
+
+/* integrate the reference (joints within their limits, the pelvis attitude) */
+static void integrate(posbal_t *self, const double qd[POSBAL_N_SOLVE], double scale, double dt,
+                      posbal_output_t *out)
+{
     /* integrate the reference: joints, and the pelvis attitude the feet constraints imply */
     double w[3];
     for (int r = 0; r < 3; ++r) {
@@ -604,6 +593,71 @@ cb_status_t posbal_step(posbal_t *self, const posbal_input_t *in, posbal_output_
     for (int i = 0; i < 3; ++i) {
         out->com_ref_m[i] = self->r_d[i];
     }
+}
+
+cb_status_t posbal_step(posbal_t *self, const posbal_input_t *in, posbal_output_t *out)
+{
+    if (self == NULL || in == NULL || out == NULL) {
+        return CB_ERR_ARG;
+    }
+    const int bad = inputs_bad(in);
+    if (!self->started && bad) {
+        memset(out, 0, sizeof *out);
+        out->status = CB_ERR_NAN;
+        return CB_ERR_NAN; /* nothing to hold yet: the caller keeps the boards off */
+    }
+    if (!self->started) {
+        start(self, in);
+        self->t_prev_us = in->t_us - CB_WBC_PERIOD_US;
+    }
+    memset(out, 0, sizeof *out);
+    double dt = (double)(in->t_us - self->t_prev_us) * 1e-6;
+    if (bad || !(dt > 0.0)) {
+        out->status = bad ? CB_ERR_NAN : CB_ERR_ARG; /* hold the references */
+        memcpy(out->q_des_rad, self->q_ref, sizeof out->q_des_rad);
+        return out->status;
+    }
+    self->t_prev_us = in->t_us;
+    dt = dt > 0.01 ? 0.01 : dt;
+
+    /* 1. sensed ZMP (foot F/T sensors) */
+    double p_s[2] = {0, 0};
+    out->zmp_valid = (uint8_t)sensed_zmp(self, in, p_s, out->fz_N);
+
+    /* 2. ZMP feedback on the CoM reference ([13] as described in §V-A). The ZMP that the
+     * reference motion produces by itself, cart-table model of [12]/[13]:
+     *     p_model = r_d - (z_c / g) r''_d,
+     * so d = p_sensed - p_model is the part of the ZMP the reference does not explain
+     * (external force, model error, servo sag). */
+    double p_m[2];
+    zmp_feedback(self, in, dt, p_s, p_m, out);
+    self->v_d[2] = self->a_d[2] = 0.0; /* height held */
+
+    /* 4. ground reaction force control ([13]; [K10]'s discrete form), while balancing and
+     * while the sensors see the robot standing. It tracks the model's ZMP p_model (the
+     * desired ZMP of [13]; ZMP feedback above moves the model): p_model's lateral position
+     * between the sole centres shares the sensed total normal force between the soles
+     * (alpha: share of the left sole), its x is each sole's own CoP target. */
+    grf_control(self, in, p_m, dt, out);
+    /* 5. body inclination control: measured pelvis roll/pitch (IMU) against the reference's
+     * (R = Rz Ry Rx: pitch = -asin R31, roll = atan2(R32, R33)) */
+    double Rb_des[9];
+    body_inclination(self, in, dt, out, Rb_des);
+    double foot_des[2][3], footR_des[2][9];
+    sole_targets(self, out, foot_des, footR_des);
+
+    /* 3. (43) on the reference model: rows = sole positions relative to the CoM (their
+     * desired rate is -r'_d, [33]'s "-r'_P"), sole orientations and pelvis orientation held;
+     * each with the closed-loop IK error term clik * (desired - current). */
+    double xdot[POSBAL_N_ROWS];
+    out->task_err_max = task_rows(self, foot_des, footR_des, Rb_des, xdot);
+    double qd[POSBAL_N_SOLVE], scale = 1.0;
+    const cb_status_t st = solve_rates(self, xdot, qd, &scale, out);
+    if (st != CB_OK) {
+        return st;
+    }
+    out->rate_limited = scale < 1.0;
+    integrate(self, qd, scale, dt, out);
     out->status = CB_OK;
     return CB_OK;
 }
