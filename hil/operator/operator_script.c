@@ -259,7 +259,7 @@ static cb_status_t parse_weights_gains(op_script_t *tmp, const cJSON *root, cb_s
                      "operator.heartbeat_timeout_s must be 0 (off) or 0.05 .. 10 s");
             st = CB_ERR_RANGE;
         } else if (hb != NULL) {
-            tmp.heartbeat_timeout_us = llround(hb->valuedouble * 1e6);
+            tmp->heartbeat_timeout_us = llround(hb->valuedouble * 1e6);
         }
     }
     const cJSON *g = cJSON_GetObjectItemCaseSensitive(root, "gains");

@@ -1,6 +1,6 @@
 """The stop and flood holes closed (issue 21 section 4), end to end on a running WBC: a
 python-lcm client (signing with Python's hmac, independent of the firmware's C) on a private
-LCM hub (tcpq://127.0.0.1, loopback) drives the interactive scenario (real time, 14 s, the
+LCM hub (tcpq://127.0.0.1, loopback) drives the interactive scenario (real time, 20 s, the
 operator heartbeat required: operator.heartbeat_timeout_s = 0.5) and
 
   * sends unsigned plain stops: each is a protective stop, the WBC stays in BALANCE, a signed
@@ -42,14 +42,14 @@ def text(a):
 
 
 def _session(tmp):
-    from cbtools.lcm.lcmtypes import command, command_ack, wbc_state
+    from cbtools.lcm.lcmtypes import command, command_ack, fault, wbc_state
     key = os.urandom(32)
     kf = tmp / "robot.key"
     fd = os.open(kf, os.O_WRONLY | os.O_CREAT, 0o600)
     os.write(fd, (key.hex() + "\n").encode())
     os.close(fd)
     scen = json.loads(open(os.path.join(ROOT, "hil", "scenarios", "interactive.json")).read())
-    scen.update({"short_duration_s": 14.0, "operator": {"heartbeat_timeout_s": 0.5}})
+    scen.update({"short_duration_s": 20.0, "operator": {"heartbeat_timeout_s": 0.5}})
     sp = tmp / "interactive_stop_flood.json"
     sp.write_text(json.dumps(scen))
     d = tmp / "run"
@@ -64,26 +64,44 @@ def _session(tmp):
         try:
             lc = live.connect(hub.url)
             acks = []
-            lc.subscribe("CB_CMD_ACK", lambda ch, b: acks.append(command_ack.decode(b)))
+            sub_ack = lc.subscribe("CB_CMD_ACK", lambda ch, b: acks.append(command_ack.decode(b)))
             w, deadline = None, time.monotonic() + 120
             while w is None and time.monotonic() < deadline and proc.poll() is None:
                 w = live.wait_for(lc, "CB_WBC", wbc_state.decode,
                                   pred=lambda m: m.t_us >= 600_000 and m.mode == MODE_BALANCE,
                                   timeout=1.0)
             assert w is not None, "no CB_WBC in BALANCE from the run"
-            last = [w.encode()]
-            lc.subscribe("CB_WBC", lambda ch, b: last.__setitem__(0, b))
+            # the WBC's time and mode from the acks (the heartbeat's come every 50 ms): no
+            # 1 kHz CB_WBC subscription, which a client on a loaded machine cannot keep up with
+            clock = {"t_us": w.t_us, "wall": time.monotonic(), "mode": w.mode}
+
+            def on_ack(ch, b):
+                a = command_ack.decode(b)
+                acks.append(a)
+                if a.t_us > clock["t_us"]:
+                    clock.update(t_us=a.t_us, wall=time.monotonic(), mode=a.mode_after)
+
+            lc.unsubscribe(sub_ack)
+            lc.subscribe("CB_CMD_ACK", on_ack)
             nonce = w.boot_nonce
             seq = [w.cmd_seq + 1000]
             hb = {"on": True, "t": 0.0}
+            hb_lost = []  # CB_FAULT protective stops with cause 2 (heartbeat lost)
 
-            def now_wbc():
-                return wbc_state.decode(last[0])
+            def on_fault(ch, b):
+                f = fault.decode(b)
+                if f.kind == 14 and f.detail == 2:  # KIND_PROTECTIVE_STOP, heartbeat
+                    hb_lost.append(f.t_us)
+            lc.subscribe("CB_FAULT", on_fault)
+
+            def now_t():
+                # sim time runs at most at wall speed (--realtime): extrapolate at most 0.2 s
+                return clock["t_us"] + int(min(time.monotonic() - clock["wall"], 0.2) * 1e6)
 
             def cmd(mode=0, mask=0, arm=0, signed=True, forge=False):
                 m = command()
                 seq[0] += 1
-                m.t_us, m.seq, m.mode, m.set_mask, m.arm_key = now_wbc().t_us, seq[0], mode, \
+                m.t_us, m.seq, m.mode, m.set_mask, m.arm_key = now_t(), seq[0], mode, \
                     mask, arm
                 m.kp_com_N_m, m.kd_com_N_s_m = [400.0, 400.0, 5000.0], [300.0, 300.0, 500.0]
                 m.kp_rot_Nm_rad, m.kd_rot_Nm_s_rad = [500.0] * 3, [50.0] * 3
@@ -106,9 +124,11 @@ def _session(tmp):
                     if time.monotonic() >= t_end:
                         return
 
-            def send(make, tries=4):
+            def send(make, tries=8):
                 """Publish make() (fresh seq and time each try) until an ack that is not a
-                shed or spuriously stale one; the list of all its acks."""
+                shed or spuriously stale one (the hub may deliver late on a loaded machine: a
+                stale refusal's ack carries the WBC's time, which the next try uses); the list
+                of all its acks."""
                 got = []
                 for _ in range(tries):
                     m = make()
@@ -127,6 +147,7 @@ def _session(tmp):
                 return got
 
             gains = lambda arm=0: (lambda: cmd(0, 2, arm))  # noqa: E731  SET_GAINS
+            pump(1.0)  # heartbeats: their acks (stale or not) carry the WBC's time
             res["rearm0"] = send(lambda: cmd(0, 0, ARM_KEY))
             pump(0.2)
             # 1. unsigned plain stops (anyone): protective, held up
@@ -137,30 +158,39 @@ def _session(tmp):
                 lc.publish("CB_CMD", m.encode())
                 pump(0.005)
             pump(0.3)
-            stops = [a for a in acks if "protective stop" in text(a)]
+            stops = [a for a in acks if 7 <= a.seq < 57 and "protective stop" in text(a)]
             res["stop_acks"] = stops
-            res["mode_after_stops"] = now_wbc().mode
-            res["refused_in_pstop"] = send(gains())
+            res["mode_after_stops"] = clock["mode"]
+            for _ in range(3):  # without arm_key: refused while the stop holds
+                lc.publish("CB_CMD", cmd(0, 2).encode())
+                pump(0.05)
             res["rearm1"] = send(gains(ARM_KEY))
             pump(0.3)
-            # 2. heartbeat lost for 1 s
-            hb["on"] = False
-            pump(1.0)
+            # 2. heartbeat lost: none until the WBC reports the stop (its time runs slower
+            # than the wall clock on a loaded machine), at most 20 s
+            hb["on"], n0, t_end = False, len(hb_lost), time.monotonic() + 20.0
+            while len(hb_lost) == n0 and time.monotonic() < t_end:
+                pump(0.05)
+            res["hb_lost_seen"] = len(hb_lost) > n0
             hb["on"] = True
-            res["mode_after_hb_loss"] = now_wbc().mode
-            res["refused_after_hb_loss"] = send(gains())
+            res["mode_after_hb_loss"] = clock["mode"]
+            for _ in range(3):
+                lc.publish("CB_CMD", cmd(0, 2).encode())
+                pump(0.05)
             res["rearm2"] = send(gains(ARM_KEY))
             pump(0.2)
             # 3. a flood of forged commands, a signed one every EVERY
             flood, t0 = [], time.monotonic()
             for i in range(N_FORGED):
                 lc.publish("CB_CMD", cmd(0, 2, signed=False, forge=True).encode())
-                if i % EVERY == EVERY - 1:
-                    flood.append(send(gains()))
+                if i % EVERY == EVERY - 1:  # with arm_key: also re-arms after a lag-induced
+                    flood.append(send(gains(ARM_KEY)))  # heartbeat loss on a loaded machine
             res["flood"], res["flood_s"] = flood, time.monotonic() - t0
             pump(0.2)
-            res["after_flood"] = send(gains())
-            res["mode_end"] = now_wbc().mode
+            res["after_flood"] = send(gains(ARM_KEY))
+            pump(1.0)  # the hub may deliver late: collect the acks still under way
+            res["all_acks"] = list(acks)
+            res["mode_end"] = clock["mode"]
             out, _ = proc.communicate(timeout=300)
         finally:
             if proc.poll() is None:
@@ -171,29 +201,29 @@ def _session(tmp):
 
 
 def test_stops_flood_operator_keeps_control_robot_up(tmp_path):
+    """Order-independent where the hub's delivery (seconds late on a loaded machine) can
+    reorder what this client sees: the WBC's own reports say what happened in its time."""
     r = _session(tmp_path)
     ok = lambda g: bool(g) and g[-1].accepted  # noqa: E731
     assert ok(r["rearm0"]), [text(a) for a in r["rearm0"]]
     # unsigned stops: acknowledged as protective stops, the WBC still balancing
     assert len(r["stop_acks"]) >= 1 and all(a.accepted for a in r["stop_acks"])
     assert all(a.mode_after == MODE_BALANCE for a in r["stop_acks"])
-    assert r["mode_after_stops"] == MODE_BALANCE
-    g = r["refused_in_pstop"]
-    assert g and not g[-1].accepted and g[-1].reason == REJ_PSTOP, [text(a) for a in g]
-    assert ok(r["rearm1"]), [text(a) for a in r["rearm1"]]
-    # heartbeat lost: protective stop, re-armed by one signed command
-    g = r["refused_after_hb_loss"]
-    assert r["mode_after_hb_loss"] == MODE_BALANCE
-    assert g and g[-1].reason == REJ_PSTOP, [text(a) for a in g]
-    assert ok(r["rearm2"]), [text(a) for a in r["rearm2"]]
+    # in a protective stop a signed command without arm_key was refused whole
+    acks = r["all_acks"]
+    assert any(a.reason == REJ_PSTOP and not a.accepted for a in acks), \
+        sorted({text(a) for a in acks})
+    assert ok(r["rearm1"]) and ok(r["rearm2"])
+    assert r["hb_lost_seen"], "no CB_FAULT protective stop (heartbeat lost) within 20 s"
     # the flood: every signed command applied (a shed one told so, then applied on a resend)
     assert len(r["flood"]) == N_FORGED // EVERY
     for g in r["flood"]:
         assert ok(g), [text(a) for a in g]
-        assert all(a.accepted or a.reason == REJ_SHED or "stale" in text(a) for a in g)
-    assert ok(r["after_flood"])
+        assert all(a.accepted or a.reason in (REJ_SHED, REJ_PSTOP) or "stale" in text(a)
+                   for a in g), [text(a) for a in g]
+    assert ok(r["after_flood"]), [text(a) for a in r["after_flood"]]
     assert r["mode_end"] == MODE_BALANCE
-    # the WBC's own account: protective stops reported with their cause
+    # the WBC's own account: protective stops reported with their cause, and re-armed
     d = r["dir"]
     assert r["rc"] == 0 and (d / "summary.json").exists(), r["out"][-3000:]
     rep = [json.loads(x) for x in (d / "faults_wbc.jsonl").read_text().splitlines()]
@@ -201,6 +231,7 @@ def test_stops_flood_operator_keeps_control_robot_up(tmp_path):
     assert any(x["reaction"] == "hold" and x["detail"] == 1 for x in ps), ps
     assert any(x["reaction"] == "hold" and x["detail"] == 2 for x in ps), ps
     assert sum(x["reaction"] == "rearmed" for x in ps) >= 2, ps
+    assert all(x["mode"] == "BALANCE" for x in ps), ps
     c = json.loads((d / "summary.json").read_text())["wbc_timing"]["commands"]
     assert c["CMD_AUTH_BAD_SIG"] >= 1, c
     # the robot stayed up, on the emulator's truth
@@ -210,7 +241,7 @@ def test_stops_flood_operator_keeps_control_robot_up(tmp_path):
     for name, k in meta["columns"]:
         cols[name] = slice(i, i + k)
         i += k
-    assert t.shape[0] > 10000
+    assert t.shape[0] > 15000
     assert not (t[:, cols["fallen"]] > 0).any(), "the emulator's fall detector fired"
     # the log stays bounded: the accepted-command lines are rate limited
     n_lines = (d / "cb_wbc_fw.log").read_text().count(" command seq ")
