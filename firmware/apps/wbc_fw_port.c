@@ -154,7 +154,13 @@ int wbc_fw_handle(const cb_command_t *c, int64_t t_us)
         return verdict;
     }
     const uint32_t n = b->auth.st.rejected; /* a flood must not flood the log nor the acks */
-    if (n <= 64 || n % 1000 == 0) {
+    /* acks: always for a command whose MAC holds (stale, replayed, other boot: the operator
+     * needs them to re-stamp); for junk (unsigned, bad MAC) the first 64, then 1 per 1000 */
+    const int junk =
+        verdict == CMD_AUTH_UNSIGNED || verdict == CMD_AUTH_BAD_SIG || verdict == CMD_AUTH_NO_KEY;
+    const uint32_t nj = b->auth.st.n[CMD_AUTH_UNSIGNED] + b->auth.st.n[CMD_AUTH_BAD_SIG] +
+                        b->auth.st.n[CMD_AUTH_NO_KEY];
+    if (!junk || nj <= 64 || nj % 1000 == 0) {
         tlm_push_result(&g_fw.tlm, &r, t_us);
     }
     if (n <= 20 || n % 1000 == 0) {

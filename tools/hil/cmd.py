@@ -11,6 +11,9 @@ Every command but `mode FAULT` (the e-stop, accepted from anyone) is signed with
 (HMAC-SHA256, tools/hil/cbauth.py; --key, else $CB_ROBOT_KEY, else
 ${XDG_CONFIG_HOME:-~/.config}/cb-balance/robot.key from `make key`), for the WBC's boot nonce
 and with a seq newer than its last authenticated one, both read from CB_WBC first.
+The unsigned `mode FAULT` is the keyless stop, a protective stop that keeps the robot
+balancing (issue 21, docs/faults.md "Stop policy"); every signed command sent from here
+carries arm_key, so the next one (e.g. `mode BALANCE`, `gains ...`) re-arms.
 
 The same ranges as the firmware are checked here first, so a typo is refused before anything
 is sent; the firmware then checks everything again (support hull, transitions, arming) and
