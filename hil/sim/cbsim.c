@@ -10,6 +10,7 @@
 #include <ode/ode.h>
 
 #include "cbsim_hyd.h"
+#include "cbsim_mj.h"
 #include "cbsim_phys.h"
 
 #define H_S CB_JOINT_DT_S
@@ -253,6 +254,13 @@ void cbsim_config_default(cbsim_config_t *cfg)
     cfg->sensors.encoder_bits = 17;
     cfg->seed = 1;
     cfg->fall_pelvis_height_m = 0.45;
+    cfg->engine = CBSIM_ENGINE_ODE;
+    /* MuJoCo backend (docs/cross_sim.md): Newton, elliptic cones, impedance 0.95 */
+    cfg->mujoco.iterations = 50;
+    cfg->mujoco.tolerance = 1e-10;
+    cfg->mujoco.elliptic = 1;
+    cfg->mujoco.impedance = 0.95;
+    cfg->mujoco.limit_timeconst_s = 0.004;
 }
 
 static int finite_arr(const double *v, int n)
@@ -268,6 +276,9 @@ static int finite_arr(const double *v, int n)
 static cb_status_t validate(const cbsim_config_t *c)
 {
     if (c->mount != CBSIM_MOUNT_STANDING && c->mount != CBSIM_MOUNT_HUNG) {
+        return CB_ERR_ARG;
+    }
+    if (c->engine != CBSIM_ENGINE_ODE && c->engine != CBSIM_ENGINE_MUJOCO) {
         return CB_ERR_ARG;
     }
     const cbsim_model_error_t *e = &c->model_error;
@@ -856,12 +867,16 @@ cb_status_t cbsim_init(cbsim_t *sim, const cbsim_config_t *cfg)
         return CB_ERR_ARG;
     }
     sim->p = NULL;
+    sim->mj = NULL;
     cb_status_t st = validate(cfg);
     if (st != CB_OK) {
         return st;
     }
     if (cfg->actuation == CBSIM_ACT_VALVE && !cbsim_hyd_available()) {
         return CB_ERR_UNSUPPORTED;
+    }
+    if (cfg->engine == CBSIM_ENGINE_MUJOCO) {
+        return cbsim_mj_init(sim, cfg);
     }
     struct cbsim_priv *p = calloc(1, sizeof *p);
     if (p == NULL) {
@@ -913,6 +928,10 @@ cb_status_t cbsim_init(cbsim_t *sim, const cbsim_config_t *cfg)
 
 void cbsim_destroy(cbsim_t *sim)
 {
+    if (sim != NULL && sim->mj != NULL) {
+        cbsim_mj_destroy(sim);
+        return;
+    }
     if (sim == NULL || sim->p == NULL) {
         return;
     }
@@ -950,6 +969,9 @@ static cb_status_t apply_hyd_fault(struct cbsim_priv *p, int j)
 
 cb_status_t cbsim_set_supply_Pa(cbsim_t *sim, double supply_Pa)
 {
+    if (sim != NULL && sim->mj != NULL) {
+        return cbsim_mj_set_supply_Pa(sim, supply_Pa);
+    }
     if (sim == NULL || sim->p == NULL || !isfinite(supply_Pa)) {
         return CB_ERR_ARG;
     }
@@ -967,11 +989,17 @@ cb_status_t cbsim_set_supply_Pa(cbsim_t *sim, double supply_Pa)
 
 double cbsim_supply_Pa(const cbsim_t *sim)
 {
+    if (sim != NULL && sim->mj != NULL) {
+        return cbsim_mj_supply_Pa(sim);
+    }
     return sim != NULL && sim->p != NULL ? sim->p->supply_Pa : 0.0;
 }
 
 cb_status_t cbsim_set_valve_fault(cbsim_t *sim, int joint, const cbsim_valve_fault_t *f)
 {
+    if (sim != NULL && sim->mj != NULL) {
+        return cbsim_mj_set_valve_fault(sim, joint, f);
+    }
     if (sim == NULL || sim->p == NULL || joint < 0 || joint >= CB_N_JOINTS) {
         return CB_ERR_ARG;
     }
@@ -1091,6 +1119,9 @@ static void collide(struct cbsim_priv *p)
 cb_status_t cbsim_step(cbsim_t *sim, const cbsim_actuation_t *in, cbsim_sensors_t *sens,
                        cbsim_truth_t *truth)
 {
+    if (sim != NULL && sim->mj != NULL && in != NULL) {
+        return cbsim_mj_step(sim, in, sens, truth);
+    }
     if (sim == NULL || sim->p == NULL || in == NULL) {
         return CB_ERR_ARG;
     }
@@ -1164,6 +1195,9 @@ cb_status_t cbsim_step(cbsim_t *sim, const cbsim_actuation_t *in, cbsim_sensors_
 
 cb_status_t cbsim_observe(const cbsim_t *sim, cbsim_sensors_t *sens, cbsim_truth_t *truth)
 {
+    if (sim != NULL && sim->mj != NULL) {
+        return cbsim_mj_observe(sim, sens, truth);
+    }
     if (sim == NULL || sim->p == NULL) {
         return CB_ERR_ARG;
     }
@@ -1178,6 +1212,9 @@ cb_status_t cbsim_observe(const cbsim_t *sim, cbsim_sensors_t *sens, cbsim_truth
 
 cb_status_t cbsim_get_profile(const cbsim_t *sim, cbsim_profile_t *prof)
 {
+    if (sim != NULL && sim->mj != NULL && prof != NULL) {
+        return cbsim_mj_get_profile(sim, prof);
+    }
     if (sim == NULL || sim->p == NULL || prof == NULL) {
         return CB_ERR_ARG;
     }
@@ -1202,6 +1239,9 @@ dJointID cbsim_phys_joint(const cbsim_t *sim, int joint)
 
 cb_status_t cbsim_add_push(cbsim_t *sim, const cbsim_push_t *push, int *slot)
 {
+    if (sim != NULL && sim->mj != NULL && push != NULL) {
+        return cbsim_mj_add_push(sim, push, slot);
+    }
     if (sim == NULL || sim->p == NULL || push == NULL) {
         return CB_ERR_ARG;
     }

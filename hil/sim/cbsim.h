@@ -60,6 +60,27 @@ typedef enum {
     CBSIM_PROFILE_HALF_SINE = 1 /**< F * sin(pi (t - t0) / T) for t in [t0, t0 + T] */
 } cbsim_push_profile_t;
 
+/** Which physics engine runs the world (docs/cross_sim.md). Both build the same robot from
+ *  the same model, apply the same hydraulics, sensors, noise, pushes and hands, and report
+ *  the same truth; only the rigid-body dynamics and the contact model differ. */
+typedef enum {
+    CBSIM_ENGINE_ODE = 0,    /**< ODE 0.16, hil/sim/cbsim.c (the default) */
+    CBSIM_ENGINE_MUJOCO = 1, /**< MuJoCo 4.0 (pinned wheel mujoco-core), hil/sim/cbsim_mj.c */
+} cbsim_engine_t;
+
+/** MuJoCo settings (CBSIM_ENGINE_MUJOCO; the ODE stepper settings are not read then). The
+ *  contact spring is the same cbsim_contact_cfg_t (k, c per sole corner): the backend turns it
+ *  into MuJoCo's solref (time constant, damping ratio) so that a sole corner carrying M/8 has
+ *  ODE's natural frequency sqrt(k 8/M) and damping ratio c / (2 sqrt(k M/8)) at the constant
+ *  impedance d (solimp d0 = dmax = impedance); docs/cross_sim.md "Contact". */
+typedef struct {
+    int iterations;           /**< Newton solver iterations (max) */
+    double tolerance;         /**< solver tolerance */
+    int elliptic;             /**< 1: elliptic friction cones, 0: pyramidal */
+    double impedance;         /**< solimp d (0.9 .. 0.9999) */
+    double limit_timeconst_s; /**< joint-limit solref time constant (damping ratio 1) */
+} cbsim_mujoco_cfg_t;
+
 /** ODE stepper settings. */
 typedef struct {
     cbsim_stepper_kind_t kind;
@@ -178,6 +199,8 @@ typedef struct {
     double fall_pelvis_height_m; /**< fallen when the pelvis is lower above the terrain */
     int profile;                 /**< 1: measure time per phase (cbsim_get_profile) */
     cbsim_model_error_t model_error;
+    cbsim_engine_t engine;     /**< CBSIM_ENGINE_ODE unless set */
+    cbsim_mujoco_cfg_t mujoco; /**< CBSIM_ENGINE_MUJOCO only */
 } cbsim_config_t;
 
 /** Actuation for one step; only the array of the configured mode is read. */
@@ -288,8 +311,10 @@ typedef struct {
 } cbsim_profile_t;
 
 struct cbsim_priv;
+struct cbsim_mj;
 typedef struct {
-    struct cbsim_priv *p;
+    struct cbsim_priv *p; /**< ODE world (CBSIM_ENGINE_ODE) */
+    struct cbsim_mj *mj;  /**< MuJoCo world (CBSIM_ENGINE_MUJOCO) */
 } cbsim_t;
 
 /** Defaults: standing, ideal torque, q0 = slightly bent knees (hip_flex -0.25, knee 0.5,

@@ -13,7 +13,7 @@ static void usage(void)
     fprintf(stderr,
             "usage: cbsim_demo [-s stand|hung|push|side|shake|escort|slope|block] [-t seconds]\n"
             "                  [-o truth.csv] [-d decimate] [-c box|spheres] [-i iterations]\n"
-            "                  [-a torque|valve] [--seed N] [--noise]\n"
+            "                  [-a torque|valve] [-e ode|mujoco] [--seed N] [--noise]\n"
             "Runs the CB emulator with a stand-in per-joint PD on ideal torques, or (-a valve)\n"
             "a proportional valve-current position servo through cbhyd; neither is the\n"
             "paper's controller. Prints a summary every 0.5 s;\n"
@@ -118,6 +118,9 @@ int main(int argc, char **argv)
             ++i;
         } else if (strcmp(a, "-a") == 0) {
             cfg.actuation = strcmp(v, "valve") == 0 ? CBSIM_ACT_VALVE : CBSIM_ACT_TORQUE;
+            ++i;
+        } else if (strcmp(a, "-e") == 0 && v != NULL) {
+            cfg.engine = strcmp(v, "mujoco") == 0 ? CBSIM_ENGINE_MUJOCO : CBSIM_ENGINE_ODE;
             ++i;
         } else if (strcmp(a, "-i") == 0) {
             cfg.stepper.iterations = atoi(v), ++i;
