@@ -194,11 +194,12 @@ test: $(STAMP_SETUP)
 	$(if $(filter 0,$(VCAN)),@echo "make test: VCAN=0: skipping test-vcan (real SocketCAN in QEMU)",$(MAKE) --no-print-directory test-vcan)
 	@echo "make test: all suites passed"
 
-# `make hil run [SCENARIO=name] [REALTIME=1]`, `make hil list` (docs/scenarios.md)
+# `make hil run [SCENARIO=name] [REALTIME=1] [SIM=ode|mujoco]`, `make hil list` (docs/scenarios.md,
+# SIM: the emulator's physics engine, docs/cross_sim.md)
 SCENARIO ?= push_back
 hil: $(STAMP_SETUP) all
 run: hil
-	.venv/bin/python tools/hil/run.py --scenario $(SCENARIO) $(if $(REALTIME),--realtime) $(if $(VIEW),--view) $(if $(SHORT),--short)
+	.venv/bin/python tools/hil/run.py --scenario $(SCENARIO) $(if $(REALTIME),--realtime) $(if $(VIEW),--view) $(if $(SHORT),--short) $(if $(SIM),--sim $(SIM))
 # live 3-D view / pushes / commands next to a running REALTIME run (docs/viewer.md);
 # LCM_URL=... for a run on another hub (default $$LCM_DEFAULT_URL or the 7700 hub)
 AT ?= chest

@@ -1,7 +1,7 @@
 /* cbsim: the emulator process of a HIL run and the time master of the lockstep.
  *
  *   cbsim --scenario FILE --shm /NAME --run-dir DIR [--short] [--realtime] [--forever]
- *         [--truth-hz HZ] [--no-lcm]
+ *         [--truth-hz HZ] [--no-lcm] [--sim ode|mujoco]
  *
  * Each 0.2 ms tick: sample sensors -> wiring (shared memory) -> joint boards answer with valve
  * currents -> every 5th tick the WBC runs (in parallel with the physics step) -> step ODE.
@@ -15,6 +15,8 @@
  * CB_FAULT) and the run goes on without it: a dead joint-board process leaves every valve at
  * 0 A, a dead WBC leaves the boards to their 3 ms command watchdogs. Exit codes: 0 finished,
  * 2 bad arguments or scenario, 3 a firmware peer failed (message on stderr), 4 emulator error.
+ * The physics engine is the scenario's "sim" (ode, the default, or mujoco), or --sim
+ * (docs/cross_sim.md); nothing the firmware sees tells them apart.
  */
 #define _GNU_SOURCE
 #include <errno.h>
@@ -372,7 +374,8 @@ static void lcm_side_stop(void)
 static void usage(void)
 {
     fprintf(stderr, "usage: cbsim --scenario FILE --shm /NAME --run-dir DIR [--short] "
-                    "[--realtime] [--forever] [--truth-hz HZ] [--no-lcm] [--peer-timeout-ms N]\n");
+                    "[--realtime] [--forever] [--truth-hz HZ] [--no-lcm] [--peer-timeout-ms N] "
+                    "[--sim ode|mujoco]\n");
 }
 
 int main(int argc, char **argv)
@@ -380,6 +383,7 @@ int main(int argc, char **argv)
     const char *scen_path = NULL, *shm_name = NULL, *run_dir = NULL;
     int short_run = 0, realtime = 0, peer_timeout_ms = 5000, forever = 0, use_lcm = 1;
     double truth_hz = 200.0;
+    const char *sim_override = NULL; /* --sim: the engine, instead of the scenario's "sim" */
     for (int i = 1; i < argc; ++i) {
         if (!strcmp(argv[i], "--scenario") && i + 1 < argc) {
             scen_path = argv[++i];
@@ -393,6 +397,12 @@ int main(int argc, char **argv)
             realtime = 1;
         } else if (!strcmp(argv[i], "--forever")) {
             forever = 1;
+        } else if (!strcmp(argv[i], "--sim") && i + 1 < argc) {
+            sim_override = argv[++i];
+            if (strcmp(sim_override, "ode") != 0 && strcmp(sim_override, "mujoco") != 0) {
+                fprintf(stderr, "cbsim: --sim: expected ode or mujoco, got '%s'\n", sim_override);
+                return 2;
+            }
         } else if (!strcmp(argv[i], "--no-lcm")) {
             use_lcm = 0;
         } else if (!strcmp(argv[i], "--truth-hz") && i + 1 < argc) {
@@ -429,6 +439,10 @@ int main(int argc, char **argv)
         return 2;
     }
     sim_faults_init(&sf, &plan);
+    if (sim_override != NULL) {
+        sc.sim.engine =
+            strcmp(sim_override, "mujoco") == 0 ? CBSIM_ENGINE_MUJOCO : CBSIM_ENGINE_ODE;
+    }
     static cbsim_t sim;
     cb_status_t st = cbsim_init(&sim, &sc.sim);
     if (st != CB_OK) {
@@ -455,8 +469,9 @@ int main(int argc, char **argv)
         cbsim_destroy(&sim);
         return 2;
     }
-    printf("cbsim: scenario %s, %.2f s%s, mount %s, actuation %s, lockstep shm %s\n", sc.name,
-           sc.duration_s, short_run ? " (short)" : "",
+    printf("cbsim: scenario %s, %.2f s%s, engine %s, mount %s, actuation %s, lockstep shm %s\n",
+           sc.name, sc.duration_s, short_run ? " (short)" : "",
+           sc.sim.engine == CBSIM_ENGINE_MUJOCO ? "mujoco" : "ode",
            sc.sim.mount == CBSIM_MOUNT_HUNG ? "hung" : "ground",
            sc.sim.actuation == CBSIM_ACT_VALVE ? "hydraulic valves" : "ideal torque", shm_name);
     fflush(stdout);

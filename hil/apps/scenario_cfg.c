@@ -166,6 +166,15 @@ cb_status_t scenario_cfg_load(const char *path, int short_run, scenario_cfg_t *o
     } else {
         fail(&c, "'actuation': '%s' is not 'valve' or 'torque'%s", act, "");
     }
+    /* physics engine (docs/cross_sim.md): the firmware cannot tell which one runs */
+    const char *eng = str(root, "sim", "ode");
+    if (strcmp(eng, "ode") == 0) {
+        s.sim.engine = CBSIM_ENGINE_ODE;
+    } else if (strcmp(eng, "mujoco") == 0) {
+        s.sim.engine = CBSIM_ENGINE_MUJOCO;
+    } else {
+        fail(&c, "'sim': '%s' is not 'ode' or 'mujoco'%s", eng, "");
+    }
     s.sim.seed = (uint64_t)num(&c, root, "seed", (double)s.sim.seed, 0, 4294967295.0);
 
     const cJSON *posture = cJSON_GetObjectItemCaseSensitive(root, "posture");

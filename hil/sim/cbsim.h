@@ -79,6 +79,7 @@ typedef struct {
     int elliptic;             /**< 1: elliptic friction cones, 0: pyramidal */
     double impedance;         /**< solimp d (0.9 .. 0.9999) */
     double limit_timeconst_s; /**< joint-limit solref time constant (damping ratio 1) */
+    int integrator; /**< 0 semi-implicit Euler, 1 implicitfast, 2 implicit (Coriolis too) */
 } cbsim_mujoco_cfg_t;
 
 /** ODE stepper settings. */

@@ -293,7 +293,9 @@ static cb_status_t configure_model(struct cbsim_mj *p)
     m->opt.timestep = H_S;
     m->opt.gravity[0] = m->opt.gravity[1] = 0.0;
     m->opt.gravity[2] = -CB_GRAVITY_M_S2;
-    m->opt.integrator = mjINT_EULER;
+    m->opt.integrator = cfg->mujoco.integrator == 2   ? mjINT_IMPLICIT
+                        : cfg->mujoco.integrator == 1 ? mjINT_IMPLICITFAST
+                                                      : mjINT_EULER;
     m->opt.cone = cfg->mujoco.elliptic ? mjCONE_ELLIPTIC : mjCONE_PYRAMIDAL;
     m->opt.solver = mjSOL_NEWTON;
     m->opt.iterations = cfg->mujoco.iterations;
@@ -700,7 +702,8 @@ cb_status_t cbsim_mj_init(cbsim_t *sim, const cbsim_config_t *cfg)
     if (!(cfg->mujoco.iterations >= 1 && cfg->mujoco.iterations <= 1000) ||
         !(cfg->mujoco.tolerance >= 0.0 && cfg->mujoco.tolerance < 1.0) ||
         !(cfg->mujoco.impedance >= 0.5 && cfg->mujoco.impedance <= 0.9999) ||
-        !(cfg->mujoco.limit_timeconst_s >= 2.0 * H_S && cfg->mujoco.limit_timeconst_s <= 1.0)) {
+        !(cfg->mujoco.limit_timeconst_s >= 2.0 * H_S && cfg->mujoco.limit_timeconst_s <= 1.0) ||
+        cfg->mujoco.integrator < 0 || cfg->mujoco.integrator > 2) {
         return CB_ERR_RANGE;
     }
     if (mju_user_warning == NULL) {

@@ -209,6 +209,8 @@ GRID_PARAMS = {
     "kd_com_xy_N_s_m": _set_gain("kd_com_xy_N_s_m"),
     "kp_com_z_N_m": _set_gain("kp_com_z_N_m"),
     "kd_com_z_N_s_m": _set_gain("kd_com_z_N_s_m"),
+    # the emulator's physics engine (docs/cross_sim.md): sim: [ode, mujoco]
+    "sim": lambda s, v: s.__setitem__("sim", str(v)),
     "push_scale": lambda s, v: [p.update(force_N=[x * float(v) for x in p["force_N"]])
                                 for p in s.get("pushes", [])],
 }
@@ -224,7 +226,8 @@ def grid_scenarios(c):
             s["pass"] = dict(c["pass"])
         for k, v in zip(keys, vals):
             GRID_PARAMS[k](s, v)
-        s["name"] = f"{c['name']}-" + "-".join(f"{k}{v:g}" for k, v in zip(keys, vals))
+        s["name"] = f"{c['name']}-" + "-".join(
+            f"{k}{v:g}" if isinstance(v, (int, float)) else f"{k}-{v}" for k, v in zip(keys, vals))
         yield dict(zip(keys, vals)), s
 
 

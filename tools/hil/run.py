@@ -58,6 +58,9 @@ def parse_args(argv):
                          "unless --traces, no plots; keeps truth, wbc.rec and the verdict")
     ap.add_argument("--traces", action="store_true", help="with --lean: record the CAN traces")
     ap.add_argument("--view", action="store_true", help="live 3-D view (tools/hil/view.py)")
+    ap.add_argument("--sim", choices=("ode", "mujoco"),
+                    help="override the scenario's \"sim\" (the emulator's physics engine, "
+                         "docs/cross_sim.md); the run uses a copy of the scenario")
     ap.add_argument("--controller", choices=("compliant", "position"),
                     help="override the scenario's \"controller\" (issue 14: the compliant WBC or "
                          "the position-based baseline); the run uses a copy of the scenario")
@@ -340,10 +343,14 @@ def board_gain_args(s):
 
 
 def _with_controller(args, s, run_dir):
-    """--controller: the scenario with its "controller" replaced, written into the run dir
-    (the firmware images read that copy). Returns (scenario, path)."""
+    """--controller / --sim: the scenario with its "controller" / "sim" replaced, written into
+    the run dir (the firmware images and the emulator read that copy). Returns (scenario,
+    path)."""
     s = dict(s)
-    s["controller"] = args.controller
+    if args.controller:
+        s["controller"] = args.controller
+    if args.sim:
+        s["sim"] = args.sim
     path = os.path.join(run_dir, "scenario.json")
     with open(path, "w") as f:
         json.dump(s, f, indent=1)
@@ -363,11 +370,11 @@ def run(args):
     print(f"hil: scenario {s['name']} ({s['paper']}), {dur:g} s{' (short)' if args.short else ''}"
           f", output {_show(run_dir)}")
     scen_file = scen.path_of(s["name"]) if not args.scenario.endswith(".json") else args.scenario
-    if args.controller:
+    if args.controller or args.sim:
         s, scen_file = _with_controller(args, s, run_dir)
     t0 = time.monotonic()
     result = {"scenario": s["name"], "paper": s["paper"], "short": bool(args.short),
-              "controller": s.get("controller", "compliant"),
+              "controller": s.get("controller", "compliant"), "sim": s.get("sim", "ode"),
               "duration_s": dur, "realtime": bool(args.realtime)}
     if ns:
         result["can_namespace"] = ns

@@ -61,6 +61,9 @@ def validate(s, path="<scenario>"):
         _vec(p.get("point_m", [0, 0, 0]), 3, where + ".point_m")
         if p.get("profile", "half_sine") not in ("step", "half_sine"):
             raise ScenarioError(f"{where}.profile must be 'step' or 'half_sine'")
+    if s.get("sim", "ode") not in ("ode", "mujoco"):
+        raise ScenarioError(f"{path}: sim must be 'ode' or 'mujoco' (the emulator's physics "
+                            f"engine, docs/cross_sim.md), got {s['sim']!r}")
     if s.get("controller", "compliant") not in ("compliant", "position"):
         raise ScenarioError(f"{path}: controller must be 'compliant' or 'position' (issue 14), "
                             f"got {s['controller']!r}")
