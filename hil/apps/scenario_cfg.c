@@ -175,6 +175,45 @@ cb_status_t scenario_cfg_load(const char *path, int short_run, scenario_cfg_t *o
     } else {
         fail(&c, "'sim': '%s' is not 'ode' or 'mujoco'%s", eng, "");
     }
+    /* MuJoCo's own settings (docs/cross_sim.md); read only when "sim" is "mujoco" */
+    const cJSON *mj = cJSON_GetObjectItemCaseSensitive(root, "mujoco");
+    if (mj != NULL) {
+        const char *cone = str(mj, "cone", "elliptic");
+        if (strcmp(cone, "elliptic") != 0 && strcmp(cone, "pyramidal") != 0) {
+            fail(&c, "'mujoco.cone': '%s' is not 'elliptic' or 'pyramidal'%s", cone, "");
+        }
+        s.sim.mujoco.elliptic = strcmp(cone, "elliptic") == 0;
+        s.sim.mujoco.impedance = num(&c, mj, "impedance", s.sim.mujoco.impedance, 0.1, 0.9999);
+        s.sim.mujoco.iterations = (int)num(&c, mj, "iterations", s.sim.mujoco.iterations, 1, 1000);
+        s.sim.mujoco.tolerance = num(&c, mj, "tolerance", s.sim.mujoco.tolerance, 0.0, 0.1);
+        const char *integ = str(mj, "integrator", "euler");
+        if (strcmp(integ, "euler") == 0) {
+            s.sim.mujoco.integrator = 0;
+        } else if (strcmp(integ, "implicit") == 0) {
+            s.sim.mujoco.integrator = 2;
+        } else {
+            fail(&c, "'mujoco.integrator': '%s' is not 'euler' or 'implicit'%s", integ, "");
+        }
+    }
+    /* ODE's stepper (docs/emulator.md "Stepper"), for cross-engine experiments */
+    const cJSON *od = cJSON_GetObjectItemCaseSensitive(root, "ode");
+    if (od != NULL) {
+        const char *kind = str(od, "stepper", "quick");
+        if (strcmp(kind, "quick") != 0 && strcmp(kind, "direct") != 0) {
+            fail(&c, "'ode.stepper': '%s' is not 'quick' or 'direct'%s", kind, "");
+        }
+        s.sim.stepper.kind =
+            strcmp(kind, "direct") == 0 ? CBSIM_STEPPER_DIRECT : CBSIM_STEPPER_QUICK;
+        s.sim.stepper.iterations =
+            (int)num(&c, od, "iterations", s.sim.stepper.iterations, 1, 1000);
+    }
+    const cJSON *ct = cJSON_GetObjectItemCaseSensitive(root, "contact");
+    if (ct != NULL) { /* both engines: the sole-corner spring (docs/emulator.md "Contacts") */
+        s.sim.contact.stiffness_N_m =
+            num(&c, ct, "stiffness_N_m", s.sim.contact.stiffness_N_m, 1e3, 1e8);
+        s.sim.contact.damping_N_s_m =
+            num(&c, ct, "damping_N_s_m", s.sim.contact.damping_N_s_m, 0.0, 1e6);
+    }
     s.sim.seed = (uint64_t)num(&c, root, "seed", (double)s.sim.seed, 0, 4294967295.0);
 
     const cJSON *posture = cJSON_GetObjectItemCaseSensitive(root, "posture");

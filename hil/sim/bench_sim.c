@@ -2,7 +2,8 @@
  * hinges, standing on both soles), one core, with the cost split per phase. The actuation is
  * held by a trivial in-process stand-in: a per-joint PD on ideal torques (row label "torque"),
  * and, when this build links cbhyd, valve currents from a proportional position servo (row
- * label "valve"). Results: docs/performance/emulator.md. Usage: bench_sim [sim_seconds]. */
+ * label "valve"). The MuJoCo rows run the same robot on the second engine (docs/cross_sim.md).
+ * Results: docs/performance/emulator.md. Usage: bench_sim [sim_seconds]. */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -23,6 +24,8 @@ typedef struct {
     cbsim_act_mode_t act;
     cbsim_sole_geom_t sole;
     int iterations;
+    cbsim_engine_t engine;
+    int mj_elliptic;
 } row_t;
 
 static int run(const row_t *r, double T)
@@ -32,6 +35,10 @@ static int run(const row_t *r, double T)
     cfg.actuation = r->act;
     cfg.contact.sole_geom = r->sole;
     cfg.stepper.iterations = r->iterations;
+    cfg.engine = r->engine;
+    if (r->engine == CBSIM_ENGINE_MUJOCO) {
+        cfg.mujoco.elliptic = r->mj_elliptic;
+    }
     cfg.profile = 1;
     cbsim_t sim;
     cb_status_t st = cbsim_init(&sim, &cfg);
@@ -80,11 +87,19 @@ int main(int argc, char **argv)
 {
     double T = argc > 1 ? atof(argv[1]) : 3.0;
     static const row_t rows[] = {
-        {"torque, box soles, QS 20 (default)", CBSIM_ACT_TORQUE, CBSIM_SOLE_BOX, 20},
-        {"torque, sphere soles, QS 20", CBSIM_ACT_TORQUE, CBSIM_SOLE_SPHERES, 20},
-        {"torque, box soles, QS 10", CBSIM_ACT_TORQUE, CBSIM_SOLE_BOX, 10},
-        {"torque, box soles, QS 40", CBSIM_ACT_TORQUE, CBSIM_SOLE_BOX, 40},
-        {"valve (cbhyd), box soles, QS 20", CBSIM_ACT_VALVE, CBSIM_SOLE_BOX, 20},
+        {"torque, box soles, QS 20 (default)", CBSIM_ACT_TORQUE, CBSIM_SOLE_BOX, 20, 0, 0},
+        {"torque, sphere soles, QS 20", CBSIM_ACT_TORQUE, CBSIM_SOLE_SPHERES, 20, 0, 0},
+        {"torque, box soles, QS 10", CBSIM_ACT_TORQUE, CBSIM_SOLE_BOX, 10, 0, 0},
+        {"torque, box soles, QS 40", CBSIM_ACT_TORQUE, CBSIM_SOLE_BOX, 40, 0, 0},
+        {"valve (cbhyd), box soles, QS 20", CBSIM_ACT_VALVE, CBSIM_SOLE_BOX, 20, 0, 0},
+        /* MuJoCo (docs/cross_sim.md): "collision" = mj_step1 (kinematics, collision, constraint
+         * set-up), "ODE step" = mj_step2 (Newton solve, integration) */
+        {"MuJoCo torque, box soles, elliptic", CBSIM_ACT_TORQUE, CBSIM_SOLE_BOX, 20,
+         CBSIM_ENGINE_MUJOCO, 1},
+        {"MuJoCo torque, box soles, pyramidal", CBSIM_ACT_TORQUE, CBSIM_SOLE_BOX, 20,
+         CBSIM_ENGINE_MUJOCO, 0},
+        {"MuJoCo valve (cbhyd), elliptic", CBSIM_ACT_VALVE, CBSIM_SOLE_BOX, 20, CBSIM_ENGINE_MUJOCO,
+         1},
     };
     printf("bench_sim: CB emulator alone, %d joints, standing, %.1f s simulated per row, "
            "dt = %d us, one core; stand-in actuation (not the paper's controller)\n",

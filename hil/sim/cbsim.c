@@ -255,11 +255,12 @@ void cbsim_config_default(cbsim_config_t *cfg)
     cfg->seed = 1;
     cfg->fall_pelvis_height_m = 0.45;
     cfg->engine = CBSIM_ENGINE_ODE;
-    /* MuJoCo backend (docs/cross_sim.md): Newton, elliptic cones, impedance 0.95 */
+    /* MuJoCo backend (docs/cross_sim.md "Contact"): Newton, elliptic cones, impedance 0.9 (the
+     * standing robot's soles then sink as deep as on ODE's 2e5 N/m corner springs, 0.57 mm) */
     cfg->mujoco.iterations = 50;
     cfg->mujoco.tolerance = 1e-10;
     cfg->mujoco.elliptic = 1;
-    cfg->mujoco.impedance = 0.95;
+    cfg->mujoco.impedance = 0.9;
     cfg->mujoco.limit_timeconst_s = 0.004;
 }
 

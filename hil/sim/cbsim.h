@@ -69,15 +69,16 @@ typedef enum {
 } cbsim_engine_t;
 
 /** MuJoCo settings (CBSIM_ENGINE_MUJOCO; the ODE stepper settings are not read then). The
- *  contact spring is the same cbsim_contact_cfg_t (k, c per sole corner): the backend turns it
- *  into MuJoCo's solref (time constant, damping ratio) so that a sole corner carrying M/8 has
- *  ODE's natural frequency sqrt(k 8/M) and damping ratio c / (2 sqrt(k M/8)) at the constant
- *  impedance d (solimp d0 = dmax = impedance); docs/cross_sim.md "Contact". */
+ *  contact is MuJoCo's soft constraint, not a spring in N/m: solref (time constant, damping
+ *  ratio) is taken from cbsim_contact_cfg_t so that a corner carrying M/8 on ODE's spring k,
+ *  damper c would have the same natural frequency sqrt(8 k/M) and damping ratio, and the
+ *  constant impedance d (solimp d0 = dmax) sets how deep the soles sink: 0.9 reproduces ODE's
+ *  static sink on the standing robot (docs/cross_sim.md "Contact", tests/sim/test_sim_mujoco.c). */
 typedef struct {
-    int iterations;           /**< Newton solver iterations (max) */
-    double tolerance;         /**< solver tolerance */
-    int elliptic;             /**< 1: elliptic friction cones, 0: pyramidal */
-    double impedance;         /**< solimp d (0.9 .. 0.9999) */
+    int iterations;   /**< Newton solver iterations (max) */
+    double tolerance; /**< solver tolerance */
+    int elliptic;     /**< 1: elliptic friction cones, 0: pyramidal */
+    double impedance; /**< solimp d (0.1 .. 0.9999); low: force from the spring, high: rigid */
     double limit_timeconst_s; /**< joint-limit solref time constant (damping ratio 1) */
     int integrator; /**< 0 semi-implicit Euler, 1 implicitfast, 2 implicit (Coriolis too) */
 } cbsim_mujoco_cfg_t;

@@ -227,14 +227,17 @@ void cbsim_mj_contact_params(const cbsim_config_t *cfg, double *timeconst, doubl
     const double m8 = CB_TOTAL_MASS_KG / 8.0;
     const double w = sqrt(cfg->contact.stiffness_N_m / m8);
     const double z = cfg->contact.damping_N_s_m / (2.0 * sqrt(cfg->contact.stiffness_N_m * m8));
-    /* MuJoCo (docs "Solver parameters"): with solref = (timeconst, dampratio) the constraint
-     * behaves as a unit-mass spring-damper of natural frequency 1 / (timeconst dampratio) and
-     * damping ratio dampratio; the impedance d then leaves a static penetration of
-     * (1 - d) g / w^2 (instead of ODE's g / w^2). */
+    /* MuJoCo (docs "Solver parameters"): with solref = (timeconst, dampratio) a constraint
+     * behaves as a spring-damper of natural frequency 1 / (timeconst dampratio) and damping
+     * ratio dampratio in acceleration units, i.e. scaled by the effective mass the contact
+     * sees (a light foot: softer in N/m than the same numbers on M/8). The static sink is
+     * therefore not a formula: the impedance is chosen by measuring it on the robot
+     * (test_sim_mujoco: 0.9 gives ODE's g M / (8 k)); *sink_m is the ODE value the robot is
+     * placed at (it settles within a fraction of a millimetre). */
     *dampratio = z > 0.0 ? z : 1e-3;
     *timeconst = 1.0 / (w * *dampratio);
     *d = cfg->mujoco.impedance;
-    *sink_m = (1.0 - *d) * CB_GRAVITY_M_S2 / (w * w);
+    *sink_m = CB_TOTAL_MASS_KG * CB_GRAVITY_M_S2 / (8.0 * cfg->contact.stiffness_N_m);
 }
 
 /* ---- model ------------------------------------------------------------------------------- */
@@ -701,7 +704,7 @@ cb_status_t cbsim_mj_init(cbsim_t *sim, const cbsim_config_t *cfg)
 {
     if (!(cfg->mujoco.iterations >= 1 && cfg->mujoco.iterations <= 1000) ||
         !(cfg->mujoco.tolerance >= 0.0 && cfg->mujoco.tolerance < 1.0) ||
-        !(cfg->mujoco.impedance >= 0.5 && cfg->mujoco.impedance <= 0.9999) ||
+        !(cfg->mujoco.impedance >= 0.1 && cfg->mujoco.impedance <= 0.9999) ||
         !(cfg->mujoco.limit_timeconst_s >= 2.0 * H_S && cfg->mujoco.limit_timeconst_s <= 1.0) ||
         cfg->mujoco.integrator < 0 || cfg->mujoco.integrator > 2) {
         return CB_ERR_RANGE;

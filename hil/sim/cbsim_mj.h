@@ -23,7 +23,7 @@ cb_status_t cbsim_mj_set_valve_fault(cbsim_t *sim, int joint, const cbsim_valve_
 /** MuJoCo's version string ("4.0.0"). */
 const char *cbsim_mj_version(void);
 /** The contact solref/solimp the backend derives from cfg (docs/cross_sim.md): time constant,
- *  damping ratio, impedance d, and the static sink of a corner carrying M/8 (m). */
+ *  damping ratio, impedance d, and the sink the standing robot is placed at (ODE's, m). */
 void cbsim_mj_contact_params(const cbsim_config_t *cfg, double *timeconst, double *dampratio,
                              double *d, double *sink_m);
 

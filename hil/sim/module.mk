@@ -39,3 +39,4 @@ $(eval $(call add_prog,cbsim_demo,hil/sim/cbsim_demo.c,$(CBSIM_LIBS),$(CBSIM_LDL
 $(eval $(call add_prog,bench_sim,hil/sim/bench_sim.c,$(CBSIM_LIBS),$(CBSIM_LDLIBS)))
 $(eval $(call add_prog,bench_sim_stepper,hil/sim/bench_sim_stepper.c,$(CBSIM_LIBS),$(CBSIM_LDLIBS)))
 $(eval $(call add_prog,cbsim_replay,hil/sim/cbsim_replay.c,$(CBSIM_LIBS),$(CBSIM_LDLIBS)))
+$(eval $(call add_prog,bench_cross,hil/sim/bench_cross.c,$(CBSIM_LIBS),$(CBSIM_LDLIBS)))

@@ -4,3 +4,4 @@ $(eval $(call add_test,test_sim_physics,tests/sim/test_sim_physics.c,$(CBSIM_LIB
 $(eval $(call add_test,test_sim_run,tests/sim/test_sim_run.c,$(CBSIM_LIBS),$(CBSIM_LDLIBS)))
 $(eval $(call add_test,test_sim_hyd,tests/sim/test_sim_hyd.c,$(CBSIM_LIBS),$(CBSIM_LDLIBS)))
 $(eval $(call add_test,test_sim_live_push,tests/sim/test_sim_live_push.c,$(CBSIM_LIBS),$(CBSIM_LDLIBS)))
+$(eval $(call add_test,test_sim_mujoco,tests/sim/test_sim_mujoco.c,$(CBSIM_LIBS),$(CBSIM_LDLIBS)))

@@ -86,7 +86,6 @@ def test_forward_kinematics(models):
     points = [(c["link"], np.array(c["pos_m"])) for c in act["frames"] + act["contacts"]]
     points += [(n, np.zeros(3)) for n in ("r_hand", "l_hand", "r_foot", "l_foot", "head")
                if pm.existFrame(n)]
-    rng = np.random.default_rng(7)
     worst_p = worst_c = worst_R = 0.0
     for trial in range(20):
         q = pin.randomConfiguration(pm, np.r_[-np.ones(3), -np.ones(4), pm.lowerPositionLimit[7:]],

@@ -101,7 +101,7 @@ def mjcf(links, joints, act):
     out.append('    <geom contype="0" conaffinity="0" condim="3" friction="0.8 0 0" '
                'density="0" margin="0" gap="0"/>')
     out.append('    <default class="robot"><geom contype="0" conaffinity="1" group="1" '
-               'solref="0.0118 0.667" solimp="0.95 0.95 0.001 0.5 2"/></default>')
+               'solref="0.0118 0.65" solimp="0.9 0.9 0.001 0.5 2"/></default>')
     out.append("  </default>")
     out.append("  <worldbody>")
     out.append('    <geom name="ground" type="plane" size="0 0 1" contype="1" conaffinity="0"/>')
