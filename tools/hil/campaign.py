@@ -421,13 +421,18 @@ def report_grid(c, out, rows, wall_s, workers):
              "| " + " | ".join(keys) + " | verdict (truth) | fell | true CoM max error [m] | settles [s] | reasons |",
              "|" + "---|" * (len(keys) + 5)]
     for r in sorted(rows, key=lambda r: [r[k] for k in keys]):
-        lines.append("| " + " | ".join(f"{r[k]:g}" for k in keys) +
+        lines.append("| " + " | ".join(_g(r[k]) for k in keys) +
                      f" | {'PASS' if r['passed'] else 'FAIL'} | {r['fallen']} | "
                      f"{r['com_max_error_m'] if r['com_max_error_m'] is None else round(r['com_max_error_m'], 4)} | "
                      f"{_fmt_s(r['com_settle_s'])} | {r['reasons'][:120]} |")
     png = grid_plot(c, out, rows) if len(keys) == 2 else None
     with open(os.path.join(out, "report.md"), "w") as fh:
         fh.write("\n".join(lines) + "\n" + (f"\n![grid]({png})\n" if png else ""))
+
+
+def _g(v):
+    """A grid value: numbers as %g, names (sim: ode, mujoco) as they are."""
+    return f"{v:g}" if isinstance(v, (int, float)) else str(v)
 
 
 def _fmt_s(v):
@@ -450,8 +455,8 @@ def grid_plot(c, out, rows):
         txt = "fell" if r["fallen"] else ("up, not settled" if st in (None, math.inf)
                                           else f"{st:.2f} s")
         ax.text(i, j, txt, ha="center", va="center", fontsize=8)
-    ax.set_xticks(range(len(xs)), [f"{x:g}" for x in xs])
-    ax.set_yticks(range(len(ys)), [f"{y:g}" for y in ys])
+    ax.set_xticks(range(len(xs)), [_g(x) for x in xs])
+    ax.set_yticks(range(len(ys)), [_g(y) for y in ys])
     ax.set_xlim(-0.5, len(xs) - 0.5)
     ax.set_ylim(-0.5, len(ys) - 0.5)
     ax.set_xlabel(kx)
