@@ -61,6 +61,17 @@ int main(int argc, char **argv)
         cfg.engine = cs[c].engine;
         cfg.actuation = cs[c].act;
         cfg.profile = 1;
+        /* tuning experiments (docs/cross_sim.md "Speed"): CBSIM_MJ_TOL, CBSIM_MJ_ITER,
+         * CBSIM_MJ_PYRAMIDAL=1 */
+        if (getenv("CBSIM_MJ_TOL") != NULL) {
+            cfg.mujoco.tolerance = atof(getenv("CBSIM_MJ_TOL"));
+        }
+        if (getenv("CBSIM_MJ_ITER") != NULL) {
+            cfg.mujoco.iterations = atoi(getenv("CBSIM_MJ_ITER"));
+        }
+        if (getenv("CBSIM_MJ_PYRAMIDAL") != NULL) {
+            cfg.mujoco.elliptic = 0;
+        }
         cb_status_t st = cbsim_init(&cs[c].sim, &cfg);
         if (st != CB_OK) {
             fprintf(stderr, "bench_cross: %s: %s\n", cs[c].label, cb_status_str(st));

@@ -377,6 +377,7 @@ static cb_status_t configure_model(struct cbsim_mj *p)
     const cbsim_ground_cfg_t *gr = &cfg->ground;
     set_quat_axis(m->geom_quat + 4 * p->ground, 0, 1, 0, -gr->slope_rad);
     m->geom_friction[3 * p->ground] = cfg->contact.mu;
+    m->geom_contype[p->block] = 0; /* compiled colliding, parked 100 m below: off unless used */
     if (gr->block_enabled) {
         m->geom_contype[p->block] = 1;
         for (int i = 0; i < 3; ++i) {

@@ -281,6 +281,61 @@ static void test_valve_mode_and_supply_fault(void **state)
     cbsim_destroy(&sim);
 }
 
+/* Terrain on MuJoCo: a 0.1 rad slope (every contact normal is the plane's) and a 3 cm block
+ * under the left foot (its contacts are on the block, the right foot's on the ground). */
+static void test_slope_and_block(void **state)
+{
+    (void)state;
+    for (int c = 0; c < 2; ++c) {
+        static runner_t r;
+        cbsim_config_t cfg;
+        cbsim_config_default(&cfg);
+        cfg.engine = CBSIM_ENGINE_MUJOCO;
+        if (c == 0) { /* feet flat on the slope, and the stand-in holds them so */
+            cfg.ground.slope_rad = 0.1;
+            cfg.adapt_ankles_to_slope = 0;
+            cfg.q0_rad[CB_J_R_ANKLE_FLEX] -= 0.1;
+            cfg.q0_rad[CB_J_L_ANKLE_FLEX] -= 0.1;
+        } else {
+            cfg.ground.block_enabled = 1;
+            cfg.ground.block_center_w[1] = 0.09;
+            cfg.ground.block_center_w[2] = 0.015;
+            cfg.ground.block_size_m[0] = 0.4;
+            cfg.ground.block_size_m[1] = 0.2;
+            cfg.ground.block_size_m[2] = 0.03;
+            cfg.q0_rad[CB_J_L_HIP_FLEX] -= 0.129;
+            cfg.q0_rad[CB_J_L_KNEE] += 0.258;
+            cfg.q0_rad[CB_J_L_ANKLE_FLEX] -= 0.129;
+        }
+        runner_init(&r, &cfg);
+        for (int i = 0; i < 5000; ++i) {
+            runner_step(&r);
+        }
+        print_message("terrain case %d: %d contacts, sole fz %.1f %.1f, total %.1f N\n", c,
+                      r.t.n_contacts, r.t.sole_force_w[0][2], r.t.sole_force_w[1][2],
+                      r.t.total_contact_force_w[2]);
+        assert_false(r.t.fallen);
+        assert_rel_near(r.t.total_contact_force_w[2], CB_TOTAL_MASS_KG * CB_GRAVITY_M_S2, 0.03,
+                        0.0);
+        assert_int_equal(r.t.n_contacts, 8);
+        int on_block = 0;
+        for (int k = 0; k < r.t.n_contact_rec; ++k) {
+            const cbsim_contact_rec_t *q = &r.t.contacts[k];
+            assert_true(q->sole >= 0);
+            if (c == 0) {
+                assert_near(q->normal_w[0], -sin(0.1), 1e-9);
+                assert_near(q->normal_w[2], cos(0.1), 1e-9);
+            } else {
+                assert_int_equal(q->terrain, cb_soles[q->sole].link == CB_L_L_FOOT ? 1 : 0);
+                on_block += q->terrain;
+            }
+        }
+        assert_true(c == 0 || on_block >= 3);
+        assert_true(r.t.sole_in_contact[0] && r.t.sole_in_contact[1]);
+        cbsim_destroy(&r.sim);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -290,6 +345,7 @@ int main(void)
         cmocka_unit_test(test_config_validation),
         cmocka_unit_test(test_static_sink),
         cmocka_unit_test(test_valve_mode_and_supply_fault),
+        cmocka_unit_test(test_slope_and_block),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -105,8 +105,10 @@ def mjcf(links, joints, act):
     out.append("  </default>")
     out.append("  <worldbody>")
     out.append('    <geom name="ground" type="plane" size="0 0 1" contype="1" conaffinity="0"/>')
+    # compiled as colliding (MuJoCo cannot switch a geom on after compiling), parked far below
+    # the ground; the backend moves it into place or switches it off (contype 0)
     out.append('    <geom name="block" type="box" size="0.1 0.1 0.1" pos="0 0 -100" '
-               'contype="0" conaffinity="0"/>')
+               'contype="1" conaffinity="0"/>')
 
     def emit(name, depth):
         ind = "  " * depth

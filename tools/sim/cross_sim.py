@@ -4,7 +4,7 @@ emulator's truth (docs/cross_sim.md). Each run is an isolated lean HIL run (tool
 --isolated --lean --sim E); runs go WORKERS at a time.
 
     cross_sim.py [--short] [--workers 2] [--out runs/cross_sim] [--only a,b] [--experiments]
-                 [--write-doc]
+                 [--write-doc] [--tables-from A.json,B.json]
 
 --experiments adds the one-property runs that explain the differences (docs/cross_sim.md
 "Differences"); --write-doc rewrites the generated tables of docs/cross_sim.md.
@@ -175,7 +175,23 @@ def main(argv):
     ap.add_argument("--only", default="")
     ap.add_argument("--experiments", action="store_true")
     ap.add_argument("--write-doc", action="store_true")
+    ap.add_argument("--tables-from", default="",
+                    help="no runs: the tables from these cross_sim.json files (comma-separated; "
+                         "later files override earlier ones)")
     args = ap.parse_args(argv)
+    if args.tables_from:
+        res = {}
+        for path in args.tables_from.split(","):
+            with open(path) as f:
+                res.update({tuple(k.split("|")): v for k, v in json.load(f).items()})
+        names = [n for n in PAPER if any(k[0] == n for k in res)]
+        blocks = {"table": table(res, names), "diffs": differences(res, names),
+                  "experiments": experiments_table(res)}
+        for v in blocks.values():
+            print(v + "\n")
+        if args.write_doc:
+            write_doc(blocks)
+        return 0
     names = [n for n in PAPER if not args.only or n in args.only.split(",")]
     os.makedirs(args.out, exist_ok=True)
     jobs = [(n, e, None, None) for n in names for e in ENGINES]
