@@ -701,6 +701,15 @@ static void on_mj_warning(const char *msg)
     fprintf(stderr, "cbsim(mujoco): warning: %s\n", msg);
 }
 
+/* MuJoCo's fatal errors (a bad model): say so on stderr instead of MuJoCo's default, which
+ * also writes MUJOCO_LOG.TXT into the working directory; the process ends (exit code 4, the
+ * emulator's "emulator error"). */
+static void on_mj_error(const char *msg)
+{
+    fprintf(stderr, "cbsim(mujoco): fatal MuJoCo error: %s\n", msg);
+    exit(4);
+}
+
 cb_status_t cbsim_mj_init(cbsim_t *sim, const cbsim_config_t *cfg)
 {
     if (!(cfg->mujoco.iterations >= 1 && cfg->mujoco.iterations <= 1000) ||
@@ -712,6 +721,9 @@ cb_status_t cbsim_mj_init(cbsim_t *sim, const cbsim_config_t *cfg)
     }
     if (mju_user_warning == NULL) {
         mju_user_warning = on_mj_warning;
+    }
+    if (mju_user_error == NULL) {
+        mju_user_error = on_mj_error;
     }
     struct cbsim_mj *p = calloc(1, sizeof *p);
     if (p == NULL) {
