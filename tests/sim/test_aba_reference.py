@@ -10,15 +10,14 @@ scheme): they agree to round-off, so every MuJoCo error here is integration erro
 model error (masses, inertias, kinematics, joint axes)."""
 import os
 import subprocess
-import sys
 import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
 
+from cbtools.sim import aba_ref
+
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-sys.path.insert(0, os.path.join(ROOT, "tools", "sim"))
-import aba_ref  # noqa: E402
 
 BIN = os.path.join(ROOT, "build", "rel", "bin", "cbsim_replay")
 NJ = 34

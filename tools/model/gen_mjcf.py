@@ -5,7 +5,7 @@
 
 The MuJoCo backend of the emulator (hil/sim/cbsim_mj.c, docs/cross_sim.md) compiles the
 embedded string of cb_mujoco_xml.c; tests/sim/test_mujoco_model.py checks the compiled model
-against Pinocchio's reading of the same URDF. Like gen_model_c.py, standard library only.
+against Pinocchio's reading of the same URDF. Standard library and cbtools.model.gen_model_c.
 
 What the MJCF holds (the rest is set by the backend at run time from cbsim_config_t):
 - one body per URDF link, body frame = link frame (joint origins carry no rotation), a hinge
@@ -22,8 +22,7 @@ import math
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import gen_model_c as gm  # noqa: E402  (same parser, same checks)
+from cbtools.model import gen_model_c as gm  # the same parser and checks
 
 
 def f(x):

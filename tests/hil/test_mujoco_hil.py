@@ -4,16 +4,12 @@ layer (supply drop, gyro bias, stuck encoder) injecting on this engine too."""
 import json
 import math
 import os
-import sys
 
 import numpy as np
-import pytest
 
-HERE = os.path.dirname(__file__)
-sys.path.insert(0, os.path.join(HERE, "..", "hil"))
-from hilrun import run_hil, truth_array  # noqa: E402
+from hilrun import run_hil, truth_array
 
-SCEN = os.path.join(HERE, "..", "hil", "scenarios")
+SCEN = os.path.join(os.path.dirname(__file__), "scenarios")
 
 #: the closed-loop quality bounds of push_back are 1.5 x the worst ODE run (docs/scenarios.md);
 #: on MuJoCo three of them are exceeded (docs/cross_sim.md "Differences": the corner forces of
@@ -56,6 +52,3 @@ def test_fault_injection_on_mujoco(tmp_path):
     # the fault reaches the physics: the chamber supply is lower, the robot still stands
     assert not c["fallen"].any()
 
-
-if __name__ == "__main__":
-    sys.exit(pytest.main([__file__, "-q"]))
