@@ -66,7 +66,7 @@ static int scenario(cbsim_config_t *cfg, const char *name)
         return 0;
     }
     if (strcmp(name, "slope") == 0) {
-        cfg->ground.slope_rad = getenv("SLOPE") ? atof(getenv("SLOPE")) : 0.05;
+        cfg->ground.slope_rad = 0.05;
         return 0;
     }
     if (strcmp(name, "block") == 0) {
