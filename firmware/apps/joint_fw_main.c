@@ -440,7 +440,7 @@ int main(int argc, char **argv)
             CB_CAN_N_BUSES, a.shm, a.ideal_torque ? ", IDEAL-TORQUE debugging path" : "");
     while (!s_stop) {
         uint64_t tick;
-        cb_status_t st = cb_ls_wait_go(&ls, CB_LS_ROLE_JOINT, &tick, 10000);
+        cb_status_t st = cb_ls_wait_go(&ls, CB_LS_ROLE_JOINT, &tick, 60000);
         if (st == CB_ERR_STATE) {
             break; /* the emulator ended the run */
         }

@@ -407,7 +407,7 @@ int main(int argc, char **argv)
     }
     while (!s_stop && rc == 0) {
         uint64_t tick;
-        cb_status_t st = cb_ls_wait_go(&ls, CB_LS_ROLE_WBC, &tick, 10000);
+        cb_status_t st = cb_ls_wait_go(&ls, CB_LS_ROLE_WBC, &tick, 60000);
         if (st == CB_ERR_STATE) {
             break;
         }

@@ -381,7 +381,10 @@ static void usage(void)
 int main(int argc, char **argv)
 {
     const char *scen_path = NULL, *shm_name = NULL, *run_dir = NULL;
-    int short_run = 0, realtime = 0, peer_timeout_ms = 5000, forever = 0, use_lcm = 1;
+    /* a peer that dies is noticed at once (pidfd / exit status); the timeout is only for a
+     * live peer that stops answering: 30 s, because at load 20-30 on the shared 2-core
+     * machine a starved but healthy peer was seen silent for 5 s (issue 16) */
+    int short_run = 0, realtime = 0, peer_timeout_ms = 30000, forever = 0, use_lcm = 1;
     double truth_hz = 200.0;
     const char *sim_override = NULL; /* --sim: the engine, instead of the scenario's "sim" */
     for (int i = 1; i < argc; ++i) {
