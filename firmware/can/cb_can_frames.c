@@ -84,9 +84,57 @@ const char *cb_can_mode_str(int mode)
 
 const char *cb_can_reject_str(int reason)
 {
-    static const char *const names[CB_CAN_REJ_COUNT] = {
-        "UNKNOWN_ID", "FORMAT", "LENGTH", "STALE", "DUPLICATE", "OUT_OF_ORDER", "NAN", "RANGE"};
+    static const char *const names[CB_CAN_REJ_COUNT] = {"UNKNOWN_ID", "FORMAT",    "LENGTH",
+                                                        "STALE",      "DUPLICATE", "OUT_OF_ORDER",
+                                                        "NAN",        "RANGE",     "CRC"};
     return (reason >= 0 && reason < CB_CAN_REJ_COUNT) ? names[reason] : "?";
+}
+
+/* ---- E2E ------------------------------------------------------------------------------------ */
+/* CRC-16/CCITT-FALSE, MSB first, four bits per step: crc_nibble[i] is the remainder of
+ * i * x^16 mod 0x11021 (32 B of flash instead of a 512 B byte table). Checked against the
+ * standard check value ("123456789" -> 0x29B1) and cantools' Profile 5 CRC in the tests. */
+static const uint16_t crc_nibble[16] = {0x0000, 0x1021, 0x2042, 0x3063, 0x4084, 0x50A5,
+                                        0x60C6, 0x70E7, 0x8108, 0x9129, 0xA14A, 0xB16B,
+                                        0xC18C, 0xD1AD, 0xE1CE, 0xF1EF};
+
+uint16_t cb_can_crc16(uint16_t crc, const uint8_t *p, int n)
+{
+    for (int i = 0; i < n; ++i) {
+        crc = (uint16_t)((crc << 4) ^ crc_nibble[((crc >> 12) ^ (p[i] >> 4)) & 0x0Fu]);
+        crc = (uint16_t)((crc << 4) ^ crc_nibble[((crc >> 12) ^ (p[i] & 0x0Fu)) & 0x0Fu]);
+    }
+    return crc;
+}
+
+uint16_t cb_can_e2e_crc(const cb_can_frame_t *f)
+{
+    const int from = CB_CAN_E2E_CRC_BYTE + 2;
+    const uint16_t id = CB_CAN_E2E_DATA_ID(f->can_id);
+    const uint8_t did[2] = {(uint8_t)(id & 0xFFu), (uint8_t)(id >> 8)};
+    const int n = (int)f->len <= CB_CAN_FD_MAX_DLEN ? (int)f->len : CB_CAN_FD_MAX_DLEN;
+    const uint16_t crc = cb_can_crc16(0xFFFFu, f->data + from, n - from);
+    return cb_can_crc16(crc, did, 2);
+}
+
+void cb_can_e2e_seal(cb_can_frame_t *f)
+{
+    if (f == NULL || f->len < CB_CAN_E2E_CRC_BYTE + 3) {
+        return;
+    }
+    const uint16_t crc = cb_can_e2e_crc(f);
+    f->data[CB_CAN_E2E_CRC_BYTE] = (uint8_t)(crc & 0xFFu);
+    f->data[CB_CAN_E2E_CRC_BYTE + 1] = (uint8_t)(crc >> 8);
+}
+
+int cb_can_e2e_ok(const cb_can_frame_t *f)
+{
+    if (f == NULL || f->len < CB_CAN_E2E_CRC_BYTE + 3 || f->len > CB_CAN_FD_MAX_DLEN) {
+        return 0;
+    }
+    const uint16_t got = (uint16_t)(f->data[CB_CAN_E2E_CRC_BYTE] |
+                                    (uint16_t)(f->data[CB_CAN_E2E_CRC_BYTE + 1] << 8));
+    return got == cb_can_e2e_crc(f);
 }
 
 /* ---- bit fields ------------------------------------------------------------------------- */
@@ -198,6 +246,7 @@ int cb_can_encode_cmd(int bus, const cb_can_cmd_t *cmd, cb_can_frame_t *out)
             return rc;
         }
     }
+    cb_can_e2e_seal(&f);
     *out = f;
     return CB_OK;
 }
@@ -226,6 +275,7 @@ int cb_can_encode_state(int joint, const cb_can_state_t *st, cb_can_frame_t *out
     if (rc != CB_OK) {
         return rc;
     }
+    cb_can_e2e_seal(&f);
     *out = f;
     return CB_OK;
 }
@@ -270,6 +320,9 @@ int cb_can_decode_cmd(const cb_can_frame_t *f, int *bus, cb_can_cmd_t *out, cb_c
     }
     if (f->len != CB_CAN_CMD_LEN) {
         return reject(why, CB_CAN_REJ_LENGTH);
+    }
+    if (!cb_can_e2e_ok(f)) {
+        return reject(why, CB_CAN_REJ_CRC);
     }
     const uint8_t *d = f->data;
     if (get_bits(d, CB_CAN_CMD_RSV_A_START, CB_CAN_CMD_RSV_A_LEN) != 0 ||
@@ -333,7 +386,13 @@ int cb_can_decode_state(const cb_can_frame_t *f, int *joint, cb_can_state_t *out
     if (f->len != CB_CAN_STATE_LEN) {
         return reject(why, CB_CAN_REJ_LENGTH);
     }
+    if (!cb_can_e2e_ok(f)) {
+        return reject(why, CB_CAN_REJ_CRC);
+    }
     const uint8_t *d = f->data;
+    if (get_bits(d, CB_CAN_STATE_RSV_START, CB_CAN_STATE_RSV_LEN) != 0) {
+        return reject(why, CB_CAN_REJ_FORMAT);
+    }
     cb_can_state_t s;
     memset(&s, 0, sizeof(s));
     int is_nan = 0;

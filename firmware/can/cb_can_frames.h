@@ -8,11 +8,14 @@
  * layout of Linux `cb_can_frame_t`; port/socketcan converts between the two.
  *
  * Network: 5 buses (one per limb, torso and neck share one), CAN FD 1 Mbit/s arbitration /
- * 8 Mbit/s data, every frame every CB_WBC_PERIOD_US:
+ * 10 Mbit/s data, every frame every CB_WBC_PERIOD_US:
  *  - WBC -> boards: one packed command frame per bus, ID CB_CAN_CMD_ID_BASE + bus, 48 bytes,
  *    7 joint slots (mode, tau_des, q_des, dq_des) and one sequence counter.
- *  - board -> WBC: one state frame per joint, ID CB_CAN_STATE_ID_BASE + joint, 12 bytes
+ *  - board -> WBC: one state frame per joint, ID CB_CAN_STATE_ID_BASE + joint, 16 bytes
  *    (seq, mode, fault bits, q, dq, tau, rod force).
+ * Every frame carries an AUTOSAR E2E Profile 5 header (docs/can.md "End-to-end protection"):
+ * bytes 0-1 a CRC-16/CCITT-FALSE over bytes 2..len-1 and the data ID (the CAN ID), byte 2 the
+ * sequence counter. The encoders seal it, the decoders check it first (CB_CAN_REJ_CRC).
  *
  * Values are float (single precision) so the same codec builds into the joint image
  * (-Wdouble-promotion); the WBC assigns its doubles.
@@ -107,6 +110,7 @@ typedef enum {
     CB_CAN_REJ_OUT_OF_ORDER,   /**< sequence counter behind the last accepted frame */
     CB_CAN_REJ_NAN,            /**< reserved "not a number" raw value */
     CB_CAN_REJ_RANGE,          /**< unknown mode or a value outside its configured limits */
+    CB_CAN_REJ_CRC,            /**< E2E CRC mismatch (checked right after LENGTH) */
     CB_CAN_REJ_COUNT
 } cb_can_reject_t;
 
@@ -154,6 +158,20 @@ uint32_t cb_can_state_id(int joint);
 const char *cb_can_mode_str(int mode);
 const char *cb_can_reject_str(int reason);
 
+/* ---- end-to-end protection (AUTOSAR E2E Profile 5, Offset 0) ------------------------------ */
+/** CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF; AUTOSAR Crc_CalculateCRC16) of `n` bytes,
+ *  continuing from `crc` (0xFFFF to start). */
+uint16_t cb_can_crc16(uint16_t crc, const uint8_t *p, int n);
+/** The E2E CRC of frame f: over data[2..len-1], then the data ID (CB_CAN_E2E_DATA_ID of the
+ *  CAN ID) low byte, high byte. f->len must be >= 3. */
+uint16_t cb_can_e2e_crc(const cb_can_frame_t *f);
+/** Writes the E2E CRC into data[0..1] (little endian). The encoders call it; a test or a
+ *  fault injector that edits a frame on purpose calls it to make the edit look genuine.
+ *  No-op for f == NULL or len < 3. */
+void cb_can_e2e_seal(cb_can_frame_t *f);
+/** 1 if f's stored CRC matches cb_can_e2e_crc(f) (0 for NULL / len < 3). */
+int cb_can_e2e_ok(const cb_can_frame_t *f);
+
 /* ---- codec ------------------------------------------------------------------------------ */
 /** Encodes the command frame of `bus` into *out (FD + BRS, 48 bytes).
  *  @return CB_OK; CB_ERR_ARG (bad bus/mode, NULL, unused slot not zero); CB_ERR_NAN (a NaN
@@ -163,8 +181,8 @@ int cb_can_encode_cmd(int bus, const cb_can_cmd_t *cmd, cb_can_frame_t *out);
 /** Encodes the state frame of `joint` (FD + BRS, 12 bytes). Same return codes. */
 int cb_can_encode_state(int joint, const cb_can_state_t *st, cb_can_frame_t *out);
 
-/** Decodes a command frame (structure only: ID, FD flag, length, reserved bits, NaN raw
- *  values, mode range). @return CB_OK with *bus and *out set, or CB_ERR_FRAME with *why set
+/** Decodes a command frame (structure only: ID, FD flag, length, E2E CRC, reserved bits, NaN
+ *  raw values, mode range). @return CB_OK with *bus and *out set, or CB_ERR_FRAME with *why set
  *  (out untouched). `why` may be NULL. */
 int cb_can_decode_cmd(const cb_can_frame_t *f, int *bus, cb_can_cmd_t *out, cb_can_reject_t *why);
 /** Decodes a state frame. @return CB_OK with *joint and *out set, or CB_ERR_FRAME + *why. */

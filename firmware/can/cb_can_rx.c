@@ -158,27 +158,41 @@ int cb_can_rx_process(cb_can_rx_t *rx, const cb_can_frame_t *f, int64_t frame_t_
         return count_reject(rx, f, now_us, CB_CAN_REJ_STALE, why);
     }
 
-    /* 4. sequence counter of this source */
-    const uint8_t seq = f->data[0];
+    /* 4. sequence counter of this source (E2E Profile 5 counter, MaxDeltaCounter) */
+    const uint8_t seq = f->data[CB_CAN_E2E_SEQ_BYTE];
     cb_can_rx_source_t *src = &rx->src[is_cmd ? 0 : cb_can_slot_of_joint(joint)];
     int restart = !src->valid || (cfg->resync_us > 0 && now_us - src->t_us > cfg->resync_us);
     uint8_t delta = 0;
+    int jump = 0;
     if (!restart) {
         delta = (uint8_t)(seq - src->seq);
         if (delta == 0) {
             return count_reject(rx, f, now_us, CB_CAN_REJ_DUPLICATE, why);
         }
-        if (delta >= 128) {
-            return count_reject(rx, f, now_us, CB_CAN_REJ_OUT_OF_ORDER, why);
+        if (delta > CB_CAN_E2E_MAX_DELTA) {
+            /* a jump: committed only if this frame follows a pending jump frame closely (the
+             * sender really restarted or a long gap); otherwise it becomes the pending one */
+            const uint8_t dp = (uint8_t)(seq - src->pending_seq);
+            if (src->pending && dp >= 1 && dp <= CB_CAN_E2E_MAX_DELTA) {
+                restart = 1;
+            } else {
+                jump = 1;
+            }
         }
     }
 
     /* 5. values */
+    const int ok = !late_reason && (is_cmd ? cmd_values_ok(cfg, &m.cmd)
+                                           : state_values_ok(&cfg->state_limits[joint], &m.state));
+    if (jump) {
+        /* remembered only when the rest of the frame is valid; never applied */
+        src->pending = (uint8_t)ok;
+        src->pending_seq = seq;
+        return count_reject(rx, f, now_us, CB_CAN_REJ_OUT_OF_ORDER, why);
+    }
     if (late_reason) {
         return count_reject(rx, f, now_us, r, why);
     }
-    const int ok =
-        is_cmd ? cmd_values_ok(cfg, &m.cmd) : state_values_ok(&cfg->state_limits[joint], &m.state);
     if (!ok) {
         return count_reject(rx, f, now_us, CB_CAN_REJ_RANGE, why);
     }
@@ -190,6 +204,7 @@ int cb_can_rx_process(cb_can_rx_t *rx, const cb_can_frame_t *f, int64_t frame_t_
         rx->stats.lost += (uint32_t)(delta - 1u);
     }
     src->valid = 1;
+    src->pending = 0;
     src->seq = seq;
     src->t_us = now_us;
     rx->stats.accepted++;

@@ -9,10 +9,15 @@
  *   1. ID: a CB frame that this role consumes on this bus (UNKNOWN_ID otherwise). Frames this
  *      role legitimately sees but does not consume (other boards' states on a board, the
  *      WBC's own commands on the WBC) are IGNORED, not rejected.
- *   2. FORMAT (CAN FD flag, RTR/error frame, reserved bits), LENGTH (payload length).
+ *   2. FORMAT (CAN FD flag, RTR/error frame), LENGTH (payload length), CRC (the frame's E2E
+ *      Profile 5 CRC over the payload and the data ID, cb_can_frames.h), FORMAT (reserved bits).
  *   3. STALE: now_us - frame_t_us > max_age_us (when max_age_us > 0).
- *   4. Sequence counter per source (8 bit, wrapping): delta = seq - last (mod 256);
- *      0 -> DUPLICATE; 128..255 -> OUT_OF_ORDER; 1..127 -> accepted, delta-1 counted as lost.
+ *   4. Sequence counter per source (8 bit, wrapping; the E2E counter): delta = seq - last
+ *      (mod 256); 0 -> DUPLICATE; 1..CB_CAN_E2E_MAX_DELTA -> accepted, delta-1 counted as
+ *      lost; anything else is a jump -> OUT_OF_ORDER, never applied: it is remembered as
+ *      pending (if the rest of the frame is valid), and only a frame that follows the pending
+ *      one by 1..CB_CAN_E2E_MAX_DELTA commits the new count (counted in resyncs). So a single
+ *      bad counter costs one frame, not the next 64 (the old rule accepted a jump of 1..127).
  *      The first frame of a source, or one after the source was silent for resync_us, is
  *      accepted as a new start (counted in resyncs).
  *   5. NAN (reserved raw value) and RANGE (unknown mode, value outside the limits table).
@@ -75,7 +80,9 @@ typedef struct {
 typedef struct {
     uint8_t valid;
     uint8_t seq;
-    int64_t t_us; /**< receive time (now_us) of the last accepted frame */
+    uint8_t pending;     /**< a jump frame awaits confirmation */
+    uint8_t pending_seq; /**< its counter */
+    int64_t t_us;        /**< receive time (now_us) of the last accepted frame */
 } cb_can_rx_source_t;
 
 typedef struct {

@@ -198,7 +198,7 @@ static int run_wbc(const opts_t *o)
                 cb_can_port_send(&ports[b], &u, t);
                 cb_can_frame_t l = f;
                 l.len = 32; /* wrong length */
-                l.data[0] = (uint8_t)(f.data[0] + 1);
+                l.data[CB_CAN_E2E_SEQ_BYTE] = (uint8_t)(f.data[CB_CAN_E2E_SEQ_BYTE] + 1);
                 cb_can_port_send(&ports[b], &l, t);
             }
         }

@@ -1,13 +1,16 @@
 """proto/cb.dbc against the C codec, with cantools as the independent decoder/encoder.
 
 Every frame type (5 command frames, 34 state frames) goes both ways: encoded in C and decoded by
-cantools, encoded by cantools and decoded in C. Tolerances are the wire quantisation."""
+cantools, encoded by cantools and decoded in C. Tolerances are the wire quantisation. The E2E
+header (AUTOSAR Profile 5) is checked and written by cantools' own Profile 5 implementation
+(cantools.autosar.end_to_end), with the data ID taken from the DBC's CbE2EDataId."""
 import os
 import subprocess
 import sys
 
 import cantools
 import numpy as np
+from cantools.autosar import end_to_end as e2e
 import pytest
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
@@ -45,10 +48,12 @@ def test_dbc_frames_match_c_layout(db):
     for b in range(len(L.BUSES)):
         m = db.get_message_by_frame_id(0x100 + b)
         assert m.is_fd and m.length == 48 and m.cycle_time == 1
-        assert len(m.signals) == 1 + 4 * len(L.BUS_JOINTS[b])
+        assert len(m.signals) == 2 + 4 * len(L.BUS_JOINTS[b])
+        assert m.dbc.attributes["CbE2EDataId"].value == 0x100 + b
     for j in range(34):
         m = db.get_message_by_frame_id(0x200 + j)
-        assert m.is_fd and m.length == 12 and m.name == "STATE_" + NAMES[j]
+        assert m.is_fd and m.length == 16 and m.name == "STATE_" + NAMES[j]
+        assert m.dbc.attributes["CbE2EDataId"].value == 0x200 + j
         assert m.senders == ["JB_" + NAMES[j]]
         units = {s.name: s.unit for s in m.signals}
         assert units["Q"] == "rad" and units["Tau"] == "N.m" and units["RodForce"] == "N"
@@ -80,6 +85,7 @@ def test_c_encode_cantools_decode(db):
         if tok[0] == "C":
             b = int(tok[1])
             fid = 0x100 + b
+            assert e2e.check_profile5_crc(data, _data_id(db, fid)) is True
             dec = db.decode_message(fid, data, decode_choices=False)
             seq, slots = _cmd_fields(tok)
             assert dec["Seq"] == seq
@@ -93,6 +99,7 @@ def test_c_encode_cantools_decode(db):
         else:
             j = int(tok[1])
             fid = 0x200 + j
+            assert e2e.check_profile5_crc(data, _data_id(db, fid)) is True
             dec = db.decode_message(fid, data, decode_choices=False)
             seq, mode, faults, q, dq, tau, force = _state_fields(tok)
             assert dec["Seq"] == seq and dec["Mode"] == mode
@@ -104,6 +111,10 @@ def test_c_encode_cantools_decode(db):
             _near(dec["RodForce"], force, 0.5 + 4e-3)
         seen.add(fid)
     assert len(seen) == 39  # every frame type
+
+
+def _data_id(db, fid):
+    return db.get_message_by_frame_id(fid).dbc.attributes["CbE2EDataId"].value
 
 
 def _random_signals(msg, rng):
@@ -125,6 +136,7 @@ def test_cantools_encode_c_decode(db):
         for m in db.messages:
             vals = _random_signals(m, rng)
             data = m.encode(vals, strict=True, padding=False)
+            data = bytes(e2e.apply_profile5_crc(data, _data_id(db, m.frame_id)))
             lines.append("%x %s" % (m.frame_id, data.hex()))
             expect.append((m, vals))
     out = subprocess.run([VEC, "decode"], input="\n".join(lines) + "\n", capture_output=True,
@@ -160,14 +172,18 @@ def test_cantools_encode_c_decode(db):
 
 
 def test_c_rejects_what_the_dbc_forbids(db):
-    """Mode values outside the DBC's [0|4] and the raw NaN marker are refused by the C decoder."""
+    """Mode values outside the DBC's [0|4] and the raw NaN marker are refused by the C decoder
+    (frames sealed by cantools' Profile 5); the same frames unsealed fail the CRC."""
     m = db.get_message_by_name("STATE_R_KNEE")
+    did = _data_id(db, m.frame_id)
     data = bytearray(m.encode({s.name: 0 for s in m.signals}))
     bad_mode = bytearray(data)
-    bad_mode[1] = 0x05
+    bad_mode[3] = 0x05
     nan_tau = bytearray(data)
-    nan_tau[8:10] = (0x8000).to_bytes(2, "little")
-    lines = "%x %s\n%x %s\n" % (m.frame_id, bad_mode.hex(), m.frame_id, nan_tau.hex())
+    nan_tau[10:12] = (0x8000).to_bytes(2, "little")
+    frames = [e2e.apply_profile5_crc(bytes(bad_mode), did), e2e.apply_profile5_crc(bytes(nan_tau),
+                                                                                 did), nan_tau]
+    lines = "".join("%x %s\n" % (m.frame_id, bytes(d).hex()) for d in frames)
     out = subprocess.run([VEC, "decode"], input=lines, capture_output=True, text=True,
                          check=True).stdout.split("\n")
-    assert out[0] == "REJ RANGE" and out[1] == "REJ NAN"
+    assert out[0] == "REJ RANGE" and out[1] == "REJ NAN" and out[2] == "REJ CRC"

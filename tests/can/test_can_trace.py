@@ -194,13 +194,14 @@ def test_checker_detects_a_tampered_state(run, db, tmp_path):
     i = next(k for k, ln in enumerate(lines) if " 20A##" in ln and k > 100)  # l_knee state
     head, data = lines[i].split("##")
     raw = bytearray.fromhex(data[1:])
-    raw[8] ^= 0x01  # tau LSB
+    raw[10] ^= 0x01  # tau LSB
     lines[i] = head + "##" + data[0] + raw.hex().upper()
     bad = tmp_path / "bad.log"
     bad.write_text("\n".join(lines) + "\n")
     logs = {1: cbtrace.read_log(str(bad))}
     problems, _ = cbtrace.check_traffic(logs, db, CYCLES)
     assert any("L_KNEE: 1 state frames inconsistent" in p for p in problems), problems
+    assert any("1 frames with a bad E2E CRC (first ID 0x20A)" in p for p in problems), problems
 
 
 def test_two_runs_give_identical_traces(run, tmp_path):

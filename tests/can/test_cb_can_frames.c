@@ -111,7 +111,7 @@ static void test_state_round_trip(void **state)
         cb_can_frame_t f;
         assert_int_equal(cb_can_encode_state(j, &in, &f), CB_OK);
         assert_int_equal(f.can_id, 0x200u + (uint32_t)j);
-        assert_int_equal(f.len, 12);
+        assert_int_equal(f.len, 16);
         int jj = -1;
         assert_int_equal(cb_can_decode_state(&f, &jj, &out, NULL), CB_OK);
         assert_int_equal(jj, j);
@@ -125,7 +125,9 @@ static void test_state_round_trip(void **state)
     }
 }
 
-/* Hand-computed wire bytes (docs/can.md layout). */
+/* Hand-computed wire bytes (docs/can.md layout). The CRC bytes come from an independent
+ * implementation: Python's binascii.crc_hqx(data[2:] + data_id.to_bytes(2, "little"), 0xFFFF),
+ * which is CRC-16/CCITT-FALSE, the AUTOSAR Profile 5 CRC. */
 static void test_state_wire_bytes(void **state)
 {
     (void)state;
@@ -138,9 +140,10 @@ static void test_state_wire_bytes(void **state)
                               .rod_force_N = 300.0f /* raw 300 = 0x012C */};
     cb_can_frame_t f;
     assert_int_equal(cb_can_encode_state(CB_J_L_KNEE, &s, &f), CB_OK);
-    const uint8_t expect[12] = {0x2A, 0x41, 0x80, 0x40, 0x42, 0x0F,
-                                0x0C, 0xFE, 0x38, 0xFF, 0x2C, 0x01};
-    assert_memory_equal(f.data, expect, 12);
+    const uint8_t expect[16] = {0x14, 0x82, /* CRC 0x8214 */
+                                0x2A, 0x41, 0x80, 0x40, 0x42, 0x0F, 0x0C,
+                                0xFE, 0x38, 0xFF, 0x2C, 0x01, 0x00, 0x00};
+    assert_memory_equal(f.data, expect, 16);
     assert_int_equal(f.can_id, 0x20A);
 }
 
@@ -155,18 +158,20 @@ static void test_cmd_wire_bytes(void **state)
     cb_can_frame_t f;
     assert_int_equal(cb_can_encode_cmd(CB_CAN_BUS_R_ARM, &c, &f), CB_OK);
     uint8_t expect[48] = {0};
-    expect[0] = 7;
-    expect[1] = 0x01; /* slot 0 mode in the low nibble of byte 1 */
-    expect[4] = 0x04; /* slot 6 mode in the low nibble of byte 4 (bit 32) */
-    expect[5] = 0xFA; /* 12.5 / 0.05 = 250 */
-    expect[7] = 0xE8; /* 0.1 / 1e-4 = 1000 = 0x03E8 */
-    expect[8] = 0x03;
-    expect[9] = 0xFE; /* -2 = 0xFFFE */
-    expect[10] = 0xFF;
-    expect[41] = 0xFF; /* -1 */
-    expect[42] = 0xFF;
-    expect[43] = 0xF0; /* -10000 = 0xD8F0 */
-    expect[44] = 0xD8;
+    expect[0] = 0x93; /* CRC 0x2693 (little endian) */
+    expect[1] = 0x26;
+    expect[2] = 7;    /* counter */
+    expect[3] = 0x01; /* slot 0 mode in bits 24..26 */
+    expect[5] = 0x10; /* slot 6 mode 4 in bits 42..44: bit 44 = bit 4 of byte 5 */
+    expect[6] = 0xFA; /* 12.5 / 0.05 = 250 */
+    expect[8] = 0xE8; /* 0.1 / 1e-4 = 1000 = 0x03E8 */
+    expect[9] = 0x03;
+    expect[10] = 0xFE; /* -2 = 0xFFFE */
+    expect[11] = 0xFF;
+    expect[42] = 0xFF; /* -1 */
+    expect[43] = 0xFF;
+    expect[44] = 0xF0; /* -10000 = 0xD8F0 */
+    expect[45] = 0xD8;
     assert_memory_equal(f.data, expect, 48);
 }
 
@@ -208,6 +213,24 @@ static void test_encode_refuses_nan_and_range(void **state)
     assert_memory_equal(&f, &before, sizeof(f)); /* nothing written on failure */
 }
 
+/* The CRC against the standard check value of CRC-16/CCITT-FALSE (the AUTOSAR
+ * Crc_CalculateCRC16 check value, "123456789" -> 0x29B1) and its continuation property. */
+static void test_crc16_check_value(void **state)
+{
+    (void)state;
+    const uint8_t msg[9] = {'1', '2', '3', '4', '5', '6', '7', '8', '9'};
+    assert_int_equal(cb_can_crc16(0xFFFFu, msg, 9), 0x29B1);
+    assert_int_equal(cb_can_crc16(cb_can_crc16(0xFFFFu, msg, 4), msg + 4, 5), 0x29B1);
+    assert_int_equal(cb_can_crc16(0xFFFFu, msg, 0), 0xFFFF);
+    cb_can_frame_t f;
+    memset(&f, 0, sizeof(f));
+    assert_false(cb_can_e2e_ok(NULL));
+    f.len = 2; /* too short for the header */
+    assert_false(cb_can_e2e_ok(&f));
+    cb_can_e2e_seal(&f);
+    assert_int_equal(f.data[0], 0);
+}
+
 static void test_decode_structure_errors(void **state)
 {
     (void)state;
@@ -220,9 +243,22 @@ static void test_decode_structure_errors(void **state)
     int j = -1;
     cb_can_reject_t why;
     g = f;
-    g.len = 16;
+    g.len = 12;
     assert_int_equal(cb_can_decode_state(&g, &j, &out, &why), CB_ERR_FRAME);
     assert_int_equal(why, CB_CAN_REJ_LENGTH);
+    g = f;
+    g.data[9] ^= 0x10; /* one bit flipped: the E2E CRC no longer matches */
+    assert_int_equal(cb_can_decode_state(&g, &j, &out, &why), CB_ERR_FRAME);
+    assert_int_equal(why, CB_CAN_REJ_CRC);
+    g = f;
+    g.can_id = 0x206; /* a frame of joint 5 under joint 6's ID: data ID differs */
+    assert_int_equal(cb_can_decode_state(&g, &j, &out, &why), CB_ERR_FRAME);
+    assert_int_equal(why, CB_CAN_REJ_CRC);
+    g = f;
+    g.data[15] = 1; /* reserved byte (sealed: only the reserved check can see it) */
+    cb_can_e2e_seal(&g);
+    assert_int_equal(cb_can_decode_state(&g, &j, &out, &why), CB_ERR_FRAME);
+    assert_int_equal(why, CB_CAN_REJ_FORMAT);
     g = f;
     g.flags = 0; /* classic frame */
     assert_int_equal(cb_can_decode_state(&g, &j, &out, &why), CB_ERR_FRAME);
@@ -236,11 +272,13 @@ static void test_decode_structure_errors(void **state)
     assert_int_equal(cb_can_decode_state(&g, &j, &out, &why), CB_ERR_FRAME);
     assert_int_equal(why, CB_CAN_REJ_UNKNOWN_ID);
     g = f;
-    g.data[3] = 0x00, g.data[4] = 0x00, g.data[5] = 0x80; /* raw -2^23: NaN marker */
+    g.data[5] = 0x00, g.data[6] = 0x00, g.data[7] = 0x80; /* raw -2^23: NaN marker */
+    cb_can_e2e_seal(&g);
     assert_int_equal(cb_can_decode_state(&g, &j, &out, &why), CB_ERR_FRAME);
     assert_int_equal(why, CB_CAN_REJ_NAN);
     g = f;
-    g.data[1] = 0x07; /* mode 7 */
+    g.data[3] = 0x07; /* mode 7 */
+    cb_can_e2e_seal(&g);
     assert_int_equal(cb_can_decode_state(&g, &j, &out, &why), CB_ERR_FRAME);
     assert_int_equal(why, CB_CAN_REJ_RANGE);
     assert_memory_equal(&out, &untouched, sizeof(out));
@@ -251,15 +289,22 @@ static void test_decode_structure_errors(void **state)
     cb_can_cmd_t cout;
     int b;
     g = f;
-    g.data[4] = 0x10; /* reserved bits 36..39 */
+    g.data[5] = 0x20; /* reserved bits 45..47 */
+    cb_can_e2e_seal(&g);
     assert_int_equal(cb_can_decode_cmd(&g, &b, &cout, &why), CB_ERR_FRAME);
     assert_int_equal(why, CB_CAN_REJ_FORMAT);
     g = f;
-    g.data[47] = 1; /* reserved byte */
+    g.data[5] = 0x20; /* the same, not sealed: the CRC sees it first */
     assert_int_equal(cb_can_decode_cmd(&g, &b, &cout, &why), CB_ERR_FRAME);
-    assert_int_equal(why, CB_CAN_REJ_FORMAT);
+    assert_int_equal(why, CB_CAN_REJ_CRC);
     g = f;
-    g.data[42] = 1; /* unused slot 6 of torso_neck carries data */
+    g.data[3] = 0x07; /* slot 0 mode 7 (3 bits) */
+    cb_can_e2e_seal(&g);
+    assert_int_equal(cb_can_decode_cmd(&g, &b, &cout, &why), CB_ERR_FRAME);
+    assert_int_equal(why, CB_CAN_REJ_RANGE);
+    g = f;
+    g.data[43] = 1; /* unused slot 6 of torso_neck carries data */
+    cb_can_e2e_seal(&g);
     assert_int_equal(cb_can_decode_cmd(&g, &b, &cout, &why), CB_ERR_FRAME);
     assert_int_equal(why, CB_CAN_REJ_FORMAT);
     g = f;
@@ -283,6 +328,7 @@ int main(void)
         cmocka_unit_test(test_cmd_round_trip),
         cmocka_unit_test(test_state_round_trip),
         cmocka_unit_test(test_state_wire_bytes),
+        cmocka_unit_test(test_crc16_check_value),
         cmocka_unit_test(test_cmd_wire_bytes),
         cmocka_unit_test(test_encode_refuses_nan_and_range),
         cmocka_unit_test(test_decode_structure_errors),

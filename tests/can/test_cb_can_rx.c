@@ -131,7 +131,7 @@ static void test_own_bus_command_is_ignored_by_wbc(void **state)
 static void test_wrong_length(void **state)
 {
     fx_t *fx = *state;
-    const uint8_t lens[] = {0, 8, 11, 16, 64};
+    const uint8_t lens[] = {0, 8, 12, 15, 20, 64};
     for (size_t i = 0; i < sizeof(lens); ++i) {
         cb_can_frame_t f = knee_state(1, 0.5f);
         f.len = lens[i];
@@ -163,19 +163,23 @@ static void test_stale(void **state)
 static void test_duplicate_and_out_of_order(void **state)
 {
     fx_t *fx = *state;
-    cb_can_frame_t f = knee_state(200, 0.5f);
+    cb_can_frame_t f = knee_state(250, 0.5f);
     expect_accept(fx, &f, T0, T0);
     expect_reject(fx, &f, T0 + 1000, T0 + 1000, CB_CAN_REJ_DUPLICATE);
-    f = knee_state(199, 0.5f);
+    f = knee_state(249, 0.5f);
     expect_reject(fx, &f, T0 + 1000, T0 + 1000, CB_CAN_REJ_OUT_OF_ORDER);
-    f = knee_state(100, 0.5f); /* 100 behind 200 (mod 256) */
+    f = knee_state(100, 0.5f); /* 150 behind 250 (mod 256) */
     expect_reject(fx, &f, T0 + 1000, T0 + 1000, CB_CAN_REJ_OUT_OF_ORDER);
-    /* the wrap 255 -> 0 is in order; a gap of 3 counts 2 lost frames */
-    f = knee_state(255, 0.5f);
+    /* gaps up to CB_CAN_E2E_MAX_DELTA are accepted and counted; the wrap 255 -> 0 is in order */
+    f = knee_state(253, 0.5f);
     expect_accept(fx, &f, T0 + 2000, T0 + 2000);
     f = knee_state(2, 0.5f);
     expect_accept(fx, &f, T0 + 3000, T0 + 3000);
-    assert_int_equal(fx->rx.stats.lost, 54 + 2);
+    f = knee_state(2 + CB_CAN_E2E_MAX_DELTA, 0.5f);
+    expect_accept(fx, &f, T0 + 4000, T0 + 4000);
+    assert_int_equal(fx->rx.stats.lost, 2 + 4 + (CB_CAN_E2E_MAX_DELTA - 1));
+    f = knee_state(3 + 2 * CB_CAN_E2E_MAX_DELTA, 0.5f); /* one more than allowed: a jump */
+    expect_reject(fx, &f, T0 + 5000, T0 + 5000, CB_CAN_REJ_OUT_OF_ORDER);
     /* other boards have their own counters */
     const cb_can_state_t s = {.seq = 2, .q_rad = 0.1f};
     cb_can_frame_t g;
@@ -193,13 +197,51 @@ static void test_resync_after_silence(void **state)
     const int64_t later = T0 + fx->rx.cfg.resync_us + 1;
     expect_accept(fx, &f, later, later);
     assert_int_equal(fx->rx.stats.resyncs, 2);
+    /* without the silence: the jump is confirmed by the next frame, which is applied */
+    f = knee_state(200, 0.5f);
+    expect_reject(fx, &f, later + 1000, later + 1000, CB_CAN_REJ_OUT_OF_ORDER);
+    f = knee_state(201, 0.5f);
+    expect_accept(fx, &f, later + 2000, later + 2000);
+    assert_int_equal(fx->rx.stats.resyncs, 3);
+    assert_int_equal(fx->rx.src[cb_can_slot_of_joint(CB_J_L_KNEE)].seq, 201);
+}
+
+/* The hole of the old rule (any step of 1..127 accepted): a counter with bit 6 flipped (here
+ * sealed, as if the CRC had missed it) was committed and the next 64 genuine frames were
+ * rejected as out of order. Now the jump is held pending and the genuine frames go on. */
+static void test_counter_jump_needs_confirmation(void **state)
+{
+    fx_t *fx = *state;
+    cb_can_frame_t f = knee_state(20, 0.5f);
+    expect_accept(fx, &f, T0, T0);
+    f = knee_state(20 ^ 0x40, 0.5f);
+    expect_reject(fx, &f, T0 + 500, T0 + 500, CB_CAN_REJ_OUT_OF_ORDER);
+    for (int i = 1; i <= 64; ++i) {
+        f = knee_state((uint8_t)(20 + i), 0.5f);
+        expect_accept(fx, &f, T0 + 1000 * i, T0 + 1000 * i);
+    }
+    assert_int_equal(fx->rx.stats.lost, 0);
+    assert_int_equal(fx->rx.stats.rejected_total, 1);
+    /* two unrelated jumps do not confirm each other */
+    f = knee_state(150, 0.5f);
+    expect_reject(fx, &f, T0 + 70000, T0 + 70000, CB_CAN_REJ_OUT_OF_ORDER);
+    f = knee_state(10, 0.5f);
+    expect_reject(fx, &f, T0 + 71000, T0 + 71000, CB_CAN_REJ_OUT_OF_ORDER);
+    /* a jump frame with a bad value is not remembered: its successor is still a jump */
+    f = knee_state(150, 5.0f); /* q beyond the knee's plausible range */
+    expect_reject(fx, &f, T0 + 72000, T0 + 72000, CB_CAN_REJ_OUT_OF_ORDER);
+    f = knee_state(151, 0.5f);
+    expect_reject(fx, &f, T0 + 73000, T0 + 73000, CB_CAN_REJ_OUT_OF_ORDER);
+    f = knee_state(152, 0.5f); /* confirms 151 */
+    expect_accept(fx, &f, T0 + 74000, T0 + 74000);
 }
 
 static void test_nan_raw_value(void **state)
 {
     fx_t *fx = *state;
     cb_can_frame_t f = knee_state(1, 0.5f);
-    f.data[8] = 0x00, f.data[9] = 0x80; /* tau raw -32768 */
+    f.data[10] = 0x00, f.data[11] = 0x80; /* tau raw -32768 */
+    cb_can_e2e_seal(&f);
     expect_reject(fx, &f, T0, T0, CB_CAN_REJ_NAN);
 }
 
@@ -215,7 +257,8 @@ static void test_out_of_range_state(void **state)
     assert_int_equal(cb_can_encode_state(CB_J_L_KNEE, &s, &f), CB_OK);
     expect_reject(fx, &f, T0, T0, CB_CAN_REJ_RANGE);
     f = knee_state(1, 0.5f);
-    f.data[1] = (uint8_t)((f.data[1] & 0xF0) | 0x09); /* mode 9 */
+    f.data[3] = (uint8_t)((f.data[3] & 0xF0) | 0x09); /* mode 9 */
+    cb_can_e2e_seal(&f);
     expect_reject(fx, &f, T0, T0, CB_CAN_REJ_RANGE);
     /* a rejected frame does not advance the counter: seq 1 is still accepted */
     f = knee_state(1, 0.5f);
@@ -273,19 +316,26 @@ static void test_board_rejects_bad_commands(void **state)
     expect_reject(fx, &f, T0 + 1000, T0 + 1000, CB_CAN_REJ_RANGE);
     /* q_des outside the joint limits of another joint in the frame */
     f = arm_cmd(4, 10.0f);
-    f.data[5 + 6 * 0 + 2] = 0x10, f.data[5 + 6 * 0 + 3] = 0x27; /* shoulder q_des = 1.0 > 0.8 */
+    f.data[6 + 6 * 0 + 2] = 0x10, f.data[6 + 6 * 0 + 3] = 0x27; /* shoulder q_des = 1.0 > 0.8 */
+    cb_can_e2e_seal(&f);
     expect_reject(fx, &f, T0 + 1000, T0 + 1000, CB_CAN_REJ_RANGE);
     f = arm_cmd(4, 10.0f);
-    f.data[1] = 0x0B; /* mode 11 in slot 0 */
+    f.data[3] = (uint8_t)((f.data[3] & ~0x07u) | 0x06u); /* mode 6 in slot 0 */
+    cb_can_e2e_seal(&f);
     expect_reject(fx, &f, T0 + 1000, T0 + 1000, CB_CAN_REJ_RANGE);
     f = arm_cmd(4, 10.0f);
-    f.data[5] = 0x00, f.data[6] = 0x80; /* tau_des raw -32768: NaN */
+    f.data[6] = 0x00, f.data[7] = 0x80; /* tau_des raw -32768: NaN */
+    cb_can_e2e_seal(&f);
     expect_reject(fx, &f, T0 + 1000, T0 + 1000, CB_CAN_REJ_NAN);
+    f = arm_cmd(4, 10.0f);
+    f.data[6] = 0x00, f.data[7] = 0x80; /* the same, not sealed */
+    expect_reject(fx, &f, T0 + 1000, T0 + 1000, CB_CAN_REJ_CRC);
     f = arm_cmd(4, 10.0f);
     f.len = 32;
     expect_reject(fx, &f, T0 + 1000, T0 + 1000, CB_CAN_REJ_LENGTH);
     f = arm_cmd(4, 10.0f);
-    f.data[47] = 0xFF;
+    f.data[5] |= 0xE0; /* reserved bits 45..47 */
+    cb_can_e2e_seal(&f);
     expect_reject(fx, &f, T0 + 1000, T0 + 1000, CB_CAN_REJ_FORMAT);
     f = arm_cmd(4, 10.0f);
     expect_accept(fx, &f, T0 + 1000, T0 + 1000);
@@ -322,6 +372,7 @@ int main(void)
         cmocka_unit_test_setup(test_stale, setup_wbc),
         cmocka_unit_test_setup(test_duplicate_and_out_of_order, setup_wbc),
         cmocka_unit_test_setup(test_resync_after_silence, setup_wbc),
+        cmocka_unit_test_setup(test_counter_jump_needs_confirmation, setup_wbc),
         cmocka_unit_test_setup(test_nan_raw_value, setup_wbc),
         cmocka_unit_test_setup(test_out_of_range_state, setup_wbc),
         cmocka_unit_test_setup(test_counters_per_reason, setup_wbc),

@@ -221,7 +221,8 @@ static void test_corrupt_bit_flip_and_validator(void **st)
     cb_can_rx_default_config(&cfg, 0, CB_CAN_ROLE_WBC);
     assert_int_equal(cb_can_rx_init(&rx, &cfg), CB_OK);
     const int n = 3000;
-    int bits_seen[96] = {0}, rejected = 0;
+    enum { NB = 8 * CB_CAN_STATE_LEN };
+    int bits_seen[NB] = {0}, rejected = 0;
     for (int i = 0; i < n; ++i) {
         cb_can_state_t s = {.seq = (uint8_t)i,
                             .mode = CB_CAN_MODE_TORQUE,
@@ -237,7 +238,7 @@ static void test_corrupt_bit_flip_and_validator(void **st)
         drain();
         assert_int_equal(s_n_got, 1);
         int flips = 0;
-        for (int b = 0; b < 96; ++b) {
+        for (int b = 0; b < NB; ++b) {
             if (((s_got[0].data[b >> 3] ^ f.data[b >> 3]) >> (b & 7)) & 1) {
                 flips++, bits_seen[b]++;
             }
@@ -247,14 +248,15 @@ static void test_corrupt_bit_flip_and_validator(void **st)
         rejected += cb_can_rx_process(&rx, &s_got[0], s_got_t[0], t, &m, NULL) == CB_ERR_FRAME;
     }
     int covered = 0;
-    for (int b = 0; b < 96; ++b) {
+    for (int b = 0; b < NB; ++b) {
         covered += bits_seen[b] > 0;
-        assert_binomial(bits_seen[b], n, 1.0 / 96, 5.0); /* uniform over the payload bits */
+        assert_binomial(bits_seen[b], n, 1.0 / NB, 5.0); /* uniform over the payload bits */
     }
-    assert_int_equal(covered, 96);
-    /* a flip in a checked field (seq, mode, reserved value, range) is rejected; a flip in a
-     * value bit is not detectable without an end-to-end checksum: both must occur */
-    assert_true(rejected > n / 20 && rejected < n);
+    assert_int_equal(covered, NB);
+    /* every single-bit flip is caught by the frame's E2E CRC (before this, with no checksum,
+     * 88 % of them passed) */
+    assert_int_equal(rejected, n);
+    assert_int_equal(rx.stats.rejected[CB_CAN_REJ_CRC], n);
     printf("can_corrupt crc=0: %d of %d corrupted state frames rejected by cb_can_rx\n", rejected,
            n);
     close_ports();
@@ -356,7 +358,7 @@ static void test_reorder_seen_out_of_order(void **st)
         s_n_got = 0;
         drain();
         for (int k = 0; k < s_n_got; ++k) {
-            const int seq = s_got[k].data[0];
+            const int seq = s_got[k].data[CB_CAN_E2E_SEQ_BYTE];
             swaps += prev >= 0 && (uint8_t)(seq - prev) >= 128;
             prev = seq;
             cb_can_msg_t m;

@@ -4,9 +4,10 @@
  *        can_frame or canfd_frame) into cb_can_frame_t (cb_can_socketcan_from_linux), then
  *        the CAN decoders and the receive validators of every bus and role (fuzz_common.h).
  *
- * Input: [bus u8 (% 5)][now_ms u32] then reads, each [sel u8][72 bytes]: sel % 4 = 0 a CAN FD read
- * (CANFD_MTU), 1 a classic read (CAN_MTU), 2/3 a read of (sel >> 2) bytes (odd sizes, which
- * must be refused). The kernel receive time is now minus (sel >> 2) ms.
+ * Input: [bus u8: bits 0-6 bus (% 5), bit 7 re-seal every frame's E2E CRC][now_ms u32] then reads,
+ * each [sel u8][72 bytes]: sel % 4 = 0 a CAN FD read (CANFD_MTU), 1 a classic read (CAN_MTU), 2/3 a
+ * read of (sel >> 2) bytes (odd sizes, which must be refused). The kernel receive time is now minus
+ * (sel >> 2) ms.
  */
 #include <linux/can.h>
 
@@ -20,11 +21,12 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     fz_t z = {data, size, 0};
-    const int bus = fz_u8(&z) % CB_CAN_N_BUSES;
+    const uint8_t b0 = fz_u8(&z);
+    const int bus = (b0 & 0x7Fu) % CB_CAN_N_BUSES;
     uint32_t now_ms = 0;
     fz_bytes(&z, &now_ms, sizeof now_ms);
     const int64_t now_us = (int64_t)now_ms * 1000;
-    fz_can_rx_init(&g_rx, bus);
+    fz_can_rx_init(&g_rx, bus, (b0 & 0x80u) != 0);
     for (int k = 0; k < 16 && fz_left(&z); ++k) {
         const uint8_t sel = fz_u8(&z);
         uint8_t buf[CANFD_MTU];

@@ -7,10 +7,10 @@
  * The backend's translation unit is included, so the harness builds the segment with the
  * backend's own (private) layout instead of a copy of it; no shared memory is opened.
  *
- * Input: [flags u8: bit 0 RECV_OWN, bits 1-7 bus % 5][now u32 ms][ticket base u32][lag u8] then
- * records, each [kind u8][t_us u64][port id u64][cb_can_frame_t, 72 bytes] kind & 3 selects the
- * record's seqlock word: 0 complete (2t+2), 1 being written (2t+1), 2 from the previous lap, 3 from
- * the next lap; kind & 4: the reader's own port id.
+ * Input: [flags u8: bit 0 RECV_OWN, bits 1-6 bus % 5, bit 7 re-seal every frame's E2E CRC][now u32
+ * ms][ticket base u32][lag u8] then records, each [kind u8][t_us u64][port id u64][cb_can_frame_t,
+ * 72 bytes] kind & 3 selects the record's seqlock word: 0 complete (2t+2), 1 being written (2t+1),
+ * 2 from the previous lap, 3 from the next lap; kind & 4: the reader's own port id.
  */
 #include "port/vbus/cb_can_vbus.c"
 
@@ -90,7 +90,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     p.port_id = OWN_PORT;
     p.rd = base - lag;
 
-    fz_can_rx_init(&g_rx, (flags >> 1) % CB_CAN_N_BUSES);
+    fz_can_rx_init(&g_rx, ((flags >> 1) & 0x3Fu) % CB_CAN_N_BUSES, (flags & 0x80u) != 0);
     const int64_t now_us = (int64_t)now_ms * 1000;
     int got = 0;
     for (unsigned k = 0; k < n + lag + 2u; ++k) {

@@ -162,9 +162,13 @@ typedef struct {
     int bus;
     cb_can_rx_t rx[2];
     uint32_t fed;
+    int seal; /**< re-seal every frame's E2E CRC before the decoders (input flag) */
 } fz_can_rx_set_t;
 
-static inline void fz_can_rx_init(fz_can_rx_set_t *s, int bus)
+/** seal: the harness's input asked for every frame to be re-sealed (cb_can_e2e_seal) before
+ *  the decoders and validators, so the fuzzer also reaches the checks behind the E2E CRC
+ *  (a random frame passes a CRC-16 once in 65536). */
+static inline void fz_can_rx_init(fz_can_rx_set_t *s, int bus, int seal)
 {
     static cb_can_rx_config_t cfg[CB_CAN_N_BUSES][2];
     static int have_cfg;
@@ -178,6 +182,7 @@ static inline void fz_can_rx_init(fz_can_rx_set_t *s, int bus)
         have_cfg = 1;
     }
     s->bus = bus;
+    s->seal = seal;
     for (int r = 0; r < 2; ++r) {
         FUZZ_CHECK(cb_can_rx_init(&s->rx[r], &cfg[bus][r]) == CB_OK, "rx init");
     }
@@ -194,6 +199,22 @@ static inline void fz_can_receive(fz_can_rx_set_t *s, const cb_can_frame_t *f, i
     FUZZ_CHECK((f->flags & CB_CAN_FL_FDF) || f->len <= CB_CAN_MAX_DLEN, "classic frame with len %u",
                f->len);
     (void)fz_can_dump(f);
+    cb_can_frame_t sealed;
+    if (s->seal) {
+        sealed = *f;
+        cb_can_e2e_seal(&sealed);
+        f = &sealed;
+    } else if (f->len >= 3) {
+        /* an unsealed frame is accepted by a decoder only with a matching CRC */
+        int bb = -1;
+        cb_can_cmd_t cc;
+        cb_can_state_t ss;
+        if (cb_can_decode_cmd(f, &bb, &cc, NULL) == CB_OK ||
+            cb_can_decode_state(f, &bb, &ss, NULL) == CB_OK) {
+            FUZZ_CHECK(cb_can_e2e_ok(f), "frame 0x%x accepted with a bad E2E CRC",
+                       (unsigned)f->can_id);
+        }
+    }
 
     int bus = -1, joint = -1;
     cb_can_cmd_t c;

@@ -156,29 +156,38 @@ int main(int argc, char **argv)
         }
         /* bad and foreign frames, one per WBC period between 1.75 s and 1.95 s */
         const int bad = (k - (int)(1.75 / CB_JOINT_DT_S));
-        if (have_last && bad >= 0 && bad % 50 == 0 && bad / 50 < 10) {
+        if (have_last && bad >= 0 && bad % 50 == 0 && bad / 50 < 11) {
             cb_can_frame_t f = last_cmd;
             int64_t tf = t_us - 30;
+            uint8_t *sq = &f.data[CB_CAN_E2E_SEQ_BYTE];
+            const int mb = CB_CAN_CMD_SLOT_MODE_START + slot * CB_CAN_CMD_SLOT_MODE_STRIDE;
+            const int tb =
+                (CB_CAN_CMD_SLOT_TAUDES_START + slot * CB_CAN_CMD_SLOT_TAUDES_STRIDE) / 8;
             switch (bad / 50) {
             case 0: break; /* duplicate sequence counter */
             case 1:
                 f.len = 40;
-                f.data[0]++;
+                (*sq)++;
                 break; /* wrong length */
             case 2:
-                f.data[0] += 64;
+                *sq = (uint8_t)(*sq + 1);
+                cb_can_e2e_seal(&f);
                 tf = t_us - 20000;
                 break; /* stale */
             case 3:    /* NaN raw value in this slot's tau (int16 0x8000, little-endian) */
-                f.data[0] = seq++;
-                f.data[5 + 6 * slot] = 0x00;
-                f.data[5 + 6 * slot + 1] = 0x80;
+                *sq = seq++;
+                f.data[tb] = 0x00;
+                f.data[tb + 1] = 0x80;
+                cb_can_e2e_seal(&f);
                 break;
-            case 4: /* mode 9: out of range */
-                f.data[0] = seq++;
-                f.data[(8 + 4 * slot) / 8] =
-                    (uint8_t)((f.data[(8 + 4 * slot) / 8] & (0xF0u >> (4 * (slot & 1)))) |
-                              (9u << (4 * (slot & 1))));
+            case 4: /* mode 6: out of range (3-bit field) */
+                *sq = seq++;
+                for (int i = 0; i < CB_CAN_CMD_SLOT_MODE_LEN; ++i) {
+                    const int bit = mb + i;
+                    f.data[bit / 8] = (uint8_t)((f.data[bit / 8] & ~(1u << (bit % 8))) |
+                                                (((6u >> i) & 1u) << (bit % 8)));
+                }
+                cb_can_e2e_seal(&f);
                 break;
             case 5: f.can_id |= CB_CAN_EFF_FLAG; break; /* extended ID */
             case 6:
@@ -191,7 +200,14 @@ int main(int argc, char **argv)
                 cb_can_encode_state(cb_can_joint_of_slot(bus, slot == 0 ? 1 : 0), &st, &f);
                 break;
             }
-            default: f.data[0] += 3; break; /* a gap in the sequence: lost frames counted */
+            case 9: /* one bit of this slot's tau flipped on the wire: the E2E CRC fails */
+                *sq = seq++;
+                f.data[tb] ^= 0x01;
+                break;
+            default: /* a gap in the sequence: lost frames counted */
+                *sq = (uint8_t)(*sq + 3);
+                cb_can_e2e_seal(&f);
+                break;
             }
             r.frame[r.n_frames] = f;
             r.frame_t_us[r.n_frames++] = tf;

@@ -58,7 +58,7 @@ $BIN/jgolden_cmp $G/joint_expect.bin $G/joint_m4.bin --label joint-m4 | tee -a $
 python3 - "$G/joint_m4.bin" "$G/joint_flip.bin" <<'PY'
 import sys
 d = bytearray(open(sys.argv[1], 'rb').read())
-d[16 + 64 * 7000 + 4] ^= 1  # tick 7000, q_rad, lowest mantissa bit
+d[16 + 68 * 7000 + 4] ^= 1  # tick 7000 (68-byte records), q_rad, lowest mantissa bit
 open(sys.argv[2], 'wb').write(d)
 PY
 if $BIN/jgolden_cmp $G/joint_expect.bin $G/joint_flip.bin --label flip >$G/joint_flip.log; then

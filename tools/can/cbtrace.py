@@ -15,6 +15,8 @@ import bisect
 import collections
 import statistics
 
+from cantools.autosar import end_to_end as e2e
+
 from cbtools.can import cb_can_layout as L
 
 FD_DLC_LENS = [0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64]
@@ -182,6 +184,13 @@ def check_traffic(logs, db, cycles, period_us=L.CYCLE_US, lockstep=True, inject=
                 problems.append("bus %d: command period %.1f us, expected %d" % (b, med, period_us))
             if lockstep and any(abs(p - period_us) > 1e-3 for p in periods):
                 problems.append("bus %d: lockstep command periods not exact" % b)
+        # every frame of a CB ID must carry a valid E2E Profile 5 CRC (cantools' implementation)
+        bad_crc = [m for m in msgs if m.arbitration_id in own and
+                   len(m.data) == (L.CMD_LEN if m.arbitration_id == cid else L.STATE_LEN) and
+                   not e2e.check_profile5_crc(bytes(m.data), L.e2e_data_id(m.arbitration_id))]
+        if bad_crc:
+            problems.append("bus %d: %d frames with a bad E2E CRC (first ID 0x%X)"
+                            % (b, len(bad_crc), bad_crc[0].arbitration_id))
         # decoded values: each state must echo the latest command with its sequence counter
         cmd_t = [m.timestamp for m in cmds]
         cmd_dec = [db.decode_message(m.arbitration_id, m.data, decode_choices=False)

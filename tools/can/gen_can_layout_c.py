@@ -51,6 +51,13 @@ def main():
         f"#define CB_CAN_N_MODES {len(L.MODES)}",
         f"#define CB_CAN_N_FAULT_BITS {len(L.FAULT_BITS)}",
         "",
+        "/* end-to-end protection, AUTOSAR E2E Profile 5 (Offset 0): CRC-16 in bytes 0-1 (little",
+        " * endian) over bytes 2..len-1 then the data ID (low, high byte); counter in byte 2 */",
+        f"#define CB_CAN_E2E_CRC_BYTE {L.E2E_CRC_START // 8}",
+        f"#define CB_CAN_E2E_SEQ_BYTE {L.E2E_SEQ_START // 8}",
+        f"#define CB_CAN_E2E_MAX_DELTA {L.E2E_MAX_DELTA}",
+        "#define CB_CAN_E2E_DATA_ID(can_id) ((uint16_t)((can_id)&0x7FFu))",
+        "",
         "/* command frame: header, then slot k's signals at START + k * STRIDE */",
     ]
     lines += sig_macros("CB_CAN_CMD", L.CMD_HEADER)
@@ -69,6 +76,8 @@ def main():
     state = [s for s in L.STATE_SIGNALS if not s[0].startswith("Flt")]
     flt = [s for s in L.STATE_SIGNALS if s[0].startswith("Flt")]
     lines += sig_macros("CB_CAN_STATE", state)
+    lines.append(f"#define CB_CAN_STATE_RSV_START {L.STATE_RSV_START} /* reserved, must be 0 */")
+    lines.append(f"#define CB_CAN_STATE_RSV_LEN {8 * L.STATE_LEN - L.STATE_RSV_START}")
     lines.append(f"#define CB_CAN_STATE_FAULTS_START {flt[0][1]} /* fault bits, one per CB_CAN_FAULT_* */")
     lines.append(f"#define CB_CAN_STATE_FAULTS_LEN {len(flt)}")
     lines += ["", "/* joints of each bus in slot order (-1: unused slot), bus names */",

@@ -23,7 +23,7 @@
     32 /* i64 t_us, i32 enc, f32 force, pa, pb, u8 has_p, n_frames, 2 pad, u32 pad */
 #define CM_REPLAY_FRAME_LEN 80 /* i64 t_us + the 72-byte cb_can_frame_t */
 #define CM_REPLAY_IN_MAX (CM_REPLAY_IN_FIXED + CM_REPLAY_MAX_FRAMES * CM_REPLAY_FRAME_LEN)
-#define CM_REPLAY_OUT_LEN 64
+#define CM_REPLAY_OUT_LEN (52 + CB_CAN_STATE_LEN) /* 68 with the 16-byte E2E state frame */
 
 _Static_assert(sizeof(cb_can_frame_t) == 72, "cb_can_frame_t is 72 bytes with no padding");
 
