@@ -30,8 +30,8 @@ cb_status_t op_faults_load(op_faults_t *f, const char *scenario, const uint8_t *
 
 void op_faults_sign(const op_faults_t *f, const cmd_auth_t *auth, cb_command_t *c)
 {
-    if (auth->have_seq && c->seq <= auth->last_seq) {
-        c->seq = auth->last_seq + 1; /* newer than CB_WBC's cmd_seq, as any sender must be */
+    if (auth->have_seq && !cmd_seq_newer(c->seq, auth->last_seq)) {
+        c->seq = cmd_seq_next(auth->last_seq); /* newer than CB_WBC's cmd_seq (RFC 1982) */
     }
     c->nonce = auth->nonce;
     memset(c->sig, 0, sizeof c->sig);
@@ -225,7 +225,7 @@ int op_faults_due(op_faults_t *f, int64_t now_us, int budget, cmd_auth_t *auth, 
         f->have_restore = 0;
         return hand_out(f, &f->restore, auth, c, -1, CMD_F_NONE, 0);
     }
-    int32_t seq_hint = auth->have_seq ? auth->last_seq + 1 : 1;
+    int32_t seq_hint = auth->have_seq ? cmd_seq_next(auth->last_seq) : 1;
     for (int i = 0; i < f->plan.n; ++i) {
         const cb_fault_t *ft = &f->plan.f[i];
         if (now_us < ft->t0_us || now_us >= ft->t1_us) {
@@ -309,7 +309,7 @@ int op_faults_due(op_faults_t *f, int64_t now_us, int budget, cmd_auth_t *auth, 
                 p.seq = seq_hint;
                 if (expect == 1) {
                     current(sm, in, p.set_mask, now_us, &f->restore);
-                    f->restore.seq = seq_hint + 1;
+                    f->restore.seq = cmd_seq_next(seq_hint);
                     f->have_restore = 1;
                 }
                 return hand_out(f, &p, auth, c, expect, f->probe_field[j], 1);

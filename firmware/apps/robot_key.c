@@ -44,10 +44,17 @@ cb_status_t robot_key_load(const char *path, uint8_t key[CMD_AUTH_KEY_LEN], char
         snprintf(err, (size_t)err_len, "no key path (set CB_ROBOT_KEY or HOME)");
         return CB_ERR_IO;
     }
-    int fd = open(path, O_RDONLY | O_CLOEXEC);
+    /* O_NOFOLLOW: not through a symbolic link; O_NONBLOCK: a FIFO put in its place does not
+     * block the start (it is refused below as not a regular file) */
+    int fd = open(path, O_RDONLY | O_CLOEXEC | O_NOFOLLOW | O_NONBLOCK);
     if (fd < 0) {
-        snprintf(err, (size_t)err_len, "cannot read %s: %s (create it with `make key`)", path,
-                 strerror(errno));
+        if (errno == ELOOP) {
+            snprintf(err, (size_t)err_len, "%s is a symbolic link: refused (use the file itself)",
+                     path);
+        } else {
+            snprintf(err, (size_t)err_len, "cannot read %s: %s (create it with `make key`)", path,
+                     strerror(errno));
+        }
         return CB_ERR_IO;
     }
     struct stat st;
@@ -55,6 +62,12 @@ cb_status_t robot_key_load(const char *path, uint8_t key[CMD_AUTH_KEY_LEN], char
         close(fd);
         snprintf(err, (size_t)err_len, "%s is not a regular file", path);
         return CB_ERR_IO;
+    }
+    if (st.st_uid != geteuid()) {
+        close(fd);
+        snprintf(err, (size_t)err_len, "%s is owned by uid %u, not by this user (uid %u): refused",
+                 path, (unsigned)st.st_uid, (unsigned)geteuid());
+        return CB_ERR_STATE;
     }
     if (st.st_mode & (S_IRWXG | S_IRWXO)) {
         close(fd);

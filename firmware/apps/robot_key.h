@@ -21,7 +21,9 @@
 const char *robot_key_path(char *buf, int len);
 
 /** Read the key. CB_ERR_IO (missing, unreadable), CB_ERR_RANGE (not 64 hex digits),
- *  CB_ERR_STATE (group/other may read it), with a message in err (never the key). */
+ *  CB_ERR_STATE (group/other may read it, or another user owns it), with a message in err
+ *  (never the key). Opened O_NOFOLLOW | O_NONBLOCK: a symlink is refused, a FIFO does not
+ *  block the start (refused as not a regular file). */
 cb_status_t robot_key_load(const char *path, uint8_t key[CMD_AUTH_KEY_LEN], char *err, int err_len);
 
 /** A random 64-bit boot nonce from getrandom() (non-zero). CB_ERR_IO if the OS has none. */

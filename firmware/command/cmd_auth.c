@@ -347,7 +347,7 @@ static cmd_auth_verdict_t verdict(cmd_auth_t *self, const cb_command_t *c, int64
         return CMD_AUTH_BAD_SIG;
     if (c->nonce != self->nonce)
         return CMD_AUTH_NONCE;
-    if (self->have_seq && c->seq <= self->last_seq)
+    if (self->have_seq && !cmd_seq_newer(c->seq, self->last_seq)) /* RFC 1982, cmd_sm.h */
         return CMD_AUTH_REPLAY;
     /* |t_us - now| > window, without overflow for any pair of int64 */
     const uint64_t age = c->t_us < now_us ? (uint64_t)now_us - (uint64_t)c->t_us

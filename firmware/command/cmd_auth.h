@@ -33,7 +33,8 @@
  *   3. HMAC mismatch (forged, altered, or another key) -> CMD_AUTH_BAD_SIG, compared in
  *      constant time (cmd_auth_ct_equal);
  *   4. nonce != this boot's -> CMD_AUTH_NONCE (a command recorded in an earlier boot);
- *   5. seq <= the last authenticated seq -> CMD_AUTH_REPLAY;
+ *   5. seq not newer than the last authenticated seq -> CMD_AUTH_REPLAY ("newer" in serial-number
+ *      arithmetic, RFC 1982: the 32-bit seq wraps, cmd_seq_newer in cmd_sm.h);
  *   6. |t_us - now| > window_us (CMD_AUTH_WINDOW_US = 500 ms) -> CMD_AUTH_STALE.
  * A command that passes advances the last seq whatever cmd_sm then decides: each signed
  * message is good for one use only.

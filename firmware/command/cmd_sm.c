@@ -405,7 +405,7 @@ static int validate(const cmd_sm_t *s, const cb_command_t *c, const cmd_support_
     if (L->max_cmd_age_us > 0 &&
         (c->t_us < t_us - L->max_cmd_age_us || c->t_us > t_us + L->max_cmd_age_us))
         return reject(v, CMD_REJ_STALE_TIME, CB_ERR_TIMEOUT, CMD_F_T_US, -1);
-    if (cmd_mode_actuates(s->mode) && s->have_seq && c->seq <= s->last_seq)
+    if (cmd_mode_actuates(s->mode) && s->have_seq && !cmd_seq_newer(c->seq, s->last_seq))
         return reject(v, CMD_REJ_STALE_SEQ, CB_ERR_FRAME, CMD_F_SEQ, -1);
     if (!check_finite(c, v))
         return 0;

@@ -245,4 +245,25 @@ const char *cmd_field_name(int f);
 int cmd_point_in_support(const cmd_support_t *support, double x, double y, double margin_m,
                          double min_area_m2);
 
+/* ---- command sequence numbers: RFC 1982 serial-number arithmetic (SERIAL_BITS = 32) ----
+ * seq is an int32 on the wire, read as a 32-bit serial number that wraps: INT32_MAX is
+ * followed by INT32_MIN, -1 by 0. a is newer than b iff (uint32)(a - b) is in 1 .. 2^31 - 1;
+ * equal is a replay, a distance of exactly 2^31 is undefined in RFC 1982 and refused here.
+ * Before this, seq compared as a signed int: after INT32_MAX every signed command was refused
+ * until reboot and last_seq + 1 overflowed (undefined behaviour). A replay from 2^31 commands
+ * back would look newer again, which needs 2^31 commands in one boot (the nonce binds a
+ * signature to one boot; at the 4-per-tick budget, 6 days) and is also older than the
+ * 500 ms freshness window (cmd_auth.h). */
+static inline int cmd_seq_newer(int32_t a, int32_t b)
+{
+    const uint32_t d = (uint32_t)a - (uint32_t)b;
+    return d != 0u && d < 0x80000000u;
+}
+/** The serial number after s (INT32_MAX -> INT32_MIN), without signed overflow. */
+static inline int32_t cmd_seq_next(int32_t s)
+{
+    const uint32_t n = (uint32_t)s + 1u;
+    return n <= (uint32_t)INT32_MAX ? (int32_t)n : (int32_t)(n - 0x80000000u) + INT32_MIN;
+}
+
 #endif /* CMD_SM_H */

@@ -135,6 +135,11 @@ unsigned cb_can_port_caps(const cb_can_port_t *p);
 /** Removes the vbus segment of `ifname` (start of a run, tests). Processes that still have it
  *  open keep using the old one. @return CB_OK or CB_ERR_IO (also if it did not exist). */
 int cb_can_vbus_unlink(const char *ifname);
+/** The join rule of a vbus segment: a regular file owned by `my_uid` with no group/other
+ *  permission bits (created 0600). @return CB_OK, or CB_ERR_STATE with the reason in err.
+ *  Pure (stat fields as arguments) so tests can give it another user's segment. */
+int cb_can_vbus_check_segment(unsigned uid, unsigned mode, int regular, unsigned my_uid, char *err,
+                              int err_len);
 
 /* Backends (called through cb_can_port_open; exposed for the backend tests). */
 int cb_can_socketcan_open(cb_can_port_t *p, const char *ifname);

@@ -14,6 +14,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
@@ -638,10 +639,69 @@ static void test_vbus_rejects_foreign_segment(void **state)
     assert_non_null(f);
     fputs("not a vbus", f);
     fclose(f);
+    assert_int_equal(chmod(path, 0600), 0); /* past the owner / mode check */
     cb_can_port_t p;
     assert_int_equal(cb_can_port_open(&p, "vbus", name, CB_CAN_PORT_QUIET), CB_ERR_IO);
     assert_non_null(strstr(p.errmsg, "remove it"));
     assert_int_equal(cb_can_vbus_unlink(name), CB_OK);
+}
+
+/* issue 21 section 4: a segment is created 0600 and joined only when it is this user's and
+ * nobody else may read or write it (the frames bypass the command signing). */
+static void test_vbus_segment_mode_and_owner(void **state)
+{
+    (void)state; /* vbus only */
+    char name[CB_CAN_IFNAME_MAX], path[64];
+    snprintf(name, sizeof(name), "t%dm", (int)getpid() % 1000000);
+    snprintf(path, sizeof(path), "/dev/shm/cb_vbus_%s", name);
+    cb_can_vbus_unlink(name);
+    const mode_t old_umask = umask(0); /* the mode must not depend on the umask */
+    cb_can_port_t p, q;
+    open_ok(&p, name, 0);
+    umask(old_umask);
+    struct stat st;
+    assert_int_equal(stat(path, &st), 0);
+    assert_int_equal(st.st_mode & 0777, 0600);
+    assert_int_equal(st.st_uid, geteuid());
+    open_ok(&q, name, 0); /* a second process of the same user joins */
+    cb_can_port_close(&q);
+    /* a wider mode is refused */
+    assert_int_equal(chmod(path, 0660), 0);
+    assert_int_equal(cb_can_port_open(&q, "vbus", name, CB_CAN_PORT_QUIET), CB_ERR_IO);
+    assert_non_null(strstr(q.errmsg, "mode 660"));
+    assert_int_equal(chmod(path, 0606), 0);
+    assert_int_equal(cb_can_port_open(&q, "vbus", name, CB_CAN_PORT_QUIET), CB_ERR_IO);
+    assert_int_equal(chmod(path, 0600), 0);
+    /* another user's segment is refused: live when we may chown (root), else the rule */
+    if (geteuid() == 0) {
+        assert_int_equal(chown(path, 65534, 65534), 0);
+        assert_int_equal(cb_can_port_open(&q, "vbus", name, CB_CAN_PORT_QUIET), CB_ERR_IO);
+        assert_non_null(strstr(q.errmsg, "owned by uid 65534"));
+        assert_int_equal(chown(path, 0, 0), 0);
+    }
+    char err[128];
+    assert_int_equal(cb_can_vbus_check_segment(1000, 0100600, 1, 1001, err, sizeof err),
+                     CB_ERR_STATE);
+    assert_non_null(strstr(err, "owned by uid 1000"));
+    assert_int_equal(cb_can_vbus_check_segment(1000, 0100640, 1, 1000, err, sizeof err),
+                     CB_ERR_STATE);
+    assert_int_equal(cb_can_vbus_check_segment(1000, 0100600, 0, 1000, err, sizeof err),
+                     CB_ERR_STATE);
+    assert_int_equal(cb_can_vbus_check_segment(1000, 0100600, 1, 1000, err, sizeof err), CB_OK);
+    open_ok(&q, name, 0); /* back to 0600, ours: joins again */
+    cb_can_port_close(&q);
+    cb_can_port_close(&p);
+    /* a symbolic link in place of the segment is not followed */
+    assert_int_equal(cb_can_vbus_unlink(name), CB_OK);
+    char target[64];
+    snprintf(target, sizeof(target), "/dev/shm/cb_vbus_%sx", name);
+    FILE *f = fopen(target, "w");
+    assert_non_null(f);
+    fclose(f);
+    assert_int_equal(symlink(target, path), 0);
+    assert_int_equal(cb_can_port_open(&q, "vbus", name, CB_CAN_PORT_QUIET), CB_ERR_IO);
+    assert_int_equal(unlink(path), 0);
+    assert_int_equal(unlink(target), 0);
 }
 
 static int teardown_all(void **state)
@@ -696,6 +756,7 @@ int main(void)
         cmocka_unit_test(test_vbus_concurrent_multi_producer),
         cmocka_unit_test(test_vbus_simultaneous_creation),
         cmocka_unit_test(test_vbus_rejects_foreign_segment),
+        cmocka_unit_test(test_vbus_segment_mode_and_owner),
     };
     int rc = cmocka_run_group_tests(tests, NULL, is_vbus ? NULL : teardown_all);
     if (is_vbus) {

@@ -7,3 +7,5 @@ $(call objs,tests/command/test_cmd_auth.c tests/command/cmd_auth_ref.c): $(LCM_C
 $(eval $(call add_test,test_cmd_auth,tests/command/test_cmd_auth.c firmware/apps/operator_faults.c,cbfaultplan cbcommand cbwbc cblcmtypes cbcan cbmodel cbcommon,-lcjson))
 # Driver for tests/command/test_cmd_auth_ref.py (Python hashlib/hmac, python-lcm references).
 $(eval $(call add_prog,cmd_auth_ref,tests/command/cmd_auth_ref.c,cbtelemetry cbcommand cbwbc cblcmtypes cbmodel cbcommon,$(LCM_LDLIBS)))
+# The robot key file checks (issue 21 section 4).
+$(eval $(call add_test,test_robot_key,tests/command/test_robot_key.c firmware/apps/robot_key.c,cbcommand cbcommon,))

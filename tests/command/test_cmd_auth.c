@@ -382,6 +382,76 @@ static void test_verifier(void **state)
     assert_int_equal(r.n_rejected, (int)st->rejected + sm.n_rejected);
 }
 
+/* issue 21 section 4: seq is an RFC 1982 serial number (SERIAL_BITS 32). Reference: the
+ * RFC's definition, s1 > s2 iff (i1 < i2 and i2 - i1 > 2^31) or (i1 > i2 and i1 - i2 < 2^31),
+ * evaluated on 64-bit integers (no wrap to rely on). */
+static int rfc1982_gt(int32_t a, int32_t b)
+{
+    const int64_t i1 = (int64_t)(uint32_t)a, i2 = (int64_t)(uint32_t)b;
+    const int64_t half = (int64_t)1 << 31;
+    return (i1 < i2 && i2 - i1 > half) || (i1 > i2 && i1 - i2 < half);
+}
+
+static void test_seq_serial_number_wrap(void **state)
+{
+    (void)state;
+    /* the helpers against the RFC's definition, at the edges and on a pseudo-random sweep */
+    const int32_t edge[] = {
+        0,          1,           -1,    2,     INT32_MAX, INT32_MIN, INT32_MAX - 1, INT32_MIN + 1,
+        0x40000000, -0x40000000, 12345, -12345};
+    const int ne = (int)(sizeof edge / sizeof edge[0]);
+    uint32_t x = 1u;
+    for (int i = 0; i < 20000; ++i) {
+        int32_t a, b;
+        if (i < ne * ne) {
+            a = edge[i / ne], b = edge[i % ne];
+        } else {
+            x = x * 1664525u + 1013904223u;
+            a = (int32_t)x;
+            x = x * 1664525u + 1013904223u;
+            b = (i & 1) ? (int32_t)((uint32_t)a + (x >> 20)) : (int32_t)x;
+        }
+        assert_int_equal(cmd_seq_newer(a, b), rfc1982_gt(a, b));
+    }
+    assert_int_equal(cmd_seq_next(INT32_MAX), INT32_MIN);
+    assert_int_equal(cmd_seq_next(-1), 0);
+    assert_int_equal(cmd_seq_next(41), 42);
+    assert_true(cmd_seq_newer(INT32_MIN, INT32_MAX)); /* the wrap is in order */
+    assert_false(cmd_seq_newer(INT32_MAX, INT32_MIN));
+    assert_false(cmd_seq_newer(0, INT32_MIN)); /* distance 2^31: undefined, refused */
+    assert_false(cmd_seq_newer(INT32_MIN, 0));
+
+    /* the verifier across the wrap: before, every command after INT32_MAX was a replay */
+    cmd_auth_t a;
+    cmd_sm_t sm;
+    cmd_result_t r;
+    assert_int_equal(cmd_auth_init(&a, KEY, NONCE, 0), CB_OK);
+    assert_int_equal(cmd_sm_init(&sm, NULL, T0), CB_OK);
+    const cmd_hmac_key_t hk = key_of(KEY);
+    const int32_t seqs[] = {INT32_MAX - 1, INT32_MAX, INT32_MIN, INT32_MIN + 1, -1, 0, 1};
+    for (int i = 0; i < (int)(sizeof seqs / sizeof seqs[0]); ++i) {
+        cb_command_t c = gains_cmd(seqs[i], T0);
+        cmd_auth_sign(&hk, NONCE, &c);
+        if (i == 4) { /* -1 after INT32_MIN + 1: 2^31 - 2 ahead, still newer */
+            assert_int_equal(cmd_auth_check(&a, &c, T0, &sm, &r), CMD_AUTH_OK);
+            continue;
+        }
+        assert_int_equal(cmd_auth_check(&a, &c, T0, &sm, &r), CMD_AUTH_OK);
+        assert_int_equal(a.last_seq, seqs[i]);
+    }
+    /* and old ones stay replays after the wrap (within 2^31 behind: -1, 0; INT32_MIN + 1 is
+     * exactly 2^31 behind 1: undefined, refused) */
+    cb_command_t older = gains_cmd(INT32_MIN + 1, T0);
+    cmd_auth_sign(&hk, NONCE, &older);
+    assert_int_equal(cmd_auth_check(&a, &older, T0, &sm, &r), CMD_AUTH_REPLAY);
+    cb_command_t old = gains_cmd(-1, T0);
+    cmd_auth_sign(&hk, NONCE, &old);
+    assert_int_equal(cmd_auth_check(&a, &old, T0, &sm, &r), CMD_AUTH_REPLAY);
+    cb_command_t same = gains_cmd(1, T0);
+    cmd_auth_sign(&hk, NONCE, &same);
+    assert_int_equal(cmd_auth_check(&a, &same, T0, &sm, &r), CMD_AUTH_REPLAY);
+}
+
 static void test_no_key_only_stops(void **state)
 {
     (void)state;
@@ -636,6 +706,7 @@ int main(void)
         cmocka_unit_test(test_verifier),
         cmocka_unit_test(test_no_key_only_stops),
         cmocka_unit_test(test_path_forged_replayed_unsigned_stop),
+        cmocka_unit_test(test_seq_serial_number_wrap),
         cmocka_unit_test(test_path_range_edge),
         cmocka_unit_test(test_path_injected_faults),
     };

@@ -12,6 +12,7 @@ message whose sig is zero (the last 32 bytes of the encoding are sig itself), wi
 WBC's boot_nonce and seq > its cmd_seq, both read from CB_WBC.
 """
 import argparse
+import errno
 import hashlib
 import hmac
 import os
@@ -41,20 +42,30 @@ def load_key(path=None):
     """The 32-byte key; KeyError_ with a readable reason (never the key's content)."""
     p = key_path(path)
     try:
-        st = os.stat(p)
+        # as the WBC reads it (robot_key.c): not through a symlink, a FIFO does not block
+        fd = os.open(p, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC)
     except FileNotFoundError:
         raise KeyError_(f"no robot key at {p}: create it with `make key` (or set CB_ROBOT_KEY "
                         "to the run's key, e.g. runs/<run>/robot.key)") from None
     except OSError as e:
+        if e.errno == errno.ELOOP:
+            raise KeyError_(f"robot key {p} is a symbolic link: refused") from None
         raise KeyError_(f"cannot read the robot key {p}: {e.strerror}") from None
-    if st.st_mode & (stat.S_IRWXG | stat.S_IRWXO):
-        raise KeyError_(f"robot key {p} may be read by others (mode {st.st_mode & 0o777:03o}): "
-                        f"chmod 600 {p}")
-    try:
-        text = open(p).read().strip()
-        key = bytes.fromhex(text)
-    except (OSError, ValueError):
-        key = b""
+    with os.fdopen(fd, "rb") as f:
+        st = os.fstat(f.fileno())
+        if not stat.S_ISREG(st.st_mode):
+            raise KeyError_(f"robot key {p} is not a regular file")
+        if st.st_uid != os.geteuid():
+            raise KeyError_(f"robot key {p} is owned by uid {st.st_uid}, not by this user "
+                            f"(uid {os.geteuid()}): refused")
+        if st.st_mode & (stat.S_IRWXG | stat.S_IRWXO):
+            raise KeyError_(f"robot key {p} may be read by others (mode {st.st_mode & 0o777:03o}): "
+                            f"chmod 600 {p}")
+        try:
+            text = f.read(256).decode().strip()
+            key = bytes.fromhex(text)
+        except (OSError, ValueError):
+            key = b""
     if len(key) != KEY_LEN:
         raise KeyError_(f"robot key {p}: expected 64 hex digits (32 bytes)")
     return key
@@ -67,12 +78,21 @@ def create_key(path=None, force=False):
     if os.path.exists(p) and not force:
         return p, False
     os.makedirs(os.path.dirname(os.path.abspath(p)), mode=0o700, exist_ok=True)
-    tmp = p + ".tmp"
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
-    with os.fdopen(fd, "w") as f:
-        f.write(secrets.token_hex(KEY_LEN) + "\n")
-    os.chmod(tmp, 0o600)
-    os.replace(tmp, p)
+    # O_EXCL (+ O_NOFOLLOW): a new file of our own, never an existing one or a planted
+    # symlink; a random name so that nobody can plant it in advance
+    tmp = "%s.%s.tmp" % (p, secrets.token_hex(8))
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC, 0o600)
+    try:
+        with os.fdopen(fd, "w") as f:
+            os.fchmod(f.fileno(), 0o600)
+            f.write(secrets.token_hex(KEY_LEN) + "\n")
+        if not force:
+            os.link(tmp, p)  # fails if a key appeared meanwhile: never replace one silently
+        else:
+            os.replace(tmp, p)
+    finally:
+        if os.path.lexists(tmp):
+            os.unlink(tmp)
     return p, True
 
 

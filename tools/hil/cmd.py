@@ -136,7 +136,8 @@ def main(argv):
         m.t_us = max(w.t_us, ack.t_us if ack is not None else 0)
         # newer than the last authenticated seq, and ahead of the scripted operator's next
         # ones (it streams every 10 ms and numbers its commands after the WBC's cmd_seq)
-        m.seq = min(int(w.cmd_seq) + 1000 + attempt, 2**31 - 1)
+        # seq is a 32-bit serial number (RFC 1982, firmware/command/cmd_sm.h): it wraps
+        m.seq = (int(w.cmd_seq) + 1000 + attempt + 2**31) % 2**32 - 2**31
         m.arm_key = command.ARM_KEY
         m.mode = mode
         m.set_mask = mask

@@ -27,6 +27,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.abspath(os.path.join(HERE, "..", ".."))
 
 from cbtools.hil import scenario as scen
+from cbtools.hil import shm_segments
 from cbtools.hil import supervisor as sup
 
 BIN = os.path.join(ROOT, "build", os.environ.get("VARIANT", "rel"), "bin")
@@ -253,7 +254,11 @@ def _claim_buses(args):
     if args.can_backend != "vbus":
         return "", None  # SocketCAN: the interfaces named by the user
     if not (args.isolated or args.lean):
-        f = open("/tmp/cb_hil.lock", "w")
+        f = shm_segments.open_lock()  # O_NOFOLLOW, this user's regular file only
+        if f is None:
+            print(f"hil: {shm_segments.LOCK_PATH} is not this user's regular file (a symlink, "
+                  "another user's?); this run gets its own CAN buses", flush=True)
+            return shm_segments.new_namespace(), None
         try:
             fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
             return "", f
@@ -261,7 +266,7 @@ def _claim_buses(args):
             f.close()
             print("hil: the default CAN buses are in use by another run; this run gets its own",
                   flush=True)
-    return f"r{os.getpid()}", None
+    return shm_segments.new_namespace(), None
 
 
 def _robot_key(run_dir, interactive):
@@ -354,6 +359,7 @@ def run(args):
     s = scen.load(args.scenario)
     interactive = bool(s.get("interactive")) and not args.short  # until Ctrl-C, real time
     args.realtime = args.realtime or interactive
+    shm_segments.reclaim_dead()  # segments of runs killed with SIGKILL (issue 21)
     ns, lock = _claim_buses(args)  # noqa: F841  (the lock is held until the process exits)
     stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
     run_dir = args.run_dir or os.path.join(args.runs_dir, f"{stamp}-{s['name']}")

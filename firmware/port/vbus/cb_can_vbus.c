@@ -100,6 +100,27 @@ int cb_can_vbus_unlink(const char *ifname)
     return shm_unlink(name) == 0 ? CB_OK : CB_ERR_IO;
 }
 
+int cb_can_vbus_check_segment(unsigned uid, unsigned mode, int regular, unsigned my_uid, char *err,
+                              int err_len)
+{
+    if (!regular) {
+        snprintf(err, (size_t)err_len, "not a shared memory segment (a regular file)");
+        return CB_ERR_STATE;
+    }
+    if (uid != my_uid) {
+        snprintf(err, (size_t)err_len, "owned by uid %u, not by this user (uid %u): refused", uid,
+                 my_uid);
+        return CB_ERR_STATE;
+    }
+    if (mode & 077u) {
+        snprintf(err, (size_t)err_len,
+                 "mode %03o lets other users read or write the bus: refused (expected 600)",
+                 mode & 0777u);
+        return CB_ERR_STATE;
+    }
+    return CB_OK;
+}
+
 static void sleep_ms(long ms)
 {
     const struct timespec ts = {0, ms * 1000000L};
@@ -116,14 +137,31 @@ int cb_can_vbus_open(cb_can_port_t *p, const char *ifname)
     }
     const size_t size = vbus_size();
     int created = 1;
-    int fd = shm_open(name, O_RDWR | O_CREAT | O_EXCL, 0660);
+    /* 0600: only this user's processes may join (the frames bypass the command signing) */
+    int fd = shm_open(name, O_RDWR | O_CREAT | O_EXCL | O_NOFOLLOW, 0600);
     if (fd < 0 && errno == EEXIST) {
         created = 0;
-        fd = shm_open(name, O_RDWR, 0);
+        fd = shm_open(name, O_RDWR | O_NOFOLLOW, 0);
     }
     if (fd < 0) {
         snprintf(p->errmsg, sizeof(p->errmsg), "vbus: shm_open(%s): %s", name, strerror(errno));
         return CB_ERR_IO;
+    }
+    {
+        struct stat st0;
+        char why[96] = "";
+        if (fstat(fd, &st0) != 0) {
+            snprintf(why, sizeof why, "fstat: %s", strerror(errno));
+        } else {
+            (void)cb_can_vbus_check_segment((unsigned)st0.st_uid, (unsigned)st0.st_mode,
+                                            S_ISREG(st0.st_mode), (unsigned)geteuid(), why,
+                                            (int)sizeof why);
+        }
+        if (why[0] != '\0') {
+            snprintf(p->errmsg, sizeof(p->errmsg), "vbus: /dev/shm%s: %s", name, why);
+            close(fd);
+            return CB_ERR_IO;
+        }
     }
     if (created && ftruncate(fd, (off_t)size) != 0) {
         snprintf(p->errmsg, sizeof(p->errmsg), "vbus: ftruncate(%s): %s", name, strerror(errno));
