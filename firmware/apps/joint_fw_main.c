@@ -229,6 +229,9 @@ int main(int argc, char **argv)
      * position-based baseline runs its boards stiff; default: jctl_config_default) */
     float pos_gains[8];
     int have_pos_gains = 0;
+    /* --cmd-loss damp|hold|lock (or $CB_JOINT_CMD_LOSS): the boards' own fallback when the
+     * WBC's commands stop (issue 21, docs/faults.md "Losing the WBC"; default: jctl's) */
+    const char *cmd_loss_arg = getenv("CB_JOINT_CMD_LOSS");
     for (int i = 1; i < argc; ++i) {
         if (!strcmp(argv[i], "--shm") && i + 1 < argc) {
             shm = argv[++i];
@@ -260,6 +263,8 @@ int main(int argc, char **argv)
                 a = end + (k < 7);
             }
             have_pos_gains = 1;
+        } else if (!strcmp(argv[i], "--cmd-loss") && i + 1 < argc) {
+            cmd_loss_arg = argv[++i];
         } else if (!strcmp(argv[i], "--scenario") && i + 1 < argc) {
             scenario = argv[++i]; /* the boards need only its fault plan */
         } else if (!strcmp(argv[i], "--short")) {
@@ -285,19 +290,37 @@ int main(int argc, char **argv)
         snprintf(path, sizeof path, "%s/faults_joint.jsonl", run_dir);
         s_fault_fd = open(path, O_WRONLY | O_CREAT | O_TRUNC | O_APPEND | O_CLOEXEC, 0644);
     }
+    int cmd_loss = -1;
+    if (cmd_loss_arg != NULL && *cmd_loss_arg) {
+        cmd_loss = !strcmp(cmd_loss_arg, "damp")   ? JCTL_LOSS_DAMP
+                   : !strcmp(cmd_loss_arg, "hold") ? JCTL_LOSS_HOLD
+                   : !strcmp(cmd_loss_arg, "lock") ? JCTL_LOSS_LOCK
+                                                   : -2;
+        if (cmd_loss == -2) {
+            fprintf(stderr, "cb_joint_fw: --cmd-loss %s: expected damp, hold or lock\n",
+                    cmd_loss_arg);
+            return 2;
+        }
+    }
     for (int j = 0; j < CB_N_JOINTS; ++j) {
         if (jboard_init(&s_board[j], j) != CB_OK) {
             fprintf(stderr, "cb_joint_fw: jboard_init failed for %s\n", cb_joints[j].name);
             return 2;
         }
-        if (have_pos_gains) {
+        if (have_pos_gains || cmd_loss >= 0) {
             jctl_config_t jc;
             const int c = cb_joint_hw[j].actuator_class;
             jctl_config_default(&jc, j);
-            jc.pos_kp_Nm_rad = pos_gains[2 * (c >= 0 && c < 4 ? c : 3)];
-            jc.pos_kd_Nms_rad = pos_gains[2 * (c >= 0 && c < 4 ? c : 3) + 1];
+            if (have_pos_gains) {
+                jc.pos_kp_Nm_rad = pos_gains[2 * (c >= 0 && c < 4 ? c : 3)];
+                jc.pos_kd_Nms_rad = pos_gains[2 * (c >= 0 && c < 4 ? c : 3) + 1];
+            }
+            if (cmd_loss >= 0) {
+                jc.cmd_loss = cmd_loss;
+            }
             if (jctl_init(&s_board[j].ctl, j, &jc) != CB_OK) {
-                fprintf(stderr, "cb_joint_fw: --pos-gains rejected for %s\n", cb_joints[j].name);
+                fprintf(stderr, "cb_joint_fw: --pos-gains / --cmd-loss rejected for %s\n",
+                        cb_joints[j].name);
                 return 2;
             }
         }

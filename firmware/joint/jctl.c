@@ -77,6 +77,7 @@ cb_status_t jctl_config_default(jctl_config_t *cfg, int joint)
     cfg->q_range_margin_rad = 0.3f;
     cfg->force_max_N = 0.0f;
     cfg->cmd_timeout_us = 3000;
+    cfg->cmd_loss = JCTL_LOSS_DEFAULT;
     return CB_OK;
 }
 
@@ -107,7 +108,8 @@ cb_status_t jctl_init(jctl_t *self, int joint, const jctl_config_t *cfg)
         !in_range(cfg->soft_limit_kp_Nm_rad, 0.0f, 1.0e6f) || cfg->encoder_counts_per_rev <= 0 ||
         !in_range(cfg->dq_filter_hz, 1.0f, 2000.0f) ||
         !in_range(cfg->q_range_margin_rad, 0.0f, 3.0f) ||
-        !in_range(cfg->force_max_N, 0.0f, 1.0e7f) || cfg->cmd_timeout_us <= 0) {
+        !in_range(cfg->force_max_N, 0.0f, 1.0e7f) || cfg->cmd_timeout_us <= 0 ||
+        cfg->cmd_loss < JCTL_LOSS_DAMP || cfg->cmd_loss > JCTL_LOSS_LOCK) {
         return CB_ERR_RANGE;
     }
     memset(self, 0, sizeof(*self));
@@ -243,8 +245,12 @@ cb_status_t jctl_step(jctl_t *s, const jctl_input_t *in, jctl_output_t *out)
     uint32_t flags = 0;
     if (s->faults & JCTL_FAULTS_NULL) {
         act = JCTL_ACTIVE_NULL;
-    } else if (s->faults & (JCTL_FAULT_CMD_TIMEOUT | JCTL_FAULT_CMD_INVALID)) {
+    } else if (s->faults & JCTL_FAULT_CMD_INVALID) {
         act = JCTL_ACTIVE_SAFE_DAMP;
+    } else if (s->faults & JCTL_FAULT_CMD_TIMEOUT) {
+        act = s->cfg.cmd_loss == JCTL_LOSS_HOLD   ? JCTL_ACTIVE_HOLD
+              : s->cfg.cmd_loss == JCTL_LOSS_LOCK ? JCTL_ACTIVE_NULL
+                                                  : JCTL_ACTIVE_SAFE_DAMP;
     } else if (!s->have_cmd) {
         act = JCTL_ACTIVE_OFF;
         flags |= JCTL_FLAG_NO_COMMAND;
@@ -278,7 +284,15 @@ cb_status_t jctl_step(jctl_t *s, const jctl_input_t *in, jctl_output_t *out)
     out->tau_meas_Nm = r * f_meas;
     out->faults = s->faults;
     out->active = (uint8_t)act;
+    /* the torque a hold would keep: that of the last valid command (before any limit) */
+    if (new_cmd && !(now & JCTL_FAULT_CMD_INVALID)) {
+        s->tau_last_Nm = in->cmd.mode == JCTL_MODE_OFF ? 0.0f : in->cmd.tau_des_Nm;
+    }
     if ((uint8_t)act != s->prev_active) {
+        if (act == JCTL_ACTIVE_HOLD) { /* latch where the board is now, and the torque */
+            s->L_hold_m = L;
+            s->tau_hold_Nm = s->tau_last_Nm;
+        }
         s->integ = 0.0f;
         s->f_ref = f_meas;
         s->prev_active = (uint8_t)act;
@@ -295,7 +309,7 @@ cb_status_t jctl_step(jctl_t *s, const jctl_input_t *in, jctl_output_t *out)
     float f_des = 0.0f;
     float tau_ff = 0.0f;
     if (act != JCTL_ACTIVE_SAFE_DAMP) {
-        tau_ff = c->tau_des_Nm;
+        tau_ff = act == JCTL_ACTIVE_HOLD ? s->tau_hold_Nm : c->tau_des_Nm;
         if (fabsf(tau_ff) > hw->effort_Nm) {
             tau_ff = clampf(tau_ff, -hw->effort_Nm, hw->effort_Nm);
             flags |= JCTL_FLAG_TAU_LIMIT;
@@ -320,6 +334,14 @@ cb_status_t jctl_step(jctl_t *s, const jctl_input_t *in, jctl_output_t *out)
     }
     case JCTL_ACTIVE_VELOCITY:
         f_des += s->kd_L_N_s_m * (clampf(r * c->dq_des_rad_s, -s->v_lim_m_s, s->v_lim_m_s) - vL);
+        break;
+    case JCTL_ACTIVE_HOLD: /* POSITION's servo on the held rod length, dq_des = 0 */
+        if (s->kd_L_N_s_m > 0.0f) {
+            const float v_ref = (s->kp_L_N_m / s->kd_L_N_s_m) * (s->L_hold_m - L);
+            f_des += s->kd_L_N_s_m * (clampf(v_ref, -s->v_lim_m_s, s->v_lim_m_s) - vL);
+        } else {
+            f_des += s->kp_L_N_m * (s->L_hold_m - L);
+        }
         break;
     case JCTL_ACTIVE_SAFE_DAMP: f_des = -s->safe_kd_N_s_m * vL; break;
     default: break;

@@ -26,9 +26,15 @@
  *
  * Safety (all faults latch in `faults` until a fresh command with clear_faults = 1 arrives
  * while their cause is gone):
- *   - command older than cfg.cmd_timeout_us (default 3 ms) -> JCTL_FAULT_CMD_TIMEOUT and
- *     safe mode JCTL_ACTIVE_SAFE_DAMP: actuator-space damping F_des = -c_safe dL/dt
- *     (the limb yields slowly under load, no stored-energy release);
+ *   - command older than cfg.cmd_timeout_us (default 3 ms) -> JCTL_FAULT_CMD_TIMEOUT and the
+ *     board's own fallback, cfg.cmd_loss (issue 21, docs/faults.md "Losing the WBC"):
+ *       JCTL_LOSS_DAMP: JCTL_ACTIVE_SAFE_DAMP, actuator-space damping F_des = -c_safe dL/dt
+ *         (the limb yields slowly under load, no stored-energy release);
+ *       JCTL_LOSS_HOLD: JCTL_ACTIVE_HOLD, the actuator-space position servo of POSITION mode
+ *         on the rod length measured when the loss was detected, with the last commanded
+ *         joint torque (tau_des, or the feed-forward of POSITION / VELOCITY) as feed-forward;
+ *       JCTL_LOSS_LOCK: JCTL_ACTIVE_NULL, valve current 0 (the spool centred locks the
+ *         cylinder hydraulically, up to the valve's null leakage);
  *   - NaN / out-of-range encoder, load cell or pressures -> JCTL_FAULT_ENCODER / _FORCE /
  *     _PRESSURE and JCTL_ACTIVE_NULL: valve current 0 (spool centred: the cylinder is
  *     hydraulically locked);
@@ -47,6 +53,11 @@
 #include "cb_linkage_poly.h"
 #include "cb_status.h"
 
+/** The boards' default fallback on command loss (chosen by measurement, docs/faults.md). */
+#ifndef JCTL_LOSS_DEFAULT
+#define JCTL_LOSS_DEFAULT JCTL_LOSS_HOLD
+#endif
+
 /** Commanded mode (from the WBC). */
 typedef enum {
     JCTL_MODE_OFF = 0,      /**< valve null */
@@ -62,8 +73,16 @@ typedef enum {
     JCTL_ACTIVE_POSITION = 2,
     JCTL_ACTIVE_VELOCITY = 3,
     JCTL_ACTIVE_SAFE_DAMP = 4, /**< command timeout / invalid command */
-    JCTL_ACTIVE_NULL = 5,      /**< sensor or time fault: valve current 0 */
+    JCTL_ACTIVE_NULL = 5,      /**< sensor or time fault (or JCTL_LOSS_LOCK): valve current 0 */
+    JCTL_ACTIVE_HOLD = 6,      /**< command timeout with JCTL_LOSS_HOLD: hold position */
 } jctl_active_t;
+
+/** What a board does on its own when the WBC's commands stop (cfg.cmd_loss). */
+typedef enum {
+    JCTL_LOSS_DAMP = 0, /**< safe damping (the behaviour before issue 21) */
+    JCTL_LOSS_HOLD = 1, /**< hold the last measured position, last torque as feed-forward */
+    JCTL_LOSS_LOCK = 2, /**< valve null: hydraulic lock */
+} jctl_loss_t;
 
 /* Latched fault bits (jctl_output_t.faults). */
 #define JCTL_FAULT_CMD_TIMEOUT 0x01u
@@ -153,6 +172,7 @@ typedef struct {
     float force_max_N;              /**< |rod force| above this is a sensor fault; 0: 1.5 ps A */
     /* watchdog */
     int32_t cmd_timeout_us; /**< default 3000 */
+    int32_t cmd_loss;       /**< jctl_loss_t on a command timeout (default JCTL_LOSS_DEFAULT) */
 } jctl_config_t;
 
 /** Controller state: caller-owned, no pointers except into const tables. */
@@ -183,6 +203,9 @@ typedef struct {
     uint32_t faults;
     uint8_t have_sample, have_cmd;
     uint8_t prev_active; /**< jctl_active_t of the last tick (integrator reset on change) */
+    float tau_last_Nm;   /**< torque (or feed-forward) of the last valid command */
+    float L_hold_m;      /**< JCTL_ACTIVE_HOLD: rod length held */
+    float tau_hold_Nm;   /**< JCTL_ACTIVE_HOLD: feed-forward held */
 } jctl_t;
 
 /** Defaults for `joint` (gains per joint class, see docs/joint.md). */

@@ -77,8 +77,11 @@ cases:
   - {name: wbc_overrun_5ticks, faults: [{kind: wbc_overrun, ticks: 5}]}
   - {name: wbc_overrun_50ticks, faults: [{kind: wbc_overrun, ticks: 50}]}
   # the WBC dies standing (after the push has settled), and while a push is coming
-  - {name: wbc_dies, faults: [{kind: wbc_die, t_s: 3.5}], target: [controlled descent]}
-  - {name: wbc_dies_before_push, faults: [{kind: wbc_die}], target: [controlled descent]}
+  # issue 21: the boards hold on their own (jctl JCTL_LOSS_HOLD): no fall, or a controlled descent
+  - {name: wbc_dies, faults: [{kind: wbc_die, t_s: 3.5}],
+     target: [balanced, degraded but up, controlled descent]}
+  - {name: wbc_dies_before_push, faults: [{kind: wbc_die}],
+     target: [balanced, degraded but up, controlled descent]}
   - {name: joint_fw_dies, faults: [{kind: joint_fw_die}]}
   - {name: board_dead_arm, faults: [{kind: board_dead, joint: r_elbow}],
      target: [balanced, degraded but up]}

@@ -11,10 +11,11 @@ RUN = [sys.executable, os.path.join(ROOT, "tools", "hil", "run.py")]
 ENV = dict(os.environ, CB_FREE_PORT="1")
 
 
-def run_hil(tmp_path, name, *extra, timeout=300):
+def run_hil(tmp_path, name, *extra, timeout=300, env=None):
     d = tmp_path / os.path.basename(name).removesuffix(".json")
     p = subprocess.run(RUN + ["--scenario", name, "--short", "--run-dir", str(d), "--quiet",
-                              *extra], capture_output=True, text=True, timeout=timeout, env=ENV)
+                              *extra], capture_output=True, text=True, timeout=timeout,
+                       env=dict(ENV, **(env or {})))
     return p, d
 
 

@@ -42,7 +42,9 @@ def test_campaign_file_covers_every_kind_with_the_issue_targets():
     assert set(by_name["can_loss_10pct"]["target"]) == {"balanced", "degraded but up"}
     assert by_name["can_loss_10pct"]["faults"][0]["rate"] == pytest.approx(0.10)
     assert set(by_name["board_dead_arm"]["target"]) == {"balanced", "degraded but up"}
-    assert by_name["wbc_dies"]["target"] == ["controlled descent"]
+    # issue 21: the boards hold on their own, so no fall is acceptable too
+    assert set(by_name["wbc_dies"]["target"]) == {"balanced", "degraded but up",
+                                                  "controlled descent"}
     assert set(by_name["supply_15MPa_sudden"]["target"]) == {"balanced", "degraded but up"}
     # `bus: all` expands to one fault per bus, each with the campaign's start time
     sc = dict(campaign.fc.scenarios(c, lambda: campaign._base(c)).__next__()[1])
@@ -53,7 +55,8 @@ def test_campaign_file_covers_every_kind_with_the_issue_targets():
 def test_bad_campaign_cases_are_refused(tmp_path):
     base = (ROOT + "/hil/campaigns/faults.yaml")
     text = open(base).read()
-    for bad, msg in ((text.replace("target: [controlled descent]", "target: [survived]"),
+    assert "degraded but up, controlled descent]" in text
+    for bad, msg in ((text.replace("degraded but up, controlled descent]", "survived]"),
                       "target 'survived' is not one of"),
                      (text.replace("name: cmd_replay,", "name: cmd_stale_20ms,"), "duplicate name"),
                      (text.replace("cases:", "cases_:"), "needs a non-empty 'cases' list")):

@@ -35,8 +35,8 @@ def joint(name):
     return metrics.joint_index(name)
 
 
-def run(tmp_path, name, *extra):
-    p, d = run_hil(tmp_path, os.path.join(SCEN, name + ".json"), *extra)
+def run(tmp_path, name, *extra, env=None):
+    p, d = run_hil(tmp_path, os.path.join(SCEN, name + ".json"), *extra, env=env)
     assert p.returncode in (0, 1), p.stdout + p.stderr  # not 3: no part failed the run
     s = json.loads((d / "summary.json").read_text())
     return p, d, s
@@ -138,7 +138,9 @@ def test_leg_board_dead_controlled_descent_not_all_off(tmp_path):
 
 
 def test_wbc_death_boards_damp_within_their_watchdog(tmp_path):
-    p, d, s = run(tmp_path, "fault_wbc_die", *LEAN)
+    """The boards' former fallback, safe damping (cb_joint_fw --cmd-loss damp), measured for
+    docs/faults.md "Losing the WBC": a damped collapse. The default is now the hold (below)."""
+    p, d, s = run(tmp_path, "fault_wbc_die", *LEAN, env={"CB_JOINT_CMD_LOSS": "damp"})
     assert "died (exit -9), as the scenario scripts" in p.stdout + p.stderr
     tr = truth(d)
     # the emulator ran to the end without the WBC
@@ -164,6 +166,56 @@ def test_wbc_death_boards_damp_within_their_watchdog(tmp_path):
     # the WBC's record is cut at its death, and the loss is counted, not hidden
     assert s["faults"]["records_lost"] is not None and s["faults"]["records_lost"] >= 0
     assert int(s["metrics"]["wbc_cycles"]) + s["faults"]["records_lost"] == 1500
+
+
+# ---- issue 21: the WBC dies, the boards hold on their own (JCTL_LOSS_HOLD, the default) ----
+def _wbc_death_outcome(tr, t_die):
+    """(fell, max |CoM velocity| after the death, CoM drop, horizontal CoM excursion), truth."""
+    m = tr["t"] >= t_die
+    i0 = np.searchsorted(tr["t"], t_die)
+    fell = bool(tr["fallen"][:, 0].max() > 0)
+    v = np.linalg.norm(tr["com_vel_w"][m], axis=1).max()
+    drop = tr["com_w"][i0, 2] - tr["com_w"][m][:, 2].min()
+    dxy = np.linalg.norm(tr["com_w"][m][:, :2] - tr["com_w"][i0, :2], axis=1).max()
+    return fell, v, drop, dxy
+
+
+def _wbc_death_run(tmp_path, name, t_die, t_end):
+    p, d, s = run(tmp_path, name, *LEAN)
+    assert "died (exit -9), as the scenario scripts" in p.stdout + p.stderr
+    emu = detections(s, "peer_dead", "wbc firmware")
+    assert len(emu) == 1 and abs(emu[0]["t_s"] - t_die) < 0.002
+    tr = truth(d)
+    assert tr["t"][-1] >= t_end - 0.002  # the emulator ran to the end without the WBC
+    m = tr["t"] >= t_die + 0.004  # past the boards' 3 ms watchdog
+    assert np.all(np.count_nonzero(tr["valve_current_A"][m], axis=1) == 34)  # every board acts
+    return tr
+
+
+def test_wbc_dies_standing_no_fall_for_10_s(tmp_path):
+    """Issue 21 target: the WBC dies standing -> no fall for the 10 s after (was: fallen
+    0.94 s after, CoM at 1.88 m/s, with the boards' safe damping)."""
+    tr = _wbc_death_run(tmp_path, "fault_wbc_die_stand10", 1.5, 11.6)
+    fell, v, drop, dxy = _wbc_death_outcome(tr, 1.5)
+    assert not fell and tr["t"][-1] - 1.5 >= 10.0
+    assert v < 0.1 and drop < 0.02 and dxy < 0.05, (v, drop, dxy)  # measured 0.02, 0.001, 0.033
+
+
+def test_wbc_dies_then_10Ns_chest_push_no_fall(tmp_path):
+    tr = _wbc_death_run(tmp_path, "fault_wbc_die_push", 1.5, 4.5)
+    fell, v, drop, dxy = _wbc_death_outcome(tr, 1.5)
+    assert not fell, (v, drop, dxy)
+    assert v < 0.3 and drop < 0.03, (v, drop)  # measured 0.10 m/s, 3 mm
+    # the push did reach the robot: the CoM moved with it (not a vacuous "no fall")
+    i = np.searchsorted(tr["t"], [2.45, 2.9])
+    assert np.linalg.norm(tr["com_vel_w"][i[0]:i[1]], axis=1).max() > 0.03
+
+
+def test_wbc_dies_during_push_back_first_push(tmp_path):
+    """Target: no fall, or a controlled descent with the CoM at <= 0.5 m/s."""
+    tr = _wbc_death_run(tmp_path, "fault_wbc_die_in_push", 2.1, 5.0)
+    fell, v, drop, dxy = _wbc_death_outcome(tr, 2.1)
+    assert not fell and v <= 0.5, (v, drop, dxy)  # measured: no fall, 0.22 m/s
 
 
 def test_damping_criterion_fails_with_the_wbc_alive(push_back_run):

@@ -5,6 +5,7 @@
  *        invalid command; time going backwards; soft joint limits; latching and clearing;
  *        configuration validation. Open loop: the sensor values are scripted here.
  */
+#include <math.h>
 #include <string.h>
 
 #include "cb_test.h"
@@ -98,11 +99,85 @@ static void test_torque_command_drives_valve_in_the_right_direction(void **state
     assert_rel_near((double)g * (double)h, 1.0, 5e-3, 0);
 }
 
+static void rig_init_loss(rig_t *r, int loss)
+{
+    rig_init(r);
+    jctl_config_t cfg;
+    assert_int_equal(jctl_config_default(&cfg, J), CB_OK);
+    cfg.cmd_loss = loss;
+    assert_int_equal(jctl_init(&r->c, J, &cfg), CB_OK);
+}
+
+/* issue 21: the boards' own fallback on a command timeout, JCTL_LOSS_HOLD: the rod length
+ * measured at the detection is held by POSITION's actuator-space servo, with the last
+ * commanded torque as feed-forward; JCTL_LOSS_LOCK: valve null (hydraulic lock). */
+static void test_command_timeout_hold_and_lock(void **state)
+{
+    (void)state;
+    rig_t r;
+    rig_init_loss(&r, JCTL_LOSS_HOLD);
+    fresh_cmd(&r, JCTL_MODE_TORQUE, 50.0f, 0);
+    const int64_t t_cmd = r.in.cmd.t_us;
+    while (r.in.t_us - t_cmd <= 3000) { /* the same 3 ms detection as safe damping */
+        assert_int_equal(tick(&r), CB_OK);
+        assert_int_equal(r.out.active, JCTL_ACTIVE_TORQUE);
+    }
+    assert_int_equal(tick(&r), CB_ERR_FAULT);
+    assert_int_equal(r.out.active, JCTL_ACTIVE_HOLD);
+    assert_true(r.out.faults & JCTL_FAULT_CMD_TIMEOUT);
+    /* at rest where it was lost: the held force is the last torque's, tau / r(q) (L1) */
+    const float r_arm = jlink_moment_arm_m(r.c.lp, r.out.q_rad);
+    tick(&r);
+    assert_rel_near(r.out.force_des_N, 50.0 / r_arm, 1e-3, 0);
+    /* pushed away from the held angle, it pushes back (a servo, not a damper): after the
+     * joint moved +0.05 rad and stopped, the force is below the feed-forward, and above it
+     * after moving -0.05 rad from the held angle */
+    const int32_t c0 = r.in.encoder_counts, dc = counts_of(0.05);
+    r.in.encoder_counts = c0 + dc;
+    for (int k = 0; k < 400; ++k) { /* 80 ms at rest there: no velocity left */
+        tick(&r);
+    }
+    assert_true(fabsf(r.out.dq_rad_s) < 1e-3f);
+    const float sgn = r_arm > 0.0f ? 1.0f : -1.0f; /* rod length grows with q if r > 0 */
+    assert_true(sgn * (r.out.force_des_N - 50.0f / r_arm) < -100.0f);
+    r.in.encoder_counts = c0 - dc;
+    for (int k = 0; k < 400; ++k) {
+        tick(&r);
+    }
+    assert_true(sgn * (r.out.force_des_N - 50.0f / r_arm) > 100.0f);
+    /* the last torque was that of the last valid command, in every mode: a position command's
+     * feed-forward is held too, and an OFF command holds no torque */
+    fresh_cmd(&r, JCTL_MODE_TORQUE, -30.0f, 1); /* back to normal: clear_faults */
+    assert_int_equal(tick(&r), CB_OK);
+    assert_int_equal(r.out.active, JCTL_ACTIVE_TORQUE);
+    assert_rel_near(r.c.tau_last_Nm, -30.0, 1e-6, 0);
+
+    rig_t k;
+    rig_init_loss(&k, JCTL_LOSS_LOCK);
+    fresh_cmd(&k, JCTL_MODE_TORQUE, 50.0f, 0);
+    while (k.in.t_us - k.in.cmd.t_us <= 3000) {
+        assert_int_equal(tick(&k), CB_OK);
+        assert_true(k.out.valve_current_A != 0.0f);
+    }
+    assert_int_equal(tick(&k), CB_ERR_FAULT);
+    assert_int_equal(k.out.active, JCTL_ACTIVE_NULL);
+    for (int i = 0; i < 50; ++i) {
+        k.in.encoder_counts += 20;
+        tick(&k);
+        assert_true(k.out.valve_current_A == 0.0f); /* spool centred: the cylinder locks */
+    }
+    /* an unknown policy is refused */
+    jctl_config_t bad;
+    jctl_config_default(&bad, J);
+    bad.cmd_loss = 3;
+    assert_int_equal(jctl_init(&k.c, J, &bad), CB_ERR_RANGE);
+}
+
 static void test_command_timeout_enters_safe_damping_and_latches(void **state)
 {
     (void)state;
     rig_t r;
-    rig_init(&r);
+    rig_init_loss(&r, JCTL_LOSS_DAMP);
     fresh_cmd(&r, JCTL_MODE_TORQUE, 50.0f, 0);
     int64_t t_cmd = r.in.cmd.t_us;
     /* the same command keeps being passed in: fine until it is older than 3 ms */
@@ -301,6 +376,7 @@ int main(void)
         cmocka_unit_test(test_no_command_is_off_without_fault),
         cmocka_unit_test(test_torque_command_drives_valve_in_the_right_direction),
         cmocka_unit_test(test_command_timeout_enters_safe_damping_and_latches),
+        cmocka_unit_test(test_command_timeout_hold_and_lock),
         cmocka_unit_test(test_nan_force_nulls_valve_and_latches),
         cmocka_unit_test(test_encoder_and_pressure_faults),
         cmocka_unit_test(test_invalid_command_and_time_fault),
