@@ -228,12 +228,16 @@ typedef struct {
      * position-based baseline runs its boards stiff; default: jctl_config_default) */
     float pos_gains[8];
     int have_pos_gains;
+    /* --cmd-loss damp|hold|lock (or $CB_JOINT_CMD_LOSS): the boards' own fallback when the
+     * WBC's commands stop (issue 21, docs/faults.md "Losing the WBC"; -1: jctl's default) */
+    int cmd_loss;
 } args_t;
 
 /* The command line. @return 0, or the exit code (2) */
 static int parse_args(int argc, char **argv, args_t *a)
 {
     memset(a, 0, sizeof *a);
+    const char *cmd_loss_arg = getenv("CB_JOINT_CMD_LOSS");
     for (int i = 1; i < argc; ++i) {
         if (!strcmp(argv[i], "--shm") && i + 1 < argc) {
             a->shm = argv[++i];
@@ -265,6 +269,8 @@ static int parse_args(int argc, char **argv, args_t *a)
                 g = end + (k < 7);
             }
             a->have_pos_gains = 1;
+        } else if (!strcmp(argv[i], "--cmd-loss") && i + 1 < argc) {
+            cmd_loss_arg = argv[++i];
         } else if (!strcmp(argv[i], "--scenario") && i + 1 < argc) {
             a->scenario = argv[++i]; /* the boards need only its fault plan */
         } else if (!strcmp(argv[i], "--short")) {
@@ -277,10 +283,22 @@ static int parse_args(int argc, char **argv, args_t *a)
         fprintf(stderr, "usage: cb_joint_fw --shm /NAME [--ideal-torque]\n");
         return 2;
     }
+    a->cmd_loss = -1;
+    if (cmd_loss_arg != NULL && *cmd_loss_arg) {
+        a->cmd_loss = !strcmp(cmd_loss_arg, "damp")   ? JCTL_LOSS_DAMP
+                      : !strcmp(cmd_loss_arg, "hold") ? JCTL_LOSS_HOLD
+                      : !strcmp(cmd_loss_arg, "lock") ? JCTL_LOSS_LOCK
+                                                      : -2;
+        if (a->cmd_loss == -2) {
+            fprintf(stderr, "cb_joint_fw: --cmd-loss %s: expected damp, hold or lock\n",
+                    cmd_loss_arg);
+            return 2;
+        }
+    }
     return 0;
 }
 
-/* jboard_init for the 34 boards (and --pos-gains). @return 0, or the exit code (2) */
+/* jboard_init for the 34 boards (and --pos-gains, --cmd-loss). @return 0, or the exit code (2) */
 static int init_boards(const args_t *a)
 {
     for (int j = 0; j < CB_N_JOINTS; ++j) {
@@ -288,14 +306,20 @@ static int init_boards(const args_t *a)
             fprintf(stderr, "cb_joint_fw: jboard_init failed for %s\n", cb_joints[j].name);
             return 2;
         }
-        if (a->have_pos_gains) {
+        if (a->have_pos_gains || a->cmd_loss >= 0) {
             jctl_config_t jc;
             const int c = cb_joint_hw[j].actuator_class;
             jctl_config_default(&jc, j);
-            jc.pos_kp_Nm_rad = a->pos_gains[2 * (c >= 0 && c < 4 ? c : 3)];
-            jc.pos_kd_Nms_rad = a->pos_gains[2 * (c >= 0 && c < 4 ? c : 3) + 1];
+            if (a->have_pos_gains) {
+                jc.pos_kp_Nm_rad = a->pos_gains[2 * (c >= 0 && c < 4 ? c : 3)];
+                jc.pos_kd_Nms_rad = a->pos_gains[2 * (c >= 0 && c < 4 ? c : 3) + 1];
+            }
+            if (a->cmd_loss >= 0) {
+                jc.cmd_loss = a->cmd_loss;
+            }
             if (jctl_init(&s_board[j].ctl, j, &jc) != CB_OK) {
-                fprintf(stderr, "cb_joint_fw: --pos-gains rejected for %s\n", cb_joints[j].name);
+                fprintf(stderr, "cb_joint_fw: --pos-gains / --cmd-loss rejected for %s\n",
+                        cb_joints[j].name);
                 return 2;
             }
         }
@@ -440,7 +464,7 @@ int main(int argc, char **argv)
             CB_CAN_N_BUSES, a.shm, a.ideal_torque ? ", IDEAL-TORQUE debugging path" : "");
     while (!s_stop) {
         uint64_t tick;
-        cb_status_t st = cb_ls_wait_go(&ls, CB_LS_ROLE_JOINT, &tick, 10000);
+        cb_status_t st = cb_ls_wait_go(&ls, CB_LS_ROLE_JOINT, &tick, 60000);
         if (st == CB_ERR_STATE) {
             break; /* the emulator ended the run */
         }

@@ -161,9 +161,7 @@ def _session(tmp):
             stops = [a for a in acks if 7 <= a.seq < 57 and "protective stop" in text(a)]
             res["stop_acks"] = stops
             res["mode_after_stops"] = clock["mode"]
-            for _ in range(3):  # without arm_key: refused while the stop holds
-                lc.publish("CB_CMD", cmd(0, 2).encode())
-                pump(0.05)
+            res["refused_in_pstop"] = send(gains())  # without arm_key: refused while held
             res["rearm1"] = send(gains(ARM_KEY))
             pump(0.3)
             # 2. heartbeat lost: none until the WBC reports the stop (its time runs slower

@@ -27,6 +27,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.abspath(os.path.join(HERE, "..", ".."))
 
 from cbtools.hil import scenario as scen
+from cbtools.hil import shm_segments
 from cbtools.hil import supervisor as sup
 
 BIN = os.path.join(ROOT, "build", os.environ.get("VARIANT", "rel"), "bin")
@@ -58,6 +59,9 @@ def parse_args(argv):
                          "unless --traces, no plots; keeps truth, wbc.rec and the verdict")
     ap.add_argument("--traces", action="store_true", help="with --lean: record the CAN traces")
     ap.add_argument("--view", action="store_true", help="live 3-D view (tools/hil/view.py)")
+    ap.add_argument("--sim", choices=("ode", "mujoco"),
+                    help="override the scenario's \"sim\" (the emulator's physics engine, "
+                         "docs/cross_sim.md); the run uses a copy of the scenario")
     ap.add_argument("--controller", choices=("compliant", "position"),
                     help="override the scenario's \"controller\" (issue 14: the compliant WBC or "
                          "the position-based baseline); the run uses a copy of the scenario")
@@ -280,7 +284,11 @@ def _claim_buses(args):
     if args.can_backend != "vbus":
         return "", None  # SocketCAN: the interfaces named by the user
     if not (args.isolated or args.lean):
-        f = open("/tmp/cb_hil.lock", "w")
+        f = shm_segments.open_lock()  # O_NOFOLLOW, this user's regular file only
+        if f is None:
+            print(f"hil: {shm_segments.LOCK_PATH} is not this user's regular file (a symlink, "
+                  "another user's?); this run gets its own CAN buses", flush=True)
+            return shm_segments.new_namespace(), None
         try:
             fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
             return "", f
@@ -288,7 +296,7 @@ def _claim_buses(args):
             f.close()
             print("hil: the default CAN buses are in use by another run; this run gets its own",
                   flush=True)
-    return f"r{os.getpid()}", None
+    return shm_segments.new_namespace(), None
 
 
 def _robot_key(run_dir, interactive):
@@ -367,10 +375,14 @@ def board_gain_args(s):
 
 
 def _with_controller(args, s, run_dir):
-    """--controller: the scenario with its "controller" replaced, written into the run dir
-    (the firmware images read that copy). Returns (scenario, path)."""
+    """--controller / --sim: the scenario with its "controller" / "sim" replaced, written into
+    the run dir (the firmware images and the emulator read that copy). Returns (scenario,
+    path)."""
     s = dict(s)
-    s["controller"] = args.controller
+    if args.controller:
+        s["controller"] = args.controller
+    if args.sim:
+        s["sim"] = args.sim
     path = os.path.join(run_dir, "scenario.json")
     with open(path, "w") as f:
         json.dump(s, f, indent=1)
@@ -381,6 +393,7 @@ def run(args):
     s = scen.load(args.scenario)
     interactive = bool(s.get("interactive")) and not args.short  # until Ctrl-C, real time
     args.realtime = args.realtime or interactive
+    shm_segments.reclaim_dead()  # segments of runs killed with SIGKILL (issue 21)
     ns, lock = _claim_buses(args)  # noqa: F841  (the lock is held until the process exits)
     stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
     run_dir = args.run_dir or os.path.join(args.runs_dir, f"{stamp}-{s['name']}")
@@ -390,11 +403,11 @@ def run(args):
     print(f"hil: scenario {s['name']} ({s['paper']}), {dur:g} s{' (short)' if args.short else ''}"
           f", output {_show(run_dir)}")
     scen_file = scen.path_of(s["name"]) if not args.scenario.endswith(".json") else args.scenario
-    if args.controller:
+    if args.controller or args.sim:
         s, scen_file = _with_controller(args, s, run_dir)
     t0 = time.monotonic()
     result = {"scenario": s["name"], "paper": s["paper"], "short": bool(args.short),
-              "controller": s.get("controller", "compliant"),
+              "controller": s.get("controller", "compliant"), "sim": s.get("sim", "ode"),
               "duration_s": dur, "realtime": bool(args.realtime)}
     if ns:
         result["can_namespace"] = ns
