@@ -141,6 +141,15 @@ cb_status_t op_script_load(op_script_t *s, const char *path, char *err, int err_
             }
             c->task_kp_N_m = num(task, "kp_N_m", 2000.0);
             c->task_kd_N_s_m = num(task, "kd_N_s_m", 100.0);
+            const cJSON *rel = cJSON_GetObjectItemCaseSensitive(task, "relative_to");
+            if (rel != NULL && !(cJSON_IsString(rel) && (strcmp(rel->valuestring, "com") == 0 ||
+                                                         strcmp(rel->valuestring, "world") == 0))) {
+                snprintf(err, (size_t)err_len,
+                         "commands[%d].task.relative_to must be \"com\" or \"world\"", tmp.n_cmds);
+                st = CB_ERR_RANGE;
+                break;
+            }
+            c->task_com_relative = rel != NULL && strcmp(rel->valuestring, "com") == 0;
         }
         c->has_offset = vec3(it, "com_offset_m", c->offset_m);
         if (c->has_offset < 0) {
@@ -235,6 +244,60 @@ cb_status_t op_script_load(op_script_t *s, const char *path, char *err, int err_
             }
         }
     }
+    /* §III-D: asymmetric desired-CoP travel in x, [min, max] in Σ_W */
+    const cJSON *box = cJSON_GetObjectItemCaseSensitive(root, "cop_box_x_m");
+    if (box != NULL && st == CB_OK) {
+        const cJSON *lo = cJSON_GetArrayItem(box, 0), *hi = cJSON_GetArrayItem(box, 1);
+        if (!cJSON_IsArray(box) || cJSON_GetArraySize(box) != 2 || !cJSON_IsNumber(lo) ||
+            !cJSON_IsNumber(hi) || !(lo->valuedouble < 0.0 && hi->valuedouble > 0.0) ||
+            !(lo->valuedouble > -1.0 && hi->valuedouble < 1.0)) {
+            snprintf(err, (size_t)err_len,
+                     "cop_box_x_m must be [min, max] with -1 < min < 0 < max < 1 (m)");
+            st = CB_ERR_RANGE;
+        } else {
+            tmp.wbc_defaults.cop_x_min_m = lo->valuedouble;
+            tmp.wbc_defaults.cop_x_max_m = hi->valuedouble;
+        }
+    }
+    const cJSON *tv = cJSON_GetObjectItemCaseSensitive(root, "task_velocity");
+    tmp.task_vel_on = 1;
+    if (tv != NULL && st == CB_OK) {
+        if (!cJSON_IsBool(tv)) {
+            snprintf(err, (size_t)err_len, "task_velocity must be true or false");
+            st = CB_ERR_RANGE;
+        }
+        tmp.task_vel_on = cJSON_IsTrue(tv);
+    }
+    /* §IV-C: "known_forces": indices of "pushes" on a hand whose force the operator knows */
+    cJSON_ArrayForEach(it, cJSON_GetObjectItemCaseSensitive(root, "known_forces"))
+    {
+        if (st != CB_OK) {
+            break;
+        }
+        const cJSON *pushes = cJSON_GetObjectItemCaseSensitive(root, "pushes");
+        const cJSON *p = cJSON_IsNumber(it) ? cJSON_GetArrayItem(pushes, it->valueint) : NULL;
+        const char *ln = cJSON_GetStringValue(cJSON_GetObjectItemCaseSensitive(p, "link"));
+        const char *prof = cJSON_GetStringValue(cJSON_GetObjectItemCaseSensitive(p, "profile"));
+        int slot = ln == NULL                  ? -1
+                   : strcmp(ln, "r_hand") == 0 ? 0
+                   : strcmp(ln, "l_hand") == 0 ? 1
+                                               : -1;
+        double fk[3];
+        const double t0 = num(p, "t_s", NAN), d = num(p, "duration_s", NAN);
+        if (tmp.n_known >= OP_MAX_TRAJ || slot < 0 || vec3(p, "force_N", fk) <= 0 ||
+            !(t0 >= 0.0 && t0 <= OP_MAX_TIME_S) || !(d > 0.0 && d <= OP_MAX_TIME_S)) {
+            snprintf(err, (size_t)err_len,
+                     "known_forces: each entry is the index of a push on r_hand or l_hand");
+            st = CB_ERR_RANGE;
+            break;
+        }
+        tmp.known[tmp.n_known].task = slot;
+        tmp.known[tmp.n_known].t0_us = llround(t0 * 1e6);
+        tmp.known[tmp.n_known].t1_us = llround((t0 + d) * 1e6);
+        tmp.known[tmp.n_known].half_sine = prof != NULL && strcmp(prof, "half_sine") == 0;
+        memcpy(tmp.known[tmp.n_known].force_w_N, fk, sizeof fk);
+        tmp.n_known++;
+    }
     const cJSON *g = cJSON_GetObjectItemCaseSensitive(root, "gains");
     if (g != NULL && st == CB_OK) {
         const wbc_config_t *d = &tmp.wbc_defaults;
@@ -267,6 +330,15 @@ static double sine_of(const op_traj_t *tr, int64_t now_us)
     return sin(2.0 * M_PI * tr->freq_hz * (double)(now_us - tr->t0_us) * 1e-6);
 }
 
+static double dsine_of(const op_traj_t *tr, int64_t now_us)
+{
+    if (now_us < tr->t0_us || now_us >= tr->t1_us) {
+        return 0.0;
+    }
+    const double w = 2.0 * M_PI * tr->freq_hz;
+    return w * cos(w * (double)(now_us - tr->t0_us) * 1e-6);
+}
+
 /* Current setpoints of the streamed quantities into *c: CoM (ramp + sines), tasks. */
 static void stream(op_script_t *s, int64_t now_us, cb_command_t *c)
 {
@@ -290,20 +362,59 @@ static void stream(op_script_t *s, int64_t now_us, cb_command_t *c)
         any_task = 1;
         c->task_link[t] = (int16_t)s->wbc_defaults.task[t].link;
         const double b = ramp(now_us, s->task_t0_us[t], s->task_t1_us[t]);
+        /* d/dt of the ramp: 1 / (t1 - t0) while it runs */
+        const double db = (now_us > s->task_t0_us[t] && now_us < s->task_t1_us[t])
+                              ? 1e6 / (double)(s->task_t1_us[t] - s->task_t0_us[t])
+                              : 0.0;
         for (int k = 0; k < 3; ++k) {
             double p = s->task_ref_w_m[t][k] + b * s->task_off_m[t][k];
+            double v = db * s->task_off_m[t][k];
             for (int i = 0; i < s->n_traj; ++i) {
                 if (s->traj[i].task == t) {
                     p += s->traj[i].amplitude_m[k] * sine_of(&s->traj[i], now_us);
+                    v += s->traj[i].amplitude_m[k] * dsine_of(&s->traj[i], now_us);
                 }
             }
             c->task_pos_w[t][k] = p;
+            s->task_sent_w_m[t][k] = p;
+            s->task_sent_vel_w_m_s[t][k] = v;
         }
         c->task_kp_N_m[t] = s->task_kp[t];
         c->task_kd_N_s_m[t] = s->task_kd[t];
     }
     if (any_task) {
         c->set_mask |= CMD_SET_TASKS;
+        s->task_sent_us = now_us;
+    }
+}
+
+int op_script_task_velocity(const op_script_t *s, int t, const double pos_w[3], int64_t now_us,
+                            double vel[3], double *age_s)
+{
+    if (!s->task_vel_on || t < 0 || t >= CB_MAX_TASKS || !s->task_on[t] ||
+        memcmp(pos_w, s->task_sent_w_m[t], sizeof s->task_sent_w_m[t]) != 0) {
+        return 0;
+    }
+    memcpy(vel, s->task_sent_vel_w_m_s[t], sizeof s->task_sent_vel_w_m_s[t]);
+    *age_s = (double)(now_us - s->task_sent_us) * 1e-6;
+    return 1;
+}
+
+void op_script_known_force(const op_script_t *s, int t, int64_t now_us, double f_w[3])
+{
+    f_w[0] = f_w[1] = f_w[2] = 0.0;
+    for (int i = 0; i < s->n_known; ++i) {
+        if (s->known[i].task != t || now_us < s->known[i].t0_us || now_us >= s->known[i].t1_us) {
+            continue;
+        }
+        double a = 1.0;
+        if (s->known[i].half_sine) {
+            a = sin(M_PI * (double)(now_us - s->known[i].t0_us) /
+                    (double)(s->known[i].t1_us - s->known[i].t0_us));
+        }
+        for (int k = 0; k < 3; ++k) {
+            f_w[k] += a * s->known[i].force_w_N[k];
+        }
     }
 }
 
@@ -386,6 +497,10 @@ int op_script_due(op_script_t *s, int64_t now_us, const wbc_output_t *out, cb_co
         if (e->task >= 0) {
             s->task_on[e->task] = 1;
             memcpy(s->task_ref_w_m[e->task], out->task_w_m[e->task], sizeof s->task_ref_w_m[0]);
+            s->task_com_relative[e->task] = e->task_com_relative;
+            for (int k = 0; k < 3 && e->task_com_relative; ++k) { /* (33): r̄_F = r̄_F^W - r_C */
+                s->task_ref_w_m[e->task][k] -= out->com_w_m[k];
+            }
             /* A reaching task on a sole lifts that foot (its contacts go inactive), and the
              * origin of Σ_W moves to the centre of the remaining support (wbc.h): re-express
              * the CoM reference and the task references in that frame. */
@@ -410,8 +525,8 @@ int op_script_due(op_script_t *s, int64_t now_us, const wbc_output_t *out, cb_co
             if (lifts && n > 0) {
                 for (int k = 0; k < 2; ++k) {
                     s->ref_w_m[k] -= ctr[k] / n;
-                    for (int t = 0; t < CB_MAX_TASKS; ++t) {
-                        s->task_ref_w_m[t][k] -= ctr[k] / n;
+                    for (int t = 0; t < CB_MAX_TASKS; ++t) { /* CoM-relative: unchanged */
+                        s->task_ref_w_m[t][k] -= s->task_com_relative[t] ? 0.0 : ctr[k] / n;
                     }
                 }
             }

@@ -27,6 +27,7 @@ typedef struct {
     int task;                /**< task slot (wbc_config_t.task) to start, -1 = none */
     double task_offset_m[3]; /**< task target = task point at activation + offset (ramped) */
     double task_kp_N_m, task_kd_N_s_m;
+    uint8_t task_com_relative; /**< "relative_to": "com": target relative to r_C, (33) */
 } op_cmd_t;
 
 typedef struct {
@@ -62,6 +63,20 @@ typedef struct {
         wbc_defaults; /**< controller defaults (task/contact points, gains), read at load */
     double joint_ref_rad[CB_N_JOINTS]; /**< angle of a trajectory joint when it started */
     uint8_t joint_started[CB_N_JOINTS];
+    /* (33) as written: the target velocity travels with the streamed target */
+    int task_vel_on; /**< "task_velocity" (default true): stream ṙ̄_F (analytic) */
+    uint8_t task_com_relative[CB_MAX_TASKS];
+    double task_sent_w_m[CB_MAX_TASKS][3];       /**< task target of the last streamed command */
+    double task_sent_vel_w_m_s[CB_MAX_TASKS][3]; /**< its analytic time derivative */
+    int64_t task_sent_us;                        /**< when it was streamed */
+    /* §IV-C anticipation: pushes whose force the operator knows a priori ("known_forces") */
+    int n_known;
+    struct {
+        int task;             /**< hand task slot the force acts at */
+        int64_t t0_us, t1_us; /**< the push's time span */
+        int half_sine;        /**< profile */
+        double force_w_N[3];  /**< peak force on the robot, world */
+    } known[OP_MAX_TRAJ];
 } op_script_t;
 
 /** Load the timeline of `path` (NULL: empty script). CB_ERR_ARG / CB_ERR_RANGE / CB_ERR_IO
@@ -79,5 +94,16 @@ int op_script_due(op_script_t *s, int64_t now_us, const wbc_output_t *out, cb_co
 int op_script_joint_targets(op_script_t *s, int64_t now_us, const double q_now[CB_N_JOINTS],
                             uint8_t active[CB_N_JOINTS], double q_des[CB_N_JOINTS],
                             double dq_des[CB_N_JOINTS]);
+
+/** (33) as written (docs/scenarios.md "task_velocity"): if task slot t's setpoint pos_w is the
+ *  target the script streamed last, writes its analytic velocity ṙ̄_F into vel and the age
+ *  of that command (s) into *age_s, and returns 1; 0 otherwise (a live command, or
+ *  "task_velocity": false: the target velocity is then 0, as a held setpoint). */
+int op_script_task_velocity(const op_script_t *s, int t, const double pos_w[3], int64_t now_us,
+                            double vel[3], double *age_s);
+
+/** §IV-C: the known external force on task slot t at now_us ("known_forces", world, on the
+ *  robot); 0 when none is known. */
+void op_script_known_force(const op_script_t *s, int t, int64_t now_us, double f_w[3]);
 
 #endif /* OPERATOR_SCRIPT_H */

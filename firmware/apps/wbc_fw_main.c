@@ -512,9 +512,19 @@ static void apply_setpoints(int64_t t_us)
         for (int t = 0; t < CB_MAX_TASKS; ++t) {
             wbc_task_cmd_t *tc = &s_in.cmd.task[t];
             tc->active = sp->task_link[t] >= 0 && sp->task_link[t] == s_cfg.task[t].link;
+            /* (33) as written: a scripted target carries its analytic velocity ṙ̄_F and is
+             * held first-order until the next one (a live target: velocity 0, held) */
+            double vel[3] = {0.0, 0.0, 0.0}, age = 0.0;
+            if (!op_script_task_velocity(&s_script, t, sp->task_pos_w[t], t_us, vel, &age) ||
+                age > 0.03) {
+                vel[0] = vel[1] = vel[2] = 0.0;
+                age = 0.0;
+            }
+            tc->com_relative = s_script.task_com_relative[t] && s_script.task_on[t];
+            op_script_known_force(&s_script, t, t_us, tc->ext_force_w_N); /* §IV-C, (35) */
             for (int k = 0; k < 3; ++k) {
-                tc->target_w_m[k] = sp->task_pos_w[t][k];
-                tc->target_vel_w_m_s[k] = 0.0;
+                tc->target_w_m[k] = sp->task_pos_w[t][k] + vel[k] * age;
+                tc->target_vel_w_m_s[k] = vel[k];
                 tc->kp_N_m[k] = sp->task_kp_N_m[t];
                 tc->kd_N_s_m[k] = sp->task_kd_N_s_m[t];
                 tc->ff_force_w_N[k] = sp->task_force_N[t][k];
@@ -600,7 +610,8 @@ static void publish(int64_t t_us, uint32_t seq, int32_t cycle_time_ns)
         w.task_active[t] = (int8_t)s_in.cmd.task[t].active;
         for (int k = 0; k < 3; ++k) {
             w.task_pos_w[t][k] = s_out.task_w_m[t][k];
-            w.task_des_w[t][k] = s_in.cmd.task[t].target_w_m[k];
+            w.task_des_w[t][k] = s_in.cmd.task[t].target_w_m[k] + /* Σ_W, also if CoM-relative */
+                                 (s_in.cmd.task[t].com_relative ? s_out.com_w_m[k] : 0.0);
         }
     }
     /* the flight recorder keeps cycle_time_ns = 0: wbc.rec stays bit-for-bit reproducible */
@@ -887,6 +898,8 @@ int main(int argc, char **argv)
     }
     /* the scenario's footnote-2 contact weights ("normal_weights") go into the config */
     memcpy(s_cfg.normal_weight, s_script.wbc_defaults.normal_weight, sizeof s_cfg.normal_weight);
+    s_cfg.cop_x_min_m = s_script.wbc_defaults.cop_x_min_m; /* "cop_box_x_m" (§III-D) */
+    s_cfg.cop_x_max_m = s_script.wbc_defaults.cop_x_max_m;
     if (wbc_init(&s_wbc, &s_cfg) != CB_OK) {
         fprintf(stderr, "cb_wbc_fw: controller init failed (normal_weights)\n");
         return 2;

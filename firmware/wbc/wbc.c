@@ -70,6 +70,8 @@ void wbc_config_default(wbc_config_t *cfg)
     cfg->com_vel_cutoff_hz = 30.0;
     cfg->com_vel_from_jacobian = 0;
     cfg->dt_max_s = 0.05;
+    cfg->cop_x_min_m = -cfg->cop_limit_x_m; /* §III-D's box: -0.05 .. +0.10 (scenario key) */
+    cfg->cop_x_max_m = cfg->cop_limit_x_m;
 }
 
 static int task_limb_joints(int link, uint8_t out[CB_N_JOINTS])
@@ -116,7 +118,9 @@ cb_status_t wbc_init(wbc_t *self, const wbc_config_t *cfg)
     }
     if (!(cfg->fuz_min_N <= cfg->fuz_max_N) || !(cfg->com_vel_cutoff_hz > 0.0) ||
         !(cfg->hull_margin_m >= 0.0) || !(cfg->friction_mu >= 0.0) || !(cfg->dt_max_s > 0.0) ||
-        cfg->orient_link < 0 || cfg->orient_link >= CB_N_LINKS) {
+        cfg->orient_link < 0 || cfg->orient_link >= CB_N_LINKS ||
+        !(cfg->cop_x_min_m < cfg->cop_x_max_m) || !isfinite(cfg->cop_x_min_m) ||
+        !isfinite(cfg->cop_x_max_m)) {
         return CB_ERR_ARG;
     }
     memset(self, 0, sizeof *self);
@@ -196,7 +200,7 @@ static int input_finite(const wbc_input_t *in)
         if (k->active) {
             ok = all_finite(k->target_w_m, 3) && all_finite(k->target_vel_w_m_s, 3) &&
                  all_finite(k->kp_N_m, 3) && all_finite(k->kd_N_s_m, 3) &&
-                 all_finite(k->ff_force_w_N, 3);
+                 all_finite(k->ff_force_w_N, 3) && all_finite(k->ext_force_w_N, 3);
         }
     }
     return ok;
@@ -647,18 +651,23 @@ static void tasks_33(const wbc_t *self, const wbc_input_t *in, wbc_output_t *out
             vrel[i] = vb[i] - s->org_v_b[i];
         }
         wbc_m3_mul_v(s->R_wb, vrel, vw);
+        /* (33) as printed: r̄_F^W = r_C + r̄_F, ṙ̄_F^W = ṙ_C + ṙ̄_F when com_relative */
+        const double rel = tc->com_relative ? 1.0 : 0.0;
+        double f35[3]; /* what (35) subtracts: f̄_F, and -f_ext of a known external force */
         for (int i = 0; i < 3; ++i) {
-            out->f_F_N[t][i] = -tc->kp_N_m[i] * (out->task_w_m[t][i] - tc->target_w_m[i]) -
-                               tc->kd_N_s_m[i] * (vw[i] - tc->target_vel_w_m_s[i]) +
-                               tc->ff_force_w_N[i];
+            const double tgt = tc->target_w_m[i] + rel * s->com_w[i];
+            const double tgt_v = tc->target_vel_w_m_s[i] + rel * self->com_vel_w_m_s[i];
+            out->f_F_N[t][i] = -tc->kp_N_m[i] * (out->task_w_m[t][i] - tgt) -
+                               tc->kd_N_s_m[i] * (vw[i] - tgt_v) + tc->ff_force_w_N[i];
             s->f[s->cs.n + s->nt][i] = out->f_F_N[t][i];
-            s->ft_sum[i] += out->f_F_N[t][i];
+            f35[i] = out->f_F_N[t][i] - tc->ext_force_w_N[i];
+            s->ft_sum[i] += f35[i];
         }
         double r[3], m[3];
         for (int i = 0; i < 3; ++i) {
             r[i] = out->task_w_m[t][i] - s->com_w[i];
         }
-        wbc_v3_cross(r, out->f_F_N[t], m);
+        wbc_v3_cross(r, f35, m);
         for (int i = 0; i < 3; ++i) {
             s->mt_com[i] += m[i];
         }
@@ -740,8 +749,13 @@ static void zmp_cop_31_32(const wbc_t *self, wbc_output_t *out, step_t *s, int u
     out->zmp_w_m[1] = com_w[1] + y_P;
     double cx = com_w[0] + x_P, cy = com_w[1] + y_P;
     int clamped = 0;
-    if (fabs(cx) > cfg->cop_limit_x_m || fabs(cy) > cfg->cop_limit_y_m) {
-        cx = clampd(cx, -cfg->cop_limit_x_m, cfg->cop_limit_x_m);
+    /* the desired-CoP box: ±cop_limit (Fig. 10) ∩ [cop_x_min, cop_x_max] (§III-D) */
+    const double x_lo =
+        cfg->cop_x_min_m > -cfg->cop_limit_x_m ? cfg->cop_x_min_m : -cfg->cop_limit_x_m;
+    const double x_hi =
+        cfg->cop_x_max_m < cfg->cop_limit_x_m ? cfg->cop_x_max_m : cfg->cop_limit_x_m;
+    if (cx < x_lo || cx > x_hi || fabs(cy) > cfg->cop_limit_y_m) {
+        cx = clampd(cx, x_lo, x_hi);
         cy = clampd(cy, -cfg->cop_limit_y_m, cfg->cop_limit_y_m);
         clamped = 1;
     }

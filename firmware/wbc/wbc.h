@@ -122,6 +122,10 @@ typedef struct {
     double com_vel_cutoff_hz;  /**< first-order filter on the differentiated CoM */
     int com_vel_from_jacobian; /**< 1: CoM velocity = J q̇ (filtered) instead of differences */
     double dt_max_s;           /**< a step longer than this restarts the filters */
+    /** desired-CoP travel in x, Σ_W, as an asymmetric box (§III-D: "from -0.05 m to +0.1 m
+     *  in the X-direction"); the box used by (32) is [cop_x_min_m, cop_x_max_m] intersected
+     *  with ±cop_limit_x_m. Default ∓0.135 (= the symmetric Fig. 10 box). */
+    double cop_x_min_m, cop_x_max_m;
 } wbc_config_t;
 
 /** Per-task command. */
@@ -131,6 +135,15 @@ typedef struct {
     double target_vel_w_m_s[3];    /**< ṙ̄_F^W */
     double kp_N_m[3], kd_N_s_m[3]; /**< K_PF, K_DF per world axis (33) */
     double ff_force_w_N[3];        /**< feed-forward applied force added to (33) */
+    /** known external force on the robot at this task point, world (§IV-C: "if the
+     *  controller knew the external forces a priori, it would be able to compensate them in
+     *  an anticipatory manner by simply subtracting [them] from the desired GAF in the same
+     *  way as (35)"): enters (35) as the applied force -ext_force (and its moment about the
+     *  CoM) with WBC_CMD_TASK_GAF_COMP; not a torque of (34). Needs the task active. */
+    double ext_force_w_N[3];
+    /** 1: target_w_m / target_vel_w_m_s are relative to the CoM, as (33) is printed:
+     *  r̄_F^W = r_C + r̄_F, ṙ̄_F^W = ṙ_C + ṙ̄_F (r_C, ṙ_C: this tick's CoM estimate) */
+    uint8_t com_relative;
 } wbc_task_cmd_t;
 
 /** Command part of the input. wbc_input_default() fills it from the config. */

@@ -40,8 +40,9 @@ def test_push_back_short_passes(push_back_run):
     assert truth.shape[0] > 1000
 
 
-SCENARIOS = ["gcomp_hung", "side_push_liftoff", "push_torso", "push_hip", "push_knee",
-             "squat_torso", "leg_reach", "arm_shake", "uneven_ground", "uneven_slope"]
+SCENARIOS = ["gcomp_hung", "side_push_liftoff", "push_knee",
+             "squat_torso", "arm_shake", "uneven_ground", "uneven_slope"]
+# push_torso, push_hip, leg_reach and the other scenarios of issue 22: tests/hil/test_paper.py
 
 
 @pytest.mark.parametrize("name", SCENARIOS)

@@ -535,6 +535,159 @@ static void test_task_no_balance_removes_fu_from_limb(void **state)
     assert_near(removed.tau_Nm[CB_J_R_KNEE], with_fu.tau_Nm[CB_J_R_KNEE], 1e-12);
 }
 
+/* §III-D: the asymmetric desired-CoP box [-0.05, +0.10] m in x: a target far behind clamps the
+ * CoP at -0.05 (not -0.135), far ahead at +0.10; (32) keeps the clamped CoP the ZMP. A box
+ * with min >= max is refused by wbc_init. */
+static void test_asymmetric_cop_box(void **state)
+{
+    (void)state;
+    g_cfg.cop_x_min_m = -0.05;
+    g_cfg.cop_x_max_m = 0.10;
+    assert_int_equal(wbc_init(&g_w, &g_cfg), CB_OK);
+    g_in.cmd.mode = WBC_MODE_BALANCE;
+    g_in.cmd.com_target_w_m[2] = 0.85;
+    const double target[2] = {2.0, -2.0}, edge[2] = {-0.05, 0.10};
+    for (int k = 0; k < 2; ++k) {
+        g_in.cmd.com_target_w_m[0] = target[k]; /* CoM behind / ahead of the target */
+        assert_int_equal(step(), CB_OK);
+        assert_true(g_out.flags & WBC_OUT_COP_CLAMPED);
+        assert_near(g_out.cop_w_m[0], edge[k], 1e-12);
+        double x, y;
+        cop_of_forces(&x, &y); /* the distributed normal forces have their CoP there */
+        assert_near(x, edge[k], 1e-9);
+        double x_P = g_out.cop_w_m[0] - g_out.com_w_m[0];
+        assert_near(g_out.f_P_N[0], x_P * g_out.f_P_N[2] / (-g_out.com_w_m[2]), 1e-9);
+    }
+    g_cfg.cop_x_min_m = 0.1;
+    assert_int_equal(wbc_init(&g_w, &g_cfg), CB_ERR_ARG);
+    g_cfg.cop_x_min_m = NAN;
+    assert_int_equal(wbc_init(&g_w, &g_cfg), CB_ERR_ARG);
+}
+
+/* (33) as printed: with com_relative the target is r_C + r̄_F and its velocity ṙ_C + ṙ̄_F, so
+ * the same relative target gives the force of the equivalent world target; and ṙ̄_F enters
+ * the damping term: a target velocity equal to the point's own velocity cancels K_DF. */
+static void test_task_com_relative_and_velocity(void **state)
+{
+    (void)state;
+    g_in.cmd.mode = WBC_MODE_GCOMP;
+    assert_int_equal(step(), CB_OK);
+    wbc_task_cmd_t *t = &g_in.cmd.task[0];
+    t->active = 1;
+    for (int i = 0; i < 3; ++i) {
+        t->target_w_m[i] = g_out.task_w_m[0][i] + 0.02 * (i + 1);
+        t->kp_N_m[i] = 300.0;
+        t->kd_N_s_m[i] = 30.0;
+        t->target_vel_w_m_s[i] = 0.1 * (i + 1);
+    }
+    assert_int_equal(step(), CB_OK);
+    wbc_output_t world = g_out;
+    /* at rest (dq = 0): f = -Kp (r - r̄) + Kd ṙ̄ */
+    for (int i = 0; i < 3; ++i) {
+        double e = world.task_w_m[0][i] - t->target_w_m[i];
+        assert_near(world.f_F_N[0][i], -300.0 * e + 30.0 * 0.1 * (i + 1), 1e-6);
+    }
+    t->com_relative = 1;
+    for (int i = 0; i < 3; ++i) {
+        t->target_w_m[i] -= world.com_w_m[i];
+        t->target_vel_w_m_s[i] -= world.com_vel_w_m_s[i];
+    }
+    assert_int_equal(step(), CB_OK);
+    for (int i = 0; i < 3; ++i) {
+        assert_near(g_out.f_F_N[0][i], world.f_F_N[0][i], 1e-6);
+    }
+}
+
+/* §IV-C anticipation: a known external force on the robot at a task point enters (35) as the
+ * applied force -f_ext: ground forces = M g + f_ext, balanced about the CoM, and it is not
+ * a torque of (34) (the arm's torques equal those of the same step without it). */
+static void test_known_external_force_in_35(void **state)
+{
+    (void)state;
+    g_in.cmd.mode = WBC_MODE_GCOMP;
+    g_in.cmd.flags = WBC_CMD_TASK_GAF_COMP;
+    wbc_task_cmd_t *t = &g_in.cmd.task[0];
+    t->active = 1; /* zero gains: f_F = 0 */
+    memset(t->kp_N_m, 0, sizeof t->kp_N_m);
+    memset(t->kd_N_s_m, 0, sizeof t->kd_N_s_m);
+    assert_int_equal(step(), CB_OK);
+    wbc_output_t none = g_out;
+    const double fe[3] = {40.0, -10.0, -20.0};
+    memcpy(t->ext_force_w_N, fe, sizeof fe);
+    assert_int_equal(step(), CB_OK);
+    double s[3];
+    sum_forces(s);
+    assert_near(s[0], fe[0], 1e-9);
+    assert_near(s[1], fe[1], 1e-9);
+    assert_near(s[2], -CB_TOTAL_MASS_KG * CB_GRAVITY_M_S2 + fe[2], 1e-6);
+    /* its moment about the CoM moves the CoP: Σ (r_S - r_C) x f_S = (r_F - r_C) x f_ext */
+    double m[3] = {0, 0, 0}, r[3], me[3];
+    for (int i = 0; i < g_cfg.n_contacts; ++i) {
+        double ri[3], mi[3];
+        for (int k = 0; k < 3; ++k) {
+            ri[k] = g_out.contact_w_m[i][k] - g_out.com_w_m[k];
+        }
+        wbc_v3_cross(ri, g_out.f_S_N[i], mi);
+        for (int k = 0; k < 3; ++k) {
+            m[k] += mi[k];
+        }
+    }
+    for (int k = 0; k < 3; ++k) {
+        r[k] = g_out.task_w_m[0][k] - g_out.com_w_m[k];
+    }
+    wbc_v3_cross(r, fe, me);
+    assert_near(m[0], me[0], 1e-6);
+    assert_near(m[1], me[1], 1e-6);
+    assert_true(fabs(g_out.cop_w_m[0] - none.cop_w_m[0]) > 1e-3);
+    for (int i = 0; i < 3; ++i) {
+        assert_near(g_out.f_F_N[0][i], 0.0, 1e-12); /* not a task force */
+    }
+    /* without the (35) flag the known force is ignored */
+    g_in.cmd.flags = 0;
+    assert_int_equal(step(), CB_OK);
+    sum_forces(s);
+    assert_near(s[0], 0.0, 1e-9);
+}
+
+/* (25)-(26) "in proportion to" the normal force (WBC_CMD_HORIZ_WEIGHT_NORMAL): with the
+ * weighting, every pushing contact gets f_x / f_z = f_xP / f_zP and f_y / f_z = f_yP / f_zP
+ * (the same friction ratio everywhere, the weighted min-norm solution is exactly proportional);
+ * without it (plain min-norm (25)-(26)) the ratios differ between contacts when the load is
+ * uneven. Both keep Σ f_S = f̄_P and the CoP. */
+static void test_horizontal_forces_follow_normal_load(void **state)
+{
+    (void)state;
+    g_in.cmd.mode = WBC_MODE_BALANCE;
+    g_in.cmd.com_target_w_m[0] = 0.03; /* CoM behind the target: CoP forward, uneven load */
+    g_in.cmd.com_target_w_m[1] = -0.02;
+    g_in.cmd.com_target_w_m[2] = 0.85;
+    double spread[2];
+    for (int weighted = 0; weighted < 2; ++weighted) {
+        g_in.cmd.flags = weighted ? WBC_CMD_HORIZ_WEIGHT_NORMAL : 0;
+        assert_int_equal(step(), CB_OK);
+        const double rx = g_out.f_P_N[0] / g_out.f_P_N[2], ry = g_out.f_P_N[1] / g_out.f_P_N[2];
+        assert_true(fabs(rx) > 1e-3 && fabs(ry) > 1e-3);
+        double lo = 1e9, hi = -1e9, s[3];
+        for (int i = 0; i < g_cfg.n_contacts; ++i) {
+            const double *f = g_out.f_S_N[i];
+            assert_true(f[2] < -1.0); /* all push */
+            lo = f[0] / f[2] < lo ? f[0] / f[2] : lo;
+            hi = f[0] / f[2] > hi ? f[0] / f[2] : hi;
+            if (weighted) {
+                assert_near(f[0] / f[2], rx, 1e-12);
+                assert_near(f[1] / f[2], ry, 1e-12);
+            }
+        }
+        spread[weighted] = hi - lo;
+        sum_forces(s);
+        for (int i = 0; i < 3; ++i) {
+            assert_near(s[i], g_out.f_P_N[i], 1e-9);
+        }
+    }
+    assert_true(spread[0] > 1e-3 * fabs(g_out.f_P_N[0] / g_out.f_P_N[2]) + 1e-6);
+    assert_true(spread[1] < 1e-12);
+}
+
 static void test_yaw_moment_heading_control(void **state)
 {
     (void)state;
@@ -884,6 +1037,10 @@ int main(void)
         cmocka_unit_test_setup(test_trajectory_joint_feedforward_has_no_damping, setup),
         cmocka_unit_test_setup(test_task_force_and_gaf_compensation, setup),
         cmocka_unit_test_setup(test_task_no_balance_removes_fu_from_limb, setup),
+        cmocka_unit_test_setup(test_asymmetric_cop_box, setup),
+        cmocka_unit_test_setup(test_task_com_relative_and_velocity, setup),
+        cmocka_unit_test_setup(test_known_external_force_in_35, setup),
+        cmocka_unit_test_setup(test_horizontal_forces_follow_normal_load, setup),
         cmocka_unit_test_setup(test_yaw_moment_heading_control, setup),
         cmocka_unit_test_setup(test_orientation_shifts_cop, setup),
         cmocka_unit_test_setup(test_inertia_correction_distributes_at_its_own_zmp, setup),

@@ -464,6 +464,116 @@ def c_ends_balanced(r, crit, m, rep):
     return ok, "; ".join(why) or None
 
 
+def c_com_dev(r, crit, m, rep):
+    """§IV-C (anticipation): the largest true horizontal CoM deviation from the target from the
+    start of each push to 1.5 s after its end, with the GAF numbers beside it: the true ground
+    reaction plus the true external force is M r̈_C (the net horizontal force on the CoM, RMS
+    over the window); the desired GAF's error is the true ground reaction vs -f̄_P (reported)."""
+    pushes = r.pushes(need_after_s=1.5, what="com_dev")
+    r.window(what="com_dev")
+    tw, des = r.tw, r.rec["com_des_w"]
+    com = r.com_true_sw()
+    err = np.hypot(com[:, 0] - des[:, 0], com[:, 1] - des[:, 1])
+    grf = r.at("sole_force_r_w") + r.at("sole_force_l_w")
+    ext = r.at("ext_force_w")
+    dev, net, gaf_err = [], [], []
+    for p in pushes:
+        win = (tw >= p["t_s"]) & (tw <= p["t_s"] + p["duration_s"] + 1.5)
+        dev.append(float(err[win].max()))
+        net.append(_rms(np.linalg.norm((grf + ext)[win, :2], axis=1)))
+        gaf_err.append(_rms(np.linalg.norm((grf + r.rec["f_P_des_N"])[win, :2], axis=1)))
+    m["com_dev_max_m"] = dev
+    m["net_horizontal_force_rms_N"] = net
+    rep["gaf_true_vs_desired_rms_N"] = gaf_err
+    ok = max(dev) <= crit["com_dev_max_m"]
+    return ok, None if ok else (f"true CoM deviates {max(dev) * 1000:.1f} mm from the target "
+                                f"(bound {crit['com_dev_max_m'] * 1000:g} mm)")
+
+
+def c_arm_joints_move(r, crit, m, rep):
+    """Fig. 9 ("the contact forces are distributed over the whole body, including the arms
+    (the arm joints are moving)"): during the trajectory, the true arm joint angles move (the
+    largest peak-to-peak over the arm joints >= arm_joints_move_rad) and the arm joints carry
+    torque (true applied torque, reported per joint: its range while squatting)."""
+    tr = r.truth
+    t = tr["t_s"]
+    trj = r.s.get("trajectories", [])
+    if not trj:
+        raise Unevaluable("arm_joints_move: the scenario has no trajectory")
+    w = (t >= trj[0]["t_s"] + 0.5) & (t <= min(trj[0]["t_stop_s"], t[-1]))
+    if w.sum() < 100:
+        raise Unevaluable("arm_joints_move: the run ends before the trajectory")
+    arm = list(JOINT_CLASSES["arm"])
+    q = tr["q_rad"][w][:, arm]
+    tau = tr["tau_Nm"][w][:, arm]
+    ptp = np.ptp(q, axis=0)
+    m["arm_joint_ptp_max_rad"] = float(ptp.max())
+    m["arm_joint_ptp_rad"] = [float(x) for x in ptp]
+    m["arm_tau_ptp_Nm"] = [float(x) for x in np.ptp(tau, axis=0)]
+    m["arm_tau_abs_max_Nm"] = float(np.abs(tau).max())
+    legs = tr["tau_Nm"][w][:, list(JOINT_CLASSES["leg"])]
+    m["arm_share_of_tau_ptp"] = float(np.ptp(tau, axis=0).sum() /
+                                      max(np.ptp(tau, axis=0).sum() + np.ptp(legs, axis=0).sum(), 1e-9))
+    ok = m["arm_joint_ptp_max_rad"] >= crit["arm_joints_move_rad"]
+    return ok, None if ok else (f"the arm joints move at most {m['arm_joint_ptp_max_rad']:.4f} rad "
+                                f"(bound {crit['arm_joints_move_rad']:g})")
+
+
+def _base_rpy(r):
+    """True base (pelvis) roll, pitch and yaw at each WBC tick; yaw relative to Σ_W's heading
+    (the feet's), the quantity (40) controls."""
+    q = r.at("base_quat_w")
+    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
+    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    _, psi = r.frame()
+    return roll, pitch, np.angle(np.exp(1j * (yaw - psi)))
+
+
+def _motion_window(r, what):
+    """Pushes: from the first push to the end; else the first trajectory (from +0.5 s)."""
+    w = r.window(what=what)
+    tw = r.tw
+    if r.s.get("pushes"):
+        p0 = r.pushes(what=what)[0]
+        return w & (tw >= p0["t_s"] - 0.25), p0["t_s"]
+    trj = r.s.get("trajectories", [])
+    if trj:
+        return w & (tw >= trj[0]["t_s"] + 0.5) & (tw <= trj[0].get("t_stop_s", 1e9)), trj[0]["t_s"]
+    raise Unevaluable(f"{what}: the scenario has no push and no trajectory")
+
+
+def c_yaw_held(r, crit, m, rep):
+    """(40)/(41): the true base heading relative to the feet stays within yaw_dev_max_rad of
+    where it was before the push / at the trajectory's start; reports its largest deviation,
+    the deviation at the end, and the true yaw of the feet (a slipping support foot)."""
+    w, t0 = _motion_window(r, "yaw_held")
+    _, _, yaw = _base_rpy(r)
+    ref = yaw[w][0] if not r.s.get("pushes") else float(np.mean(yaw[w & (r.tw < t0)]))
+    dev = np.abs(yaw[w] - ref)
+    _, psi = r.frame()
+    m["base_yaw_dev_max_rad"] = float(dev.max())
+    m["base_yaw_dev_end_rad"] = float(dev[-1])
+    m["base_yaw_ptp_rad"] = float(np.ptp(yaw[w]))
+    m["feet_yaw_drift_rad"] = float(np.ptp(np.unwrap(psi[w])))
+    ok = m["base_yaw_dev_max_rad"] <= crit["yaw_dev_max_rad"]
+    return ok, None if ok else (f"the base heading deviates {m['base_yaw_dev_max_rad']:.4f} rad "
+                                f"(bound {crit['yaw_dev_max_rad']:g})")
+
+
+def c_base_tilt(r, crit, m, rep):
+    """(42): the true base roll/pitch (true vertical) RMS over the motion window."""
+    w, _ = _motion_window(r, "base_tilt")
+    roll, pitch, _ = _base_rpy(r)
+    m["base_roll_rms_rad"] = _rms(roll[w])
+    m["base_pitch_rms_rad"] = _rms(pitch[w])
+    m["base_tilt_rms_rad"] = _rms(np.hypot(roll[w], pitch[w]))
+    ok = m["base_tilt_rms_rad"] <= crit["base_tilt_rms_rad"]
+    return ok, None if ok else (f"base tilt RMS {m['base_tilt_rms_rad']:.4f} rad "
+                                f"(bound {crit['base_tilt_rms_rad']:g})")
+
+
 def c_segment_yields_first(r, crit, m, rep):
     tr = r.truth
     t = tr["t_s"]
@@ -601,6 +711,10 @@ CRITERIA = [
     ("foot_lifts_off", "foot_lifts_off", c_foot_lifts_off),
     ("ends_balanced", "ends_balanced", c_ends_balanced),
     ("segment_yields_first", "segment_yields_first", c_segment_yields_first),
+    ("com_dev_max_m", "com_dev", c_com_dev),
+    ("arm_joints_move_rad", "arm_joints_move", c_arm_joints_move),
+    ("yaw_dev_max_rad", "yaw_held", c_yaw_held),
+    ("base_tilt_rms_rad", "base_tilt", c_base_tilt),
     ("legs_stay_put", "legs_stay_put", c_legs_stay_put),
     ("com_rms_m", "com_tracking", c_com_tracking),
     ("foot_rms_m", "foot_tracks", c_foot_tracks),

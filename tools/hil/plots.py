@@ -191,7 +191,13 @@ def fig13(s, run_dir, w):
                    f"{s['name']}: paper {s['paper']} (side push, one foot lifts off)")
 
 
-FIGURES = {"fig10": fig10, "fig8": fig8, "fig6": fig6, "fig13": fig13}
+def strip(s, run_dir, w):
+    """Figs. 14-16: the compensatory motion as a strip of frames (tools/hil/strip.py)."""
+    from cbtools.hil import strip as strip_
+    return strip_.write(run_dir, s)
+
+
+FIGURES = {"fig10": fig10, "fig8": fig8, "fig6": fig6, "fig13": fig13, "strip": strip}
 
 
 def render(s, run_dir):

@@ -68,6 +68,10 @@ def validate(s, path="<scenario>"):
         w = _vec(s["normal_weights"], 8, f"{path}: normal_weights")
         if min(w) <= 0:
             raise ScenarioError(f"{path}: normal_weights must all be > 0")
+    if "cop_box_x_m" in s:  # §III-D: asymmetric desired-CoP travel in x
+        lo, hi = _vec(s["cop_box_x_m"], 2, f"{path}: cop_box_x_m")
+        if not (-1.0 < lo < 0.0 < hi < 1.0):
+            raise ScenarioError(f"{path}: cop_box_x_m must be [min, max] with -1 < min < 0 < max < 1")
     if "model_error" in s:
         _validate_model_error(s["model_error"], f"{path}: model_error")
     _validate_pass(s["pass"], f"{path}: pass")
@@ -110,7 +114,8 @@ PASS_FLAGS = ("no_fall", "cop_leads_com", "foot_lifts_off", "ends_balanced",
               "segment_yields_first", "legs_stay_put")
 PASS_BOUNDS = ("com_settle_m", "com_settle_s", "cop_margin_m", "cop_limit_m", "fz_sum_rel",
                "com_rms_m", "foot_rms_m", "com_over_support_m", "torso_rms_rad", "arm_moves_m",
-               "drift_deg_s", "yield_threshold_m")
+               "drift_deg_s", "yield_threshold_m", "com_dev_max_m", "arm_joints_move_rad",
+               "yaw_dev_max_rad", "base_tilt_rms_rad")
 QUALITY_BOUNDS = ("corner_fz_rms_N", "corner_fz_max_N", "cop_err_rms_m", "cop_err_max_m",
                   "com_est_rms_m", "com_est_max_m")
 JOINT_CLASSES = ("leg", "torso", "arm", "neck")

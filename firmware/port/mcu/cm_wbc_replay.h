@@ -45,7 +45,7 @@ enum {
 
 /* Packed sizes. A field added to wbc_input_t or wbc_config_t changes the struct size and
  * stops the build here: add it to cm_wbc_xfer_in / cm_wbc_xfer_cfg and to these sums. */
-#define CM_WBC_TASK_CMD_LEN (1 + 8 * 15)
+#define CM_WBC_TASK_CMD_LEN (1 + 8 * 15 + 8 * 3 + 1)
 #define CM_WBC_CMD_LEN                                                                             \
     (4 + 4 + 8 * 9 + 8 * 4 + 8 * 3 + 8 * 2 + 8 * 2 + CB_MAX_TASKS * CM_WBC_TASK_CMD_LEN +          \
      8 * CB_N_JOINTS)
@@ -55,14 +55,14 @@ enum {
 #define CM_WBC_IN_REC_LEN (CM_WBC_TICK_HDR_LEN + CM_WBC_INPUT_LEN)
 #define CM_WBC_CFG_LEN                                                                             \
     (4 + (CB_MAX_CONTACTS + CB_MAX_TASKS) * (4 + 8 * 3) + 4 * CB_MAX_CONTACTS + 8 * 14 + 4 +       \
-     8 * 2 + 8 * 3 * CB_N_JOINTS + 8 + 8 * CB_MAX_CONTACTS + 8 * 5 + 8 + 4 + 8)
+     8 * 2 + 8 * 3 * CB_N_JOINTS + 8 + 8 * CB_MAX_CONTACTS + 8 * 5 + 8 + 4 + 8 + 8 * 2)
 #define CM_WBC_IN_HDR_LEN (CM_WBC_IN_FIXED + CM_WBC_CFG_LEN)
 
 /* The struct sizes these sums were checked against (identical on x86-64, AArch64 and ARM
  * EABI with -fno-short-enums: 8-byte aligned double and int64_t, 4-byte int and enum). */
 _Static_assert(sizeof(int) == 4 && sizeof(wbc_mode_t) == 4, "int and enums: 4 bytes");
-_Static_assert(sizeof(wbc_input_t) == 1704, "wbc_input_t changed: update cm_wbc_xfer_in");
-_Static_assert(sizeof(wbc_config_t) == 1864, "wbc_config_t changed: update cm_wbc_xfer_cfg");
+_Static_assert(sizeof(wbc_input_t) == 1832, "wbc_input_t changed: update cm_wbc_xfer_in");
+_Static_assert(sizeof(wbc_config_t) == 1880, "wbc_config_t changed: update cm_wbc_xfer_cfg");
 _Static_assert(sizeof(wbc_output_t) == 1616, "wbc_output_t changed: update cm_wbc_pack_out");
 
 /* One transfer routine per struct for both directions (put = 1: struct -> bytes), so packing
@@ -118,6 +118,8 @@ static inline unsigned cm_wbc_xfer_in(uint8_t *p, wbc_input_t *in, int put)
         CM_WBC_X(k->kp_N_m);
         CM_WBC_X(k->kd_N_s_m);
         CM_WBC_X(k->ff_force_w_N);
+        CM_WBC_X(k->ext_force_w_N);
+        CM_WBC_X(k->com_relative);
     }
     CM_WBC_X(c->q_ref_rad);
     return o;
@@ -166,6 +168,8 @@ static inline unsigned cm_wbc_xfer_cfg(uint8_t *p, wbc_config_t *c, int put)
     CM_WBC_X(c->com_vel_cutoff_hz);
     CM_WBC_X(c->com_vel_from_jacobian);
     CM_WBC_X(c->dt_max_s);
+    CM_WBC_X(c->cop_x_min_m);
+    CM_WBC_X(c->cop_x_max_m);
     return o;
 }
 #undef CM_WBC_X
