@@ -39,7 +39,9 @@ void wbc_fw_publish(int64_t t_us, uint32_t seq, int32_t cycle_time_ns)
         w.task_active[t] = (int8_t)g_fw.b.in.cmd.task[t].active;
         for (int k = 0; k < 3; ++k) {
             w.task_pos_w[t][k] = g_fw.b.out.task_w_m[t][k];
-            w.task_des_w[t][k] = g_fw.b.in.cmd.task[t].target_w_m[k];
+            w.task_des_w[t][k] = /* Σ_W, also if CoM-relative */
+                g_fw.b.in.cmd.task[t].target_w_m[k] +
+                (g_fw.b.in.cmd.task[t].com_relative ? g_fw.b.out.com_w_m[k] : 0.0);
         }
     }
     /* the flight recorder keeps cycle_time_ns = 0: wbc.rec stays bit-for-bit reproducible */
