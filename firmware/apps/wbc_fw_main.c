@@ -71,6 +71,33 @@ typedef struct {
     int record_golden;
 } loop_t;
 
+/* (33) as written (issue 18): a scripted task target carries its analytic velocity ṙ̄_F and is
+ * held first-order until the next one (a live target: velocity 0, held); CoM-relative targets
+ * and §IV-C's known external force (35) come from the scenario too. HIL-only (the scenario's
+ * operator script), so here in the port, on top of the board's setpoints. */
+static void script_task_targets(wbc_board_t *b, int64_t now_us)
+{
+    const cmd_setpoints_t *sp = cmd_sm_setpoints(&b->sm);
+    if (!(sp->valid_mask & CMD_SET_TASKS)) {
+        return;
+    }
+    for (int t = 0; t < CB_MAX_TASKS; ++t) {
+        wbc_task_cmd_t *tc = &b->in.cmd.task[t];
+        double vel[3] = {0.0, 0.0, 0.0}, age = 0.0;
+        if (!op_script_task_velocity(&g_fw.script, t, sp->task_pos_w[t], now_us, vel, &age) ||
+            age > 0.03) {
+            vel[0] = vel[1] = vel[2] = 0.0;
+            age = 0.0;
+        }
+        tc->com_relative = g_fw.script.task_com_relative[t] && g_fw.script.task_on[t];
+        op_script_known_force(&g_fw.script, t, now_us, tc->ext_force_w_N); /* §IV-C, (35) */
+        for (int k = 0; k < 3; ++k) {
+            tc->target_w_m[k] = sp->task_pos_w[t][k] + vel[k] * age;
+            tc->target_vel_w_m_s[k] = vel[k];
+        }
+    }
+}
+
 static int parse_args(int argc, char **argv, args_t *a)
 {
     memset(a, 0, sizeof *a);
@@ -144,6 +171,8 @@ static int setup_board(const args_t *a, const cb_scenario_t *sc)
     /* the scenario's footnote-2 contact weights ("normal_weights") go into the config */
     memcpy(bc.wbc.normal_weight, g_fw.script.wbc_defaults.normal_weight,
            sizeof bc.wbc.normal_weight);
+    bc.wbc.cop_x_min_m = g_fw.script.wbc_defaults.cop_x_min_m; /* "cop_box_x_m" (§III-D) */
+    bc.wbc.cop_x_max_m = g_fw.script.wbc_defaults.cop_x_max_m;
     const cb_status_t st = rc ? CB_OK : wbc_board_init(&g_fw.b, &bc);
     memset(key, 0, sizeof key);
     if (st != CB_OK) {
@@ -265,6 +294,7 @@ static int tick_once(cb_ls_t *ls, uint64_t tick, loop_t *L)
         wbc_fw_commands(now_us);
     }
     wbc_board_prepare(b, now_us);
+    script_task_targets(b, now_us);
     if (wbc_board_actuating(b)) {
         op_script_joint_targets(&g_fw.script, now_us, b->in.q_rad, b->traj_active, b->traj_q,
                                 b->traj_dq);
