@@ -239,7 +239,7 @@ def test_stops_flood_operator_keeps_control_robot_up(tmp_path):
     for name, k in meta["columns"]:
         cols[name] = slice(i, i + k)
         i += k
-    assert t.shape[0] > 15000
+    assert t[-1, cols["t_s"]][0] >= 19.9  # the whole run (truth every record_divisor steps)
     assert not (t[:, cols["fallen"]] > 0).any(), "the emulator's fall detector fired"
     # the log stays bounded: the accepted-command lines are rate limited
     n_lines = (d / "cb_wbc_fw.log").read_text().count(" command seq ")
