@@ -124,7 +124,7 @@ def _session(tmp):
                     if time.monotonic() >= t_end:
                         return
 
-            def send(make, tries=8):
+            def send(make, tries=6):
                 """Publish make() (fresh seq and time each try) until an ack that is not a
                 shed or spuriously stale one (the hub may deliver late on a loaded machine: a
                 stale refusal's ack carries the WBC's time, which the next try uses); the list
@@ -133,7 +133,7 @@ def _session(tmp):
                 for _ in range(tries):
                     m = make()
                     lc.publish("CB_CMD", m.encode())
-                    a, t_end = None, time.monotonic() + 1.5
+                    a, t_end = None, time.monotonic() + 5.0  # late, not lost, at load 20+
                     while a is None and time.monotonic() < t_end:
                         a = next((x for x in acks if x.seq == m.seq), None)
                         if a is None:
