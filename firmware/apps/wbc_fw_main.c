@@ -55,6 +55,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "apps/comest_app.h"
 #include "apps/operator_faults.h"
 #include "apps/operator_script.h"
 #include "apps/robot_key.h"
@@ -885,6 +886,11 @@ int main(int argc, char **argv)
         fprintf(stderr, "cb_wbc_fw: scenario: %s\n", err);
         return 2;
     }
+    /* issue 26: the CoM / mass estimator ("com_estimator", off unless the scenario asks) */
+    if (comest_app_load(scenario, &s_cfg.comest, err, sizeof err) != CB_OK) {
+        fprintf(stderr, "cb_wbc_fw: scenario: %s\n", err);
+        return 2;
+    }
     /* the scenario's footnote-2 contact weights ("normal_weights") go into the config */
     memcpy(s_cfg.normal_weight, s_script.wbc_defaults.normal_weight, sizeof s_cfg.normal_weight);
     if (wbc_init(&s_wbc, &s_cfg) != CB_OK) {
@@ -1025,6 +1031,10 @@ int main(int argc, char **argv)
             s_in.dq_rad_s[j] = s_joint[j].st.dq_rad_s;
         }
         update_health(now_us, tick > 2 * CB_WBC_DIVISOR);
+        for (int j = 0; j < CB_N_JOINTS; ++j) { /* load-pin torques (issue 26 estimator) */
+            s_in.tau_meas_Nm[j] = s_joint[j].st.tau_Nm;
+            s_in.tau_meas_valid[j] = (uint8_t)(s_joint[j].t_us >= 0 && !s_health[j].lost);
+        }
         update_supply(now_us, ls.shm->supply_Pa);
         if (s_assert_failed == 1) {
             s_assert_failed = 2;
@@ -1083,6 +1093,7 @@ int main(int argc, char **argv)
         const int64_t t_step0 = mono_ns();
         wbc_step(&s_wbc, &s_in, &s_out);
         const int64_t step_ns = mono_ns() - t_step0;
+        comest_app_log(now_us, &s_wbc, &s_out); /* issue 26: comest.csv (only when on) */
         timing_add(&s_t_step, step_ns);
         /* a WBC whose step keeps failing while actuating (its output is the safe damping) */
         step_fail =
@@ -1170,6 +1181,7 @@ int main(int argc, char **argv)
         }
     }
     timing_write(run_dir);
+    comest_app_close();
     fprintf(stderr, "cb_wbc_fw: cpu_s=%.3f\n", cb_ls_cpu_s());
     fprintf(stderr,
             "cb_wbc_fw: stopped after %u cycles; LCM pushed %u dropped %u published %u; "

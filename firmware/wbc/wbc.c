@@ -70,6 +70,7 @@ void wbc_config_default(wbc_config_t *cfg)
     cfg->com_vel_cutoff_hz = 30.0;
     cfg->com_vel_from_jacobian = 0;
     cfg->dt_max_s = 0.05;
+    wbc_comest_config_default(&cfg->comest); /* issue 26: off */
 }
 
 static int task_limb_joints(int link, uint8_t out[CB_N_JOINTS])
@@ -116,12 +117,14 @@ cb_status_t wbc_init(wbc_t *self, const wbc_config_t *cfg)
     }
     if (!(cfg->fuz_min_N <= cfg->fuz_max_N) || !(cfg->com_vel_cutoff_hz > 0.0) ||
         !(cfg->hull_margin_m >= 0.0) || !(cfg->friction_mu >= 0.0) || !(cfg->dt_max_s > 0.0) ||
-        cfg->orient_link < 0 || cfg->orient_link >= CB_N_LINKS) {
+        cfg->orient_link < 0 || cfg->orient_link >= CB_N_LINKS ||
+        !wbc_comest_config_valid(&cfg->comest)) {
         return CB_ERR_ARG;
     }
     memset(self, 0, sizeof *self);
     self->cfg = *cfg;
     wbc_est_reset(&self->est);
+    wbc_comest_reset(&self->comest, CB_TOTAL_MASS_KG);
     for (int t = 0; t < CB_MAX_TASKS; ++t) {
         task_limb_joints(cfg->task[t].link, self->task_limb[t]);
     }
@@ -159,6 +162,12 @@ void wbc_input_default(wbc_input_t *in, const wbc_config_t *cfg)
 }
 
 /* ---- helpers ------------------------------------------------------------------------- */
+/* M of (11), (29) and (31): the model's mass, or the estimate (issue 26, cfg.comest) */
+static double ctl_mass(const wbc_t *self)
+{
+    return self->cfg.comest.enable ? self->comest.mass_kg : self->kin.msub_kg[0];
+}
+
 /* x - x is +0 for a finite x and NaN for an infinite or NaN one, and a sum with a NaN term is
  * NaN: one subtraction and one addition per value, no branch (two sums for parallelism) */
 static int all_finite(const double *v, int n)
@@ -598,6 +607,37 @@ static void p1_kinematics(wbc_t *self, const wbc_input_t *in, wbc_output_t *out,
     out->base_rpy_w_rad[2] = atan2(R_wb[3], R_wb[0]);
 }
 
+/* Issue 26 (beyond the paper, cfg.comest): the CoM offset / mass estimator (wbc_comest.h)
+ * from the measured leg torques; its offset moves the CoM that (29)-(32), P4 and the moments
+ * use (the velocity stays the model's: the estimate's own rate is not a CoM velocity). */
+static void comest_step(wbc_t *self, const wbc_input_t *in, wbc_output_t *out, step_t *s)
+{
+    const wbc_config_t *cfg = &self->cfg;
+    uint32_t key = 0, all = 0;
+    for (int i = 0; i < cfg->n_contacts && i < 32; ++i) {
+        key |= (uint32_t)(in->contact_active[i] != 0) << i;
+        all |= cfg->contact_sole[i] >= 0 ? 1u << i : 0u;
+    }
+    const wbc_comest_in_t ci = {
+        .dt_s = s->dt,
+        .standing = (in->cmd.mode == WBC_MODE_GCOMP || in->cmd.mode == WBC_MODE_BALANCE) &&
+                    (key & all) == all,
+        .mode = (int)in->cmd.mode,
+        .contact_key = key,
+        .gyro_rad_s = in->gyro_rad_s,
+        .accel_m_s2 = in->accel_m_s2,
+        .dq_rad_s = in->dq_rad_s,
+        .tau_meas_Nm = in->tau_meas_Nm,
+        .tau_meas_valid = in->tau_meas_valid,
+        .com_model_w_m = s->com_w,
+        .com_target_w_m = in->cmd.com_target_w_m,
+    };
+    wbc_comest_update(&self->comest, &cfg->comest, &self->kin, s->R_wb, s->org_w, &ci);
+    s->com_w[0] += self->comest.d_w_m[0];
+    s->com_w[1] += self->comest.d_w_m[1];
+    memcpy(out->com_w_m, s->com_w, sizeof s->com_w);
+}
+
 /* P4: the preset contact points r_Sj in Σ_W; the active ones form the contact set (rows of
  * A_z (21) relative to the CoM). Inactive joints are handled in step_output_15 and (8)-(9). */
 static void p4_contacts(const wbc_t *self, const wbc_input_t *in, wbc_output_t *out, step_t *s)
@@ -688,7 +728,7 @@ static void p2_com_force(const wbc_t *self, const wbc_input_t *in, wbc_output_t 
 {
     const wbc_config_t *cfg = &self->cfg;
     const wbc_command_t *cmd = &in->cmd;
-    double mtot = self->kin.msub_kg[0];
+    double mtot = ctl_mass(self);
     double *f_u = s->f_u;
     f_u[0] = f_u[1] = f_u[2] = 0.0;
     if (cmd->mode == WBC_MODE_BALANCE) {
@@ -712,7 +752,7 @@ static void p2_com_force(const wbc_t *self, const wbc_input_t *in, wbc_output_t 
  * their moment about the CoM). */
 static void p3_gaf(const wbc_t *self, const wbc_input_t *in, step_t *s)
 {
-    const double Mg[3] = {0.0, 0.0, -self->kin.msub_kg[0] * CB_GRAVITY_M_S2};
+    const double Mg[3] = {0.0, 0.0, -ctl_mass(self) * CB_GRAVITY_M_S2};
     s->comp35 = (in->cmd.flags & WBC_CMD_TASK_GAF_COMP) && s->nt > 0;
     for (int i = 0; i < 3; ++i) {
         s->f_P[i] = Mg[i] - s->f_u[i] - (s->comp35 ? s->ft_sum[i] : 0.0);
@@ -728,7 +768,7 @@ static void p3_gaf(const wbc_t *self, const wbc_input_t *in, step_t *s)
 static void zmp_cop_31_32(const wbc_t *self, wbc_output_t *out, step_t *s, int update_fu)
 {
     const wbc_config_t *cfg = &self->cfg;
-    const double Mg[3] = {0.0, 0.0, -self->kin.msub_kg[0] * CB_GRAVITY_M_S2};
+    const double Mg[3] = {0.0, 0.0, -ctl_mass(self) * CB_GRAVITY_M_S2};
     const double *com_w = s->com_w;
     double *f_P = s->f_P, *f_u = s->f_u;
     const int comp35 = s->comp35;
@@ -850,7 +890,7 @@ static cb_status_t p5_distribute(wbc_t *self, const wbc_input_t *in, wbc_output_
 {
     const wbc_config_t *cfg = &self->cfg;
     const wbc_command_t *cmd = &in->cmd;
-    const double Mg[3] = {0.0, 0.0, -self->kin.msub_kg[0] * CB_GRAVITY_M_S2};
+    const double Mg[3] = {0.0, 0.0, -ctl_mass(self) * CB_GRAVITY_M_S2};
     double *f_P = s->f_P;
     int redis = 0;
     int weight = (cmd->flags & WBC_CMD_HORIZ_WEIGHT_NORMAL) != 0;
@@ -909,7 +949,7 @@ static void p6_torques(wbc_t *self, const wbc_input_t *in, wbc_output_t *out, st
     const wbc_config_t *cfg = &self->cfg;
     const wbc_command_t *cmd = &in->cmd;
     const wbc_kin_t *k = &self->kin;
-    const double Mg[3] = {0.0, 0.0, -k->msub_kg[0] * CB_GRAVITY_M_S2};
+    const double Mg[3] = {0.0, 0.0, -ctl_mass(self) * CB_GRAVITY_M_S2};
     const int nt = s->nt, comp35 = s->comp35, n = s->cs.n;
     /* the contact and task points in one O(n) pass: J_S^T f_S + J_F^T f_F */
     wbc_kin_jtf(k, s->R_wb, n + nt, s->link_c, (const double(*)[3])s->pc_b,
@@ -1006,6 +1046,9 @@ cb_status_t wbc_step(wbc_t *self, const wbc_input_t *in, wbc_output_t *out)
         return st;
     }
     p1_kinematics(self, in, out, &s);
+    if (self->cfg.comest.enable) {
+        comest_step(self, in, out, &s);
+    }
     p4_contacts(self, in, out, &s);
     tasks_33(self, in, out, &s);
     memset(s.tau, 0, sizeof s.tau);
@@ -1036,5 +1079,10 @@ cb_status_t wbc_step(wbc_t *self, const wbc_input_t *in, wbc_output_t *out)
         }
         p6_torques(self, in, out, &s);
     }
-    return step_output_15(self, in, out, &s);
+    st = step_output_15(self, in, out, &s);
+    if (self->cfg.comest.enable) { /* the command its load-pin tracking check compares with */
+        memcpy(self->comest.tau_cmd_prev_Nm, out->tau_Nm, sizeof out->tau_Nm);
+        self->comest.tau_cmd_prev_valid = st == CB_OK && cmd->mode != WBC_MODE_IDLE;
+    }
+    return st;
 }

@@ -28,6 +28,7 @@
 
 #include "cb_config.h"
 #include "cb_status.h"
+#include "wbc_comest.h"
 #include "wbc_est.h"
 #include "wbc_kin.h"
 
@@ -122,6 +123,9 @@ typedef struct {
     double com_vel_cutoff_hz;  /**< first-order filter on the differentiated CoM */
     int com_vel_from_jacobian; /**< 1: CoM velocity = J q̇ (filtered) instead of differences */
     double dt_max_s;           /**< a step longer than this restarts the filters */
+    /** issue 26, beyond the paper: online CoM offset / mass estimator from the legs' joint
+     *  torques (wbc_comest.h); comest.enable = 0 (default) is the paper controller */
+    wbc_comest_config_t comest;
 } wbc_config_t;
 
 /** Per-task command. */
@@ -168,6 +172,10 @@ typedef struct {
                                           damping and posture spring, which would fight the
                                           commanded motion (the board's loop damps it) */
     wbc_command_t cmd;
+    /* issue 26: measured joint torques (load pins, the boards' state frames), read only by
+     * the CoM / mass estimator (cfg.comest.enable); never part of the NaN check above */
+    double tau_meas_Nm[CB_N_JOINTS];
+    uint8_t tau_meas_valid[CB_N_JOINTS]; /**< 0: board lost / no state: not used */
 } wbc_input_t;
 
 /** Output: torques and every intermediate a user debugs with. */
@@ -215,6 +223,7 @@ typedef struct {
     int com_prev_valid;
     uint8_t task_limb[CB_MAX_TASKS][CB_N_JOINTS];
     double work_inertia[WBC_KIN_INV_INERTIA_WORK]; /* scratch of (8)-(9) */
+    wbc_comest_t comest; /* issue 26: CoM offset / mass estimate (cfg.comest) */
 } wbc_t;
 
 /** Fills cfg with the defaults (CB model, §III-D gains; see docs/wbc.md). */

@@ -1,0 +1,167 @@
+/* HIL glue of the CoM / mass estimator (comest_app.h). cJSON parses the scenario once at start
+ * (port layer, like posbal_app.c); the estimator itself is firmware/wbc/wbc_comest.c. */
+#include "apps/comest_app.h"
+
+#include <cjson/cJSON.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static char s_text[1 << 16];
+static FILE *s_log;
+static int s_log_div;
+
+cb_status_t comest_app_load(const char *path, wbc_comest_config_t *cfg_out, char *err,
+                            int err_len)
+{
+    if (path == NULL) {
+        return CB_OK;
+    }
+    FILE *f = fopen(path, "rb");
+    if (f == NULL) {
+        snprintf(err, (size_t)err_len, "cannot read %s", path);
+        return CB_ERR_IO;
+    }
+    size_t n = fread(s_text, 1, sizeof s_text - 1, f);
+    fclose(f);
+    s_text[n] = '\0';
+    cJSON *root = cJSON_Parse(s_text);
+    if (root == NULL) {
+        snprintf(err, (size_t)err_len, "%s: not valid JSON", path);
+        return CB_ERR_ARG;
+    }
+    const cJSON *ce = cJSON_GetObjectItemCaseSensitive(root, "com_estimator");
+    if (ce == NULL) {
+        cJSON_Delete(root);
+        return CB_OK;
+    }
+    wbc_comest_config_t cfg = *cfg_out; /* filled completely, copied out only when valid */
+    struct {
+        const char *key;
+        double *v;
+    } nums[] = {
+        {"tau_s", &cfg.tau_s},
+        {"ki_1_s", &cfg.ki_1_s},
+        {"d_max_m", &cfg.d_max_m},
+        {"d_rate_m_s", &cfg.d_rate_m_s},
+        {"m_max_rel", &cfg.m_max_rel},
+        {"m_rate_rel_s", &cfg.m_rate_rel_s},
+        {"hold_s", &cfg.hold_s},
+        {"gyro_max_rad_s", &cfg.gyro_max_rad_s},
+        {"acc_max_m_s2", &cfg.acc_max_m_s2},
+        {"dq_max_rad_s", &cfg.dq_max_rad_s},
+        {"cop_jump_m", &cfg.cop_jump_m},
+        {"min_foot_load", &cfg.min_foot_load},
+        {"sole_margin_m", &cfg.sole_margin_m},
+        {"track_max_Nm", &cfg.track_max_Nm},
+        {"resid_max_Nm", &cfg.resid_max_Nm},
+        {"fh_max_rel", &cfg.fh_max_rel},
+        {"fz_max_rel", &cfg.fz_max_rel},
+        {"fault_s", &cfg.fault_s},
+    };
+    cb_status_t st = CB_OK;
+    if (!cJSON_IsObject(ce)) {
+        snprintf(err, (size_t)err_len, "com_estimator: expected an object");
+        st = CB_ERR_ARG;
+    }
+    const cJSON *it;
+    const cJSON *items = st == CB_OK ? ce : NULL;
+    cJSON_ArrayForEach(it, items)
+    {
+        const char *k = it->string;
+        if (strcmp(k, "enable") == 0 || strcmp(k, "adapt_mass") == 0) {
+            if (!cJSON_IsBool(it)) {
+                snprintf(err, (size_t)err_len, "com_estimator.%s: expected true or false", k);
+                st = CB_ERR_ARG;
+                break;
+            }
+            *(k[0] == 'e' ? &cfg.enable : &cfg.adapt_mass) = cJSON_IsTrue(it) ? 1 : 0;
+            continue;
+        }
+        if (strcmp(k, "method") == 0) {
+            const char *m = cJSON_GetStringValue(it);
+            if (m != NULL && strcmp(m, "ls") == 0) {
+                cfg.method = WBC_COMEST_LS;
+            } else if (m != NULL && strcmp(m, "cop_integral") == 0) {
+                cfg.method = WBC_COMEST_COP_INTEGRAL;
+            } else {
+                snprintf(err, (size_t)err_len,
+                         "com_estimator.method: expected \"ls\" or \"cop_integral\"");
+                st = CB_ERR_ARG;
+                break;
+            }
+            continue;
+        }
+        unsigned i = 0;
+        while (i < sizeof nums / sizeof nums[0] && strcmp(nums[i].key, k) != 0) {
+            ++i;
+        }
+        if (i == sizeof nums / sizeof nums[0]) {
+            snprintf(err, (size_t)err_len, "com_estimator.%s: unknown key", k);
+            st = CB_ERR_ARG;
+            break;
+        }
+        if (!cJSON_IsNumber(it) || !isfinite(it->valuedouble)) {
+            snprintf(err, (size_t)err_len, "com_estimator.%s: expected a finite number", k);
+            st = CB_ERR_ARG;
+            break;
+        }
+        *nums[i].v = it->valuedouble;
+    }
+    cJSON_Delete(root);
+    if (st == CB_OK && !wbc_comest_config_valid(&cfg)) {
+        snprintf(err, (size_t)err_len, "com_estimator: a value out of range (docs/scenarios.md)");
+        st = CB_ERR_ARG;
+    }
+    if (st != CB_OK) {
+        return st;
+    }
+    *cfg_out = cfg;
+    const char *dir = getenv("CB_RUN_DIR");
+    if (cfg.enable && dir != NULL && *dir) {
+        char lp[512];
+        snprintf(lp, sizeof lp, "%s/comest.csv", dir);
+        s_log = fopen(lp, "w");
+        if (s_log != NULL) {
+            fprintf(s_log, "t_s,state,d_x,d_y,mass_kg,com_x,com_y,cop_x,cop_y,fz,fx,fy,mz,"
+                           "resid_r,resid_l,qs_s,fault_now,fault_bits,track_max\n");
+        }
+    }
+    if (cfg.enable) {
+        fprintf(stderr,
+                "cb_wbc_fw: CoM/mass estimator ON (issue 26, joint torque sensing): method %s, "
+                "tau %.3g s, |d| <= %.3g m, mass +-%.0f %%\n",
+                cfg.method == WBC_COMEST_LS ? "ls" : "cop_integral", cfg.tau_s, cfg.d_max_m,
+                100.0 * cfg.m_max_rel);
+    }
+    return CB_OK;
+}
+
+void comest_app_log(int64_t t_us, const wbc_t *w, const wbc_output_t *out)
+{
+    if (s_log == NULL || (s_log_div++ % 10) != 0) {
+        return;
+    }
+    const wbc_comest_t *e = &w->comest;
+    const wbc_comest_meas_t *m = &e->meas;
+    double tmax = 0.0;
+    for (int i = 0; i < 2 * WBC_COMEST_LEG_JOINTS; ++i) {
+        tmax = e->track_lp_Nm[i] > tmax ? e->track_lp_Nm[i] : tmax;
+    }
+    fprintf(s_log,
+            "%.4f,%d,%.6f,%.6f,%.4f,%.6f,%.6f,%.6f,%.6f,%.2f,%.2f,%.2f,%.2f,%.3f,%.3f,%.3f,%u,%u,"
+            "%.2f\n",
+            (double)t_us * 1e-6, (int)e->state, e->d_w_m[0], e->d_w_m[1], e->mass_kg,
+            out->com_w_m[0], out->com_w_m[1], m->cop_w[0], m->cop_w[1], m->F_tot_w[2],
+            m->F_tot_w[0], m->F_tot_w[1], m->Mz_Nm, m->resid_Nm[0], m->resid_Nm[1], e->qs_time_s,
+            (unsigned)e->fault_now, (unsigned)e->fault_bits, tmax);
+}
+
+void comest_app_close(void)
+{
+    if (s_log != NULL) {
+        fclose(s_log);
+        s_log = NULL;
+    }
+}

@@ -1,0 +1,411 @@
+/* Online CoM offset and mass estimator from the legs' joint torques (issue 26). See
+ * wbc_comest.h for the equations and the references, docs/wbc.md for the tuning. */
+#include "wbc_comest.h"
+
+#include <math.h>
+#include <string.h>
+
+void wbc_comest_config_default(wbc_comest_config_t *c)
+{
+    memset(c, 0, sizeof *c);
+    c->enable = 0;
+    c->method = WBC_COMEST_LS;
+    c->adapt_mass = 1;
+    c->tau_s = 0.15;
+    c->ki_1_s = 6.0;
+    c->d_max_m = 0.04;
+    c->d_rate_m_s = 0.05;
+    c->m_max_rel = 0.15;
+    c->m_rate_rel_s = 0.05;
+    c->hold_s = 0.2;
+    c->gyro_max_rad_s = 0.1;
+    c->acc_max_m_s2 = 0.2;
+    c->dq_max_rad_s = 0.3;
+    c->cop_jump_m = 0.01;
+    c->min_foot_load = 0.1;
+    c->sole_margin_m = 0.01;
+    c->track_max_Nm = 25.0;
+    c->resid_max_Nm = 8.0;
+    c->fh_max_rel = 0.06;
+    c->fz_max_rel = 0.25;
+    c->fault_s = 0.1;
+}
+
+int wbc_comest_config_valid(const wbc_comest_config_t *c)
+{
+    if (c == NULL || (c->enable != 0 && c->enable != 1) ||
+        (c->method != WBC_COMEST_LS && c->method != WBC_COMEST_COP_INTEGRAL) ||
+        (c->adapt_mass != 0 && c->adapt_mass != 1)) {
+        return 0;
+    }
+    const double pos[] = {c->tau_s,          c->ki_1_s,       c->d_max_m,       c->d_rate_m_s,
+                          c->m_max_rel,      c->m_rate_rel_s, c->gyro_max_rad_s, c->acc_max_m_s2,
+                          c->dq_max_rad_s,   c->cop_jump_m,   c->track_max_Nm,  c->resid_max_Nm,
+                          c->fh_max_rel,     c->fz_max_rel,   c->fault_s};
+    for (unsigned i = 0; i < sizeof pos / sizeof pos[0]; ++i) {
+        if (!(pos[i] > 0.0) || !isfinite(pos[i])) {
+            return 0;
+        }
+    }
+    return c->d_max_m <= 0.2 && c->m_max_rel < 0.5 && c->hold_s >= 0.0 && isfinite(c->hold_s) &&
+           c->min_foot_load >= 0.0 && c->min_foot_load < 0.5 && c->sole_margin_m >= 0.0 &&
+           c->sole_margin_m < 0.05;
+}
+
+void wbc_comest_reset(wbc_comest_t *e, double mass_model_kg)
+{
+    memset(e, 0, sizeof *e);
+    e->mass_kg = mass_model_kg;
+    e->mass_model_kg = mass_model_kg;
+}
+
+/* ---- measurement: the statics of each leg, least squares ------------------------------ */
+
+/* The leg joints of sole s, from the pelvis to the foot (WBC_COMEST_LEG_JOINTS of them);
+ * returns their number (the model's chain from the foot link up to the base). */
+static int leg_joints(int sole, int j_out[WBC_COMEST_LEG_JOINTS])
+{
+    int l = cb_soles[sole].link, n = 0, tmp[CB_N_JOINTS];
+    while (l > 0 && n < CB_N_JOINTS) {
+        int j = cb_links[l].parent_joint;
+        if (j < 0) {
+            break;
+        }
+        tmp[n++] = j;
+        l = cb_joints[j].parent_link;
+    }
+    if (n != WBC_COMEST_LEG_JOINTS) {
+        return 0;
+    }
+    for (int i = 0; i < n; ++i) {
+        j_out[i] = tmp[n - 1 - i];
+    }
+    return n;
+}
+
+/* Solves the 6 x 6 SPD system H x = r in place by Cholesky; 0 if not positive definite. */
+static int chol6(double H[6][6], double r[6])
+{
+    double tr = 0.0;
+    for (int i = 0; i < 6; ++i) {
+        tr += H[i][i];
+    }
+    for (int i = 0; i < 6; ++i) {
+        for (int j = 0; j <= i; ++j) {
+            double s = H[i][j];
+            for (int k = 0; k < j; ++k) {
+                s -= H[i][k] * H[j][k];
+            }
+            if (i == j) {
+                if (!(s > 1e-10 * tr)) {
+                    return 0;
+                }
+                H[i][i] = sqrt(s);
+            } else {
+                H[i][j] = s / H[j][j];
+            }
+        }
+    }
+    for (int i = 0; i < 6; ++i) { /* L y = r */
+        double s = r[i];
+        for (int k = 0; k < i; ++k) {
+            s -= H[i][k] * r[k];
+        }
+        r[i] = s / H[i][i];
+    }
+    for (int i = 5; i >= 0; --i) { /* L^T x = y */
+        double s = r[i];
+        for (int k = i + 1; k < 6; ++k) {
+            s -= H[k][i] * r[k];
+        }
+        r[i] = s / H[i][i];
+    }
+    return 1;
+}
+
+/* One leg: A w = b (wbc_comest.h), w = (F, N) in the base frame at the sole point p_b.
+ * Columns scaled (forces by 1, moments by 1/ls) so the normal equations stay conditioned. */
+static int leg_wrench(const wbc_kin_t *k, const double g_b[3], const double tau[CB_N_JOINTS],
+                      int sole, const double p_b[3], double F_b[3], double N_b[3], double *resid)
+{
+    int jl[WBC_COMEST_LEG_JOINTS];
+    if (leg_joints(sole, jl) != WBC_COMEST_LEG_JOINTS) {
+        return 0;
+    }
+    const double ls = 0.1; /* m: moment columns in N * 0.1 m */
+    double A[WBC_COMEST_LEG_JOINTS][6], b[WBC_COMEST_LEG_JOINTS];
+    for (int r = 0; r < WBC_COMEST_LEG_JOINTS; ++r) {
+        const int j = jl[r], l = j + 1;
+        const double *a = k->a_b[j], *o = k->o_b_m[l];
+        double rr[3] = {p_b[0] - o[0], p_b[1] - o[1], p_b[2] - o[2]}, axr[3], d[3], dxg[3];
+        wbc_v3_cross(a, rr, axr);
+        for (int c = 0; c < 3; ++c) {
+            A[r][c] = axr[c];
+            A[r][3 + c] = a[c] * ls;
+            d[c] = k->ssub_b[l][c] - k->msub_kg[l] * o[c];
+        }
+        wbc_v3_cross(d, g_b, dxg);
+        b[r] = -tau[j] - wbc_v3_dot(a, dxg);
+    }
+    double H[6][6], x[6];
+    for (int i = 0; i < 6; ++i) {
+        double s = 0.0;
+        for (int r = 0; r < WBC_COMEST_LEG_JOINTS; ++r) {
+            s += A[r][i] * b[r];
+        }
+        x[i] = s;
+        for (int j = 0; j <= i; ++j) {
+            double h = 0.0;
+            for (int r = 0; r < WBC_COMEST_LEG_JOINTS; ++r) {
+                h += A[r][i] * A[r][j];
+            }
+            H[i][j] = H[j][i] = h;
+        }
+    }
+    if (!chol6(H, x)) {
+        return 0;
+    }
+    double e2 = 0.0;
+    for (int r = 0; r < WBC_COMEST_LEG_JOINTS; ++r) {
+        double e = b[r];
+        for (int c = 0; c < 6; ++c) {
+            e -= A[r][c] * x[c];
+        }
+        e2 += e * e;
+    }
+    for (int c = 0; c < 3; ++c) {
+        F_b[c] = x[c];
+        N_b[c] = x[3 + c] * ls;
+    }
+    *resid = sqrt(e2);
+    return 1;
+}
+
+int wbc_comest_measure(const wbc_kin_t *k, const double R_wb[9], const double org_w[3],
+                       const double tau_Nm[CB_N_JOINTS], wbc_comest_meas_t *m)
+{
+    memset(m, 0, sizeof *m);
+    const double g_w[3] = {0.0, 0.0, -CB_GRAVITY_M_S2};
+    double g_b[3];
+    wbc_m3t_mul_v(R_wb, g_w, g_b);
+    double sx = 0.0, sy = 0.0, fz = 0.0;
+    for (int s = 0; s < CB_N_SOLES; ++s) {
+        const int fl = cb_soles[s].link;
+        const double pl[3] = {cb_soles[s].center_m[0], cb_soles[s].center_m[1],
+                              cb_soles[s].center_m[2] - 0.5 * cb_soles[s].size_m[2]};
+        double p_b[3], F_b[3], N_b[3];
+        wbc_kin_point_b(k, fl, pl, p_b);
+        if (!leg_wrench(k, g_b, tau_Nm, s, p_b, F_b, N_b, &m->resid_Nm[s])) {
+            return 0;
+        }
+        wbc_m3_mul_v(R_wb, F_b, m->F_w[s]);
+        wbc_m3_mul_v(R_wb, N_b, m->N_w[s]);
+        wbc_m3_mul_v(R_wb, p_b, m->p_w[s]);
+        for (int c = 0; c < 3; ++c) {
+            m->p_w[s][c] -= org_w[c];
+            m->F_tot_w[c] += m->F_w[s][c];
+        }
+        /* this foot's CoP on its sole plane, in the foot frame, then Σ_W */
+        const double *Rf = k->R_b[fl];
+        double Ff[3], Nf[3];
+        wbc_m3t_mul_v(Rf, F_b, Ff);
+        wbc_m3t_mul_v(Rf, N_b, Nf);
+        if (Ff[2] > 1e-6) {
+            const double cf[3] = {pl[0] - Nf[1] / Ff[2], pl[1] + Nf[0] / Ff[2], pl[2]};
+            double cb[3], cw[3];
+            wbc_kin_point_b(k, fl, cf, cb);
+            wbc_m3_mul_v(R_wb, cb, cw);
+            m->cop_foot_w[s][0] = cw[0] - org_w[0];
+            m->cop_foot_w[s][1] = cw[1] - org_w[1];
+        }
+        const double *p = m->p_w[s], *F = m->F_w[s], *N = m->N_w[s];
+        sx += p[0] * F[2] - p[2] * F[0] - N[1];
+        sy += p[1] * F[2] - p[2] * F[1] + N[0];
+        fz += F[2];
+    }
+    if (!(fz > 1e-6)) {
+        return 0;
+    }
+    m->cop_w[0] = sx / fz;
+    m->cop_w[1] = sy / fz;
+    for (int s = 0; s < CB_N_SOLES; ++s) {
+        const double *p = m->p_w[s], *F = m->F_w[s], *N = m->N_w[s];
+        m->Mz_Nm += N[2] + (p[0] - m->cop_w[0]) * F[1] - (p[1] - m->cop_w[1]) * F[0];
+    }
+    m->ok = 1;
+    return 1;
+}
+
+/* ---- the update ---------------------------------------------------------------------- */
+
+static double clampd(double v, double lo, double hi)
+{
+    return v < lo ? lo : (v > hi ? hi : v);
+}
+
+/* 1 if foot s's CoP (Σ_W) lies inside its sole rectangle shrunk by margin (foot frame). */
+static int foot_cop_inside(const wbc_kin_t *k, const double R_wb[9], const double org_w[3],
+                           const wbc_comest_meas_t *m, int s, double margin)
+{
+    const int fl = cb_soles[s].link;
+    double cw[3] = {m->cop_foot_w[s][0] + org_w[0], m->cop_foot_w[s][1] + org_w[1], 0.0}, cb[3];
+    /* back to the base frame: only x, y of the foot frame matter; use the sole point's z */
+    double pw[3] = {m->p_w[s][0] + org_w[0], m->p_w[s][1] + org_w[1], m->p_w[s][2] + org_w[2]};
+    cw[2] = pw[2];
+    wbc_m3t_mul_v(R_wb, cw, cb);
+    const double *Rf = k->R_b[fl], *of = k->o_b_m[fl];
+    double dl[3] = {cb[0] - of[0], cb[1] - of[1], cb[2] - of[2]}, cf[3];
+    wbc_m3t_mul_v(Rf, dl, cf);
+    const double *c = cb_soles[s].center_m, *sz = cb_soles[s].size_m;
+    return fabs(cf[0] - c[0]) <= 0.5 * sz[0] - margin && fabs(cf[1] - c[1]) <= 0.5 * sz[1] - margin;
+}
+
+void wbc_comest_update(wbc_comest_t *e, const wbc_comest_config_t *cfg, const wbc_kin_t *k,
+                       const double R_wb[9], const double org_w[3], const wbc_comest_in_t *in)
+{
+    const double dt = in->dt_s;
+    const double M0 = e->mass_model_kg;
+    uint32_t now = 0;
+    int jl[CB_N_SOLES][WBC_COMEST_LEG_JOINTS];
+    int legs_ok = 1;
+    for (int s = 0; s < CB_N_SOLES; ++s) {
+        legs_ok &= leg_joints(s, jl[s]) == WBC_COMEST_LEG_JOINTS;
+    }
+    /* load pins of the legs: finite, valid (board not lost), in range */
+    for (int s = 0; legs_ok && s < CB_N_SOLES; ++s) {
+        for (int r = 0; r < WBC_COMEST_LEG_JOINTS; ++r) {
+            const int j = jl[s][r];
+            const double t = in->tau_meas_Nm[j];
+            if (!in->tau_meas_valid[j] || !isfinite(t) ||
+                fabs(t) > 1.05 * cb_joints[j].effort_Nm) {
+                now |= WBC_COMEST_F_INVALID;
+            }
+        }
+    }
+    int ok = legs_ok && !(now & WBC_COMEST_F_INVALID) &&
+             wbc_comest_measure(k, R_wb, org_w, in->tau_meas_Nm, &e->meas);
+    const wbc_comest_meas_t *m = &e->meas;
+    const int standing = in->standing && ok;
+    /* filters: specific force in the world (fast / slow), CoP, torque tracking, residual */
+    double f_w[3];
+    wbc_m3_mul_v(R_wb, in->accel_m_s2, f_w);
+    const double a_fast = dt / (dt + 0.05), a_slow = dt / (dt + 1.0), a_cop = dt / (dt + 0.2);
+    const double a_trk = dt / (dt + 0.1);
+    if (!e->started || !standing) {
+        for (int c = 0; c < 3; ++c) {
+            e->acc_lp_w[c] = e->acc_slow_w[c] = f_w[c];
+        }
+        if (ok) {
+            e->cop_lp_w[0] = m->cop_w[0];
+            e->cop_lp_w[1] = m->cop_w[1];
+        }
+        memset(e->track_lp_Nm, 0, sizeof e->track_lp_Nm);
+        e->resid_lp_Nm[0] = e->resid_lp_Nm[1] = 0.0;
+        e->started = 1;
+    }
+    for (int c = 0; c < 3; ++c) {
+        e->acc_lp_w[c] += a_fast * (f_w[c] - e->acc_lp_w[c]);
+        e->acc_slow_w[c] += a_slow * (f_w[c] - e->acc_slow_w[c]);
+    }
+    /* dynamic acceleration: the fast-filtered specific force against g (magnitude) and
+     * against its slow mean (horizontal: a tilt error of the estimate cancels) */
+    const double fa = sqrt(e->acc_lp_w[0] * e->acc_lp_w[0] + e->acc_lp_w[1] * e->acc_lp_w[1] +
+                           e->acc_lp_w[2] * e->acc_lp_w[2]);
+    const double dax = e->acc_lp_w[0] - e->acc_slow_w[0], day = e->acc_lp_w[1] - e->acc_slow_w[1];
+    double cop_jump = 0.0;
+    if (ok) {
+        const double jx = m->cop_w[0] - e->cop_lp_w[0], jy = m->cop_w[1] - e->cop_lp_w[1];
+        cop_jump = sqrt(jx * jx + jy * jy);
+        e->cop_lp_w[0] += a_cop * jx;
+        e->cop_lp_w[1] += a_cop * jy;
+    }
+    if (standing && e->tau_cmd_prev_valid) {
+        for (int s = 0; s < CB_N_SOLES; ++s) {
+            for (int r = 0; r < WBC_COMEST_LEG_JOINTS; ++r) {
+                const int j = jl[s][r], i = s * WBC_COMEST_LEG_JOINTS + r;
+                const double err = fabs(in->tau_meas_Nm[j] - e->tau_cmd_prev_Nm[j]);
+                e->track_lp_Nm[i] += a_trk * (err - e->track_lp_Nm[i]);
+                if (e->track_lp_Nm[i] > cfg->track_max_Nm) {
+                    now |= WBC_COMEST_F_TRACK;
+                }
+            }
+        }
+    }
+    /* quasi-static, from measured signals only */
+    int qs = standing && in->mode == e->mode_prev && in->contact_key == e->contact_key;
+    for (int c = 0; qs && c < 3; ++c) {
+        qs = fabs(in->gyro_rad_s[c]) < cfg->gyro_max_rad_s;
+    }
+    qs = qs && fabs(fa - CB_GRAVITY_M_S2) < cfg->acc_max_m_s2 &&
+         sqrt(dax * dax + day * day) < cfg->acc_max_m_s2;
+    for (int j = 0; qs && j < CB_N_JOINTS; ++j) {
+        const int body = cb_joints[j].cls == CB_JOINT_CLASS_LEG ||
+                         cb_joints[j].cls == CB_JOINT_CLASS_TORSO;
+        qs = !body || fabs(in->dq_rad_s[j]) < cfg->dq_max_rad_s;
+    }
+    qs = qs && cop_jump < cfg->cop_jump_m;
+    for (int s = 0; qs && s < CB_N_SOLES; ++s) {
+        qs = m->F_w[s][2] >= cfg->min_foot_load * m->F_tot_w[2] &&
+             foot_cop_inside(k, R_wb, org_w, m, s, cfg->sole_margin_m);
+    }
+    /* load-pin consistency, judged while quasi-static (dynamics break the statics) */
+    if (qs) {
+        for (int s = 0; s < CB_N_SOLES; ++s) {
+            e->resid_lp_Nm[s] += a_trk * (m->resid_Nm[s] - e->resid_lp_Nm[s]);
+            if (e->resid_lp_Nm[s] > cfg->resid_max_Nm) {
+                now |= WBC_COMEST_F_RESID;
+            }
+        }
+        const double Mg = M0 * CB_GRAVITY_M_S2;
+        const double fh = sqrt(m->F_tot_w[0] * m->F_tot_w[0] + m->F_tot_w[1] * m->F_tot_w[1]);
+        if (fh > cfg->fh_max_rel * Mg || fabs(m->F_tot_w[2] / Mg - 1.0) > cfg->fz_max_rel) {
+            now |= WBC_COMEST_F_STATIC;
+        }
+    }
+    e->fault_now = now;
+    if (now && in->standing) {
+        e->fault_time_s += dt;
+        if (e->fault_time_s >= cfg->fault_s && e->state != WBC_COMEST_FAULT) {
+            e->state = WBC_COMEST_FAULT;
+            e->fault_bits |= now;
+        }
+    } else {
+        e->fault_time_s = 0.0;
+    }
+    qs = qs && !now;
+    e->qs_time_s = qs ? e->qs_time_s + dt : 0.0;
+    e->mode_prev = in->mode;
+    e->contact_key = in->contact_key;
+    const double dstep = cfg->d_rate_m_s * dt, mstep = cfg->m_rate_rel_s * M0 * dt;
+    if (e->state == WBC_COMEST_FAULT) { /* back to the model, at the rate limits */
+        for (int c = 0; c < 2; ++c) {
+            e->d_w_m[c] -= clampd(e->d_w_m[c], -dstep, dstep);
+        }
+        e->mass_kg -= clampd(e->mass_kg - M0, -mstep, mstep);
+        return;
+    }
+    if (!in->standing) {
+        e->state = WBC_COMEST_OFF;
+        return;
+    }
+    if (!qs || e->qs_time_s < cfg->hold_s) {
+        e->state = WBC_COMEST_FROZEN;
+        return;
+    }
+    e->state = WBC_COMEST_ADAPT;
+    const double a = dt / (dt + cfg->tau_s);
+    for (int c = 0; c < 2; ++c) {
+        double step;
+        if (cfg->method == WBC_COMEST_COP_INTEGRAL) {
+            step = cfg->ki_1_s * dt * (m->cop_w[c] - in->com_target_w_m[c]);
+        } else {
+            step = a * (m->cop_w[c] - in->com_model_w_m[c] - e->d_w_m[c]);
+        }
+        e->d_w_m[c] = clampd(e->d_w_m[c] + clampd(step, -dstep, dstep), -cfg->d_max_m, cfg->d_max_m);
+    }
+    if (cfg->adapt_mass) {
+        const double mm = m->F_tot_w[2] / CB_GRAVITY_M_S2;
+        e->mass_kg = clampd(e->mass_kg + clampd(a * (mm - e->mass_kg), -mstep, mstep),
+                            (1.0 - cfg->m_max_rel) * M0, (1.0 + cfg->m_max_rel) * M0);
+    }
+}
