@@ -42,6 +42,7 @@ cb_status_t comest_app_load(const char *path, wbc_comest_config_t *cfg_out, char
         double *v;
     } nums[] = {
         {"tau_s", &cfg.tau_s},
+        {"tau_mass_s", &cfg.tau_mass_s},
         {"ki_1_s", &cfg.ki_1_s},
         {"d_max_m", &cfg.d_max_m},
         {"d_rate_m_s", &cfg.d_rate_m_s},
@@ -77,6 +78,20 @@ cb_status_t comest_app_load(const char *path, wbc_comest_config_t *cfg_out, char
                 break;
             }
             *(k[0] == 'e' ? &cfg.enable : &cfg.adapt_mass) = cJSON_IsTrue(it) ? 1 : 0;
+            continue;
+        }
+        if (strcmp(k, "mass_source") == 0) {
+            const char *m = cJSON_GetStringValue(it);
+            if (m != NULL && strcmp(m, "pins") == 0) {
+                cfg.mass_source = WBC_COMEST_MASS_PINS;
+            } else if (m != NULL && strcmp(m, "dob") == 0) {
+                cfg.mass_source = WBC_COMEST_MASS_DOB;
+            } else {
+                snprintf(err, (size_t)err_len,
+                         "com_estimator.mass_source: expected \"pins\" or \"dob\"");
+                st = CB_ERR_ARG;
+                break;
+            }
             continue;
         }
         if (strcmp(k, "method") == 0) {
@@ -125,7 +140,7 @@ cb_status_t comest_app_load(const char *path, wbc_comest_config_t *cfg_out, char
         s_log = fopen(lp, "w");
         if (s_log != NULL) {
             fprintf(s_log, "t_s,state,d_x,d_y,mass_kg,com_x,com_y,cop_x,cop_y,fz,fx,fy,mz,"
-                           "resid_r,resid_l,qs_s,fault_now,fault_bits,track_max\n");
+                           "resid_r,resid_l,qs_s,fault_now,fault_bits,track_max,gates,g_gyro,g_f,g_ah,g_dq,g_cop\n");
         }
     }
     if (cfg.enable) {
@@ -151,11 +166,12 @@ void comest_app_log(int64_t t_us, const wbc_t *w, const wbc_output_t *out)
     }
     fprintf(s_log,
             "%.4f,%d,%.6f,%.6f,%.4f,%.6f,%.6f,%.6f,%.6f,%.2f,%.2f,%.2f,%.2f,%.3f,%.3f,%.3f,%u,%u,"
-            "%.2f\n",
+            "%.2f,%u,%.4f,%.4f,%.4f,%.4f,%.4f\n",
             (double)t_us * 1e-6, (int)e->state, e->d_w_m[0], e->d_w_m[1], e->mass_kg,
             out->com_w_m[0], out->com_w_m[1], m->cop_w[0], m->cop_w[1], m->F_tot_w[2],
             m->F_tot_w[0], m->F_tot_w[1], m->Mz_Nm, m->resid_Nm[0], m->resid_Nm[1], e->qs_time_s,
-            (unsigned)e->fault_now, (unsigned)e->fault_bits, tmax);
+            (unsigned)e->fault_now, (unsigned)e->fault_bits, tmax, (unsigned)e->gate_bits, e->gate_val[0], e->gate_val[1], e->gate_val[2],
+            e->gate_val[3], e->gate_val[4]);
 }
 
 void comest_app_close(void)

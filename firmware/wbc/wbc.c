@@ -608,8 +608,9 @@ static void p1_kinematics(wbc_t *self, const wbc_input_t *in, wbc_output_t *out,
 }
 
 /* Issue 26 (beyond the paper, cfg.comest): the CoM offset / mass estimator (wbc_comest.h)
- * from the measured leg torques; its offset moves the CoM that (29)-(32), P4 and the moments
- * use (the velocity stays the model's: the estimate's own rate is not a CoM velocity). */
+ * from the measured leg torques; its offset moves the model's CoM (and every link's), which
+ * (28)-(32), P4 and the moments use (the CoM velocity stays the model's: the estimate's own
+ * rate is not a CoM velocity). */
 static void comest_step(wbc_t *self, const wbc_input_t *in, wbc_output_t *out, step_t *s)
 {
     const wbc_config_t *cfg = &self->cfg;
@@ -630,11 +631,27 @@ static void comest_step(wbc_t *self, const wbc_input_t *in, wbc_output_t *out, s
         .tau_meas_Nm = in->tau_meas_Nm,
         .tau_meas_valid = in->tau_meas_valid,
         .com_model_w_m = s->com_w,
+        .com_vel_model_w_m_s = self->com_vel_w_m_s,
         .com_target_w_m = in->cmd.com_target_w_m,
     };
     wbc_comest_update(&self->comest, &cfg->comest, &self->kin, s->R_wb, s->org_w, &ci);
-    s->com_w[0] += self->comest.d_w_m[0];
-    s->com_w[1] += self->comest.d_w_m[1];
+    /* the offset d, spread over the links in proportion to their mass (every link's CoM moved
+     * by d: the whole-body CoM moves by d, and every subtree's, so the gravity torques of
+     * (28) through J_C carry it at every joint, not only the CoM of (29)-(32)) */
+    const double d_w[3] = {self->comest.d_w_m[0], self->comest.d_w_m[1], 0.0};
+    double d_b[3];
+    wbc_m3t_mul_v(s->R_wb, d_w, d_b);
+    wbc_kin_t *k = &self->kin;
+    for (int l = 0; l < CB_N_LINKS; ++l) {
+        for (int c = 0; c < 3; ++c) {
+            k->c_b_m[l][c] += d_b[c];
+            k->ssub_b[l][c] += k->msub_kg[l] * d_b[c];
+        }
+    }
+    for (int c = 0; c < 3; ++c) {
+        k->com_b_m[c] += d_b[c];
+    }
+    to_w(s, k->com_b_m, s->com_w);
     memcpy(out->com_w_m, s->com_w, sizeof s->com_w);
 }
 
@@ -1083,6 +1100,7 @@ cb_status_t wbc_step(wbc_t *self, const wbc_input_t *in, wbc_output_t *out)
     if (self->cfg.comest.enable) { /* the command its load-pin tracking check compares with */
         memcpy(self->comest.tau_cmd_prev_Nm, out->tau_Nm, sizeof out->tau_Nm);
         self->comest.tau_cmd_prev_valid = st == CB_OK && cmd->mode != WBC_MODE_IDLE;
+        self->comest.fuz_prev_N = st == CB_OK ? out->f_u_N[2] : 0.0;
     }
     return st;
 }

@@ -11,19 +11,21 @@ void wbc_comest_config_default(wbc_comest_config_t *c)
     c->enable = 0;
     c->method = WBC_COMEST_LS;
     c->adapt_mass = 1;
-    c->tau_s = 0.15;
-    c->ki_1_s = 6.0;
+    c->mass_source = WBC_COMEST_MASS_DOB;
+    c->tau_s = 0.2;
+    c->ki_1_s = 3.0;
+    c->tau_mass_s = 3.0;
     c->d_max_m = 0.04;
     c->d_rate_m_s = 0.05;
     c->m_max_rel = 0.15;
-    c->m_rate_rel_s = 0.05;
-    c->hold_s = 0.2;
-    c->gyro_max_rad_s = 0.1;
-    c->acc_max_m_s2 = 0.2;
-    c->dq_max_rad_s = 0.3;
-    c->cop_jump_m = 0.01;
+    c->m_rate_rel_s = 0.02;
+    c->hold_s = 0.3;
+    c->gyro_max_rad_s = 0.6;
+    c->acc_max_m_s2 = 3.0;
+    c->dq_max_rad_s = 1.0;
+    c->cop_jump_m = 0.05;
     c->min_foot_load = 0.1;
-    c->sole_margin_m = 0.01;
+    c->sole_margin_m = 0.0;
     c->track_max_Nm = 25.0;
     c->resid_max_Nm = 8.0;
     c->fh_max_rel = 0.06;
@@ -35,10 +37,11 @@ int wbc_comest_config_valid(const wbc_comest_config_t *c)
 {
     if (c == NULL || (c->enable != 0 && c->enable != 1) ||
         (c->method != WBC_COMEST_LS && c->method != WBC_COMEST_COP_INTEGRAL) ||
-        (c->adapt_mass != 0 && c->adapt_mass != 1)) {
+        (c->adapt_mass != 0 && c->adapt_mass != 1) ||
+        (c->mass_source != WBC_COMEST_MASS_PINS && c->mass_source != WBC_COMEST_MASS_DOB)) {
         return 0;
     }
-    const double pos[] = {c->tau_s,          c->ki_1_s,       c->d_max_m,       c->d_rate_m_s,
+    const double pos[] = {c->tau_s, c->tau_mass_s, c->ki_1_s,       c->d_max_m,       c->d_rate_m_s,
                           c->m_max_rel,      c->m_rate_rel_s, c->gyro_max_rad_s, c->acc_max_m_s2,
                           c->dq_max_rad_s,   c->cop_jump_m,   c->track_max_Nm,  c->resid_max_Nm,
                           c->fh_max_rel,     c->fz_max_rel,   c->fault_s};
@@ -48,7 +51,7 @@ int wbc_comest_config_valid(const wbc_comest_config_t *c)
         }
     }
     return c->d_max_m <= 0.2 && c->m_max_rel < 0.5 && c->hold_s >= 0.0 && isfinite(c->hold_s) &&
-           c->min_foot_load >= 0.0 && c->min_foot_load < 0.5 && c->sole_margin_m >= 0.0 &&
+           c->min_foot_load >= 0.0 && c->min_foot_load < 0.5 && c->sole_margin_m >= -0.05 &&
            c->sole_margin_m < 0.05;
 }
 
@@ -282,15 +285,18 @@ void wbc_comest_update(wbc_comest_t *e, const wbc_comest_config_t *cfg, const wb
             }
         }
     }
+    /* a usable measurement carries at least half the model weight (not yet / no longer on
+     * the ground otherwise: the filters restart from the first loaded sample) */
     int ok = legs_ok && !(now & WBC_COMEST_F_INVALID) &&
-             wbc_comest_measure(k, R_wb, org_w, in->tau_meas_Nm, &e->meas);
+             wbc_comest_measure(k, R_wb, org_w, in->tau_meas_Nm, &e->meas) &&
+             e->meas.F_tot_w[2] > 0.5 * M0 * CB_GRAVITY_M_S2;
     const wbc_comest_meas_t *m = &e->meas;
     const int standing = in->standing && ok;
     /* filters: specific force in the world (fast / slow), CoP, torque tracking, residual */
     double f_w[3];
     wbc_m3_mul_v(R_wb, in->accel_m_s2, f_w);
     const double a_fast = dt / (dt + 0.05), a_slow = dt / (dt + 1.0), a_cop = dt / (dt + 0.2);
-    const double a_trk = dt / (dt + 0.1);
+    const double a_trk = dt / (dt + 0.1), a_tau = dt / (dt + cfg->tau_s);
     if (!e->started || !standing) {
         for (int c = 0; c < 3; ++c) {
             e->acc_lp_w[c] = e->acc_slow_w[c] = f_w[c];
@@ -300,10 +306,29 @@ void wbc_comest_update(wbc_comest_t *e, const wbc_comest_config_t *cfg, const wb
             e->cop_lp_w[1] = m->cop_w[1];
         }
         memset(e->track_lp_Nm, 0, sizeof e->track_lp_Nm);
+        for (int c = 0; c < 3; ++c) {
+            e->gyro_lp[c] = in->gyro_rad_s[c];
+            e->vcom_lp_w[c] = in->com_vel_model_w_m_s[c];
+        }
+        for (int c = 0; c < 2 && ok; ++c) {
+            e->r_lp_w[c] = m->cop_w[c] - in->com_model_w_m[c];
+            e->p_lp_w[c] = m->cop_w[c];
+        }
         e->resid_lp_Nm[0] = e->resid_lp_Nm[1] = 0.0;
         e->started = 1;
     }
+    /* LIPM (x_C - x_P = z_C x''_C / g): the measured CoP plus z_C / g times the model CoM's
+     * acceleration is the true CoM; x'' low-passed as (v - LP(v)) / tau (= s LP(s) v) */
+    for (int c = 0; c < 2 && ok; ++c) {
+        const double acc = (in->com_vel_model_w_m_s[c] - e->vcom_lp_w[c]) / cfg->tau_s;
+        e->vcom_lp_w[c] += a_tau * (in->com_vel_model_w_m_s[c] - e->vcom_lp_w[c]);
+        e->lipm_w[c] = in->com_model_w_m[2] / CB_GRAVITY_M_S2 * acc;
+        /* the same filter on the CoP's lead over the model CoM and on the CoP alone */
+        e->r_lp_w[c] += a_tau * (m->cop_w[c] - in->com_model_w_m[c] - e->r_lp_w[c]);
+        e->p_lp_w[c] += a_tau * (m->cop_w[c] - e->p_lp_w[c]);
+    }
     for (int c = 0; c < 3; ++c) {
+        e->gyro_lp[c] += a_fast * (in->gyro_rad_s[c] - e->gyro_lp[c]);
         e->acc_lp_w[c] += a_fast * (f_w[c] - e->acc_lp_w[c]);
         e->acc_slow_w[c] += a_slow * (f_w[c] - e->acc_slow_w[c]);
     }
@@ -331,23 +356,42 @@ void wbc_comest_update(wbc_comest_t *e, const wbc_comest_config_t *cfg, const wb
             }
         }
     }
-    /* quasi-static, from measured signals only */
-    int qs = standing && in->mode == e->mode_prev && in->contact_key == e->contact_key;
-    for (int c = 0; qs && c < 3; ++c) {
-        qs = fabs(in->gyro_rad_s[c]) < cfg->gyro_max_rad_s;
+    /* quasi-static, from measured signals only (gate_bits: which gate failed, diagnostics) */
+    uint32_t g = 0;
+    g |= !standing ? 1u : 0u;
+    g |= in->contact_key != e->contact_key ? 2u : 0u;
+    for (int c = 0; c < 3; ++c) {
+        g |= fabs(e->gyro_lp[c]) < cfg->gyro_max_rad_s ? 0u : 4u;
     }
-    qs = qs && fabs(fa - CB_GRAVITY_M_S2) < cfg->acc_max_m_s2 &&
-         sqrt(dax * dax + day * day) < cfg->acc_max_m_s2;
-    for (int j = 0; qs && j < CB_N_JOINTS; ++j) {
+    g |= fabs(fa - CB_GRAVITY_M_S2) < cfg->acc_max_m_s2 ? 0u : 8u;
+    (void)dax; /* (horizontal acceleration: reported, not gated; the LIPM term covers it) */
+    (void)day;
+    for (int j = 0; j < CB_N_JOINTS; ++j) {
         const int body = cb_joints[j].cls == CB_JOINT_CLASS_LEG ||
                          cb_joints[j].cls == CB_JOINT_CLASS_TORSO;
-        qs = !body || fabs(in->dq_rad_s[j]) < cfg->dq_max_rad_s;
+        g |= (!body || fabs(in->dq_rad_s[j]) < cfg->dq_max_rad_s) ? 0u : 32u;
     }
-    qs = qs && cop_jump < cfg->cop_jump_m;
-    for (int s = 0; qs && s < CB_N_SOLES; ++s) {
-        qs = m->F_w[s][2] >= cfg->min_foot_load * m->F_tot_w[2] &&
-             foot_cop_inside(k, R_wb, org_w, m, s, cfg->sole_margin_m);
+    g |= cop_jump < cfg->cop_jump_m ? 0u : 64u;
+    for (int s = 0; ok && s < CB_N_SOLES; ++s) {
+        g |= m->F_w[s][2] >= cfg->min_foot_load * m->F_tot_w[2] ? 0u : 128u;
+        g |= foot_cop_inside(k, R_wb, org_w, m, s, cfg->sole_margin_m) ? 0u : 256u;
     }
+    e->gate_bits = g;
+    double gm = 0.0, dqm = 0.0;
+    for (int c = 0; c < 3; ++c) {
+        gm = fabs(e->gyro_lp[c]) > gm ? fabs(e->gyro_lp[c]) : gm;
+    }
+    for (int j = 0; j < CB_N_JOINTS; ++j) {
+        if (cb_joints[j].cls == CB_JOINT_CLASS_LEG || cb_joints[j].cls == CB_JOINT_CLASS_TORSO) {
+            dqm = fabs(in->dq_rad_s[j]) > dqm ? fabs(in->dq_rad_s[j]) : dqm;
+        }
+    }
+    e->gate_val[0] = gm;
+    e->gate_val[1] = fabs(fa - CB_GRAVITY_M_S2);
+    e->gate_val[2] = sqrt(dax * dax + day * day);
+    e->gate_val[3] = dqm;
+    e->gate_val[4] = cop_jump;
+    int qs = g == 0;
     /* load-pin consistency, judged while quasi-static (dynamics break the statics) */
     if (qs) {
         for (int s = 0; s < CB_N_SOLES; ++s) {
@@ -388,24 +432,42 @@ void wbc_comest_update(wbc_comest_t *e, const wbc_comest_config_t *cfg, const wb
         e->state = WBC_COMEST_OFF;
         return;
     }
-    if (!qs || e->qs_time_s < cfg->hold_s) {
+    /* the sample that enters the estimate is WBC_COMEST_DELAY_N x 10 ms old: a push is seen
+     * by the gates some 10-100 ms after it begins, and the samples of that interval must not
+     * count. Delay line of the measurements (LS: d; COP_INTEGRAL: its integrand; mass). */
+    double cur[3] = {0.0, 0.0, 0.0};
+    for (int c = 0; c < 2; ++c) {
+        cur[c] = cfg->method == WBC_COMEST_COP_INTEGRAL
+                     ? e->p_lp_w[c] + e->lipm_w[c] - in->com_target_w_m[c]
+                     : e->r_lp_w[c] + e->lipm_w[c];
+    }
+    /* load pins: F_z / g; DOB on the vertical of (29): statically the ground carries
+     * M_hat g + f_uz (P3), which is the true weight, so M = M_hat + f_uz / g */
+    cur[2] = cfg->mass_source == WBC_COMEST_MASS_DOB ? e->fuz_prev_N / CB_GRAVITY_M_S2
+                                                     : m->F_tot_w[2] / CB_GRAVITY_M_S2 - e->mass_kg;
+    e->dl_acc_t += dt;
+    if (e->dl_acc_t >= 0.01 - 1e-9) {
+        e->dl_acc_t = 0.0;
+        e->dl_head = (e->dl_head + 1) % WBC_COMEST_DELAY_N;
+        memcpy(e->dl[e->dl_head], cur, sizeof cur);
+    }
+    const double delay_s = 0.01 * (WBC_COMEST_DELAY_N - 1);
+    if (!qs || e->qs_time_s < cfg->hold_s + delay_s) {
         e->state = WBC_COMEST_FROZEN;
         return;
     }
+    const double *old = e->dl[(e->dl_head + 1) % WBC_COMEST_DELAY_N];
     e->state = WBC_COMEST_ADAPT;
-    const double a = dt / (dt + cfg->tau_s);
+    const double a = dt / (dt + 0.1); /* the smoothing is in the tau_s filters above */
     for (int c = 0; c < 2; ++c) {
-        double step;
-        if (cfg->method == WBC_COMEST_COP_INTEGRAL) {
-            step = cfg->ki_1_s * dt * (m->cop_w[c] - in->com_target_w_m[c]);
-        } else {
-            step = a * (m->cop_w[c] - in->com_model_w_m[c] - e->d_w_m[c]);
-        }
+        const double step = cfg->method == WBC_COMEST_COP_INTEGRAL
+                                ? cfg->ki_1_s * dt * old[c] /* true CoM (LIPM) vs target */
+                                : a * (old[c] - e->d_w_m[c]); /* LS: H(x_P - x_C) + z/g H(x'') */
         e->d_w_m[c] = clampd(e->d_w_m[c] + clampd(step, -dstep, dstep), -cfg->d_max_m, cfg->d_max_m);
     }
     if (cfg->adapt_mass) {
-        const double mm = m->F_tot_w[2] / CB_GRAVITY_M_S2;
-        e->mass_kg = clampd(e->mass_kg + clampd(a * (mm - e->mass_kg), -mstep, mstep),
+        const double am = dt / (dt + cfg->tau_mass_s);
+        e->mass_kg = clampd(e->mass_kg + clampd(am * old[2], -mstep, mstep),
                             (1.0 - cfg->m_max_rel) * M0, (1.0 + cfg->m_max_rel) * M0);
     }
 }

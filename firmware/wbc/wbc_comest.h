@@ -67,6 +67,10 @@
 #include "cb_config.h"
 #include "wbc_kin.h"
 
+/** Delay line of the estimator's samples (10 ms each): what enters the estimate is
+ *  (N - 1) x 10 ms old, so the samples just before a gate trips never count. */
+#define WBC_COMEST_DELAY_N 21
+
 /** Joints per leg (hip flex, abd, rot, knee, ankle rot, flex, abd). */
 #define WBC_COMEST_LEG_JOINTS 7
 
@@ -75,11 +79,18 @@ typedef enum {
     WBC_COMEST_COP_INTEGRAL = 1, /**< integrator of measured CoP - CoM target */
 } wbc_comest_method_t;
 
+typedef enum {
+    WBC_COMEST_MASS_PINS = 0, /**< M = F_z / g of the load-pin ground wrench */
+    WBC_COMEST_MASS_DOB = 1,  /**< disturbance observer on the vertical of (29) */
+} wbc_comest_mass_source_t;
+
 typedef struct {
     int enable; /**< 0: the paper controller, untouched (default) */
     int method; /**< wbc_comest_method_t */
     int adapt_mass; /**< 1: estimate the mass too */
-    double tau_s;       /**< LS forgetting time constant (and the mass filter's) */
+    int mass_source; /**< wbc_comest_mass_source_t (default DOB) */
+    double tau_s;       /**< LS forgetting time constant (the filter H of CoP and CoM) */
+    double tau_mass_s;  /**< mass filter time constant */
     double ki_1_s;      /**< COP_INTEGRAL gain */
     double d_max_m;     /**< bound on |d_x|, |d_y| */
     double d_rate_m_s;  /**< rate limit of d */
@@ -138,17 +149,30 @@ typedef struct {
     double fault_time_s;
     uint32_t fault_bits;      /**< latched reasons */
     uint32_t fault_now;       /**< this tick's conditions */
+    double gate_val[5];       /**< the gated values: |gyro|max, ||f|-g|, |a_h|, |dq|max, CoP jump */
+    uint32_t gate_bits;       /**< quasi-static gates failing this tick (1 not standing, 2 mode or
+                                   contacts changed, 4 gyro, 8 |f|, 16 horizontal accel, 32 dq,
+                                   64 CoP jump, 128 foot load, 256 foot CoP at the edge) */
     uint32_t contact_key;     /**< contacts of the last tick */
     int mode_prev;
     int started;
     double cop_lp_w[2];       /**< low-passed CoP (jump gate) */
     double acc_lp_w[3];       /**< low-passed specific force (world), 0.05 s */
     double acc_slow_w[3];     /**< the same, 1 s */
+    double gyro_lp[3];        /**< gyro, 0.05 s */
+    double vcom_lp_w[3];      /**< model CoM velocity, tau_s */
+    double lipm_w[2];         /**< z_C / g H(x''_C) (LIPM correction of the CoP) */
+    double r_lp_w[2];         /**< H(x_P - x_C,model) */
+    double p_lp_w[2];         /**< H(x_P) */
     double track_lp_Nm[2 * WBC_COMEST_LEG_JOINTS];
     double resid_lp_Nm[CB_N_SOLES];
     double tau_cmd_prev_Nm[CB_N_JOINTS]; /**< the controller's last command (wbc.c sets it) */
     int tau_cmd_prev_valid;
+    double fuz_prev_N;                   /**< the controller's last f_uz (29) (wbc.c sets it) */
     wbc_comest_meas_t meas;   /**< last measurement */
+    double dl[WBC_COMEST_DELAY_N][3]; /**< delay line (d_x, d_y, mass) samples */
+    int dl_head;
+    double dl_acc_t;
 } wbc_comest_t;
 
 /** Defaults (docs/wbc.md): enable = 0, LS, adapt_mass = 1, gates and limits. */
@@ -181,6 +205,7 @@ typedef struct {
     const double *tau_meas_Nm;        /**< [CB_N_JOINTS] */
     const uint8_t *tau_meas_valid;    /**< [CB_N_JOINTS] */
     const double *com_model_w_m;      /**< [3] model CoM, Σ_W */
+    const double *com_vel_model_w_m_s; /**< [3] its velocity (kinematics of measured q, dq) */
     const double *com_target_w_m;     /**< [3] r̄_C (COP_INTEGRAL) */
 } wbc_comest_in_t;
 
