@@ -53,6 +53,7 @@ cb_status_t comest_app_load(const char *path, wbc_comest_config_t *cfg_out, char
         {"acc_max_m_s2", &cfg.acc_max_m_s2},
         {"dq_max_rad_s", &cfg.dq_max_rad_s},
         {"cop_jump_m", &cfg.cop_jump_m},
+        {"vcom_max_m_s", &cfg.vcom_max_m_s},
         {"min_foot_load", &cfg.min_foot_load},
         {"sole_margin_m", &cfg.sole_margin_m},
         {"track_max_Nm", &cfg.track_max_Nm},

@@ -24,6 +24,7 @@ void wbc_comest_config_default(wbc_comest_config_t *c)
     c->acc_max_m_s2 = 3.0;
     c->dq_max_rad_s = 1.0;
     c->cop_jump_m = 0.05;
+    c->vcom_max_m_s = 0.10;
     c->min_foot_load = 0.1;
     c->sole_margin_m = 0.0;
     c->track_max_Nm = 25.0;
@@ -43,7 +44,7 @@ int wbc_comest_config_valid(const wbc_comest_config_t *c)
     }
     const double pos[] = {c->tau_s, c->tau_mass_s, c->ki_1_s,       c->d_max_m,       c->d_rate_m_s,
                           c->m_max_rel,      c->m_rate_rel_s, c->gyro_max_rad_s, c->acc_max_m_s2,
-                          c->dq_max_rad_s,   c->cop_jump_m,   c->track_max_Nm,  c->resid_max_Nm,
+                          c->dq_max_rad_s,   c->cop_jump_m, c->vcom_max_m_s,   c->track_max_Nm,  c->resid_max_Nm,
                           c->fh_max_rel,     c->fz_max_rel,   c->fault_s};
     for (unsigned i = 0; i < sizeof pos / sizeof pos[0]; ++i) {
         if (!(pos[i] > 0.0) || !isfinite(pos[i])) {
@@ -311,8 +312,9 @@ void wbc_comest_update(wbc_comest_t *e, const wbc_comest_config_t *cfg, const wb
             e->vcom_lp_w[c] = in->com_vel_model_w_m_s[c];
         }
         for (int c = 0; c < 2 && ok; ++c) {
-            e->r_lp_w[c] = m->cop_w[c] - in->com_model_w_m[c];
-            e->p_lp_w[c] = m->cop_w[c];
+            e->r_lp_w[c] = e->r_lp1_w[c] = m->cop_w[c] - in->com_model_w_m[c];
+            e->p_lp_w[c] = e->p_lp1_w[c] = m->cop_w[c];
+            e->lipm_w[c] = 0.0;
         }
         e->resid_lp_Nm[0] = e->resid_lp_Nm[1] = 0.0;
         e->started = 1;
@@ -322,10 +324,13 @@ void wbc_comest_update(wbc_comest_t *e, const wbc_comest_config_t *cfg, const wb
     for (int c = 0; c < 2 && ok; ++c) {
         const double acc = (in->com_vel_model_w_m_s[c] - e->vcom_lp_w[c]) / cfg->tau_s;
         e->vcom_lp_w[c] += a_tau * (in->com_vel_model_w_m_s[c] - e->vcom_lp_w[c]);
-        e->lipm_w[c] = in->com_model_w_m[2] / CB_GRAVITY_M_S2 * acc;
+        /* H(x'') passes the velocity's noise: every term goes through H once more (H^2) */
+        e->lipm_w[c] += a_tau * (in->com_model_w_m[2] / CB_GRAVITY_M_S2 * acc - e->lipm_w[c]);
         /* the same filter on the CoP's lead over the model CoM and on the CoP alone */
-        e->r_lp_w[c] += a_tau * (m->cop_w[c] - in->com_model_w_m[c] - e->r_lp_w[c]);
-        e->p_lp_w[c] += a_tau * (m->cop_w[c] - e->p_lp_w[c]);
+        e->r_lp1_w[c] += a_tau * (m->cop_w[c] - in->com_model_w_m[c] - e->r_lp1_w[c]);
+        e->p_lp1_w[c] += a_tau * (m->cop_w[c] - e->p_lp1_w[c]);
+        e->r_lp_w[c] += a_tau * (e->r_lp1_w[c] - e->r_lp_w[c]);
+        e->p_lp_w[c] += a_tau * (e->p_lp1_w[c] - e->p_lp_w[c]);
     }
     for (int c = 0; c < 3; ++c) {
         e->gyro_lp[c] += a_fast * (in->gyro_rad_s[c] - e->gyro_lp[c]);
@@ -372,6 +377,9 @@ void wbc_comest_update(wbc_comest_t *e, const wbc_comest_config_t *cfg, const wb
         g |= (!body || fabs(in->dq_rad_s[j]) < cfg->dq_max_rad_s) ? 0u : 32u;
     }
     g |= cop_jump < cfg->cop_jump_m ? 0u : 64u;
+    /* slow: the CoM (kinematics of the measured q, dq, gyro) moves less than vcom_max_m_s;
+     * while it moves faster the body's angular momentum biases the CoP (LIPM has none) */
+    g |= hypot(e->vcom_lp_w[0], e->vcom_lp_w[1]) < cfg->vcom_max_m_s ? 0u : 512u;
     for (int s = 0; ok && s < CB_N_SOLES; ++s) {
         g |= m->F_w[s][2] >= cfg->min_foot_load * m->F_tot_w[2] ? 0u : 128u;
         g |= foot_cop_inside(k, R_wb, org_w, m, s, cfg->sole_margin_m) ? 0u : 256u;

@@ -102,6 +102,7 @@ typedef struct {
     double acc_max_m_s2;    /**< |low-passed specific force - g| (world) */
     double dq_max_rad_s;    /**< |dq| of leg and torso joints */
     double cop_jump_m;      /**< |CoP - its low-pass| (a push moves the CoP first) */
+    double vcom_max_m_s;    /**< |low-passed CoM velocity| (kinematics), horizontal */
     double min_foot_load;   /**< each foot >= this fraction of the total load */
     double sole_margin_m;   /**< each foot's CoP this far inside its sole */
     /* load-pin fault detection */
@@ -152,7 +153,8 @@ typedef struct {
     double gate_val[5];       /**< the gated values: |gyro|max, ||f|-g|, |a_h|, |dq|max, CoP jump */
     uint32_t gate_bits;       /**< quasi-static gates failing this tick (1 not standing, 2 mode or
                                    contacts changed, 4 gyro, 8 |f|, 16 horizontal accel, 32 dq,
-                                   64 CoP jump, 128 foot load, 256 foot CoP at the edge) */
+                                   64 CoP jump, 128 foot load, 256 foot CoP at the edge, 512 CoM
+                                   velocity) */
     uint32_t contact_key;     /**< contacts of the last tick */
     int mode_prev;
     int started;
@@ -161,9 +163,9 @@ typedef struct {
     double acc_slow_w[3];     /**< the same, 1 s */
     double gyro_lp[3];        /**< gyro, 0.05 s */
     double vcom_lp_w[3];      /**< model CoM velocity, tau_s */
-    double lipm_w[2];         /**< z_C / g H(x''_C) (LIPM correction of the CoP) */
-    double r_lp_w[2];         /**< H(x_P - x_C,model) */
-    double p_lp_w[2];         /**< H(x_P) */
+    double lipm_w[2];         /**< z_C / g H^2(x''_C) (LIPM correction of the CoP) */
+    double r_lp1_w[2], r_lp_w[2]; /**< H(x_P - x_C,model), H^2(...) */
+    double p_lp1_w[2], p_lp_w[2]; /**< H(x_P), H^2(x_P) */
     double track_lp_Nm[2 * WBC_COMEST_LEG_JOINTS];
     double resid_lp_Nm[CB_N_SOLES];
     double tau_cmd_prev_Nm[CB_N_JOINTS]; /**< the controller's last command (wbc.c sets it) */
