@@ -12,8 +12,7 @@ static char s_text[1 << 16];
 static FILE *s_log;
 static int s_log_div;
 
-cb_status_t comest_app_load(const char *path, wbc_comest_config_t *cfg_out, char *err,
-                            int err_len)
+cb_status_t comest_app_load(const char *path, wbc_comest_config_t *cfg_out, char *err, int err_len)
 {
     if (path == NULL) {
         return CB_OK;
@@ -49,6 +48,7 @@ cb_status_t comest_app_load(const char *path, wbc_comest_config_t *cfg_out, char
         {"m_max_rel", &cfg.m_max_rel},
         {"m_rate_rel_s", &cfg.m_rate_rel_s},
         {"hold_s", &cfg.hold_s},
+        {"push_hold_s", &cfg.push_hold_s},
         {"gyro_max_rad_s", &cfg.gyro_max_rad_s},
         {"acc_max_m_s2", &cfg.acc_max_m_s2},
         {"dq_max_rad_s", &cfg.dq_max_rad_s},
@@ -141,7 +141,8 @@ cb_status_t comest_app_load(const char *path, wbc_comest_config_t *cfg_out, char
         s_log = fopen(lp, "w");
         if (s_log != NULL) {
             fprintf(s_log, "t_s,state,d_x,d_y,mass_kg,com_x,com_y,cop_x,cop_y,fz,fx,fy,mz,"
-                           "resid_r,resid_l,qs_s,fault_now,fault_bits,track_max,gates,g_gyro,g_f,g_ah,g_dq,g_cop\n");
+                           "resid_r,resid_l,qs_s,fault_now,fault_bits,track_max,gates,g_gyro,g_f,g_"
+                           "ah,g_dq,g_cop\n");
         }
     }
     if (cfg.enable) {
@@ -171,8 +172,8 @@ void comest_app_log(int64_t t_us, const wbc_t *w, const wbc_output_t *out)
             (double)t_us * 1e-6, (int)e->state, e->d_w_m[0], e->d_w_m[1], e->mass_kg,
             out->com_w_m[0], out->com_w_m[1], m->cop_w[0], m->cop_w[1], m->F_tot_w[2],
             m->F_tot_w[0], m->F_tot_w[1], m->Mz_Nm, m->resid_Nm[0], m->resid_Nm[1], e->qs_time_s,
-            (unsigned)e->fault_now, (unsigned)e->fault_bits, tmax, (unsigned)e->gate_bits, e->gate_val[0], e->gate_val[1], e->gate_val[2],
-            e->gate_val[3], e->gate_val[4]);
+            (unsigned)e->fault_now, (unsigned)e->fault_bits, tmax, (unsigned)e->gate_bits,
+            e->gate_val[0], e->gate_val[1], e->gate_val[2], e->gate_val[3], e->gate_val[4]);
 }
 
 void comest_app_close(void)

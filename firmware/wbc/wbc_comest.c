@@ -20,6 +20,7 @@ void wbc_comest_config_default(wbc_comest_config_t *c)
     c->m_max_rel = 0.15;
     c->m_rate_rel_s = 0.02;
     c->hold_s = 0.3;
+    c->push_hold_s = 1.5;
     c->gyro_max_rad_s = 0.6;
     c->acc_max_m_s2 = 3.0;
     c->dq_max_rad_s = 1.0;
@@ -42,16 +43,18 @@ int wbc_comest_config_valid(const wbc_comest_config_t *c)
         (c->mass_source != WBC_COMEST_MASS_PINS && c->mass_source != WBC_COMEST_MASS_DOB)) {
         return 0;
     }
-    const double pos[] = {c->tau_s, c->tau_mass_s, c->ki_1_s,       c->d_max_m,       c->d_rate_m_s,
-                          c->m_max_rel,      c->m_rate_rel_s, c->gyro_max_rad_s, c->acc_max_m_s2,
-                          c->dq_max_rad_s,   c->cop_jump_m, c->vcom_max_m_s,   c->track_max_Nm,  c->resid_max_Nm,
-                          c->fh_max_rel,     c->fz_max_rel,   c->fault_s};
+    const double pos[] = {c->tau_s,        c->tau_mass_s,   c->ki_1_s,       c->d_max_m,
+                          c->d_rate_m_s,   c->m_max_rel,    c->m_rate_rel_s, c->gyro_max_rad_s,
+                          c->acc_max_m_s2, c->dq_max_rad_s, c->cop_jump_m,   c->vcom_max_m_s,
+                          c->track_max_Nm, c->resid_max_Nm, c->fh_max_rel,   c->fz_max_rel,
+                          c->fault_s};
     for (unsigned i = 0; i < sizeof pos / sizeof pos[0]; ++i) {
         if (!(pos[i] > 0.0) || !isfinite(pos[i])) {
             return 0;
         }
     }
-    return c->d_max_m <= 0.2 && c->m_max_rel < 0.5 && c->hold_s >= 0.0 && isfinite(c->hold_s) &&
+    return c->d_max_m <= 0.2 && c->push_hold_s >= 0.0 && isfinite(c->push_hold_s) &&
+           c->m_max_rel < 0.5 && c->hold_s >= 0.0 && isfinite(c->hold_s) &&
            c->min_foot_load >= 0.0 && c->min_foot_load < 0.5 && c->sole_margin_m >= -0.05 &&
            c->sole_margin_m < 0.05;
 }
@@ -280,8 +283,7 @@ void wbc_comest_update(wbc_comest_t *e, const wbc_comest_config_t *cfg, const wb
         for (int r = 0; r < WBC_COMEST_LEG_JOINTS; ++r) {
             const int j = jl[s][r];
             const double t = in->tau_meas_Nm[j];
-            if (!in->tau_meas_valid[j] || !isfinite(t) ||
-                fabs(t) > 1.05 * cb_joints[j].effort_Nm) {
+            if (!in->tau_meas_valid[j] || !isfinite(t) || fabs(t) > 1.05 * cb_joints[j].effort_Nm) {
                 now |= WBC_COMEST_F_INVALID;
             }
         }
@@ -372,8 +374,8 @@ void wbc_comest_update(wbc_comest_t *e, const wbc_comest_config_t *cfg, const wb
     (void)dax; /* (horizontal acceleration: reported, not gated; the LIPM term covers it) */
     (void)day;
     for (int j = 0; j < CB_N_JOINTS; ++j) {
-        const int body = cb_joints[j].cls == CB_JOINT_CLASS_LEG ||
-                         cb_joints[j].cls == CB_JOINT_CLASS_TORSO;
+        const int body =
+            cb_joints[j].cls == CB_JOINT_CLASS_LEG || cb_joints[j].cls == CB_JOINT_CLASS_TORSO;
         g |= (!body || fabs(in->dq_rad_s[j]) < cfg->dq_max_rad_s) ? 0u : 32u;
     }
     g |= cop_jump < cfg->cop_jump_m ? 0u : 64u;
@@ -425,6 +427,12 @@ void wbc_comest_update(wbc_comest_t *e, const wbc_comest_config_t *cfg, const wb
         e->fault_time_s = 0.0;
     }
     qs = qs && !now;
+    /* once the estimate is established (adapted for 0.5 s), a disturbance (a push) holds it
+     * for push_hold_s: the recovery that follows is not quasi-static either (its angular
+     * momentum biases the CoP), even when the gates pass again */
+    if (!qs && e->qs_time_s > 0.0 && e->adapt_time_s >= 0.5) {
+        e->long_hold = 1;
+    }
     e->qs_time_s = qs ? e->qs_time_s + dt : 0.0;
     e->mode_prev = in->mode;
     e->contact_key = in->contact_key;
@@ -460,18 +468,22 @@ void wbc_comest_update(wbc_comest_t *e, const wbc_comest_config_t *cfg, const wb
         memcpy(e->dl[e->dl_head], cur, sizeof cur);
     }
     const double delay_s = 0.01 * (WBC_COMEST_DELAY_N - 1);
-    if (!qs || e->qs_time_s < cfg->hold_s + delay_s) {
+    const double need = (e->long_hold ? cfg->push_hold_s : cfg->hold_s) + delay_s;
+    if (!qs || e->qs_time_s < need) {
         e->state = WBC_COMEST_FROZEN;
         return;
     }
     const double *old = e->dl[(e->dl_head + 1) % WBC_COMEST_DELAY_N];
     e->state = WBC_COMEST_ADAPT;
+    e->long_hold = 0;
+    e->adapt_time_s += dt;
     const double a = dt / (dt + 0.1); /* the smoothing is in the tau_s filters above */
     for (int c = 0; c < 2; ++c) {
         const double step = cfg->method == WBC_COMEST_COP_INTEGRAL
-                                ? cfg->ki_1_s * dt * old[c] /* true CoM (LIPM) vs target */
+                                ? cfg->ki_1_s * dt * old[c]   /* true CoM (LIPM) vs target */
                                 : a * (old[c] - e->d_w_m[c]); /* LS: H(x_P - x_C) + z/g H(x'') */
-        e->d_w_m[c] = clampd(e->d_w_m[c] + clampd(step, -dstep, dstep), -cfg->d_max_m, cfg->d_max_m);
+        e->d_w_m[c] =
+            clampd(e->d_w_m[c] + clampd(step, -dstep, dstep), -cfg->d_max_m, cfg->d_max_m);
     }
     if (cfg->adapt_mass) {
         const double am = dt / (dt + cfg->tau_mass_s);

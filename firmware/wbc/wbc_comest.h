@@ -85,45 +85,46 @@ typedef enum {
 } wbc_comest_mass_source_t;
 
 typedef struct {
-    int enable; /**< 0: the paper controller, untouched (default) */
-    int method; /**< wbc_comest_method_t */
-    int adapt_mass; /**< 1: estimate the mass too */
-    int mass_source; /**< wbc_comest_mass_source_t (default DOB) */
-    double tau_s;       /**< LS forgetting time constant (the filter H of CoP and CoM) */
-    double tau_mass_s;  /**< mass filter time constant */
-    double ki_1_s;      /**< COP_INTEGRAL gain */
-    double d_max_m;     /**< bound on |d_x|, |d_y| */
-    double d_rate_m_s;  /**< rate limit of d */
-    double m_max_rel;   /**< bound on |M / M_model - 1| */
+    int enable;          /**< 0: the paper controller, untouched (default) */
+    int method;          /**< wbc_comest_method_t */
+    int adapt_mass;      /**< 1: estimate the mass too */
+    int mass_source;     /**< wbc_comest_mass_source_t (default DOB) */
+    double tau_s;        /**< LS forgetting time constant (the filter H of CoP and CoM) */
+    double tau_mass_s;   /**< mass filter time constant */
+    double ki_1_s;       /**< COP_INTEGRAL gain */
+    double d_max_m;      /**< bound on |d_x|, |d_y| */
+    double d_rate_m_s;   /**< rate limit of d */
+    double m_max_rel;    /**< bound on |M / M_model - 1| */
     double m_rate_rel_s; /**< rate limit of M / M_model */
-    double hold_s;      /**< quasi-static this long before adapting */
+    double hold_s;       /**< quasi-static this long before adapting */
+    double push_hold_s;  /**< the same after a disturbance, once established */
     /* quasi-static gates (measured signals) */
-    double gyro_max_rad_s;  /**< |gyro| per axis */
-    double acc_max_m_s2;    /**< |low-passed specific force - g| (world) */
-    double dq_max_rad_s;    /**< |dq| of leg and torso joints */
-    double cop_jump_m;      /**< |CoP - its low-pass| (a push moves the CoP first) */
-    double vcom_max_m_s;    /**< |low-passed CoM velocity| (kinematics), horizontal */
-    double min_foot_load;   /**< each foot >= this fraction of the total load */
-    double sole_margin_m;   /**< each foot's CoP this far inside its sole */
+    double gyro_max_rad_s; /**< |gyro| per axis */
+    double acc_max_m_s2;   /**< |low-passed specific force - g| (world) */
+    double dq_max_rad_s;   /**< |dq| of leg and torso joints */
+    double cop_jump_m;     /**< |CoP - its low-pass| (a push moves the CoP first) */
+    double vcom_max_m_s;   /**< |low-passed CoM velocity| (kinematics), horizontal */
+    double min_foot_load;  /**< each foot >= this fraction of the total load */
+    double sole_margin_m;  /**< each foot's CoP this far inside its sole */
     /* load-pin fault detection */
-    double track_max_Nm;    /**< |tau_meas - tau_cmd| (low-passed) of a leg joint */
-    double resid_max_Nm;    /**< leg least-squares residual (norm of its 7 rows) */
-    double fh_max_rel;      /**< |total horizontal force| / (M g) */
-    double fz_max_rel;      /**< |F_z / (M_model g) - 1| */
-    double fault_s;         /**< a fault condition this long latches the fallback */
+    double track_max_Nm; /**< |tau_meas - tau_cmd| (low-passed) of a leg joint */
+    double resid_max_Nm; /**< leg least-squares residual (norm of its 7 rows) */
+    double fh_max_rel;   /**< |total horizontal force| / (M g) */
+    double fz_max_rel;   /**< |F_z / (M_model g) - 1| */
+    double fault_s;      /**< a fault condition this long latches the fallback */
 } wbc_comest_config_t;
 
 /** One measurement of the ground wrench from the leg torques (Σ_W). */
 typedef struct {
-    int ok;                       /**< 1: both legs solved, all torques finite */
-    double F_w[CB_N_SOLES][3];    /**< ground force on each foot (world) */
-    double N_w[CB_N_SOLES][3];    /**< ground moment on each foot about its sole point */
-    double p_w[CB_N_SOLES][3];    /**< sole point (Σ_W) */
+    int ok;                           /**< 1: both legs solved, all torques finite */
+    double F_w[CB_N_SOLES][3];        /**< ground force on each foot (world) */
+    double N_w[CB_N_SOLES][3];        /**< ground moment on each foot about its sole point */
+    double p_w[CB_N_SOLES][3];        /**< sole point (Σ_W) */
     double cop_foot_w[CB_N_SOLES][2]; /**< each foot's CoP (Σ_W, on the sole plane) */
-    double resid_Nm[CB_N_SOLES];  /**< least-squares residual norm per leg */
-    double F_tot_w[3];            /**< total ground force on the robot */
-    double Mz_Nm;                 /**< total yaw moment about the CoP */
-    double cop_w[2];              /**< total CoP on the ground plane z = 0 */
+    double resid_Nm[CB_N_SOLES];      /**< least-squares residual norm per leg */
+    double F_tot_w[3];                /**< total ground force on the robot */
+    double Mz_Nm;                     /**< total yaw moment about the CoP */
+    double cop_w[2];                  /**< total CoP on the ground plane z = 0 */
 } wbc_comest_meas_t;
 
 typedef enum {
@@ -135,43 +136,45 @@ typedef enum {
 
 /** Fault reasons (bits of wbc_comest_t.fault_bits). */
 enum {
-    WBC_COMEST_F_INVALID = 1u << 0,  /**< a leg torque non-finite, invalid or out of range */
-    WBC_COMEST_F_TRACK = 1u << 1,    /**< a leg torque does not follow its command */
-    WBC_COMEST_F_RESID = 1u << 2,    /**< a leg's statics inconsistent (residual) */
-    WBC_COMEST_F_STATIC = 1u << 3,   /**< the total wrench cannot be static */
+    WBC_COMEST_F_INVALID = 1u << 0, /**< a leg torque non-finite, invalid or out of range */
+    WBC_COMEST_F_TRACK = 1u << 1,   /**< a leg torque does not follow its command */
+    WBC_COMEST_F_RESID = 1u << 2,   /**< a leg's statics inconsistent (residual) */
+    WBC_COMEST_F_STATIC = 1u << 3,  /**< the total wrench cannot be static */
 };
 
 typedef struct {
     wbc_comest_state_t state;
-    double d_w_m[2];   /**< CoM offset estimate (Σ_W) */
-    double mass_kg;    /**< mass estimate */
+    double d_w_m[2]; /**< CoM offset estimate (Σ_W) */
+    double mass_kg;  /**< mass estimate */
     double mass_model_kg;
-    double qs_time_s;  /**< how long the quasi-static gates have held */
+    double qs_time_s;    /**< how long the quasi-static gates have held */
+    double adapt_time_s; /**< total time adapted */
+    int long_hold;       /**< 1: a disturbance after establishment, push_hold_s applies */
     double fault_time_s;
-    uint32_t fault_bits;      /**< latched reasons */
-    uint32_t fault_now;       /**< this tick's conditions */
-    double gate_val[5];       /**< the gated values: |gyro|max, ||f|-g|, |a_h|, |dq|max, CoP jump */
-    uint32_t gate_bits;       /**< quasi-static gates failing this tick (1 not standing, 2 mode or
-                                   contacts changed, 4 gyro, 8 |f|, 16 horizontal accel, 32 dq,
-                                   64 CoP jump, 128 foot load, 256 foot CoP at the edge, 512 CoM
-                                   velocity) */
-    uint32_t contact_key;     /**< contacts of the last tick */
+    uint32_t fault_bits;  /**< latched reasons */
+    uint32_t fault_now;   /**< this tick's conditions */
+    double gate_val[5];   /**< the gated values: |gyro|max, ||f|-g|, |a_h|, |dq|max, CoP jump */
+    uint32_t gate_bits;   /**< quasi-static gates failing this tick (1 not standing, 2 mode or
+                               contacts changed, 4 gyro, 8 |f|, 16 horizontal accel, 32 dq,
+                               64 CoP jump, 128 foot load, 256 foot CoP at the edge, 512 CoM
+                               velocity) */
+    uint32_t contact_key; /**< contacts of the last tick */
     int mode_prev;
     int started;
-    double cop_lp_w[2];       /**< low-passed CoP (jump gate) */
-    double acc_lp_w[3];       /**< low-passed specific force (world), 0.05 s */
-    double acc_slow_w[3];     /**< the same, 1 s */
-    double gyro_lp[3];        /**< gyro, 0.05 s */
-    double vcom_lp_w[3];      /**< model CoM velocity, tau_s */
-    double lipm_w[2];         /**< z_C / g H^2(x''_C) (LIPM correction of the CoP) */
+    double cop_lp_w[2];           /**< low-passed CoP (jump gate) */
+    double acc_lp_w[3];           /**< low-passed specific force (world), 0.05 s */
+    double acc_slow_w[3];         /**< the same, 1 s */
+    double gyro_lp[3];            /**< gyro, 0.05 s */
+    double vcom_lp_w[3];          /**< model CoM velocity, tau_s */
+    double lipm_w[2];             /**< z_C / g H^2(x''_C) (LIPM correction of the CoP) */
     double r_lp1_w[2], r_lp_w[2]; /**< H(x_P - x_C,model), H^2(...) */
     double p_lp1_w[2], p_lp_w[2]; /**< H(x_P), H^2(x_P) */
     double track_lp_Nm[2 * WBC_COMEST_LEG_JOINTS];
     double resid_lp_Nm[CB_N_SOLES];
     double tau_cmd_prev_Nm[CB_N_JOINTS]; /**< the controller's last command (wbc.c sets it) */
     int tau_cmd_prev_valid;
-    double fuz_prev_N;                   /**< the controller's last f_uz (29) (wbc.c sets it) */
-    wbc_comest_meas_t meas;   /**< last measurement */
+    double fuz_prev_N;                /**< the controller's last f_uz (29) (wbc.c sets it) */
+    wbc_comest_meas_t meas;           /**< last measurement */
     double dl[WBC_COMEST_DELAY_N][3]; /**< delay line (d_x, d_y, mass) samples */
     int dl_head;
     double dl_acc_t;
@@ -198,17 +201,17 @@ int wbc_comest_measure(const wbc_kin_t *k, const double R_wb[9], const double or
 /** Inputs of one update (all measured, except com_model / com_target / mode). */
 typedef struct {
     double dt_s;
-    int standing;                     /**< GCOMP / BALANCE with all sole contacts active */
-    int mode;                         /**< controller mode (a change freezes) */
-    uint32_t contact_key;             /**< active contacts bitmask (a change freezes) */
-    const double *gyro_rad_s;         /**< [3] base frame */
-    const double *accel_m_s2;         /**< [3] base frame, specific force */
-    const double *dq_rad_s;           /**< [CB_N_JOINTS] */
-    const double *tau_meas_Nm;        /**< [CB_N_JOINTS] */
-    const uint8_t *tau_meas_valid;    /**< [CB_N_JOINTS] */
-    const double *com_model_w_m;      /**< [3] model CoM, Σ_W */
+    int standing;                      /**< GCOMP / BALANCE with all sole contacts active */
+    int mode;                          /**< controller mode (a change freezes) */
+    uint32_t contact_key;              /**< active contacts bitmask (a change freezes) */
+    const double *gyro_rad_s;          /**< [3] base frame */
+    const double *accel_m_s2;          /**< [3] base frame, specific force */
+    const double *dq_rad_s;            /**< [CB_N_JOINTS] */
+    const double *tau_meas_Nm;         /**< [CB_N_JOINTS] */
+    const uint8_t *tau_meas_valid;     /**< [CB_N_JOINTS] */
+    const double *com_model_w_m;       /**< [3] model CoM, Σ_W */
     const double *com_vel_model_w_m_s; /**< [3] its velocity (kinematics of measured q, dq) */
-    const double *com_target_w_m;     /**< [3] r̄_C (COP_INTEGRAL) */
+    const double *com_target_w_m;      /**< [3] r̄_C (COP_INTEGRAL) */
 } wbc_comest_in_t;
 
 /** One tick: measure, judge, adapt or freeze, detect faults. */

@@ -76,3 +76,36 @@ def test_model_error_in_range_is_valid():
     s["model_error"] = {"mass_scale": 1.05, "inertia_scale": 0.8, "com_offset_m": [0.02, 0, 0],
                         "valve_bandwidth_scale": 0.7, "supply_MPa": 17.0}
     scenario.validate(s, "push_back")
+
+
+@pytest.mark.parametrize("block, message", [
+    ({"enable": 1}, "com_estimator.enable"),
+    ({"enable": True, "method": "kalman"}, "com_estimator.method"),
+    ({"enable": True, "mass_source": "scale"}, "com_estimator.mass_source"),
+    ({"enable": True, "tau_s": -0.1}, "com_estimator"),
+    ({"enable": True, "d_max_m": 0.5}, "com_estimator"),
+    ({"enable": True, "tau": 0.2}, "com_estimator.tau"),
+])
+def test_bad_com_estimator_is_refused_by_runner_and_wbc(block, message, tmp_path):
+    """Issue 26: the Python schema and the WBC image's parser (firmware/apps/comest_app.c,
+    wbc_comest_config_valid) refuse the same com_estimator block; cb_wbc_fw exits 2 naming it,
+    before it attaches to the lockstep (nothing runs half-configured)."""
+    import subprocess
+    s = json.loads(json.dumps(scenario.load("push_back")))
+    s["com_estimator"] = block
+    with pytest.raises(scenario.ScenarioError, match=message):
+        scenario.validate(s, "push_back")
+    f = tmp_path / "s.json"
+    f.write_text(json.dumps(s))
+    p = subprocess.run([os.path.join(ROOT, "build", "rel", "bin", "cb_wbc_fw"), "--scenario",
+                        str(f), "--shm", "/cb_schema_test_none"],
+                       capture_output=True, text=True, timeout=30)
+    assert p.returncode == 2 and "com_estimator" in p.stderr, p.stderr
+
+
+def test_com_estimator_in_range_is_valid():
+    s = json.loads(json.dumps(scenario.load("push_back_comest")))
+    assert s["com_estimator"]["enable"] is True
+    s["com_estimator"].update({"method": "cop_integral", "mass_source": "pins", "tau_s": 0.3,
+                               "sole_margin_m": -0.01, "hold_s": 0.0})
+    scenario.validate(s, "push_back_comest")

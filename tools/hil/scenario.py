@@ -70,6 +70,8 @@ def validate(s, path="<scenario>"):
             raise ScenarioError(f"{path}: normal_weights must all be > 0")
     if "model_error" in s:
         _validate_model_error(s["model_error"], f"{path}: model_error")
+    if "com_estimator" in s:
+        _validate_com_estimator(s["com_estimator"], f"{path}: com_estimator")
     _validate_pass(s["pass"], f"{path}: pass")
     if "faults" in s:
         _validate_faults(s["faults"], f"{path}: faults")
@@ -95,6 +97,50 @@ def _validate_model_error(e, where):
         else:
             raise ScenarioError(f"{where}.{k}: unknown key (known: com_offset_m, "
                                 f"{', '.join(MODEL_ERROR)})")
+
+
+#: com_estimator numeric keys (issue 26, docs/scenarios.md) and their ranges, as
+#: firmware/wbc/wbc_comest.c wbc_comest_config_valid() checks them (firmware/apps/comest_app.c
+#: parses the same keys); a key not given keeps the firmware default
+COM_ESTIMATOR = {"tau_s": (0.0, None), "tau_mass_s": (0.0, None), "ki_1_s": (0.0, None),
+                 "d_max_m": (0.0, 0.2), "d_rate_m_s": (0.0, None), "m_max_rel": (0.0, 0.5),
+                 "m_rate_rel_s": (0.0, None), "hold_s": (None, None), "push_hold_s": (None, None),
+                 "gyro_max_rad_s": (0.0, None), "acc_max_m_s2": (0.0, None),
+                 "dq_max_rad_s": (0.0, None), "cop_jump_m": (0.0, None),
+                 "vcom_max_m_s": (0.0, None), "min_foot_load": (None, 0.5),
+                 "sole_margin_m": (-0.05, 0.05), "track_max_Nm": (0.0, None),
+                 "resid_max_Nm": (0.0, None), "fh_max_rel": (0.0, None),
+                 "fz_max_rel": (0.0, None), "fault_s": (0.0, None)}
+COM_ESTIMATOR_CHOICES = {"method": ("ls", "cop_integral"), "mass_source": ("pins", "dob")}
+
+
+def _validate_com_estimator(e, where):
+    """The `com_estimator` block: bools, choices, numbers in the firmware's ranges. Positive
+    parameters must be > 0 (lo exclusive), hold_s and min_foot_load >= 0, hi inclusive except
+    m_max_rel and min_foot_load (< hi)."""
+    if not isinstance(e, dict):
+        raise ScenarioError(f"{where}: expected an object")
+    for k, v in e.items():
+        if k in ("enable", "adapt_mass"):
+            if not isinstance(v, bool):
+                raise ScenarioError(f"{where}.{k}: expected true or false, got {v!r}")
+        elif k in COM_ESTIMATOR_CHOICES:
+            if v not in COM_ESTIMATOR_CHOICES[k]:
+                raise ScenarioError(f"{where}.{k}: one of {COM_ESTIMATOR_CHOICES[k]}, got {v!r}")
+        elif k in COM_ESTIMATOR:
+            x = _finite(v, f"{where}.{k}")
+            lo, hi = COM_ESTIMATOR[k]
+            if k in ("hold_s", "push_hold_s", "min_foot_load"):
+                ok = x >= 0 and (hi is None or x < hi)
+            elif k == "sole_margin_m":
+                ok = lo <= x < hi
+            else:
+                ok = x > lo and (hi is None or (x < hi if k == "m_max_rel" else x <= hi))
+            if not ok:
+                raise ScenarioError(f"{where}.{k}: out of range, got {v!r} (docs/scenarios.md)")
+        else:
+            raise ScenarioError(f"{where}.{k}: unknown key (known: enable, adapt_mass, "
+                                f"{', '.join(COM_ESTIMATOR_CHOICES)}, {', '.join(COM_ESTIMATOR)})")
 
 
 def _validate_faults(fl, where):

@@ -55,14 +55,14 @@ enum {
 #define CM_WBC_IN_REC_LEN (CM_WBC_TICK_HDR_LEN + CM_WBC_INPUT_LEN)
 #define CM_WBC_CFG_LEN                                                                             \
     (4 + (CB_MAX_CONTACTS + CB_MAX_TASKS) * (4 + 8 * 3) + 4 * CB_MAX_CONTACTS + 8 * 14 + 4 +       \
-     8 * 2 + 8 * 3 * CB_N_JOINTS + 8 + 8 * CB_MAX_CONTACTS + 8 * 5 + 8 + 4 + 8 + 4 * 4 + 8 * 20)
+     8 * 2 + 8 * 3 * CB_N_JOINTS + 8 + 8 * CB_MAX_CONTACTS + 8 * 5 + 8 + 4 + 8 + 4 * 4 + 8 * 21)
 #define CM_WBC_IN_HDR_LEN (CM_WBC_IN_FIXED + CM_WBC_CFG_LEN)
 
 /* The struct sizes these sums were checked against (identical on x86-64, AArch64 and ARM
  * EABI with -fno-short-enums: 8-byte aligned double and int64_t, 4-byte int and enum). */
 _Static_assert(sizeof(int) == 4 && sizeof(wbc_mode_t) == 4, "int and enums: 4 bytes");
 _Static_assert(sizeof(wbc_input_t) == 2016, "wbc_input_t changed: update cm_wbc_xfer_in");
-_Static_assert(sizeof(wbc_config_t) == 2040, "wbc_config_t changed: update cm_wbc_xfer_cfg");
+_Static_assert(sizeof(wbc_config_t) == 2048, "wbc_config_t changed: update cm_wbc_xfer_cfg");
 _Static_assert(sizeof(wbc_output_t) == 1616, "wbc_output_t changed: update cm_wbc_pack_out");
 
 /* One transfer routine per struct for both directions (put = 1: struct -> bytes), so packing
@@ -168,7 +168,7 @@ static inline unsigned cm_wbc_xfer_cfg(uint8_t *p, wbc_config_t *c, int put)
     CM_WBC_X(c->com_vel_cutoff_hz);
     CM_WBC_X(c->com_vel_from_jacobian);
     CM_WBC_X(c->dt_max_s);
-    /* issue 26: the CoM / mass estimator (wbc_comest_config_t, 4 ints + 20 doubles) */
+    /* issue 26: the CoM / mass estimator (wbc_comest_config_t, 4 ints + 21 doubles) */
     CM_WBC_X(c->comest.enable);
     CM_WBC_X(c->comest.method);
     CM_WBC_X(c->comest.adapt_mass);
@@ -181,6 +181,7 @@ static inline unsigned cm_wbc_xfer_cfg(uint8_t *p, wbc_config_t *c, int put)
     CM_WBC_X(c->comest.m_max_rel);
     CM_WBC_X(c->comest.m_rate_rel_s);
     CM_WBC_X(c->comest.hold_s);
+    CM_WBC_X(c->comest.push_hold_s);
     CM_WBC_X(c->comest.gyro_max_rad_s);
     CM_WBC_X(c->comest.acc_max_m_s2);
     CM_WBC_X(c->comest.dq_max_rad_s);
