@@ -67,10 +67,15 @@ static void test_input_record_carries_every_field(void **st)
         assert_int_equal(t2.cmds_accepted, 2);
         assert_int_equal(t2.flags, CM_WBC_TICK_LATE);
         assert_int_equal(s_in2.cmd.mode, s_in.cmd.mode);
-        /* spot checks of the layout: the time first, the posture reference last */
+        /* spot checks of the layout: the time first, then ... the posture reference, the
+         * measured torques and their valid flags last (issue 26) */
         assert_memory_equal(s_buf + CM_WBC_TICK_HDR_LEN, &s_in.t_us, 8);
-        assert_memory_equal(s_buf + CM_WBC_IN_REC_LEN - 8 * CB_N_JOINTS, s_in.cmd.q_ref_rad,
+        assert_memory_equal(s_buf + CM_WBC_IN_REC_LEN - 17 * CB_N_JOINTS, s_in.cmd.q_ref_rad,
                             8 * CB_N_JOINTS);
+        assert_memory_equal(s_buf + CM_WBC_IN_REC_LEN - 9 * CB_N_JOINTS, s_in.tau_meas_Nm,
+                            8 * CB_N_JOINTS);
+        assert_memory_equal(s_buf + CM_WBC_IN_REC_LEN - CB_N_JOINTS, s_in.tau_meas_valid,
+                            CB_N_JOINTS);
         /* pack(unpack(pack(x))) == pack(x) */
         assert_int_equal(cm_wbc_pack_tick(&t2, &s_in2, s_buf2), CM_WBC_IN_REC_LEN);
         assert_memory_equal(s_buf, s_buf2, CM_WBC_IN_REC_LEN);
