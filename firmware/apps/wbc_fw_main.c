@@ -41,6 +41,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "operator/comest_app.h"
 #include "operator/posbal_app.h"
 #include "apps/robot_key.h"
 #include "apps/wbc_fw.h"
@@ -163,6 +164,11 @@ static int setup_board(const args_t *a, const cb_scenario_t *sc)
     if (op_script_from_scenario(&g_fw.script, sc, err, sizeof err) != CB_OK ||
         posbal_app_from_scenario(sc, &bc.posbal, &bc.posbal_cfg, err, sizeof err) !=
             CB_OK) { /* "controller" (issue 14) */
+        fprintf(stderr, "cb_wbc_fw: scenario: %s\n", err);
+        rc = 2;
+    }
+    /* issue 26: the CoM / mass estimator ("com_estimator", off unless the scenario asks) */
+    if (rc == 0 && comest_app_from_scenario(sc, &bc.wbc.comest, err, sizeof err) != CB_OK) {
         fprintf(stderr, "cb_wbc_fw: scenario: %s\n", err);
         rc = 2;
     }
@@ -318,6 +324,7 @@ static int tick_once(cb_ls_t *ls, uint64_t tick, loop_t *L)
         L->overrun_busy = overrun_ticks; /* reported when it finishes */
     }
     posbal_app_log(b, now_us);
+    comest_app_log(now_us, &b->wbc, &b->out); /* issue 26: comest.csv (only when on) */
     wbc_fw_publish(now_us, L->seq++, (int32_t)(step_ns < INT32_MAX ? step_ns : INT32_MAX));
     if (L->joints_div > 0 && (L->seq - 1) % (uint32_t)L->joints_div == 0) {
         wbc_fw_publish_joints(ls, now_us, L->joints_seq++);
@@ -371,6 +378,7 @@ static int shutdown_run(cb_ls_t *ls, const loop_t *L, const args_t *a, int rc)
         }
     }
     wbc_fw_timing_write(a->run_dir);
+    comest_app_close();
     fprintf(stderr, "cb_wbc_fw: cpu_s=%.3f\n", cb_ls_cpu_s());
     fprintf(stderr,
             "cb_wbc_fw: stopped after %u cycles; LCM pushed %u dropped %u published %u; "
