@@ -267,18 +267,11 @@ static int foot_cop_inside(const wbc_kin_t *k, const double R_wb[9], const doubl
     return fabs(cf[0] - c[0]) <= 0.5 * sz[0] - margin && fabs(cf[1] - c[1]) <= 0.5 * sz[1] - margin;
 }
 
-void wbc_comest_update(wbc_comest_t *e, const wbc_comest_config_t *cfg, const wbc_kin_t *k,
-                       const double R_wb[9], const double org_w[3], const wbc_comest_in_t *in)
+/* The legs' load pins: finite, valid (board not lost), in range. */
+static uint32_t pins_invalid(const wbc_comest_in_t *in, int jl[CB_N_SOLES][WBC_COMEST_LEG_JOINTS],
+                             int legs_ok)
 {
-    const double dt = in->dt_s;
-    const double M0 = e->mass_model_kg;
     uint32_t now = 0;
-    int jl[CB_N_SOLES][WBC_COMEST_LEG_JOINTS];
-    int legs_ok = 1;
-    for (int s = 0; s < CB_N_SOLES; ++s) {
-        legs_ok &= leg_joints(s, jl[s]) == WBC_COMEST_LEG_JOINTS;
-    }
-    /* load pins of the legs: finite, valid (board not lost), in range */
     for (int s = 0; legs_ok && s < CB_N_SOLES; ++s) {
         for (int r = 0; r < WBC_COMEST_LEG_JOINTS; ++r) {
             const int j = jl[s][r];
@@ -288,18 +281,20 @@ void wbc_comest_update(wbc_comest_t *e, const wbc_comest_config_t *cfg, const wb
             }
         }
     }
-    /* a usable measurement carries at least half the model weight (not yet / no longer on
-     * the ground otherwise: the filters restart from the first loaded sample) */
-    int ok = legs_ok && !(now & WBC_COMEST_F_INVALID) &&
-             wbc_comest_measure(k, R_wb, org_w, in->tau_meas_Nm, &e->meas) &&
-             e->meas.F_tot_w[2] > 0.5 * M0 * CB_GRAVITY_M_S2;
+    return now;
+}
+
+/* The filters of one tick: specific force in the world (fast / slow), CoP, the LIPM term;
+ * out: |f| (fa), its horizontal departure from the slow mean (dax, day), the CoP jump. */
+static void filters_step(wbc_comest_t *e, const wbc_comest_config_t *cfg, const wbc_comest_in_t *in,
+                         const double R_wb[9], int ok, int standing, double out[4])
+{
+    const double dt = in->dt_s;
     const wbc_comest_meas_t *m = &e->meas;
-    const int standing = in->standing && ok;
-    /* filters: specific force in the world (fast / slow), CoP, torque tracking, residual */
     double f_w[3];
     cb_m3_mul_v(R_wb, in->accel_m_s2, f_w);
     const double a_fast = dt / (dt + 0.05), a_slow = dt / (dt + 1.0), a_cop = dt / (dt + 0.2);
-    const double a_trk = dt / (dt + 0.1), a_tau = dt / (dt + cfg->tau_s);
+    const double a_tau = dt / (dt + cfg->tau_s);
     if (!e->started || !standing) {
         for (int c = 0; c < 3; ++c) {
             e->acc_lp_w[c] = e->acc_slow_w[c] = f_w[c];
@@ -351,6 +346,20 @@ void wbc_comest_update(wbc_comest_t *e, const wbc_comest_config_t *cfg, const wb
         e->cop_lp_w[0] += a_cop * jx;
         e->cop_lp_w[1] += a_cop * jy;
     }
+    out[0] = fa;
+    out[1] = dax;
+    out[2] = day;
+    out[3] = cop_jump;
+}
+
+/* Torque tracking of the leg boards (command vs load pin), filtered: a board that does not
+ * follow its command makes the statics wrong. */
+static uint32_t track_faults(wbc_comest_t *e, const wbc_comest_config_t *cfg,
+                             const wbc_comest_in_t *in, int jl[CB_N_SOLES][WBC_COMEST_LEG_JOINTS],
+                             int standing)
+{
+    const double a_trk = in->dt_s / (in->dt_s + 0.1);
+    uint32_t now = 0;
     if (standing && e->tau_cmd_prev_valid) {
         for (int s = 0; s < CB_N_SOLES; ++s) {
             for (int r = 0; r < WBC_COMEST_LEG_JOINTS; ++r) {
@@ -363,7 +372,16 @@ void wbc_comest_update(wbc_comest_t *e, const wbc_comest_config_t *cfg, const wb
             }
         }
     }
-    /* quasi-static, from measured signals only (gate_bits: which gate failed, diagnostics) */
+    return now;
+}
+
+/* The quasi-static gates (bits of gate_bits: which gate failed, diagnostics). */
+static uint32_t gates_step(wbc_comest_t *e, const wbc_comest_config_t *cfg, const wbc_kin_t *k,
+                           const double R_wb[9], const double org_w[3], const wbc_comest_in_t *in,
+                           int ok, int standing, const double fv[4])
+{
+    const wbc_comest_meas_t *m = &e->meas;
+    const double fa = fv[0], dax = fv[1], day = fv[2], cop_jump = fv[3];
     uint32_t g = 0;
     g |= !standing ? 1u : 0u;
     g |= in->contact_key != e->contact_key ? 2u : 0u;
@@ -401,9 +419,16 @@ void wbc_comest_update(wbc_comest_t *e, const wbc_comest_config_t *cfg, const wb
     e->gate_val[2] = sqrt(dax * dax + day * day);
     e->gate_val[3] = dqm;
     e->gate_val[4] = cop_jump;
-    int qs = g == 0;
-    /* load-pin consistency, judged while quasi-static (dynamics break the statics) */
-    if (qs) {
+    return g;
+}
+
+/* Load-pin consistency, judged while quasi-static (dynamics break the statics). */
+static uint32_t static_faults(wbc_comest_t *e, const wbc_comest_config_t *cfg, double dt, double M0)
+{
+    const wbc_comest_meas_t *m = &e->meas;
+    const double a_trk = dt / (dt + 0.1);
+    uint32_t now = 0;
+    {
         for (int s = 0; s < CB_N_SOLES; ++s) {
             e->resid_lp_Nm[s] += a_trk * (m->resid_Nm[s] - e->resid_lp_Nm[s]);
             if (e->resid_lp_Nm[s] > cfg->resid_max_Nm) {
@@ -415,6 +440,35 @@ void wbc_comest_update(wbc_comest_t *e, const wbc_comest_config_t *cfg, const wb
         if (fh > cfg->fh_max_rel * Mg || fabs(m->F_tot_w[2] / Mg - 1.0) > cfg->fz_max_rel) {
             now |= WBC_COMEST_F_STATIC;
         }
+    }
+    return now;
+}
+
+void wbc_comest_update(wbc_comest_t *e, const wbc_comest_config_t *cfg, const wbc_kin_t *k,
+                       const double R_wb[9], const double org_w[3], const wbc_comest_in_t *in)
+{
+    const double dt = in->dt_s;
+    const double M0 = e->mass_model_kg;
+    int jl[CB_N_SOLES][WBC_COMEST_LEG_JOINTS];
+    int legs_ok = 1;
+    for (int s = 0; s < CB_N_SOLES; ++s) {
+        legs_ok &= leg_joints(s, jl[s]) == WBC_COMEST_LEG_JOINTS;
+    }
+    uint32_t now = pins_invalid(in, jl, legs_ok);
+    /* a usable measurement carries at least half the model weight (not yet / no longer on
+     * the ground otherwise: the filters restart from the first loaded sample) */
+    int ok = legs_ok && !(now & WBC_COMEST_F_INVALID) &&
+             wbc_comest_measure(k, R_wb, org_w, in->tau_meas_Nm, &e->meas) &&
+             e->meas.F_tot_w[2] > 0.5 * M0 * CB_GRAVITY_M_S2;
+    const wbc_comest_meas_t *m = &e->meas;
+    const int standing = in->standing && ok;
+    double fv[4];
+    filters_step(e, cfg, in, R_wb, ok, standing, fv);
+    now |= track_faults(e, cfg, in, jl, standing);
+    const uint32_t g = gates_step(e, cfg, k, R_wb, org_w, in, ok, standing, fv);
+    int qs = g == 0;
+    if (qs) {
+        now |= static_faults(e, cfg, dt, M0);
     }
     e->fault_now = now;
     if (now && in->standing) {
