@@ -25,6 +25,6 @@ def test_a_long_function_fails_and_is_measured(tmp_path):
         "int long_one(int x,\n             int y)\n{\n" + body + "    return x + y;\n}\n")
     r = run("--max", "150", str(tmp_path))
     assert r.returncode == 1
-#signature(2 lines) + {+160 + return +} = 165
+    # signature (2 lines) + { + 160 + return + } = 165
     assert "long_one is 165 lines (> 150)" in r.stderr
     assert "short_one" not in r.stderr

@@ -58,8 +58,7 @@ BAD = [
     [{"kind": "encoder_stuck", "t_s": 1, "joint": "r_elbw"}],
     [{"kind": "imu_dropout", "t_s": 1, "nan": True}],
     ["can_loss"],
-    {
-    "kind" : "can_loss"},
+    {"kind": "can_loss"},
     [{"kind": "wbc_die", "t_s": 1}] * 33,
 ]
 
@@ -70,25 +69,29 @@ def test_same_verdict_and_message_as_the_c_parser(tmp_path, fl):
     f = tmp_path / "s.json"
     f.write_text(json.dumps({"seed": 1, "faults": fl}))
     c = _c(["--check", str(f)])
-try : faults
-.validate(fl, "faults") py = None except ValueError as e : py = str(e) if c.returncode == 0
-    : assert py is None,
-                        py assert c.stdout.strip() == f "ok {len(fl)}" else
-    : msg = c.stdout.strip().removeprefix("error: ") assert py is not None,
-                        f "C rejects ({msg}), Python accepts"
-#the C message starts the Python one(which may add the known names); list - level
-#messages carry the list's name in front
-                        c_msg = msg.replace("'faults' must", "must") assert py.startswith(c_msg) or
-                                py == "faults: " + c_msg,
-                        (msg, py)
+    try:
+        faults.validate(fl, "faults")
+        py = None
+    except ValueError as e:
+        py = str(e)
+    if c.returncode == 0:
+        assert py is None, py
+        assert c.stdout.strip() == f"ok {len(fl)}"
+    else:
+        msg = c.stdout.strip().removeprefix("error: ")
+        assert py is not None, f"C rejects ({msg}), Python accepts"
+        # the C message starts the Python one (which may add the known names); list-level
+        # messages carry the list's name in front
+        c_msg = msg.replace("'faults' must", "must")
+        assert py.startswith(c_msg) or py == "faults: " + c_msg, (msg, py)
 
-                            def test_scenario_validation_names_the_bad_fault()
-    : s = json.loads(json.dumps(scenario.load("push_back"))) s["faults"] =
-          [
-              {"kind" : "can_loss", "t_s" : 1, "bus" : "r_leg"},
-              {"kind" : "loadcell_offset", "t_s" : 1, "joint" : "r_knee", "offset_N" : 1e9}
-          ] with pytest
-              .raises(scenario.ScenarioError,
-                      match = r "faults\[1\] \(loadcell_offset\): 'offset_N' = 1e\+09 outside")
-    : scenario.validate(s, "push_back") s["faults"] =
-              s["faults"][:1] scenario.validate(s, "push_back")
+
+def test_scenario_validation_names_the_bad_fault():
+    s = json.loads(json.dumps(scenario.load("push_back")))
+    s["faults"] = [{"kind": "can_loss", "t_s": 1, "bus": "r_leg"},
+                   {"kind": "loadcell_offset", "t_s": 1, "joint": "r_knee", "offset_N": 1e9}]
+    with pytest.raises(scenario.ScenarioError,
+                       match=r"faults\[1\] \(loadcell_offset\): 'offset_N' = 1e\+09 outside"):
+        scenario.validate(s, "push_back")
+    s["faults"] = s["faults"][:1]
+    scenario.validate(s, "push_back")

@@ -55,31 +55,24 @@ def test_bad_campaign_is_named(tmp_path):
 ])
 def test_bad_model_error_is_refused_by_runner_and_emulator(error, message, tmp_path):
     """The Python schema and the emulator's own parser (hil/apps/scenario_cfg.c) refuse the same
-    model_error, each naming the key;
-the emulator exits 2 before anything starts.""
-                                            "
-    import subprocess s = json.loads(json.dumps(scenario.load("push_back"))) s["model_error"] =
-    error with pytest.raises(scenario.ScenarioError, match = message)
-    : scenario.validate(s, "push_back") f =
-        tmp_path / "s.json" f.write_text(json.dumps(s)) if message == "valve_bandwith_scale"
-    : return #the C parser reads known keys only;
-unknown keys are the schema's job p =
-    subprocess
-            .run(
-                [
-                    os.path.join(ROOT, "build", "rel", "bin", "cbsim"), "--scenario", str(f),
-                    "--shm", "/cb_schema_test", "--run-dir", str(tmp_path)
-                ],
-                capture_output = True, text = True, timeout = 30) assert p.returncode == 2 and
-    message in p.stderr,
-                                  p.stderr
+    model_error, each naming the key; the emulator exits 2 before anything starts."""
+    import subprocess
+    s = json.loads(json.dumps(scenario.load("push_back")))
+    s["model_error"] = error
+    with pytest.raises(scenario.ScenarioError, match=message):
+        scenario.validate(s, "push_back")
+    f = tmp_path / "s.json"
+    f.write_text(json.dumps(s))
+    if message == "valve_bandwith_scale":
+        return  # the C parser reads known keys only; unknown keys are the schema's job
+    p = subprocess.run([os.path.join(ROOT, "build", "rel", "bin", "cbsim"), "--scenario", str(f),
+                        "--shm", "/cb_schema_test", "--run-dir", str(tmp_path)],
+                       capture_output=True, text=True, timeout=30)
+    assert p.returncode == 2 and message in p.stderr, p.stderr
 
-                                      def
-                                      test_model_error_in_range_is_valid()
-    : s = json.loads(json.dumps(scenario.load("push_back"))) s["model_error"] = {
-                                      "mass_scale" : 1.05,
-                                      "inertia_scale" : 0.8,
-                                      "com_offset_m" : [ 0.02, 0, 0 ],
-                                      "valve_bandwidth_scale" : 0.7,
-                                      "supply_MPa" : 17.0
-                                  } scenario.validate(s, "push_back")
+
+def test_model_error_in_range_is_valid():
+    s = json.loads(json.dumps(scenario.load("push_back")))
+    s["model_error"] = {"mass_scale": 1.05, "inertia_scale": 0.8, "com_offset_m": [0.02, 0, 0],
+                        "valve_bandwidth_scale": 0.7, "supply_MPa": 17.0}
+    scenario.validate(s, "push_back")
