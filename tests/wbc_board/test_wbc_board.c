@@ -1,0 +1,272 @@
+/* The portable WBC board (firmware/wbc_board) against a fake port: the detection times and
+ * reactions docs/faults.md promises, read off the frames the board sends and the reports it
+ * makes (not its internal state): a silent arm board is reported 2 ms after its first
+ * missing frame and leaves the WBC (velocity-mode damping) while actuating; a leg board lost
+ * for 10 ms starts DESCENT (every healthy board damps); the supply monitor scales the torque
+ * limits; a command without the robot key is refused before the mode machine. */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "wbc_board/wbc_board.h"
+
+/* ---- the fake port: a bus of stand-in boards, a frame log, a fault log ---- */
+#define MAX_RX 16
+static struct {
+    cb_can_frame_t rx[CB_CAN_N_BUSES][MAX_RX];
+    int64_t rx_t[CB_CAN_N_BUSES][MAX_RX];
+    int n_rx[CB_CAN_N_BUSES], rd[CB_CAN_N_BUSES];
+    cb_can_frame_t sent[CB_CAN_N_BUSES]; /* last command frame per bus */
+    int n_sent;
+    cb_board_wbc_fault_t fault[64];
+    int n_fault;
+} P;
+
+int cb_board_wbc_can_recv(int bus, cb_can_frame_t *f, int64_t *t_us)
+{
+    if (P.rd[bus] >= P.n_rx[bus]) {
+        return 0;
+    }
+    *f = P.rx[bus][P.rd[bus]];
+    *t_us = P.rx_t[bus][P.rd[bus]++];
+    return 1;
+}
+
+void cb_board_wbc_can_send(int bus, const cb_can_frame_t *f, int64_t now_us)
+{
+    (void)now_us;
+    P.sent[bus] = *f;
+    P.n_sent++;
+}
+
+void cb_board_wbc_sample(cb_board_wbc_sensors_t *s)
+{
+    memset(s, 0, sizeof *s);
+}
+
+void cb_board_wbc_fault(const cb_board_wbc_fault_t *f)
+{
+    if (P.n_fault < 64) {
+        P.fault[P.n_fault] = *f;
+        P.fault[P.n_fault].text = NULL; /* the strings live for the call only */
+        P.fault[P.n_fault].target_name = NULL;
+        P.n_fault++;
+    }
+}
+
+static wbc_board_t B;
+static const uint8_t KEY[CMD_AUTH_KEY_LEN] = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10};
+static const int64_t NONCE = 0x1234567;
+static uint8_t s_seq[CB_N_JOINTS];
+static int s_silent = -1; /* joint whose board stops answering */
+static double s_supply_Pa = CB_SUPPLY_PA;
+
+/* every board answers (state frame, OFF, at rest), except s_silent */
+static void boards_answer(int64_t now_us)
+{
+    memset(P.n_rx, 0, sizeof P.n_rx);
+    memset(P.rd, 0, sizeof P.rd);
+    for (int j = 0; j < CB_N_JOINTS; ++j) {
+        if (j == s_silent) {
+            continue;
+        }
+        cb_can_state_t st;
+        memset(&st, 0, sizeof st);
+        st.seq = s_seq[j]++;
+        st.mode = CB_CAN_MODE_OFF;
+        const int b = cb_can_bus_of_joint(j);
+        assert_int_equal(cb_can_encode_state(j, &st, &P.rx[b][P.n_rx[b]]), CB_OK);
+        P.rx_t[b][P.n_rx[b]++] = now_us - 100;
+    }
+}
+
+/* one 1 kHz tick of the board, in cb_wbc_fw's order */
+static void tick(int k, const cb_command_t *c)
+{
+    const int64_t now_us = (int64_t)k * CB_WBC_PERIOD_US;
+    boards_answer(now_us);
+    cb_board_wbc_sensors_t s;
+    memset(&s, 0, sizeof s);
+    s.accel_m_s2[2] = CB_GRAVITY_M_S2;
+    s.supply_Pa = s_supply_Pa;
+    wbc_board_sense(&B, now_us, k > 2, &s);
+    if (c != NULL) {
+        cmd_result_t r;
+        (void)wbc_board_command(&B, c, now_us, &r);
+    }
+    wbc_board_prepare(&B, now_us);
+    wbc_board_control(&B, now_us);
+    wbc_board_actuate(&B, now_us);
+}
+
+/* the mode joint j's board was sent in the last frame of its bus */
+static cb_can_joint_cmd_t sent_slot(int j)
+{
+    const int b = cb_can_bus_of_joint(j);
+    int bus = -1;
+    cb_can_cmd_t c;
+    assert_int_equal(cb_can_decode_cmd(&P.sent[b], &bus, &c, NULL), CB_OK);
+    assert_int_equal(bus, b);
+    return c.slot[cb_can_slot_of_joint(j)];
+}
+
+static int setup(void **state)
+{
+    (void)state;
+    memset(&P, 0, sizeof P);
+    memset(s_seq, 0, sizeof s_seq);
+    s_silent = -1;
+    s_supply_Pa = CB_SUPPLY_PA;
+    static wbc_board_config_t cfg;
+    memset(&cfg, 0, sizeof cfg);
+    wbc_config_default(&cfg.wbc);
+    posbal_config_default(&cfg.posbal_cfg);
+    cfg.key = KEY;
+    cfg.nonce = NONCE;
+    assert_int_equal(wbc_board_init(&B, &cfg), CB_OK);
+    return 0;
+}
+
+static cb_command_t gcomp(int64_t t_us, int signed_)
+{
+    cb_command_t c;
+    memset(&c, 0, sizeof c);
+    c.t_us = t_us;
+    c.seq = 1;
+    c.mode = CMD_MODE_GCOMP;
+    c.arm_key = CMD_ARM_KEY;
+    c.task_link[0] = c.task_link[1] = -1;
+    if (signed_) {
+        cmd_hmac_key_t k;
+        cmd_hmac_key(&k, KEY, CMD_AUTH_KEY_LEN);
+        cmd_auth_sign(&k, NONCE, &c);
+    }
+    return c;
+}
+
+static int count(int kind, int target)
+{
+    int n = 0;
+    for (int i = 0; i < P.n_fault; ++i) {
+        n += P.fault[i].kind == kind && P.fault[i].target == target;
+    }
+    return n;
+}
+
+static const cb_board_wbc_fault_t *first(int kind, int target)
+{
+    for (int i = 0; i < P.n_fault; ++i) {
+        if (P.fault[i].kind == kind && P.fault[i].target == target) {
+            return &P.fault[i];
+        }
+    }
+    return NULL;
+}
+
+static void test_every_board_answers_no_fault_one_frame_per_bus(void **state)
+{
+    (void)state;
+    for (int k = 0; k < 50; ++k) {
+        tick(k, NULL);
+    }
+    assert_int_equal(P.n_fault, 0);
+    assert_int_equal(P.n_sent, 50 * CB_CAN_N_BUSES);
+    assert_int_equal(sent_slot(CB_J_L_KNEE).mode, CB_CAN_MODE_OFF); /* IDLE */
+}
+
+static void test_unsigned_command_refused_before_the_mode_machine(void **state)
+{
+    (void)state;
+    tick(0, NULL);
+    const cb_command_t c = gcomp(CB_WBC_PERIOD_US, 0);
+    tick(1, &c);
+    assert_int_equal(cmd_sm_mode(&B.sm), CMD_MODE_IDLE);
+    assert_int_equal(B.sm.n_accepted, 0);
+}
+
+static void test_silent_arm_board_reported_2ms_after_and_damped(void **state)
+{
+    (void)state;
+    for (int k = 0; k < 20; ++k) {
+        const cb_command_t c = gcomp((int64_t)k * CB_WBC_PERIOD_US, 1);
+        tick(k, k == 5 ? &c : NULL);
+    }
+    assert_int_equal(cmd_sm_mode(&B.sm), CMD_MODE_GCOMP);
+    assert_int_equal(sent_slot(CB_J_R_ELBOW).mode, CB_CAN_MODE_TORQUE);
+    s_silent = CB_J_R_ELBOW; /* its last frame arrives at tick 19 */
+    for (int k = 20; k < 40; ++k) {
+        tick(k, NULL);
+    }
+    const cb_board_wbc_fault_t *f = first(CB_WBC_FAULT_BOARD_SILENT, CB_J_R_ELBOW);
+    assert_non_null(f);
+    assert_int_equal(f->t_us, 22 * CB_WBC_PERIOD_US); /* 3 frames missing */
+    assert_int_equal(f->latency_us, 2 * CB_WBC_PERIOD_US);
+    assert_int_equal(f->reaction, CB_WBC_REACTION_JOINT_INACTIVE);
+    assert_int_equal(sent_slot(CB_J_R_ELBOW).mode, CB_CAN_MODE_VELOCITY);
+    assert_int_equal(sent_slot(CB_J_L_KNEE).mode, CB_CAN_MODE_TORQUE); /* the others balance */
+    assert_int_equal(cmd_sm_mode(&B.sm), CMD_MODE_GCOMP);
+    s_silent = -1;
+    tick(40, NULL);
+    assert_int_equal(count(CB_WBC_FAULT_BOARD_RECOVERED, CB_J_R_ELBOW), 1);
+    assert_int_equal(sent_slot(CB_J_R_ELBOW).mode, CB_CAN_MODE_TORQUE);
+}
+
+static void test_leg_board_lost_10ms_starts_descent(void **state)
+{
+    (void)state;
+    for (int k = 0; k < 20; ++k) {
+        const cb_command_t c = gcomp((int64_t)k * CB_WBC_PERIOD_US, 1);
+        tick(k, k == 5 ? &c : NULL);
+    }
+    s_silent = CB_J_L_KNEE;
+    for (int k = 20; k < 32; ++k) {
+        tick(k, NULL);
+        assert_int_equal(cmd_sm_mode(&B.sm), CMD_MODE_GCOMP); /* held while confirming */
+    }
+    tick(32, NULL); /* lost (3 frames missing) at tick 22; 10 ms later */
+    assert_int_equal(cmd_sm_mode(&B.sm), CMD_MODE_DESCENT);
+    const cb_board_wbc_fault_t *f = first(CB_WBC_FAULT_BOARD_SILENT, CB_J_L_KNEE);
+    assert_non_null(f);
+    assert_int_equal(f->reaction, CB_WBC_REACTION_NONE); /* the first report: hold */
+    int descents = 0;
+    for (int i = 0; i < P.n_fault; ++i) {
+        descents += P.fault[i].reaction == CB_WBC_REACTION_DESCENT;
+    }
+    assert_int_equal(descents, 1);
+    tick(33, NULL);
+    assert_int_equal(sent_slot(CB_J_R_KNEE).mode, CB_CAN_MODE_VELOCITY); /* healthy: damps */
+    assert_true(sent_slot(CB_J_R_KNEE).dq_des_rad_s == 0.0f);
+}
+
+static void test_low_supply_scales_the_torque_limits(void **state)
+{
+    (void)state;
+    s_supply_Pa = 15.0e6;
+    for (int k = 0; k < 40; ++k) {
+        tick(k, NULL);
+    }
+    assert_int_equal(count(CB_WBC_FAULT_SUPPLY_LOW, -1), 1);
+    assert_true(fabs(B.tau_scale - 15.0e6 / CB_SUPPLY_PA) < 1e-6);
+    s_supply_Pa = CB_SUPPLY_PA;
+    for (int k = 40; k < 80; ++k) {
+        tick(k, NULL);
+    }
+    assert_int_equal(count(CB_WBC_FAULT_SUPPLY_OK, -1), 1);
+    assert_true(B.tau_scale == 1.0);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test_setup(test_every_board_answers_no_fault_one_frame_per_bus, setup),
+        cmocka_unit_test_setup(test_unsigned_command_refused_before_the_mode_machine, setup),
+        cmocka_unit_test_setup(test_silent_arm_board_reported_2ms_after_and_damped, setup),
+        cmocka_unit_test_setup(test_leg_board_lost_10ms_starts_descent, setup),
+        cmocka_unit_test_setup(test_low_supply_scales_the_torque_limits, setup),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
