@@ -39,7 +39,7 @@ def _alive(pid):
 
 
 def test_channel_names_match_c_header():
-    text = open(os.path.join(ROOT, "firmware", "port", "linux", "tlm_channels.h")).read()
+    text = open(os.path.join(ROOT, "firmware", "telemetry", "tlm_channels.h")).read()
     c = dict(re.findall(r'#define\s+TLM_CH_\w+\s+"(\w+)"\s*/\*\*<\s*cblcm\.(\w+)', text))
     assert c == {ch: cls.__name__ for ch, cls in cblog.CHANNELS.items()}
     assert re.search(r'TLM_DEFAULT_URL "tcpq://127.0.0.1:7700"', text)
