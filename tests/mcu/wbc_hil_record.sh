@@ -12,6 +12,7 @@ TICKS=${TICKS:-3000}
 make --no-print-directory -j2 hil >/dev/null
 dir=build/mcu/wbc_hil_record
 rm -rf "$dir"
+mkdir -p "$(dirname "$dir")"
 .venv/bin/python tools/hil/run.py --scenario push_back --short --no-plots --quiet --record-wbc \
   --run-dir "$dir" >"$dir.log" 2>&1 || { tail -20 "$dir.log"; exit 1; }
 python3 tests/mcu/wbc_hil_pack.py pack "$dir/wbc_in.bin" tests/mcu/wbc_hil_in.xz --ticks "$TICKS"
