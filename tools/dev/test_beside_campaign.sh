@@ -86,7 +86,10 @@ for r in $(seq "$ROUNDS"); do
   say "round $r/$ROUNDS: make test (log: $OUT/test-$r.log)"
   t=$(date +%s)
   set +e
-  (cd "$W/test" && CI=true make test) >"$OUT/test-$r.log" 2>&1
+  # in the background + wait: a TERM to this script is handled at once (bash runs a trap
+  # only after a foreground child ends), and cleanup stops the round
+  (cd "$W/test" && CI=true make test) >"$OUT/test-$r.log" 2>&1 &
+  wait $!
   rc=$?
   set -e
   dt=$(($(date +%s) - t))
