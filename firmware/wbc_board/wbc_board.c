@@ -272,6 +272,10 @@ void wbc_board_sense(wbc_board_t *b, int64_t now_us, int startup_done,
         now_us - b->hb_last_us > b->hb_timeout_us) {
         protective_stop(b, now_us, WBC_PSTOP_HEARTBEAT);
     }
+    for (int j = 0; j < CB_N_JOINTS; ++j) { /* load-pin torques (issue 26 estimator) */
+        b->in.tau_meas_Nm[j] = b->joint[j].st.tau_Nm;
+        b->in.tau_meas_valid[j] = (uint8_t)(b->joint[j].t_us >= 0 && !b->health[j].lost);
+    }
     update_supply(b, now_us, s->supply_Pa);
     check_assert(b, now_us);
     memcpy(b->in.gyro_rad_s, s->gyro_rad_s, sizeof b->in.gyro_rad_s);
