@@ -89,7 +89,9 @@ def session(tmp_path_factory):
                     m = make(attempt)
                     sent.append(name)
                     lc.publish("CB_CMD", m.encode())
-                    a, t_end = None, time.monotonic() + 1.5
+                    # wall-clock, from what was measured: at load 20+ on the 2-core machine the
+                    # hub delivered acks up to 8 s late (1.5 s failed 6 cases in make test-fresh)
+                    a, t_end = None, time.monotonic() + 10.0
                     while a is None and time.monotonic() < t_end:
                         a = next((x for x in got if x.seq == m.seq), None)
                         if a is None:
