@@ -316,7 +316,10 @@ static void board_result(const wbc_board_t *b, const cb_command_t *c, int accept
     r->n_accepted = b->sm.n_accepted;
     r->n_rejected = b->sm.n_rejected + (int32_t)b->auth.st.rejected;
     size_t i = 0;
-    for (; text[i] != '\0' && i < CMD_TEXT_LEN - 1; ++i) {
+    /* text is NUL-terminated: the loop stops there (cppcheck follows a shorter literal's
+     * call past its NUL) */
+    // cppcheck-suppress arrayIndexOutOfBoundsCond
+    for (; i < CMD_TEXT_LEN - 1 && text[i] != '\0'; ++i) {
         r->text[i] = text[i];
     }
     r->text[i] = '\0';
