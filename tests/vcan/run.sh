@@ -90,7 +90,7 @@ rm -rf "$OUT" && mkdir -p "$OUT"
 say "booting QEMU (TCG), $CYCLES cycles of traffic"
 t_boot=$(date +%s)
 set +e
-timeout "$TIMEOUT" qemu-system-x86_64 -m 512 -smp ${VCAN_SMP:-2} -display none -no-reboot -monitor none \
+timeout "$TIMEOUT" qemu-system-x86_64 -cpu max -m 512 -smp ${VCAN_SMP:-2} -display none -no-reboot -monitor none \
   -serial stdio -serial "file:$OUT/ttyS1.txt" \
   -kernel "$KDIR/boot/vmlinuz-$kver" -initrd "$W/initrd.gz" \
   -append "console=ttyS0 panic=-1 quiet loglevel=3 cb_cycles=$CYCLES" </dev/null >"$OUT/console.log" 2>&1
