@@ -26,6 +26,7 @@
 #include <mujoco/mujoco.h>
 
 #include "cbsim_hyd.h"
+#include "math/cb_math3.h"
 
 #define H_S CB_JOINT_DT_S
 #define MJ_MAX_CON 192
@@ -77,55 +78,6 @@ struct cbsim_mj {
 
 /* ---- small maths (as in cbsim.c) --------------------------------------------------------- */
 
-static void mat_mul(const double a[9], const double b[9], double r[9])
-{
-    for (int i = 0; i < 3; ++i) {
-        for (int j = 0; j < 3; ++j) {
-            r[3 * i + j] = a[3 * i] * b[j] + a[3 * i + 1] * b[3 + j] + a[3 * i + 2] * b[6 + j];
-        }
-    }
-}
-
-static void mat_vec(const double a[9], const double v[3], double r[3])
-{
-    for (int i = 0; i < 3; ++i) {
-        r[i] = a[3 * i] * v[0] + a[3 * i + 1] * v[1] + a[3 * i + 2] * v[2];
-    }
-}
-
-static void mat_tvec(const double a[9], const double v[3], double r[3])
-{
-    for (int i = 0; i < 3; ++i) {
-        r[i] = a[i] * v[0] + a[3 + i] * v[1] + a[6 + i] * v[2];
-    }
-}
-
-static void cross3(const double a[3], const double b[3], double r[3])
-{
-    r[0] = a[1] * b[2] - a[2] * b[1];
-    r[1] = a[2] * b[0] - a[0] * b[2];
-    r[2] = a[0] * b[1] - a[1] * b[0];
-}
-
-static double norm3(const double v[3])
-{
-    return sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-}
-
-static void axis_angle(const double u[3], double q, double r[9])
-{
-    double c = cos(q), s = sin(q), v = 1.0 - c;
-    r[0] = c + u[0] * u[0] * v;
-    r[1] = u[0] * u[1] * v - u[2] * s;
-    r[2] = u[0] * u[2] * v + u[1] * s;
-    r[3] = u[1] * u[0] * v + u[2] * s;
-    r[4] = c + u[1] * u[1] * v;
-    r[5] = u[1] * u[2] * v - u[0] * s;
-    r[6] = u[2] * u[0] * v - u[1] * s;
-    r[7] = u[2] * u[1] * v + u[0] * s;
-    r[8] = c + u[2] * u[2] * v;
-}
-
 /* the noise generator of cbsim.c (splitmix64 + Box-Muller), the same seed derivation */
 static uint64_t rng_next(uint64_t *s)
 {
@@ -167,9 +119,9 @@ static void link_frames(const double *q, const double R0[9], const double p0[3],
         const cb_joint_desc_t *j = &cb_joints[k];
         int a = j->parent_link, c = j->child_link;
         double rq[9], o[3];
-        axis_angle(j->axis, q[k], rq);
-        mat_mul(R[a], rq, R[c]);
-        mat_vec(R[a], j->origin_m, o);
+        cb_rot_axis_angle(j->axis, q[k], rq);
+        cb_m3_mul(R[a], rq, R[c]);
+        cb_m3_mul_v(R[a], j->origin_m, o);
         for (int i = 0; i < 3; ++i) {
             p[c][i] = p[a][i] + o[i];
         }
@@ -207,7 +159,7 @@ static double sole_clearance(const cbsim_ground_cfg_t *g, double R[CB_N_LINKS][9
                                 sd->center_m[1] + 0.5 * iy * sd->size_m[1],
                                 sd->center_m[2] - 0.5 * sd->size_m[2]};
                 double pw[3];
-                mat_vec(R[sd->link], pl, pw);
+                cb_m3_mul_v(R[sd->link], pl, pw);
                 for (int i = 0; i < 3; ++i) {
                     pw[i] += o[sd->link][i];
                 }
@@ -385,7 +337,7 @@ static cb_status_t configure_model(struct cbsim_mj *p)
             m->geom_pos[3 * p->block + i] = gr->block_center_w[i];
         }
         set_quat_axis(m->geom_quat + 4 * p->block, 0, 0, 1, gr->block_yaw_rad);
-        m->geom_rbound[p->block] = 0.5 * norm3(gr->block_size_m);
+        m->geom_rbound[p->block] = 0.5 * cb_v3_norm(gr->block_size_m);
         m->geom_aabb[6 * p->block + 3] = 0.5 * gr->block_size_m[0];
         m->geom_aabb[6 * p->block + 4] = 0.5 * gr->block_size_m[1];
         m->geom_aabb[6 * p->block + 5] = 0.5 * gr->block_size_m[2];
@@ -401,7 +353,7 @@ static void link_point_w(const struct cbsim_mj *p, int l, const double pl[3], do
     const mjData *d = p->d;
     int b = p->bid[l];
     double r[3];
-    mat_vec(d->xmat + 9 * b, pl, r);
+    cb_m3_mul_v(d->xmat + 9 * b, pl, r);
     for (int i = 0; i < 3; ++i) {
         pw[i] = d->xpos[3 * b + i] + r[i];
     }
@@ -409,7 +361,7 @@ static void link_point_w(const struct cbsim_mj *p, int l, const double pl[3], do
         mjtNum v6[6];
         mj_objectVelocity(p->m, d, mjOBJ_XBODY, b, v6, 0); /* (omega, v) at the frame origin */
         double wr[3];
-        cross3(v6, r, wr);
+        cb_v3_cross(v6, r, wr);
         for (int i = 0; i < 3; ++i) {
             vw[i] = v6[3 + i] + wr[i];
         }
@@ -441,7 +393,7 @@ static void read_contacts(struct cbsim_mj *p)
         mj_contactForce(m, d, i, f6); /* contact frame: normal, tangent 1, tangent 2 */
         mj_con_t *r = &p->con[p->n_con++];
         double fw[3];
-        mat_tvec(c->frame, f6, fw); /* world force of geom[0] on geom[1] */
+        cb_m3t_mul_v(c->frame, f6, fw); /* world force of geom[0] on geom[1] */
         for (int k = 0; k < 3; ++k) {
             r->pos[k] = c->pos[k];
             r->normal[k] = sgn * c->frame[k];
@@ -475,7 +427,7 @@ static void fill_truth(struct cbsim_mj *p)
         mj_objectVelocity(m, d, mjOBJ_XBODY, b0, v6, 0);
         memcpy(t->base_omega_w, v6, sizeof t->base_omega_w);
     }
-    mat_tvec(t->base_R_w, t->base_omega_w, t->base_omega_b);
+    cb_m3t_mul_v(t->base_R_w, t->base_omega_w, t->base_omega_b);
     for (int k = 0; k < CB_N_JOINTS; ++k) {
         t->q_rad[k] = d->qpos[p->qadr[k]];
         t->dq_rad_s[k] = d->qvel[p->dadr[k]];
@@ -493,7 +445,7 @@ static void fill_truth(struct cbsim_mj *p)
         mjtNum v6[6];
         mj_objectVelocity(m, d, mjOBJ_BODY, b, v6, 0); /* at the CoM, world axes */
         double wi[3];
-        mat_tvec(d->ximat + 9 * b, v6, wi); /* omega in the principal inertia frame */
+        cb_m3t_mul_v(d->ximat + 9 * b, v6, wi); /* omega in the principal inertia frame */
         const mjtNum *I = m->body_inertia + 3 * b;
         M += mass;
         for (int i = 0; i < 3; ++i) {
@@ -534,7 +486,7 @@ static void fill_truth(struct cbsim_mj *p)
                 sole_acc[s][i] += fn * r->pos[i];
             }
             sole_fn[s] += fn;
-            cross3(r->pos, r->force, mo);
+            cb_v3_cross(r->pos, r->force, mo);
             for (int i = 0; i < 3; ++i) {
                 sole_mo[s][i] += mo[i];
             }
@@ -542,15 +494,15 @@ static void fill_truth(struct cbsim_mj *p)
             for (int i = 0; i < 3; ++i) {
                 dd[i] = r->pos[i] - lo[i];
             }
-            mat_tvec(d->xmat + 9 * p->bid[link], dd, pl);
+            cb_m3t_mul_v(d->xmat + 9 * p->bid[link], dd, pl);
             for (int k = 0; k < CB_N_CONTACTS; ++k) {
                 if (cb_contacts[k].link != link) {
                     continue;
                 }
                 double e[3] = {pl[0] - cb_contacts[k].pos_m[0], pl[1] - cb_contacts[k].pos_m[1],
                                pl[2] - cb_contacts[k].pos_m[2]};
-                if (norm3(e) < best) {
-                    best = norm3(e);
+                if (cb_v3_norm(e) < best) {
+                    best = cb_v3_norm(e);
                     corner = k;
                 }
             }
@@ -584,12 +536,12 @@ static void fill_truth(struct cbsim_mj *p)
         t->sole_x_w[s][1] = Rs[3];
         t->sole_x_w[s][2] = Rs[6];
         double cxf[3], mc[3];
-        cross3(t->sole_center_w[s], t->sole_force_w[s], cxf);
+        cb_v3_cross(t->sole_center_w[s], t->sole_force_w[s], cxf);
         for (int i = 0; i < 3; ++i) {
             mc[i] = sole_mo[s][i] - cxf[i];
         }
-        mat_tvec(Rs, t->sole_force_w[s], t->sole_ft_force_s_N[s]);
-        mat_tvec(Rs, mc, t->sole_ft_moment_s_Nm[s]);
+        cb_m3t_mul_v(Rs, t->sole_force_w[s], t->sole_ft_force_s_N[s]);
+        cb_m3t_mul_v(Rs, mc, t->sole_ft_moment_s_Nm[s]);
     }
     for (int s = 0; s < CB_N_SOLES; ++s) {
         t->sole_in_contact[s] = sole_fn[s] > 0.0;
@@ -678,7 +630,7 @@ static void fill_sensors(struct cbsim_mj *p)
     }
     double sf_w[3] = {p->imu_acc_w[0], p->imu_acc_w[1], p->imu_acc_w[2] + CB_GRAVITY_M_S2};
     double sf_b[3];
-    mat_tvec(t->base_R_w, sf_w, sf_b);
+    cb_m3t_mul_v(t->base_R_w, sf_w, sf_b);
     for (int i = 0; i < 3; ++i) {
         double g = t->base_omega_b[i] + sc->gyro_bias_rad_s[i];
         double a = sf_b[i] + sc->acc_bias_m_s2[i];
@@ -901,7 +853,7 @@ static void add_force_at(struct cbsim_mj *p, int link, const double f[3], const 
     double r[3] = {x[0] - p->d->xipos[3 * b], x[1] - p->d->xipos[3 * b + 1],
                    x[2] - p->d->xipos[3 * b + 2]};
     double tq[3];
-    cross3(r, f, tq);
+    cb_v3_cross(r, f, tq);
     for (int i = 0; i < 3; ++i) {
         xf[i] += f[i];
         xf[3 + i] += tq[i];
