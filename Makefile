@@ -201,19 +201,16 @@ setup-test: $(STAMP_TEST)
 # pytest: tests/viz opens the 3-D replay in headless chromium; tests/command builds for and
 # runs on the bare-metal images (arm-none-eabi-gcc, qemu-system-arm)
 PYTEST_SETS := viz mcu
-# Real-time tests over the Java LCM hub that still flake under load are behind their own target
-# (make test-live) until the hub dependency is removed (docs/dev/fresh.md "Under load"):
-# - tests/hil/test_stop_flood_live.py (issue 21's stop/heartbeat/flood): at load 10-24 the hub
-#   delivered acks 8 s late and its resends ran out (docs/faults.md);
-# - tests/hil/test_live_push.py: in a make test at load 5 the WBC dropped 5273 of 10504
-#   telemetry messages behind the stalled hub and 257 published ones never reached lcm.log.
-PYTEST_LATER := tests/hil/test_stop_flood_live.py tests/hil/test_live_push.py
 pytest: all $(foreach x,$(PYTEST_SETS),build/.setup-$(x)-stamp)
-	@bash tools/run_pytest.sh tests $(addprefix --ignore=,$(PYTEST_LATER))
+	@bash tools/run_pytest.sh tests
+# The real-time tests alone (live push, live command, stop/heartbeat/flood): quick to rerun
+# after a change to the hub, the command path or the telemetry. They are in make test too
+# since the hub became cb_lcm_hub (docs/lcm.md "The hub").
+PYTEST_LIVE := tests/hil/test_stop_flood_live.py tests/hil/test_live_push.py
 .PHONY: test-live test-live-stop
 test-live-stop: test-live
 test-live: all
-	@bash tools/run_pytest.sh $(PYTEST_LATER)
+	@bash tools/run_pytest.sh $(PYTEST_LIVE)
 
 test: $(STAMP_SETUP) $(STAMP_TEST)
 	$(MAKE) --no-print-directory VARIANT=rel all

@@ -1,7 +1,7 @@
 """The stop and flood holes closed (issue 21 section 4), end to end on a running WBC: a
 python-lcm client (signing with Python's hmac, independent of the firmware's C) on a private
-LCM hub (tcpq://127.0.0.1, loopback) drives the interactive scenario (real time, 20 s, the
-operator heartbeat required: operator.heartbeat_timeout_s = 0.5) and
+LCM hub (tcpq://127.0.0.1, loopback) drives the interactive scenario (real time, the operator
+heartbeat required: operator.heartbeat_timeout_s = 0.5) and
 
   * sends unsigned plain stops: each is a protective stop, the WBC stays in BALANCE, a signed
     command without arm_key is refused (CMD_REJ_PSTOP), one signed re-arm restores control;
@@ -9,11 +9,15 @@ operator heartbeat required: operator.heartbeat_timeout_s = 0.5) and
   * floods CB_CMD with forged commands (bounded: 3000) with a signed command every 300: each
     signed one is applied, or refused as shed with an ack saying so and applied on a resend;
   * and the robot stays up the whole run, judged on the emulator's truth.bin.
+The session runs until the script is done and then ends it with Ctrl-C, as an operator does
+(`make hil run SCENARIO=interactive`): on a loaded machine the run is slower than real time
+(RTF 0.44 at load 12), and a fixed simulated length ended it before the script did.
 Bounded in count and time; nothing but loopback."""
 import hashlib
 import hmac
 import json
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -49,7 +53,7 @@ def _session(tmp):
     os.write(fd, (key.hex() + "\n").encode())
     os.close(fd)
     scen = json.loads(open(os.path.join(ROOT, "hil", "scenarios", "interactive.json")).read())
-    scen.update({"short_duration_s": 20.0, "operator": {"heartbeat_timeout_s": 0.5}})
+    scen.update({"operator": {"heartbeat_timeout_s": 0.5}})
     sp = tmp / "interactive_stop_flood.json"
     sp.write_text(json.dumps(scen))
     d = tmp / "run"
@@ -58,7 +62,7 @@ def _session(tmp):
     with cbhub.Hub() as hub:
         proc = subprocess.Popen(
             [sys.executable, os.path.join(ROOT, "tools", "hil", "run.py"), "--scenario", str(sp),
-             "--short", "--realtime", "--isolated", "--run-dir", str(d), "--quiet",
+             "--realtime", "--isolated", "--run-dir", str(d), "--quiet",
              "--no-plots", "--lcm-url", hub.url], stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT, text=True, env=env)
         try:
@@ -189,6 +193,7 @@ def _session(tmp):
             pump(1.0)  # the hub may deliver late: collect the acks still under way
             res["all_acks"] = list(acks)
             res["mode_end"] = clock["mode"]
+            proc.send_signal(signal.SIGINT)  # end the interactive session (summary follows)
             out, _ = proc.communicate(timeout=300)
         finally:
             if proc.poll() is None:

@@ -1,5 +1,5 @@
-"""End to end over a real LCM hub on loopback: Java TCPService (liblcm-java 1.3.1) started and
-stopped by the test on a free port, C publisher (liblcm 1.3.1, cb_tlm_demo: telemetry ring +
+"""End to end over a real LCM hub on loopback: cb_lcm_hub (the project's tcpq hub,
+docs/lcm.md) started and stopped by the test on a free port, C publisher (liblcm 1.3.1, cb_tlm_demo: telemetry ring +
 command state machine), Python client (lcm 1.5.3) sending commands and reading acks, and
 lcm-logger (liblcm-bin 1.3.1) recording a log that cblog decodes with the generated types."""
 import math

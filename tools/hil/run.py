@@ -31,7 +31,6 @@ from cbtools.hil import shm_segments
 from cbtools.hil import supervisor as sup
 
 BIN = os.path.join(ROOT, "build", os.environ.get("VARIANT", "rel"), "bin")
-LCM_JAR = "/usr/share/java/lcm.jar"
 
 
 def parse_args(argv):
@@ -82,8 +81,8 @@ def start_lcm(su, run_dir, url):
         if port == 7700 and not _port_free(7700):
             port = sup.free_port()
         url = f"tcpq://127.0.0.1:{port}"
-        su.start("lcm-hub", ["java", "-Djava.net.preferIPv4Stack=true", "-cp", LCM_JAR,
-                             "lcm.lcm.TCPService", str(port)])
+        from cbtools.lcm import cbhub
+        su.start("lcm-hub", cbhub.hub_command(port))
         _wait_port(port, su, timeout=15)
     env["LCM_DEFAULT_URL"] = url
     logger = shutil.which("lcm-logger")

@@ -1,6 +1,9 @@
-"""Start/stop the LCM TCP hub (Java lcm.lcm.TCPService) and lcm-logger for a CB run.
+"""Start/stop the LCM TCP hub and lcm-logger for a CB run.
 
-Loopback only: the hub listens on 127.0.0.1 clients use tcpq://127.0.0.1:PORT.
+The hub is the project's cb_lcm_hub (tools/lcm/cb_lcm_hub.c: LCM's tcpq protocol, a relay
+that never waits on a slow reader); CB_LCM_HUB=java selects LCM's own lcm.lcm.TCPService
+instead, whose relay writes synchronously to every reader (docs/lcm.md "The hub").
+Loopback only: the hub listens on 127.0.0.1, clients use tcpq://127.0.0.1:PORT.
 
 Python API (tests, run scripts):
 
@@ -36,8 +39,24 @@ import time
 from typing import Optional
 
 LCM_JAR = "/usr/share/java/lcm.jar"
+ROOT = os.path.abspath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
 LCM_LOGGER = "lcm-logger"
 PROBE_CHANNEL = "CB_LOG_PROBE"
+
+
+def hub_command(port: int) -> list:
+    """The hub's command line: cb_lcm_hub from this tree's build, or (CB_LCM_HUB=java) LCM's
+    Java TCPService."""
+    kind = os.environ.get("CB_LCM_HUB", "cb")
+    if kind == "java":
+        return ["java", "-Xmx64m", "-Djava.net.preferIPv4Stack=true", "-cp", LCM_JAR,
+                "lcm.lcm.TCPService", str(port)]
+    if kind != "cb":
+        raise RuntimeError(f"CB_LCM_HUB must be 'cb' or 'java', not {kind!r}")
+    exe = os.path.join(ROOT, "build", os.environ.get("VARIANT", "rel"), "bin", "cb_lcm_hub")
+    if not os.access(exe, os.X_OK):
+        raise RuntimeError(f"{exe} is not built: run `make` (or CB_LCM_HUB=java for LCM's hub)")
+    return [exe, str(port)]
 
 
 def free_port() -> int:
@@ -95,7 +114,7 @@ def _kill_group(proc_or_pgid, first_sig, timeout=5.0):
 
 
 class Hub:
-    """The Java TCP hub on 127.0.0.1:port (port None = a free one)."""
+    """The LCM TCP hub on 127.0.0.1:port (port None = a free one); hub_command() says which."""
 
     def __init__(self, port: Optional[int] = None, out_path: Optional[str] = None,
                  tie_to_parent: bool = True):
@@ -110,8 +129,7 @@ class Hub:
             raise RuntimeError(f"port {self.port} already in use on 127.0.0.1")
         out = open(self.out_path, "wb") if self.out_path else subprocess.DEVNULL
         self.proc = subprocess.Popen(
-            ["java", "-Xmx64m", "-Djava.net.preferIPv4Stack=true", "-cp", LCM_JAR,
-             "lcm.lcm.TCPService", str(self.port)],
+            hub_command(self.port),
             stdin=subprocess.DEVNULL, stdout=out, stderr=subprocess.STDOUT,
             start_new_session=True, preexec_fn=_die_with_parent if self.tie else None)
         if out is not subprocess.DEVNULL:

@@ -24,3 +24,7 @@ $(call objs,tools/lcm/tlm_demo.c tools/lcm/bench_tlm_push.c): $(LCM_C_HDRS)
 TLM_LIBS := cbtelemetry cbcommand cbmath cblcmtypes cbmodel cbcommon
 $(eval $(call add_prog,cb_tlm_demo,tools/lcm/tlm_demo.c,$(TLM_LIBS),$(LCM_LDLIBS)))
 $(eval $(call add_prog,bench_tlm_push,tools/lcm/bench_tlm_push.c,$(TLM_LIBS),$(LCM_LDLIBS)))
+
+# ---- the tcpq hub ---------------------------------------------------------------------------
+# cb_lcm_hub replaces lcm.lcm.TCPService for every run and test (why: its header comment).
+$(eval $(call add_prog,cb_lcm_hub,tools/lcm/cb_lcm_hub.c,,))
