@@ -14,7 +14,9 @@
 #     read by python-can and decoded with cantools (tools/can/check_trace.py --realtime), bus
 #     load per bus (tools/can/busload.py).
 #
-# Env: VCAN_CYCLES (default 1000 = 1 s of 1 kHz traffic), VCAN_TIMEOUT_S (default 480: under load the HIL stage in TCG QEMU took up to 223 s of the old 240).
+# Env: VCAN_CYCLES (default 1000 = 1 s of 1 kHz traffic), VCAN_TIMEOUT_S (default 1800, a guard
+# against a hung guest only: at load 12 the HIL stage alone took 313 s in TCG QEMU, and the
+# whole guest run passed 480 s, the old limit; 163 s idle).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 ROOT=$PWD
@@ -22,7 +24,7 @@ W=$ROOT/build/vcan
 CACHE=$W/cache
 OUT=$W/out
 CYCLES=${VCAN_CYCLES:-1000}
-TIMEOUT=${VCAN_TIMEOUT_S:-480}
+TIMEOUT=${VCAN_TIMEOUT_S:-1800}
 PY=$ROOT/.venv/bin/python
 say() { printf 'test-vcan: %s\n' "$*"; }
 t_start=$(date +%s)
