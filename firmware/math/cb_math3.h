@@ -101,4 +101,51 @@ static inline void cb_rot_axis_angle(const double u[3], double angle, double R[9
     R[8] = c + u[2] * u[2] * v;
 }
 
+/** C = A B^T (C may be A or B) */
+static inline void cb_m3_mul_t(const double A[9], const double B[9], double C[9])
+{
+    double T[9];
+    for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j < 3; ++j) {
+            T[3 * i + j] =
+                A[3 * i] * B[3 * j] + A[3 * i + 1] * B[3 * j + 1] + A[3 * i + 2] * B[3 * j + 2];
+        }
+    }
+    memcpy(C, T, sizeof T);
+}
+
+/** Log map of a rotation matrix: the rotation vector w = angle * axis, angle in [0, pi], with
+ *  R = exp([w]x) (Rodrigues). angle = atan2(|v|, (tr R - 1) / 2) from the skew part v
+ *  (v = sin(angle) axis) is well conditioned up to about 3 rad; beyond, the axis comes from
+ *  the symmetric part (R + R^T) / 2 = cos(angle) I + (1 - cos(angle)) u u^T, its sign from v. */
+static inline void cb_m3_log(const double R[9], double w[3])
+{
+    const double v[3] = {0.5 * (R[7] - R[5]), 0.5 * (R[2] - R[6]), 0.5 * (R[3] - R[1])};
+    const double s = cb_v3_norm(v);
+    double c = 0.5 * (R[0] + R[4] + R[8] - 1.0);
+    c = c > 1.0 ? 1.0 : (c < -1.0 ? -1.0 : c);
+    const double angle = atan2(s, c);
+    if (angle < 3.0) {
+        /* angle / sin(angle), its series below 1e-4 rad (relative error < 1e-17) */
+        const double k = angle < 1e-4 ? 1.0 + angle * angle / 6.0 : angle / s;
+        w[0] = k * v[0];
+        w[1] = k * v[1];
+        w[2] = k * v[2];
+        return;
+    }
+    const double d[3] = {R[0], R[4], R[8]};
+    const int i = d[0] >= d[1] && d[0] >= d[2] ? 0 : (d[1] >= d[2] ? 1 : 2);
+    double u[3];
+    const double ui = sqrt((d[i] - c) / (1.0 - c)); /* >= 1/sqrt(3) for the largest */
+    for (int j = 0; j < 3; ++j) {
+        u[j] = j == i ? ui : 0.5 * (R[3 * i + j] + R[3 * j + i]) / ((1.0 - c) * ui);
+    }
+    if (cb_v3_dot(u, v) < 0.0) {
+        u[0] = -u[0], u[1] = -u[1], u[2] = -u[2];
+    }
+    w[0] = angle * u[0];
+    w[1] = angle * u[1];
+    w[2] = angle * u[2];
+}
+
 #endif /* CB_MATH3_H */

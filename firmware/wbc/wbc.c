@@ -405,6 +405,9 @@ typedef struct {
     double pc_b[CB_MAX_CONTACTS + CB_MAX_TASKS][3];
     int nt;
     double ft_sum[3], mt_com[3];
+    /* §III-C orientation tasks: links and moments m̄_F (world) of the active ones */
+    int nto, link_o[CB_MAX_TASKS];
+    double m_o[CB_MAX_TASKS][3];
     /* P2-P3 */
     double f_u[3], f_P[3];
     int comp35;
@@ -733,6 +736,43 @@ static void tasks_33(const wbc_t *self, const wbc_input_t *in, wbc_output_t *out
     }
 }
 
+/* §III-C orientation tasks "implemented similarly to (33)" (wbc.h wbc_orient_task_cmd_t):
+ * e_F = log(R_F R̄_F^T), m̄_F = -K_PO e_F - K_DO (ω_F - ω̄_F) + m_ff (world); their moment joins
+ * the task moment about the CoM that (35) balances. */
+static void tasks_orient(wbc_t *self, const wbc_input_t *in, step_t *s)
+{
+    const wbc_kin_t *k = &self->kin;
+    s->nto = 0;
+    memset(self->orient_err_rad, 0, sizeof self->orient_err_rad);
+    memset(self->orient_m_Nm, 0, sizeof self->orient_m_Nm);
+    if (in->cmd.mode == WBC_MODE_IDLE) {
+        return;
+    }
+    for (int t = 0; t < CB_MAX_TASKS; ++t) {
+        const wbc_orient_task_cmd_t *oc = &self->orient_task[t];
+        if (!oc->active) {
+            continue;
+        }
+        const int link = self->cfg.task[t].link;
+        double R[9], Rt[9], E[9], e[3], w[3];
+        cb_m3_mul(s->R_wb, k->R_b[link], R);
+        cb_quat_to_R(oc->target_quat_w, Rt); /* normalised by wbc_set_orient_task */
+        cb_m3_mul_t(R, Rt, E);
+        cb_m3_log(E, e);
+        cb_m3_mul_v(s->R_wb, k->w_b_rad_s[link], w);
+        double *m = s->m_o[s->nto];
+        for (int i = 0; i < 3; ++i) {
+            m[i] = -oc->kp_Nm_rad[i] * e[i] - oc->kd_Nm_s_rad[i] * (w[i] - oc->target_w_rad_s[i]) +
+                   oc->ff_moment_w_Nm[i];
+            s->mt_com[i] += m[i];
+            self->orient_err_rad[t][i] = e[i];
+            self->orient_m_Nm[t][i] = m[i];
+        }
+        s->link_o[s->nto] = link;
+        ++s->nto;
+    }
+}
+
 /* Hung mode (supplementary video 1): base fixed, tau_j = -(gravity torque of the subtree)
  * + J^T f̄_F with absolute Jacobians. */
 static void gcomp_hung(wbc_t *self, wbc_output_t *out, step_t *s)
@@ -743,6 +783,9 @@ static void gcomp_hung(wbc_t *self, wbc_output_t *out, step_t *s)
         const int n = s->cs.n;
         wbc_kin_jtf(&self->kin, s->R_wb, s->nt, s->link_c + n, (const double(*)[3])(s->pc_b + n),
                     (const double(*)[3])(s->f + n), 0, 1, s->tau);
+    }
+    if (s->nto > 0) {
+        wbc_kin_jtm(&self->kin, s->R_wb, s->nto, s->link_o, (const double(*)[3])s->m_o, 1, s->tau);
     }
     memcpy(out->base_moment_Nm, s->tau, sizeof out->base_moment_Nm);
 }
@@ -778,7 +821,7 @@ static void p2_com_force(const wbc_t *self, const wbc_input_t *in, wbc_output_t 
 static void p3_gaf(const wbc_t *self, const wbc_input_t *in, step_t *s)
 {
     const double Mg[3] = {0.0, 0.0, -ctl_mass(self) * CB_GRAVITY_M_S2};
-    s->comp35 = (in->cmd.flags & WBC_CMD_TASK_GAF_COMP) && s->nt > 0;
+    s->comp35 = (in->cmd.flags & WBC_CMD_TASK_GAF_COMP) && s->nt + s->nto > 0;
     for (int i = 0; i < 3; ++i) {
         s->f_P[i] = Mg[i] - s->f_u[i] - (s->comp35 ? s->ft_sum[i] : 0.0);
     }
@@ -892,6 +935,9 @@ static void moment_yaw_36_41(const wbc_t *self, const wbc_input_t *in, wbc_outpu
             double dy = out->task_w_m[t][1] - out->cop_w_m[1];
             T_cop -= dx * out->f_F_N[t][1] - dy * out->f_F_N[t][0];
         }
+        for (int t = 0; t < s->nto; ++t) { /* (41) for the orientation tasks' moments */
+            T_cop -= s->m_o[t][2];
+        }
     }
     out->T_z_Nm = T_cop;
     s->T_cop = T_cop;
@@ -984,8 +1030,12 @@ static void p6_torques(wbc_t *self, const wbc_input_t *in, wbc_output_t *out, st
     /* the contact and task points in one O(n) pass: J_S^T f_S + J_F^T f_F */
     wbc_kin_jtf(k, s->R_wb, n + nt, s->link_c, (const double(*)[3])s->pc_b,
                 (const double(*)[3])s->f, 1, 0, s->tau);
+    if (s->nto > 0) { /* §III-C orientation tasks: tau += J_w^T m̄_F */
+        wbc_kin_jtm(k, s->R_wb, s->nto, s->link_o, (const double(*)[3])s->m_o, 1, s->tau);
+    }
     memcpy(out->base_moment_Nm, s->tau, sizeof out->base_moment_Nm);
-    if ((cmd->flags & WBC_CMD_TASK_NO_BALANCE) && nt > 0 && cmd->mode == WBC_MODE_BALANCE) {
+    if ((cmd->flags & WBC_CMD_TASK_NO_BALANCE) && nt + s->nto > 0 &&
+        cmd->mode == WBC_MODE_BALANCE) {
         const double z_P = s->z_P, mFx = s->mFx, mFy = s->mFy;
         int weight = (cmd->flags & WBC_CMD_HORIZ_WEIGHT_NORMAL) != 0;
         double fg_P[3], tau_g[WBC_NDOF];
@@ -1003,8 +1053,11 @@ static void p6_torques(wbc_t *self, const wbc_input_t *in, wbc_output_t *out, st
             CB_OK) {
             wbc_kin_jtf(k, s->R_wb, n + nt, s->link_c, (const double(*)[3])s->pc_b,
                         (const double(*)[3])s->f, 1, 0, tau_g);
+            if (s->nto > 0) {
+                wbc_kin_jtm(k, s->R_wb, s->nto, s->link_o, (const double(*)[3])s->m_o, 1, tau_g);
+            }
             for (int t = 0; t < CB_MAX_TASKS; ++t) {
-                if (!cmd->task[t].active) {
+                if (!cmd->task[t].active && !self->orient_task[t].active) {
                     continue;
                 }
                 for (int j = 0; j < CB_N_JOINTS; ++j) {
@@ -1081,6 +1134,9 @@ cb_status_t wbc_step(wbc_t *self, const wbc_input_t *in, wbc_output_t *out)
     }
     p4_contacts(self, in, out, &s);
     tasks_33(self, in, out, &s);
+    tasks_orient(self, in, &s);
+    memcpy(self->R_wb_last, s.R_wb, sizeof self->R_wb_last);
+    self->R_wb_valid = 1;
     memset(s.tau, 0, sizeof s.tau);
     if (cmd->mode == WBC_MODE_IDLE) {
         out->mode = WBC_MODE_IDLE;
@@ -1116,4 +1172,47 @@ cb_status_t wbc_step(wbc_t *self, const wbc_input_t *in, wbc_output_t *out)
         self->comest.fuz_prev_N = st == CB_OK ? out->f_u_N[2] : 0.0;
     }
     return st;
+}
+
+cb_status_t wbc_set_orient_task(wbc_t *self, int t, const wbc_orient_task_cmd_t *cmd)
+{
+    if (self == NULL || cmd == NULL || t < 0 || t >= CB_MAX_TASKS) {
+        return CB_ERR_ARG;
+    }
+    if (!cmd->active) {
+        memset(&self->orient_task[t], 0, sizeof self->orient_task[t]);
+        return CB_OK;
+    }
+    if (!all_finite(cmd->target_quat_w, 4) || !all_finite(cmd->target_w_rad_s, 3) ||
+        !all_finite(cmd->kp_Nm_rad, 3) || !all_finite(cmd->kd_Nm_s_rad, 3) ||
+        !all_finite(cmd->ff_moment_w_Nm, 3)) {
+        return CB_ERR_NAN;
+    }
+    const double *q = cmd->target_quat_w;
+    const double qn = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+    int ok = qn >= 0.9 && qn <= 1.1 && cb_v3_norm(cmd->target_w_rad_s) <= WBC_ORIENT_RATE_MAX &&
+             cb_v3_norm(cmd->ff_moment_w_Nm) <= WBC_ORIENT_FF_MAX;
+    for (int i = 0; i < 3; ++i) {
+        ok = ok && cmd->kp_Nm_rad[i] >= 0.0 && cmd->kp_Nm_rad[i] <= WBC_ORIENT_GAIN_MAX &&
+             cmd->kd_Nm_s_rad[i] >= 0.0 && cmd->kd_Nm_s_rad[i] <= WBC_ORIENT_GAIN_MAX;
+    }
+    if (!ok) {
+        return CB_ERR_RANGE;
+    }
+    wbc_orient_task_cmd_t c = *cmd;
+    c.active = 1;
+    for (int i = 0; i < 4; ++i) {
+        c.target_quat_w[i] = q[i] / qn;
+    }
+    self->orient_task[t] = c;
+    return CB_OK;
+}
+
+int wbc_link_orientation_w(const wbc_t *self, int link, double R[9])
+{
+    if (self == NULL || R == NULL || link < 0 || link >= CB_N_LINKS || !self->R_wb_valid) {
+        return 0;
+    }
+    cb_m3_mul(self->R_wb_last, self->kin.R_b[link], R);
+    return 1;
 }

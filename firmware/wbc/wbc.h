@@ -150,6 +150,38 @@ typedef struct {
     uint8_t com_relative;
 } wbc_task_cmd_t;
 
+/**
+ * Orientation task of a task slot's link (§III-C: "orientation control for swinging legs or
+ * hands can be implemented similarly to (33)"): the PD law of (33) on the rotation vector of
+ * the orientation error gives a task moment, mapped to the joints as (34) by the angular
+ * Jacobian of the link:
+ *   e_F = log(R_F R̄_F^T)   (R_F = exp([e_F]x) R̄_F; world vector, Σ_W)
+ *   m̄_F = -K_PO e_F - K_DO (ω_F - ω̄_F) + m_ff,   τ_o = J_ωF^T m̄_F
+ * m̄_F is an applied moment in the sense of f̄_F (robot -> environment). It is compensated
+ * like (35) (WBC_CMD_TASK_GAF_COMP: its moment about the CoM is balanced by the ZMP, as the
+ * paper's "subtract the contact forces caused by the orientation control ... as in (35)"),
+ * enters (41) with WBC_CMD_YAW_SWING_COMP, and WBC_CMD_TASK_NO_BALANCE treats its limb as a
+ * task limb. It acts on cfg.task[t].link and is independent of the slot's position task.
+ *
+ * Set with wbc_set_orient_task(), beside the input rather than in it: wbc_input_t keeps its
+ * layout (golden vectors, the MCU replay transfer cm_wbc_replay.h), so a replayed input does
+ * not carry the orientation tasks.
+ */
+typedef struct {
+    uint8_t active;
+    double target_quat_w[4]; /**< R̄_F, link -> Σ_W, (w, x, y, z); |q| in [0.9, 1.1], normalised */
+    double target_w_rad_s[3]; /**< ω̄_F, Σ_W */
+    double kp_Nm_rad[3],
+        kd_Nm_s_rad[3];       /**< K_PO, K_DO per Σ_W axis, in [0, WBC_ORIENT_GAIN_MAX] */
+    double ff_moment_w_Nm[3]; /**< feed-forward applied moment added to m̄_F */
+} wbc_orient_task_cmd_t;
+
+/** Upper bound on an orientation-task gain (N m/rad and N m s/rad). */
+#define WBC_ORIENT_GAIN_MAX 1000.0
+/** Upper bound on |ω̄_F| (rad/s) and |m_ff| (N m) of an orientation task. */
+#define WBC_ORIENT_RATE_MAX 20.0
+#define WBC_ORIENT_FF_MAX 200.0
+
 /** Command part of the input. wbc_input_default() fills it from the config. */
 typedef struct {
     wbc_mode_t mode;
@@ -237,6 +269,12 @@ typedef struct {
     uint8_t task_limb[CB_MAX_TASKS][CB_N_JOINTS];
     double work_inertia[WBC_KIN_INV_INERTIA_WORK]; /* scratch of (8)-(9) */
     wbc_comest_t comest; /* issue 26: CoM offset / mass estimate (cfg.comest) */
+    /* §III-C orientation tasks (wbc_set_orient_task) and what the last step made of them */
+    wbc_orient_task_cmd_t orient_task[CB_MAX_TASKS];
+    double orient_err_rad[CB_MAX_TASKS][3]; /* e_F of the last step (0 when inactive) */
+    double orient_m_Nm[CB_MAX_TASKS][3];    /* m̄_F of the last step */
+    double R_wb_last[9];                    /* Σ_W attitude of the base at the last step */
+    int R_wb_valid;
 } wbc_t;
 
 /** Fills cfg with the defaults (CB model, §III-D gains; see docs/wbc.md). */
@@ -263,5 +301,19 @@ void wbc_input_default(wbc_input_t *in, const wbc_config_t *cfg);
  *  - CB_ERR_RANGE: CoM height in Σ_W below cfg.min_com_height_m (31 undefined) -> damping.
  */
 cb_status_t wbc_step(wbc_t *self, const wbc_input_t *in, wbc_output_t *out);
+
+/**
+ * Sets (or, active = 0, clears) the orientation task of task slot t (wbc_orient_task_cmd_t).
+ * CB_ERR_ARG: NULL, t out of range; CB_ERR_NAN: a NaN/Inf; CB_ERR_RANGE: a gain outside
+ * [0, WBC_ORIENT_GAIN_MAX], |q| outside [0.9, 1.1], |ω̄_F| > WBC_ORIENT_RATE_MAX or
+ * |m_ff| > WBC_ORIENT_FF_MAX. On an error nothing changes (the previous task stays).
+ */
+cb_status_t wbc_set_orient_task(wbc_t *self, int t, const wbc_orient_task_cmd_t *cmd);
+
+/**
+ * Orientation of `link` in Σ_W at the last successful step (R, link -> Σ_W, row-major): the
+ * reference an orientation target is usually made from. 0 before any step, else 1.
+ */
+int wbc_link_orientation_w(const wbc_t *self, int link, double R[9]);
 
 #endif /* WBC_H */

@@ -268,6 +268,24 @@ void wbc_kin_jacobian(const wbc_kin_t *k, const double R_wb[9], int link, const 
     }
 }
 
+void wbc_kin_jtm(const wbc_kin_t *k, const double R_wb[9], int n, const int link[],
+                 const double m_w_Nm[][3], int accumulate, double tau_out[WBC_NDOF])
+{
+    if (!accumulate) {
+        memset(tau_out, 0, sizeof(double) * WBC_NDOF);
+    }
+    for (int i = 0; i < n; ++i) {
+        double m_b[3];
+        cb_m3t_mul_v(R_wb, m_w_Nm[i], m_b);
+        tau_out[0] += m_w_Nm[i][0];
+        tau_out[1] += m_w_Nm[i][1];
+        tau_out[2] += m_w_Nm[i][2];
+        for (int l = link[i]; l > 0; l = cb_joints[l - 1].parent_link) {
+            tau_out[3 + l - 1] += cb_v3_dot(k->a_b[l - 1], m_b);
+        }
+    }
+}
+
 void wbc_kin_jtf(const wbc_kin_t *k, const double R_wb[9], int n, const int link[],
                  const double p_b_m[][3], const double f_w_N[][3], int com_relative, int accumulate,
                  double tau_out[WBC_NDOF])

@@ -80,6 +80,17 @@ void wbc_kin_jtf(const wbc_kin_t *k, const double R_wb[9], int n, const int link
                  const double p_b_m[][3], const double f_w_N[][3], int com_relative, int accumulate,
                  double tau_out[WBC_NDOF]);
 
+/**
+ * tau = sum_i J_wi^T m_i for pure moments m_w_Nm[i] (world) on links link[i]: the angular
+ * Jacobian of a link (its angular velocity = omega_w + sum of the axes of the joints on its
+ * path times their rates), transposed. Rows 0..2 (base attitude, world) get sum m_i, joint j
+ * gets a_j . m_i (base frame) for every link it moves. A pure moment has no net force, so the
+ * CoM-relative and base-relative Jacobians give the same product. O(n depth). Adds to tau_out
+ * if accumulate != 0, else overwrites (as wbc_kin_jtf).
+ */
+void wbc_kin_jtm(const wbc_kin_t *k, const double R_wb[9], int n, const int link[],
+                 const double m_w_Nm[][3], int accumulate, double tau_out[WBC_NDOF]);
+
 /** Adds -(gravity torque of each joint's subtree) to tau_out (G-comp with the base fixed,
  *  = com-relative J^T (M g) restricted to the joints). g_w is gravity in the world frame. */
 void wbc_kin_gravity_comp(const wbc_kin_t *k, const double R_wb[9], const double g_w_m_s2[3],

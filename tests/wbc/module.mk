@@ -3,6 +3,7 @@ $(eval $(call add_test,test_wbc_kin,tests/wbc/test_wbc_kin.c tests/wbc/wbc_inert
 $(eval $(call add_cxx_test,test_wbc_dist_eigen,tests/wbc/test_wbc_dist_eigen.cpp,cbwbc cbmath cbmodel cbcommon,))
 $(eval $(call add_test,test_wbc_ctrl,tests/wbc/test_wbc_ctrl.c,cbwbc cbmath cbmodel cbcommon,))
 $(eval $(call add_test,test_posbal,tests/wbc/test_posbal.c,cbwbc cbmath cbmodel cbcommon,))
+$(eval $(call add_test,test_wbc_orient,tests/wbc/test_wbc_orient.c,cbwbc cbmath cbmodel cbcommon,))
 $(eval $(call add_test,test_wbc_comest,tests/wbc/test_wbc_comest.c,cbwbc cbmath cbmodel cbcommon,))
 # Benchmarks (make bench): wbc_step timing + heap allocation count (malloc wrapped by ld).
 $(eval $(call add_prog,bench_wbc,tests/wbc/bench_wbc.c,cbwbc cbmath cbmodel cbcommon,-Xlinker --wrap=malloc -Xlinker --wrap=calloc -Xlinker --wrap=realloc -Xlinker --wrap=free))
