@@ -99,6 +99,46 @@ static void script_task_targets(wbc_board_t *b, int64_t now_us)
     }
 }
 
+/* §III-C orientation tasks of the scenario ("orient_tasks", docs/scenarios.md): the target is
+ * R̄_F = E(t) R_0, R_0 the link's orientation in Σ_W at the controller's last step when the
+ * task starts, E and ω̄_F from the script. Set beside the board's input (wbc_set_orient_task);
+ * off whenever the board does not actuate. HIL-only, like the above. */
+static struct {
+    int have_ref;
+    double R0[9];
+} g_orient[CB_MAX_TASKS];
+
+static void script_orient_targets(wbc_board_t *b, int64_t now_us)
+{
+    for (int t = 0; t < CB_MAX_TASKS; ++t) {
+        double E[9], w[3], kp = 0.0, kd = 0.0;
+        int64_t t0 = 0;
+        wbc_orient_task_cmd_t oc;
+        memset(&oc, 0, sizeof oc);
+        const int on = wbc_board_actuating(b) &&
+                       op_script_orient_target(&g_fw.script, t, now_us, E, w, &kp, &kd, &t0);
+        if (on && !g_orient[t].have_ref) {
+            g_orient[t].have_ref =
+                wbc_link_orientation_w(&b->wbc, b->wbc.cfg.task[t].link, g_orient[t].R0);
+        }
+        if (on && g_orient[t].have_ref) {
+            double Rt[9];
+            cb_m3_mul(E, g_orient[t].R0, Rt);
+            cb_R_to_quat(Rt, oc.target_quat_w);
+            oc.active = 1;
+            for (int k = 0; k < 3; ++k) {
+                oc.kp_Nm_rad[k] = kp;
+                oc.kd_Nm_s_rad[k] = kd;
+                oc.target_w_rad_s[k] = w[k];
+            }
+        }
+        if (wbc_set_orient_task(&b->wbc, t, &oc) != CB_OK) { /* validated at load: not reached */
+            fprintf(stderr, "cb_wbc_fw: orientation task %d refused at t=%.4f s\n", t,
+                    now_us * 1e-6);
+        }
+    }
+}
+
 static int parse_args(int argc, char **argv, args_t *a)
 {
     memset(a, 0, sizeof *a);
@@ -301,6 +341,7 @@ static int tick_once(cb_ls_t *ls, uint64_t tick, loop_t *L)
     }
     wbc_board_prepare(b, now_us);
     script_task_targets(b, now_us);
+    script_orient_targets(b, now_us);
     if (wbc_board_actuating(b)) {
         op_script_joint_targets(&g_fw.script, now_us, b->in.q_rad, b->traj_active, b->traj_q,
                                 b->traj_dq);

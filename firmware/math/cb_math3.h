@@ -148,4 +148,28 @@ static inline void cb_m3_log(const double R[9], double w[3])
     w[2] = angle * u[2];
 }
 
+/** Unit quaternion (w, x, y, z), w >= 0, of a rotation matrix R (v_outer = R v_inner), the
+ *  inverse of cb_quat_to_R: Shepperd's method (the largest of w, x, y, z first, so no
+ *  division by a small number). */
+static inline void cb_R_to_quat(const double R[9], double q[4])
+{
+    const double tr = R[0] + R[4] + R[8];
+    double w, x, y, z;
+    if (tr >= R[0] && tr >= R[4] && tr >= R[8]) {
+        const double r = sqrt(1.0 + tr), f = 0.5 / r;
+        w = 0.5 * r, x = (R[7] - R[5]) * f, y = (R[2] - R[6]) * f, z = (R[3] - R[1]) * f;
+    } else if (R[0] >= R[4] && R[0] >= R[8]) {
+        const double r = sqrt(1.0 + R[0] - R[4] - R[8]), f = 0.5 / r;
+        x = 0.5 * r, w = (R[7] - R[5]) * f, y = (R[1] + R[3]) * f, z = (R[2] + R[6]) * f;
+    } else if (R[4] >= R[8]) {
+        const double r = sqrt(1.0 + R[4] - R[0] - R[8]), f = 0.5 / r;
+        y = 0.5 * r, w = (R[2] - R[6]) * f, x = (R[1] + R[3]) * f, z = (R[5] + R[7]) * f;
+    } else {
+        const double r = sqrt(1.0 + R[8] - R[0] - R[4]), f = 0.5 / r;
+        z = 0.5 * r, w = (R[3] - R[1]) * f, x = (R[2] + R[6]) * f, y = (R[5] + R[7]) * f;
+    }
+    const double sgn = w < 0.0 ? -1.0 : 1.0;
+    q[0] = sgn * w, q[1] = sgn * x, q[2] = sgn * y, q[3] = sgn * z;
+}
+
 #endif /* CB_MATH3_H */

@@ -2,6 +2,8 @@
  * start; this is the HIL port of the operator console, not control code. */
 #include "operator/operator_script.h"
 
+#include "math/cb_math3.h"
+
 #include <cjson/cJSON.h>
 #include <math.h>
 #include <stdio.h>
@@ -345,6 +347,117 @@ static cb_status_t parse_paper_keys(op_script_t *tmp, const cJSON *root, cb_stat
     return st;
 }
 
+/* §III-C orientation tasks: "orient_tasks": [{"frame", "t_s", "kp_Nm_rad", "kd_Nm_s_rad",
+ * "step_rad", "step_t_s", "sine_axis", "sine_amplitude_rad", "sine_freq_hz", "sine_t_s",
+ * "sine_t_stop_s"}], every value checked (a NaN or out-of-range one refuses the file). */
+static cb_status_t parse_orient_tasks(op_script_t *tmp, const cJSON *root, cb_status_t st,
+                                      char *err, int err_len)
+{
+    const cJSON *it = NULL;
+    const cJSON *arr = cJSON_GetObjectItemCaseSensitive(root, "orient_tasks");
+    if (arr != NULL && st == CB_OK && !cJSON_IsArray(arr)) {
+        snprintf(err, (size_t)err_len, "orient_tasks must be an array");
+        return CB_ERR_RANGE;
+    }
+    cJSON_ArrayForEach(it, arr)
+    {
+        if (st != CB_OK) {
+            break;
+        }
+        const int n = tmp->n_orient;
+        const int slot =
+            task_slot(cJSON_GetStringValue(cJSON_GetObjectItemCaseSensitive(it, "frame")));
+        int dup = 0;
+        for (int i = 0; i < n; ++i) {
+            dup |= tmp->orient[i].task == slot;
+        }
+        double step[3] = {0.0, 0.0, 0.0}, axis[3] = {0.0, 0.0, 1.0};
+        int typed = 1; /* every key present is a number (a string is not a default) */
+        static const char *const keys[] = {"t_s",      "kp_Nm_rad",          "kd_Nm_s_rad",
+                                           "step_t_s", "sine_amplitude_rad", "sine_freq_hz",
+                                           "sine_t_s", "sine_t_stop_s"};
+        for (int k = 0; k < 8; ++k) {
+            const cJSON *v = cJSON_GetObjectItemCaseSensitive(it, keys[k]);
+            typed &= v == NULL || (cJSON_IsNumber(v) && isfinite(v->valuedouble));
+        }
+        const double t0 = num(it, "t_s", NAN), kp = num(it, "kp_Nm_rad", NAN);
+        const double kd = num(it, "kd_Nm_s_rad", NAN), t_step = num(it, "step_t_s", t0);
+        const double amp = num(it, "sine_amplitude_rad", 0.0), f = num(it, "sine_freq_hz", 0.0);
+        const double ts0 = num(it, "sine_t_s", t0), ts1 = num(it, "sine_t_stop_s", OP_MAX_TIME_S);
+        const int vs = vec3(it, "step_rad", step), va = vec3(it, "sine_axis", axis);
+        const double an = sqrt(axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]);
+        const double sn = sqrt(step[0] * step[0] + step[1] * step[1] + step[2] * step[2]);
+        const int ok = typed && n < CB_MAX_TASKS && slot >= 0 && !dup && vs >= 0 && va >= 0 &&
+                       t0 >= 0.0 && t0 <= OP_MAX_TIME_S && kp >= 0.0 && kp <= WBC_ORIENT_GAIN_MAX &&
+                       kd >= 0.0 && kd <= WBC_ORIENT_GAIN_MAX && t_step >= t0 &&
+                       t_step <= OP_MAX_TIME_S && sn <= 1.5 && an > 0.1 && an < 10.0 &&
+                       amp >= 0.0 && amp <= 1.0 && f >= 0.0 && f <= OP_MAX_FREQ_HZ &&
+                       amp * 2.0 * M_PI * f <= WBC_ORIENT_RATE_MAX && ts0 >= t0 && ts1 > ts0 &&
+                       ts1 <= OP_MAX_TIME_S;
+        if (!ok) {
+            snprintf(err, (size_t)err_len,
+                     "orient_tasks[%d]: needs a task frame (once), t_s in [0, %g], kp_Nm_rad and "
+                     "kd_Nm_s_rad in [0, %g]; optional step_rad (|.| <= 1.5 rad) from step_t_s "
+                     ">= t_s, sine_axis (nonzero), sine_amplitude_rad in [0, 1], sine_freq_hz "
+                     ">= 0 with amplitude * 2 pi f <= %g rad/s, t_s <= sine_t_s < sine_t_stop_s",
+                     n, OP_MAX_TIME_S, WBC_ORIENT_GAIN_MAX, WBC_ORIENT_RATE_MAX);
+            st = CB_ERR_RANGE;
+            break;
+        }
+        tmp->orient[n].task = slot;
+        tmp->orient[n].t0_us = llround(t0 * 1e6);
+        tmp->orient[n].kp = kp;
+        tmp->orient[n].kd = kd;
+        memcpy(tmp->orient[n].step_rad, step, sizeof step);
+        tmp->orient[n].step_us = llround(t_step * 1e6);
+        for (int k = 0; k < 3; ++k) {
+            tmp->orient[n].axis[k] = axis[k] / an;
+        }
+        tmp->orient[n].amp_rad = amp;
+        tmp->orient[n].freq_hz = f;
+        tmp->orient[n].sine_t0_us = llround(ts0 * 1e6);
+        tmp->orient[n].sine_t1_us = llround(ts1 * 1e6);
+        tmp->n_orient++;
+    }
+    return st;
+}
+
+int op_script_orient_target(const op_script_t *s, int t, int64_t now_us, double E[9], double w_w[3],
+                            double *kp, double *kd, int64_t *t0_us)
+{
+    for (int i = 0; i < s->n_orient; ++i) {
+        if (s->orient[i].task != t || now_us < s->orient[i].t0_us) {
+            continue;
+        }
+        const double *st = s->orient[i].step_rad, *u = s->orient[i].axis;
+        double Es[9], Ew[9];
+        const double sn = now_us >= s->orient[i].step_us ? cb_v3_norm(st) : 0.0;
+        if (sn > 0.0) {
+            const double us[3] = {st[0] / sn, st[1] / sn, st[2] / sn};
+            cb_rot_axis_angle(us, sn, Es);
+        } else {
+            cb_rot_axis_angle(u, 0.0, Es);
+        }
+        double th = 0.0, dth = 0.0;
+        if (now_us >= s->orient[i].sine_t0_us && now_us < s->orient[i].sine_t1_us) {
+            const double w = 2.0 * M_PI * s->orient[i].freq_hz;
+            const double tt = (double)(now_us - s->orient[i].sine_t0_us) * 1e-6;
+            th = s->orient[i].amp_rad * sin(w * tt);
+            dth = s->orient[i].amp_rad * w * cos(w * tt);
+        }
+        cb_rot_axis_angle(u, th, Ew);
+        cb_m3_mul(Ew, Es, E); /* exp(sine) exp(step): ω̄ = axis dθ/dt exactly */
+        for (int k = 0; k < 3; ++k) {
+            w_w[k] = u[k] * dth;
+        }
+        *kp = s->orient[i].kp;
+        *kd = s->orient[i].kd;
+        *t0_us = s->orient[i].t0_us;
+        return 1;
+    }
+    return 0;
+}
+
 cb_status_t op_script_from_scenario(op_script_t *s, const cb_scenario_t *sc, char *err, int err_len)
 {
     memset(s, 0, sizeof *s);
@@ -361,6 +474,7 @@ cb_status_t op_script_from_scenario(op_script_t *s, const cb_scenario_t *sc, cha
     st = parse_flags(&tmp, root, st, err, err_len);
     st = parse_weights_gains(&tmp, root, st, err, err_len);
     st = parse_paper_keys(&tmp, root, st, err, err_len);
+    st = parse_orient_tasks(&tmp, root, st, err, err_len);
     if (st == CB_OK) {
         *s = tmp;
     }

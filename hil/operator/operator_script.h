@@ -79,6 +79,18 @@ typedef struct {
         int half_sine;        /**< profile */
         double force_w_N[3];  /**< peak force on the robot, world */
     } known[OP_MAX_TRAJ];
+    /* §III-C orientation tasks ("orient_tasks"), one per task slot at most */
+    int n_orient;
+    struct {
+        int task;           /**< task slot whose link is oriented */
+        int64_t t0_us;      /**< start: the target is the link's orientation then ... */
+        double kp, kd;      /**< K_PO, K_DO (all three world axes) */
+        double step_rad[3]; /**< ... rotated by this rotation vector (world) from step_us */
+        int64_t step_us;
+        double axis[3]; /**< then by A sin(2 pi f (t - t_sine)) about this unit axis */
+        double amp_rad, freq_hz;
+        int64_t sine_t0_us, sine_t1_us;
+    } orient[CB_MAX_TASKS];
 } op_script_t;
 
 /** The timeline of a parsed scenario (cb_scenario.h; no scenario: the empty script). Same
@@ -112,5 +124,12 @@ int op_script_task_velocity(const op_script_t *s, int t, const double pos_w[3], 
 /** §IV-C: the known external force on task slot t at now_us ("known_forces", world, on the
  *  robot); 0 when none is known. */
 void op_script_known_force(const op_script_t *s, int t, int64_t now_us, double f_w[3]);
+
+/** §III-C orientation task of slot t at now_us ("orient_tasks", docs/scenarios.md): 0 if none is
+ *  on; else 1 with E = exp(sine) exp(step) (world rotation, row-major) that the caller applies
+ *  to the link orientation R_0 captured at the task's start (target R̄_F = E R_0), w_w the
+ *  target angular velocity ω̄_F (world, analytic), kp / kd the gains, *t0_us the start. */
+int op_script_orient_target(const op_script_t *s, int t, int64_t now_us, double E[9], double w_w[3],
+                            double *kp, double *kd, int64_t *t0_us);
 
 #endif /* OPERATOR_SCRIPT_H */

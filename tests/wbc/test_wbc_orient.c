@@ -111,6 +111,13 @@ static void test_log_map_inverts_rodrigues(void **state)
             double R[9], w[3];
             cb_rot_axis_angle(u, angles[a], R);
             cb_m3_log(R, w);
+            double q[4], R2[9]; /* cb_R_to_quat inverts cb_quat_to_R on every branch */
+            cb_R_to_quat(R, q);
+            cb_quat_to_R(q, R2);
+            assert_true(q[0] >= 0.0);
+            for (int i = 0; i < 9; ++i) {
+                assert_near(R2[i], R[i], 1e-14);
+            }
             for (int i = 0; i < 3; ++i) { /* 1e-7 rad: sqrt(eps) at the pi branch */
                 assert_near(w[i], angles[a] * u[i], 1e-7);
             }

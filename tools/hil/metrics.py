@@ -702,6 +702,92 @@ def c_arm_moves(r, crit, m, rep):
 
 
 #: pass-block key -> (check name, function). A key present in "pass" names the criterion.
+def _orient_target_E(o, t):
+    """exp(sine) exp(step) of an "orient_tasks" entry at times t (n,) -> (n, 3, 3), Σ_W; the
+    same composition as hil/operator/operator_script.c op_script_orient_target."""
+    from scipy.spatial.transform import Rotation
+    t = np.asarray(t, float)
+    step = np.array(o.get("step_rad", [0.0, 0.0, 0.0]), float)
+    rs = np.where((t >= o.get("step_t_s", o["t_s"]))[:, None], step[None, :], 0.0)
+    ax = np.array(o.get("sine_axis", [0.0, 0.0, 1.0]), float)
+    ax = ax / np.linalg.norm(ax)
+    ts0, ts1 = o.get("sine_t_s", o["t_s"]), o.get("sine_t_stop_s", 1e9)
+    th = np.where((t >= ts0) & (t < ts1),
+                  o.get("sine_amplitude_rad", 0.0) * np.sin(2 * np.pi * o.get("sine_freq_hz", 0.0) * (t - ts0)),
+                  0.0)
+    return (Rotation.from_rotvec(th[:, None] * ax[None, :]) * Rotation.from_rotvec(rs)).as_matrix()
+
+
+def orient_error(r, what="orient_tracks", stride=5):
+    """§III-C orientation task, on truth: the true orientation error |log(R R̄^T)| (rad) of the
+    first "orient_tasks" entry's link, every `stride`-th WBC tick from the task's start. R: the
+    link's true orientation (Pinocchio forward kinematics of the true base pose and joint
+    angles); R̄ = E(t) R(t0) with the scenario's E (operator_script.c), applied in Σ_W (the
+    true feet heading at t0). Returns (t, err (n,), err_vec (n, 3) world)."""
+    from scipy.spatial.transform import Rotation
+    ots = r.s.get("orient_tasks", [])
+    if not ots:
+        raise Unevaluable(f"{what}: the scenario has no orient_tasks")
+    o = ots[0]
+    tw = r.tw
+    sel = np.nonzero(tw >= o["t_s"])[0][::stride]
+    if len(sel) < 10:
+        raise Unevaluable(f"{what}: the run ends before the orientation task starts "
+                          f"({o['t_s']:g} s)")
+    from cbtools.hil.replay import ACTUATORS, Kin
+    frames = {f["name"]: f["link"] for f in json.load(open(ACTUATORS))["frames"]}
+    link = frames[o["frame"]]
+    kin = Kin()
+    fid = kin.model.getFrameId(link)
+    idx = r.idx()[sel]
+    tr = r.truth
+    Rs = np.empty((len(sel), 3, 3))
+    for n, i in enumerate(idx):
+        kin.update(kin.config(tr["base_pos_w"][i], tr["base_quat_w"][i], tr["q_rad"][i]))
+        Rs[n] = kin.data.oMf[fid].rotation
+    _, psi = r.frame()
+    c, s_ = np.cos(psi[sel[0]]), np.sin(psi[sel[0]])
+    Rz = np.array([[c, -s_, 0.0], [s_, c, 0.0], [0.0, 0.0, 1.0]])
+    E = _orient_target_E(o, tw[sel])
+    Rt = Rz @ E @ Rz.T @ Rs[0]
+    ev = Rotation.from_matrix(Rs @ np.transpose(Rt, (0, 2, 1))).as_rotvec()
+    return tw[sel], np.linalg.norm(ev, axis=1), ev
+
+
+def c_orient_tracks(r, crit, m, rep):
+    """§III-C orientation task: true error RMS from 0.5 s after the task's start (orient_rms_rad)
+    and, after the step, the error within orient_settle_rad from step_t_s + orient_settle_s
+    until the sine starts (or the end). Peak error and the final error reported."""
+    t, e, _ = orient_error(r)
+    o = r.s["orient_tasks"][0]
+    w = t >= o["t_s"] + 0.5
+    if not w.any():
+        raise Unevaluable("orient_tracks: no tick 0.5 s after the orientation task's start")
+    m["orient_err_rms_rad"] = _rms(e[w])
+    m["orient_err_max_rad"] = float(e[w].max())
+    m["orient_err_end_rad"] = float(e[-1])
+    bad = []
+    if "orient_rms_rad" in crit and not m["orient_err_rms_rad"] <= crit["orient_rms_rad"]:
+        bad.append(f"orientation error RMS {m['orient_err_rms_rad']:.4f} rad "
+                   f"(bound {crit['orient_rms_rad']:g})")
+    if "orient_settle_rad" in crit:
+        ts = o.get("step_t_s", o["t_s"]) + crit.get("orient_settle_s", 1.0)
+        t1 = o.get("sine_t_s", 1e9) if o.get("sine_amplitude_rad", 0.0) > 0 else 1e9
+        ws = (t >= ts) & (t < t1)
+        if not ws.any():
+            raise Unevaluable(f"orient_tracks: the run ends before {ts:g} s (step settling)")
+        m["orient_settled_max_rad"] = float(e[ws].max())
+        # time after the step until the error stays within the bound
+        wt = (t >= o.get("step_t_s", o["t_s"])) & (t < t1)
+        out = np.nonzero(wt & (e > crit["orient_settle_rad"]))[0]
+        t_last = t[out[-1]] if len(out) else o.get("step_t_s", o["t_s"])
+        m["orient_settle_time_s"] = float(t_last - o.get("step_t_s", o["t_s"]))
+        if not m["orient_settled_max_rad"] <= crit["orient_settle_rad"]:
+            bad.append(f"orientation error {m['orient_settled_max_rad']:.4f} rad after the step "
+                       f"settled (bound {crit['orient_settle_rad']:g} from {ts:g} s)")
+    return not bad, "; ".join(bad) or None
+
+
 CRITERIA = [
     ("no_fall", "no_fall", c_no_fall),
     ("com_settle_m", "com_settles", c_com_settles),
@@ -720,6 +806,7 @@ CRITERIA = [
     ("foot_rms_m", "foot_tracks", c_foot_tracks),
     ("torso_rms_rad", "torso_tracks", c_torso_tracks),
     ("arm_moves_m", "arm_moves", c_arm_moves),
+    ("orient_rms_rad", "orient_tracks", c_orient_tracks),
 ]
 
 

@@ -83,6 +83,8 @@ def validate(s, path="<scenario>"):
         lo, hi = _vec(s["cop_box_x_m"], 2, f"{path}: cop_box_x_m")
         if not (-1.0 < lo < 0.0 < hi < 1.0):
             raise ScenarioError(f"{path}: cop_box_x_m must be [min, max] with -1 < min < 0 < max < 1")
+    if "orient_tasks" in s:
+        _validate_orient_tasks(s["orient_tasks"], f"{path}: orient_tasks")
     if "model_error" in s:
         _validate_model_error(s["model_error"], f"{path}: model_error")
     if "com_estimator" in s:
@@ -91,6 +93,50 @@ def validate(s, path="<scenario>"):
     if "faults" in s:
         _validate_faults(s["faults"], f"{path}: faults")
     return s
+
+
+#: §III-C orientation task keys; hil/operator/operator_script.c parses the same ranges
+ORIENT_KEYS = ("frame", "t_s", "kp_Nm_rad", "kd_Nm_s_rad", "step_rad", "step_t_s", "sine_axis",
+               "sine_amplitude_rad", "sine_freq_hz", "sine_t_s", "sine_t_stop_s")
+ORIENT_GAIN_MAX, ORIENT_RATE_MAX = 1000.0, 20.0  # WBC_ORIENT_GAIN_MAX, _RATE_MAX (wbc.h)
+
+
+def _validate_orient_tasks(v, where):
+    if not isinstance(v, list):
+        raise ScenarioError(f"{where}: expected a list")
+    seen = set()
+    for i, o in enumerate(v):
+        w = f"{where}[{i}]"
+        if not isinstance(o, dict):
+            raise ScenarioError(f"{w}: expected an object")
+        for k in o:
+            if k not in ORIENT_KEYS:
+                raise ScenarioError(f"{w}.{k}: unknown key (known: {', '.join(ORIENT_KEYS)})")
+        if o.get("frame") not in ("r_hand_point", "l_hand_point", "r_sole_center",
+                                  "l_sole_center") or o["frame"] in seen:
+            raise ScenarioError(f"{w}.frame: a task frame (r_hand_point, l_hand_point, "
+                                f"r_sole_center, l_sole_center), once each")
+        seen.add(o["frame"])
+        for k in ("t_s", "kp_Nm_rad", "kd_Nm_s_rad"):
+            if k not in o:
+                raise ScenarioError(f"{w}: missing '{k}'")
+        n = {k: _finite(o[k], f"{w}.{k}") for k in ORIENT_KEYS[1:] if k in o
+             and k not in ("step_rad", "sine_axis")}
+        t0 = n["t_s"]
+        step = _vec(o.get("step_rad", [0, 0, 0]), 3, f"{w}.step_rad")
+        axis = _vec(o.get("sine_axis", [0, 0, 1]), 3, f"{w}.sine_axis")
+        amp, f = n.get("sine_amplitude_rad", 0.0), n.get("sine_freq_hz", 0.0)
+        ts0, ts1 = n.get("sine_t_s", t0), n.get("sine_t_stop_s", 1e5)
+        ok = (0 <= t0 <= 1e5 and 0 <= n["kp_Nm_rad"] <= ORIENT_GAIN_MAX
+              and 0 <= n["kd_Nm_s_rad"] <= ORIENT_GAIN_MAX and t0 <= n.get("step_t_s", t0) <= 1e5
+              and math.hypot(*step) <= 1.5 and 0.1 < math.hypot(*axis) < 10 and 0 <= amp <= 1
+              and 0 <= f <= 100 and amp * 2 * math.pi * f <= ORIENT_RATE_MAX
+              and t0 <= ts0 < ts1 <= 1e5)
+        if not ok:
+            raise ScenarioError(f"{w}: out of range (t_s in [0, 1e5], gains in [0, "
+                                f"{ORIENT_GAIN_MAX:g}], |step_rad| <= 1.5, step_t_s >= t_s, "
+                                f"sine_amplitude_rad in [0, 1], amplitude * 2 pi f <= "
+                                f"{ORIENT_RATE_MAX:g} rad/s, t_s <= sine_t_s < sine_t_stop_s)")
 
 
 #: model_error keys (docs/scenarios.md; hil/apps/scenario_cfg.c parses the same ranges)
@@ -172,7 +218,8 @@ PASS_FLAGS = ("no_fall", "cop_leads_com", "foot_lifts_off", "ends_balanced",
 PASS_BOUNDS = ("com_settle_m", "com_settle_s", "cop_margin_m", "cop_limit_m", "fz_sum_rel",
                "com_rms_m", "foot_rms_m", "com_over_support_m", "torso_rms_rad", "arm_moves_m",
                "drift_deg_s", "yield_threshold_m", "com_dev_max_m", "arm_joints_move_rad",
-               "yaw_dev_max_rad", "base_tilt_rms_rad")
+               "yaw_dev_max_rad", "base_tilt_rms_rad", "orient_rms_rad", "orient_settle_rad",
+               "orient_settle_s")
 QUALITY_BOUNDS = ("corner_fz_rms_N", "corner_fz_max_N", "cop_err_rms_m", "cop_err_max_m",
                   "com_est_rms_m", "com_est_max_m")
 JOINT_CLASSES = ("leg", "torso", "arm", "neck")
