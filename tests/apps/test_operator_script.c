@@ -8,6 +8,7 @@
 
 #include "cb_test.h"
 
+#include "math/cb_math3.h"
 #include "operator/operator_script.h"
 
 static op_script_t g_s;
@@ -128,6 +129,33 @@ static void test_malformed_keys_are_refused(void **state)
         "\"duration_s\": 0}], \"known_forces\": [0]}",
         "{\"commands\": [{\"t_s\": 1, \"task\": {\"frame\": \"r_hand_point\", "
         "\"relative_to\": \"moon\"}}]}",
+        /* §III-C orientation tasks: frame, gains, step, sine, times, types, duplicates */
+        "{\"orient_tasks\": {\"frame\": \"r_hand_point\"}}",
+        "{\"orient_tasks\": [{\"frame\": \"head\", \"t_s\": 1, \"kp_Nm_rad\": 1, "
+        "\"kd_Nm_s_rad\": 0}]}",
+        "{\"orient_tasks\": [{\"frame\": \"r_hand_point\", \"kp_Nm_rad\": 1, "
+        "\"kd_Nm_s_rad\": 0}]}",
+        "{\"orient_tasks\": [{\"frame\": \"r_hand_point\", \"t_s\": 1, \"kp_Nm_rad\": -1, "
+        "\"kd_Nm_s_rad\": 0}]}",
+        "{\"orient_tasks\": [{\"frame\": \"r_hand_point\", \"t_s\": 1, \"kp_Nm_rad\": 1e4, "
+        "\"kd_Nm_s_rad\": 0}]}",
+        "{\"orient_tasks\": [{\"frame\": \"r_hand_point\", \"t_s\": 1, \"kp_Nm_rad\": 1, "
+        "\"kd_Nm_s_rad\": 0, \"step_rad\": [0, 0, 2]}]}",
+        "{\"orient_tasks\": [{\"frame\": \"r_hand_point\", \"t_s\": 1, \"kp_Nm_rad\": 1, "
+        "\"kd_Nm_s_rad\": 0, \"step_rad\": [0, 0]}]}",
+        "{\"orient_tasks\": [{\"frame\": \"r_hand_point\", \"t_s\": 1, \"kp_Nm_rad\": 1, "
+        "\"kd_Nm_s_rad\": 0, \"step_t_s\": 0.5}]}",
+        "{\"orient_tasks\": [{\"frame\": \"r_hand_point\", \"t_s\": 1, \"kp_Nm_rad\": 1, "
+        "\"kd_Nm_s_rad\": 0, \"sine_axis\": [0, 0, 0], \"sine_amplitude_rad\": 0.1}]}",
+        "{\"orient_tasks\": [{\"frame\": \"r_hand_point\", \"t_s\": 1, \"kp_Nm_rad\": 1, "
+        "\"kd_Nm_s_rad\": 0, \"sine_amplitude_rad\": 0.9, \"sine_freq_hz\": 10}]}",
+        "{\"orient_tasks\": [{\"frame\": \"r_hand_point\", \"t_s\": 1, \"kp_Nm_rad\": 1, "
+        "\"kd_Nm_s_rad\": 0, \"sine_t_s\": 3, \"sine_t_stop_s\": 2}]}",
+        "{\"orient_tasks\": [{\"frame\": \"r_hand_point\", \"t_s\": 1, \"kp_Nm_rad\": 1, "
+        "\"kd_Nm_s_rad\": 0, \"sine_freq_hz\": \"fast\"}]}",
+        "{\"orient_tasks\": [{\"frame\": \"r_hand_point\", \"t_s\": 1, \"kp_Nm_rad\": 1, "
+        "\"kd_Nm_s_rad\": 0}, {\"frame\": \"r_hand_point\", \"t_s\": 2, \"kp_Nm_rad\": 1, "
+        "\"kd_Nm_s_rad\": 0}]}",
     };
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; ++i) {
         assert_int_equal(load(SCRIPT), CB_OK);
@@ -137,8 +165,52 @@ static void test_malformed_keys_are_refused(void **state)
         assert_int_equal(g_s.n_cmds, 0);
         assert_int_equal(g_s.n_traj, 0);
         assert_int_equal(g_s.n_known, 0);
+        assert_int_equal(g_s.n_orient, 0);
         assert_near(g_s.wbc_defaults.cop_x_min_m, -g_s.wbc_defaults.cop_limit_x_m, 0.0);
         assert_near(g_s.wbc_defaults.cop_x_max_m, g_s.wbc_defaults.cop_limit_x_m, 0.0);
+    }
+}
+
+/* §III-C: the orientation target E(t) = exp(sine) exp(step) and its analytic angular velocity
+ * against a central difference of E: (E(t+h) - E(t-h)) / 2h E(t)^T = [w]x. */
+static void test_orient_target_and_its_rate(void **state)
+{
+    (void)state;
+    assert_int_equal(
+        load("{\"orient_tasks\": [{\"frame\": \"l_hand_point\", \"t_s\": 1.0, "
+             "\"kp_Nm_rad\": 20, \"kd_Nm_s_rad\": 2, \"step_rad\": [0, 0, 0.3], "
+             "\"step_t_s\": 1.5, \"sine_axis\": [2, 0, 0], \"sine_amplitude_rad\": 0.2, "
+             "\"sine_freq_hz\": 0.5, \"sine_t_s\": 3.0, \"sine_t_stop_s\": 6.0}]}"),
+        CB_OK);
+    double E[9], w[3], kp, kd;
+    int64_t t0;
+    assert_int_equal(op_script_orient_target(&g_s, 1, 900000, E, w, &kp, &kd, &t0), 0);
+    assert_int_equal(op_script_orient_target(&g_s, 0, 2000000, E, w, &kp, &kd, &t0), 0);
+    assert_int_equal(op_script_orient_target(&g_s, 1, 1200000, E, w, &kp, &kd, &t0), 1);
+    assert_near(kp, 20.0, 0.0);
+    assert_near(kd, 2.0, 0.0);
+    assert_true(t0 == 1000000);
+    for (int i = 0; i < 9; ++i) { /* before the step: hold (identity) */
+        assert_near(E[i], (i % 4 == 0) ? 1.0 : 0.0, 1e-15);
+    }
+    assert_int_equal(op_script_orient_target(&g_s, 1, 2000000, E, w, &kp, &kd, &t0), 1);
+    assert_near(E[3], sin(0.3), 1e-12); /* Rz(0.3) */
+    assert_near(E[0], cos(0.3), 1e-12);
+    assert_near(w[0], 0.0, 0.0);
+    const int64_t tq = 3300000, h = 1000; /* during the sine */
+    double Ep[9], Em[9], D[9], W[9], wq[3], wd[3];
+    assert_int_equal(op_script_orient_target(&g_s, 1, tq + h, Ep, wd, &kp, &kd, &t0), 1);
+    assert_int_equal(op_script_orient_target(&g_s, 1, tq - h, Em, wd, &kp, &kd, &t0), 1);
+    assert_int_equal(op_script_orient_target(&g_s, 1, tq, E, wq, &kp, &kd, &t0), 1);
+    for (int i = 0; i < 9; ++i) {
+        D[i] = (Ep[i] - Em[i]) / (2e-6 * (double)h);
+    }
+    cb_m3_mul_t(D, E, W);
+    const double wfd[3] = {0.5 * (W[7] - W[5]), 0.5 * (W[2] - W[6]), 0.5 * (W[3] - W[1])};
+    const double expect = 0.2 * 2.0 * M_PI * 0.5 * cos(2.0 * M_PI * 0.5 * 0.3);
+    assert_near(wq[0], expect, 1e-12); /* the axis was normalised */
+    for (int i = 0; i < 3; ++i) {
+        assert_near(wq[i], wfd[i], 1e-6); /* O(h^2) */
     }
 }
 
@@ -148,6 +220,7 @@ int main(void)
         cmocka_unit_test(test_task_velocity_is_the_derivative_of_the_target),
         cmocka_unit_test(test_known_force_profile_and_cop_box),
         cmocka_unit_test(test_malformed_keys_are_refused),
+        cmocka_unit_test(test_orient_target_and_its_rate),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

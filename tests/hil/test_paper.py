@@ -29,7 +29,7 @@ def short_run(tmp_path_factory):
 
 #: new scenarios of issue 22 that pass on truth (short versions)
 PASSING = ["push_torso", "push_hip", "leg_reach", "push_torso_back", "push_hip_back", "squat_full", "arm_pull", "arm_pull_known",
-           "hand_guided", "yaw_push", "leg_swing_yaw", "squat_orient"]
+           "hand_guided", "yaw_push", "leg_swing_yaw", "squat_orient", "hand_orient"]
 
 
 @pytest.mark.parametrize("name", PASSING)
@@ -94,3 +94,45 @@ def test_paper_settings_of_section_3d(short_run):
     p, d, s = short_run("leg_reach_paper")
     assert s["checks"]["no_fall"], s
     assert s["metrics"]["foot_rms_error_m"] < 0.02
+
+
+def test_hand_orientation_task_tracks_on_truth(short_run):
+    """§III-C hand orientation task ("implemented similarly to (33)"): the true hand orientation
+    (Pinocchio kinematics of the true base pose and joint angles) follows a 0.3 rad turn about
+    the vertical to within 0.02 rad 1.5 s after it (full run: 4.7 mrad, settled in 0.18 s);
+    the same timeline with the task's gains 0 leaves the hand 0.30 rad off (docs/results.md)."""
+    _, _, on = short_run("hand_orient")
+    _, _, off = short_run("hand_orient_no_task")
+    assert on["pass"] and on["checks"]["orient_tracks"], on
+    assert on["metrics"]["orient_settled_max_rad"] < 0.02
+    assert off["checks"]["no_fall"] and off["checks"]["orient_tracks"] is False
+    assert off["metrics"]["orient_settled_max_rad"] > 0.25
+    assert "after the step settled" in off["reasons"]["orient_tracks"]
+
+
+def test_hand_orientation_criterion_fails_on_a_doctored_run(short_run, tmp_path):
+    """The criterion reads truth: the same run with the true right-wrist angle doctored 0.1 rad
+    off from 2.5 s fails, and a scenario without orient_tasks cannot be evaluated (FAIL with
+    its reason, not a skip)."""
+    import shutil
+
+    import numpy as np
+
+    from cbtools.hil import metrics, scenario
+    from hilrun import truth_array
+    _, d, _ = short_run("hand_orient")
+    c = tmp_path / "doctored"
+    shutil.copytree(d, c)
+    s = scenario.load("hand_orient")
+    assert metrics.evaluate(s, str(c), short=True)["checks"]["orient_tracks"] is True
+    a, cols = truth_array(c)
+    t = a[:, cols["t_s"]][:, 0]
+    a[t >= 2.5, cols["q_rad"].start + metrics.joint_index("r_wrist_flex")] += 0.1
+    a.tofile(c / "truth.bin")
+    r = metrics.evaluate(s, str(c), short=True)
+    assert r["checks"]["orient_tracks"] is False and r["metrics"]["orient_settled_max_rad"] > 0.05
+    del s["orient_tasks"]
+    r = metrics.evaluate(s, str(c), short=True)
+    assert r["checks"]["orient_tracks"] is False
+    assert "has no orient_tasks" in r["reasons"]["orient_tracks"]
+    assert np.isfinite(a).all()
