@@ -380,6 +380,17 @@ static cb_status_t parse_orient_tasks(op_script_t *tmp, const cJSON *root, cb_st
             const cJSON *v = cJSON_GetObjectItemCaseSensitive(it, keys[k]);
             typed &= v == NULL || (cJSON_IsNumber(v) && isfinite(v->valuedouble));
         }
+        const cJSON *kv = NULL;
+        cJSON_ArrayForEach(kv, it) /* no unknown key (a misspelt one would be ignored) */
+        {
+            int known = kv->string != NULL &&
+                        (strcmp(kv->string, "frame") == 0 || strcmp(kv->string, "step_rad") == 0 ||
+                         strcmp(kv->string, "sine_axis") == 0);
+            for (int k = 0; k < 8 && !known && kv->string != NULL; ++k) {
+                known = strcmp(kv->string, keys[k]) == 0;
+            }
+            typed &= known;
+        }
         const double t0 = num(it, "t_s", NAN), kp = num(it, "kp_Nm_rad", NAN);
         const double kd = num(it, "kd_Nm_s_rad", NAN), t_step = num(it, "step_t_s", t0);
         const double amp = num(it, "sine_amplitude_rad", 0.0), f = num(it, "sine_freq_hz", 0.0);
@@ -396,7 +407,8 @@ static cb_status_t parse_orient_tasks(op_script_t *tmp, const cJSON *root, cb_st
                        ts1 <= OP_MAX_TIME_S;
         if (!ok) {
             snprintf(err, (size_t)err_len,
-                     "orient_tasks[%d]: needs a task frame (once), t_s in [0, %g], kp_Nm_rad and "
+                     "orient_tasks[%d]: known keys only, a task frame (once), t_s in [0, %g], "
+                     "kp_Nm_rad and "
                      "kd_Nm_s_rad in [0, %g]; optional step_rad (|.| <= 1.5 rad) from step_t_s "
                      ">= t_s, sine_axis (nonzero), sine_amplitude_rad in [0, 1], sine_freq_hz "
                      ">= 0 with amplitude * 2 pi f <= %g rad/s, t_s <= sine_t_s < sine_t_stop_s",

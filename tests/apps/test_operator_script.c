@@ -131,6 +131,8 @@ static void test_malformed_keys_are_refused(void **state)
         "\"relative_to\": \"moon\"}}]}",
         /* §III-C orientation tasks: frame, gains, step, sine, times, types, duplicates */
         "{\"orient_tasks\": {\"frame\": \"r_hand_point\"}}",
+        "{\"orient_tasks\": [{\"frame\": \"r_hand_point\", \"t_s\": 1, \"kp_Nm_rad\": 1, "
+        "\"kd_Nm_s_rad\": 0, \"kp\": 5}]}",
         "{\"orient_tasks\": [{\"frame\": \"head\", \"t_s\": 1, \"kp_Nm_rad\": 1, "
         "\"kd_Nm_s_rad\": 0}]}",
         "{\"orient_tasks\": [{\"frame\": \"r_hand_point\", \"kp_Nm_rad\": 1, "

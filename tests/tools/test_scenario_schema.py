@@ -109,3 +109,28 @@ def test_com_estimator_in_range_is_valid():
     s["com_estimator"].update({"method": "cop_integral", "mass_source": "pins", "tau_s": 0.3,
                                "sole_margin_m": -0.01, "hold_s": 0.0})
     scenario.validate(s, "push_back_comest")
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda o: o.update(kp_Nm_rad=float("nan")), "orient_tasks\\[0\\].kp_Nm_rad"),
+    (lambda o: o.update(kp_Nm_rad=5000.0), "orient_tasks\\[0\\]: out of range"),
+    (lambda o: o.update(step_rad=[0.0, 0.0, 2.0]), "orient_tasks\\[0\\]: out of range"),
+    (lambda o: o.update(sine_freq_hz=30.0), "orient_tasks\\[0\\]: out of range"),
+    (lambda o: o.update(frame="head"), "orient_tasks\\[0\\].frame"),
+    (lambda o: o.update(gain=1), "orient_tasks\\[0\\].gain: unknown key"),
+])
+def test_bad_orient_task_is_refused_by_runner_and_wbc(edit, message, tmp_path):
+    """§III-C orientation task: the Python schema and the WBC image's parser
+    (hil/operator/operator_script.c) refuse the same bad "orient_tasks" entry; cb_wbc_fw exits
+    2 naming it, before it runs (nothing applied half-way)."""
+    import subprocess
+    s = json.loads(json.dumps(scenario.load("hand_orient")))
+    edit(s["orient_tasks"][0])
+    with pytest.raises(scenario.ScenarioError, match=message):
+        scenario.validate(s, "hand_orient")
+    f = tmp_path / "s.json"
+    f.write_text(json.dumps(s).replace("NaN", "\"nan\""))  # JSON has no NaN: a string
+    p = subprocess.run([os.path.join(ROOT, "build", "rel", "bin", "cb_wbc_fw"), "--scenario",
+                        str(f), "--shm", "/cb_schema_test_none"],
+                       capture_output=True, text=True, timeout=30)
+    assert p.returncode == 2 and "orient_tasks" in p.stderr, p.stderr
