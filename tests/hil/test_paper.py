@@ -99,7 +99,7 @@ def test_paper_settings_of_section_3d(short_run):
 def test_hand_orientation_task_tracks_on_truth(short_run):
     """§III-C hand orientation task ("implemented similarly to (33)"): the true hand orientation
     (Pinocchio kinematics of the true base pose and joint angles) follows a 0.3 rad turn about
-    the vertical to within 0.02 rad 1.5 s after it (full run: 4.7 mrad, settled in 0.18 s);
+    the vertical to within 0.02 rad 1.5 s after it (full run: 4.7 mrad, within 0.02 rad after 0.27 s);
     the same timeline with the task's gains 0 leaves the hand 0.30 rad off (docs/results.md)."""
     _, _, on = short_run("hand_orient")
     _, _, off = short_run("hand_orient_no_task")
