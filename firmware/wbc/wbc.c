@@ -743,8 +743,11 @@ static void tasks_orient(wbc_t *self, const wbc_input_t *in, step_t *s)
 {
     const wbc_kin_t *k = &self->kin;
     s->nto = 0;
-    memset(self->orient_err_rad, 0, sizeof self->orient_err_rad);
-    memset(self->orient_m_Nm, 0, sizeof self->orient_m_Nm);
+    if (self->orient_dirty) { /* the last step wrote them: zero (not every tick: MCU cost) */
+        memset(self->orient_err_rad, 0, sizeof self->orient_err_rad);
+        memset(self->orient_m_Nm, 0, sizeof self->orient_m_Nm);
+        self->orient_dirty = 0;
+    }
     if (in->cmd.mode == WBC_MODE_IDLE) {
         return;
     }
@@ -770,6 +773,7 @@ static void tasks_orient(wbc_t *self, const wbc_input_t *in, step_t *s)
         }
         s->link_o[s->nto] = link;
         ++s->nto;
+        self->orient_dirty = 1;
     }
 }
 
