@@ -512,6 +512,11 @@ int main(int argc, char **argv)
     const double t_wall0 = wall_s();
     double next_progress = 0.0;
     int n_cols = 0;
+    /* where the wall time of the lockstep goes (docs/performance.md "Lockstep"): wiring and
+     * faults, joint boards (hand-over + their compute), physics step (overlapped with the WBC),
+     * waiting for the WBC after the step, recording; clock reads only, results unchanged */
+    double ph[5] = {0, 0, 0, 0, 0}, tp = wall_s(), tq;
+#define PHASE(i) (tq = wall_s(), ph[i] += tq - tp, tp = tq)
     for (uint64_t k = 0; rc == 0 && k < n_ticks && !s_stop; ++k) {
         /* 0. step boundary: live pushes (LCM) act from this tick on */
         lcm_poll_pushes(&sim, (int64_t)(k * CB_JOINT_PERIOD_US), run_dir);
@@ -555,6 +560,7 @@ int main(int argc, char **argv)
             memcpy(wrec.wire_a, ls.shm->accel_m_s2, sizeof wrec.wire_a);
         }
         /* 2. joint boards (a dead joint-board process: every valve at 0 A from now on) */
+        PHASE(0);
         if (!joint_dead) {
             if (cb_ls_go(&ls, CB_LS_ROLE_JOINT, k) != CB_OK) {
                 rc = 3;
@@ -579,7 +585,9 @@ int main(int argc, char **argv)
             rc = 3;
             break;
         }
+        PHASE(1);
         st = cbsim_step(&sim, &act, &sens, &truth);
+        PHASE(2);
         if (st != CB_OK) {
             fprintf(stderr, "cbsim: physics step failed at t=%.4f s: %s\n", truth.t_s,
                     cb_status_str(st));
@@ -598,6 +606,7 @@ int main(int argc, char **argv)
                 break;
             }
         }
+        PHASE(3);
         if (s_lcm_on && truth_div > 0 && (k + 1) % truth_div == 0) {
             lcm_publish_truth(&truth, CBSIM_MAX_PUSHES, truth_seq++);
         }
@@ -620,7 +629,9 @@ int main(int argc, char **argv)
         if (realtime && truth.t_s > el) {
             usleep((useconds_t)((truth.t_s - el) * 1e6));
         }
+        PHASE(4);
     }
+#undef PHASE
     double el = wall_s() - t_wall0;
     if (rc == 3) {
         fprintf(stderr, "cbsim: lockstep fault: %s\n", ls.shm->fault);
@@ -629,6 +640,8 @@ int main(int argc, char **argv)
            "dead=%d\n",
            truth.t_s, el, el > 0 ? truth.t_s / el : 0.0, truth.fallen, rc, cb_ls_cpu_s(),
            (unsigned long long)wbc_ticks, (int)ls.shm->dead);
+    printf("lockstep_wall_s wiring=%.3f joints=%.3f physics=%.3f wbc_wait=%.3f record=%.3f\n",
+           ph[0], ph[1], ph[2], ph[3], ph[4]);
     fflush(stdout);
     fclose(rec);
     write_columns(run_dir, n_cols, sf.has_sensor, sc.sim.model_error.mass_scale);

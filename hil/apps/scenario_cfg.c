@@ -171,6 +171,25 @@ cb_status_t scenario_cfg_from_scenario(const cb_scenario_t *sc, int short_run, s
         s.sim.mujoco.impedance = num(&c, mj, "impedance", s.sim.mujoco.impedance, 0.1, 0.9999);
         s.sim.mujoco.iterations = (int)num(&c, mj, "iterations", s.sim.mujoco.iterations, 1, 1000);
         s.sim.mujoco.tolerance = num(&c, mj, "tolerance", s.sim.mujoco.tolerance, 0.0, 0.1);
+        s.sim.mujoco.impratio = num(&c, mj, "impratio", s.sim.mujoco.impratio, 0.01, 1000.0);
+        s.sim.mujoco.noslip_iterations =
+            (int)num(&c, mj, "noslip_iterations", s.sim.mujoco.noslip_iterations, 0, 1000);
+        const char *cm = str(mj, "contact", "spring");
+        if (strcmp(cm, "spring") == 0) {
+            s.sim.mujoco.contact_model = CBSIM_MJ_CONTACT_SPRING;
+        } else if (strcmp(cm, "timeconst") == 0) {
+            s.sim.mujoco.contact_model = CBSIM_MJ_CONTACT_TIMECONST;
+        } else {
+            fail(&c, "'mujoco.contact': '%s' is not 'spring' or 'timeconst'%s", cm, "");
+        }
+        const cJSON *gm = cJSON_GetObjectItemCaseSensitive(mj, "ground_mix");
+        if (gm != NULL && !cJSON_IsBool(gm)) {
+            fail(&c, "'mujoco.ground_mix' must be true or false%s%s", "", "");
+        }
+        s.sim.mujoco.ground_mix = cJSON_IsTrue(gm) ? 1 : 0;
+        if (s.sim.mujoco.ground_mix && s.sim.mujoco.contact_model != CBSIM_MJ_CONTACT_TIMECONST) {
+            fail(&c, "'mujoco.ground_mix' needs 'mujoco.contact': 'timeconst'%s%s", "", "");
+        }
         const char *integ = str(mj, "integrator", "euler");
         if (strcmp(integ, "euler") == 0) {
             s.sim.mujoco.integrator = 0;

@@ -206,12 +206,17 @@ void cbsim_config_default(cbsim_config_t *cfg)
     cfg->seed = 1;
     cfg->fall_pelvis_height_m = 0.45;
     cfg->engine = CBSIM_ENGINE_ODE;
-    /* MuJoCo backend (docs/cross_sim.md "Contact"): Newton, elliptic cones, impedance 0.9 (the
-     * standing robot's soles then sink as deep as on ODE's 2e5 N/m corner springs, 0.57 mm) */
+    /* MuJoCo backend (docs/cross_sim.md "Contact"): Newton, elliptic cones, each contact ODE's
+     * corner spring (cfg->contact, N/m) as a direct solref, impedance 0.1: the force is the
+     * spring's, the rigid acceleration-level part small (0.9 fails push_back's quality bounds) */
     cfg->mujoco.iterations = 50;
     cfg->mujoco.tolerance = 1e-10;
     cfg->mujoco.elliptic = 1;
-    cfg->mujoco.impedance = 0.9;
+    cfg->mujoco.impedance = 0.1;
+    cfg->mujoco.contact_model = CBSIM_MJ_CONTACT_SPRING;
+    cfg->mujoco.ground_mix = 0;
+    cfg->mujoco.impratio = 1.0;
+    cfg->mujoco.noslip_iterations = 0;
     cfg->mujoco.limit_timeconst_s = 0.004;
 }
 

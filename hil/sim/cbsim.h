@@ -68,20 +68,30 @@ typedef enum {
     CBSIM_ENGINE_MUJOCO = 1, /**< MuJoCo 4.0 (pinned wheel mujoco-core), hil/sim/cbsim_mj.c */
 } cbsim_engine_t;
 
-/** MuJoCo settings (CBSIM_ENGINE_MUJOCO; the ODE stepper settings are not read then). The
- *  contact is MuJoCo's soft constraint, not a spring in N/m: solref (time constant, damping
- *  ratio) is taken from cbsim_contact_cfg_t so that a corner carrying M/8 on ODE's spring k,
- *  damper c would have the same natural frequency sqrt(8 k/M) and damping ratio, and the
- *  constant impedance d (solimp d0 = dmax) sets how deep the soles sink: 0.9 reproduces ODE's
- *  static sink on the standing robot (docs/cross_sim.md "Contact", tests/sim/test_sim_mujoco.c). */
+/** MuJoCo settings (CBSIM_ENGINE_MUJOCO; the ODE stepper settings are not read then). By
+ *  default each sole contact is cbsim_contact_cfg_t's corner spring k, damper c in N/m and
+ *  N s/m, like ODE's: a direct solref scaled by the sole body's invweight, so the standing
+ *  robot sinks ODE's g M / (8 k) for any impedance d; d (solimp d0 = dmax) weights MuJoCo's
+ *  rigid, acceleration-level part of the contact force, 0.1 by default (docs/cross_sim.md
+ *  "Contact", tests/sim/test_sim_mujoco.c). */
 typedef struct {
-    int iterations;   /**< Newton solver iterations (max) */
-    double tolerance; /**< solver tolerance */
-    int elliptic;     /**< 1: elliptic friction cones, 0: pyramidal */
-    double impedance; /**< solimp d (0.1 .. 0.9999); low: force from the spring, high: rigid */
+    int iterations;           /**< Newton solver iterations (max) */
+    double tolerance;         /**< solver tolerance */
+    int elliptic;             /**< 1: elliptic friction cones, 0: pyramidal */
+    double impedance;         /**< solimp d (0.1 .. 0.9999); low: the spring's force, high: rigid */
     double limit_timeconst_s; /**< joint-limit solref time constant (damping ratio 1) */
     int integrator; /**< 0 semi-implicit Euler, 1 implicitfast, 2 implicit (Coriolis too) */
+    /** CBSIM_MJ_CONTACT_SPRING (default): each contact is cbsim_contact_cfg_t's corner spring
+     *  k, damper c in N/m, N s/m (direct solref scaled by the sole body's invweight, so that
+     *  MuJoCo's quasi-static force is k depth + c rate), impedance d only adds the rigid part;
+     *  CBSIM_MJ_CONTACT_TIMECONST: solref (timeconst, dampratio) from k, c on M/8 (session 5). */
+    int contact_model;
+    int ground_mix;  /**< 1: the terrain geoms' MJCF solref/solimp are mixed in (session 5 runs) */
+    double impratio; /**< friction-to-normal impedance ratio (MuJoCo opt.impratio, 1) */
+    int noslip_iterations; /**< MuJoCo's post-solve no-slip iterations (0: off) */
 } cbsim_mujoco_cfg_t;
+
+enum { CBSIM_MJ_CONTACT_SPRING = 0, CBSIM_MJ_CONTACT_TIMECONST = 1 };
 
 /** ODE stepper settings. */
 typedef struct {

@@ -8,6 +8,9 @@
  * itself: generalized coordinates (no joint drift), a convex soft-contact model (solref /
  * solimp, elliptic cones) solved by Newton, semi-implicit Euler at the same 0.2 ms step.
  *
+ * Contact (docs/cross_sim.md "Contact"): by default each sole corner is the ODE emulator's
+ * spring k, damper c in N/m (set_spring_solref), with a small rigid part (impedance 0.1).
+ *
  * Step order (mj_step1 / mj_step2 split, so that forces act on the state of time t and the
  * truth is sampled at t + h, as in the ODE backend): the state after init or the previous
  * step has its kinematics, velocities and contacts computed (mj_step1). Each step: actuation
@@ -179,13 +182,13 @@ void cbsim_mj_contact_params(const cbsim_config_t *cfg, double *timeconst, doubl
     const double m8 = CB_TOTAL_MASS_KG / 8.0;
     const double w = sqrt(cfg->contact.stiffness_N_m / m8);
     const double z = cfg->contact.damping_N_s_m / (2.0 * sqrt(cfg->contact.stiffness_N_m * m8));
-    /* MuJoCo (docs "Solver parameters"): with solref = (timeconst, dampratio) a constraint
+    /* CBSIM_MJ_CONTACT_TIMECONST (session 5; the default spring contact: set_spring_solref).
+     * MuJoCo (docs "Solver parameters"): with solref = (timeconst, dampratio) a constraint
      * behaves as a spring-damper of natural frequency 1 / (timeconst dampratio) and damping
      * ratio dampratio in acceleration units, i.e. scaled by the effective mass the contact
-     * sees (a light foot: softer in N/m than the same numbers on M/8). The static sink is
-     * therefore not a formula: the impedance is chosen by measuring it on the robot
-     * (test_sim_mujoco: 0.9 gives ODE's g M / (8 k)); *sink_m is the ODE value the robot is
-     * placed at (it settles within a fraction of a millimetre). */
+     * sees: its force per depth is not k and depends on d (test_sim_mujoco, test_static_sink:
+     * 0.22 mm sink at d = 0.9, 1.96 mm at 0.1). *sink_m is the ODE value the robot is placed
+     * at (the spring contact settles there within a micrometre). */
     *dampratio = z > 0.0 ? z : 1e-3;
     *timeconst = 1.0 / (w * *dampratio);
     *d = cfg->mujoco.impedance;
@@ -255,6 +258,8 @@ static cb_status_t configure_model(struct cbsim_mj *p)
     m->opt.solver = mjSOL_NEWTON;
     m->opt.iterations = cfg->mujoco.iterations;
     m->opt.tolerance = cfg->mujoco.tolerance;
+    m->opt.impratio = cfg->mujoco.impratio;
+    m->opt.noslip_iterations = cfg->mujoco.noslip_iterations;
     for (int l = 0; l < CB_N_LINKS; ++l) {
         p->bid[l] = mj_name2id(m, mjOBJ_BODY, cb_links[l].name);
         if (p->bid[l] < 0) {
@@ -324,6 +329,10 @@ static cb_status_t configure_model(struct cbsim_mj *p)
         m->geom_solimp[mjNIMP * g + 2] = 0.001;
         m->geom_solimp[mjNIMP * g + 3] = 0.5;
         m->geom_solimp[mjNIMP * g + 4] = 2.0;
+        /* a contact mixes both geoms' solref/solimp (solmix) unless one has the higher
+         * priority: the robot's geoms win, so the contact has exactly these values and not
+         * their mean with the terrain's MJCF defaults (0.02 s, 1; 0.9, 0.95) */
+        m->geom_priority[g] = cfg->mujoco.ground_mix ? 0 : 1;
     }
     /* terrain: plane through the origin rising along +x; optional block */
     const cbsim_ground_cfg_t *gr = &cfg->ground;
@@ -343,6 +352,30 @@ static cb_status_t configure_model(struct cbsim_mj *p)
         m->geom_aabb[6 * p->block + 5] = 0.5 * gr->block_size_m[2];
     }
     return CB_OK;
+}
+
+/* CBSIM_MJ_CONTACT_SPRING: the contact as ODE's corner spring k, damper c in N/m, N s/m.
+ * MuJoCo (engine_core_constraint.c) with the direct solref (-S, -D) and a constant impedance
+ * d: reference acceleration aref = -(S/d) r - (D/d) v, regularizer R = (1 - d)/d A with A the
+ * contact's approximate inverse mass (mj_diagApprox: the body's body_invweight0[2 b], the
+ * world adds 0), and the solved force f = (aref - a)/R = (S r + D v)/((1 - d) A) - a d/((1 - d)
+ * A) for a constraint acceleration a. S = k (1 - d) A, D = c (1 - d) A therefore make the force
+ * k r + c v whenever the contact point does not accelerate (standing: the ODE sink exactly) and
+ * leave d only the weight d/((1 - d) A) of its rigid, acceleration-level part (d = 0.1: 0.34
+ * kg on a foot, d = 0.9: 28 kg). Set after mj_setConst, which computes body_invweight0. */
+static void set_spring_solref(struct cbsim_mj *p)
+{
+    mjModel *m = p->m;
+    const cbsim_config_t *cfg = &p->cfg;
+    const double d = cfg->mujoco.impedance;
+    for (int g = 0; g < m->ngeom; ++g) {
+        if (p->geom_link[g] < 0) {
+            continue;
+        }
+        const double a = m->body_invweight0[2 * m->geom_bodyid[g]];
+        m->geom_solref[mjNREF * g] = -cfg->contact.stiffness_N_m * (1.0 - d) * a;
+        m->geom_solref[mjNREF * g + 1] = -cfg->contact.damping_N_s_m * (1.0 - d) * a;
+    }
 }
 
 /* ---- state readout ----------------------------------------------------------------------- */
@@ -667,8 +700,13 @@ cb_status_t cbsim_mj_init(cbsim_t *sim, const cbsim_config_t *cfg)
     if (!(cfg->mujoco.iterations >= 1 && cfg->mujoco.iterations <= 1000) ||
         !(cfg->mujoco.tolerance >= 0.0 && cfg->mujoco.tolerance < 1.0) ||
         !(cfg->mujoco.impedance >= 0.1 && cfg->mujoco.impedance <= 0.9999) ||
+        !(cfg->mujoco.impratio >= 0.01 && cfg->mujoco.impratio <= 1000.0) ||
+        cfg->mujoco.noslip_iterations < 0 || cfg->mujoco.noslip_iterations > 1000 ||
         !(cfg->mujoco.limit_timeconst_s >= 2.0 * H_S && cfg->mujoco.limit_timeconst_s <= 1.0) ||
-        cfg->mujoco.integrator < 0 || cfg->mujoco.integrator > 2) {
+        cfg->mujoco.integrator < 0 || cfg->mujoco.integrator > 2 ||
+        (cfg->mujoco.contact_model != CBSIM_MJ_CONTACT_SPRING &&
+         cfg->mujoco.contact_model != CBSIM_MJ_CONTACT_TIMECONST) ||
+        (cfg->mujoco.ground_mix != 0 && cfg->mujoco.contact_model != CBSIM_MJ_CONTACT_TIMECONST)) {
         return CB_ERR_RANGE;
     }
     if (mju_user_warning == NULL) {
@@ -698,6 +736,9 @@ cb_status_t cbsim_mj_init(cbsim_t *sim, const cbsim_config_t *cfg)
     mjModel *m = p->m;
     mjData *d = p->d;
     mj_setConst(m, d); /* masses / inertias changed: subtree masses, invweights */
+    if (cfg->mujoco.contact_model == CBSIM_MJ_CONTACT_SPRING) {
+        set_spring_solref(p);
+    }
 
     /* initial posture, placed on (or hung above) the terrain as in cbsim.c */
     static const double I3[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};

@@ -11,23 +11,18 @@ from hilrun import run_hil, truth_array
 
 SCEN = os.path.join(os.path.dirname(__file__), "scenarios")
 
-#: the closed-loop quality bounds of push_back are 1.5 x the worst ODE run (docs/scenarios.md);
-#: on MuJoCo three of them are exceeded (docs/cross_sim.md "Differences": the corner forces of
-#: MuJoCo's mass-scaled soft contact are not the WBC's spring-like distribution). They are held
-#: here to the measured value + 25 %, every other criterion of the scenario to its bound.
-MUJOCO_QUALITY = {"cop_err_max_m": 0.0171, "corner_fz_max_N": 27.4, "corner_fz_rms_N": 3.5}
-
 
 def test_push_back_short_on_mujoco(tmp_path):
+    """Every criterion of the scenario at its own bound, the closed-loop quality bounds (1.5 x
+    the worst ODE run, docs/scenarios.md) included: MuJoCo's contact is ODE's corner spring in
+    N/m with a small rigid part (docs/cross_sim.md "Contact")."""
     p, d = run_hil(tmp_path, "push_back", "--sim", "mujoco", "--isolated", "--lean", "--no-plots")
     assert p.returncode in (0, 1), p.stdout[-2000:] + p.stderr[-2000:]
     s = json.loads((d / "summary.json").read_text())
     assert s["sim"] == "mujoco"
     assert "engine mujoco" in (d / "emulator.out").read_text()
     failed = {k for k, ok in s["checks"].items() if not ok}
-    assert failed <= {f"quality.{k}" for k in MUJOCO_QUALITY}, s["reasons"]
-    for k, bound in MUJOCO_QUALITY.items():
-        assert s["quality"][k] <= bound, (k, s["quality"][k])
+    assert not failed and s["pass"], s["reasons"]
     m = s["metrics"]
     assert not m["fallen"] and m["wbc_cycles"] == 6000
     assert s["checks"]["com_settles"] and s["checks"]["cop_inside_support"]

@@ -207,41 +207,61 @@ static void test_config_validation(void **state)
     cbsim_destroy(&sim); /* safe after a refused init */
 }
 
-/* The contact calibration (docs/cross_sim.md "Contact"): standing still under the stand-in
- * PD, all 8 corners in contact, the mean corner depth falls as the impedance rises, and the
- * default impedance gives ODE's static sink g M / (8 k) = 0.57 mm within 10 %. */
+/* The contact against CB's soles (docs/cross_sim.md "Contact"). Standing still under the
+ * stand-in PD, all 8 corners in contact:
+ * - the default spring contact is ODE's corner spring in N/m: every corner's normal force is
+ *   k x its depth within 3 % (the corners hardly move: the damper adds < 1 %), and the mean
+ *   depth is ODE's static sink g M / (8 k) = 0.57 mm within 10 % whatever the impedance d
+ *   (0.1, 0.5, 0.9: d only weights the contact's rigid, acceleration-level part);
+ * - the session-5 time-constant contact (solref from the frequency on M/8) sinks deeper the
+ *   lower d, and its force per depth is not k: it depends on d and on the foot's inertia. */
+static void stand_still(runner_t *r, cbsim_config_t *cfg, double *mean_depth, double *worst_rel)
+{
+    runner_init(r, cfg);
+    for (int i = 0; i < 2500; ++i) {
+        runner_step(r);
+    }
+    double depth = 0.0, worst = 0.0;
+    assert_int_equal(r->t.n_contact_rec, 8);
+    for (int k = 0; k < r->t.n_contact_rec; ++k) {
+        const cbsim_contact_rec_t *c = &r->t.contacts[k];
+        depth += c->depth_m / r->t.n_contact_rec;
+        double fz_spring = cfg->contact.stiffness_N_m * c->depth_m;
+        double rel = fabs(c->force_w[2] - fz_spring) / fz_spring;
+        worst = rel > worst ? rel : worst;
+    }
+    *mean_depth = depth;
+    *worst_rel = worst;
+    cbsim_destroy(&r->sim);
+}
+
 static void test_static_sink(void **state)
 {
     (void)state;
-    const double imp[3] = {0.5, 0.9, 0.95};
-    double depth_of[3];
+    const double imp[3] = {0.1, 0.5, 0.9};
+    double depth_tc[3];
     for (int c = 0; c < 3; ++c) {
         static runner_t r;
         cbsim_config_t cfg;
+        double depth, rel, tc, zr, d, sink;
         cbsim_config_default(&cfg);
         cfg.engine = CBSIM_ENGINE_MUJOCO;
         cfg.mujoco.impedance = imp[c];
-        runner_init(&r, &cfg);
-        for (int i = 0; i < 2500; ++i) {
-            runner_step(&r);
-        }
-        double depth = 0.0;
-        for (int k = 0; k < r.t.n_contact_rec; ++k) {
-            depth += r.t.contacts[k].depth_m / r.t.n_contact_rec;
-        }
-        double tc, zr, d, sink;
         cbsim_mj_contact_params(&cfg, &tc, &zr, &d, &sink);
-        print_message("impedance %.2f: %d contacts, mean depth %.4g mm (ODE %.4g mm; timeconst "
-                      "%.4g s, damping ratio %.3g)\n",
-                      imp[c], r.t.n_contact_rec, 1e3 * depth, 1e3 * sink, tc, zr);
-        assert_int_equal(r.t.n_contact_rec, 8);
-        depth_of[c] = depth;
-        if (imp[c] == 0.9) {
-            assert_rel_near(depth, sink, 0.10, 0.0);
-        }
-        cbsim_destroy(&r.sim);
+        stand_still(&r, &cfg, &depth, &rel);
+        print_message("spring contact, impedance %.2f: mean depth %.4g mm (ODE %.4g mm), corner "
+                      "f_z vs k depth: worst %.2g %%\n",
+                      imp[c], 1e3 * depth, 1e3 * sink, 100.0 * rel);
+        assert_rel_near(depth, sink, 0.10, 0.0);
+        assert_true(rel < 0.03);
+        cfg.mujoco.contact_model = CBSIM_MJ_CONTACT_TIMECONST;
+        stand_still(&r, &cfg, &depth, &rel);
+        print_message("time-constant contact (timeconst %.4g s, damping ratio %.3g), impedance "
+                      "%.2f: mean depth %.4g mm, corner f_z vs k depth: worst %.2g %%\n",
+                      tc, zr, imp[c], 1e3 * depth, 100.0 * rel);
+        depth_tc[c] = depth;
     }
-    assert_true(depth_of[0] > 2.0 * depth_of[1] && depth_of[1] > depth_of[2]);
+    assert_true(depth_tc[0] > depth_tc[1] && depth_tc[1] > 2.0 * depth_tc[2]);
 }
 
 /* Valve mode: cbhyd drives the MuJoCo robot (hung, valve stand-in holding the posture), the

@@ -3,7 +3,8 @@
 emulator's truth (docs/cross_sim.md). Each run is an isolated lean HIL run (tools/hil/run.py
 --isolated --lean --sim E); runs go WORKERS at a time.
 
-    cross_sim.py [--short] [--workers 2] [--out runs/cross_sim] [--only a,b] [--experiments]
+    cross_sim.py [--short] [--workers 2] [--out runs/cross_sim] [--only a,b] [--engines ode,mujoco]
+                 [--experiments]
                  [--write-doc] [--tables-from A.json,B.json]
 
 --experiments adds the one-property runs that explain the differences (docs/cross_sim.md
@@ -24,12 +25,31 @@ DOC = os.path.join(ROOT, "docs", "cross_sim.md")
 PAPER = ["push_back", "side_push_liftoff", "push_torso", "push_hip", "push_knee", "squat_torso",
          "leg_reach", "arm_shake", "uneven_ground", "uneven_slope", "gcomp_hung"]
 ENGINES = ["ode", "mujoco"]
+#: session 5's MuJoCo contact (solref from the frequency on M/8, mixed with the terrain's MJCF
+#: defaults, impedance 0.9), the base of the first one-property runs
+S5 = {"contact": "timeconst", "ground_mix": True, "impedance": 0.9}
 #: one-property runs on push_back: (tag, what changes, scenario overrides)
 EXPERIMENTS = [
-    ("mj_d0.5", "MuJoCo, impedance 0.9 -> 0.5 (softer, more spring-like corners)",
+    ("mj_s5", "MuJoCo, session 5 contact (time constant, mixed with the terrain's, impedance 0.9)",
+     {"sim": "mujoco", "mujoco": S5}),
+    ("mj_s5_nomix", "s5, terrain values no longer mixed in (priority)",
+     {"sim": "mujoco", "mujoco": dict(S5, ground_mix=False)}),
+    ("mj_s5_pyramidal", "s5, elliptic -> pyramidal cones",
+     {"sim": "mujoco", "mujoco": dict(S5, cone="pyramidal")}),
+    ("mj_s5_impratio10", "s5, impratio 1 -> 10", {"sim": "mujoco", "mujoco": dict(S5, impratio=10)}),
+    ("mj_s5_noslip5", "s5, noslip 0 -> 5 iterations",
+     {"sim": "mujoco", "mujoco": dict(S5, noslip_iterations=5)}),
+    ("mj_s5_iter200", "s5, Newton 50 -> 200 iterations, tolerance 1e-10 -> 0",
+     {"sim": "mujoco", "mujoco": dict(S5, iterations=200, tolerance=0)}),
+    ("mj_s5_d0.5", "s5, impedance 0.9 -> 0.5 (sinks 3x deeper)",
+     {"sim": "mujoco", "mujoco": dict(S5, impedance=0.5)}),
+    ("mj_s5_d0.2", "s5, impedance 0.9 -> 0.2 (sinks 5x deeper)",
+     {"sim": "mujoco", "mujoco": dict(S5, impedance=0.2)}),
+    ("mj_spring_d0.9", "spring contact (ODE's k, c in N/m), impedance 0.1 -> 0.9",
+     {"sim": "mujoco", "mujoco": {"impedance": 0.9}}),
+    ("mj_spring_d0.5", "spring contact, impedance 0.1 -> 0.5",
      {"sim": "mujoco", "mujoco": {"impedance": 0.5}}),
-    ("mj_d0.2", "MuJoCo, impedance 0.9 -> 0.2", {"sim": "mujoco", "mujoco": {"impedance": 0.2}}),
-    ("mj_pyramidal", "MuJoCo, elliptic -> pyramidal cones",
+    ("mj_spring_pyramidal", "spring contact, elliptic -> pyramidal cones",
      {"sim": "mujoco", "mujoco": {"cone": "pyramidal"}}),
     ("ode_qs80", "ODE, QuickStep 20 -> 80 iterations (less numerical damping)",
      {"sim": "ode", "ode": {"iterations": 80}}),
@@ -142,7 +162,8 @@ def experiments_table(res):
             ("quality", "cop_err_max_m"), ("quality", "corner_fz_max_N"),
             ("quality", "corner_fz_rms_N"), ("quality", "com_est_rms_m")]
     rows = [("ode", "ODE as shipped (QuickStep 20)", base["ode"]),
-            ("mujoco", "MuJoCo as shipped (impedance 0.9, elliptic)", base["mujoco"])]
+            ("mujoco", "MuJoCo as shipped (spring contact, impedance 0.1, elliptic)",
+             base["mujoco"])]
     rows += [(t, w, res.get(("push_back", t))) for t, w, _ in EXPERIMENTS]
     lines = ["| run | verdict | " + " | ".join(k for _, k in keys) + " | emulator CPU s |",
              "|---|---|" + "---|" * len(keys) + "---|"]
@@ -173,6 +194,9 @@ def main(argv):
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", default=os.path.join(ROOT, "runs", "cross_sim"))
     ap.add_argument("--only", default="")
+    ap.add_argument("--engines", default=",".join(ENGINES),
+                    help="engines of the scenario rows (e.g. mujoco after a MuJoCo-only change; "
+                         "merge with the other engine's rows by --tables-from)")
     ap.add_argument("--experiments", action="store_true")
     ap.add_argument("--write-doc", action="store_true")
     ap.add_argument("--tables-from", default="",
@@ -194,7 +218,7 @@ def main(argv):
         return 0
     names = [n for n in PAPER if not args.only or n in args.only.split(",")]
     os.makedirs(args.out, exist_ok=True)
-    jobs = [(n, e, None, None) for n in names for e in ENGINES]
+    jobs = [(n, e, None, None) for n in names for e in args.engines.split(",")]
     if args.experiments:
         jobs += [("push_back", None, o, t) for t, _, o in EXPERIMENTS]
     res = {}
