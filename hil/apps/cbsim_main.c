@@ -452,6 +452,11 @@ int main(int argc, char **argv)
         sc.sim.engine =
             strcmp(sim_override, "mujoco") == 0 ? CBSIM_ENGINE_MUJOCO : CBSIM_ENGINE_ODE;
     }
+    /* CB_SIM_PROFILE=1: the physics step's own split too (docs/performance.md "Lockstep") */
+    const char *prof_env = getenv("CB_SIM_PROFILE");
+    if (prof_env != NULL && strcmp(prof_env, "1") == 0) {
+        sc.sim.profile = 1;
+    }
     static cbsim_t sim;
     cb_status_t st = cbsim_init(&sim, &sc.sim);
     if (st != CB_OK) {
@@ -642,6 +647,12 @@ int main(int argc, char **argv)
            (unsigned long long)wbc_ticks, (int)ls.shm->dead);
     printf("lockstep_wall_s wiring=%.3f joints=%.3f physics=%.3f wbc_wait=%.3f record=%.3f\n",
            ph[0], ph[1], ph[2], ph[3], ph[4]);
+    cbsim_profile_t pr;
+    if (sc.sim.profile && cbsim_get_profile(&sim, &pr) == CB_OK) {
+        printf("physics_split_s hydraulics=%.3f solve=%.3f kinematics_collision=%.3f "
+               "other=%.3f\n",
+               pr.hydraulics_s, pr.ode_step_s, pr.collision_s, pr.other_s);
+    }
     fflush(stdout);
     fclose(rec);
     write_columns(run_dir, n_cols, sf.has_sensor, sc.sim.model_error.mass_scale);

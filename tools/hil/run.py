@@ -496,9 +496,10 @@ def run(args):
                     f.write(line + "\n")
                 if line.startswith("done"):
                     result["emulator_done"] = line
-                elif line.startswith("lockstep_wall_s "):  # docs/performance.md "Lockstep"
-                    result["lockstep_wall_s"] = {k: float(v) for k, v in
-                                                 (kv.split("=") for kv in line.split()[1:])}
+                elif line.startswith(("lockstep_wall_s ", "physics_split_s ")):
+                    # docs/performance.md "Lockstep": where the emulator's wall time goes
+                    result[line.split()[0]] = {k: float(v) for k, v in
+                                               (kv.split("=") for kv in line.split()[1:])}
         rc = sim.wait()
         if interactive and rc == 130:
             rc = 0  # stopped by the user: a normal end of an interactive session
