@@ -204,6 +204,20 @@ static void test_config_validation(void **state)
     cfg.mujoco.impedance = 0.9;
     cfg.mujoco.iterations = 0;
     assert_int_equal(cbsim_init(&sim, &cfg), CB_ERR_RANGE);
+    cbsim_config_default(&cfg);
+    cfg.engine = CBSIM_ENGINE_MUJOCO;
+    cfg.mujoco.ground_mix = 1; /* session 5's mixing exists for the time-constant contact only */
+    assert_int_equal(cbsim_init(&sim, &cfg), CB_ERR_RANGE);
+    cfg.mujoco.ground_mix = 0;
+    cfg.mujoco.contact_model = 2;
+    assert_int_equal(cbsim_init(&sim, &cfg), CB_ERR_RANGE);
+    cfg.mujoco.contact_model = CBSIM_MJ_CONTACT_SPRING;
+    cfg.mujoco.impratio = 0.0;
+    assert_int_equal(cbsim_init(&sim, &cfg), CB_ERR_RANGE);
+    cfg.mujoco.impratio = 1.0;
+    cfg.mujoco.noslip_iterations = -1;
+    assert_int_equal(cbsim_init(&sim, &cfg), CB_ERR_RANGE);
+    assert_null(sim.mj);
     cbsim_destroy(&sim); /* safe after a refused init */
 }
 
