@@ -9,6 +9,7 @@
 #ifndef WBC_FW_H
 #define WBC_FW_H
 
+#include <signal.h>
 #include <stdint.h>
 
 #include "operator/operator_faults.h"
@@ -16,6 +17,7 @@
 #include "port/cb_can_port.h"
 #include "port/hil/cb_fault_plan.h"
 #include "port/hil/cb_lockstep.h"
+#include "port/hil/cb_rt_stats.h"
 #include "telemetry/cb_rawrec.h"
 #include "telemetry/cb_recorder.h"
 #include "telemetry/tlm.h"
@@ -35,6 +37,15 @@ typedef struct {
     int64_t max_ns;
     double sum_ns;
 } timing_hist_t;
+
+/** Real-time mode (--realtime, wbc_fw_rt.c): the loop's own clock and its statistics. */
+typedef struct {
+    int on, cpu, prio, affinity_ok, mlock_ok, fifo_ok, anchored;
+    int64_t period_ns, next_ns; /**< tick period; the next absolute deadline (MONOTONIC) */
+    int64_t t_wake_ns, t_in_ns; /**< this tick's wake and inputs */
+    uint64_t ticks, n_sleeps, overruns, overruns_input_late, skipped, sleep_errors;
+    cb_rt_hist_t wake, input_wait, compute;
+} wbc_rt_t;
 
 /* Static allocation: every object of the image lives in this one struct (g_fw). */
 typedef struct {
@@ -58,6 +69,7 @@ typedef struct {
 _Static_assert(CM_WBC_IN_REC_LEN + CM_WBC_OUT_LEN <= CB_RAWREC_MAX_LEN, "golden record size");
 
 extern wbc_fw_t g_fw;
+extern wbc_rt_t g_rt; /**< --realtime (wbc_fw_rt.c; .bss, apart from g_fw's initialised data) */
 
 /* wbc_fw_port.c */
 /** One operator command through the board, its ack on CB_CMD_ACK and the log line. */
@@ -76,5 +88,17 @@ void wbc_fw_publish(int64_t t_us, uint32_t seq, int32_t cycle_time_ns);
 void wbc_fw_publish_joints(const cb_ls_t *ls, int64_t now_us, int32_t seq);
 int wbc_fw_golden_start(const char *run_dir);
 void wbc_fw_golden_record(const cm_wbc_tick_t *t);
+
+/* wbc_fw_rt.c (--realtime) */
+/** Affinity to `cpu`, mlockall, SCHED_FIFO at `prio`: each reported, none fatal. */
+void wbc_rt_setup(wbc_rt_t *rt, int cpu, int prio);
+/** Sleep to the tick's absolute deadline (not before the first tick); wake latency. */
+void wbc_rt_sleep(wbc_rt_t *rt, volatile sig_atomic_t *stop);
+/** The lockstep inputs are there (after cb_ls_wait_go). */
+void wbc_rt_inputs(wbc_rt_t *rt);
+/** The tick is acknowledged: compute time, overrun and skip to the next deadline ahead. */
+void wbc_rt_done(wbc_rt_t *rt);
+/** The exit log line "cb_wbc_fw: realtime {json}" (tools/hil/run.py -> summary.json). */
+void wbc_rt_report(const wbc_rt_t *rt);
 
 #endif /* WBC_FW_H */

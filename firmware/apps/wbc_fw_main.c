@@ -2,6 +2,7 @@
  * Linux/HIL port of the WBC board (firmware/wbc_board, docs/architecture.md).
  *
  *   cb_wbc_fw --shm /NAME [--scenario FILE] [--short] [--run-dir DIR [--record-golden]]
+ *             [--realtime [--rt-cpu N] [--rt-prio P]]
  *
  * Port layer for the HIL target: the lockstep (firmware/port/hil) is the 1 kHz timer and the
  * gyro/accelerometer/supply/sole-F/T wiring; the five limb buses are CAN ports
@@ -31,6 +32,12 @@
  * appends them to DIR/wbc_in.bin (header: the wbc_config_t given to wbc_init) and
  * DIR/wbc_hil.bin. A full ring holds the tick (bounded, lockstep time stands still); a
  * record lost anyway is counted and makes the image exit with status 4 (the run fails).
+ *
+ * --realtime (REALTIME=1): the loop runs its own 1 ms tick, an absolute-deadline
+ * clock_nanosleep, then the lockstep inputs and the tick; CPU affinity (--rt-cpu, default the
+ * last CPU), mlockall, SCHED_FIFO (--rt-prio, default 80) when permitted; wake-up latency,
+ * compute time and overruns measured and printed at exit as one "realtime {json}" line
+ * (wbc_fw_rt.c). Without it the loop is driven by the lockstep alone, as before.
  */
 #include <fcntl.h>
 #include <math.h>
@@ -58,6 +65,7 @@ static void on_signal(int sig)
 typedef struct {
     const char *shm, *scenario, *run_dir;
     int record_golden;
+    int realtime, rt_cpu, rt_prio;
 } args_t;
 
 /* the loop's own state (ticks, scripted overruns, CB_JOINTS divisor) */
@@ -139,9 +147,25 @@ static void script_orient_targets(wbc_board_t *b, int64_t now_us)
     }
 }
 
+/* a whole decimal integer in [lo, hi] -> *v; 0 on success */
+static int parse_int(const char *s, long lo, long hi, int *v)
+{
+    char *end = NULL;
+    const long x = strtol(s, &end, 10);
+    if (end == s || *end != '\0' || x < lo || x > hi) {
+        return -1;
+    }
+    *v = (int)x;
+    return 0;
+}
+
 static int parse_args(int argc, char **argv, args_t *a)
 {
     memset(a, 0, sizeof *a);
+    const long n_cpu = sysconf(_SC_NPROCESSORS_ONLN);
+    a->rt_cpu = n_cpu > 1 ? (int)n_cpu - 1 : 0;
+    a->rt_prio = 80;
+    int bad = 0;
     for (int i = 1; i < argc; ++i) {
         if (!strcmp(argv[i], "--shm") && i + 1 < argc) {
             a->shm = argv[++i];
@@ -153,14 +177,22 @@ static int parse_args(int argc, char **argv, args_t *a)
             /* the scenario's duration is the emulator's business */
         } else if (!strcmp(argv[i], "--record-golden")) {
             a->record_golden = 1;
+        } else if (!strcmp(argv[i], "--realtime")) {
+            a->realtime = 1;
+        } else if (!strcmp(argv[i], "--rt-cpu") && i + 1 < argc) {
+            bad |= parse_int(argv[++i], 0, n_cpu > 0 ? n_cpu - 1 : 0, &a->rt_cpu);
+        } else if (!strcmp(argv[i], "--rt-prio") && i + 1 < argc) {
+            bad |= parse_int(argv[++i], 1, 99, &a->rt_prio);
         } else {
             a->shm = NULL;
             break;
         }
     }
-    if (a->shm == NULL || (a->record_golden && a->run_dir == NULL)) {
-        fprintf(stderr, "usage: cb_wbc_fw --shm /NAME [--scenario FILE] [--short] [--run-dir DIR "
-                        "[--record-golden]]\n");
+    if (a->shm == NULL || bad || (a->record_golden && a->run_dir == NULL)) {
+        fprintf(stderr,
+                "usage: cb_wbc_fw --shm /NAME [--scenario FILE] [--short] [--run-dir DIR "
+                "[--record-golden]] [--realtime [--rt-cpu 0..%ld] [--rt-prio 1..99]]\n",
+                n_cpu > 0 ? n_cpu - 1 : 0);
         return 2;
     }
     return 0;
@@ -420,6 +452,7 @@ static int shutdown_run(cb_ls_t *ls, const loop_t *L, const args_t *a, int rc)
         }
     }
     wbc_fw_timing_write(a->run_dir);
+    wbc_rt_report(&g_rt); /* --realtime: the loop's histograms (nothing without it) */
     comest_app_close();
     fprintf(stderr, "cb_wbc_fw: cpu_s=%.3f\n", cb_ls_cpu_s());
     fprintf(stderr,
@@ -485,8 +518,14 @@ int main(int argc, char **argv)
         }
         L.joints_div = (int)v;
     }
+    if (a.realtime) {
+        wbc_rt_setup(&g_rt, a.rt_cpu, a.rt_prio);
+    }
     while (!s_stop && rc == 0) {
         uint64_t tick;
+        if (a.realtime) {
+            wbc_rt_sleep(&g_rt, &s_stop); /* own clock: to the absolute deadline */
+        }
         cb_status_t st = cb_ls_wait_go(&ls, CB_LS_ROLE_WBC, &tick, 60000);
         if (st == CB_ERR_STATE) {
             break;
@@ -496,7 +535,13 @@ int main(int argc, char **argv)
             rc = 3;
             break;
         }
+        if (a.realtime) {
+            wbc_rt_inputs(&g_rt);
+        }
         rc = tick_once(&ls, tick, &L);
+        if (a.realtime) {
+            wbc_rt_done(&g_rt);
+        }
     }
     return shutdown_run(&ls, &L, &a, rc);
 }

@@ -36,7 +36,14 @@ BIN = os.path.join(ROOT, "build", os.environ.get("VARIANT", "rel"), "bin")
 def parse_args(argv):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--scenario", default="push_back")
-    ap.add_argument("--realtime", action="store_true", help="pace the emulator to wall time")
+    ap.add_argument("--realtime", action="store_true",
+                    help="pace the emulator to wall time; the WBC runs its own 1 ms tick "
+                         "(SCHED_FIFO, mlockall, CPU affinity; summary.json \"realtime\", "
+                         "docs/performance.md \"Real time\")")
+    ap.add_argument("--rt-cpu", type=int, default=None,
+                    help="with --realtime: the WBC's control thread on this CPU (default: the last)")
+    ap.add_argument("--rt-prio", type=int, default=None,
+                    help="with --realtime: its SCHED_FIFO priority, 1..99 (default 80)")
     ap.add_argument("--short", action="store_true", help="short version (as in make test)")
     ap.add_argument("--record-board", metavar="JOINT",
                     help="cb_joint_fw records this board's inputs and outputs for the bare-metal "
@@ -326,6 +333,45 @@ def _timing(run_dir):
         return {"wbc_timing": json.load(f)}
 
 
+def _realtime(run_dir):
+    """--realtime: the WBC's loop statistics, from its exit log ("cb_wbc_fw: realtime {json}",
+    firmware/apps/wbc_fw_rt.c) with its set-up lines (affinity, mlockall, SCHED_FIFO)."""
+    try:
+        log = open(os.path.join(run_dir, "cb_wbc_fw.log")).read().splitlines()
+    except OSError:
+        log = []
+    out = {"setup": [ln[len("cb_wbc_fw: realtime: "):] for ln in log
+                     if ln.startswith("cb_wbc_fw: realtime: ")]}
+    js = [ln for ln in log if ln.startswith("cb_wbc_fw: realtime {")]
+    if js:
+        out.update(json.loads(js[-1][len("cb_wbc_fw: realtime "):]))
+    else:
+        out["error"] = "the WBC printed no realtime statistics (cb_wbc_fw.log)"
+    return out
+
+
+def format_realtime(rt):
+    """The summary's realtime section in a few lines."""
+    if "error" in rt:
+        return f"hil: realtime WBC: {rt['error']}"
+
+    def h(x):
+        if not x or not x.get("n"):
+            return "no samples"
+        return (f"p50 {x['p50_us']:.0f} / p99 {x['p99_us']:.0f} / p99.9 {x['p999_us']:.0f} / "
+                f"max {x['max_us']:.0f} us")
+    return "\n".join([
+        f"hil: realtime WBC: {rt['sched']}{' %d' % rt['priority'] if rt['priority'] else ''}, "
+        f"CPU {rt['cpu']}{'' if rt['affinity'] else ' (affinity refused)'}, mlockall "
+        f"{'yes' if rt['mlockall'] else 'refused'}, {rt['period_us']} us tick",
+        f"hil:   wake-up latency {h(rt['wake_latency'])}",
+        f"hil:   input wait      {h(rt['input_wait'])}",
+        f"hil:   compute         {h(rt['compute'])}",
+        f"hil:   overruns {rt['overruns']} of {rt['ticks']} ticks "
+        f"({rt['overruns_input_late']} through the emulator's late inputs), "
+        f"{rt['skipped_deadlines']} deadlines skipped"])
+
+
 def _replay(s, run_dir):
     """runs/<ts>/replay.html, the offline 3-D replay (tools/hil/replay.py). A failure here is
     reported but does not change the run's verdict."""
@@ -453,6 +499,12 @@ def run(args):
             ideal += ["--record-board", args.record_board]
         su.start(JOINT_FW, [os.path.join(BIN, "cb_joint_fw")] + common + ideal, env=env)
         wbc_rec = ["--record-golden"] if args.record_wbc else []
+        if args.realtime:  # its own 1 ms tick (firmware/apps/wbc_fw_rt.c)
+            wbc_rec.append("--realtime")
+            if args.rt_cpu is not None:
+                wbc_rec += ["--rt-cpu", str(args.rt_cpu)]
+            if args.rt_prio is not None:
+                wbc_rec += ["--rt-prio", str(args.rt_prio)]
         su.start(WBC_FW, [os.path.join(BIN, "cb_wbc_fw")] + common + wbc_rec, env=env)
         for f in s.get("faults", []):
             if f.get("kind") in SCRIPTED_DEATHS:
@@ -529,6 +581,8 @@ def run(args):
     from cbtools.hil import metrics
     result.update(metrics.evaluate(s, run_dir, short=args.short))
     result.update(_timing(run_dir))
+    if args.realtime:
+        result["realtime"] = _realtime(run_dir)
     from cbtools.hil import fault_report
     result["faults"] = fault_report.block(s, run_dir, emu_faults, result.get("emulator_done", ""),
                                           dur)
@@ -540,6 +594,8 @@ def run(args):
     if not args.lean:
         _replay(s, run_dir)
     print(metrics.format_summary(result))
+    if "realtime" in result:
+        print(format_realtime(result["realtime"]))
     return 0 if result.get("pass") else 1
 
 
