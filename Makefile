@@ -225,12 +225,13 @@ test: $(STAMP_SETUP) $(STAMP_TEST)
 	$(if $(filter 0,$(VCAN)),@echo "make test: VCAN=0: skipping test-vcan (real SocketCAN in QEMU)",$(MAKE) --no-print-directory test-vcan)
 	@echo "make test: all suites passed"
 
-# `make hil run [SCENARIO=name] [REALTIME=1] [SIM=ode|mujoco]`, `make hil list` (docs/scenarios.md,
-# SIM: the emulator's physics engine, docs/cross_sim.md)
+# `make hil run [SCENARIO=name] [REALTIME=1 [RT_CPU=n] [RT_PRIO=p]] [SIM=ode|mujoco]`, `make hil list`
+# (docs/scenarios.md; SIM: the emulator's physics engine, docs/cross_sim.md; REALTIME: the WBC on
+# its own 1 ms SCHED_FIFO tick, docs/performance.md "Real time")
 SCENARIO ?= push_back
 hil: $(STAMP_SETUP) all
 run: hil
-	.venv/bin/python tools/hil/run.py --scenario $(SCENARIO) $(if $(REALTIME),--realtime) $(if $(VIEW),--view) $(if $(SHORT),--short) $(if $(SIM),--sim $(SIM))
+	.venv/bin/python tools/hil/run.py --scenario $(SCENARIO) $(if $(REALTIME),--realtime) $(if $(RT_CPU),--rt-cpu $(RT_CPU)) $(if $(RT_PRIO),--rt-prio $(RT_PRIO)) $(if $(VIEW),--view) $(if $(SHORT),--short) $(if $(SIM),--sim $(SIM))
 # live 3-D view / pushes / commands next to a running REALTIME run (docs/viewer.md);
 # LCM_URL=... for a run on another hub (default $$LCM_DEFAULT_URL or the 7700 hub)
 AT ?= chest
@@ -267,6 +268,12 @@ faults: hil
 
 bench: $(STAMP_SETUP) all
 	@bash tools/run_bench.sh $(OUT)
+# The real-time Linux WBC (REALTIME=1): wake-up latency / compute histograms of its own 1 ms
+# loop in a real-time push_back run, idle and with stress-ng on the other core (docs/performance.md
+# "Real time"; ~1 min). BENCH_RT_ARGS="--short" for 6 s runs, "--rt-prio 50", "--cases load".
+.PHONY: bench-rt
+bench-rt: $(STAMP_SETUP) build/.setup-rt-stamp all
+	$(VENV_PY) tools/hil/bench_rt.py $(BENCH_RT_ARGS)
 
 C_SOURCES = $(shell find firmware hil tests tools -name '*.[ch]' -o -name '*.cpp' | grep -v '^build/')
 format:

@@ -31,6 +31,9 @@ esac
 case "${CB_SETUP_EXTRA:-}" in
   *viz*) DEB_PACKAGES+=(chromium) ;;  # headless check of the 3-D replay (tests/viz)
 esac
+case "${CB_SETUP_EXTRA:-}" in
+  *rt*) DEB_PACKAGES+=(stress-ng) ;;  # make bench-rt: the other core loaded (tools/hil/bench_rt.py)
+esac
 
 say() { printf 'setup: %s\n' "$*"; }
 

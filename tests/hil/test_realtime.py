@@ -6,18 +6,32 @@ loop's ticks), not timing bounds; the figures themselves are `make bench-rt`'s."
 import json
 import os
 import re
+import shutil
+import subprocess
 
-from hilrun import ROOT, run_hil
+import pytest
+
+from hilrun import ENV, ROOT, RUN
 
 DURATION_S = 1.0
+#: the whole run without CAP_SYS_NICE and CAP_IPC_LOCK: SCHED_FIFO and mlockall refused
+NO_PERM = ["setpriv", "--bounding-set", "-sys_nice,-ipc_lock", "--inh-caps",
+           "-sys_nice,-ipc_lock"]
 
 
-def test_realtime_section(tmp_path):
+@pytest.mark.parametrize("perm", ["as_permitted", "refused"])
+def test_realtime_section(tmp_path, perm):
+    if perm == "refused" and (os.geteuid() != 0 or not shutil.which("setpriv")):
+        pytest.fail("the refused case drops root's capabilities with setpriv: needs root and "
+                    "setpriv (util-linux)")
     scen = json.loads(open(os.path.join(ROOT, "hil", "scenarios", "interactive.json")).read())
     scen.update({"name": "rt_short", "short_duration_s": DURATION_S})
     sp = tmp_path / "rt_short.json"
     sp.write_text(json.dumps(scen))
-    p, d = run_hil(tmp_path, str(sp), "--realtime", "--no-plots", "--isolated", timeout=600)
+    d = tmp_path / "run"
+    p = subprocess.run((NO_PERM if perm == "refused" else []) + RUN + [
+        "--scenario", str(sp), "--short", "--realtime", "--run-dir", str(d), "--quiet",
+        "--no-plots", "--isolated"], capture_output=True, text=True, timeout=600, env=ENV)
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
     s = json.loads((d / "summary.json").read_text())
     rt = s["realtime"]
@@ -28,6 +42,10 @@ def test_realtime_section(tmp_path):
     assert re.search(r"mlockall.*(locked|refused)", setup), setup
     assert re.search(r"SCHED_FIFO priority \d+( refused)?", setup), setup
     assert rt["sched"] in ("SCHED_FIFO", "SCHED_OTHER")
+    if perm == "refused":  # one clear line each, and the run went on
+        assert "SCHED_FIFO priority 80 refused (Operation not permitted): running under " \
+               "SCHED_OTHER" in setup, setup
+        assert rt["sched"] == "SCHED_OTHER" and rt["priority"] == 0 and not rt["mlockall"]
     assert ("refused" not in setup.split("SCHED_FIFO")[1]) == (rt["sched"] == "SCHED_FIFO")
     assert rt["period_us"] == 1000
     # counts add up: every tick the emulator handed over was run and timed once
