@@ -65,3 +65,13 @@ def test_realtime_section(tmp_path, perm):
         assert 0 <= h["mean_us"] <= h["max_us"] and 0 <= h["overflow"] <= h["n"]
     # the image's own tick timing (timing.json, no scripted overrun here) saw the same ticks
     assert s["wbc_timing"]["wbc_tick"]["n"] == rt["ticks"]
+
+
+@pytest.mark.parametrize("bad", [["--rt-prio", "0"], ["--rt-prio", "100"], ["--rt-prio", "8x"],
+                                 ["--rt-cpu", "-1"], ["--rt-cpu", str(os.cpu_count() or 1)]])
+def test_bad_rt_arguments_are_refused(bad):
+    """An out-of-range priority or CPU is a usage error (exit 2) before anything starts."""
+    wbc = os.path.join(ROOT, "build", os.environ.get("VARIANT", "rel"), "bin", "cb_wbc_fw")
+    p = subprocess.run([wbc, "--shm", "/cb_rt_badarg", "--realtime", *bad], capture_output=True,
+                       text=True, timeout=30)
+    assert p.returncode == 2 and "usage: cb_wbc_fw" in p.stderr and "--rt-prio 1..99" in p.stderr
