@@ -281,6 +281,7 @@ lint: $(STAMP_SETUP) $(GENERATED_HEADERS)
 	bash tools/mcu/check_core_headers.sh
 	$(VENV_PY) tools/lint/check_layers.py
 	$(VENV_PY) tools/lint/check_func_length.py --max 150 firmware hil/operator
+	$(VENV_PY) -m cbtools.params --check
 	$(VENV_PY) -m pyflakes tools tests
 	@! grep -rn --include='*.py' -E 'sys\.path\.(insert|append)|sys\.path *\+?=' tools tests \
 	  || { echo "lint: tools are imported as the cbtools package (docs/dev/tools.md), not via sys.path"; exit 1; }

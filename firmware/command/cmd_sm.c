@@ -133,21 +133,10 @@ cmd_wbc_mode_t cmd_mode_to_wbc(cmd_mode_t m)
 
 void cmd_limits_default(cmd_limits_t *lim)
 {
-    lim->com_xy_max_m = 0.5;
-    lim->com_z_min_m = 0.40; /* deep squat; upright CoM is ~0.87 m (docs/model.md) */
-    lim->com_z_max_m = 1.00;
-    lim->hull_margin_m = 0.0;
-    lim->hull_min_area_m2 = 1e-4;
-    lim->kp_com_max_N_m = 20000.0; /* 4x the paper's vertical K_PC = 5000 (29) */
-    lim->kd_com_max_N_s_m = 2000.0;
-    lim->kp_rot_max_Nm_rad = 5000.0;
-    lim->kd_rot_max_Nm_s_rad = 500.0;
-    lim->damping_max_Nm_s_rad = 50.0; /* paper (15): legs 2, torso 8 */
-    lim->task_pos_max_m = 2.0;
-    lim->task_kp_max_N_m = 5000.0;
-    lim->task_kd_max_N_s_m = 500.0;
-    lim->task_force_max_N = 500.0;
-    lim->max_cmd_age_us = 2000000;
+    /* the limits and their reasons: cmd_limits.def */
+#define CMD_LIMIT(field, def, unit, note) lim->field = (def);
+#include "cmd_limits.def"
+#undef CMD_LIMIT
 }
 
 static void setpoints_default(cmd_setpoints_t *sp)

@@ -38,33 +38,32 @@ cb_status_t jctl_config_default(jctl_config_t *cfg, int joint)
         return CB_ERR_ARG;
     }
     memset(cfg, 0, sizeof(*cfg));
-    cfg->force_bw_hz = 40.0f;
-    cfg->force_ki_hz = 8.0f;
-    cfg->ref_bw_hz = 150.0f;
-    cfg->ref_ff = 1.0f;
-    cfg->vel_comp = 1.0f;
-    cfg->i_max_frac = 1.0f;
-    cfg->leak_comp = 1.0f;
-    cfg->use_pressure = 1.0f;
+    /* the values and their reasons: jctl_params.def (docs/joint.md, "Tuning") */
+#define JCTL_PARAM(field, def, lo, hi, unit, note) cfg->field = (def);
+#include "jctl_params.def"
+#undef JCTL_PARAM
+#undef JCTL_PARAM_DERIVED
+#undef JCTL_CLASS_GAINS
     cfg->sensor_comp = JCTL_SENSOR_COMP_DEFAULT;
     /* joint-space position gains at mid range, by actuator class (32/25/20/16 mm bore),
      * soft enough for the light links each class drives */
-    static const float kp[4] = {800.0f, 100.0f, 150.0f, 8.0f};
-    static const float kd[4] = {40.0f, 5.0f, 8.0f, 1.0f};
-    static const float kdsafe[4] = {40.0f, 5.0f, 8.0f, 1.0f};
+    static const float gains[4][3] = {
+#define JCTL_CLASS_GAINS(cls, bore_mm, kp, kd, safe_kd) [cls] = {kp, kd, safe_kd},
+#include "jctl_params.def"
+#undef JCTL_PARAM
+#undef JCTL_PARAM_DERIVED
+#undef JCTL_CLASS_GAINS
+    };
     int c = cb_joint_hw[joint].actuator_class;
     if (c < 0 || c > 3) {
         c = 3;
     }
-    cfg->pos_kp_Nm_rad = kp[c];
-    cfg->pos_kd_Nms_rad = kd[c];
-    cfg->safe_kd_Nms_rad = kdsafe[c];
-    cfg->pos_vmax_frac = 0.3f;
-    cfg->soft_limit_margin_rad = 0.05f;
-    cfg->soft_limit_kp_Nm_rad = 2.0f * kp[c];
+    cfg->pos_kp_Nm_rad = gains[c][0];
+    cfg->pos_kd_Nms_rad = gains[c][1];
+    cfg->safe_kd_Nms_rad = gains[c][2];
+    cfg->soft_limit_kp_Nm_rad = 2.0f * gains[c][0];
     cfg->encoder_counts_per_rev = 131072;
     cfg->encoder_zero_counts = 0;
-    cfg->dq_filter_hz = 300.0f;
     {
         /* lead = half of (first-order lag of the velocity filter + spool lag 2 zeta / w_n +
          * 1 tick): the full lag made the lightest links ring (docs/joint.md) */
@@ -74,8 +73,6 @@ cb_status_t jctl_config_default(jctl_config_t *cfg, int joint)
                     2.0f * hw->valve_damping / (JCTL_TWO_PI * hw->valve_bandwidth_hz) +
                     (float)CB_JOINT_PERIOD_US * 1e-6f);
     }
-    cfg->q_range_margin_rad = 0.3f;
-    cfg->force_max_N = 0.0f;
     cfg->cmd_timeout_us = 3000;
     cfg->cmd_loss = JCTL_LOSS_DEFAULT;
     return CB_OK;
@@ -96,19 +93,14 @@ cb_status_t jctl_init(jctl_t *self, int joint, const jctl_config_t *cfg)
         (void)jctl_config_default(&def, joint);
         cfg = &def;
     }
-    if (!in_range(cfg->force_bw_hz, 1.0f, 200.0f) || !in_range(cfg->force_ki_hz, 0.0f, 50.0f) ||
-        !in_range(cfg->ref_bw_hz, 10.0f, 1000.0f) || !in_range(cfg->ref_ff, 0.0f, 1.5f) ||
-        !in_range(cfg->vel_comp, 0.0f, 1.5f) || !in_range(cfg->vel_lead_s, 0.0f, 0.02f) ||
-        !in_range(cfg->i_max_frac, 0.01f, 1.5f) || !in_range(cfg->leak_comp, 0.0f, 2.0f) ||
-        !in_range(cfg->sensor_comp, 0.0f, 1.0f) || !in_range(cfg->pos_kp_Nm_rad, 0.0f, 1.0e6f) ||
-        !in_range(cfg->pos_kd_Nms_rad, 0.0f, 1.0e5f) ||
-        !in_range(cfg->safe_kd_Nms_rad, 0.0f, 1.0e5f) ||
-        !in_range(cfg->pos_vmax_frac, 0.01f, 1.0f) ||
-        !in_range(cfg->soft_limit_margin_rad, 0.0f, 0.5f) ||
-        !in_range(cfg->soft_limit_kp_Nm_rad, 0.0f, 1.0e6f) || cfg->encoder_counts_per_rev <= 0 ||
-        !in_range(cfg->dq_filter_hz, 1.0f, 2000.0f) ||
-        !in_range(cfg->q_range_margin_rad, 0.0f, 3.0f) ||
-        !in_range(cfg->force_max_N, 0.0f, 1.0e7f) || cfg->cmd_timeout_us <= 0 ||
+    int ok = 1; /* every number of jctl_params.def finite and in its [lo, hi] */
+#define JCTL_PARAM(field, def, lo, hi, unit, note) ok = ok && in_range(cfg->field, lo, hi);
+#define JCTL_PARAM_DERIVED(field, lo, hi, unit, note) ok = ok && in_range(cfg->field, lo, hi);
+#include "jctl_params.def"
+#undef JCTL_PARAM
+#undef JCTL_PARAM_DERIVED
+#undef JCTL_CLASS_GAINS
+    if (!ok || cfg->encoder_counts_per_rev <= 0 || cfg->cmd_timeout_us <= 0 ||
         cfg->cmd_loss < JCTL_LOSS_DAMP || cfg->cmd_loss > JCTL_LOSS_LOCK) {
         return CB_ERR_RANGE;
     }

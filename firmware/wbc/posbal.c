@@ -33,37 +33,22 @@ void posbal_config_default(posbal_config_t *cfg)
         return;
     }
     memset(cfg, 0, sizeof *cfg);
-    /* Tuned in the HIL (docs/comparison.md, "Gains"): the ZMP-error filter and the reference
-     * filter are slow against the pendulum time constant sqrt(z_c / g) ~ 0.28 s so that the
-     * model ZMP shift (omega_n^2 / omega^2 of a target step) stays below half the step. */
-    cfg->omega_n_rad_s = 1.5;
-    cfg->zeta = 1.0;
-    cfg->k_zmp = 1.0;
-    cfg->zmp_filter_hz = 0.7;
-    cfg->com_rate_max_m_s = 0.25;
-    cfg->clik_1_s = 20.0;
-    cfg->null_kp_1_s = 1.0;
-    cfg->support_margin_m = 0.03;
-    cfg->fz_min_N = 20.0;
+    /* the values and their reasons: posbal_params.def (docs/comparison.md, "Gains") */
+#define POSBAL_PARAM(field, def, lo, hi, unit, scen, note) cfg->field = (def);
+#include "posbal_params.def"
+#undef POSBAL_PARAM
     cfg->weighting = POSBAL_WEIGHT_WAIST;
-    cfg->w_cheap = 1.0;
-    cfg->w_expensive = 30.0;
-    cfg->w_base = 1.0;
-    cfg->lambda = 1e-3;
-    cfg->dq_max_rad_s = 3.0;
-    cfg->fz_diff_gain_m_Ns = 4e-5;
-    cfg->fz_diff_max_m = 0.05;
-    cfg->foot_damping_Nms_rad = 600.0;
-    cfg->foot_leak_s = 0.5;
-    cfg->foot_rot_max_rad = 0.15;
-    cfg->body_kp_1_s = 4.0;
-    cfg->body_leak_s = 2.0;
-    cfg->body_rot_max_rad = 0.15;
 }
 
-static int finite_pos(double x)
+/* every number of posbal_params.def finite and in its [lo, hi] */
+static int config_in_range(const posbal_config_t *c)
 {
-    return isfinite(x) && x > 0.0;
+    int ok = 1;
+#define POSBAL_PARAM(field, def, lo, hi, unit, scen, note)                                         \
+    ok = ok && isfinite(c->field) && c->field >= (lo) && c->field <= (hi);
+#include "posbal_params.def"
+#undef POSBAL_PARAM
+    return ok;
 }
 
 cb_status_t posbal_init(posbal_t *self, const posbal_config_t *cfg)
@@ -77,18 +62,7 @@ cb_status_t posbal_init(posbal_t *self, const posbal_config_t *cfg)
     } else {
         c = *cfg;
     }
-    if (!finite_pos(c.omega_n_rad_s) || !finite_pos(c.zeta) || !isfinite(c.k_zmp) ||
-        c.k_zmp < 0.0 || c.k_zmp > 2.0 || !finite_pos(c.zmp_filter_hz) ||
-        !finite_pos(c.com_rate_max_m_s) || !finite_pos(c.clik_1_s) || !isfinite(c.null_kp_1_s) ||
-        c.null_kp_1_s < 0.0 || !isfinite(c.support_margin_m) || c.support_margin_m < 0.0 ||
-        !isfinite(c.fz_min_N) || c.fz_min_N < 0.0 || !finite_pos(c.w_cheap) ||
-        !finite_pos(c.w_expensive) || !finite_pos(c.w_base) || !isfinite(c.lambda) ||
-        c.lambda < 0.0 || !finite_pos(c.dq_max_rad_s) || !isfinite(c.fz_diff_gain_m_Ns) ||
-        c.fz_diff_gain_m_Ns < 0.0 || !isfinite(c.fz_diff_max_m) || c.fz_diff_max_m < 0.0 ||
-        !finite_pos(c.foot_damping_Nms_rad) || !finite_pos(c.foot_leak_s) ||
-        !isfinite(c.foot_rot_max_rad) || c.foot_rot_max_rad < 0.0 || !isfinite(c.body_kp_1_s) ||
-        c.body_kp_1_s < 0.0 || !finite_pos(c.body_leak_s) || !isfinite(c.body_rot_max_rad) ||
-        c.body_rot_max_rad < 0.0 ||
+    if (!config_in_range(&c) ||
         (c.weighting != POSBAL_WEIGHT_WAIST && c.weighting != POSBAL_WEIGHT_TRUNK)) {
         return CB_ERR_ARG;
     }

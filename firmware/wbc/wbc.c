@@ -28,48 +28,28 @@ void wbc_config_default(wbc_config_t *cfg)
         cfg->task[t].link = cb_frames[task_frames[t]].link;
         memcpy(cfg->task[t].p_local_m, cb_frames[task_frames[t]].pos_m, sizeof(double) * 3);
     }
-    /* §III-D: (K_PC, K_DC) = (5000, 500) vertical, (100, 50) horizontal */
-    cfg->kp_com_xy_N_m = 100.0;
-    cfg->kd_com_xy_N_s_m = 50.0;
-    cfg->kp_com_z_N_m = 5000.0;
-    cfg->kd_com_z_N_s_m = 500.0;
+    /* the gains and their sources: wbc_params.def (docs/wbc.md, "Gains and defaults") */
+#define WBC_PARAM(field, def, unit, note) cfg->field = (def);
+#include "wbc_params.def"
+#undef WBC_PARAM
+#undef WBC_CLASS_DAMPING
+    static const double class_damping[] = {
+#define WBC_CLASS_DAMPING(cls, damping, note) [CB_JOINT_CLASS_##cls] = damping,
+#include "wbc_params.def"
+#undef WBC_PARAM
+#undef WBC_CLASS_DAMPING
+    };
     /* lower bound: the ground keeps at least 20 % of the weight; upper: at most 2 mg */
     cfg->fuz_min_N = -0.8 * CB_TOTAL_MASS_KG * CB_GRAVITY_M_S2;
     cfg->fuz_max_N = 1.0 * CB_TOTAL_MASS_KG * CB_GRAVITY_M_S2;
-    cfg->cop_limit_x_m = 0.135; /* Fig. 10 */
-    cfg->cop_limit_y_m = 0.15;
-    cfg->hull_margin_m = 0.002;
-    cfg->min_com_height_m = 0.2;
-    cfg->kp_yaw_Nm_rad = 100.0;
-    cfg->kd_yaw_Nm_s_rad = 10.0;
-    cfg->kp_orient_Nm_rad = 200.0;
-    cfg->kd_orient_Nm_s_rad = 20.0;
     cfg->orient_link = CB_L_PELVIS;
-    cfg->kp_task_N_m = 300.0;
-    cfg->kd_task_N_s_m = 30.0;
     for (int j = 0; j < CB_N_JOINTS; ++j) {
-        double d = 2.0; /* (15), §III-D: legs 2, torso 8 */
-        switch (cb_joints[j].cls) {
-        case CB_JOINT_CLASS_LEG: d = 2.0; break;
-        case CB_JOINT_CLASS_TORSO: d = 8.0; break;
-        case CB_JOINT_CLASS_ARM: d = 1.0; break;  /* our choice: light limbs, docs/wbc.md */
-        case CB_JOINT_CLASS_NECK: d = 0.5; break; /* our choice */
-        }
-        cfg->damping_Nm_s_rad[j] = d;
+        cfg->damping_Nm_s_rad[j] = class_damping[cb_joints[j].cls];
         cfg->tau_limit_Nm[j] = cb_joints[j].effort_Nm;
     }
-    cfg->friction_mu = 0.8;
     for (int i = 0; i < CB_MAX_CONTACTS; ++i) {
         cfg->normal_weight[i] = 1.0; /* footnote 2: W = I, i.e. (22) */
     }
-    cfg->est.kp_rad_s = 1.0;
-    cfg->est.ki_rad_s2 = 0.05;
-    cfg->est.accel_gate = 0.1;
-    cfg->est.bias_max_rad_s = 0.1;
-    cfg->est.kin_acc_cutoff_hz = 3.0; /* kinematic acceleration aid (wbc_est.h) */
-    cfg->com_vel_cutoff_hz = 30.0;
-    cfg->com_vel_from_jacobian = 0;
-    cfg->dt_max_s = 0.05;
     cfg->cop_x_min_m = -cfg->cop_limit_x_m; /* §III-D's box: -0.05 .. +0.10 (scenario key) */
     cfg->cop_x_max_m = cfg->cop_limit_x_m;
     wbc_comest_config_default(&cfg->comest); /* issue 26: off */

@@ -54,26 +54,35 @@ cb_status_t posbal_app_from_scenario(const cb_scenario_t *sc, int *enabled,
     }
     const cJSON *pb = cb_scenario_get(sc, "posbal");
     if (st == CB_OK && pb != NULL) {
+        /* the keys a scenario may set and their ranges: firmware/wbc/posbal_params.def */
         struct {
             const char *key;
             double *v;
             double lo, hi;
+            int scenario;
         } keys[] = {
-            {"omega_n_rad_s", &cfg.omega_n_rad_s, 0.1, 20.0},
-            {"zeta", &cfg.zeta, 0.1, 5.0},
-            {"k_zmp", &cfg.k_zmp, 0.0, 2.0},
-            {"zmp_filter_hz", &cfg.zmp_filter_hz, 0.1, 100.0},
-            {"com_rate_max_m_s", &cfg.com_rate_max_m_s, 0.01, 2.0},
-            {"clik_1_s", &cfg.clik_1_s, 0.1, 200.0},
-            {"null_kp_1_s", &cfg.null_kp_1_s, 0.0, 50.0},
-            {"support_margin_m", &cfg.support_margin_m, 0.0, 0.1},
-            {"w_expensive", &cfg.w_expensive, 1.0, 1e4},
-            {"fz_diff_gain_m_Ns", &cfg.fz_diff_gain_m_Ns, 0.0, 1e-2},
-            {"foot_damping_Nms_rad", &cfg.foot_damping_Nms_rad, 1.0, 1e7},
-            {"foot_leak_s", &cfg.foot_leak_s, 0.01, 100.0},
+#define POSBAL_PARAM(field, def, lo, hi, unit, scen, note) {#field, &cfg.field, lo, hi, scen},
+#include "wbc/posbal_params.def"
+#undef POSBAL_PARAM
         };
+        const cJSON *it;
+        cJSON_ArrayForEach(it, pb)
+        {
+            size_t i = 0;
+            while (i < sizeof keys / sizeof keys[0] &&
+                   !(keys[i].scenario && strcmp(keys[i].key, it->string) == 0)) {
+                ++i;
+            }
+            if (i == sizeof keys / sizeof keys[0] && strcmp(it->string, "weighting") != 0) {
+                snprintf(err, (size_t)err_len, "posbal.%s: unknown key (docs/parameters.md)",
+                         it->string);
+                st = CB_ERR_ARG;
+                break;
+            }
+        }
         for (size_t i = 0; i < sizeof keys / sizeof keys[0] && st == CB_OK; ++i) {
-            if (num(pb, keys[i].key, keys[i].v, keys[i].lo, keys[i].hi, err, err_len) < 0) {
+            if (keys[i].scenario &&
+                num(pb, keys[i].key, keys[i].v, keys[i].lo, keys[i].hi, err, err_len) < 0) {
                 st = CB_ERR_ARG;
             }
         }

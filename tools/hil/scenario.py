@@ -3,6 +3,7 @@ import json
 import math
 import os
 
+from cbtools import params as _params
 from cbtools.hil import fault_kinds as _faults
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
@@ -87,6 +88,10 @@ def validate(s, path="<scenario>"):
         _validate_model_error(s["model_error"], f"{path}: model_error")
     if "com_estimator" in s:
         _validate_com_estimator(s["com_estimator"], f"{path}: com_estimator")
+    if "posbal" in s:
+        _validate_posbal(s["posbal"], f"{path}: posbal")
+    if "gains" in s:
+        _validate_gains(s["gains"], f"{path}: gains")
     _validate_pass(s["pass"], f"{path}: pass")
     if "faults" in s:
         _validate_faults(s["faults"], f"{path}: faults")
@@ -156,6 +161,47 @@ def _validate_com_estimator(e, where):
         else:
             raise ScenarioError(f"{where}.{k}: unknown key (known: enable, adapt_mass, "
                                 f"{', '.join(COM_ESTIMATOR_CHOICES)}, {', '.join(COM_ESTIMATOR)})")
+
+
+def _validate_posbal(e, where):
+    """The position-based baseline's section: the keys, ranges and units of the one table
+    firmware/wbc/posbal_params.def (hil/operator/posbal_app.c reads the same rows)."""
+    if not isinstance(e, dict):
+        raise ScenarioError(f"{where}: expected an object")
+    keys = _params.scenario_keys("posbal")
+    for k, v in e.items():
+        if k == "weighting":
+            if v not in ("waist", "trunk"):
+                raise ScenarioError(f"{where}.weighting: 'waist' or 'trunk', got {v!r}")
+        elif k in keys:
+            r = keys[k]
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or \
+                    not r["lo"] <= v <= r["hi"]:
+                raise ScenarioError(f"{where}.{k}: expected a number in [{r['lo']:g}, "
+                                    f"{r['hi']:g}] {r['unit']}, got {v!r} "
+                                    f"(firmware/wbc/posbal_params.def)")
+        else:
+            raise ScenarioError(f"{where}.{k}: unknown key (known: weighting, "
+                                f"{', '.join(keys)}; docs/parameters.md)")
+
+
+#: "gains" keys (the CoM PD of (29), hil/operator/operator_script.c) -> their cmd_limits_t
+#: maximum (firmware/command/cmd_limits.def; every command is checked against it, from 0)
+GAIN_LIMITS = {"kp_com_xy_N_m": "kp_com_max_N_m", "kd_com_xy_N_s_m": "kd_com_max_N_s_m",
+               "kp_com_z_N_m": "kp_com_max_N_m", "kd_com_z_N_s_m": "kd_com_max_N_s_m"}
+
+
+def _validate_gains(g, where):
+    if not isinstance(g, dict):
+        raise ScenarioError(f"{where}: expected an object")
+    lim = _params.limits()
+    for k, v in g.items():
+        if k not in GAIN_LIMITS:
+            raise ScenarioError(f"{where}.{k}: unknown key (known: {', '.join(GAIN_LIMITS)})")
+        hi = lim[GAIN_LIMITS[k]]
+        if not 0.0 <= _finite(v, f"{where}.{k}") <= hi:
+            raise ScenarioError(f"{where}.{k}: must be in [0, {hi:g}] (cmd_limits_t."
+                                f"{GAIN_LIMITS[k]}, firmware/command/cmd_limits.def), got {v!r}")
 
 
 def _validate_faults(fl, where):
