@@ -141,7 +141,25 @@ int cb_can_vbus_unlink(const char *ifname);
 int cb_can_vbus_check_segment(unsigned uid, unsigned mode, int regular, unsigned my_uid, char *err,
                               int err_len);
 
-/* Backends (called through cb_can_port_open; exposed for the backend tests). */
+/** A backend's function table: each backend file (port/socketcan, port/vbus) defines one;
+ *  cb_can_port.c dispatches every call through the table of the port's `backend` (no switch),
+ *  and a new backend is one more table in its own folder and one line in that list. */
+typedef struct cb_can_backend_ops {
+    const char *name;    /**< as in CB_CAN_BACKEND: "socketcan", "vbus" */
+    cb_can_backend_t id; /**< what open() sets p->backend to */
+    int (*open)(cb_can_port_t *p, const char *ifname);
+    int (*send)(cb_can_port_t *p, const cb_can_frame_t *f, int64_t t_us);
+    int (*recv)(cb_can_port_t *p, cb_can_frame_t *f, int64_t *t_us);
+    void (*close)(cb_can_port_t *p);
+    /** 1 if a frame may be pending (checked every 50 us by cb_can_port_wait); NULL: p->fd is
+     *  poll(2)-able instead */
+    int (*pending)(const cb_can_port_t *p);
+} cb_can_backend_ops_t;
+
+extern const cb_can_backend_ops_t cb_can_socketcan_ops; /* port/socketcan/cb_can_socketcan.c */
+extern const cb_can_backend_ops_t cb_can_vbus_ops;      /* port/vbus/cb_can_vbus.c */
+
+/* Backends (called through their ops table; exposed for the backend tests). */
 int cb_can_socketcan_open(cb_can_port_t *p, const char *ifname);
 int cb_can_socketcan_send(cb_can_port_t *p, const cb_can_frame_t *f, int64_t t_us);
 int cb_can_socketcan_recv(cb_can_port_t *p, cb_can_frame_t *f, int64_t *t_us);

@@ -25,13 +25,10 @@ MODEL_MASS_KG = 93.7  # CB_TOTAL_MASS_KG (build/gen/cb_model.h)
 
 
 def _truth(d):
-    meta = json.load(open(os.path.join(d, "truth.json")))
-    a = np.fromfile(os.path.join(d, "truth.bin")).reshape(-1, meta["n_cols"])
-    cols, i = {}, 0
-    for name, k in meta["columns"]:
-        cols[name] = a[:, i:i + k]
-        i += k
-    return cols
+    """truth.bin as {column: (N, k) array} through its one reader, metrics.Truth."""
+    from cbtools.hil import metrics
+    tr = metrics.Truth(d)
+    return {name: tr.d[:, a:b] for name, (a, b) in tr.cols.items()}
 
 
 def _stays_from(t, ok):

@@ -163,18 +163,8 @@ def _log_int(path, pattern):
 
 def rec_count(run_dir):
     """Complete records in wbc.rec (u32 length + payload each; a cut last one not counted)."""
-    path = os.path.join(run_dir, "wbc.rec")
-    if not os.path.exists(path):
-        return 0
-    data = open(path, "rb").read()
-    i = n = 0
-    while i + 4 <= len(data):
-        ln = int.from_bytes(data[i:i + 4], "little")
-        if i + 4 + ln > len(data):
-            break
-        i += 4 + ln
-        n += 1
-    return n
+    from cbtools.hil import records
+    return records.count(run_dir)
 
 
 def records_lost(run_dir, done_line, injected):

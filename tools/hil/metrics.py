@@ -87,20 +87,9 @@ class Truth:
 def load_recorder(run_dir):
     """CB_WBC messages from the WBC's flight recorder (wbc.rec: u32 length + LCM-encoded
     cblcm.wbc_state, in lockstep order): the deterministic record of the controller."""
-    path = os.path.join(run_dir, "wbc.rec")
-    if not os.path.exists(path):
-        return None
+    from cbtools.hil import records
     from cbtools.lcm import cblog
-    data = open(path, "rb").read()
-    msgs, i = [], 0
-    while i + 4 <= len(data):
-        n = int.from_bytes(data[i:i + 4], "little")
-        if i + 4 + n > len(data):
-            break
-        msg = cblog.decode(data[i + 4:i + 4 + n])
-        if msg is not None:
-            msgs.append(msg)
-        i += 4 + n
+    msgs = records.messages(run_dir, strict=False)
     if not msgs:
         return None
     cls = type(msgs[0])

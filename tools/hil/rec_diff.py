@@ -20,25 +20,14 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 
+from cbtools.hil import records
 from cbtools.lcm import cblog
 
 
 def read_rec(path):
     """wbc.rec (or a run directory holding one) -> dict field -> (N, ...) array."""
-    if os.path.isdir(path):
-        path = os.path.join(path, "wbc.rec")
-    with open(path, "rb") as f:
-        data = f.read()
-    msgs, i = [], 0
-    while i + 4 <= len(data):
-        n = int.from_bytes(data[i:i + 4], "little")
-        if i + 4 + n > len(data):
-            break  # truncated last record (run stopped mid-write)
-        m = cblog.decode(data[i + 4:i + 4 + n])
-        if m is None:
-            raise ValueError(f"{path}: record {len(msgs)} at byte {i} is not a known CB type")
-        msgs.append(m)
-        i += 4 + n
+    path = records.rec_path(path)
+    msgs = records.messages(path, strict=True)  # the one wbc.rec reader (records.py)
     if not msgs:
         raise ValueError(f"{path}: no records")
     types = {type(m) for m in msgs}

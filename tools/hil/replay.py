@@ -40,40 +40,21 @@ class ReplayError(RuntimeError):
 
 # ---- inputs ----------------------------------------------------------------------------------
 def load_truth(run_dir):
-    meta_path = os.path.join(run_dir, "truth.json")
-    bin_path = os.path.join(run_dir, "truth.bin")
-    if not (os.path.exists(meta_path) and os.path.exists(bin_path)):
-        raise ReplayError(f"{run_dir}: no truth.bin/truth.json (did the emulator run?)")
-    meta = json.load(open(meta_path))
-    n = meta["n_cols"]
-    raw = np.fromfile(bin_path, dtype=np.float64)
-    if n <= 0 or raw.size < n:
-        raise ReplayError(f"{run_dir}: truth.bin is empty")
-    d = raw[: raw.size // n * n].reshape(-1, n)
-    cols, i = {}, 0
-    for name, k in meta["columns"]:
-        cols[name] = d[:, i] if k == 1 else d[:, i:i + k]
-        i += k
-    return cols
+    """truth.bin as {column: array} through its one reader, metrics.Truth."""
+    from cbtools.hil import metrics
+    try:
+        tr = metrics.Truth(run_dir)
+    except metrics.Unevaluable as e:
+        raise ReplayError(f"{run_dir}: {e} (did the emulator run?)") from None
+    return {name: tr[name] for name in tr.cols}
 
 
 def load_wbc_rec(run_dir):
     """(t_s, cop_des_w, com_des_w, f_S_des_N, contact_pos_w, contact_active) from wbc.rec
     (u32 little-endian length + LCM-encoded cblcm.wbc_state), or None."""
-    path = os.path.join(run_dir, "wbc.rec")
-    if not os.path.exists(path):
-        return None
-    from cbtools.lcm.lcmtypes import wbc_state
-    data = open(path, "rb").read()
-    rows, i = [], 0
-    while i + 4 <= len(data):
-        n = int.from_bytes(data[i:i + 4], "little")
-        if i + 4 + n > len(data):
-            break
-        m = wbc_state.decode(data[i + 4:i + 4 + n])
-        rows.append((m.t_us * 1e-6, m.cop_des_w, m.com_des_w, m.f_S_des_N, m.contact_pos_w,
-                     m.contact_active, m.mode))
-        i += 4 + n
+    from cbtools.hil import records
+    rows = [(m.t_us * 1e-6, m.cop_des_w, m.com_des_w, m.f_S_des_N, m.contact_pos_w,
+             m.contact_active, m.mode) for m in records.messages(run_dir, strict=True)]
     if not rows:
         return None
     return {"t_s": np.array([r[0] for r in rows]),

@@ -1,6 +1,7 @@
 /**
  * @file cb_can_port.c
- * @brief Backend selection and dispatch of the CAN port layer (cb_can_port.h).
+ * @brief Backend selection and dispatch of the CAN port layer (cb_can_port.h): every call goes
+ *        through the function table (cb_can_backend_ops_t) of the port's backend.
  */
 #define _GNU_SOURCE /* ppoll */
 #include "port/cb_can_port.h"
@@ -15,6 +16,30 @@ const char *cb_can_backend_configured(void)
 {
     const char *e = getenv(CB_CAN_BACKEND_ENV);
     return (e != NULL && e[0] != '\0') ? e : CB_CAN_BACKEND_DEFAULT;
+}
+
+/* the backends this build has, by name (CB_CAN_BACKEND) and by id (p->backend) */
+static const cb_can_backend_ops_t *const s_backends[] = {&cb_can_socketcan_ops, &cb_can_vbus_ops};
+#define N_BACKENDS (sizeof s_backends / sizeof s_backends[0])
+
+static const cb_can_backend_ops_t *ops_named(const char *name)
+{
+    for (size_t i = 0; i < N_BACKENDS; ++i) {
+        if (strcmp(s_backends[i]->name, name) == 0) {
+            return s_backends[i];
+        }
+    }
+    return NULL;
+}
+
+static const cb_can_backend_ops_t *ops_of(const cb_can_port_t *p)
+{
+    for (size_t i = 0; i < N_BACKENDS; ++i) {
+        if (s_backends[i]->id == p->backend) {
+            return s_backends[i];
+        }
+    }
+    return NULL; /* CB_CAN_BACKEND_NONE: not open */
 }
 
 static int ifname_ok(const char *s)
@@ -42,17 +67,15 @@ int cb_can_port_open(cb_can_port_t *p, const char *backend, const char *ifname, 
         backend = cb_can_backend_configured();
     }
     int rc;
+    const cb_can_backend_ops_t *ops = ops_named(backend);
     if (ifname == NULL || !ifname_ok(ifname)) {
         snprintf(p->errmsg, sizeof(p->errmsg),
                  "bad CAN interface name \"%s\" (1..15 characters of [A-Za-z0-9_])",
                  ifname ? ifname : "(null)");
         rc = CB_ERR_ARG;
-    } else if (strcmp(backend, "socketcan") == 0) {
+    } else if (ops != NULL) {
         snprintf(p->ifname, sizeof(p->ifname), "%s", ifname);
-        rc = cb_can_socketcan_open(p, ifname);
-    } else if (strcmp(backend, "vbus") == 0) {
-        snprintf(p->ifname, sizeof(p->ifname), "%s", ifname);
-        rc = cb_can_vbus_open(p, ifname);
+        rc = ops->open(p, ifname);
     } else {
         snprintf(p->errmsg, sizeof(p->errmsg), "unknown CAN backend \"%.64s\" (%s=socketcan|vbus)",
                  backend, CB_CAN_BACKEND_ENV);
@@ -99,11 +122,8 @@ int cb_can_port_send_raw(cb_can_port_t *p, const cb_can_frame_t *f, int64_t t_us
         p->stats.tx_errors++;
         return CB_ERR_ARG;
     }
-    switch (p->backend) {
-    case CB_CAN_BACKEND_SOCKETCAN: return cb_can_socketcan_send(p, f, t_us);
-    case CB_CAN_BACKEND_VBUS: return cb_can_vbus_send(p, f, t_us);
-    default: return CB_ERR_STATE;
-    }
+    const cb_can_backend_ops_t *ops = ops_of(p);
+    return ops != NULL ? ops->send(p, f, t_us) : CB_ERR_STATE;
 }
 
 int cb_can_port_recv(cb_can_port_t *p, cb_can_frame_t *f, int64_t *t_us)
@@ -111,11 +131,8 @@ int cb_can_port_recv(cb_can_port_t *p, cb_can_frame_t *f, int64_t *t_us)
     if (p == NULL || f == NULL || t_us == NULL) {
         return CB_ERR_ARG;
     }
-    switch (p->backend) {
-    case CB_CAN_BACKEND_SOCKETCAN: return cb_can_socketcan_recv(p, f, t_us);
-    case CB_CAN_BACKEND_VBUS: return cb_can_vbus_recv(p, f, t_us);
-    default: return CB_ERR_STATE;
-    }
+    const cb_can_backend_ops_t *ops = ops_of(p);
+    return ops != NULL ? ops->recv(p, f, t_us) : CB_ERR_STATE;
 }
 
 static int64_t mono_us(void)
@@ -134,27 +151,27 @@ int cb_can_port_wait(cb_can_port_t *const ports[], int n, int64_t timeout_us)
         return CB_ERR_ARG;
     }
     struct pollfd pfd[WAIT_MAX_PORTS];
-    int nfd = 0, nvbus = 0;
+    const cb_can_backend_ops_t *ops[WAIT_MAX_PORTS];
+    int nfd = 0, nvbus = 0; /* nvbus: ports checked by ops->pending (vbus rings) */
     for (int i = 0; i < n; ++i) {
-        if (ports[i] == NULL) {
+        ops[i] = ports[i] != NULL ? ops_of(ports[i]) : NULL;
+        if (ops[i] == NULL) {
             return CB_ERR_ARG;
         }
-        if (ports[i]->backend == CB_CAN_BACKEND_SOCKETCAN) {
+        if (ops[i]->pending == NULL) {
             pfd[nfd].fd = ports[i]->fd;
             pfd[nfd].events = POLLIN;
             pfd[nfd].revents = 0;
             nfd++;
-        } else if (ports[i]->backend == CB_CAN_BACKEND_VBUS) {
-            nvbus++;
         } else {
-            return CB_ERR_ARG;
+            nvbus++;
         }
     }
     const int64_t end = mono_us() + (timeout_us > 0 ? timeout_us : 0);
     for (;;) {
         int ready = 0;
         for (int i = 0; i < n; ++i) {
-            ready += ports[i]->backend == CB_CAN_BACKEND_VBUS && cb_can_vbus_pending(ports[i]);
+            ready += ops[i]->pending != NULL && ops[i]->pending(ports[i]);
         }
         const int64_t left = end - mono_us();
         struct timespec step = {0, 0};
@@ -184,10 +201,9 @@ void cb_can_port_close(cb_can_port_t *p)
     if (p == NULL) {
         return;
     }
-    switch (p->backend) {
-    case CB_CAN_BACKEND_SOCKETCAN: cb_can_socketcan_close(p); break;
-    case CB_CAN_BACKEND_VBUS: cb_can_vbus_close(p); break;
-    default: break;
+    const cb_can_backend_ops_t *ops = ops_of(p);
+    if (ops != NULL) {
+        ops->close(p);
     }
     p->backend = CB_CAN_BACKEND_NONE;
 }

@@ -237,3 +237,13 @@ void cb_can_socketcan_close(cb_can_port_t *p)
         p->fd = -1;
     }
 }
+
+const cb_can_backend_ops_t cb_can_socketcan_ops = {
+    .name = "socketcan",
+    .id = CB_CAN_BACKEND_SOCKETCAN,
+    .open = cb_can_socketcan_open,
+    .send = cb_can_socketcan_send,
+    .recv = cb_can_socketcan_recv,
+    .close = cb_can_socketcan_close,
+    .pending = NULL, /* the socket is poll(2)ed */
+};

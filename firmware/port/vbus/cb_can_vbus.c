@@ -327,3 +327,13 @@ void cb_can_vbus_close(cb_can_port_t *p)
         p->fd = -1;
     }
 }
+
+const cb_can_backend_ops_t cb_can_vbus_ops = {
+    .name = "vbus",
+    .id = CB_CAN_BACKEND_VBUS,
+    .open = cb_can_vbus_open,
+    .send = cb_can_vbus_send,
+    .recv = cb_can_vbus_recv,
+    .close = cb_can_vbus_close,
+    .pending = cb_can_vbus_pending,
+};
