@@ -27,6 +27,9 @@ TABLES = {
              {"JCTL_PARAM": ("field", "default", "lo", "hi", "unit", "note"),
               "JCTL_PARAM_DERIVED": ("field", "lo", "hi", "unit", "note"),
               "JCTL_CLASS_GAINS": ("cls", "bore_mm", "kp", "kd", "safe_kd")}),
+    "comest": ("firmware/wbc/wbc_comest_params.def",
+               {"COMEST_PARAM": ("field", "default", "lo", "hi", "lo_open", "hi_open", "unit",
+                                 "note")}),
     "cmd_limits": ("firmware/command/cmd_limits.def",
                    {"CMD_LIMIT": ("field", "default", "unit", "note")}),
 }
@@ -61,6 +64,8 @@ def _value(tok, where):
         if "\\" in tok:
             raise ParamError(f"{where}: escapes are not allowed in a note ({tok})")
         return tok[1:-1]
+    if tok == "INFINITY":
+        return float("inf")
     if _NUM.match(tok):
         t = tok.rstrip("fF")
         return float(t) if any(c in t for c in ".eE") else int(t)
@@ -103,7 +108,22 @@ def scenario_keys(name):
     rows = read(name)
     if name == "posbal":
         return {r["field"]: r for r in rows["POSBAL_PARAM"] if r["scenario"]}
+    if name == "comest":  # every row
+        return {r["field"]: r for r in rows["COMEST_PARAM"]}
     raise KeyError(name)
+
+
+def in_range(r, x):
+    """x inside row r's range: [lo, hi] (posbal, jctl), or open at the ends COMEST_PARAM marks."""
+    lo_ok = x > r["lo"] if r.get("lo_open") else x >= r["lo"]
+    hi_ok = x < r["hi"] if r.get("hi_open") else x <= r["hi"]
+    return lo_ok and hi_ok
+
+
+def range_text(r):
+    """'[0, 0.5)' style, with inf as 'inf'."""
+    return (("(" if r.get("lo_open") else "[") + f"{r['lo']:g}, {r['hi']:g}" +
+            (")" if r.get("hi_open") else "]"))
 
 
 def limits():
@@ -147,6 +167,10 @@ def doc_table(name):
                         "`safe_kd_Nms_rad`"),
                        [(r["cls"], r["bore_mm"], _g(r["kp"]), _g(r["kd"]), _g(r["safe_kd"]))
                         for r in t["JCTL_CLASS_GAINS"]])
+    elif name == "comest":
+        rows = [(f"`{r['field']}`", _g(r["default"]), range_text(r), r["unit"], r["note"])
+                for r in t["COMEST_PARAM"]]
+        body = _table(("parameter", "default", "range", "unit", "note"), rows)
     else:
         rows = [(f"`{r['field']}`", _g(r["default"]), r["unit"], r["note"])
                 for r in t["CMD_LIMIT"]]

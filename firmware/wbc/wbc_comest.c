@@ -12,27 +12,10 @@ void wbc_comest_config_default(wbc_comest_config_t *c)
     c->method = WBC_COMEST_LS;
     c->adapt_mass = 1;
     c->mass_source = WBC_COMEST_MASS_DOB;
-    c->tau_s = 0.2;
-    c->ki_1_s = 3.0;
-    c->tau_mass_s = 3.0;
-    c->d_max_m = 0.04;
-    c->d_rate_m_s = 0.05;
-    c->m_max_rel = 0.15;
-    c->m_rate_rel_s = 0.02;
-    c->hold_s = 0.3;
-    c->push_hold_s = 1.5;
-    c->gyro_max_rad_s = 0.6;
-    c->acc_max_m_s2 = 3.0;
-    c->dq_max_rad_s = 1.0;
-    c->cop_jump_m = 0.05;
-    c->vcom_max_m_s = 0.10;
-    c->min_foot_load = 0.1;
-    c->sole_margin_m = 0.0;
-    c->track_max_Nm = 25.0;
-    c->resid_max_Nm = 8.0;
-    c->fh_max_rel = 0.06;
-    c->fz_max_rel = 0.25;
-    c->fault_s = 0.1;
+    /* the numbers and their meaning: wbc_comest_params.def (docs/parameters.md) */
+#define COMEST_PARAM(field, def, lo, hi, lo_open, hi_open, unit, note) c->field = (def);
+#include "wbc_comest_params.def"
+#undef COMEST_PARAM
 }
 
 int wbc_comest_config_valid(const wbc_comest_config_t *c)
@@ -43,20 +26,13 @@ int wbc_comest_config_valid(const wbc_comest_config_t *c)
         (c->mass_source != WBC_COMEST_MASS_PINS && c->mass_source != WBC_COMEST_MASS_DOB)) {
         return 0;
     }
-    const double pos[] = {c->tau_s,        c->tau_mass_s,   c->ki_1_s,       c->d_max_m,
-                          c->d_rate_m_s,   c->m_max_rel,    c->m_rate_rel_s, c->gyro_max_rad_s,
-                          c->acc_max_m_s2, c->dq_max_rad_s, c->cop_jump_m,   c->vcom_max_m_s,
-                          c->track_max_Nm, c->resid_max_Nm, c->fh_max_rel,   c->fz_max_rel,
-                          c->fault_s};
-    for (unsigned i = 0; i < sizeof pos / sizeof pos[0]; ++i) {
-        if (!(pos[i] > 0.0) || !isfinite(pos[i])) {
-            return 0;
-        }
-    }
-    return c->d_max_m <= 0.2 && c->push_hold_s >= 0.0 && isfinite(c->push_hold_s) &&
-           c->m_max_rel < 0.5 && c->hold_s >= 0.0 && isfinite(c->hold_s) &&
-           c->min_foot_load >= 0.0 && c->min_foot_load < 0.5 && c->sole_margin_m >= -0.05 &&
-           c->sole_margin_m < 0.05;
+    int ok = 1; /* every number of wbc_comest_params.def finite and inside its range */
+#define COMEST_PARAM(field, def, lo, hi, lo_open, hi_open, unit, note)                             \
+    ok = ok && isfinite(c->field) && ((lo_open) ? c->field > (lo) : c->field >= (lo)) &&           \
+         ((hi_open) ? c->field < (hi) : c->field <= (hi));
+#include "wbc_comest_params.def"
+#undef COMEST_PARAM
+    return ok;
 }
 
 void wbc_comest_reset(wbc_comest_t *e, double mass_model_kg)

@@ -419,8 +419,18 @@ static void test_open_errors(void **state)
                      CB_ERR_ARG);
     cb_can_frame_t f = mk_fd(1, 8, 1);
     int64_t t;
-    assert_int_equal(cb_can_port_send(&p, &f, 0), CB_ERR_STATE); /* not open */
+    assert_int_equal(cb_can_port_send(&p, &f, 0), CB_ERR_STATE); /* not open: no ops table */
     assert_int_equal(cb_can_port_recv(&p, &f, &t), CB_ERR_STATE);
+    cb_can_port_t *const ps[1] = {&p};
+    assert_int_equal(cb_can_port_wait(ps, 1, 0), CB_ERR_ARG);
+    /* the backends' function tables: named as CB_CAN_BACKEND names them; vbus rings are
+     * checked by pending(), sockets poll(2)ed (pending NULL) */
+    assert_string_equal(cb_can_vbus_ops.name, "vbus");
+    assert_int_equal(cb_can_vbus_ops.id, CB_CAN_BACKEND_VBUS);
+    assert_non_null(cb_can_vbus_ops.pending);
+    assert_string_equal(cb_can_socketcan_ops.name, "socketcan");
+    assert_int_equal(cb_can_socketcan_ops.id, CB_CAN_BACKEND_SOCKETCAN);
+    assert_null(cb_can_socketcan_ops.pending);
 }
 
 /* SocketCAN where the kernel has no AF_CAN is a clear error, never a silent fallback. */

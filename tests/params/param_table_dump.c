@@ -15,6 +15,7 @@
 #include "port/hil/cb_scenario.h"
 #include "wbc/posbal.h"
 #include "wbc/wbc.h"
+#include "wbc/wbc_comest.h"
 
 static const char *s_sep;
 
@@ -142,6 +143,38 @@ static void dump_jctl(void)
     printf("}}");
 }
 
+/* wbc_comest_config_valid() at lo and hi and one ulp either side of each */
+static void dump_comest(void)
+{
+    wbc_comest_config_t d, c;
+    wbc_comest_config_default(&d);
+    printf("\"comest\": {\"defaults\": {");
+    s_sep = "";
+#define COMEST_PARAM(field, def, lo, hi, lo_open, hi_open, unit, note)                             \
+    key(#field);                                                                                   \
+    printf("%.17g", d.field);
+#include "wbc/wbc_comest_params.def"
+#undef COMEST_PARAM
+    printf("}, \"valid\": {");
+    s_sep = "";
+#define COMEST_AT(field, x)                                                                        \
+    c = d, c.field = (x);                                                                          \
+    printf("%d", wbc_comest_config_valid(&c));
+#define COMEST_PARAM(field, def, lo, hi, lo_open, hi_open, unit, note)                             \
+    key(#field);                                                                                   \
+    printf("[");                                                                                   \
+    COMEST_AT(field, nextafter((lo), -INFINITY)) printf(", ");                                     \
+    COMEST_AT(field, (lo)) printf(", ");                                                           \
+    COMEST_AT(field, nextafter((lo), INFINITY)) printf(", ");                                      \
+    COMEST_AT(field, nextafter((hi), -INFINITY)) printf(", ");                                     \
+    COMEST_AT(field, (hi)) printf(", ");                                                           \
+    COMEST_AT(field, nextafter((hi), INFINITY)) printf("]");
+#include "wbc/wbc_comest_params.def"
+#undef COMEST_PARAM
+#undef COMEST_AT
+    printf("}}");
+}
+
 static void dump_cmd_limits(void)
 {
     cmd_limits_t d;
@@ -166,6 +199,8 @@ int main(int argc, char **argv)
     dump_jctl();
     printf(", ");
     dump_cmd_limits();
+    printf(", ");
+    dump_comest();
     if (argc > 1) {
         char err[256] = "";
         cb_scenario_t sc;

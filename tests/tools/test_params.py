@@ -3,6 +3,7 @@ code includes, read by cbtools.params for the scenario validation and the docs. 
 the compiled defaults and init() verdicts (build/rel/bin/cb_param_table), the C scenario parser's
 verdict on the same file, and the docs' tables being current."""
 import json
+import math
 import os
 import subprocess
 
@@ -67,6 +68,30 @@ def test_wbc_defaults_and_class_damping_are_the_compiled_ones():
 
 def test_cmd_limits_are_the_compiled_ones():
     assert {k: float(v) for k, v in params.limits().items()} == _c()["cmd_limits"]["defaults"]
+
+
+def test_comest_defaults_and_open_closed_ranges_agree_with_the_firmware():
+    """wbc_comest_config_valid() and cbtools.params.in_range give the same verdict at each end
+    of every row and one ulp either side (open ends reject the end itself; inf never passes)."""
+    c = _c()["comest"]
+    rows = params.read("comest")["COMEST_PARAM"]
+    assert len(rows) == 21
+    assert {r["field"]: float(r["default"]) for r in rows} == c["defaults"]
+    for r in rows:
+        lo, hi = r["lo"], r["hi"]
+        xs = [math.nextafter(lo, -math.inf), lo, math.nextafter(lo, math.inf),
+              math.nextafter(hi, -math.inf), hi, math.nextafter(hi, math.inf)]
+        py = [int(math.isfinite(x) and params.in_range(r, x)) for x in xs]
+        assert py == c["valid"][r["field"]], r["field"]
+        assert params.in_range(r, r["default"]), r["field"]
+
+
+def test_out_of_range_com_estimator_value_names_the_range_and_unit():
+    s = scenario.load("push_back")
+    s["com_estimator"] = {"m_max_rel": 0.5}
+    with pytest.raises(scenario.ScenarioError,
+                       match=r"com_estimator.m_max_rel: must be in \(0, 0.5\) 1, got 0.5"):
+        scenario.validate(s)
 
 
 def _posbal_scenario(tmp_path, section):

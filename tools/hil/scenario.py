@@ -119,25 +119,16 @@ def _validate_model_error(e, where):
                                 f"{', '.join(MODEL_ERROR)})")
 
 
-#: com_estimator numeric keys (issue 26, docs/scenarios.md) and their ranges, as
-#: firmware/wbc/wbc_comest.c wbc_comest_config_valid() checks them (hil/operator/comest_app.c
-#: parses the same keys); a key not given keeps the firmware default
-COM_ESTIMATOR = {"tau_s": (0.0, None), "tau_mass_s": (0.0, None), "ki_1_s": (0.0, None),
-                 "d_max_m": (0.0, 0.2), "d_rate_m_s": (0.0, None), "m_max_rel": (0.0, 0.5),
-                 "m_rate_rel_s": (0.0, None), "hold_s": (None, None), "push_hold_s": (None, None),
-                 "gyro_max_rad_s": (0.0, None), "acc_max_m_s2": (0.0, None),
-                 "dq_max_rad_s": (0.0, None), "cop_jump_m": (0.0, None),
-                 "vcom_max_m_s": (0.0, None), "min_foot_load": (None, 0.5),
-                 "sole_margin_m": (-0.05, 0.05), "track_max_Nm": (0.0, None),
-                 "resid_max_Nm": (0.0, None), "fh_max_rel": (0.0, None),
-                 "fz_max_rel": (0.0, None), "fault_s": (0.0, None)}
+#: com_estimator numeric keys (issue 26, docs/scenarios.md): every row of the one table
+#: firmware/wbc/wbc_comest_params.def (default, range with open or closed ends, unit), which
+#: wbc_comest_config_valid() checks and hil/operator/comest_app.c parses; a key not given
+#: keeps the firmware default
+COM_ESTIMATOR = _params.scenario_keys("comest")
 COM_ESTIMATOR_CHOICES = {"method": ("ls", "cop_integral"), "mass_source": ("pins", "dob")}
 
 
 def _validate_com_estimator(e, where):
-    """The `com_estimator` block: bools, choices, numbers in the firmware's ranges. Positive
-    parameters must be > 0 (lo exclusive), hold_s and min_foot_load >= 0, hi inclusive except
-    m_max_rel and min_foot_load (< hi)."""
+    """The `com_estimator` block: bools, choices, numbers in the table's ranges."""
     if not isinstance(e, dict):
         raise ScenarioError(f"{where}: expected an object")
     for k, v in e.items():
@@ -148,16 +139,11 @@ def _validate_com_estimator(e, where):
             if v not in COM_ESTIMATOR_CHOICES[k]:
                 raise ScenarioError(f"{where}.{k}: one of {COM_ESTIMATOR_CHOICES[k]}, got {v!r}")
         elif k in COM_ESTIMATOR:
-            x = _finite(v, f"{where}.{k}")
-            lo, hi = COM_ESTIMATOR[k]
-            if k in ("hold_s", "push_hold_s", "min_foot_load"):
-                ok = x >= 0 and (hi is None or x < hi)
-            elif k == "sole_margin_m":
-                ok = lo <= x < hi
-            else:
-                ok = x > lo and (hi is None or (x < hi if k == "m_max_rel" else x <= hi))
-            if not ok:
-                raise ScenarioError(f"{where}.{k}: out of range, got {v!r} (docs/scenarios.md)")
+            r = COM_ESTIMATOR[k]
+            if not _params.in_range(r, _finite(v, f"{where}.{k}")):
+                raise ScenarioError(f"{where}.{k}: must be in {_params.range_text(r)} "
+                                    f"{r['unit']}, got {v!r} (firmware/wbc/"
+                                    f"wbc_comest_params.def)")
         else:
             raise ScenarioError(f"{where}.{k}: unknown key (known: enable, adapt_mass, "
                                 f"{', '.join(COM_ESTIMATOR_CHOICES)}, {', '.join(COM_ESTIMATOR)})")
