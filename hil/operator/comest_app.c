@@ -27,27 +27,10 @@ cb_status_t comest_app_from_scenario(const cb_scenario_t *sc, wbc_comest_config_
         const char *key;
         double *v;
     } nums[] = {
-        {"tau_s", &cfg.tau_s},
-        {"tau_mass_s", &cfg.tau_mass_s},
-        {"ki_1_s", &cfg.ki_1_s},
-        {"d_max_m", &cfg.d_max_m},
-        {"d_rate_m_s", &cfg.d_rate_m_s},
-        {"m_max_rel", &cfg.m_max_rel},
-        {"m_rate_rel_s", &cfg.m_rate_rel_s},
-        {"hold_s", &cfg.hold_s},
-        {"push_hold_s", &cfg.push_hold_s},
-        {"gyro_max_rad_s", &cfg.gyro_max_rad_s},
-        {"acc_max_m_s2", &cfg.acc_max_m_s2},
-        {"dq_max_rad_s", &cfg.dq_max_rad_s},
-        {"cop_jump_m", &cfg.cop_jump_m},
-        {"vcom_max_m_s", &cfg.vcom_max_m_s},
-        {"min_foot_load", &cfg.min_foot_load},
-        {"sole_margin_m", &cfg.sole_margin_m},
-        {"track_max_Nm", &cfg.track_max_Nm},
-        {"resid_max_Nm", &cfg.resid_max_Nm},
-        {"fh_max_rel", &cfg.fh_max_rel},
-        {"fz_max_rel", &cfg.fz_max_rel},
-        {"fault_s", &cfg.fault_s},
+    /* every row of firmware/wbc/wbc_comest_params.def is a scenario key */
+#define COMEST_PARAM(field, def, lo, hi, lo_open, hi_open, unit, note) {#field, &cfg.field},
+#include "wbc/wbc_comest_params.def"
+#undef COMEST_PARAM
     };
     cb_status_t st = CB_OK;
     if (!cJSON_IsObject(ce)) {
