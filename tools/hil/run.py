@@ -594,7 +594,7 @@ def run(args):
     if not args.lean:
         _replay(s, run_dir)
     print(metrics.format_summary(result))
-    if "realtime" in result:
+    if isinstance(result.get("realtime"), dict):  # a lockstep run's is just False
         print(format_realtime(result["realtime"]))
     return 0 if result.get("pass") else 1
 
