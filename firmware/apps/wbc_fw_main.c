@@ -42,6 +42,7 @@
 #include <unistd.h>
 
 #include "operator/comest_app.h"
+#include "operator/imuchk_app.h"
 #include "operator/posbal_app.h"
 #include "apps/robot_key.h"
 #include "apps/wbc_fw.h"
@@ -169,6 +170,11 @@ static int setup_board(const args_t *a, const cb_scenario_t *sc)
     }
     /* issue 26: the CoM / mass estimator ("com_estimator", off unless the scenario asks) */
     if (rc == 0 && comest_app_from_scenario(sc, &bc.wbc.comest, err, sizeof err) != CB_OK) {
+        fprintf(stderr, "cb_wbc_fw: scenario: %s\n", err);
+        rc = 2;
+    }
+    /* issue 21: the IMU cross-check ("imu_check", on unless the scenario turns it off) */
+    if (rc == 0 && imuchk_app_from_scenario(sc, &bc.wbc.imuchk, err, sizeof err) != CB_OK) {
         fprintf(stderr, "cb_wbc_fw: scenario: %s\n", err);
         rc = 2;
     }
@@ -326,6 +332,7 @@ static int tick_once(cb_ls_t *ls, uint64_t tick, loop_t *L)
     }
     posbal_app_log(b, now_us);
     comest_app_log(now_us, &b->wbc, &b->out); /* issue 26: comest.csv (only when on) */
+    imuchk_app_log(now_us, &b->wbc, &b->out); /* issue 21: imuchk.csv (only with "log") */
     wbc_fw_publish(now_us, L->seq++, (int32_t)(step_ns < INT32_MAX ? step_ns : INT32_MAX));
     if (L->joints_div > 0 && (L->seq - 1) % (uint32_t)L->joints_div == 0) {
         wbc_fw_publish_joints(ls, now_us, L->joints_seq++);
@@ -380,6 +387,7 @@ static int shutdown_run(cb_ls_t *ls, const loop_t *L, const args_t *a, int rc)
     }
     wbc_fw_timing_write(a->run_dir);
     comest_app_close();
+    imuchk_app_close();
     fprintf(stderr, "cb_wbc_fw: cpu_s=%.3f\n", cb_ls_cpu_s());
     fprintf(stderr,
             "cb_wbc_fw: stopped after %u cycles; LCM pushed %u dropped %u published %u; "

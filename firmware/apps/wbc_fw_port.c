@@ -21,7 +21,8 @@ _Static_assert(CB_WBC_FAULT_BOARD_SILENT == CBLCM_FAULT_KIND_BOARD_SILENT &&
                    CB_WBC_FAULT_CMD_REJECTED == CBLCM_FAULT_KIND_CMD_REJECTED &&
                    CB_WBC_FAULT_TOO_MANY_FAULTS == CBLCM_FAULT_KIND_TOO_MANY_FAULTS &&
                    CB_WBC_FAULT_WBC_STEP_FAILED == CBLCM_FAULT_KIND_WBC_STEP_FAILED &&
-                   CB_WBC_FAULT_PROTECTIVE_STOP == CBLCM_FAULT_KIND_PROTECTIVE_STOP,
+                   CB_WBC_FAULT_PROTECTIVE_STOP == CBLCM_FAULT_KIND_PROTECTIVE_STOP &&
+                   CB_WBC_FAULT_IMU == CBLCM_FAULT_KIND_IMU_FAULT,
                "fault kinds = cblcm.fault KIND_*");
 _Static_assert(CB_WBC_REACTION_NONE == CBLCM_FAULT_REACTION_NONE &&
                    CB_WBC_REACTION_JOINT_INACTIVE == CBLCM_FAULT_REACTION_JOINT_INACTIVE &&
@@ -31,7 +32,8 @@ _Static_assert(CB_WBC_REACTION_NONE == CBLCM_FAULT_REACTION_NONE &&
                    CB_WBC_REACTION_REJECTED == CBLCM_FAULT_REACTION_REJECTED &&
                    CB_WBC_REACTION_JOINT_ACTIVE == CBLCM_FAULT_REACTION_JOINT_ACTIVE &&
                    CB_WBC_REACTION_HOLD == CBLCM_FAULT_REACTION_HOLD &&
-                   CB_WBC_REACTION_REARMED == CBLCM_FAULT_REACTION_REARMED,
+                   CB_WBC_REACTION_REARMED == CBLCM_FAULT_REACTION_REARMED &&
+                   CB_WBC_REACTION_KIN_ATTITUDE == CBLCM_FAULT_REACTION_KIN_ATTITUDE,
                "reactions = cblcm.fault REACTION_*");
 
 void cb_board_wbc_sample(cb_board_wbc_sensors_t *s)
@@ -61,11 +63,12 @@ void cb_board_wbc_can_send(int bus, const cb_can_frame_t *f, int64_t now_us)
 static const char *const s_reaction_names[] = {
     "none",          "joint_inactive", "descent",  "board_safe_damp", "valve_null",
     "torque_scaled", "safe_value",     "continue", "rejected",        "joint_active",
-    "fault_stop",    "hold",           "rearmed"};
+    "fault_stop",    "hold",           "rearmed",  "kin_attitude"};
 static const char *const s_kind_names[] = {
     "?",           "board_silent", "board_fault",     "board_recovered", "peer_dead",
     "wbc_overrun", "supply_low",   "supply_ok",       "nan_valve",       "nan_can",
-    "assert",      "cmd_rejected", "too_many_faults", "wbc_step_failed", "protective_stop"};
+    "assert",      "cmd_rejected", "too_many_faults", "wbc_step_failed", "protective_stop",
+    "imu_fault"};
 
 /** One detection: CB_FAULT, stderr, DIR/faults_wbc.jsonl (one write(2) each, so a SIGKILL
  *  loses none of them). */

@@ -42,6 +42,7 @@ enum {
     CB_WBC_FAULT_TOO_MANY_FAULTS = 12,
     CB_WBC_FAULT_WBC_STEP_FAILED = 13,
     CB_WBC_FAULT_PROTECTIVE_STOP = 14,
+    CB_WBC_FAULT_IMU = 15,
 };
 enum {
     CB_WBC_REACTION_NONE = 0,
@@ -53,6 +54,7 @@ enum {
     CB_WBC_REACTION_JOINT_ACTIVE = 9,
     CB_WBC_REACTION_HOLD = 11,
     CB_WBC_REACTION_REARMED = 12,
+    CB_WBC_REACTION_KIN_ATTITUDE = 13,
 };
 
 /** Which explanation a report carries (the board formats no text: no stdio on bare metal;
@@ -72,6 +74,8 @@ typedef enum {
     CB_WBC_MSG_NAN_CAN,
     CB_WBC_MSG_PSTOP,   /**< i[0] = cause (wbc_board.h WBC_PSTOP_*), i[1] = ms since heartbeat */
     CB_WBC_MSG_REARMED, /**< i[0] = ms the protective stop held */
+    CB_WBC_MSG_IMU,     /**< i[0] = wbc_imu_fault_t, i[1] = kinematic fallback in use,
+                             d[0..2] = filtered rate residual (rad/s) */
 } cb_wbc_msg_t;
 
 /** One detection of the WBC board (the strings live for the call only). */

@@ -32,7 +32,7 @@
 #include "wbc/wbc.h"
 
 #define CM_WBC_MAGIC_IN "CBWGIN01"
-#define CM_WBC_MAGIC_OUT "CBWGOLD2-------" /* 15 characters + NUL = the 16-byte header */
+#define CM_WBC_MAGIC_OUT "CBWGOLD3-------" /* 15 characters + NUL = the 16-byte header */
 #define CM_WBC_OUT_HDR_LEN 16
 #define CM_WBC_IN_FIXED 32 /* magic[8], 6 x u32 */
 #define CM_WBC_TICK_HDR_LEN 16
@@ -56,15 +56,15 @@ enum {
 #define CM_WBC_CFG_LEN                                                                             \
     (4 + (CB_MAX_CONTACTS + CB_MAX_TASKS) * (4 + 8 * 3) + 4 * CB_MAX_CONTACTS + 8 * 14 + 4 +       \
      8 * 2 + 8 * 3 * CB_N_JOINTS + 8 + 8 * CB_MAX_CONTACTS + 8 * 5 + 8 + 4 + 8 + 8 * 2 + 4 * 4 +   \
-     8 * 21)
+     8 * 21 + 4 * 2 + 8 * 4)
 #define CM_WBC_IN_HDR_LEN (CM_WBC_IN_FIXED + CM_WBC_CFG_LEN)
 
 /* The struct sizes these sums were checked against (identical on x86-64, AArch64 and ARM
  * EABI with -fno-short-enums: 8-byte aligned double and int64_t, 4-byte int and enum). */
 _Static_assert(sizeof(int) == 4 && sizeof(wbc_mode_t) == 4, "int and enums: 4 bytes");
 _Static_assert(sizeof(wbc_input_t) == 2144, "wbc_input_t changed: update cm_wbc_xfer_in");
-_Static_assert(sizeof(wbc_config_t) == 2064, "wbc_config_t changed: update cm_wbc_xfer_cfg");
-_Static_assert(sizeof(wbc_output_t) == 1616, "wbc_output_t changed: update cm_wbc_pack_out");
+_Static_assert(sizeof(wbc_config_t) == 2104, "wbc_config_t changed: update cm_wbc_xfer_cfg");
+_Static_assert(sizeof(wbc_output_t) == 1648, "wbc_output_t changed: update cm_wbc_pack_out");
 
 /* One transfer routine per struct for both directions (put = 1: struct -> bytes), so packing
  * and unpacking cannot disagree. In the put direction the struct is only read. */
@@ -199,6 +199,13 @@ static inline unsigned cm_wbc_xfer_cfg(uint8_t *p, wbc_config_t *c, int put)
     CM_WBC_X(c->comest.fh_max_rel);
     CM_WBC_X(c->comest.fz_max_rel);
     CM_WBC_X(c->comest.fault_s);
+    /* issue 21: the IMU cross-check (wbc_imuchk_config_t, 2 ints + 4 doubles) */
+    CM_WBC_X(c->imuchk.enable);
+    CM_WBC_X(c->imuchk.frozen_ticks);
+    CM_WBC_X(c->imuchk.rate_thr_rad_s);
+    CM_WBC_X(c->imuchk.rate_tau_s);
+    CM_WBC_X(c->imuchk.foot_agree_rad_s);
+    CM_WBC_X(c->imuchk.snap_period_s);
     return o;
 }
 #undef CM_WBC_X
@@ -264,13 +271,14 @@ static inline int cm_wbc_unpack_in_hdr(const uint8_t *p, wbc_config_t *cfg)
 
 /* ---- output record: the whole wbc_output_t ---- */
 /* tau 34, f_u 3, f_P 3, zmp 3, cop 3, T_z 1, com 3, com_vel 3, f_S 8x3, contact_w 8x3,
- * f_F 4x3, task_w 4x3, base_moment 3, quat 4, bias 3, rpy 3, world_yaw 1, origin 3 */
+ * f_F 4x3, task_w 4x3, base_moment 3, quat 4, bias 3, rpy 3, world_yaw 1, origin 3,
+ * imu_resid 3 */
 #define CM_WBC_OUT_DOUBLES                                                                         \
     (CB_N_JOINTS + 3 * 4 + 1 + 3 * 2 + 2 * 3 * CB_N_CONTACTS + 2 * 3 * CB_MAX_TASKS + 3 + 4 + 3 +  \
-     3 + 1 + 3)
+     3 + 1 + 3 + 3)
 /* status, flags, mode, n_contacts_active, tau_saturated (bits, 2 words), contact_pushing and
- * contact_friction_ok (bits) */
-#define CM_WBC_OUT_INTS 8
+ * contact_friction_ok (bits), imu_fault */
+#define CM_WBC_OUT_INTS 9
 #define CM_WBC_OUT_LEN (8 * CM_WBC_OUT_DOUBLES + 4 * CM_WBC_OUT_INTS)
 
 /** Field groups of the output record, in record order: name, number of values. */
@@ -294,10 +302,12 @@ static const struct {
                          {"gyro_bias", 3},
                          {"base_rpy", 3},
                          {"world_yaw", 1},
-                         {"origin_est", 3}};
+                         {"origin_est", 3},
+                         {"imu_resid", 3}};
 #define CM_WBC_OUT_N_GROUPS ((int)(sizeof cm_wbc_out_groups / sizeof cm_wbc_out_groups[0]))
 static const char *const cm_wbc_out_ints[CM_WBC_OUT_INTS] = {
-    "status", "flags", "mode", "n_contacts", "tau_sat_0_31", "tau_sat_32_", "pushing", "fric_ok"};
+    "status",      "flags",   "mode",    "n_contacts", "tau_sat_0_31",
+    "tau_sat_32_", "pushing", "fric_ok", "imu_fault"};
 
 static inline void cm_wbc_pack_out(const wbc_output_t *out, uint8_t *p)
 {
@@ -333,6 +343,7 @@ static inline void cm_wbc_pack_out(const wbc_output_t *out, uint8_t *p)
     CM_WBC_ADD(out->base_rpy_w_rad, 3);
     CM_WBC_ADD(&out->world_yaw_rad, 1);
     CM_WBC_ADD(out->origin_est_m, 3);
+    CM_WBC_ADD(out->imu_resid_rad_s, 3);
 #undef CM_WBC_ADD
     uint32_t sat[2] = {0u, 0u}, push = 0u, fric = 0u;
     for (int j = 0; j < CB_N_JOINTS; ++j) {
@@ -342,10 +353,11 @@ static inline void cm_wbc_pack_out(const wbc_output_t *out, uint8_t *p)
         push |= (out->contact_pushing[k] != 0) ? 1u << k : 0u;
         fric |= (out->contact_friction_ok[k] != 0) ? 1u << k : 0u;
     }
-    const int32_t iv[CM_WBC_OUT_INTS] = {(int32_t)out->status, (int32_t)out->flags,
-                                         (int32_t)out->mode,   (int32_t)out->n_contacts_active,
-                                         (int32_t)sat[0],      (int32_t)sat[1],
-                                         (int32_t)push,        (int32_t)fric};
+    const int32_t iv[CM_WBC_OUT_INTS] = {(int32_t)out->status,   (int32_t)out->flags,
+                                         (int32_t)out->mode,     (int32_t)out->n_contacts_active,
+                                         (int32_t)sat[0],        (int32_t)sat[1],
+                                         (int32_t)push,          (int32_t)fric,
+                                         (int32_t)out->imu_fault};
     memcpy(p + o, iv, sizeof iv);
 }
 

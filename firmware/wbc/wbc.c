@@ -73,6 +73,7 @@ void wbc_config_default(wbc_config_t *cfg)
     cfg->cop_x_min_m = -cfg->cop_limit_x_m; /* §III-D's box: -0.05 .. +0.10 (scenario key) */
     cfg->cop_x_max_m = cfg->cop_limit_x_m;
     wbc_comest_config_default(&cfg->comest); /* issue 26: off */
+    wbc_imuchk_config_default(&cfg->imuchk); /* issue 21: on */
 }
 
 static int task_limb_joints(int link, uint8_t out[CB_N_JOINTS])
@@ -121,12 +122,14 @@ cb_status_t wbc_init(wbc_t *self, const wbc_config_t *cfg)
         !(cfg->hull_margin_m >= 0.0) || !(cfg->friction_mu >= 0.0) || !(cfg->dt_max_s > 0.0) ||
         cfg->orient_link < 0 || cfg->orient_link >= CB_N_LINKS ||
         !(cfg->cop_x_min_m < cfg->cop_x_max_m) || !isfinite(cfg->cop_x_min_m) ||
-        !isfinite(cfg->cop_x_max_m) || !wbc_comest_config_valid(&cfg->comest)) {
+        !isfinite(cfg->cop_x_max_m) || !wbc_comest_config_valid(&cfg->comest) ||
+        !wbc_imuchk_config_valid(&cfg->imuchk)) {
         return CB_ERR_ARG;
     }
     memset(self, 0, sizeof *self);
     self->cfg = *cfg;
     wbc_est_reset(&self->est);
+    wbc_imuchk_reset(&self->imuchk);
     wbc_comest_reset(&self->comest, CB_TOTAL_MASS_KG);
     for (int t = 0; t < CB_MAX_TASKS; ++t) {
         task_limb_joints(cfg->task[t].link, self->task_limb[t]);
@@ -187,11 +190,12 @@ static int all_finite(const double *v, int n)
     return a0 + a1 == 0.0;
 }
 
-static int input_finite(const wbc_input_t *in)
+/* imu = 0: the IMU is not part of the check (the IMU cross-check judges it, wbc_imuchk.h) */
+static int input_finite(const wbc_input_t *in, int imu)
 {
     const wbc_command_t *c = &in->cmd;
     int ok = all_finite(in->q_rad, CB_N_JOINTS) && all_finite(in->dq_rad_s, CB_N_JOINTS) &&
-             all_finite(in->gyro_rad_s, 3) && all_finite(in->accel_m_s2, 3) &&
+             (!imu || (all_finite(in->gyro_rad_s, 3) && all_finite(in->accel_m_s2, 3))) &&
              all_finite(c->com_target_w_m, 3) && all_finite(c->com_vel_target_w_m_s, 3) &&
              all_finite(c->com_acc_target_w_m_s2, 3) && isfinite(c->kp_com_xy_N_m) &&
              isfinite(c->kd_com_xy_N_s_m) && isfinite(c->kp_com_z_N_m) &&
@@ -397,6 +401,8 @@ typedef struct {
     double org_v_b[3]; /* velocity of the Σ_W origin, base frame */
     uint32_t key;      /* feet in contact (bit per sole) defining Σ_W */
     double com_w[3];
+    const double *gyro, *accel; /* the IMU, or the kinematic substitutes of its fallback */
+    double gyro_kin[3], accel_kin[3];
     /* P4 and (33): the active contact points (rows 0..cs.n-1) and the active task points after
      * them (rows cs.n..cs.n+nt-1): links, base-frame positions and, in f (below), the forces
      * (world), so one J^T f pass takes them all */
@@ -434,7 +440,7 @@ static cb_status_t step_validate(wbc_t *self, const wbc_input_t *in, wbc_output_
     const wbc_command_t *cmd = &in->cmd;
     memcpy(out->quat_wb, self->est.q_wb, sizeof out->quat_wb);
     memcpy(out->gyro_bias_rad_s, self->est.bias_rad_s, sizeof out->gyro_bias_rad_s);
-    if (!input_finite(in)) {
+    if (!input_finite(in, !cfg->imuchk.enable || in->att_override)) {
         return safe_output(self, in, out, CB_ERR_NAN);
     }
     if (cmd->mode < WBC_MODE_IDLE || cmd->mode > WBC_MODE_BALANCE) {
@@ -513,27 +519,98 @@ static void p1_fk_stance(wbc_t *self, const wbc_input_t *in, step_t *s)
     s->nsole = nsole;
 }
 
+/* 1 when both soles have every preset contact point active (both feet flat: the IMU
+ * cross-check's second sensor, wbc_imuchk.h) in GCOMP / BALANCE */
+static int double_stance(const wbc_t *self, const wbc_input_t *in)
+{
+    if (in->cmd.mode != WBC_MODE_GCOMP && in->cmd.mode != WBC_MODE_BALANCE) {
+        return 0;
+    }
+    int n[CB_N_SOLES] = {0}, act[CB_N_SOLES] = {0};
+    for (int i = 0; i < self->cfg.n_contacts; ++i) {
+        const int sl = self->cfg.contact_sole[i];
+        if (sl >= 0) {
+            ++n[sl];
+            act[sl] += in->contact_active[i] != 0;
+        }
+    }
+    for (int sl = 0; sl < CB_N_SOLES; ++sl) {
+        if (n[sl] == 0 || act[sl] != n[sl]) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+/* Issue 21 (beyond the paper): the IMU judged against the leg kinematics (wbc_imuchk.h).
+ * Returns 1 when the attitude must come from the kinematics this tick (fills q, w and the
+ * step's substitute gyro / accelerometer), 0 when the IMU is trusted, -1 when it is not and
+ * there is no double stance to replace it. */
+static int imu_crosscheck(wbc_t *self, const wbc_input_t *in, wbc_output_t *out, step_t *s, int dbl,
+                          double q[4], double w[3])
+{
+    wbc_imuchk_t *c = &self->imuchk;
+    const wbc_imu_fault_t f =
+        wbc_imuchk_check(c, &self->cfg.imuchk, &self->kin, in->dq_rad_s, in->gyro_rad_s,
+                         in->accel_m_s2, dbl, &self->est, s->dt);
+    out->imu_fault = (uint8_t)c->fault; /* latched (a NaN before the check is armed is not) */
+    memcpy(out->imu_resid_rad_s, c->resid_f, sizeof out->imu_resid_rad_s);
+    if (f == WBC_IMU_OK) {
+        return 0;
+    }
+    if (!wbc_imuchk_attitude(c, &self->kin, dbl, q, w)) {
+        return -1;
+    }
+    double R[9], up[3] = {0.0, 0.0, CB_GRAVITY_M_S2};
+    cb_quat_to_R(q, R);
+    cb_m3t_mul_v(R, up, s->accel_kin); /* a still base: gravity only */
+    memcpy(s->gyro_kin, w, sizeof s->gyro_kin);
+    s->gyro = s->gyro_kin;
+    s->accel = s->accel_kin;
+    return 1;
+}
+
 /* Base attitude (§II-D note 1: the base attitude is part of q): the override, or the
  * estimator (wbc_est.h). Standing (GCOMP / BALANCE with a foot in contact) the estimator is
  * aided by the stance-leg kinematics: the feet do not move, so the base acceleration is
  * known and is taken out of the accelerometer before it serves as the gravity direction.
- * Fills R_est. */
+ * With cfg.imuchk the IMU is cross-checked first and, if distrusted, replaced by the
+ * kinematic attitude (issue 21). Fills R_est. */
 static cb_status_t step_attitude(wbc_t *self, const wbc_input_t *in, wbc_output_t *out, step_t *s)
 {
+    s->gyro = in->gyro_rad_s;
+    s->accel = in->accel_m_s2;
     if (in->att_override) {
         wbc_est_set(&self->est, in->att_quat_wb, in->att_w_b_rad_s);
         out->flags |= WBC_OUT_ATT_OVERRIDE;
     } else {
-        int aid = s->stance && (in->cmd.mode == WBC_MODE_GCOMP || in->cmd.mode == WBC_MODE_BALANCE);
-        cb_status_t est =
-            wbc_est_update_aided(&self->est, &self->cfg.est, in->gyro_rad_s, in->accel_m_s2,
-                                 aid ? s->org_b : NULL, s->key != self->est_key_prev, s->dt);
-        self->est_key_prev = s->key;
-        if (est != CB_OK) {
-            return safe_output(self, in, out, CB_ERR_STATE);
+        const int dbl = self->cfg.imuchk.enable ? double_stance(self, in) : 0;
+        double q_kin[4], w_kin[3];
+        const int kin =
+            self->cfg.imuchk.enable ? imu_crosscheck(self, in, out, s, dbl, q_kin, w_kin) : 0;
+        if (kin < 0) {
+            return safe_output(self, in, out, CB_ERR_NAN);
         }
-        if (!self->est.accel_used) {
-            out->flags |= WBC_OUT_EST_NO_ACCEL;
+        if (kin > 0) {
+            wbc_est_set(&self->est, q_kin, w_kin);
+            out->flags |= WBC_OUT_IMU_KIN;
+        } else {
+            int aid =
+                s->stance && (in->cmd.mode == WBC_MODE_GCOMP || in->cmd.mode == WBC_MODE_BALANCE);
+            cb_status_t est =
+                wbc_est_update_aided(&self->est, &self->cfg.est, in->gyro_rad_s, in->accel_m_s2,
+                                     aid ? s->org_b : NULL, s->key != self->est_key_prev, s->dt);
+            self->est_key_prev = s->key;
+            if (est != CB_OK) {
+                return safe_output(self, in, out, CB_ERR_STATE);
+            }
+            if (!self->est.accel_used) {
+                out->flags |= WBC_OUT_EST_NO_ACCEL;
+            }
+            if (self->cfg.imuchk.enable) {
+                wbc_imuchk_track(&self->imuchk, &self->cfg.imuchk, &self->kin, dbl, &self->est,
+                                 s->dt);
+            }
         }
     }
     memcpy(out->quat_wb, self->est.q_wb, sizeof out->quat_wb);
@@ -628,8 +705,8 @@ static void comest_step(wbc_t *self, const wbc_input_t *in, wbc_output_t *out, s
                     (key & all) == all,
         .mode = (int)in->cmd.mode,
         .contact_key = key,
-        .gyro_rad_s = in->gyro_rad_s,
-        .accel_m_s2 = in->accel_m_s2,
+        .gyro_rad_s = s->gyro,
+        .accel_m_s2 = s->accel,
         .dq_rad_s = in->dq_rad_s,
         .tau_meas_Nm = in->tau_meas_Nm,
         .tau_meas_valid = in->tau_meas_valid,

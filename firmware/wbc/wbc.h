@@ -30,6 +30,7 @@
 #include "cb_status.h"
 #include "wbc_comest.h"
 #include "wbc_est.h"
+#include "wbc_imuchk.h"
 #include "wbc_kin.h"
 
 /** Controller mode (the LCM / command layer maps onto this). */
@@ -79,6 +80,8 @@ enum {
     WBC_OUT_EST_NO_ACCEL = 1u << 6,      /**< accelerometer rejected this tick */
     WBC_OUT_TIME_RESET = 1u << 7,        /**< dt invalid or too large: filters restarted */
     WBC_OUT_ATT_OVERRIDE = 1u << 8,      /**< attitude came from the input override */
+    WBC_OUT_IMU_KIN = 1u << 9,           /**< IMU distrusted (wbc_imuchk.h): the attitude and
+                                              base rate came from the leg kinematics */
 };
 
 /** One reaching / force task point (§III-B). */
@@ -130,6 +133,10 @@ typedef struct {
     /** issue 26, beyond the paper: online CoM offset / mass estimator from the legs' joint
      *  torques (wbc_comest.h); comest.enable = 0 (default) is the paper controller */
     wbc_comest_config_t comest;
+    /** issue 21, beyond the paper: IMU cross-check against the leg kinematics and the
+     *  kinematic attitude as its fallback (wbc_imuchk.h); imuchk.enable = 1 by default (it
+     *  only observes while the IMU agrees) */
+    wbc_imuchk_config_t imuchk;
 } wbc_config_t;
 
 /** Per-task command. */
@@ -217,9 +224,11 @@ typedef struct {
     /* estimator state */
     double quat_wb[4]; /**< estimator attitude (w, x, y, z), estimator frame */
     double gyro_bias_rad_s[3];
-    double base_rpy_w_rad[3]; /**< base roll, pitch, yaw in Σ_W */
-    double world_yaw_rad;     /**< yaw of Σ_W in the estimator frame (feet heading) */
-    double origin_est_m[3];   /**< origin of Σ_W from the base origin, estimator frame */
+    double base_rpy_w_rad[3];  /**< base roll, pitch, yaw in Σ_W */
+    double world_yaw_rad;      /**< yaw of Σ_W in the estimator frame (feet heading) */
+    double origin_est_m[3];    /**< origin of Σ_W from the base origin, estimator frame */
+    uint8_t imu_fault;         /**< wbc_imu_fault_t latched by the IMU cross-check (0: trusted) */
+    double imu_resid_rad_s[3]; /**< its filtered residual gyro - bias - kinematic rate */
 } wbc_output_t;
 
 /** Controller object (caller owned; treat as opaque). */
@@ -237,6 +246,7 @@ typedef struct {
     uint8_t task_limb[CB_MAX_TASKS][CB_N_JOINTS];
     double work_inertia[WBC_KIN_INV_INERTIA_WORK]; /* scratch of (8)-(9) */
     wbc_comest_t comest; /* issue 26: CoM offset / mass estimate (cfg.comest) */
+    wbc_imuchk_t imuchk; /* issue 21: IMU cross-check (cfg.imuchk) */
 } wbc_t;
 
 /** Fills cfg with the defaults (CB model, §III-D gains; see docs/wbc.md). */

@@ -473,6 +473,17 @@ void wbc_board_control(wbc_board_t *b, int64_t now_us)
     memcpy(b->in.joint_traj, b->traj_active, sizeof b->in.joint_traj);
     b->in.t_us = now_us + 1; /* strictly increasing from tick 0 */
     wbc_step(&b->wbc, &b->in, &b->out);
+    if (b->out.imu_fault != b->imu_fault_reported) { /* issue 21: the IMU cross-check */
+        b->imu_fault_reported = b->out.imu_fault;
+        const int kin = (b->out.flags & WBC_OUT_IMU_KIN) != 0;
+        cb_board_wbc_fault_t f = event(now_us, CB_WBC_FAULT_IMU, -1, "imu",
+                                       kin ? CB_WBC_REACTION_KIN_ATTITUDE : CB_WBC_REACTION_NONE,
+                                       -1, b->out.imu_fault, CB_WBC_MSG_IMU);
+        f.i[0] = b->out.imu_fault;
+        f.i[1] = kin;
+        memcpy(f.d, b->out.imu_resid_rad_s, sizeof b->out.imu_resid_rad_s);
+        report(b, &f);
+    }
     /* a WBC whose step keeps failing while actuating (its output is the safe damping) */
     b->step_fail = (b->out.status != CB_OK && wbc_board_actuating(b)) ? b->step_fail + 1 : 0;
     if (b->step_fail == WBC_BOARD_STEP_FAIL_TICKS) {

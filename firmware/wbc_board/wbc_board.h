@@ -147,7 +147,8 @@ typedef struct {
     double tau_scale;     /**< torque-limit scale from the supply pressure */
     unsigned assert_base; /**< cb_assert_count() at init */
     int assert_seen;
-    int step_fail; /**< consecutive failed wbc_step ticks while actuating */
+    int step_fail;              /**< consecutive failed wbc_step ticks while actuating */
+    uint8_t imu_fault_reported; /**< last out.imu_fault reported (issue 21, wbc_imuchk.h) */
     /* joints under trajectory control (§II-D note 7), position mode on their boards; set by
      * the port between wbc_board_prepare and wbc_board_control */
     uint8_t traj_active[CB_N_JOINTS];

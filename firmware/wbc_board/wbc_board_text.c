@@ -51,6 +51,14 @@ void wbc_board_fault_text(const cb_board_wbc_fault_t *f, char *buf, int len)
         snprintf(buf, n, "signed re-arm: protective stop cleared after %lld ms",
                  (long long)f->i[0]);
         break;
+    case CB_WBC_MSG_IMU:
+        snprintf(buf, n, "IMU %s (residual %.3f %.3f %.3f rad/s)%s",
+                 f->i[0] == 1   ? "NaN"
+                 : f->i[0] == 2 ? "frozen"
+                                : "disagrees with the legs",
+                 f->d[0], f->d[1], f->d[2],
+                 f->i[1] ? ": attitude from the leg kinematics" : ": no double stance");
+        break;
     case CB_WBC_MSG_TEXT:
     default: snprintf(buf, n, "%s", f->text != NULL ? f->text : ""); break;
     }

@@ -5,7 +5,7 @@
 # Static allocation like firmware/ (cJSON allocates inside itself, once
 # at start).
 HIL_OPERATOR_SRCS := hil/operator/operator_script.c hil/operator/operator_faults.c hil/operator/posbal_app.c \
-  hil/operator/comest_app.c
+  hil/operator/comest_app.c hil/operator/imuchk_app.c
 $(eval $(call add_lib,cbhiloperator,$(HIL_OPERATOR_SRCS)))
 $(call objs,$(HIL_OPERATOR_SRCS)): $(LCM_C_HDRS)
 # held to firmware's rule (no heap of its own): make check-static checks these objects too

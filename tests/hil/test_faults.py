@@ -295,3 +295,36 @@ def test_supply_drop_detected_within_20_ms_robot_balances(tmp_path):
     assert 0.0 < det[0]["latency_ms"] <= 20.0
     assert tr["fallen"][:, 0].max() == 0
     assert not [e for e in s["faults"]["detected"] if e["kind"] != "supply_low"]
+
+
+@pytest.mark.parametrize("name,latency_ms", [("fault_imu_nan", 1.0), ("fault_imu_frozen", 10.0),
+                                             ("fault_gyro_bias", 100.0)])
+def test_imu_fault_cross_checked_robot_survives_the_push(tmp_path, name, latency_ms):
+    """Issue 21: the IMU reads NaN, freezes, or gets a 5 deg/s gyro bias at 1.5 s; push_back's
+    120 N chest push follows at 2.0 s. The WBC cross-checks the IMU against the leg kinematics
+    (firmware/wbc/wbc_imuchk.h) and balances on the kinematic attitude: no fall, judged on the
+    truth. With the check off ("imu_check": {"enable": false}) the same three runs fall at
+    2.42, 3.02 and 3.29 s (docs/faults.md)."""
+    p, d, s = run(tmp_path, name, *LEAN)
+    assert p.returncode == 0 and s["pass"], p.stdout + p.stderr
+    tr = truth(d)
+    assert tr["fallen"][:, 0].max() == 0 and tr["t"][-1] >= 3.99
+    # the fault really reached the WBC's wiring (truth: what the firmware got vs the sensor)
+    m = tr["t"] > T_FAULT + 0.001
+    wire, sensor = tr["wire_gyro_b"][m], tr["sensor_gyro_b"][m]
+    if name == "fault_imu_nan":
+        assert np.isnan(wire).all()
+    elif name == "fault_imu_frozen":
+        assert (wire == wire[0]).all() and np.ptp(sensor, axis=0).max() > 0.05
+    else:
+        assert np.allclose(wire[:, 1] - sensor[:, 1], np.deg2rad(5.0))
+    # detected by the cross-check, within its bound, and the WBC switched to the kinematics
+    det = detections(s, "imu_fault")
+    assert len(det) == 1 and det[0]["reaction"] == "kin_attitude", s["faults"]
+    assert det[0]["injected"] == 0 and 0 <= det[0]["latency_ms"] <= latency_ms, det
+    assert not [e for e in s["faults"]["detected"] if e["reaction"] == "descent"], s["faults"]
+    # the push did reach the robot (not a vacuous "no fall"), and it was caught
+    i = np.searchsorted(tr["t"], [2.0, 2.6, 3.5])
+    v = np.linalg.norm(tr["com_vel_w"][:, :2], axis=1)
+    assert v[i[0]:i[1]].max() > 0.05 and v[i[2]:].max() < 0.1, (v[i[0]:i[1]].max(),
+                                                                 v[i[2]:].max())

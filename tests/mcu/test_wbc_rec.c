@@ -136,7 +136,8 @@ static void test_output_groups_match_the_struct(void **st)
                {"gyro_bias", o.gyro_bias_rad_s, 3},
                {"base_rpy", o.base_rpy_w_rad, 3},
                {"world_yaw", &o.world_yaw_rad, 1},
-               {"origin_est", o.origin_est_m, 3}};
+               {"origin_est", o.origin_est_m, 3},
+               {"imu_resid", o.imu_resid_rad_s, 3}};
     const int nref = (int)(sizeof ref / sizeof ref[0]);
     assert_int_equal(nref, CM_WBC_OUT_N_GROUPS);
     for (int g = 0; g < nref; ++g) {
@@ -151,6 +152,7 @@ static void test_output_groups_match_the_struct(void **st)
     o.tau_saturated[3] = o.tau_saturated[33] = 1;
     o.contact_pushing[7] = 1;
     o.contact_friction_ok[0] = 1;
+    o.imu_fault = WBC_IMU_RATE;
     cm_wbc_pack_out(&o, s_buf);
     int off = 0;
     for (int g = 0; g < CM_WBC_OUT_N_GROUPS; ++g) {
@@ -178,6 +180,7 @@ static void test_output_groups_match_the_struct(void **st)
     assert_int_equal((uint32_t)iv[5], 1u << (33 - 32));
     assert_int_equal((uint32_t)iv[6], 1u << 7);
     assert_int_equal((uint32_t)iv[7], 1u);
+    assert_int_equal(iv[8], WBC_IMU_RATE);
 }
 
 static cb_rawrec_t s_rec;

@@ -4,6 +4,7 @@ $(eval $(call add_cxx_test,test_wbc_dist_eigen,tests/wbc/test_wbc_dist_eigen.cpp
 $(eval $(call add_test,test_wbc_ctrl,tests/wbc/test_wbc_ctrl.c,cbwbc cbmath cbmodel cbcommon,))
 $(eval $(call add_test,test_posbal,tests/wbc/test_posbal.c,cbwbc cbmath cbmodel cbcommon,))
 $(eval $(call add_test,test_wbc_comest,tests/wbc/test_wbc_comest.c,cbwbc cbmath cbmodel cbcommon,))
+$(eval $(call add_test,test_wbc_imuchk,tests/wbc/test_wbc_imuchk.c,cbwbc cbmath cbmodel cbcommon,))
 # Benchmarks (make bench): wbc_step timing + heap allocation count (malloc wrapped by ld).
 $(eval $(call add_prog,bench_wbc,tests/wbc/bench_wbc.c,cbwbc cbmath cbmodel cbcommon,-Xlinker --wrap=malloc -Xlinker --wrap=calloc -Xlinker --wrap=realloc -Xlinker --wrap=free))
 # Pinocchio C++ comparison (DESIGN.md §3 build notes), only where the venv's pin wheel exists.

@@ -54,6 +54,7 @@ COMPATIBLE = {
     "cmd_rejected": ("cmd_flood", "cmd_stale", "cmd_replay", "cmd_range_edge"),
     "wbc_step_failed": ("imu_dropout", "accel_saturate", "gyro_bias", "encoder_spike",
                         "loadcell_nan"),
+    "imu_fault": ("imu_dropout", "gyro_bias", "accel_saturate"),
 }
 PEER_OF = {"wbc_die": "wbc firmware", "joint_fw_die": "joint firmware"}
 
@@ -86,6 +87,8 @@ def _bus_of(joint_name):
 def _target_matches(det, inj):
     t = inj["target"]
     kind = inj["kind"]
+    if det["kind"] == "imu_fault":  # one IMU: any axis of a gyro bias
+        return True
     if kind in PEER_OF:
         return det["kind"] != "peer_dead" or det["target"] == PEER_OF[kind]
     if t is None:

@@ -87,6 +87,17 @@ def validate(s, path="<scenario>"):
         _validate_model_error(s["model_error"], f"{path}: model_error")
     if "com_estimator" in s:
         _validate_com_estimator(s["com_estimator"], f"{path}: com_estimator")
+    if "imu_check" in s:  # issue 21: hil/operator/imuchk_app.c parses the same keys
+        ic = s["imu_check"]
+        if not isinstance(ic, dict) or set(ic) - {"enable", "rate_thr_deg_s", "log"}:
+            raise ScenarioError(f"{path}: imu_check: expected an object with enable, "
+                                f"rate_thr_deg_s, log")
+        for k in ("enable", "log"):
+            if k in ic and not isinstance(ic[k], bool):
+                raise ScenarioError(f"{path}: imu_check.{k}: expected true or false")
+        if "rate_thr_deg_s" in ic and not 0 < _finite(ic["rate_thr_deg_s"],
+                                                      f"{path}: imu_check") <= 90:
+            raise ScenarioError(f"{path}: imu_check.rate_thr_deg_s: expected (0, 90]")
     _validate_pass(s["pass"], f"{path}: pass")
     if "faults" in s:
         _validate_faults(s["faults"], f"{path}: faults")

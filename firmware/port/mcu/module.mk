@@ -40,7 +40,7 @@ M7_CPU := -mcpu=cortex-m7 -mthumb -mfpu=fpv5-d16 -mfloat-abi=hard
 M7_FRAME_MAX := 4096
 # wbc_step is a sequence of static step functions, one per §II-D step, each called once: inlined
 # they would share one 5.8 KB frame; kept apart, the deepest path stays within the 8 KB budget.
-WBC_CORE_SRCS := firmware/wbc/wbc.c firmware/wbc/wbc_kin.c firmware/wbc/wbc_dist.c firmware/wbc/wbc_est.c firmware/wbc/wbc_comest.c firmware/math/cb_hull.c
+WBC_CORE_SRCS := firmware/wbc/wbc.c firmware/wbc/wbc_kin.c firmware/wbc/wbc_dist.c firmware/wbc/wbc_est.c firmware/wbc/wbc_imuchk.c firmware/wbc/wbc_comest.c firmware/math/cb_hull.c
 WBC_M7_SRCS := tests/mcu/wbc_replay.c $(WBC_CORE_SRCS) firmware/common/cb_status.c build/gen/cb_model.c \
   firmware/port/mcu/cm_semihost.c firmware/port/mcu/cm_startup.c firmware/port/mcu/cm_systick.c
 WBC_M7_OBJS := $(patsubst %.c,$(MCU_OUT)/m7/obj/%.o,$(WBC_M7_SRCS))
