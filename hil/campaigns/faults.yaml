@@ -82,6 +82,12 @@ cases:
      target: [balanced, degraded but up, controlled descent]}
   - {name: wbc_dies_before_push, faults: [{kind: wbc_die}],
      target: [balanced, degraded but up, controlled descent]}
+  # issue 21's own target, as it writes it: the WBC dies, a 10 N s chest push 1 s later
+  # (52.36 N half-sine over 0.3 s = 10.0 N s, in place of push_back's 120 N = 22.9 N s)
+  - {name: wbc_dies_push_10Ns, faults: [{kind: wbc_die}],
+     pushes: [{link: chest, point_m: [0.0, 0.0, 0.25], force_N: [-52.36, 0.0, 0.0], t_s: 2.5,
+               duration_s: 0.3, profile: half_sine}],
+     target: [balanced, degraded but up]}
   - {name: joint_fw_dies, faults: [{kind: joint_fw_die}]}
   - {name: board_dead_arm, faults: [{kind: board_dead, joint: r_elbow}],
      target: [balanced, degraded but up]}

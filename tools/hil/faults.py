@@ -58,6 +58,9 @@ def validate(c, path):
         names.add(cs["name"])
         if not isinstance(cs["faults"], list) or not cs["faults"]:
             raise FaultCampaignError(f"{where} ({cs['name']}): 'faults' must be a non-empty list")
+        if "pushes" in cs and not isinstance(cs["pushes"], list):
+            raise FaultCampaignError(f"{where} ({cs['name']}): 'pushes' must be a list of "
+                                     f"pushes (docs/scenarios.md), [] for none")
         for t in cs.get("target", []):
             if t not in OUTCOMES:
                 raise FaultCampaignError(f"{where} ({cs['name']}): target {t!r} is not one of "
@@ -83,6 +86,8 @@ def scenarios(c, base):
         if "pass" in c:
             s["pass"] = dict(c["pass"])
         s["faults"] = [g for f in cs["faults"] for g in expand(f, t0)]
+        if "pushes" in cs:  # a case's own pushes replace the base scenario's (issue 21)
+            s["pushes"] = [dict(p) for p in cs["pushes"]]
         s["name"] = f"{c['name']}-{cs['name']}"
         yield cs, s
 
