@@ -139,6 +139,33 @@ static void board_lost(wbc_board_t *b, int j, int64_t now_us, int silent, int ti
     }
 }
 
+/* Balance-aware DESCENT (issue 21, WBC_BOARD_LOWER_*): possible when the WBC was balancing
+ * with a working step (its torques are trusted) and the baseline is not driving. */
+static void start_lowering(wbc_board_t *b)
+{
+    b->lower = b->in.cmd.mode == WBC_MODE_BALANCE && b->out.status == CB_OK && !b->pb_enabled;
+    b->lower_z0_m = b->out.com_w_m[2];
+    b->lower_xy_m[0] = b->in.cmd.com_target_w_m[0];
+    b->lower_xy_m[1] = b->in.cmd.com_target_w_m[1];
+}
+
+/* The CoM target of the lowering: down at WBC_BOARD_LOWER_V_M_S from the height at the start
+ * to WBC_BOARD_LOWER_DROP_M below it, with its velocity as the (29) feed-forward. */
+static void lowering_target(wbc_board_t *b, int64_t now_us)
+{
+    const double t = (double)(now_us - b->sm.mode_since_us) * 1e-6;
+    const double dz = WBC_BOARD_LOWER_V_M_S * (t > 0.0 ? t : 0.0);
+    const int moving = dz < WBC_BOARD_LOWER_DROP_M;
+    b->in.cmd.mode = WBC_MODE_BALANCE;
+    b->in.cmd.com_target_w_m[0] = b->lower_xy_m[0];
+    b->in.cmd.com_target_w_m[1] = b->lower_xy_m[1];
+    b->in.cmd.com_target_w_m[2] = b->lower_z0_m - (moving ? dz : WBC_BOARD_LOWER_DROP_M);
+    b->in.cmd.com_vel_target_w_m_s[0] = b->in.cmd.com_vel_target_w_m_s[1] = 0.0;
+    b->in.cmd.com_vel_target_w_m_s[2] = moving ? -WBC_BOARD_LOWER_V_M_S : 0.0;
+    b->in.cmd.kp_com_z_N_m = WBC_BOARD_LOWER_KP_Z_N_M;
+    b->in.cmd.kd_com_z_N_s_m = WBC_BOARD_LOWER_KD_Z_N_S_M;
+}
+
 /* Board health after the CAN drain: detection, P4 deactivation, descent decisions. */
 static void update_health(wbc_board_t *b, int64_t now_us, int startup_done)
 {
@@ -192,6 +219,7 @@ static void update_health(wbc_board_t *b, int64_t now_us, int startup_done)
     }
     if (n_lost > WBC_BOARD_MAX_LOCKED && cmd_mode_actuates(cmd_sm_mode(&b->sm))) {
         if (cmd_sm_descent(&b->sm, now_us) == 1) {
+            start_lowering(b);
             cb_board_wbc_fault_t f =
                 event(now_us, CB_WBC_FAULT_TOO_MANY_FAULTS, -1, "boards", CB_WBC_REACTION_DESCENT,
                       -1, n_lost, CB_WBC_MSG_TOO_MANY);
@@ -243,6 +271,7 @@ static void check_assert(wbc_board_t *b, int64_t now_us)
         return;
     }
     b->assert_seen = 1;
+    b->lower = 0; /* the WBC's torques are no longer trusted: the damped hold */
     int line = 0;
     const char *file = cb_assert_last(&line);
     const int reaction =
@@ -457,6 +486,11 @@ void wbc_board_prepare(wbc_board_t *b, int64_t now_us)
         b->in.contact_active[i] = !swing;
     }
     /* SET_DAMPING: not wired to the controller (its damping is configuration) */
+    if (!cmd_mode_damps(cmd_sm_mode(&b->sm))) {
+        b->lower = 0;
+    } else if (b->lower) {
+        lowering_target(b, now_us); /* issue 21: DESCENT balances while it lowers */
+    }
 }
 
 int wbc_board_actuating(const wbc_board_t *b)
@@ -473,6 +507,9 @@ void wbc_board_control(wbc_board_t *b, int64_t now_us)
     memcpy(b->in.joint_traj, b->traj_active, sizeof b->in.joint_traj);
     b->in.t_us = now_us + 1; /* strictly increasing from tick 0 */
     wbc_step(&b->wbc, &b->in, &b->out);
+    if (b->lower && b->out.status != CB_OK) {
+        b->lower = 0; /* the lowering's step failed: the damped hold from the next tick */
+    }
     if (b->out.imu_fault != b->imu_fault_reported) { /* issue 21: the IMU cross-check */
         b->imu_fault_reported = b->out.imu_fault;
         const int kin = (b->out.flags & WBC_OUT_IMU_KIN) != 0;
@@ -638,8 +675,10 @@ static void send_commands(wbc_board_t *b, int actuate, int damp, int64_t now_us)
 void wbc_board_actuate(wbc_board_t *b, int64_t now_us)
 {
     /* while actuating, a failed step still sends its documented safe output (damping) */
-    const int actuate = wbc_board_actuating(b);
+    const int lowering = b->lower && cmd_mode_damps(cmd_sm_mode(&b->sm));
+    const int actuate = wbc_board_actuating(b) || lowering;
     posbal_tick(b, actuate && b->out.status != CB_ERR_STATE,
                 cmd_sm_mode(&b->sm) == CMD_MODE_BALANCE, now_us);
-    send_commands(b, actuate, cmd_mode_damps(cmd_sm_mode(&b->sm)), now_us);
+    /* balance-aware DESCENT: the WBC's torques (locked joints OFF, inactive ones damped) */
+    send_commands(b, actuate, cmd_mode_damps(cmd_sm_mode(&b->sm)) && !lowering, now_us);
 }

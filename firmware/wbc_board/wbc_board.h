@@ -93,6 +93,21 @@
 #define WBC_BOARD_DESCENT_S 3.0
 #endif
 
+/** Balance-aware DESCENT (issue 21): when more leg/torso boards are lost than
+ *  WBC_BOARD_MAX_LOCKED while the WBC was balancing with a working step, DESCENT keeps the
+ *  controller balancing (BALANCE, the lost joints locked and rigid, P4) and lowers the CoM
+ *  target by WBC_BOARD_LOWER_DROP_M at WBC_BOARD_LOWER_V_M_S to a crouch, where it holds,
+ *  with the paper's vertical CoM gains (§III-D, 5000 / 500) for the lowering. A failed step
+ *  (or an assertion) falls back to the damped hold below. */
+#ifndef WBC_BOARD_LOWER_DROP_M
+#define WBC_BOARD_LOWER_DROP_M 0.12
+#endif
+#ifndef WBC_BOARD_LOWER_V_M_S
+#define WBC_BOARD_LOWER_V_M_S 0.1
+#endif
+#define WBC_BOARD_LOWER_KP_Z_N_M 5000.0
+#define WBC_BOARD_LOWER_KD_Z_N_S_M 500.0
+
 /** What the WBC knows of one joint board. */
 typedef struct {
     int64_t t_us; /**< when the last valid state arrived (-1: never) */
@@ -149,6 +164,9 @@ typedef struct {
     int assert_seen;
     int step_fail;              /**< consecutive failed wbc_step ticks while actuating */
     uint8_t imu_fault_reported; /**< last out.imu_fault reported (issue 21, wbc_imuchk.h) */
+    uint8_t lower;              /**< balance-aware DESCENT in progress (WBC_BOARD_LOWER_*) */
+    double lower_z0_m;          /**< CoM target height when it started (Σ_W) */
+    double lower_xy_m[2];       /**< CoM target x, y kept while lowering */
     /* joints under trajectory control (§II-D note 7), position mode on their boards; set by
      * the port between wbc_board_prepare and wbc_board_control */
     uint8_t traj_active[CB_N_JOINTS];

@@ -91,6 +91,10 @@ cases:
   - {name: joint_fw_dies, faults: [{kind: joint_fw_die}]}
   - {name: board_dead_arm, faults: [{kind: board_dead, joint: r_elbow}],
      target: [balanced, degraded but up]}
+  # issue 21: two locked leg joints (> WBC_BOARD_MAX_LOCKED) -> DESCENT, a balance-aware lowering
+  - {name: board_dead_two_hip_rot, faults: [{kind: board_dead, joint: r_hip_rot},
+                                            {kind: board_dead, joint: l_hip_rot}],
+     target: [controlled descent, degraded but up, balanced]}
   - {name: board_dead_leg, faults: [{kind: board_dead, joint: l_knee}],
      target: [controlled descent, degraded but up, balanced]}
   # ---- operator -------------------------------------------------------------------------

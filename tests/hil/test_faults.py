@@ -328,3 +328,36 @@ def test_imu_fault_cross_checked_robot_survives_the_push(tmp_path, name, latency
     v = np.linalg.norm(tr["com_vel_w"][:, :2], axis=1)
     assert v[i[0]:i[1]].max() > 0.05 and v[i[2]:].max() < 0.1, (v[i[0]:i[1]].max(),
                                                                  v[i[2]:].max())
+
+
+def test_descent_lowers_balanced_to_a_crouch(tmp_path):
+    """Issue 21: DESCENT where it is really needed (two locked leg joints, > WBC_BOARD_MAX_LOCKED:
+    both hip-rotation boards dead) is a balance-aware lowering: on the truth the CoM goes down
+    >= 10 cm at <= 0.3 m/s, the CoP stays inside the support polygon, no fall. (Before, DESCENT
+    held the robot under board damping and never lowered it.)"""
+    from scipy.spatial import ConvexHull
+    p, d, s = run(tmp_path, "fault_descent_lower", *LEAN)
+    assert p.returncode == 0 and s["pass"], p.stdout + p.stderr
+    desc = [e for e in s["faults"]["detected"] if e["reaction"] == "descent"]
+    assert len(desc) == 1 and desc[0]["kind"] == "too_many_faults", s["faults"]
+    tr = truth(d)
+    assert tr["fallen"][:, 0].max() == 0
+    # the two dead boards drive no current (locked cylinders), the others are driven
+    m = tr["t"] >= desc[0]["t_s"] + 0.002
+    jr, jl = joint("r_hip_rot"), joint("l_hip_rot")
+    assert np.all(tr["valve_current_A"][m][:, [jr, jl]] == 0.0)
+    i0 = np.searchsorted(tr["t"], T_FAULT)
+    z = tr["com_w"][:, 2]
+    drop = z[i0] - z[i0:].min()
+    v = np.linalg.norm(tr["com_vel_w"][i0:], axis=1).max()
+    assert drop >= 0.10 and v <= 0.3, (drop, v)  # measured 0.126 m, 0.13 m/s
+    assert z[-1] <= z[i0] - 0.10  # it stays in the crouch
+    # the true CoP inside the support polygon (hull of the loaded sole corners) at every 5th row
+    fz, cp, cop = tr["corner_fz_N"], tr["corner_pos_w"].reshape(-1, 8, 3), tr["cop_w"]
+    margins = []
+    for i in range(i0, len(tr["t"]), 5):
+        on = fz[i] > 1.0
+        assert on.sum() >= 3, (tr["t"][i], fz[i])
+        eq = ConvexHull(cp[i, on, :2]).equations  # a x + b y + c <= 0 inside
+        margins.append(-(eq[:, :2] @ cop[i, :2] + eq[:, 2]).max())
+    assert min(margins) > 0.02, min(margins)  # measured 0.089 m
