@@ -8,6 +8,9 @@ operator heartbeat required: operator.heartbeat_timeout_s = 0.5) and
   * stops its heartbeat for 1 s: a protective stop (cause 2, heartbeat lost), re-armed;
   * floods CB_CMD with forged commands (bounded: 3000) with a signed command every 300: each
     signed one is applied, or refused as shed with an ack saying so and applied on a resend;
+  * wraps `seq` (RFC 1982 serial arithmetic, cmd_seq_newer): signed commands from INT32_MAX - 3
+    across INT32_MAX into negative numbers are applied, and a replay of a pre-wrap seq after
+    the wrap is refused;
   * and the robot stays up the whole run, judged on the emulator's truth.bin.
 Bounded in count and time; nothing but loopback."""
 import hashlib
@@ -100,7 +103,7 @@ def _session(tmp):
 
             def cmd(mode=0, mask=0, arm=0, signed=True, forge=False):
                 m = command()
-                seq[0] += 1
+                seq[0] = (seq[0] + 1 + 2**31) % 2**32 - 2**31  # int32, wraps (RFC 1982)
                 m.t_us, m.seq, m.mode, m.set_mask, m.arm_key = now_t(), seq[0], mode, \
                     mask, arm
                 m.kp_com_N_m, m.kd_com_N_s_m = [400.0, 400.0, 5000.0], [300.0, 300.0, 500.0]
@@ -185,6 +188,17 @@ def _session(tmp):
                     flood.append(send(gains(ARM_KEY)))  # heartbeat loss on a loaded machine
             res["flood"], res["flood_s"] = flood, time.monotonic() - t0
             pump(0.2)
+            # 4. seq wraps: INT32_MAX - 3 ... INT32_MAX, INT32_MIN, ... (a jump of < 2^31 is newer)
+            seq[0] = 2**31 - 5
+            res["wrap"] = [send(gains(ARM_KEY)) for _ in range(8)]
+            pump(0.1)
+
+            def replay():  # a pre-wrap seq, freshly stamped and signed: not newer
+                m = cmd(0, 2, ARM_KEY, signed=False)
+                m.seq = 2**31 - 2
+                return sign(m, key, nonce)
+            res["replay"] = send(replay, tries=1)
+            pump(0.2)
             res["after_flood"] = send(gains(ARM_KEY))
             pump(1.0)  # the hub may deliver late: collect the acks still under way
             res["all_acks"] = list(acks)
@@ -219,6 +233,15 @@ def test_stops_flood_operator_keeps_control_robot_up(tmp_path):
         assert ok(g), [text(a) for a in g]
         assert all(a.accepted or a.reason in (REJ_SHED, REJ_PSTOP) or "stale" in text(a)
                    for a in g), [text(a) for a in g]
+    # the wrap: every signed command across INT32_MAX applied, on both sides of it
+    for g in r["wrap"]:
+        assert ok(g), [(a.seq, text(a)) for a in g]
+    wrapped = [a.seq for g in r["wrap"] for a in g if a.accepted]
+    assert any(s >= 2**31 - 4 for s in wrapped) and any(s < 0 for s in wrapped), wrapped
+    # ... and a pre-wrap seq replayed after it is refused whole
+    assert r["replay"] and not r["replay"][-1].accepted, [text(a) for a in r["replay"]]
+    assert "replay" in text(r["replay"][-1]) or "seq" in text(r["replay"][-1]), \
+        text(r["replay"][-1])
     assert ok(r["after_flood"]), [text(a) for a in r["after_flood"]]
     assert r["mode_end"] == MODE_BALANCE
     # the WBC's own account: protective stops reported with their cause, and re-armed
