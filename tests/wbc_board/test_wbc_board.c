@@ -2,7 +2,8 @@
  * reactions docs/faults.md promises, read off the frames the board sends and the reports it
  * makes (not its internal state): a silent arm board is reported 2 ms after its first
  * missing frame and leaves the WBC (velocity-mode damping) while actuating; a leg board lost
- * for 10 ms starts DESCENT (every healthy board damps); the supply monitor scales the torque
+ * for 10 ms is a locked joint, two of them start the balance-aware DESCENT (torque frames,
+ * locked joints OFF, the CoM target lowered; issue 21); the supply monitor scales the torque
  * limits; a command without the robot key is refused before the mode machine. */
 #include <math.h>
 #include <setjmp.h>
@@ -62,7 +63,8 @@ static wbc_board_t B;
 static const uint8_t KEY[CMD_AUTH_KEY_LEN] = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10};
 static const int64_t NONCE = 0x1234567;
 static uint8_t s_seq[CB_N_JOINTS];
-static int s_silent = -1; /* joint whose board stops answering */
+static int s_silent = -1;  /* joint whose board stops answering */
+static int s_silent2 = -1; /* a second one */
 static double s_supply_Pa = CB_SUPPLY_PA;
 
 /* every board answers (state frame, OFF, at rest), except s_silent */
@@ -71,7 +73,7 @@ static void boards_answer(int64_t now_us)
     memset(P.n_rx, 0, sizeof P.n_rx);
     memset(P.rd, 0, sizeof P.rd);
     for (int j = 0; j < CB_N_JOINTS; ++j) {
-        if (j == s_silent) {
+        if (j == s_silent || j == s_silent2) {
             continue;
         }
         cb_can_state_t st;
@@ -120,6 +122,7 @@ static int setup(void **state)
     memset(&P, 0, sizeof P);
     memset(s_seq, 0, sizeof s_seq);
     s_silent = -1;
+    s_silent2 = -1;
     s_supply_Pa = CB_SUPPLY_PA;
     static wbc_board_config_t cfg;
     memset(&cfg, 0, sizeof cfg);
@@ -247,6 +250,58 @@ static void test_leg_board_lost_10ms_is_a_locked_joint(void **state)
     assert_int_equal(sent_slot(CB_J_R_KNEE).mode, CB_CAN_MODE_TORQUE); /* the others work */
 }
 
+/* issue 21: two locked leg joints (> WBC_BOARD_MAX_LOCKED) while balancing: DESCENT keeps the
+ * WBC balancing (torque frames, locked joints OFF) and lowers the CoM target at
+ * WBC_BOARD_LOWER_V_M_S by WBC_BOARD_LOWER_DROP_M, with the paper's vertical gains */
+static void test_two_locked_leg_joints_descend_balancing(void **state)
+{
+    (void)state;
+    for (int k = 0; k < 20; ++k) {
+        const cb_command_t c = gcomp((int64_t)k * CB_WBC_PERIOD_US, 1);
+        tick(k, k == 5 ? &c : NULL);
+    }
+    cb_command_t bal = gcomp(20 * CB_WBC_PERIOD_US, 0);
+    bal.seq = 2;
+    bal.mode = CMD_MODE_BALANCE;
+    cmd_hmac_key_t hk;
+    cmd_hmac_key(&hk, KEY, CMD_AUTH_KEY_LEN);
+    cmd_auth_sign(&hk, NONCE, &bal);
+    for (int k = 20; k < 300; ++k) {
+        tick(k, k == 20 ? &bal : NULL);
+    }
+    assert_int_equal(cmd_sm_mode(&B.sm), CMD_MODE_BALANCE);
+    assert_int_equal(B.out.status, CB_OK);
+    s_silent = CB_J_R_HIP_ROT;
+    s_silent2 = CB_J_L_HIP_ROT;
+    int k = 300;
+    while (cmd_sm_mode(&B.sm) != CMD_MODE_DESCENT && k < 340) {
+        tick(k++, NULL);
+    }
+    assert_int_equal(cmd_sm_mode(&B.sm), CMD_MODE_DESCENT);
+    assert_true(k - 300 <= 14); /* lost at 3 ms, locked 10 ms later */
+    assert_int_equal(B.lower, 1);
+    const double z0 = B.lower_z0_m;
+    const int k0 = k - 1; /* the tick DESCENT started in */
+    for (; k < k0 + 500; ++k) {
+        tick(k, NULL);
+    }
+    /* 0.5 s into the descent: 5 cm down, descending at 0.1 m/s, balancing */
+    assert_int_equal(B.in.cmd.mode, WBC_MODE_BALANCE);
+    assert_true(fabs(B.in.cmd.com_target_w_m[2] - (z0 - 0.499 * WBC_BOARD_LOWER_V_M_S)) < 2e-3);
+    assert_true(B.in.cmd.com_vel_target_w_m_s[2] == -WBC_BOARD_LOWER_V_M_S);
+    assert_true(B.in.cmd.kp_com_z_N_m == WBC_BOARD_LOWER_KP_Z_N_M);
+    assert_int_equal(sent_slot(CB_J_R_KNEE).mode, CB_CAN_MODE_TORQUE);
+    assert_int_equal(sent_slot(CB_J_R_HIP_ROT).mode, CB_CAN_MODE_OFF); /* locked: valve null */
+    assert_int_equal(sent_slot(CB_J_L_HIP_ROT).mode, CB_CAN_MODE_OFF);
+    for (; k < k0 + 1500; ++k) {
+        tick(k, NULL);
+    }
+    /* past the drop: the crouch is held */
+    assert_true(fabs(B.in.cmd.com_target_w_m[2] - (z0 - WBC_BOARD_LOWER_DROP_M)) < 1e-12);
+    assert_true(B.in.cmd.com_vel_target_w_m_s[2] == 0.0);
+    assert_int_equal(cmd_sm_mode(&B.sm), CMD_MODE_DESCENT);
+}
+
 static void test_low_supply_scales_the_torque_limits(void **state)
 {
     (void)state;
@@ -272,6 +327,7 @@ int main(void)
         cmocka_unit_test_setup(test_silent_arm_board_reported_2ms_after_and_damped, setup),
         cmocka_unit_test_setup(test_leg_board_lost_10ms_is_a_locked_joint, setup),
         cmocka_unit_test_setup(test_low_supply_scales_the_torque_limits, setup),
+        cmocka_unit_test_setup(test_two_locked_leg_joints_descend_balancing, setup),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
