@@ -10,10 +10,11 @@
 void wbc_imuchk_config_default(wbc_imuchk_config_t *cfg)
 {
     cfg->enable = 1;
-    /* 2 deg/s: below the issue's 5 deg/s bias with margin; the residual's noise on a clean
-     * stance is measured in tests/wbc/test_wbc_imuchk.c and docs/faults.md */
-    cfg->rate_thr_rad_s = 0.035;
-    cfg->rate_tau_s = 0.010;
+    /* 2.9 deg/s through a 20 ms low-pass, held WBC_IMUCHK_PERSIST_S: the issue's 5 deg/s bias
+     * is seen in ~27 ms; both feet rocking together on their edges (a side push, a foot
+     * landing) gave transient residuals up to 0.037 rad/s through 10 ms (docs/faults.md) */
+    cfg->rate_thr_rad_s = 0.05;
+    cfg->rate_tau_s = 0.020;
     cfg->foot_agree_rad_s = 0.05;
     cfg->frozen_ticks = 10;
     cfg->snap_period_s = 0.025;
@@ -135,14 +136,18 @@ wbc_imu_fault_t wbc_imuchk_check(wbc_imuchk_t *c, const wbc_imuchk_config_t *cfg
     memcpy(c->prev, smp, sizeof smp);
     c->have_prev = 1;
     if (!c->armed || !c->flat) {
+        c->over_s = 0.0;
         return WBC_IMU_OK;
     }
+    int over = 0;
     for (int i = 0; i < 3; ++i) {
-        if (fabs(c->resid_f[i]) > cfg->rate_thr_rad_s) {
-            c->fault = WBC_IMU_RATE;
-            return c->fault;
-        }
+        over |= fabs(c->resid_f[i]) > cfg->rate_thr_rad_s;
         c->resid_peak[i] = fmax(c->resid_peak[i], fabs(c->resid_f[i]));
+    }
+    c->over_s = over ? c->over_s + dt_s : 0.0; /* a bias persists, a rocking foot does not */
+    if (c->over_s >= WBC_IMUCHK_PERSIST_S - 1e-9) {
+        c->fault = WBC_IMU_RATE;
+        return c->fault;
     }
     return WBC_IMU_OK;
 }

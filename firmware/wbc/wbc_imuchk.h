@@ -24,8 +24,9 @@
  *            noiseless emulated IMU on a still or hung robot repeats itself legitimately);
  *  - RATE:   in double stance, with both feet agreeing on w_b (|w_R - w_L| <
  *            foot_agree_rad_s: neither foot rolling), the residual gyro - bias - w_b through
- *            a first-order low-pass (rate_tau_s) exceeds rate_thr_rad_s on an axis: a biased
- *            or stuck gyro, or a frozen one while the robot moves.
+ *            a first-order low-pass (rate_tau_s) exceeds rate_thr_rad_s on an axis for
+ *            WBC_IMUCHK_PERSIST_S: a biased or stuck gyro, or a frozen one while the robot
+ *            moves (a transient of both feet rocking together on their edges is not).
  * Reaction: the attitude and base angular velocity come from the kinematics (wbc_est_set)
  * while both feet are in contact; without double stance there is no second sensor and the
  * caller falls back on its safe output as before. No heap, no I/O.
@@ -45,6 +46,8 @@
 /** A run of identical IMU samples is a frozen IMU once the kinematic base rate exceeded this
  *  during the run (rad/s; the joint-rate noise of a still robot stays below it). */
 #define WBC_IMUCHK_FROZEN_MOTION_RAD_S 0.005
+/** The filtered rate residual must stay over its threshold this long (s) to be a fault. */
+#define WBC_IMUCHK_PERSIST_S 0.010
 
 typedef enum {
     WBC_IMU_OK = 0,
@@ -79,6 +82,7 @@ typedef struct {
     double snap_age_s;    /**< time since the newest snapshot */
     double R_ef[2][2][9]; /**< [newest, older][sole]: foot orientation, estimator frame */
     double q_kin[4];      /**< kinematic attitude of the fallback */
+    double over_s;        /**< time the residual has been over its threshold in a row */
     double resid_peak[3]; /**< largest |filtered residual| seen while healthy (diagnostics) */
 } wbc_imuchk_t;
 

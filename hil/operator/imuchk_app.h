@@ -5,9 +5,10 @@
  *        "log": true, writes $CB_RUN_DIR/imuchk.csv every tick (t_s, fault, flat, the filtered
  *        rate residual x y z in rad/s; diagnostics, stdio-buffered like comest.csv).
  *
- *     "imu_check": {"enable": true, "rate_thr_deg_s": 2.0, "log": false}
+ *     "imu_check": {"enable": true, "rate_thr_deg_s": 2.86, "log": false}
  *
- * Absent: the firmware defaults (on, 2 deg/s). Format: docs/scenarios.md "imu_check".
+ * Absent: the firmware defaults (on, 0.05 rad/s = 2.86 deg/s). Format: docs/scenarios.md
+ * "imu_check".
  */
 #ifndef IMUCHK_APP_H
 #define IMUCHK_APP_H

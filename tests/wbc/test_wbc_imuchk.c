@@ -284,7 +284,7 @@ static void test_gyro_bias_below_threshold_not_flagged(void **state)
     (void)state;
     run_t r = {.inj = F_BIAS, .t_fault = 2.0, .dur_s = 4.0, .bias_rad_s = 1.0 * DEG};
     run(&r);
-    assert_int_equal(r.det_tick, -1); /* 1 deg/s < 2 deg/s: left to the estimator's bias */
+    assert_int_equal(r.det_tick, -1); /* 1 deg/s < 2.86 deg/s: left to the estimator's bias */
 }
 
 static void test_rolling_foot_suspends_the_rate_check(void **state)
