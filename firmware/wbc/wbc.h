@@ -284,7 +284,7 @@ typedef struct {
     double orient_m_Nm[CB_MAX_TASKS][3];    /* m̄_F of the last step */
     double R_wb_last[9];                    /* Σ_W attitude of the base at the last step */
     int R_wb_valid;
-    int orient_dirty; /* orient_err_rad / orient_m_Nm hold a step's values */
+    int orient_dirty;    /* orient_err_rad / orient_m_Nm hold a step's values */
     wbc_imuchk_t imuchk; /* issue 21: IMU cross-check (cfg.imuchk) */
 } wbc_t;
 
