@@ -197,9 +197,11 @@ def _session(tmp):
             res["wrap"] = [send(gains(ARM_KEY)) for _ in range(8)]
             pump(0.1)
 
-            def replay():  # a pre-wrap seq, freshly stamped and signed: not newer
+            def replay():  # a pre-wrap seq, freshly stamped and signed: not newer. One that
+                # was never sent (the wrap phase began at 2^31 - 4), so that no earlier ack
+                # (a heartbeat's: they take seqs too) carries it
                 m = cmd(0, 2, ARM_KEY, signed=False)
-                m.seq = 2**31 - 2
+                m.seq = 2**31 - 50
                 return sign(m, key, nonce)
             res["replay"] = send(replay, tries=1)
             pump(0.2)
