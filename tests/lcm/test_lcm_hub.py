@@ -22,14 +22,7 @@ HUB = os.path.join(cbhub.ROOT, "build", os.environ.get("VARIANT", "rel"), "bin",
 
 def _start(kind, tmp_path, extra=()):
     port = cbhub.free_port()
-    if kind == "cb":
-        argv = [HUB, *extra, str(port)]
-    else:
-        os.environ["CB_LCM_HUB"] = "java"
-        try:
-            argv = cbhub.hub_command(port)
-        finally:
-            del os.environ["CB_LCM_HUB"]
+    argv = [HUB, *extra, str(port)] if kind == "cb" else cbhub.hub_command(port, "java")
     out = open(tmp_path / f"hub-{kind}.out", "w")
     proc = subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
     deadline = time.monotonic() + 20

@@ -77,7 +77,7 @@ typedef struct {
     int n_subs;
     cache_t cache[CACHE_N];
     int n_cache;
-    unsigned long long relayed, dropped, bytes_in;
+    unsigned long long relayed, dropped;
 } client_t;
 
 static client_t *g_clients[MAX_CLIENTS];
@@ -319,7 +319,6 @@ static void on_readable(client_t *c)
         ssize_t n = recv(c->fd, c->in + c->in_len, c->in_cap - c->in_len, 0);
         if (n > 0) {
             c->in_len += (size_t)n;
-            c->bytes_in += (unsigned long long)n;
             if (parse(c) != 0) {
                 kill_client(c, "malformed record");
                 return;

@@ -44,10 +44,10 @@ LCM_LOGGER = "lcm-logger"
 PROBE_CHANNEL = "CB_LOG_PROBE"
 
 
-def hub_command(port: int) -> list:
-    """The hub's command line: cb_lcm_hub from this tree's build, or (CB_LCM_HUB=java) LCM's
-    Java TCPService."""
-    kind = os.environ.get("CB_LCM_HUB", "cb")
+def hub_command(port: int, kind: Optional[str] = None) -> list:
+    """The hub's command line: cb_lcm_hub from this tree's build, or (kind "java", default
+    $CB_LCM_HUB) LCM's Java TCPService."""
+    kind = kind or os.environ.get("CB_LCM_HUB", "cb")
     if kind == "java":
         return ["java", "-Xmx64m", "-Djava.net.preferIPv4Stack=true", "-cp", LCM_JAR,
                 "lcm.lcm.TCPService", str(port)]
