@@ -2,7 +2,7 @@
  * in the real firmware images later). Both sides use the real codec, validator and port layer.
  *
  *   cb_can_standin -R wbc|boards [-b BACKEND] [-c CYCLES] [-p PERIOD_US] [-t T0_US] [-T]
- *                  [-i BUSES] [-w TIMEOUT_MS] [-a MAX_AGE_US] [-x]
+ *                  [-i BUSES] [-w TIMEOUT_MS] [-a MAX_AGE_US] [-r READY_FILE] [-x]
  *
  *   -R wbc     sends one command frame per bus per cycle (seq = cycle & 0xff, every joint in
  *              TORQUE mode, tau_des = 0.1 effort sin(2 pi cycle / 500 + joint), q_des = middle
@@ -17,6 +17,9 @@
  *              whose answers are not in by the next tick slips the tick (counted: "slipped").
  *   -i         comma-separated interface names (default vcan0,...,vcan4)
  *   -a         max frame age for the validators (us; default CB_CAN_DEFAULT_MAX_AGE_US)
+ *   -r FILE    (boards) create FILE once every bus is open: a WBC started after it exists
+ *              cannot send a frame the boards miss (a fixed sleep before starting the WBC
+ *              raced the boards' start on a loaded machine: cycle 0 unanswered, session 7)
  *   -x         inject bad frames at cycle 100 on bus 0: a duplicate command, an unknown ID
  *              (0x7F0) and a command with a wrong length; the boards must reject exactly these.
  *
@@ -83,6 +86,7 @@ typedef struct {
     int realtime, inject;
     long timeout_ms;
     int64_t max_age_us;
+    const char *ready_path;
 } opts_t;
 
 static cb_can_port_t ports[CB_CAN_N_BUSES];
@@ -243,6 +247,13 @@ static int run_boards(const opts_t *o)
     if (open_all(o, CB_CAN_ROLE_BOARD) != 0) {
         return 1;
     }
+    if (o->ready_path != NULL) {
+        FILE *rf = fopen(o->ready_path, "w");
+        if (rf == NULL || fclose(rf) != 0) {
+            fprintf(stderr, "boards: cannot create the ready file %s\n", o->ready_path);
+            return 1;
+        }
+    }
     long answered[CB_CAN_N_BUSES] = {0};
     long accepted = 0;
     int64_t last_rx = wall_us();
@@ -314,13 +325,14 @@ int main(int argc, char **argv)
                 .realtime = 0,
                 .inject = 0,
                 .timeout_ms = 2000,
-                .max_age_us = -1};
+                .max_age_us = -1,
+                .ready_path = NULL};
     for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
         snprintf(o.ifs[b], sizeof(o.ifs[b]), "vcan%d", b);
     }
     const char *role = NULL;
     int opt;
-    while ((opt = getopt(argc, argv, "R:b:c:p:t:Ti:w:xa:")) != -1) {
+    while ((opt = getopt(argc, argv, "R:b:c:p:t:Ti:w:xa:r:")) != -1) {
         switch (opt) {
         case 'R': role = optarg; break;
         case 'b': o.backend = optarg; break;
@@ -331,6 +343,7 @@ int main(int argc, char **argv)
         case 'w': o.timeout_ms = atol(optarg); break;
         case 'x': o.inject = 1; break;
         case 'a': o.max_age_us = atoll(optarg); break;
+        case 'r': o.ready_path = optarg; break;
         case 'i': {
             char buf[256];
             snprintf(buf, sizeof(buf), "%s", optarg);
@@ -358,7 +371,8 @@ int main(int argc, char **argv)
     }
     fprintf(stderr,
             "usage: %s -R wbc|boards [-b BACKEND] [-c CYCLES] [-p PERIOD_US] "
-            "[-t T0_US] [-T] [-i IF0,..,IF4] [-w TIMEOUT_MS] [-x]\n",
+            "[-t T0_US] [-T] [-i IF0,..,IF4] [-w TIMEOUT_MS] [-a MAX_AGE_US] "
+            "[-r READY_FILE] [-x]\n",
             argv[0]);
     return 2;
 }

@@ -109,10 +109,17 @@ def _run_traffic(tmp, tag):
             time.sleep(0.01)
         assert os.path.exists(ready)
         ifs = ",".join(buses)
+        bready = os.path.join(tmp, "boards_ready")
         boards = subprocess.Popen([os.path.join(BIN, "cb_can_standin"), "-R", "boards", "-i", ifs,
-                                   "-c", str(CYCLES)], stdout=subprocess.PIPE,
+                                   "-c", str(CYCLES), "-r", bready], stdout=subprocess.PIPE,
                                   stderr=subprocess.PIPE, text=True)
-        time.sleep(0.1)
+        # the WBC starts once the boards have every bus open (a fixed 0.1 s raced the boards'
+        # start at load 17: cycle 0 went unanswered and the traces differed, session 7)
+        for _ in range(3000):
+            if os.path.exists(bready) or boards.poll() is not None:
+                break
+            time.sleep(0.01)
+        assert os.path.exists(bready), "the boards stand-in did not open its buses in 30 s"
         wbc = subprocess.run([os.path.join(BIN, "cb_can_standin"), "-R", "wbc", "-i", ifs, "-c",
                               str(CYCLES), "-x"], capture_output=True, text=True, timeout=60)
         bout, berr = boards.communicate(timeout=60)
@@ -206,6 +213,10 @@ def test_checker_detects_a_tampered_state(run, db, tmp_path):
 
 def test_two_runs_give_identical_traces(run, tmp_path):
     again = _run_traffic(str(tmp_path / "b"), "b")
+    # the second run complete, as the first (so a difference below is one of content)
+    assert again["wbc"].returncode == 0, again["wbc"].stderr
+    assert again["wbc_summary"]["ok"] and again["boards_summary"]["ok"], (
+        again["wbc_summary"], again["boards_summary"], again["boards_stderr"])
     for a, b, na, nb in zip(run["logs"], again["logs"], run["buses"], again["buses"]):
         ta = open(a).read().replace(" %s " % na, " X ")
         tb = open(b).read().replace(" %s " % nb, " X ")

@@ -46,9 +46,15 @@ export CB_CAN_BACKEND=socketcan
 # each of 4 buses refused as STALE, 27 answers missing, and the suite failed. What this stage
 # checks is SocketCAN itself (every frame, every value, the injected errors refused); the
 # frame-age check has its own unit tests (tests/can/test_cb_can_rx.c).
-/bin/cb_can_standin -R boards -T -a 30000000 -w 60000 -c "$CYCLES" > /tmp/out/boards.json &
+/bin/cb_can_standin -R boards -T -a 30000000 -w 60000 -c "$CYCLES" -r /tmp/boards_ready \
+  > /tmp/out/boards.json &
 BOARDS=$!
-sleep 0.5
+# the WBC starts once the boards' sockets are bound (not after a fixed sleep: a descheduled
+# guest could start the WBC first, and SocketCAN does not queue frames for a socket not yet
+# bound); bounded at 60 s
+n=0
+while [ ! -e /tmp/boards_ready ] && [ $n -lt 1200 ]; do sleep 0.05; n=$((n + 1)); done
+[ -e /tmp/boards_ready ] || say "boards stand-in not ready after 60 s"
 /bin/cb_can_standin -R wbc -T -x -a 30000000 -w 30000 -c "$CYCLES" > /tmp/out/wbc.json
 say "WBC RC=$?"
 wait $BOARDS
