@@ -287,6 +287,7 @@ static void filters_step(wbc_comest_t *e, const wbc_comest_config_t *cfg, const 
         for (int c = 0; c < 2 && ok; ++c) {
             e->r_lp_w[c] = e->r_lp1_w[c] = m->cop_w[c] - in->com_model_w_m[c];
             e->p_lp_w[c] = e->p_lp1_w[c] = m->cop_w[c];
+            e->fh_lp_w[c] = e->fh_lp1_w[c] = 0.0;
             e->lipm_w[c] = 0.0;
         }
         e->resid_lp_Nm[0] = e->resid_lp_Nm[1] = 0.0;
@@ -304,6 +305,9 @@ static void filters_step(wbc_comest_t *e, const wbc_comest_config_t *cfg, const 
         e->p_lp1_w[c] += a_tau * (m->cop_w[c] - e->p_lp1_w[c]);
         e->r_lp_w[c] += a_tau * (e->r_lp1_w[c] - e->r_lp_w[c]);
         e->p_lp_w[c] += a_tau * (e->p_lp1_w[c] - e->p_lp_w[c]);
+        /* the horizontal ground force through the same H^2: M H^2(x'') must match it */
+        e->fh_lp1_w[c] += a_tau * (m->F_tot_w[c] - e->fh_lp1_w[c]);
+        e->fh_lp_w[c] += a_tau * (e->fh_lp1_w[c] - e->fh_lp_w[c]);
     }
     for (int c = 0; c < 3; ++c) {
         e->gyro_lp[c] += a_fast * (in->gyro_rad_s[c] - e->gyro_lp[c]);
@@ -399,7 +403,8 @@ static uint32_t gates_step(wbc_comest_t *e, const wbc_comest_config_t *cfg, cons
 }
 
 /* Load-pin consistency, judged while quasi-static (dynamics break the statics). */
-static uint32_t static_faults(wbc_comest_t *e, const wbc_comest_config_t *cfg, double dt, double M0)
+static uint32_t static_faults(wbc_comest_t *e, const wbc_comest_config_t *cfg, double dt, double M0,
+                              double z_C)
 {
     const wbc_comest_meas_t *m = &e->meas;
     const double a_trk = dt / (dt + 0.1);
@@ -412,7 +417,16 @@ static uint32_t static_faults(wbc_comest_t *e, const wbc_comest_config_t *cfg, d
             }
         }
         const double Mg = M0 * CB_GRAVITY_M_S2;
-        const double fh = sqrt(m->F_tot_w[0] * m->F_tot_w[0] + m->F_tot_w[1] * m->F_tot_w[1]);
+        /* Newton on the horizontal: the ground's horizontal force is what accelerates the
+         * CoM, F_h = M x''_C (no other horizontal force while quasi-static). Both through
+         * H^2 (lipm_w = z_C / g H^2(x''_C)); what is left is a load-pin error (or a push,
+         * which the gates catch first). A balancer recovering its CoM commands tens of N of
+         * F_h legitimately: the bare |F_h| flickered across the bound then and blocked the
+         * adaptation exactly when the CoM was on its way to the sole edge. */
+        const double k_acc = M0 * CB_GRAVITY_M_S2 / (z_C > 0.1 ? z_C : 0.1);
+        const double rx = e->fh_lp_w[0] - k_acc * e->lipm_w[0];
+        const double ry = e->fh_lp_w[1] - k_acc * e->lipm_w[1];
+        const double fh = sqrt(rx * rx + ry * ry);
         if (fh > cfg->fh_max_rel * Mg || fabs(m->F_tot_w[2] / Mg - 1.0) > cfg->fz_max_rel) {
             now |= WBC_COMEST_F_STATIC;
         }
@@ -444,7 +458,7 @@ void wbc_comest_update(wbc_comest_t *e, const wbc_comest_config_t *cfg, const wb
     const uint32_t g = gates_step(e, cfg, k, R_wb, org_w, in, ok, standing, fv);
     int qs = g == 0;
     if (qs) {
-        now |= static_faults(e, cfg, dt, M0);
+        now |= static_faults(e, cfg, dt, M0, in->com_model_w_m[2]);
     }
     e->fault_now = now;
     if (now && in->standing) {

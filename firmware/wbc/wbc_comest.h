@@ -169,6 +169,7 @@ typedef struct {
     double lipm_w[2];             /**< z_C / g H^2(x''_C) (LIPM correction of the CoP) */
     double r_lp1_w[2], r_lp_w[2]; /**< H(x_P - x_C,model), H^2(...) */
     double p_lp1_w[2], p_lp_w[2]; /**< H(x_P), H^2(x_P) */
+    double fh_lp1_w[2], fh_lp_w[2]; /**< H(F_h), H^2(F_h): the ground's horizontal force */
     double track_lp_Nm[2 * WBC_COMEST_LEG_JOINTS];
     double resid_lp_Nm[CB_N_SOLES];
     double tau_cmd_prev_Nm[CB_N_JOINTS]; /**< the controller's last command (wbc.c sets it) */

@@ -10,6 +10,7 @@
 
 static FILE *s_log;
 static int s_log_div;
+static uint32_t s_gates_or; /* gate bits ORed over the 10 ms of a row */
 
 cb_status_t comest_app_from_scenario(const cb_scenario_t *sc, wbc_comest_config_t *cfg_out,
                                      char *err, int err_len)
@@ -126,10 +127,17 @@ cb_status_t comest_app_from_scenario(const cb_scenario_t *sc, wbc_comest_config_
 
 void comest_app_log(int64_t t_us, const wbc_t *w, const wbc_output_t *out)
 {
-    if (s_log == NULL || (s_log_div++ % 10) != 0) {
+    if (s_log == NULL) {
         return;
     }
     const wbc_comest_t *e = &w->comest;
+    /* the gate bits of every tick since the last row (a 1 ms flicker shows) */
+    s_gates_or |= e->gate_bits;
+    if ((s_log_div++ % 10) != 0) {
+        return;
+    }
+    const unsigned gates = (unsigned)s_gates_or;
+    s_gates_or = 0;
     const wbc_comest_meas_t *m = &e->meas;
     double tmax = 0.0;
     for (int i = 0; i < 2 * WBC_COMEST_LEG_JOINTS; ++i) {
@@ -141,7 +149,7 @@ void comest_app_log(int64_t t_us, const wbc_t *w, const wbc_output_t *out)
             (double)t_us * 1e-6, (int)e->state, e->d_w_m[0], e->d_w_m[1], e->mass_kg,
             out->com_w_m[0], out->com_w_m[1], m->cop_w[0], m->cop_w[1], m->F_tot_w[2],
             m->F_tot_w[0], m->F_tot_w[1], m->Mz_Nm, m->resid_Nm[0], m->resid_Nm[1], e->qs_time_s,
-            (unsigned)e->fault_now, (unsigned)e->fault_bits, tmax, (unsigned)e->gate_bits,
+            (unsigned)e->fault_now, (unsigned)e->fault_bits, tmax, gates,
             e->gate_val[0], e->gate_val[1], e->gate_val[2], e->gate_val[3], e->gate_val[4]);
 }
 

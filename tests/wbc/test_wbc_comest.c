@@ -40,8 +40,10 @@ typedef struct {
     double com_model_w[3];
 } synth_t;
 
-/* Σ_W as wbc.c builds it: R_wb = attitude (yaw removed), origin at the mean sole centre. */
-static void synth_build(synth_t *y, unsigned seed, double roll, double pitch)
+/* Σ_W as wbc.c builds it: R_wb = attitude (yaw removed), origin at the mean sole centre.
+ * fx_net_N: a net horizontal ground force along world x added on top (spread over the corners):
+ * what accelerates the CoM of a balancer in recovery. */
+static void synth_build_fx(synth_t *y, unsigned seed, double roll, double pitch, double fx_net_N)
 {
     unsigned s = seed;
     memset(y, 0, sizeof *y);
@@ -81,7 +83,7 @@ static void synth_build(synth_t *y, unsigned seed, double roll, double pitch)
         wbc_kin_point_b(&y->k, link[c], cb_contacts[c].pos_m, pb[c]);
         const double fz = urand(&s, 60.0, 180.0);
         const double sgn = c < 4 ? 1.0 : -1.0;
-        y->f_w[c][0] = sgn * urand(&s, 0.0, 0.08) * fz;
+        y->f_w[c][0] = sgn * urand(&s, 0.0, 0.08) * fz + fx_net_N / CB_N_CONTACTS;
         y->f_w[c][1] = sgn * urand(&s, -0.05, 0.05) * fz;
         y->f_w[c][2] = fz;
         double pw[3];
@@ -125,6 +127,11 @@ static void synth_build(synth_t *y, unsigned seed, double roll, double pitch)
     for (int j = 0; j < CB_N_JOINTS; ++j) {
         y->tau[j] = t[3 + j] - jt[3 + j];
     }
+}
+
+static void synth_build(synth_t *y, unsigned seed, double roll, double pitch)
+{
+    synth_build_fx(y, seed, roll, pitch, 0.0);
 }
 
 static void test_measure_recovers_the_ground_reaction(void **state)
@@ -373,6 +380,51 @@ static void test_tracked_bias_latches_fault(void **state)
     assert_true((L.e.fault_bits & (WBC_COMEST_F_RESID | WBC_COMEST_F_STATIC)) != 0);
 }
 
+/* A horizontal ground force of 9 % of the weight is a load-pin fault only if the CoM does not
+ * accelerate with it (Newton: F_h = M x''_C). The same step of F_h: with the CoM accelerating
+ * at F_h / M (its velocity ramps, as the kinematics would report) no fault may latch; with
+ * the CoM still, F_STATIC latches. (The bare |F_h| bound latched in both: a balancer
+ * recovering its CoM froze its own estimator, and could latch FAULT, in the HIL.) */
+static void check_accelerating_com(int accelerates)
+{
+    loop_t L;
+    loop_init(&L, 3, WBC_COMEST_LS);
+    loop_run(&L, 1500, NULL, NULL);
+    assert_int_equal(L.e.state, WBC_COMEST_ADAPT);
+    const double fx0 = L.y.F_tot[0], M = L.y.mass_true;
+    synth_build_fx(&L.y, 3, 0.01, -0.02, 0.09 * M * CB_GRAVITY_M_S2);
+    const double a = (L.y.F_tot[0] - fx0) / M; /* the extra force's acceleration, world x */
+    print_message("F_h step %.1f N (%.1f %% of M g), a = %.3f m/s^2\n", L.y.F_tot[0] - fx0,
+                  100.0 * (L.y.F_tot[0] - fx0) / (M * CB_GRAVITY_M_S2), a);
+    uint32_t seen = 0;
+    for (int i = 0; i < 600; ++i) { /* 0.6 s: the CoM reaches 0.3 m/s, far past the gates */
+        if (accelerates) {
+            L.vcom[0] += a * 0.001;
+        }
+        loop_run(&L, 1, NULL, NULL);
+        seen |= L.e.fault_now;
+    }
+    if (accelerates) {
+        assert_true((seen & WBC_COMEST_F_STATIC) == 0);
+        assert_true(L.e.state != WBC_COMEST_FAULT);
+    } else {
+        assert_int_equal(L.e.state, WBC_COMEST_FAULT);
+        assert_true((L.e.fault_bits & WBC_COMEST_F_STATIC) != 0);
+    }
+}
+
+static void test_accelerating_com_is_not_a_pin_fault(void **state)
+{
+    (void)state;
+    check_accelerating_com(1);
+}
+
+static void test_unexplained_horizontal_force_latches_fault(void **state)
+{
+    (void)state;
+    check_accelerating_com(0);
+}
+
 /* COP_INTEGRAL integrates the (LIPM-corrected, filtered) CoP's error against the target. */
 static void test_cop_integral_direction(void **state)
 {
@@ -466,6 +518,8 @@ int main(void)
         cmocka_unit_test(test_untracked_bias_latches_fault),
         cmocka_unit_test(test_lost_board_latches_fault),
         cmocka_unit_test(test_tracked_bias_latches_fault),
+        cmocka_unit_test(test_accelerating_com_is_not_a_pin_fault),
+        cmocka_unit_test(test_unexplained_horizontal_force_latches_fault),
         cmocka_unit_test(test_cop_integral_direction),
         cmocka_unit_test(test_off_ignores_measured_torques),
         cmocka_unit_test(test_config_validation),
