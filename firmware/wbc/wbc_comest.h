@@ -54,8 +54,9 @@
  *  - |d| <= d_max_m and M within [1 - m_max_rel, 1 + m_max_rel] x model, with rate limits;
  *  - load-pin faults: a non-finite, out-of-range or invalid (board lost) leg torque, a
  *    measured torque that does not follow the command (stuck / saturated pin), a leg residual
- *    above resid_max_Nm, or a total wrench that cannot be static (horizontal force, yaw
- *    moment, weight out of range), persisting fault_s, latch WBC_COMEST_FAULT: the estimates
+ *    above resid_max_Nm, or a total wrench that breaks Newton (a horizontal ground force the
+ *    CoM's acceleration does not account for, F_h != M x''_C; a weight out of range),
+ *    persisting fault_s, latch WBC_COMEST_FAULT: the estimates
  *    return to the model (d = 0, M = model) at the rate limits and stay there.
  * Pure C, no heap, no I/O.
  */
@@ -109,7 +110,7 @@ typedef struct {
     /* load-pin fault detection */
     double track_max_Nm; /**< |tau_meas - tau_cmd| (low-passed) of a leg joint */
     double resid_max_Nm; /**< leg least-squares residual (norm of its 7 rows) */
-    double fh_max_rel;   /**< |total horizontal force| / (M g) */
+    double fh_max_rel;   /**< |H^2(F_h) - M H^2(x''_C)| / (M g): Newton on the horizontal */
     double fz_max_rel;   /**< |F_z / (M_model g) - 1| */
     double fault_s;      /**< a fault condition this long latches the fallback */
 } wbc_comest_config_t;
@@ -161,14 +162,14 @@ typedef struct {
     uint32_t contact_key; /**< contacts of the last tick */
     int mode_prev;
     int started;
-    double cop_lp_w[2];           /**< low-passed CoP (jump gate) */
-    double acc_lp_w[3];           /**< low-passed specific force (world), 0.05 s */
-    double acc_slow_w[3];         /**< the same, 1 s */
-    double gyro_lp[3];            /**< gyro, 0.05 s */
-    double vcom_lp_w[3];          /**< model CoM velocity, tau_s */
-    double lipm_w[2];             /**< z_C / g H^2(x''_C) (LIPM correction of the CoP) */
-    double r_lp1_w[2], r_lp_w[2]; /**< H(x_P - x_C,model), H^2(...) */
-    double p_lp1_w[2], p_lp_w[2]; /**< H(x_P), H^2(x_P) */
+    double cop_lp_w[2];             /**< low-passed CoP (jump gate) */
+    double acc_lp_w[3];             /**< low-passed specific force (world), 0.05 s */
+    double acc_slow_w[3];           /**< the same, 1 s */
+    double gyro_lp[3];              /**< gyro, 0.05 s */
+    double vcom_lp_w[3];            /**< model CoM velocity, tau_s */
+    double lipm_w[2];               /**< z_C / g H^2(x''_C) (LIPM correction of the CoP) */
+    double r_lp1_w[2], r_lp_w[2];   /**< H(x_P - x_C,model), H^2(...) */
+    double p_lp1_w[2], p_lp_w[2];   /**< H(x_P), H^2(x_P) */
     double fh_lp1_w[2], fh_lp_w[2]; /**< H(F_h), H^2(F_h): the ground's horizontal force */
     double track_lp_Nm[2 * WBC_COMEST_LEG_JOINTS];
     double resid_lp_Nm[CB_N_SOLES];

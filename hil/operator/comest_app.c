@@ -149,8 +149,8 @@ void comest_app_log(int64_t t_us, const wbc_t *w, const wbc_output_t *out)
             (double)t_us * 1e-6, (int)e->state, e->d_w_m[0], e->d_w_m[1], e->mass_kg,
             out->com_w_m[0], out->com_w_m[1], m->cop_w[0], m->cop_w[1], m->F_tot_w[2],
             m->F_tot_w[0], m->F_tot_w[1], m->Mz_Nm, m->resid_Nm[0], m->resid_Nm[1], e->qs_time_s,
-            (unsigned)e->fault_now, (unsigned)e->fault_bits, tmax, gates,
-            e->gate_val[0], e->gate_val[1], e->gate_val[2], e->gate_val[3], e->gate_val[4]);
+            (unsigned)e->fault_now, (unsigned)e->fault_bits, tmax, gates, e->gate_val[0],
+            e->gate_val[1], e->gate_val[2], e->gate_val[3], e->gate_val[4]);
 }
 
 void comest_app_close(void)
