@@ -229,9 +229,10 @@ test: $(STAMP_SETUP) $(STAMP_TEST)
 # (docs/scenarios.md; SIM: the emulator's physics engine, docs/cross_sim.md; REALTIME: the WBC on
 # its own 1 ms SCHED_FIFO tick, docs/performance.md "Real time")
 SCENARIO ?= push_back
-hil: $(STAMP_SETUP) all
+# PIL=m7: the WBC board image computes the WBC in QEMU (docs/mcu.md "Processor in the loop").
+hil: $(STAMP_SETUP) all $(if $(PIL),$(STAMP_MCU) build/mcu/cb_wbc_pil_$(PIL).elf)
 run: hil
-	.venv/bin/python tools/hil/run.py --scenario $(SCENARIO) $(if $(REALTIME),--realtime) $(if $(RT_CPU),--rt-cpu $(RT_CPU)) $(if $(RT_PRIO),--rt-prio $(RT_PRIO)) $(if $(VIEW),--view) $(if $(SHORT),--short) $(if $(SIM),--sim $(SIM))
+	.venv/bin/python tools/hil/run.py --scenario $(SCENARIO) $(if $(PIL),--pil $(PIL)) $(if $(REALTIME),--realtime) $(if $(RT_CPU),--rt-cpu $(RT_CPU)) $(if $(RT_PRIO),--rt-prio $(RT_PRIO)) $(if $(VIEW),--view) $(if $(SHORT),--short) $(if $(SIM),--sim $(SIM))
 # live 3-D view / pushes / commands next to a running REALTIME run (docs/viewer.md);
 # LCM_URL=... for a run on another hub (default $$LCM_DEFAULT_URL or the 7700 hub)
 AT ?= chest

@@ -75,6 +75,11 @@ extern wbc_rt_t g_rt; /**< --realtime (wbc_fw_rt.c; .bss, apart from g_fw's init
 /** One operator command through the board, its ack on CB_CMD_ACK and the log line. */
 /** @return the cmd_auth verdict. */
 int wbc_fw_handle(const cb_command_t *c, int64_t t_us);
+/** A handled command's ack on CB_CMD_ACK and its log line (rate-limited). @return 1 when a
+ *  rejection is to be reported on CB_FAULT too (the first 20, then one per 1000). */
+int wbc_fw_ack(int32_t seq, int verdict, const cmd_result_t *r, int64_t t_us);
+/** The ack of an authenticated command over the tick's budget (CMD_REJ_SHED). */
+void wbc_fw_shed_ack(const cb_command_t *c, int64_t now_us);
 /** The tick's operator commands: scripted timeline, injected operator faults, live LCM. */
 void wbc_fw_commands(int64_t now_us);
 

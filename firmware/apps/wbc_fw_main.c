@@ -53,6 +53,8 @@
 #include "operator/posbal_app.h"
 #include "apps/robot_key.h"
 #include "apps/wbc_fw.h"
+#include "apps/wbc_fw_pil.h"
+#include "port/mcu/cm_pil.h"
 #include "cb_assert.h"
 #include "port/can/cb_can_fault.h"
 
@@ -65,6 +67,7 @@ static void on_signal(int sig)
 
 typedef struct {
     const char *shm, *scenario, *run_dir;
+    const char *pil; /* --pil DIR: the WBC board image in QEMU computes the ticks */
     int record_golden;
     int realtime, rt_cpu, rt_prio;
 } args_t;
@@ -176,6 +179,8 @@ static int parse_args(int argc, char **argv, args_t *a)
             a->run_dir = argv[++i];
         } else if (!strcmp(argv[i], "--short")) {
             /* the scenario's duration is the emulator's business */
+        } else if (!strcmp(argv[i], "--pil") && i + 1 < argc) {
+            a->pil = argv[++i];
         } else if (!strcmp(argv[i], "--record-golden")) {
             a->record_golden = 1;
         } else if (!strcmp(argv[i], "--realtime")) {
@@ -189,11 +194,13 @@ static int parse_args(int argc, char **argv, args_t *a)
             break;
         }
     }
-    if (a->shm == NULL || bad || (a->record_golden && a->run_dir == NULL)) {
-        fprintf(stderr,
-                "usage: cb_wbc_fw --shm /NAME [--scenario FILE] [--short] [--run-dir DIR "
-                "[--record-golden]] [--realtime [--rt-cpu 0..%ld] [--rt-prio 1..99]]\n",
-                n_cpu > 0 ? n_cpu - 1 : 0);
+    if (a->shm == NULL || bad || (a->record_golden && a->run_dir == NULL) ||
+        (a->pil != NULL && (a->record_golden || a->realtime))) {
+        fprintf(
+            stderr,
+            "usage: cb_wbc_fw --shm /NAME [--scenario FILE] [--short] [--run-dir DIR "
+            "[--record-golden]] [--realtime [--rt-cpu 0..%ld] [--rt-prio 1..99]] | [--pil DIR]\n",
+            n_cpu > 0 ? n_cpu - 1 : 0);
         return 2;
     }
     return 0;
@@ -258,6 +265,10 @@ static int setup_board(const args_t *a, const cb_scenario_t *sc)
     bc.wbc.cop_x_min_m = g_fw.script.wbc_defaults.cop_x_min_m; /* "cop_box_x_m" (§III-D) */
     bc.wbc.cop_x_max_m = g_fw.script.wbc_defaults.cop_x_max_m;
     const cb_status_t st = rc ? CB_OK : wbc_board_init(&g_fw.b, &bc);
+    if (rc == 0 && st == CB_OK && a->pil != NULL) { /* the image runs this configuration */
+        wbc_fw_pil_keep_config(&bc);
+        rc = wbc_fw_pil_check(bc.posbal);
+    }
     memset(key, 0, sizeof key);
     if (st != CB_OK) {
         fprintf(stderr, st == CB_ERR_RANGE ? "cb_wbc_fw: scenario: posbal: inconsistent gains\n"
@@ -421,10 +432,43 @@ static int tick_once(cb_ls_t *ls, uint64_t tick, loop_t *L)
     return cb_ls_done(ls, CB_LS_ROLE_WBC, tick) != CB_OK ? 3 : 0;
 }
 
+/* One WBC tick computed by the image in QEMU (--pil, wbc_fw_pil.c): the port's inputs go to
+ * it, its frames, reports and state come back; then the same telemetry as tick_once. */
+static int pil_tick_once(cb_ls_t *ls, uint64_t tick, loop_t *L)
+{
+    wbc_board_t *b = &g_fw.b;
+    const int64_t now_us = ls->shm->t_us;
+    const int64_t t_tick0 = wbc_fw_mono_ns();
+    for (int k = 0; k < CB_CAN_N_BUSES; ++k) {
+        cb_can_port_poll(&g_fw.port[k], now_us);
+    }
+    const uint32_t flags = (tick > 2 * CB_WBC_DIVISOR ? CM_PIL_TICK_STARTUP_DONE : 0u) |
+                           (L->seq > 0 ? CM_PIL_TICK_COMMANDS : 0u);
+    uint32_t step_insn = 0;
+    if (wbc_fw_pil_tick(now_us, tick, L->seq, flags, &step_insn) != 0) {
+        return 3;
+    }
+    /* cycle_time_ns: the image's wbc_step in instructions = ns of its clock (-icount shift=0) */
+    wbc_fw_publish(now_us, L->seq++, (int32_t)step_insn);
+    if (L->joints_div > 0 && (L->seq - 1) % (uint32_t)L->joints_div == 0) {
+        wbc_fw_publish_joints(ls, now_us, L->joints_seq++);
+    }
+    ls->shm->wbc_mode = (int32_t)cmd_sm_mode(&b->sm);
+    ls->shm->wbc_com_err_xy_m = hypot(b->out.com_w_m[0] - b->in.cmd.com_target_w_m[0],
+                                      b->out.com_w_m[1] - b->in.cmd.com_target_w_m[1]);
+    ls->shm->wbc_com_err_z_m = b->out.com_w_m[2] - b->in.cmd.com_target_w_m[2];
+    ls->shm->wbc_height_ctrl = b->in.cmd.kp_com_z_N_m > 0.0;
+    wbc_fw_timing_add(&g_fw.t_tick, wbc_fw_mono_ns() - t_tick0);
+    return cb_ls_done(ls, CB_LS_ROLE_WBC, tick) != CB_OK ? 3 : 0;
+}
+
 /* End of the run: closes everything, prints the counters. @return the exit code. */
 static int shutdown_run(cb_ls_t *ls, const loop_t *L, const args_t *a, int rc)
 {
     const wbc_board_t *b = &g_fw.b;
+    if (a->pil != NULL) {
+        wbc_fw_pil_close(a->run_dir);
+    }
     fprintf(stderr, "cb_wbc_fw: nan_blocked can=%u asserts=%u missed_ticks=%u\n", b->nan_can,
             cb_assert_count(), L->n_missed);
     if (g_fw.fault_fd >= 0) {
@@ -502,6 +546,10 @@ int main(int argc, char **argv)
     if (rc != 0 || (rc = setup_io(&a)) != 0) {
         return rc;
     }
+    if (a.pil != NULL && (rc = wbc_fw_pil_open(a.pil)) != 0) {
+        tlm_stop(&g_fw.tlm);
+        return rc;
+    }
     cb_ls_t ls;
     if (cb_ls_attach(&ls, a.shm, CB_LS_ROLE_WBC, 10000) != CB_OK) {
         fprintf(stderr, "cb_wbc_fw: cannot attach to lockstep %s\n", a.shm);
@@ -546,7 +594,7 @@ int main(int argc, char **argv)
         if (a.realtime) {
             wbc_rt_inputs(&g_rt);
         }
-        rc = tick_once(&ls, tick, &L);
+        rc = a.pil != NULL ? pil_tick_once(&ls, tick, &L) : tick_once(&ls, tick, &L);
         if (a.realtime) {
             wbc_rt_done(&g_rt);
         }

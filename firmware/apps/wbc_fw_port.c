@@ -144,17 +144,32 @@ int wbc_fw_handle(const cb_command_t *c, int64_t t_us)
     cmd_result_t r;
     const int verdict = wbc_board_command(b, c, t_us, &r);
     op_faults_observe(&g_fw.opf, c, &r); /* issue 11: replay source, range-edge expectations */
+    if (wbc_fw_ack(c->seq, verdict, &r, t_us)) {
+        /* CB_FAULT too, as rate-limited as the log (detail: the cmd_auth verdict) */
+        char text[96];
+        snprintf(text, sizeof text, "command seq %d %s (%u rejected so far)", (int)c->seq,
+                 cmd_auth_verdict_name(verdict), b->auth.st.rejected);
+        wbc_board_fault(b, t_us, CB_WBC_FAULT_CMD_REJECTED, -1, "operator",
+                        CB_WBC_REACTION_REJECTED, -1, verdict, text);
+    }
+    return verdict;
+}
+
+int wbc_fw_ack(int32_t seq, int verdict, const cmd_result_t *rp, int64_t t_us)
+{
+    const wbc_board_t *b = &g_fw.b;
+    const cmd_result_t r = *rp;
     if (cmd_auth_passes(verdict)) {
         tlm_push_result(&g_fw.tlm, &r, t_us);
         const int lg = log_accepted(&r, t_us);
         if (lg == 1) {
-            fprintf(stderr, "cb_wbc_fw: t=%.3f s command seq %d: %s\n", t_us * 1e-6, (int)c->seq,
+            fprintf(stderr, "cb_wbc_fw: t=%.3f s command seq %d: %s\n", t_us * 1e-6, (int)seq,
                     r.text);
         } else if (lg > 1) {
             fprintf(stderr, "cb_wbc_fw: t=%.3f s command seq %d: %s (%d lines left out)\n",
-                    t_us * 1e-6, (int)c->seq, r.text, lg - 1);
+                    t_us * 1e-6, (int)seq, r.text, lg - 1);
         }
-        return verdict;
+        return 0;
     }
     const uint32_t n = b->auth.st.rejected; /* a flood must not flood the log nor the acks */
     /* acks: always for a command whose MAC holds (stale, replayed, other boot: the operator
@@ -168,19 +183,14 @@ int wbc_fw_handle(const cb_command_t *c, int64_t t_us)
     }
     if (n <= 20 || n % 1000 == 0) {
         fprintf(stderr, "cb_wbc_fw: t=%.3f s command seq %d: %s (%u so far)\n", t_us * 1e-6,
-                (int)c->seq, r.text, n);
-        /* CB_FAULT too, as rate-limited as the log (detail: the cmd_auth verdict) */
-        char text[96];
-        snprintf(text, sizeof text, "command seq %d %s (%u rejected so far)", (int)c->seq,
-                 cmd_auth_verdict_name(verdict), n);
-        wbc_board_fault(b, t_us, CB_WBC_FAULT_CMD_REJECTED, -1, "operator",
-                        CB_WBC_REACTION_REJECTED, -1, verdict, text);
+                (int)seq, r.text, n);
+        return 1;
     }
-    return verdict;
+    return 0;
 }
 
 /* An authenticated command over this tick's budget: shed, and told so (issue 21). */
-static void shed_ack(const cb_command_t *c, int64_t now_us)
+void wbc_fw_shed_ack(const cb_command_t *c, int64_t now_us)
 {
     wbc_board_t *b = &g_fw.b;
     cmd_result_t r;
@@ -230,7 +240,7 @@ void wbc_fw_commands(int64_t now_us)
             verify--;
             b->auth.st.shed++;
             if (cmd_auth_peek(&b->auth, &c, now_us) == CMD_AUTH_OK) {
-                shed_ack(&c, now_us);
+                wbc_fw_shed_ack(&c, now_us);
             }
         } else {
             b->auth.st.shed++;

@@ -51,6 +51,9 @@ def parse_args(argv):
     ap.add_argument("--record-wbc", action="store_true",
                     help="cb_wbc_fw records wbc_step's inputs and outputs every tick for the "
                          "bare-metal replay (wbc_in.bin / wbc_hil.bin in the run dir, docs/mcu.md)")
+    ap.add_argument("--pil", choices=("m7",), default=None,
+                    help="processor in the loop: the WBC board image (build/mcu/cb_wbc_pil_m7.elf) "
+                         "computes the WBC in qemu-system-arm -M mps2-an500 (docs/mcu.md)")
     ap.add_argument("--runs-dir", default=os.path.join(ROOT, "runs"))
     ap.add_argument("--run-dir", default=None, help="exact output folder (overrides --runs-dir)")
     ap.add_argument("--no-plots", action="store_true")
@@ -434,6 +437,67 @@ def _with_controller(args, s, run_dir):
     return scen.validate(s, path), path
 
 
+PIL_IMAGE = {"m7": ("cb_wbc_pil_m7.elf", "mps2-an500", "cortex-m7")}
+PIL_PART = "wbc image (qemu_wbc)"
+PIL_CLOCK_HZ = 400e6  # a Cortex-M7 WBC computer (STM32H7 class), IPC 1 assumed (docs/mcu.md)
+
+
+def _start_pil(su, run_dir, args, env):
+    """--pil: the channel's two FIFOs and QEMU running the WBC board image, owned by the
+    supervisor (stopped with the run, on Ctrl-C and when the driver dies). Returns the
+    cb_wbc_fw arguments of the bridge."""
+    elf_name, machine, cpu = PIL_IMAGE[args.pil]
+    elf = os.path.join(ROOT, "build", "mcu", elf_name)
+    qemu = shutil.which("qemu-system-arm")
+    if qemu is None:
+        raise sup.PartFailed(PIL_PART, "qemu-system-arm not found",
+                             "install it: CB_SETUP_EXTRA=mcu bash tools/setup.sh (make hil PIL=m7 does)")
+    if not os.path.exists(elf):
+        raise sup.PartFailed(PIL_PART, f"image {_show(elf)} missing", "build it: make mcu")
+    for name in ("pil_to_image", "pil_from_image"):
+        path = os.path.join(run_dir, name)
+        if os.path.exists(path):
+            os.unlink(path)
+        os.mkfifo(path, 0o600)
+    semi = ",".join(["enable=on", "target=native", "arg=pil",
+                     "arg=" + os.path.join(run_dir, "pil_to_image"),
+                     "arg=" + os.path.join(run_dir, "pil_from_image")])
+    su.start(PIL_PART, [qemu, "-M", machine, "-cpu", cpu, "-nographic", "-monitor", "none",
+                        "-serial", "none", "-icount", "shift=0,sleep=off",
+                        "-semihosting-config", semi, "-kernel", elf], env=env)
+    return ["--pil", run_dir]
+
+
+def _pil_figures(run_dir, result):
+    """--pil: the image's cost per tick and the channel's (pil.json, written by the bridge)."""
+    try:
+        with open(os.path.join(run_dir, "pil.json")) as f:
+            p = json.load(f)
+    except (OSError, ValueError) as e:
+        return {"error": f"the bridge wrote no pil.json ({e})"}
+    ins = p["insn_per_tick"]
+    p["clock_hz"] = PIL_CLOCK_HZ
+    p["ipc_assumed"] = 1.0
+    p["tick_us_at_clock"] = {k: ins[k] / PIL_CLOCK_HZ * 1e6 for k in ("p50", "p99", "max")}
+    p["margin_to_1ms"] = 1.0 - ins["max"] / (PIL_CLOCK_HZ * 1e-3)
+    if result.get("wall_s") and p.get("ticks"):
+        p["wall_per_tick_us_run"] = result["wall_s"] / p["ticks"] * 1e6
+    p["rtf"] = result.get("rtf")
+    return p
+
+
+def format_pil(p):
+    if "error" in p:
+        return f"hil: PIL: {p['error']}"
+    i, w, e = p["insn_per_tick"], p["tick_wall_us"], p["echo_wall_us"]
+    t = p["tick_us_at_clock"]
+    return (f"hil: PIL m7: {p['ticks']} ticks in QEMU, instructions/tick p50 {i['p50']:.0f} p99 "
+            f"{i['p99']:.0f} max {i['max']:.0f} (<= {i['bin']} resolution) = {t['max']:.0f} us max "
+            f"at {p['clock_hz'] / 1e6:.0f} MHz, IPC 1 (margin to 1 ms {100 * p['margin_to_1ms']:.0f} %);"
+            f" overruns {p['overruns']}; tick round trip p50 {w['p50']:.0f} us, echo p50 "
+            f"{e['p50']:.0f} us; RTF {p['rtf']}")
+
+
 def run(args):
     s = scen.load(args.scenario)
     interactive = bool(s.get("interactive")) and not args.short  # until Ctrl-C, real time
@@ -505,6 +569,8 @@ def run(args):
                 wbc_rec += ["--rt-cpu", str(args.rt_cpu)]
             if args.rt_prio is not None:
                 wbc_rec += ["--rt-prio", str(args.rt_prio)]
+        if args.pil:
+            wbc_rec += _start_pil(su, run_dir, args, env)
         su.start(WBC_FW, [os.path.join(BIN, "cb_wbc_fw")] + common + wbc_rec, env=env)
         for f in s.get("faults", []):
             if f.get("kind") in SCRIPTED_DEATHS:
@@ -566,7 +632,7 @@ def run(args):
             # say which part failed: the emulator names a dead peer on stderr
             err = open(os.path.join(run_dir, "emulator.log")).read().strip()
             raise sup.PartFailed("emulator", rc, err.splitlines()[-1] if err else "emulator.log")
-        for part in (JOINT_FW, WBC_FW):
+        for part in (JOINT_FW, WBC_FW) + ((PIL_PART,) if args.pil else ()):
             su.mark_done(part)
             if su.wait(part, timeout=5) not in (0,) and not su.died_as_scripted(part):
                 raise sup.PartFailed(part, "non-zero exit", "see its log in the run folder")
@@ -583,6 +649,8 @@ def run(args):
     result.update(_timing(run_dir))
     if args.realtime:
         result["realtime"] = _realtime(run_dir)
+    if args.pil:
+        result["pil"] = _pil_figures(run_dir, result)
     from cbtools.hil import fault_report
     result["faults"] = fault_report.block(s, run_dir, emu_faults, result.get("emulator_done", ""),
                                           dur)
@@ -596,6 +664,8 @@ def run(args):
     print(metrics.format_summary(result))
     if isinstance(result.get("realtime"), dict):  # a lockstep run's is just False
         print(format_realtime(result["realtime"]))
+    if args.pil:
+        print(format_pil(result["pil"]))
     return 0 if result.get("pass") else 1
 
 
