@@ -201,7 +201,8 @@ setup-test: $(STAMP_TEST)
 # pytest: tests/viz opens the 3-D replay in headless chromium; tests/command builds for and
 # runs on the bare-metal images (arm-none-eabi-gcc, qemu-system-arm)
 PYTEST_SETS := viz mcu
-pytest: all $(foreach x,$(PYTEST_SETS),build/.setup-$(x)-stamp)
+# tests/hil/test_pil.py: the WBC board image in the loop (and the QEMU-board image as a silent one)
+pytest: all $(foreach x,$(PYTEST_SETS),build/.setup-$(x)-stamp) build/mcu/cb_wbc_pil_m7.elf build/mcu/cb_wbc_board_m7.elf
 	@bash tools/run_pytest.sh tests
 # The real-time tests alone (live push, live command, stop/heartbeat/flood): quick to rerun
 # after a change to the hub, the command path or the telemetry. They are in make test too

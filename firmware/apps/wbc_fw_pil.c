@@ -26,7 +26,10 @@
 #include "apps/wbc_fw_pil.h"
 #include "port/mcu/cm_pil.h"
 
-#define PIL_HIST_BINS 4000 /* 1 us bins up to 4 ms (wall) / 1000-instruction bins up to 4 M */
+/* instructions: 40-instruction bins (the counter's resolution, cm_systick.c) up to 2 M; wall
+ * time: 1 us bins up to 40 ms (a longer tick counts as beyond: the quantile is then null) */
+#define PIL_HIST_BINS 50000
+#define PIL_INSN_BIN 40.0
 
 typedef struct {
     uint32_t bin[PIL_HIST_BINS];
@@ -58,7 +61,8 @@ static void hist_add(pil_hist_t *h, double v, double bin_w)
     h->max = v > h->max ? v : h->max;
 }
 
-/* The value below which a fraction q of the samples lie (bin upper edge). */
+/* The value below which a fraction q of the samples lie (bin upper edge); -1 beyond the
+ * histogram's range or without samples (printed as null). */
 static double hist_q(const pil_hist_t *h, double q, double bin_w)
 {
     if (h->n == 0) {
@@ -72,7 +76,7 @@ static double hist_q(const pil_hist_t *h, double q, double bin_w)
             return (i + 1) * bin_w;
         }
     }
-    return h->max;
+    return -1.0;
 }
 
 static double mono_s(void)
@@ -374,8 +378,8 @@ int wbc_fw_pil_tick(int64_t now_us, uint64_t lockstep_tick, uint32_t seq, uint32
         fprintf(stderr, "cb_wbc_fw: --pil: the image's reply to tick %u is malformed\n", seq);
         return -1;
     }
-    hist_add(&s_pil.insn, s_r.cost_insn, 1000.0);
-    hist_add(&s_pil.step_insn, s_r.cost_step, 1000.0);
+    hist_add(&s_pil.insn, s_r.cost_insn, PIL_INSN_BIN);
+    hist_add(&s_pil.step_insn, s_r.cost_step, PIL_INSN_BIN);
     s_pil.overruns += s_r.overruns;
     *step_insn = s_r.cost_step;
     apply_reply(now_us);
@@ -395,20 +399,32 @@ void wbc_fw_pil_close(const char *run_dir)
         s_pil.from_fd = -1;
     }
     const pil_hist_t *I = &s_pil.insn, *S = &s_pil.step_insn, *W = &s_pil.wall, *E = &s_pil.echo;
+    char q[4][3][24];
+    const pil_hist_t *h[4] = {I, S, W, E};
+    for (int k = 0; k < 4; ++k) {
+        const double bw = k < 2 ? PIL_INSN_BIN : 1.0;
+        const double v[3] = {hist_q(h[k], 0.5, bw), hist_q(h[k], 0.99, bw), h[k]->max};
+        for (int m = 0; m < 3; ++m) {
+            if (v[m] < 0 || h[k]->n == 0) {
+                snprintf(q[k][m], sizeof q[k][m], "null");
+            } else {
+                snprintf(q[k][m], sizeof q[k][m], "%.0f", v[m]);
+            }
+        }
+    }
     char js[1400];
     snprintf(js, sizeof js,
-             "{\"image\": \"cb_wbc_pil_m7.elf\", \"ticks\": %llu, "
-             "\"insn_per_tick\": {\"p50\": %.0f, \"p99\": %.0f, \"max\": %.0f, \"bin\": 1000}, "
-             "\"wbc_step_insn\": {\"p50\": %.0f, \"p99\": %.0f, \"max\": %.0f, \"bin\": 1000}, "
+             "{\"image\": \"pil\", \"ticks\": %llu, "
+             "\"insn_per_tick\": {\"p50\": %s, \"p99\": %s, \"max\": %s, \"bin\": %.0f}, "
+             "\"wbc_step_insn\": {\"p50\": %s, \"p99\": %s, \"max\": %s, \"bin\": %.0f}, "
              "\"overruns\": %llu, \"faults_lost\": %llu, \"cmds_shed_bridge\": %llu, "
-             "\"tick_wall_us\": {\"p50\": %.0f, \"p99\": %.0f, \"max\": %.0f}, "
-             "\"echo_wall_us\": {\"n\": %llu, \"p50\": %.0f, \"p99\": %.0f, \"max\": %.0f}, "
+             "\"tick_wall_us\": {\"p50\": %s, \"p99\": %s, \"max\": %s}, "
+             "\"echo_wall_us\": {\"n\": %llu, \"p50\": %s, \"p99\": %s, \"max\": %s}, "
              "\"tick_bytes\": {\"to_image\": %zu, \"from_image\": %zu}}",
-             (unsigned long long)I->n, hist_q(I, 0.5, 1000), hist_q(I, 0.99, 1000), I->max,
-             hist_q(S, 0.5, 1000), hist_q(S, 0.99, 1000), S->max,
-             (unsigned long long)s_pil.overruns, (unsigned long long)s_pil.faults_lost,
-             (unsigned long long)s_pil.cmds_dropped, hist_q(W, 0.5, 1), hist_q(W, 0.99, 1), W->max,
-             (unsigned long long)E->n, hist_q(E, 0.5, 1), hist_q(E, 0.99, 1), E->max,
+             (unsigned long long)I->n, q[0][0], q[0][1], q[0][2], PIL_INSN_BIN, q[1][0], q[1][1],
+             q[1][2], PIL_INSN_BIN, (unsigned long long)s_pil.overruns,
+             (unsigned long long)s_pil.faults_lost, (unsigned long long)s_pil.cmds_dropped, q[2][0],
+             q[2][1], q[2][2], (unsigned long long)E->n, q[3][0], q[3][1], q[3][2],
              sizeof(cm_pil_tick_t), sizeof(cm_pil_reply_t));
     fprintf(stderr, "cb_wbc_fw: pil %s\n", js);
     if (run_dir != NULL) {

@@ -4,6 +4,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include "port/mcu/cm_hostio.h"
 
@@ -13,6 +14,7 @@ int cb_app_main(void);
 
 #define MAX_FILES 8
 static FILE *s_files[MAX_FILES];
+static int s_fifo[MAX_FILES]; /* a named pipe (the PIL channel): every write flushed */
 static int s_argc;
 static char **s_argv;
 
@@ -26,6 +28,9 @@ int cm_io_open(const char *path, const char *mode)
     for (int k = 0; k < MAX_FILES; ++k) {
         if (s_files[k] == NULL) {
             s_files[k] = fopen(path, mode);
+            struct stat st;
+            s_fifo[k] =
+                s_files[k] != NULL && fstat(fileno(s_files[k]), &st) == 0 && S_ISFIFO(st.st_mode);
             return s_files[k] ? k : -1;
         }
     }
@@ -46,7 +51,8 @@ int cm_io_write(int fd, const void *buf, uint32_t len)
     if (fd < 0 || fd >= MAX_FILES || s_files[fd] == NULL) {
         return -1;
     }
-    return fwrite(buf, 1, len, s_files[fd]) == len ? 0 : -1;
+    const int ok = fwrite(buf, 1, len, s_files[fd]) == len;
+    return ok && (!s_fifo[fd] || fflush(s_files[fd]) == 0) ? 0 : -1;
 }
 
 void cm_io_close(int fd)

@@ -51,9 +51,10 @@ def parse_args(argv):
     ap.add_argument("--record-wbc", action="store_true",
                     help="cb_wbc_fw records wbc_step's inputs and outputs every tick for the "
                          "bare-metal replay (wbc_in.bin / wbc_hil.bin in the run dir, docs/mcu.md)")
-    ap.add_argument("--pil", choices=("m7",), default=None,
+    ap.add_argument("--pil", choices=("m7", "host"), default=None,
                     help="processor in the loop: the WBC board image (build/mcu/cb_wbc_pil_m7.elf) "
-                         "computes the WBC in qemu-system-arm -M mps2-an500 (docs/mcu.md)")
+                         "computes the WBC in qemu-system-arm -M mps2-an500 (docs/mcu.md); host: "
+                         "the same image built for the host (the bridge's check)")
     ap.add_argument("--runs-dir", default=os.path.join(ROOT, "runs"))
     ap.add_argument("--run-dir", default=None, help="exact output folder (overrides --runs-dir)")
     ap.add_argument("--no-plots", action="store_true")
@@ -446,25 +447,29 @@ def _start_pil(su, run_dir, args, env):
     """--pil: the channel's two FIFOs and QEMU running the WBC board image, owned by the
     supervisor (stopped with the run, on Ctrl-C and when the driver dies). Returns the
     cb_wbc_fw arguments of the bridge."""
-    elf_name, machine, cpu = PIL_IMAGE[args.pil]
-    elf = os.path.join(ROOT, "build", "mcu", elf_name)
-    qemu = shutil.which("qemu-system-arm")
-    if qemu is None:
+    to_image, from_image = (os.path.join(run_dir, n) for n in ("pil_to_image", "pil_from_image"))
+    if args.pil == "host":
+        image = os.path.join(BIN, "cb_wbc_pil_host")
+        argv = [image, "pil", to_image, from_image]
+    else:
+        elf_name, machine, cpu = PIL_IMAGE[args.pil]
+        image = os.environ.get("CB_PIL_ELF") or os.path.join(ROOT, "build", "mcu", elf_name)
+        semi = ",".join(["enable=on", "target=native", "arg=pil", "arg=" + to_image,
+                         "arg=" + from_image])
+        argv = [shutil.which("qemu-system-arm") or "qemu-system-arm", "-M", machine, "-cpu", cpu,
+                "-nographic", "-monitor", "none", "-serial", "none", "-icount", "shift=0,sleep=off",
+                "-semihosting-config", semi, "-kernel", image]
+    if args.pil != "host" and shutil.which("qemu-system-arm") is None:
         raise sup.PartFailed(PIL_PART, "qemu-system-arm not found",
                              "install it: CB_SETUP_EXTRA=mcu bash tools/setup.sh (make hil PIL=m7 does)")
-    if not os.path.exists(elf):
-        raise sup.PartFailed(PIL_PART, f"image {_show(elf)} missing", "build it: make mcu")
-    for name in ("pil_to_image", "pil_from_image"):
-        path = os.path.join(run_dir, name)
-        if os.path.exists(path):
+    if not os.path.exists(image):
+        raise sup.PartFailed(PIL_PART, f"image {_show(image)} missing",
+                             "build it: make mcu" if args.pil != "host" else "build it: make all")
+    for path in (to_image, from_image):
+        if os.path.lexists(path):
             os.unlink(path)
         os.mkfifo(path, 0o600)
-    semi = ",".join(["enable=on", "target=native", "arg=pil",
-                     "arg=" + os.path.join(run_dir, "pil_to_image"),
-                     "arg=" + os.path.join(run_dir, "pil_from_image")])
-    su.start(PIL_PART, [qemu, "-M", machine, "-cpu", cpu, "-nographic", "-monitor", "none",
-                        "-serial", "none", "-icount", "shift=0,sleep=off",
-                        "-semihosting-config", semi, "-kernel", elf], env=env)
+    su.start(PIL_PART, argv, env=env)
     return ["--pil", run_dir]
 
 
@@ -478,7 +483,10 @@ def _pil_figures(run_dir, result):
     ins = p["insn_per_tick"]
     p["clock_hz"] = PIL_CLOCK_HZ
     p["ipc_assumed"] = 1.0
-    p["tick_us_at_clock"] = {k: ins[k] / PIL_CLOCK_HZ * 1e6 for k in ("p50", "p99", "max")}
+    if not ins.get("max"):  # the host-built image has no instruction counter
+        return p
+    p["tick_us_at_clock"] = {k: ins[k] / PIL_CLOCK_HZ * 1e6 if ins[k] is not None else None
+                             for k in ("p50", "p99", "max")}
     p["margin_to_1ms"] = 1.0 - ins["max"] / (PIL_CLOCK_HZ * 1e-3)
     if result.get("wall_s") and p.get("ticks"):
         p["wall_per_tick_us_run"] = result["wall_s"] / p["ticks"] * 1e6
@@ -490,12 +498,15 @@ def format_pil(p):
     if "error" in p:
         return f"hil: PIL: {p['error']}"
     i, w, e = p["insn_per_tick"], p["tick_wall_us"], p["echo_wall_us"]
+    if "tick_us_at_clock" not in p:
+        return (f"hil: PIL (host-built image): {p['ticks']} ticks; tick round trip p50 "
+                f"{w['p50']} us, echo p50 {e['p50']} us; RTF {p['rtf']}")
     t = p["tick_us_at_clock"]
     return (f"hil: PIL m7: {p['ticks']} ticks in QEMU, instructions/tick p50 {i['p50']:.0f} p99 "
-            f"{i['p99']:.0f} max {i['max']:.0f} (<= {i['bin']} resolution) = {t['max']:.0f} us max "
+            f"{i['p99']:.0f} max {i['max']:.0f} (+-{i['bin']:.0f}) = {t['max']:.0f} us max "
             f"at {p['clock_hz'] / 1e6:.0f} MHz, IPC 1 (margin to 1 ms {100 * p['margin_to_1ms']:.0f} %);"
-            f" overruns {p['overruns']}; tick round trip p50 {w['p50']:.0f} us, echo p50 "
-            f"{e['p50']:.0f} us; RTF {p['rtf']}")
+            f" overruns {p['overruns']}; tick round trip p50 {w['p50']} us, echo p50 "
+            f"{e['p50']} us; RTF {p['rtf']}")
 
 
 def run(args):
