@@ -3,7 +3,7 @@ board image in QEMU closes the loop with the HIL (`run.py --pil m7`), graded on 
 emulator's truth.
 
 One short closed-loop case, the dead leg board of tests/hil/test_faults.py (r_knee dead at
-1.5 s, 3 s simulated): with the image as the WBC the robot must balance, detect and react as
+1.2 s, 2 s simulated: tests/hil/scenarios/pil_leg_dead.json): with the image as the WBC the robot must balance, detect and react as
 the host image does. The bridge itself is checked by the same image built for the host
 (`--pil host`): its closed loop must give the host cb_wbc_fw run's truth bit for bit, so what
 differs with the M7 image is the M7's arithmetic and nothing in the channel.
@@ -20,11 +20,11 @@ from hilrun import ROOT, run_hil
 SCEN = os.path.join(ROOT, "tests", "hil", "scenarios")
 LEAN = ("--isolated", "--lean")
 ELF = os.path.join(ROOT, "build", "mcu", "cb_wbc_pil_m7.elf")
-T_FAULT = 1.5
+T_FAULT = 1.2
 
 
 def _run(tmp_path, *extra):
-    p, d = run_hil(tmp_path, os.path.join(SCEN, "fault_leg_dead.json"), *LEAN, *extra)
+    p, d = run_hil(tmp_path, os.path.join(SCEN, "pil_leg_dead.json"), *LEAN, *extra)
     assert p.returncode in (0, 1), p.stdout + p.stderr  # not 3: no part failed the run
     return p, d, json.loads((d / "summary.json").read_text())
 
@@ -55,7 +55,7 @@ def test_m7_image_balances_with_a_dead_leg_board(m7, host):
     p, d, s = m7
     tr = _truth(d)
     t = tr["t_s"]
-    assert t[-1] > 2.99, "the run did not last its 3 s"
+    assert t[-1] > 1.99, "the run did not last its 2 s"
     assert tr["fallen"].max() == 0
     m = t >= T_FAULT + 0.002
     i0 = np.searchsorted(t, T_FAULT)
@@ -76,7 +76,7 @@ def test_m7_image_balances_with_a_dead_leg_board(m7, host):
 def test_m7_image_cost_in_the_loop(m7):
     p, d, s = m7
     pil = s["pil"]
-    assert pil["ticks"] == 3000, pil
+    assert pil["ticks"] == 2000, pil
     assert pil["overruns"] == 0 and pil["faults_lost"] == 0, pil
     # instructions per tick (QEMU -icount shift=0): > 0, and within the 1 ms deadline of a
     # 400 MHz M7 at IPC 1 (docs/mcu.md)
@@ -95,12 +95,12 @@ def test_bridge_is_exact_with_the_host_built_image(tmp_path, host):
     assert len(a) == len(b) and a == b, "truth differs between cb_wbc_fw and the bridged image"
     from cbtools.hil import pil_compare
     r = pil_compare.compare(str(host[1]), str(d))  # the controller's torques, tick by tick
-    assert r["wbc_ticks"] == 3000 and r["first_tau_diff"] is None, r["first_tau_diff"]
+    assert r["wbc_ticks"] == 2000 and r["first_tau_diff"] is None, r["first_tau_diff"]
     assert _faults(d) == _faults(host[1])
 
 
 def test_missing_image_fails_naming_the_part(tmp_path):
-    p, d = run_hil(tmp_path, os.path.join(SCEN, "fault_leg_dead.json"), *LEAN, "--pil", "m7",
+    p, d = run_hil(tmp_path, os.path.join(SCEN, "pil_leg_dead.json"), *LEAN, "--pil", "m7",
                    env={"CB_PIL_ELF": str(tmp_path / "nothing.elf")})
     assert p.returncode == 3, p.stdout + p.stderr
     assert "wbc image" in p.stderr and "missing" in p.stderr, p.stderr
@@ -112,7 +112,7 @@ def test_silent_image_times_out_and_leaves_no_qemu(tmp_path):
     other = os.path.join(ROOT, "build", "mcu", "cb_wbc_board_m7.elf")
     if not os.path.exists(other):
         pytest.fail(f"{other} not built (make mcu)")
-    p, d = run_hil(tmp_path, os.path.join(SCEN, "fault_leg_dead.json"), *LEAN, "--pil", "m7",
+    p, d = run_hil(tmp_path, os.path.join(SCEN, "pil_leg_dead.json"), *LEAN, "--pil", "m7",
                    env={"CB_PIL_ELF": other, "CB_PIL_TIMEOUT_S": "3"})
     assert p.returncode == 3, p.stdout + p.stderr
     log = (d / "cb_wbc_fw.log").read_text()

@@ -450,7 +450,7 @@ def _start_pil(su, run_dir, args, env):
     to_image, from_image = (os.path.join(run_dir, n) for n in ("pil_to_image", "pil_from_image"))
     if args.pil == "host":
         image = os.path.join(BIN, "cb_wbc_pil_host")
-        argv = [image, "pil", to_image, from_image]
+        argv = [image, to_image, from_image]  # argv[0] is the name, as arg=pil in QEMU
     else:
         elf_name, machine, cpu = PIL_IMAGE[args.pil]
         image = os.environ.get("CB_PIL_ELF") or os.path.join(ROOT, "build", "mcu", elf_name)
