@@ -54,7 +54,7 @@
 #include "apps/robot_key.h"
 #include "apps/wbc_fw.h"
 #include "apps/wbc_fw_pil.h"
-#include "port/mcu/cm_pil.h"
+#include "apps/wbc_pil.h"
 #include "cb_assert.h"
 #include "port/can/cb_can_fault.h"
 

@@ -1,7 +1,7 @@
 /* cb_wbc_fw --pil DIR: the HIL bridge of the WBC board image in QEMU (docs/mcu.md "Processor
  * in the loop"). The HIL port stays as it is (the five CAN ports, the lockstep wiring, LCM
  * telemetry, the scenario's signed operator commands, CB_FAULT + faults_wbc.jsonl); in place of
- * calling wbc_board itself, each tick goes to the image over the channel of cm_pil.h
+ * calling wbc_board itself, each tick goes to the image over the channel of wbc_pil.h
  * (DIR/pil_to_image, DIR/pil_from_image, named pipes made by tools/hil/run.py, which also
  * starts and owns QEMU) and the image's answer comes back: its CAN frames go out on the
  * ports, its fault reports to cb_board_wbc_fault, its command results to the acks, and its
@@ -24,7 +24,7 @@
 
 #include "apps/wbc_fw.h"
 #include "apps/wbc_fw_pil.h"
-#include "port/mcu/cm_pil.h"
+#include "apps/wbc_pil.h"
 
 /* instructions: 40-instruction bins (the counter's resolution, cm_systick.c) up to 2 M; wall
  * time: 1 us bins up to 40 ms (a longer tick counts as beyond: the quantile is then null) */

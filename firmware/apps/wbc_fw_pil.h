@@ -1,7 +1,7 @@
 /**
  * @file wbc_fw_pil.h
  * @brief cb_wbc_fw --pil DIR (wbc_fw_pil.c): the HIL bridge of the WBC board image in QEMU
- *        (docs/mcu.md "Processor in the loop", channel: firmware/port/mcu/cm_pil.h).
+ *        (docs/mcu.md "Processor in the loop", channel: firmware/apps/wbc_pil.h).
  */
 #ifndef WBC_FW_PIL_H
 #define WBC_FW_PIL_H

@@ -1,7 +1,7 @@
 /* The WBC board image in the loop (docs/mcu.md "Processor in the loop"): the bare-metal
  * Cortex-M7 WBC board -- the same firmware/wbc_board calls as cb_wbc_fw and
  * wbc_board_main.c -- closing the loop with the HIL through the PIL board
- * (firmware/port/mcu/board_wbc_pil.c: the bridge sends the robot's CAN frames, IMU and
+ * (firmware/apps/wbc_pil_board.c: the bridge sends the robot's CAN frames, IMU and
  * supply sample and the operator commands; the image answers with its CAN frames).
  *
  * Per 1 kHz tick, the order of cb_wbc_fw's loop: sample, wbc_board_sense; the operator
@@ -14,7 +14,7 @@
 #include <string.h>
 
 #include "port/cb_board.h"
-#include "port/mcu/board_wbc_pil.h"
+#include "apps/wbc_pil_board.h"
 #include "wbc_board/wbc_board.h"
 
 static wbc_board_t s_board; /* static allocation: the whole board state */
@@ -44,7 +44,7 @@ static int put_dec(char *p, int64_t v)
 static int put_str(char *p, const char *s, int room)
 {
     int k = 0;
-    for (; s[k] != '\0' && k < room; ++k) {
+    for (; k < room && s[k] != '\0'; ++k) {
         p[k] = s[k];
     }
     return k;

@@ -14,7 +14,7 @@ $(eval $(call add_prog,cb_wbc_board_host,firmware/apps/wbc_board_main.c firmware
 # The PIL WBC board image built for the host (run.py --pil host): the bridge's own check, whose
 # closed loop must reproduce the host cb_wbc_fw run bit for bit (docs/mcu.md).
 $(OUT)/obj/firmware/apps/wbc_pil_main.o: CFLAGS += -Dmain=cb_app_main
-$(eval $(call add_prog,cb_wbc_pil_host,firmware/apps/wbc_pil_main.c firmware/port/mcu/board_wbc_pil.c firmware/port/mcu/cm_board_util.c tests/mcu/cm_hostio_posix.c,cbwbcboard cbcommand cbwbc cbmath cbcan cbmodel cbcommon,))
+$(eval $(call add_prog,cb_wbc_pil_host,firmware/apps/wbc_pil_main.c firmware/apps/wbc_pil_board.c firmware/port/mcu/cm_board_util.c tests/mcu/cm_hostio_posix.c,cbwbcboard cbcommand cbwbc cbmath cbcan cbmodel cbcommon,))
 
 .PHONY: test-mcu
 test-mcu: $(STAMP_SETUP) $(STAMP_MCU)

@@ -208,4 +208,6 @@ check build/mcu/cb_wbc_m7.elf --objdir build/mcu/m7/obj --flash-max 524288 --ram
   --stack-max 8192 --isr cm_systick_isr
 check build/mcu/cb_wbc_board_m7.elf --objdir build/mcu/m7b/obj --flash-max 524288 --ram-max 262144 \
   --stack-max 8192 --isr cm_systick_isr
+check build/mcu/cb_wbc_pil_m7.elf --objdir build/mcu/m7b/obj --flash-max 524288 --ram-max 262144 \
+  --stack-max 8192 --isr cm_systick_isr
 say "all checks passed in $(($(date +%s) - t0)) s (summary: $REPORT)"

@@ -3,7 +3,7 @@ scenario run twice, once with cb_wbc_fw computing the WBC on the host and once w
 bare-metal M7 image in QEMU (`run.py --pil m7`). Both runs are lockstep and deterministic, so
 every difference comes from the WBC's arithmetic on the two targets.
 
-    python tools/hil/pil_compare.py HOST_RUN_DIR PIL_RUN_DIR [--json OUT]
+    .venv/bin/python tools/hil/pil_compare.py HOST_RUN_DIR PIL_RUN_DIR [--json OUT]
 
 Reads each run's truth.bin (the emulator's ground truth: CoM, CoP), its flight recorder
 wbc.rec (the controller's torques per tick, in lockstep order) and summary.json (verdict,
@@ -17,9 +17,6 @@ import os
 import sys
 
 import numpy as np
-
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(HERE))
 
 
 def _truth(d):

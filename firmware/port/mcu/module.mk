@@ -85,12 +85,12 @@ $(MCU_OUT)/cb_wbc_board_m7.elf: $(WBC_BOARD_M7_OBJS) firmware/port/mcu/wbc_m7.ld
 mcu: $(MCU_OUT)/cb_wbc_board_m7.elf
 
 # WBC board image in the loop (docs/mcu.md "Processor in the loop"): the same board code on the
-# PIL board (board_wbc_pil.c: the HIL bridge cb_wbc_fw --pil at the far end of two FIFOs).
+# PIL board (wbc_pil_board.c: the HIL bridge cb_wbc_fw --pil at the far end of two FIFOs).
 WBC_PIL_M7_SRCS := firmware/apps/wbc_pil_main.c firmware/wbc_board/wbc_board.c $(WBC_CORE_SRCS) \
   firmware/wbc/posbal.c firmware/command/cmd_sm.c firmware/command/cmd_auth.c \
   firmware/can/cb_can_frames.c firmware/can/cb_can_rx.c firmware/can/cb_can_guard.c \
   firmware/common/cb_status.c firmware/common/cb_assert.c build/gen/cb_model.c \
-  firmware/port/mcu/board_wbc_pil.c firmware/port/mcu/cm_board_util.c \
+  firmware/apps/wbc_pil_board.c firmware/port/mcu/cm_board_util.c \
   firmware/port/mcu/cm_semihost.c firmware/port/mcu/cm_startup.c firmware/port/mcu/cm_systick.c
 WBC_PIL_M7_OBJS := $(patsubst %.c,$(MCU_OUT)/m7b/obj/%.o,$(WBC_PIL_M7_SRCS))
 $(MCU_OUT)/cb_wbc_pil_m7.elf: $(WBC_PIL_M7_OBJS) firmware/port/mcu/wbc_m7.ld firmware/port/mcu/cm_sections.ld

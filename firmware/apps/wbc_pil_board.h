@@ -1,16 +1,16 @@
 /**
- * @file board_wbc_pil.h
- * @brief What the processor-in-the-loop WBC board (board_wbc_pil.c) adds to cb_board.h and
+ * @file wbc_pil_board.h
+ * @brief What the processor-in-the-loop WBC board (wbc_pil_board.c) adds to cb_board.h and
  *        cb_board_wbc.h for its loop (firmware/apps/wbc_pil_main.c): the configuration and the
  *        operator commands come over the channel from the HIL bridge, and each tick ends with
- *        a reply (cm_pil.h). A real WBC computer gets the same from its operator link.
+ *        a reply (wbc_pil.h). A real WBC computer gets the same from its operator link.
  */
-#ifndef BOARD_WBC_PIL_H
-#define BOARD_WBC_PIL_H
+#ifndef WBC_PIL_BOARD_H
+#define WBC_PIL_BOARD_H
 
 #include <stdint.h>
 
-#include "port/mcu/cm_pil.h"
+#include "apps/wbc_pil.h"
 #include "wbc_board/wbc_board.h"
 
 /** The board configuration the bridge sent (defaults, then the scenario's: the whole
@@ -26,4 +26,4 @@ void cb_pil_result(int kind, int verdict, const cb_command_t *c, const cmd_resul
 /** Ends the tick: the frames queued, the reports, the results and the board state. */
 void cb_pil_reply(const wbc_board_t *b, uint32_t tick, uint32_t cost_insn, uint32_t cost_step);
 
-#endif /* BOARD_WBC_PIL_H */
+#endif /* WBC_PIL_BOARD_H */

@@ -1,6 +1,6 @@
 /* The WBC computer in the loop (docs/mcu.md "Processor in the loop"): cb_board.h and
  * cb_board_wbc.h on QEMU mps2-an500 for the bare-metal WBC board image, with the robot on the
- * far side of a byte channel (cm_pil.h): the HIL bridge (cb_wbc_fw --pil) sends each tick's
+ * far side of a byte channel (wbc_pil.h): the HIL bridge (cb_wbc_fw --pil) sends each tick's
  * time, IMU / supply sample, the CAN frames received on the five limb buses and the operator
  * commands; the image runs one wbc_board tick (firmware/apps/wbc_pil_main.c) and answers with
  * the frames to send, fault reports, command results and its state.
@@ -14,9 +14,9 @@
  * Command line (-semihosting-config arg=...): <name> TO_IMAGE_FIFO FROM_IMAGE_FIFO. */
 #include <string.h>
 
-#include "board_wbc_pil.h"
-#include "cm_board_util.h"
-#include "cm_hostio.h"
+#include "apps/wbc_pil_board.h"
+#include "port/mcu/cm_board_util.h"
+#include "port/mcu/cm_hostio.h"
 #include "port/cb_board.h"
 #include "port/cb_board_wbc.h"
 

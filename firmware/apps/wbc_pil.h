@@ -1,7 +1,7 @@
 /**
- * @file cm_pil.h
+ * @file wbc_pil.h
  * @brief Processor in the loop (docs/mcu.md "Processor in the loop"): the byte channel between
- *        the bare-metal WBC board image in QEMU (firmware/port/mcu/board_wbc_pil.c) and its HIL
+ *        the bare-metal WBC board image in QEMU (firmware/apps/wbc_pil_board.c) and its HIL
  *        bridge (cb_wbc_fw --pil, firmware/apps/wbc_fw_pil.c).
  *
  * Transport: two named pipes (FIFOs) the image opens with ARM semihosting (SYS_OPEN / SYS_READ
@@ -20,8 +20,8 @@
  *   and wbc_output_t as they are: their sizes are asserted equal on every target in
  *   cm_wbc_replay.h; mode, counters, joint states).
  */
-#ifndef CM_PIL_H
-#define CM_PIL_H
+#ifndef WBC_PIL_H
+#define WBC_PIL_H
 
 #include <stddef.h>
 #include <stdint.h>
@@ -151,4 +151,4 @@ _Static_assert(sizeof(cm_pil_cfg_t) % 8 == 0 && sizeof(cm_pil_tick_t) % 8 == 0 &
                    sizeof(cm_pil_reply_t) % 8 == 0,
                "messages: 8-byte multiples");
 
-#endif /* CM_PIL_H */
+#endif /* WBC_PIL_H */
