@@ -71,6 +71,13 @@ def test_m7_image_balances_with_a_dead_leg_board(m7, host):
     assert [(e["t_s"], e["latency_ms"], e["mode"]) for e in det] == \
         [(e["t_s"], e["latency_ms"], e["mode"]) for e in host_det]
     assert not [e for e in _faults(d) if e["reaction"] == "descent"]
+    # the controller's torques: the host's within 1e-9 of the largest (libm's last ulps, as in
+    # the golden runs of make test-mcu), and the verdict the same
+    from cbtools.hil import pil_compare
+    r = pil_compare.compare(str(host[1]), str(d))
+    worst = max(v for _, v in r["tau_absdiff_max_Nm_per_s"])
+    assert worst < 1e-9 * 100.0, r["tau_absdiff_max_Nm_per_s"]  # torques are O(100 N m)
+    assert r["pil_verdict"]["pass"] == r["host_verdict"]["pass"]
 
 
 def test_m7_image_cost_in_the_loop(m7):

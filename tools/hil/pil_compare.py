@@ -92,6 +92,9 @@ def compare(host, pil):
         "tau_f32_differ": f32_flips, "tau_f32_differ_below_1mNm": f32_flips_small,
         "tau_values": int(tau_a[:m].size),
         "tau_diff_over_f32_ulp_max": float(ratio.max()),
+        # a float32 flips when the double lands within |d tau| of a rounding midpoint: the
+        # expected number of flips over the run is about the sum of |d tau| / ulp
+        "tau_f32_flips_expected": float(ratio.sum()),
         "tau_diff_over_f32_ulp_median": float(np.median(ratio[ratio > 0])) if (ratio > 0).any()
         else 0.0,
         "tau_absdiff_max_Nm_per_s": _per_second(ta[:m] * 1e-6, dtau),
@@ -117,7 +120,8 @@ def format_text(r):
     lines.append(f"as float32 (the CAN frame): {r['tau_f32_differ']} of {r['tau_values']} torques "
                  f"of 1 mN m or more differ ({r['tau_f32_differ_below_1mNm']} smaller ones); "
                  f"|d tau| / float32 ulp: max {r['tau_diff_over_f32_ulp_max']:.2g}, "
-                 f"median (where non-zero) {r['tau_diff_over_f32_ulp_median']:.2g}")
+                 f"median (where non-zero) {r['tau_diff_over_f32_ulp_median']:.2g}, sum (the "
+                 f"expected number of flips) {r['tau_f32_flips_expected']:.2g}")
     lines.append("per second   max|d tau| (N m)   max|d CoM| (m)   max|d CoP xy| (m)")
     for (s, a), (_, b), (_, c) in zip(r["tau_absdiff_max_Nm_per_s"], r["com_diff_max_m_per_s"],
                                       r["cop_diff_max_m_per_s"]):
