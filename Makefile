@@ -202,7 +202,7 @@ setup-test: $(STAMP_TEST)
 # runs on the bare-metal images (arm-none-eabi-gcc, qemu-system-arm)
 PYTEST_SETS := viz mcu
 # tests/hil/test_pil.py: the WBC board image in the loop (and the QEMU-board image as a silent one)
-pytest: all $(foreach x,$(PYTEST_SETS),build/.setup-$(x)-stamp) build/mcu/cb_wbc_pil_m7.elf build/mcu/cb_wbc_board_m7.elf
+pytest: all $(foreach x,$(PYTEST_SETS),build/.setup-$(x)-stamp) build/mcu/cb_wbc_pil_m7.elf build/mcu/cb_wbc_board_m7.elf build/mcu/cb_joint_pil_m4f.elf
 	@bash tools/run_pytest.sh tests
 # The real-time tests alone (live push, live command, stop/heartbeat/flood): quick to rerun
 # after a change to the hub, the command path or the telemetry. They are in make test too
@@ -230,10 +230,12 @@ test: $(STAMP_SETUP) $(STAMP_TEST)
 # (docs/scenarios.md; SIM: the emulator's physics engine, docs/cross_sim.md; REALTIME: the WBC on
 # its own 1 ms SCHED_FIFO tick, docs/performance.md "Real time")
 SCENARIO ?= push_back
-# PIL=m7: the WBC board image computes the WBC in QEMU (docs/mcu.md "Processor in the loop").
-hil: $(STAMP_SETUP) all $(if $(PIL),$(STAMP_MCU) build/mcu/cb_wbc_pil_$(PIL).elf)
+# PIL=m7: the WBC board image computes the WBC in QEMU; PIL=m4f BOARD=r_knee: that joint board
+# is the M4F image in QEMU (docs/mcu.md "Processor in the loop").
+PIL_ELF = $(if $(filter m4f,$(PIL)),build/mcu/cb_joint_pil_m4f.elf,build/mcu/cb_wbc_pil_$(PIL).elf)
+hil: $(STAMP_SETUP) all $(if $(PIL),$(STAMP_MCU) $(PIL_ELF))
 run: hil
-	.venv/bin/python tools/hil/run.py --scenario $(SCENARIO) $(if $(PIL),--pil $(PIL)) $(if $(REALTIME),--realtime) $(if $(RT_CPU),--rt-cpu $(RT_CPU)) $(if $(RT_PRIO),--rt-prio $(RT_PRIO)) $(if $(VIEW),--view) $(if $(SHORT),--short) $(if $(SIM),--sim $(SIM))
+	.venv/bin/python tools/hil/run.py --scenario $(SCENARIO) $(if $(PIL),--pil $(PIL)) $(if $(BOARD),--pil-board $(BOARD)) $(if $(REALTIME),--realtime) $(if $(RT_CPU),--rt-cpu $(RT_CPU)) $(if $(RT_PRIO),--rt-prio $(RT_PRIO)) $(if $(VIEW),--view) $(if $(SHORT),--short) $(if $(SIM),--sim $(SIM))
 # live 3-D view / pushes / commands next to a running REALTIME run (docs/viewer.md);
 # LCM_URL=... for a run on another hub (default $$LCM_DEFAULT_URL or the 7700 hub)
 AT ?= chest

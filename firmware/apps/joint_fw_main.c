@@ -38,6 +38,7 @@
 #include "can/cb_can_guard.h"
 #include "can/cb_can_rx.h"
 #include "cb_assert.h"
+#include "apps/joint_fw_pil.h"
 #include "joint/jboard.h"
 #include "port/can/cb_can_fault.h"
 #include "port/cb_can_port.h"
@@ -55,6 +56,10 @@ static void on_signal(int sig)
 /* All board state is file-scope static: static allocation, as on the boards. Each board runs
  * the same jboard logic (firmware/joint/jboard.h) as the bare-metal image (docs/mcu.md). */
 static jboard_t s_board[CB_N_JOINTS];
+/* --pil DIR --pil-board NAME: that board is the M4F image in QEMU (joint_fw_pil.c) */
+static int s_pil_joint = -1;
+static cb_can_frame_t s_pil_state;
+static int s_pil_have_state;
 static cb_can_port_t s_port[CB_CAN_N_BUSES];
 
 /* ---- faults (issue 11): the plan, the guards' counters, the report file ---- */
@@ -179,7 +184,12 @@ static void drain_bus(int bus, int64_t now_us)
         }
         for (int slot = 0; slot < cb_can_bus_n_joints(bus); ++slot) {
             const int j = cb_can_joint_of_slot(bus, slot);
-            if (!s_dead[j]) {
+            if (s_dead[j]) {
+                continue;
+            }
+            if (j == s_pil_joint) {
+                joint_fw_pil_frame(&f, t_us); /* to the image with this tick */
+            } else {
                 jboard_on_frame(&s_board[j], &f, t_us, now_us);
             }
         }
@@ -198,6 +208,12 @@ static void send_states(int64_t now_us)
             continue; /* board_dead: no frames */
         }
         jboard_t *b = &s_board[j];
+        if (j == s_pil_joint) { /* the image's own state frame (jboard_state_frame) */
+            if (s_pil_have_state) {
+                cb_can_port_send(&s_port[cb_can_bus_of_joint(j)], &s_pil_state, now_us);
+            }
+            continue;
+        }
         /* jboard_state_frame's fields, through the NaN guard before the encode */
         cb_can_state_t st;
         jboard_state_fields(b, &st);
@@ -231,6 +247,7 @@ typedef struct {
     /* --cmd-loss damp|hold|lock (or $CB_JOINT_CMD_LOSS): the boards' own fallback when the
      * WBC's commands stop (issue 21, docs/faults.md "Losing the WBC"; -1: jctl's default) */
     int cmd_loss;
+    const char *pil_dir; /* --pil DIR (with --pil-board) */
 } args_t;
 
 /* The command line. @return 0, or the exit code (2) */
@@ -271,6 +288,17 @@ static int parse_args(int argc, char **argv, args_t *a)
             a->have_pos_gains = 1;
         } else if (!strcmp(argv[i], "--cmd-loss") && i + 1 < argc) {
             cmd_loss_arg = argv[++i];
+        } else if (!strcmp(argv[i], "--pil") && i + 1 < argc) {
+            a->pil_dir = argv[++i];
+        } else if (!strcmp(argv[i], "--pil-board") && i + 1 < argc) {
+            const char *v_arg = argv[++i];
+            for (int j = 0; j < CB_N_JOINTS; ++j) {
+                s_pil_joint = strcmp(cb_joints[j].name, v_arg) ? s_pil_joint : j;
+            }
+            if (s_pil_joint < 0) {
+                fprintf(stderr, "cb_joint_fw: --pil-board %s: no such joint\n", v_arg);
+                return 2;
+            }
         } else if (!strcmp(argv[i], "--scenario") && i + 1 < argc) {
             a->scenario = argv[++i]; /* the boards need only its fault plan */
         } else if (!strcmp(argv[i], "--short")) {
@@ -279,8 +307,9 @@ static int parse_args(int argc, char **argv, args_t *a)
             return 2;
         }
     }
-    if (a->shm == NULL) {
-        fprintf(stderr, "usage: cb_joint_fw --shm /NAME [--ideal-torque]\n");
+    if (a->shm == NULL || (a->pil_dir != NULL) != (s_pil_joint >= 0)) {
+        fprintf(stderr, "usage: cb_joint_fw --shm /NAME [--ideal-torque] [--pil DIR --pil-board "
+                        "NAME]\n");
         return 2;
     }
     a->cmd_loss = -1;
@@ -358,7 +387,8 @@ static void tick_faults(int64_t now_us)
 }
 
 /* Every live board: sensors from the wiring, jboard_step, the valve current to the wiring. */
-static void step_boards(cb_ls_t *ls, int64_t now_us, int ideal_torque)
+static int s_pil_failed;
+static void step_boards(cb_ls_t *ls, uint64_t tick, int64_t now_us, int ideal_torque)
 {
     for (int j = 0; j < CB_N_JOINTS; ++j) {
         const cb_wire_joint_sensor_t *w = &ls->shm->joint[j];
@@ -374,7 +404,18 @@ static void step_boards(cb_ls_t *ls, int64_t now_us, int ideal_torque)
             ls->shm->tau_ideal_Nm[j] = 0.0;
             continue;
         }
-        const cb_status_t jst = jboard_step(&s_board[j], &sens, now_us, NULL);
+        cb_status_t jst;
+        if (j == s_pil_joint) {
+            s_pil_have_state = 0;
+            if (joint_fw_pil_tick(&s_board[j], tick, now_us, &sens, &s_pil_state,
+                                  &s_pil_have_state) != 0) {
+                s_stop = 1;
+                s_pil_failed = 1;
+            }
+            jst = CB_OK;
+        } else {
+            jst = jboard_step(&s_board[j], &sens, now_us, NULL);
+        }
         if (j == s_rec.joint) {
             s_rec.in.t_us = now_us;
             s_rec.in.encoder_counts = sens.encoder_counts;
@@ -446,6 +487,15 @@ int main(int argc, char **argv)
     if ((rc = init_boards(&a)) != 0) {
         return rc;
     }
+    if (a.pil_dir != NULL &&
+        (a.have_pos_gains || a.cmd_loss >= 0 || a.ideal_torque || s_rec.joint >= 0)) {
+        fprintf(stderr, "cb_joint_fw: --pil: the joint image runs jctl's defaults: no "
+                        "--pos-gains, --cmd-loss, --ideal-torque or --record-board with it\n");
+        return 2;
+    }
+    if (a.pil_dir != NULL && joint_fw_pil_open(a.pil_dir, s_pil_joint) != 0) {
+        return 3;
+    }
     for (int b = 0; b < CB_CAN_N_BUSES; ++b) {
         unsigned flags = b == 0 ? 0u : CB_CAN_PORT_QUIET; /* say the backend once */
         if (cb_can_port_open(&s_port[b], NULL, cb_can_bus_name(b), flags) != CB_OK ||
@@ -487,7 +537,11 @@ int main(int argc, char **argv)
             cb_can_port_poll(&s_port[b], now_us); /* faults: held frames due, junk */
             drain_bus(b, now_us);
         }
-        step_boards(&ls, now_us, a.ideal_torque);
+        step_boards(&ls, tick, now_us, a.ideal_torque);
+        if (s_pil_failed) {
+            rc = 3;
+            break;
+        }
         if (tick % CB_WBC_DIVISOR == 0) {
             send_states(now_us);
         }
@@ -496,6 +550,9 @@ int main(int argc, char **argv)
             rc = 3;
             break;
         }
+    }
+    if (a.pil_dir != NULL) {
+        joint_fw_pil_close(a.run_dir);
     }
     rc = shutdown_run(a.run_dir, rc);
     cb_ls_close(&ls);

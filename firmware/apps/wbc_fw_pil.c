@@ -24,67 +24,18 @@
 
 #include "apps/wbc_fw.h"
 #include "apps/wbc_fw_pil.h"
+#include "apps/pil_host.h"
 #include "apps/wbc_pil.h"
 
-/* instructions: 40-instruction bins (the counter's resolution, cm_systick.c) up to 2 M; wall
- * time: 1 us bins up to 40 ms (a longer tick counts as beyond: the quantile is then null) */
-#define PIL_HIST_BINS 50000
-#define PIL_INSN_BIN 40.0
-
-typedef struct {
-    uint32_t bin[PIL_HIST_BINS];
-    uint64_t n, over;
-    double max;
-} pil_hist_t;
-
 static struct {
-    int to_fd, from_fd;
-    double timeout_s;
+    pil_chan_t ch;
     wbc_board_config_t cfg;
     uint8_t key[CMD_AUTH_KEY_LEN];
-    int have_cfg;
-    uint64_t overruns, faults_lost, frames_held, cmds_dropped;
+    uint64_t overruns, faults_lost, cmds_dropped;
     pil_hist_t insn, step_insn, wall, echo;
 } s_pil;
 static cm_pil_tick_t s_t;
 static cm_pil_reply_t s_r;
-
-static void hist_add(pil_hist_t *h, double v, double bin_w)
-{
-    const double b = v / bin_w;
-    if (b >= PIL_HIST_BINS || b < 0) {
-        h->over++;
-    } else {
-        h->bin[(int)b]++;
-    }
-    h->n++;
-    h->max = v > h->max ? v : h->max;
-}
-
-/* The value below which a fraction q of the samples lie (bin upper edge); -1 beyond the
- * histogram's range or without samples (printed as null). */
-static double hist_q(const pil_hist_t *h, double q, double bin_w)
-{
-    if (h->n == 0) {
-        return -1.0;
-    }
-    const uint64_t want = (uint64_t)(q * (double)h->n + 0.5);
-    uint64_t acc = 0;
-    for (int i = 0; i < PIL_HIST_BINS; ++i) {
-        acc += h->bin[i];
-        if (acc >= want && acc > 0) {
-            return (i + 1) * bin_w;
-        }
-    }
-    return -1.0;
-}
-
-static double mono_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec + ts.tv_nsec * 1e-9;
-}
 
 void wbc_fw_pil_keep_config(const wbc_board_config_t *cfg)
 {
@@ -92,7 +43,6 @@ void wbc_fw_pil_keep_config(const wbc_board_config_t *cfg)
     if (cfg->key != NULL) {
         memcpy(s_pil.key, cfg->key, sizeof s_pil.key);
     }
-    s_pil.have_cfg = 1;
 }
 
 int wbc_fw_pil_check(int posbal)
@@ -128,91 +78,13 @@ int wbc_fw_pil_check(int posbal)
     return 0;
 }
 
-/* Reads exactly n bytes within the timeout. 0, or -1 with the reason printed. */
-static int read_reply(void *buf, size_t n, const char *what)
-{
-    uint8_t *p = (uint8_t *)buf;
-    const double t_end = mono_s() + s_pil.timeout_s;
-    while (n > 0) {
-        const double left = t_end - mono_s();
-        struct pollfd pf = {s_pil.from_fd, POLLIN, 0};
-        const int pr = left > 0 ? poll(&pf, 1, (int)(left * 1000.0) + 1) : 0;
-        if (pr < 0 && errno == EINTR) {
-            continue;
-        }
-        if (pr == 0) {
-            fprintf(stderr,
-                    "cb_wbc_fw: --pil: the WBC image (QEMU) did not answer %s within %.0f s "
-                    "(CB_PIL_TIMEOUT_S; %zu of %zu bytes came): see qemu_wbc.log\n",
-                    what, s_pil.timeout_s, (size_t)(p - (uint8_t *)buf),
-                    (size_t)(p - (uint8_t *)buf) + n);
-            return -1;
-        }
-        const ssize_t k = read(s_pil.from_fd, p, n);
-        if (k < 0 && (errno == EAGAIN || errno == EINTR)) {
-            continue;
-        }
-        if (k <= 0) {
-            fprintf(stderr,
-                    "cb_wbc_fw: --pil: the WBC image (QEMU) closed its channel at %s: it stopped "
-                    "(see qemu_wbc.log)\n",
-                    what);
-            return -1;
-        }
-        p += k;
-        n -= (size_t)k;
-    }
-    return 0;
-}
-
-static int write_all(const void *buf, size_t n)
-{
-    const uint8_t *p = (const uint8_t *)buf;
-    while (n > 0) {
-        const ssize_t k = write(s_pil.to_fd, p, n);
-        if (k < 0 && errno == EINTR) {
-            continue;
-        }
-        if (k <= 0) {
-            fprintf(stderr, "cb_wbc_fw: --pil: cannot write to the WBC image: %s\n",
-                    strerror(errno));
-            return -1;
-        }
-        p += k;
-        n -= (size_t)k;
-    }
-    return 0;
-}
-
 int wbc_fw_pil_open(const char *dir)
 {
-    s_pil.to_fd = s_pil.from_fd = -1;
-    s_pil.timeout_s = 20.0;
-    const char *to = getenv("CB_PIL_TIMEOUT_S");
-    if (to != NULL && *to) {
-        const double v = strtod(to, NULL);
-        s_pil.timeout_s = v > 0.0 && v < 3600.0 ? v : s_pil.timeout_s;
-    }
-    char p_to[600], p_from[600];
-    snprintf(p_to, sizeof p_to, "%s/pil_to_image", dir);
-    snprintf(p_from, sizeof p_from, "%s/pil_from_image", dir);
-    s_pil.from_fd = open(p_from, O_RDONLY | O_NONBLOCK | O_CLOEXEC);
-    if (s_pil.from_fd < 0) {
-        fprintf(stderr, "cb_wbc_fw: --pil: cannot open %s: %s\n", p_from, strerror(errno));
+    s_pil.insn.bin_w = s_pil.step_insn.bin_w = 40.0; /* the counter's resolution */
+    s_pil.wall.bin_w = s_pil.echo.bin_w = 1.0;       /* us */
+    if (pil_chan_open(&s_pil.ch, dir, "cb_wbc_fw", "the WBC image (QEMU)", "qemu_wbc.log") != 0) {
         return 3;
     }
-    const double t_end = mono_s() + s_pil.timeout_s;
-    while ((s_pil.to_fd = open(p_to, O_WRONLY | O_NONBLOCK | O_CLOEXEC)) < 0) {
-        if (errno != ENXIO || mono_s() > t_end) {
-            fprintf(stderr,
-                    "cb_wbc_fw: --pil: the WBC image (QEMU) did not open %s within %.0f s: %s\n",
-                    p_to, s_pil.timeout_s, errno == ENXIO ? "no reader" : strerror(errno));
-            return 3;
-        }
-        struct timespec ts = {0, 5000000};
-        nanosleep(&ts, NULL);
-    }
-    (void)fcntl(s_pil.to_fd, F_SETFL, 0); /* blocking writes (a message fits the pipe) */
     static cm_pil_cfg_t c;
     memset(&c, 0, sizeof c);
     c.magic = CM_PIL_MAGIC_CFG;
@@ -228,7 +100,7 @@ int wbc_fw_pil_open(const char *dir)
         fprintf(stderr, "cb_wbc_fw: --pil: wbc_config_t packing failed (format bug)\n");
         return 3;
     }
-    const int wrc = write_all(&c, sizeof c);
+    const int wrc = pil_chan_write(&s_pil.ch, &c, sizeof c);
     memset(&c, 0, sizeof c);
     memset(s_pil.key, 0, sizeof s_pil.key);
     if (wrc != 0) {
@@ -238,21 +110,21 @@ int wbc_fw_pil_open(const char *dir)
     for (int i = 0; i < 200; ++i) {
         const uint32_t e[2] = {CM_PIL_MAGIC_ECHO, 8};
         uint32_t back[2];
-        const double t0 = mono_s();
-        if (write_all(e, sizeof e) != 0 ||
-            read_reply(back, sizeof back, "the start-up echo") != 0) {
+        const double t0 = pil_mono_s();
+        if (pil_chan_write(&s_pil.ch, e, sizeof e) != 0 ||
+            pil_chan_read(&s_pil.ch, back, sizeof back, "the start-up echo") != 0) {
             return 3;
         }
         if (back[0] != CM_PIL_MAGIC_REPLY || back[1] != sizeof back) {
             fprintf(stderr, "cb_wbc_fw: --pil: the image answered the echo with garbage\n");
             return 3;
         }
-        hist_add(&s_pil.echo, (mono_s() - t0) * 1e6, 1.0);
+        pil_hist_add(&s_pil.echo, (pil_mono_s() - t0) * 1e6);
     }
     fprintf(stderr,
             "cb_wbc_fw: --pil: WBC image connected through %s; echo round trip p50 %.0f us, "
             "max %.0f us\n",
-            dir, hist_q(&s_pil.echo, 0.5, 1.0), s_pil.echo.max);
+            dir, pil_hist_q(&s_pil.echo, 0.5), s_pil.echo.max);
     return 0;
 }
 
@@ -367,19 +239,20 @@ int wbc_fw_pil_tick(int64_t now_us, uint64_t lockstep_tick, uint32_t seq, uint32
     if (flags & CM_PIL_TICK_COMMANDS) {
         gather_commands(now_us);
     }
-    const double t0 = mono_s();
+    const double t0 = pil_mono_s();
     char what[64];
     snprintf(what, sizeof what, "tick %u (t=%.3f s)", seq, now_us * 1e-6);
-    if (write_all(&s_t, sizeof s_t) != 0 || read_reply(&s_r, sizeof s_r, what) != 0) {
+    if (pil_chan_write(&s_pil.ch, &s_t, sizeof s_t) != 0 ||
+        pil_chan_read(&s_pil.ch, &s_r, sizeof s_r, what) != 0) {
         return -1;
     }
-    hist_add(&s_pil.wall, (mono_s() - t0) * 1e6, 1.0);
+    pil_hist_add(&s_pil.wall, (pil_mono_s() - t0) * 1e6);
     if (s_r.magic != CM_PIL_MAGIC_REPLY || s_r.len != sizeof s_r || s_r.tick != seq) {
         fprintf(stderr, "cb_wbc_fw: --pil: the image's reply to tick %u is malformed\n", seq);
         return -1;
     }
-    hist_add(&s_pil.insn, s_r.cost_insn, PIL_INSN_BIN);
-    hist_add(&s_pil.step_insn, s_r.cost_step, PIL_INSN_BIN);
+    pil_hist_add(&s_pil.insn, s_r.cost_insn);
+    pil_hist_add(&s_pil.step_insn, s_r.cost_step);
     s_pil.overruns += s_r.overruns;
     *step_insn = s_r.cost_step;
     apply_reply(now_us);
@@ -388,44 +261,22 @@ int wbc_fw_pil_tick(int64_t now_us, uint64_t lockstep_tick, uint32_t seq, uint32
 
 void wbc_fw_pil_close(const char *run_dir)
 {
-    if (s_pil.to_fd >= 0) {
-        const uint32_t stop[2] = {CM_PIL_MAGIC_STOP, 8};
-        (void)write_all(stop, sizeof stop);
-        close(s_pil.to_fd);
-        s_pil.to_fd = -1;
-    }
-    if (s_pil.from_fd >= 0) {
-        close(s_pil.from_fd);
-        s_pil.from_fd = -1;
-    }
-    const pil_hist_t *I = &s_pil.insn, *S = &s_pil.step_insn, *W = &s_pil.wall, *E = &s_pil.echo;
-    char q[4][3][24];
-    const pil_hist_t *h[4] = {I, S, W, E};
-    for (int k = 0; k < 4; ++k) {
-        const double bw = k < 2 ? PIL_INSN_BIN : 1.0;
-        const double v[3] = {hist_q(h[k], 0.5, bw), hist_q(h[k], 0.99, bw), h[k]->max};
-        for (int m = 0; m < 3; ++m) {
-            if (v[m] < 0 || h[k]->n == 0) {
-                snprintf(q[k][m], sizeof q[k][m], "null");
-            } else {
-                snprintf(q[k][m], sizeof q[k][m], "%.0f", v[m]);
-            }
-        }
-    }
+    pil_chan_close(&s_pil.ch, CM_PIL_MAGIC_STOP);
+    char hi[4][160];
+    pil_hist_json(&s_pil.insn, hi[0], sizeof hi[0]);
+    pil_hist_json(&s_pil.step_insn, hi[1], sizeof hi[1]);
+    pil_hist_json(&s_pil.wall, hi[2], sizeof hi[2]);
+    pil_hist_json(&s_pil.echo, hi[3], sizeof hi[3]);
     char js[1400];
     snprintf(js, sizeof js,
-             "{\"image\": \"pil\", \"ticks\": %llu, "
-             "\"insn_per_tick\": {\"p50\": %s, \"p99\": %s, \"max\": %s, \"bin\": %.0f}, "
-             "\"wbc_step_insn\": {\"p50\": %s, \"p99\": %s, \"max\": %s, \"bin\": %.0f}, "
+             "{\"image\": \"wbc\", \"ticks\": %llu, \"insn_per_tick\": %s, \"wbc_step_insn\": %s, "
              "\"overruns\": %llu, \"faults_lost\": %llu, \"cmds_shed_bridge\": %llu, "
-             "\"tick_wall_us\": {\"p50\": %s, \"p99\": %s, \"max\": %s}, "
-             "\"echo_wall_us\": {\"n\": %llu, \"p50\": %s, \"p99\": %s, \"max\": %s}, "
+             "\"tick_wall_us\": %s, \"echo_wall_us\": %s, \"echo_n\": %llu, "
              "\"tick_bytes\": {\"to_image\": %zu, \"from_image\": %zu}}",
-             (unsigned long long)I->n, q[0][0], q[0][1], q[0][2], PIL_INSN_BIN, q[1][0], q[1][1],
-             q[1][2], PIL_INSN_BIN, (unsigned long long)s_pil.overruns,
-             (unsigned long long)s_pil.faults_lost, (unsigned long long)s_pil.cmds_dropped, q[2][0],
-             q[2][1], q[2][2], (unsigned long long)E->n, q[3][0], q[3][1], q[3][2],
-             sizeof(cm_pil_tick_t), sizeof(cm_pil_reply_t));
+             (unsigned long long)s_pil.insn.n, hi[0], hi[1], (unsigned long long)s_pil.overruns,
+             (unsigned long long)s_pil.faults_lost, (unsigned long long)s_pil.cmds_dropped, hi[2],
+             hi[3], (unsigned long long)s_pil.echo.n, sizeof(cm_pil_tick_t),
+             sizeof(cm_pil_reply_t));
     fprintf(stderr, "cb_wbc_fw: pil %s\n", js);
     if (run_dir != NULL) {
         char path[600];

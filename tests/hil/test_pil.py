@@ -91,7 +91,7 @@ def test_m7_image_cost_in_the_loop(m7):
     assert 10000 < ins["p50"] <= ins["p99"] <= ins["max"] + ins["bin"], ins
     assert ins["max"] < 400000, ins
     assert pil["margin_to_1ms"] > 0
-    assert pil["echo_wall_us"]["n"] == 200 and pil["tick_wall_us"]["p50"] > 0
+    assert pil["echo_n"] == 200 and pil["tick_wall_us"]["p50"] > 0
 
 
 def test_bridge_is_exact_with_the_host_built_image(tmp_path, host):
@@ -103,6 +103,21 @@ def test_bridge_is_exact_with_the_host_built_image(tmp_path, host):
     from cbtools.hil import pil_compare
     r = pil_compare.compare(str(host[1]), str(d))  # the controller's torques, tick by tick
     assert r["wbc_ticks"] == 2000 and r["first_tau_diff"] is None, r["first_tau_diff"]
+    assert _faults(d) == _faults(host[1])
+
+
+def test_m4f_joint_image_in_the_loop_is_bitwise(tmp_path, host):
+    """l_knee (the knee that carries the robot once r_knee is dead) as the M4F joint image in
+    QEMU, the other 33 boards in cb_joint_fw: float32 without transcendental functions, so
+    the truth (its torque tracking included) equals the host run's bit for bit."""
+    elf = os.path.join(ROOT, "build", "mcu", "cb_joint_pil_m4f.elf")
+    if not os.path.exists(elf):
+        pytest.fail(f"{elf} not built (make pytest builds it)")
+    p, d, s = _run(tmp_path, "--pil", "m4f", "--pil-board", "l_knee")
+    pil = s["pil"]
+    assert pil["board"] == "l_knee" and pil["ticks"] == 10000 and pil["overruns"] == 0, pil
+    assert 0 < pil["insn_per_tick"]["max"] < 34000, pil  # 200 us at 170 MHz, IPC 1
+    assert (d / "truth.bin").read_bytes() == (host[1] / "truth.bin").read_bytes()
     assert _faults(d) == _faults(host[1])
 
 

@@ -51,7 +51,9 @@ def parse_args(argv):
     ap.add_argument("--record-wbc", action="store_true",
                     help="cb_wbc_fw records wbc_step's inputs and outputs every tick for the "
                          "bare-metal replay (wbc_in.bin / wbc_hil.bin in the run dir, docs/mcu.md)")
-    ap.add_argument("--pil", choices=("m7", "host"), default=None,
+    ap.add_argument("--pil-board", metavar="JOINT", default="r_knee",
+                    help="with --pil m4f: the joint board that is the M4F image (default r_knee)")
+    ap.add_argument("--pil", choices=("m7", "host", "m4f"), default=None,
                     help="processor in the loop: the WBC board image (build/mcu/cb_wbc_pil_m7.elf) "
                          "computes the WBC in qemu-system-arm -M mps2-an500 (docs/mcu.md); host: "
                          "the same image built for the host (the bridge's check)")
@@ -438,8 +440,10 @@ def _with_controller(args, s, run_dir):
     return scen.validate(s, path), path
 
 
-PIL_IMAGE = {"m7": ("cb_wbc_pil_m7.elf", "mps2-an500", "cortex-m7")}
+PIL_IMAGE = {"m7": ("cb_wbc_pil_m7.elf", "mps2-an500", "cortex-m7"),
+             "m4f": ("cb_joint_pil_m4f.elf", "mps2-an386", "cortex-m4")}
 PIL_PART = "wbc image (qemu_wbc)"
+PIL_JOINT_PART = "joint image (qemu_joint)"
 PIL_CLOCK_HZ = 400e6  # a Cortex-M7 WBC computer (STM32H7 class), IPC 1 assumed (docs/mcu.md)
 
 
@@ -459,17 +463,20 @@ def _start_pil(su, run_dir, args, env):
         argv = [shutil.which("qemu-system-arm") or "qemu-system-arm", "-M", machine, "-cpu", cpu,
                 "-nographic", "-monitor", "none", "-serial", "none", "-icount", "shift=0,sleep=off",
                 "-semihosting-config", semi, "-kernel", image]
+    part = PIL_JOINT_PART if args.pil == "m4f" else PIL_PART
     if args.pil != "host" and shutil.which("qemu-system-arm") is None:
-        raise sup.PartFailed(PIL_PART, "qemu-system-arm not found",
+        raise sup.PartFailed(part, "qemu-system-arm not found",
                              "install it: CB_SETUP_EXTRA=mcu bash tools/setup.sh (make hil PIL=m7 does)")
     if not os.path.exists(image):
-        raise sup.PartFailed(PIL_PART, f"image {_show(image)} missing",
+        raise sup.PartFailed(part, f"image {_show(image)} missing",
                              "build it: make mcu" if args.pil != "host" else "build it: make all")
     for path in (to_image, from_image):
         if os.path.lexists(path):
             os.unlink(path)
         os.mkfifo(path, 0o600)
-    su.start(PIL_PART, argv, env=env)
+    su.start(part, argv, env=env)
+    if args.pil == "m4f":
+        return ["--pil", run_dir, "--pil-board", args.pil_board]
     return ["--pil", run_dir]
 
 
@@ -494,9 +501,37 @@ def _pil_figures(run_dir, result):
     return p
 
 
+PIL_M4F_HZ = 170e6  # a Cortex-M4F joint board (STM32G4 class), IPC 1 assumed
+
+
+def _pil_joint_figures(run_dir, result):
+    """--pil m4f: the joint image's cost per 200 us tick (pil_joint.json, cb_joint_fw)."""
+    try:
+        with open(os.path.join(run_dir, "pil_joint.json")) as f:
+            p = json.load(f)
+    except (OSError, ValueError) as e:
+        return {"error": f"cb_joint_fw wrote no pil_joint.json ({e})"}
+    ins = p["insn_per_tick"]
+    p["clock_hz"] = PIL_M4F_HZ
+    p["ipc_assumed"] = 1.0
+    if ins.get("max"):
+        p["tick_us_at_clock"] = {k: ins[k] / PIL_M4F_HZ * 1e6 if ins[k] is not None else None
+                                 for k in ("p50", "p99", "max")}
+        p["margin_to_200us"] = 1.0 - ins["max"] / (PIL_M4F_HZ * 200e-6)
+    p["rtf"] = result.get("rtf")
+    return p
+
+
 def format_pil(p):
     if "error" in p:
         return f"hil: PIL: {p['error']}"
+    if p.get("image") == "joint":
+        i, w, t = p["insn_per_tick"], p["tick_wall_us"], p.get("tick_us_at_clock", {})
+        return (f"hil: PIL m4f: board {p['board']}, {p['ticks']} ticks in QEMU, instructions/tick "
+                f"p50 {i['p50']} p99 {i['p99']} max {i['max']} = {t.get('max', 0):.1f} us max at "
+                f"{p['clock_hz'] / 1e6:.0f} MHz, IPC 1 (margin to 200 us "
+                f"{100 * p.get('margin_to_200us', 0):.0f} %); overruns {p['overruns']}; tick round "
+                f"trip p50 {w['p50']} us; RTF {p['rtf']}")
     i, w, e = p["insn_per_tick"], p["tick_wall_us"], p["echo_wall_us"]
     if "tick_us_at_clock" not in p:
         return (f"hil: PIL (host-built image): {p['ticks']} ticks; tick round trip p50 "
@@ -572,6 +607,8 @@ def run(args):
         ideal += board_gain_args(s)
         if args.record_board:
             ideal += ["--record-board", args.record_board]
+        if args.pil == "m4f":  # one board is the M4F image (before cb_joint_fw, which opens it)
+            ideal += _start_pil(su, run_dir, args, env)
         su.start(JOINT_FW, [os.path.join(BIN, "cb_joint_fw")] + common + ideal, env=env)
         wbc_rec = ["--record-golden"] if args.record_wbc else []
         if args.realtime:  # its own 1 ms tick (firmware/apps/wbc_fw_rt.c)
@@ -580,7 +617,7 @@ def run(args):
                 wbc_rec += ["--rt-cpu", str(args.rt_cpu)]
             if args.rt_prio is not None:
                 wbc_rec += ["--rt-prio", str(args.rt_prio)]
-        if args.pil:
+        if args.pil in ("m7", "host"):
             wbc_rec += _start_pil(su, run_dir, args, env)
         su.start(WBC_FW, [os.path.join(BIN, "cb_wbc_fw")] + common + wbc_rec, env=env)
         for f in s.get("faults", []):
@@ -643,7 +680,8 @@ def run(args):
             # say which part failed: the emulator names a dead peer on stderr
             err = open(os.path.join(run_dir, "emulator.log")).read().strip()
             raise sup.PartFailed("emulator", rc, err.splitlines()[-1] if err else "emulator.log")
-        for part in (JOINT_FW, WBC_FW) + ((PIL_PART,) if args.pil else ()):
+        pil_parts = {"m4f": (PIL_JOINT_PART,), None: ()}.get(args.pil, (PIL_PART,))
+        for part in (JOINT_FW, WBC_FW) + pil_parts:
             su.mark_done(part)
             if su.wait(part, timeout=5) not in (0,) and not su.died_as_scripted(part):
                 raise sup.PartFailed(part, "non-zero exit", "see its log in the run folder")
@@ -660,7 +698,9 @@ def run(args):
     result.update(_timing(run_dir))
     if args.realtime:
         result["realtime"] = _realtime(run_dir)
-    if args.pil:
+    if args.pil == "m4f":
+        result["pil"] = _pil_joint_figures(run_dir, result)
+    elif args.pil:
         result["pil"] = _pil_figures(run_dir, result)
     from cbtools.hil import fault_report
     result["faults"] = fault_report.block(s, run_dir, emu_faults, result.get("emulator_done", ""),

@@ -98,3 +98,17 @@ $(MCU_OUT)/cb_wbc_pil_m7.elf: $(WBC_PIL_M7_OBJS) firmware/port/mcu/wbc_m7.ld fir
 	  -Wl,--gc-sections -Wl,-Map=$(@:.elf=.map) -o $@ $(WBC_PIL_M7_OBJS) $(MCU_LDLIBS)
 
 mcu: $(MCU_OUT)/cb_wbc_pil_m7.elf
+
+# Joint board image in the loop (make hil run PIL=m4f BOARD=r_knee): joint_board_main.c unchanged
+# on the PIL joint board (joint_pil_board.c: the bridge cb_joint_fw --pil at the far end).
+JOINT_PIL_M4_SRCS := firmware/apps/joint_board_main.c firmware/joint/jboard.c firmware/joint/jctl.c \
+  firmware/joint/jctl_linkage.c build/gen/cb_linkage_poly.c firmware/can/cb_can_frames.c \
+  firmware/can/cb_can_rx.c firmware/common/cb_status.c build/gen/cb_model.c \
+  firmware/apps/joint_pil_board.c firmware/port/mcu/cm_board_util.c \
+  firmware/port/mcu/cm_semihost.c firmware/port/mcu/cm_startup.c firmware/port/mcu/cm_systick.c
+JOINT_PIL_M4_OBJS := $(patsubst %.c,$(MCU_OUT)/m4/obj/%.o,$(JOINT_PIL_M4_SRCS))
+$(MCU_OUT)/cb_joint_pil_m4f.elf: $(JOINT_PIL_M4_OBJS) firmware/port/mcu/joint_m4.ld firmware/port/mcu/cm_sections.ld
+	$(MCU_CC) $(M4_CPU) -nostdlib -nostartfiles -T firmware/port/mcu/joint_m4.ld -Lfirmware/port/mcu \
+	  -Wl,--gc-sections -Wl,-Map=$(@:.elf=.map) -o $@ $(JOINT_PIL_M4_OBJS) $(MCU_LDLIBS)
+
+mcu: $(MCU_OUT)/cb_joint_pil_m4f.elf
