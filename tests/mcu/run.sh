@@ -210,4 +210,6 @@ check build/mcu/cb_wbc_board_m7.elf --objdir build/mcu/m7b/obj --flash-max 52428
   --stack-max 8192 --isr cm_systick_isr
 check build/mcu/cb_wbc_pil_m7.elf --objdir build/mcu/m7b/obj --flash-max 524288 --ram-max 262144 \
   --stack-max 8192 --isr cm_systick_isr
+check build/mcu/cb_joint_pil_m4f.elf --objdir build/mcu/m4/obj --flash-max 65536 --ram-max 16384 \
+  --isr cm_systick_isr
 say "all checks passed in $(($(date +%s) - t0)) s (summary: $REPORT)"
