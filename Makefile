@@ -6,7 +6,9 @@
 #                   test-mcu (bare-metal images in QEMU against host golden vectors), then
 #                   test-vcan (firmware over real SocketCAN in QEMU; VCAN=0 skips it)
 #   make mcu        the bare-metal Cortex-M images (docs/mcu.md); make test-mcu checks them
-#   make hil run    run the default experiment in the emulator (SCENARIO=..., REALTIME=1, VIEW=1)
+#   make hil run    run the default experiment in the emulator (SCENARIO=..., REALTIME=1, VIEW=1;
+#                   PIL=m7: the bare-metal WBC image in QEMU, PIL=m4f BOARD=r_knee: one joint
+#                   board as the M4F image, docs/mcu.md "Processor in the loop")
 #   make hil view   live 3-D view of a running run; make push AT=chest DIR=back IMPULSE=20;
 #                   make cmd ARGS="mode BALANCE" (docs/viewer.md)
 #   make bench      benchmarks (results go in docs/performance.md)

@@ -10,6 +10,7 @@ pass criteria, writes runs/<timestamp>-<scenario>/summary.json (with a `faults` 
 tools/hil/fault_report.py, docs/faults.md) and the plots.
 
     tools/hil/run.py [--scenario NAME] [--realtime] [--short] [--runs-dir DIR] [--no-plots]
+                     [--pil m7 | --pil m4f [--pil-board JOINT]]   (docs/mcu.md "Processor in the loop")
     tools/hil/run.py --list
 Exit code: 0 pass, 1 criteria failed, 2 bad input, 3 a part failed, 130 interrupted.
 """
