@@ -13,14 +13,8 @@
  * SysTick counter under -icount shift=0), its overruns of the 1 ms period in its own clock,
  * the wall time of each tick's round trip through QEMU, and of an empty round trip (ECHO,
  * 200 at start: what the channel itself costs). */
-#include <errno.h>
-#include <fcntl.h>
-#include <poll.h>
 #include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
-#include <time.h>
-#include <unistd.h>
 
 #include "apps/wbc_fw.h"
 #include "apps/wbc_fw_pil.h"
