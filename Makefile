@@ -6,7 +6,9 @@
 #                   test-mcu (bare-metal images in QEMU against host golden vectors), then
 #                   test-vcan (firmware over real SocketCAN in QEMU; VCAN=0 skips it)
 #   make mcu        the bare-metal Cortex-M images (docs/mcu.md); make test-mcu checks them
-#   make hil run    run the default experiment in the emulator (SCENARIO=..., REALTIME=1, VIEW=1)
+#   make hil run    run the default experiment in the emulator (SCENARIO=..., REALTIME=1, VIEW=1;
+#                   PIL=m7: the bare-metal WBC image in QEMU, PIL=m4f BOARD=r_knee: one joint
+#                   board as the M4F image, docs/mcu.md "Processor in the loop")
 #   make hil view   live 3-D view of a running run; make push AT=chest DIR=back IMPULSE=20;
 #                   make cmd ARGS="mode BALANCE" (docs/viewer.md)
 #   make bench      benchmarks (results go in docs/performance.md)
@@ -201,7 +203,8 @@ setup-test: $(STAMP_TEST)
 # pytest: tests/viz opens the 3-D replay in headless chromium; tests/command builds for and
 # runs on the bare-metal images (arm-none-eabi-gcc, qemu-system-arm)
 PYTEST_SETS := viz mcu
-pytest: all $(foreach x,$(PYTEST_SETS),build/.setup-$(x)-stamp)
+# tests/hil/test_pil.py: the WBC board image in the loop (and the QEMU-board image as a silent one)
+pytest: all $(foreach x,$(PYTEST_SETS),build/.setup-$(x)-stamp) build/mcu/cb_wbc_pil_m7.elf build/mcu/cb_wbc_board_m7.elf build/mcu/cb_joint_pil_m4f.elf
 	@bash tools/run_pytest.sh tests
 # The real-time tests alone (live push, live command, stop/heartbeat/flood): quick to rerun
 # after a change to the hub, the command path or the telemetry. They are in make test too
@@ -229,9 +232,12 @@ test: $(STAMP_SETUP) $(STAMP_TEST)
 # (docs/scenarios.md; SIM: the emulator's physics engine, docs/cross_sim.md; REALTIME: the WBC on
 # its own 1 ms SCHED_FIFO tick, docs/performance.md "Real time")
 SCENARIO ?= push_back
-hil: $(STAMP_SETUP) all
+# PIL=m7: the WBC board image computes the WBC in QEMU; PIL=m4f BOARD=r_knee: that joint board
+# is the M4F image in QEMU (docs/mcu.md "Processor in the loop").
+PIL_ELF = $(if $(filter m4f,$(PIL)),build/mcu/cb_joint_pil_m4f.elf,build/mcu/cb_wbc_pil_$(PIL).elf)
+hil: $(STAMP_SETUP) all $(if $(PIL),$(STAMP_MCU) $(PIL_ELF))
 run: hil
-	.venv/bin/python tools/hil/run.py --scenario $(SCENARIO) $(if $(REALTIME),--realtime) $(if $(RT_CPU),--rt-cpu $(RT_CPU)) $(if $(RT_PRIO),--rt-prio $(RT_PRIO)) $(if $(VIEW),--view) $(if $(SHORT),--short) $(if $(SIM),--sim $(SIM))
+	.venv/bin/python tools/hil/run.py --scenario $(SCENARIO) $(if $(PIL),--pil $(PIL)) $(if $(BOARD),--pil-board $(BOARD)) $(if $(REALTIME),--realtime) $(if $(RT_CPU),--rt-cpu $(RT_CPU)) $(if $(RT_PRIO),--rt-prio $(RT_PRIO)) $(if $(VIEW),--view) $(if $(SHORT),--short) $(if $(SIM),--sim $(SIM))
 # live 3-D view / pushes / commands next to a running REALTIME run (docs/viewer.md);
 # LCM_URL=... for a run on another hub (default $$LCM_DEFAULT_URL or the 7700 hub)
 AT ?= chest
