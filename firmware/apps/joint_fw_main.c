@@ -75,8 +75,8 @@ static void on_assert(const char *file, int line, const char *expr)
 
 /* One detection line: rare events only (a NaN's first occurrence per board, an assert), one
  * write(2) each, so a SIGKILL right after loses nothing. */
-static void fault_line(int64_t t_us, const char *kind, const char *target, const char *reaction,
-                       const char *text)
+static void fault_line_lat(int64_t t_us, const char *kind, const char *target, const char *reaction,
+                           double latency_ms, const char *text)
 {
     if (s_fault_fd < 0) {
         return;
@@ -84,12 +84,50 @@ static void fault_line(int64_t t_us, const char *kind, const char *target, const
     char line[400];
     const int n = snprintf(line, sizeof line,
                            "{\"t_s\": %.6f, \"source\": \"joint_fw\", \"kind\": \"%s\", "
-                           "\"target\": \"%s\", \"reaction\": \"%s\", \"latency_ms\": 0.0, "
+                           "\"target\": \"%s\", \"reaction\": \"%s\", \"latency_ms\": %.3f, "
                            "\"text\": \"%s\"}\n",
-                           t_us * 1e-6, kind, target, reaction, text);
+                           t_us * 1e-6, kind, target, reaction, latency_ms, text);
     if (n > 0 &&
         write(s_fault_fd, line, (size_t)(n < (int)sizeof line ? n : (int)sizeof line - 1)) < 0) {
         s_fault_fd = -1;
+    }
+}
+
+static void fault_line(int64_t t_us, const char *kind, const char *target, const char *reaction,
+                       const char *text)
+{
+    fault_line_lat(t_us, kind, target, reaction, 0.0, text);
+}
+
+/* Issue 21: a board's command watchdog (jctl cmd_timeout_us, 3 ms) firing and its end (a WBC
+ * cleared the latched timeout: commands again), one line each, the first
+ * CMD_LOSS_REPORT_MAX of each per board (a lossy bus may make a board time out often). The
+ * latency is the age of the last command when the watchdog fired (board clock). */
+#define CMD_LOSS_REPORT_MAX 16
+static uint8_t s_cmd_lost[CB_N_JOINTS], s_cmd_loss_n[CB_N_JOINTS];
+
+static void report_cmd_loss(int j, int64_t now_us, const jboard_t *b)
+{
+    const int lost = (b->out.faults & JCTL_FAULT_CMD_TIMEOUT) != 0;
+    if (lost == s_cmd_lost[j]) {
+        return;
+    }
+    s_cmd_lost[j] = (uint8_t)lost;
+    if (s_cmd_loss_n[j] >= 2 * CMD_LOSS_REPORT_MAX) {
+        return;
+    }
+    s_cmd_loss_n[j]++;
+    if (lost) {
+        static const char *const fallback[] = {"off",       "torque", "position", "velocity",
+                                               "safe_damp", "null",   "hold"};
+        const char *r =
+            b->out.active < sizeof fallback / sizeof fallback[0] ? fallback[b->out.active] : "?";
+        fault_line_lat(now_us, "cmd_timeout", cb_joints[j].name, r,
+                       (double)(now_us - b->cmd.t_us) * 1e-3,
+                       "no command for the watchdog time: the board's own fallback");
+    } else {
+        fault_line_lat(now_us, "cmd_restored", cb_joints[j].name, "commanded", 0.0,
+                       "timeout cleared by a command with clear_faults");
     }
 }
 
@@ -384,6 +422,7 @@ static void step_boards(cb_ls_t *ls, int64_t now_us, int ideal_torque)
             s_rec.in.has_pressure = sens.has_pressure;
             s_rec.status = jst;
         }
+        report_cmd_loss(j, now_us, &s_board[j]);
         const jctl_command_t *c = &s_board[j].cmd;
         float i_valve = s_board[j].out.valve_current_A;
         if (cb_guard_valve_current(&i_valve)) { /* never a NaN to the valve driver */

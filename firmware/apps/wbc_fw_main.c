@@ -2,7 +2,7 @@
  * Linux/HIL port of the WBC board (firmware/wbc_board, docs/architecture.md).
  *
  *   cb_wbc_fw --shm /NAME [--scenario FILE] [--short] [--run-dir DIR [--record-golden]]
- *             [--realtime [--rt-cpu N] [--rt-prio P]]
+ *             [--realtime [--rt-cpu N] [--rt-prio P]] [--restart]
  *
  * Port layer for the HIL target: the lockstep (firmware/port/hil) is the 1 kHz timer and the
  * gyro/accelerometer/supply/sole-F/T wiring; the five limb buses are CAN ports
@@ -32,6 +32,15 @@
  * appends them to DIR/wbc_in.bin (header: the wbc_config_t given to wbc_init) and
  * DIR/wbc_hil.bin. A full ring holds the tick (bounded, lockstep time stands still); a
  * record lost anyway is counted and makes the image exit with status 4 (the run fails).
+ *
+ * --restart (issue 21, a scenario's wbc_die with restart_after_s): this WBC replaces one that
+ * died. It attaches to the running lockstep as a new peer (cb_ls_attach's rejoin), ignores
+ * the plan's wbc_die (the death it replaces) and the overruns already past, replays the
+ * operator timeline's past commands at its first command tick (GCOMP then BALANCE at once:
+ * the state the operator had put the robot in), appends to DIR/faults_wbc.jsonl and writes
+ * its flight record to DIR/wbc.2.rec (tools/hil/records.py reads wbc.rec then wbc.2.rec).
+ * The boards it finds holding (their command-loss fallback) are cleared and taken over by
+ * the board's takeover ramp (wbc_board.h).
  *
  * --realtime (REALTIME=1): the loop runs its own 1 ms tick, an absolute-deadline
  * clock_nanosleep, then the lockstep inputs and the tick; CPU affinity (--rt-cpu, default the
@@ -67,6 +76,7 @@ typedef struct {
     const char *shm, *scenario, *run_dir;
     int record_golden;
     int realtime, rt_cpu, rt_prio;
+    int restart; /* --restart: replaces a WBC that died (issue 21) */
 } args_t;
 
 /* the loop's own state (ticks, scripted overruns, CB_JOINTS divisor) */
@@ -79,6 +89,9 @@ typedef struct {
     int joints_div;        /* CB_JOINTS every 10 ticks = 100 Hz */
     int32_t joints_seq;
     int record_golden;
+    int restart;   /* --restart: the first tick retires the plan's past compute faults */
+    int replay_ok; /* --restart: 1 once a step ran on every board's state and the attitude
+                      from the feet (-1: that step is the next): the timeline may replay */
 } loop_t;
 
 /* (33) as written (issue 18): a scripted task target carries its analytic velocity ṙ̄_F and is
@@ -180,6 +193,8 @@ static int parse_args(int argc, char **argv, args_t *a)
             a->record_golden = 1;
         } else if (!strcmp(argv[i], "--realtime")) {
             a->realtime = 1;
+        } else if (!strcmp(argv[i], "--restart")) {
+            a->restart = 1;
         } else if (!strcmp(argv[i], "--rt-cpu") && i + 1 < argc) {
             bad |= parse_int(argv[++i], 0, n_cpu > 0 ? n_cpu - 1 : 0, &a->rt_cpu);
         } else if (!strcmp(argv[i], "--rt-prio") && i + 1 < argc) {
@@ -189,10 +204,11 @@ static int parse_args(int argc, char **argv, args_t *a)
             break;
         }
     }
-    if (a->shm == NULL || bad || (a->record_golden && a->run_dir == NULL)) {
+    if (a->shm == NULL || bad || (a->record_golden && (a->run_dir == NULL || a->restart))) {
         fprintf(stderr,
                 "usage: cb_wbc_fw --shm /NAME [--scenario FILE] [--short] [--run-dir DIR "
-                "[--record-golden]] [--realtime [--rt-cpu 0..%ld] [--rt-prio 1..99]]\n",
+                "[--record-golden]] [--realtime [--rt-cpu 0..%ld] [--rt-prio 1..99]] "
+                "[--restart] (--record-golden: not with --restart)\n",
                 n_cpu > 0 ? n_cpu - 1 : 0);
         return 2;
     }
@@ -212,7 +228,10 @@ static int setup_board(const args_t *a, const cb_scenario_t *sc)
     if (a->run_dir != NULL) {
         char path[512];
         snprintf(path, sizeof path, "%s/faults_wbc.jsonl", a->run_dir);
-        g_fw.fault_fd = open(path, O_WRONLY | O_CREAT | O_TRUNC | O_APPEND | O_CLOEXEC, 0644);
+        /* a restarted WBC appends to its predecessor's lines (one write(2) each: a SIGKILL
+         * leaves no half line) */
+        g_fw.fault_fd = open(
+            path, O_WRONLY | O_CREAT | (a->restart ? 0 : O_TRUNC) | O_APPEND | O_CLOEXEC, 0644);
     }
     /* issue 11: the robot key (never printed), the boot nonce, the operator faults */
     char kpath[400];
@@ -294,7 +313,7 @@ static int setup_io(const args_t *a)
      * (deterministic, unlike the LCM log, which depends on the hub and logger). */
     if (a->run_dir != NULL) {
         char path[512];
-        snprintf(path, sizeof path, "%s/wbc.rec", a->run_dir);
+        snprintf(path, sizeof path, "%s/%s", a->run_dir, a->restart ? "wbc.2.rec" : "wbc.rec");
         if (cb_rec_start(&g_fw.rec, path) != CB_OK) {
             fprintf(stderr, "cb_wbc_fw: cannot write %s\n", path);
             return 2;
@@ -352,12 +371,74 @@ static int overrun_starting(loop_t *L, int64_t now_us)
     return ticks;
 }
 
+/* --restart, first tick: the plan's wbc_die is the death this WBC replaces (the plan holds
+ * only that one, cb_fault_plan.c check_restarts), and overruns that started before now
+ * happened to the WBC that died: neither is injected again. */
+static void retire_past_faults(loop_t *L, int64_t now_us)
+{
+    for (int i = 0; i < g_fw.plan.n; ++i) {
+        cb_fault_t *f = &g_fw.plan.f[i];
+        if (f->kind == CB_FAULT_WBC_DIE) {
+            f->t1_us = f->t0_us; /* an empty window: never active */
+        }
+        if (f->kind == CB_FAULT_WBC_OVERRUN && f->t0_us < now_us && i < 32) {
+            L->overrun_done |= 1u << i;
+        }
+    }
+    fprintf(stderr,
+            "cb_wbc_fw: t=%.4f s restarted: wbc_die retired, the operator timeline's past "
+            "commands replayed at the first command tick\n",
+            now_us * 1e-6);
+}
+
+/* --restart: 1 once the controller has run on a state from every board (the GCOMP / BALANCE
+ * checks read its support hull and CoM). */
+static int restart_state_known(const wbc_board_t *b)
+{
+    for (int j = 0; j < CB_N_JOINTS; ++j) {
+        if (b->joint[j].t_us < 0) {
+            return 0;
+        }
+    }
+    return b->out.status == CB_OK;
+}
+
+/* --restart: the base attitude (§II-D note 1: part of q) from the feet, flat on level ground
+ * under the boards' hold: world "up" in the base frame is the soles' normal, the mean of
+ * R_b(foot) e_z over both feet; roll and pitch from it, yaw 0 (the estimator's own
+ * convention, wbc_est.c). The first WBC starts from a still robot and an exact first
+ * accelerometer sample; a restarted one finds the robot standing on running hydraulics, whose
+ * accelerometer samples scatter by up to 1-2 m/s^2: one of them as the initial gravity
+ * direction put the attitude 2-3 degrees off (4-5 cm of CoM error, measured, decaying with the
+ * estimator's 1 s time constant). The estimator goes on from this attitude. */
+static void restart_attitude_from_feet(wbc_board_t *b)
+{
+    double up[3] = {0.0, 0.0, 0.0};
+    for (int sl = 0; sl < CB_N_SOLES; ++sl) {
+        const double *R = b->wbc.kin.R_b[cb_soles[sl].link];
+        for (int i = 0; i < 3; ++i) {
+            up[i] += R[3 * i + 2]; /* third column: the foot's z axis in the base frame */
+        }
+    }
+    const double roll = atan2(up[1], up[2]);
+    const double pitch = atan2(-up[0], hypot(up[1], up[2]));
+    const double cr = cos(0.5 * roll), sr = sin(0.5 * roll);
+    const double cp = cos(0.5 * pitch), sp = sin(0.5 * pitch);
+    const double q[4] = {cr * cp, sr * cp, cr * sp, -sr * sp};
+    wbc_set_attitude(&b->wbc, q); /* and the CoM-velocity filter from J ν */
+    fprintf(stderr, "cb_wbc_fw: restarted: base attitude from the feet: roll %.2f pitch %.2f deg\n",
+            roll * 57.29577951308232, pitch * 57.29577951308232);
+}
+
 /* One WBC tick. @return 0, or the exit code when the loop must end. */
 static int tick_once(cb_ls_t *ls, uint64_t tick, loop_t *L)
 {
     wbc_board_t *b = &g_fw.b;
     const int64_t now_us = ls->shm->t_us;
     int late = 0; /* the first tick after an overrun (--record-golden tick flag) */
+    if (L->restart && L->seq == 0) {
+        retire_past_faults(L, now_us);
+    }
     if (cb_fault_active(&g_fw.plan, CB_FAULT_WBC_DIE, -1, now_us) != NULL) {
         fprintf(stderr, "cb_wbc_fw: t=%.4f s scripted fault wbc_die: SIGKILL\n", now_us * 1e-6);
         kill(getpid(), SIGKILL);
@@ -372,9 +453,9 @@ static int tick_once(cb_ls_t *ls, uint64_t tick, loop_t *L)
     }
     cb_board_wbc_sensors_t sens;
     cb_board_wbc_sample(&sens);
-    wbc_board_sense(b, now_us, tick > 2 * CB_WBC_DIVISOR, &sens);
-    const int accepted0 = b->sm.n_accepted; /* --record-golden: commands of this tick */
-    if (L->seq > 0) {
+    wbc_board_sense(b, now_us, L->seq > 2, &sens); /* its own 3rd tick (also when restarted) */
+    const int accepted0 = b->sm.n_accepted;        /* --record-golden: commands of this tick */
+    if (L->seq > 0 && (!L->restart || L->replay_ok > 0)) {
         wbc_fw_commands(now_us);
     }
     wbc_board_prepare(b, now_us);
@@ -388,6 +469,12 @@ static int tick_once(cb_ls_t *ls, uint64_t tick, loop_t *L)
     wbc_board_control(b, now_us);
     const int64_t step_ns = wbc_fw_mono_ns() - t_step0;
     wbc_fw_timing_add(&g_fw.t_step, step_ns);
+    if (L->restart && !L->replay_ok && restart_state_known(b)) {
+        restart_attitude_from_feet(b); /* the next step runs on it, then the replay */
+        L->replay_ok = -1;
+    } else if (L->replay_ok < 0) {
+        L->replay_ok = 1;
+    }
     if (L->record_golden) {
         const int actuate = wbc_board_actuating(b);
         const cm_wbc_tick_t gt = {
@@ -515,6 +602,7 @@ int main(int argc, char **argv)
     memset(&L, 0, sizeof L);
     L.joints_div = 10;
     L.record_golden = a.record_golden;
+    L.restart = a.restart;
     const char *jd = getenv("CB_JOINTS_DIVISOR");
     if (jd != NULL && *jd) {
         char *end = NULL;

@@ -1269,6 +1269,13 @@ cb_status_t wbc_set_orient_task(wbc_t *self, int t, const wbc_orient_task_cmd_t 
     return CB_OK;
 }
 
+void wbc_set_attitude(wbc_t *self, const double q_wb[4])
+{
+    static const double w0[3] = {0.0, 0.0, 0.0};
+    wbc_est_set(&self->est, q_wb, w0);
+    self->com_prev_valid = 0; /* the next step seeds the CoM velocity from J ν */
+}
+
 int wbc_link_orientation_w(const wbc_t *self, int link, double R[9])
 {
     if (self == NULL || R == NULL || link < 0 || link >= CB_N_LINKS || !self->R_wb_valid) {

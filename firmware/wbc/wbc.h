@@ -327,4 +327,10 @@ cb_status_t wbc_set_orient_task(wbc_t *self, int t, const wbc_orient_task_cmd_t 
  */
 int wbc_link_orientation_w(const wbc_t *self, int link, double R[9]);
 
+/** Issue 21, a restarted WBC taking the robot back: the base attitude (§II-D note 1) set in the
+ *  estimator (wbc_est_set, bias kept) and the CoM-velocity filter restarted from J ν at the
+ *  next step, so the attitude's jump is not taken for a CoM motion (its (29) D term would
+ *  push). q_wb is normalised. */
+void wbc_set_attitude(wbc_t *self, const double q_wb[4]);
+
 #endif /* WBC_H */

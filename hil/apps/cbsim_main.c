@@ -322,6 +322,40 @@ static void lcm_publish_truth(const cbsim_truth_t *t, int n_push_slots, int32_t 
     tlm_push(&s_tlm, TLM_TRUTH, &m);
 }
 
+/* ---- a restarted WBC (issue 21: wbc_die with restart_after_s) ------------------------------
+ * When the WBC of a plan's restart is due, the emulator says so on stdout ("rejoin_wait
+ * {json}": tools/hil/run.py starts the new cb_wbc_fw), holds the lockstep until it has
+ * attached (cb_ls_accept_rejoin: simulated time does not move, so the run stays repeatable
+ * whatever the new process's start-up costs), then reports "rejoined {json}". */
+static int64_t wbc_restart_us(const cb_fault_plan_t *plan)
+{
+    for (int i = 0; i < plan->n; ++i) {
+        const cb_fault_t *f = &plan->f[i];
+        if (f->kind == CB_FAULT_WBC_DIE && f->p[0] > 0.0) {
+            return f->t0_us + (int64_t)llround(f->p[0] * 1e6);
+        }
+    }
+    return -1;
+}
+
+static cb_status_t wbc_rejoin(cb_ls_t *ls, int64_t t_us, int timeout_ms)
+{
+    printf("rejoin_wait {\"t_s\": %.6f, \"target\": \"wbc firmware\"}\n", t_us * 1e-6);
+    fflush(stdout);
+    const cb_status_t st = cb_ls_accept_rejoin(ls, CB_LS_ROLE_WBC, timeout_ms);
+    if (st != CB_OK) {
+        fprintf(stderr, "cbsim: t=%.4f s the restarted WBC did not attach: %s\n", t_us * 1e-6,
+                ls->shm->fault);
+        return st;
+    }
+    printf("rejoined {\"t_s\": %.6f, \"target\": \"wbc firmware\", \"pid\": %d}\n", t_us * 1e-6,
+           (int)ls->shm->pid[CB_LS_ROLE_WBC]);
+    fflush(stdout);
+    fprintf(stderr, "cbsim: t=%.4f s a restarted wbc firmware (pid %d) joined the run\n",
+            t_us * 1e-6, (int)ls->shm->pid[CB_LS_ROLE_WBC]);
+    return CB_OK;
+}
+
 /* ---- faults the emulator detects (issue 11): a dead firmware peer --------------------------
  * One line "fault {json}" on stdout (tools/hil/run.py collects them into summary.json) and one
  * CB_FAULT message. */
@@ -504,6 +538,8 @@ int main(int argc, char **argv)
     }
     cb_ls_watch_peers(&ls, (1 << CB_LS_ROLE_JOINT) | (1 << CB_LS_ROLE_WBC));
     int joint_dead = 0, wbc_dead = 0;
+    const int64_t restart_us = wbc_restart_us(&plan); /* issue 21: -1, or a WBC comes back */
+    int restarted = 0;
     uint64_t wbc_ticks = 0; /* WBC ticks acknowledged (= records its flight recorder got) */
 
     static cbsim_sensors_t sens;
@@ -584,7 +620,17 @@ int main(int argc, char **argv)
             act.valve_current_A[j] = joint_dead ? 0.0 : ls.shm->valve_current_A[j];
             act.tau_Nm[j] = joint_dead ? 0.0 : ls.shm->tau_ideal_Nm[j];
         }
-        /* 3. WBC every CB_WBC_DIVISOR ticks, overlapped with the physics step */
+        /* 3. WBC every CB_WBC_DIVISOR ticks, overlapped with the physics step; a dead WBC's
+         * restart (issue 21) is taken in at the first WBC tick from its time on */
+        if (wbc_dead && !restarted && restart_us >= 0 && t_k_us >= restart_us &&
+            (k % CB_WBC_DIVISOR) == 0) {
+            if (wbc_rejoin(&ls, t_k_us, peer_timeout_ms) != CB_OK) {
+                rc = 3;
+                break;
+            }
+            wbc_dead = 0;
+            restarted = 1;
+        }
         const int wbc_tick = !wbc_dead && (k % CB_WBC_DIVISOR) == 0;
         if (wbc_tick && cb_ls_go(&ls, CB_LS_ROLE_WBC, k) != CB_OK) {
             rc = 3;

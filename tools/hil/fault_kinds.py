@@ -113,4 +113,18 @@ def validate(faults, where="faults", joints=None):
         if tkey is not None and tkey not in e:
             raise ValueError(f"{w}: '{tkey}' missing")
         out.append(full)
+    dies = [i for i, e in enumerate(out) if e["kind"] == "wbc_die"]
+    restart = [i for i in dies if out[i]["restart_after_s"] > 0]
+    if restart and len(dies) > 1:  # cb_fault_plan.c check_restarts
+        raise ValueError(f"{where}[{restart[0]}] (wbc_die): 'restart_after_s' needs it to be the "
+                         f"only wbc_die ({len(dies)} found)")
     return out
+
+
+def wbc_restart_s(faults):
+    """The simulated time a restarted WBC takes the robot back (wbc_die's t_s +
+    restart_after_s, issue 21), or None."""
+    for e in faults or []:
+        if e.get("kind") == "wbc_die" and e.get("restart_after_s", 0) > 0:
+            return float(e["t_s"]) + float(e["restart_after_s"])
+    return None

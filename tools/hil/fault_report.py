@@ -34,7 +34,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 SUPPLY_NOMINAL_MPA = 21.0
 SUPPLY_LOW_MPA = 18.0  # WBC_BOARD_SUPPLY_LOW_PA (firmware/wbc_board/wbc_board.h)
 TARGET_KEYS = ("bus", "joint", "axis")
-NOT_DETECTIONS = ("board_recovered", "supply_ok")
+NOT_DETECTIONS = ("board_recovered", "supply_ok", "cmd_restored")
 CAN_KINDS = ("can_loss", "can_corrupt", "can_duplicate", "can_reorder", "can_delay", "bus_off")
 SENSOR_BOARD_KINDS = ("encoder_stuck", "encoder_spike", "loadcell_saturate", "loadcell_offset",
                       "loadcell_nan", "valve_null_shift", "valve_stuck", "leakage")
@@ -55,6 +55,10 @@ COMPATIBLE = {
     "wbc_step_failed": ("imu_dropout", "accel_saturate", "gyro_bias", "encoder_spike",
                         "loadcell_nan"),
     "imu_fault": ("imu_dropout", "gyro_bias", "accel_saturate"),
+    # issue 21: a board's own 3 ms command watchdog (cb_joint_fw, faults_joint.jsonl)
+    "cmd_timeout": ("wbc_die", "wbc_overrun", "board_silent", "board_dead", "board_babble",
+                    "supply_drop") + CAN_KINDS,
+    "cmd_restored": ("wbc_die", "wbc_overrun", "board_silent", "board_babble") + CAN_KINDS,
 }
 PEER_OF = {"wbc_die": "wbc firmware", "joint_fw_die": "joint firmware"}
 

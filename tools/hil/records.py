@@ -7,6 +7,10 @@ order. Written by firmware/telemetry/cb_recorder.c in cb_wbc_fw. A run killed mi
 a cut last record: it is not a record (dropped, never an error); records lost from the writer's
 ring are counted by fault_report.records_lost.
 
+A restarted WBC (issue 21: a scenario's wbc_die with restart_after_s) writes its own record
+beside the first one's, wbc.2.rec (the first one's may end in a cut record): a run's record is
+wbc.rec followed by wbc.2.rec, wbc.3.rec, ... in that order, each read as above.
+
 Users: cbtools.hil.metrics.load_recorder (CB_WBC as a cblog.Channel, lenient), rec_diff.py
 (strict: every record a known CB type), replay.py (strict), fault_report.py (count only).
 """
@@ -18,11 +22,22 @@ def rec_path(path):
     return os.path.join(path, "wbc.rec") if os.path.isdir(path) else path
 
 
-def payloads(path):
-    """The complete records' payloads (bytes), in file order; [] if the file is missing."""
+def rec_files(path):
+    """wbc.rec and the records of restarted WBCs beside it (wbc.2.rec, ...), in run order; only
+    those that exist."""
     path = rec_path(path)
-    if not os.path.exists(path):
-        return []
+    out = [path] if os.path.exists(path) else []
+    if os.path.basename(path) == "wbc.rec":
+        d = os.path.dirname(path)
+        for k in range(2, 100):
+            p = os.path.join(d, f"wbc.{k}.rec")
+            if not os.path.exists(p):
+                break
+            out.append(p)
+    return out
+
+
+def _file_payloads(path):
     with open(path, "rb") as f:
         data = f.read()
     out, i = [], 0
@@ -33,6 +48,12 @@ def payloads(path):
         out.append(data[i + 4:i + 4 + n])
         i += 4 + n
     return out
+
+
+def payloads(path):
+    """The complete records' payloads (bytes), in run order (wbc.rec, then the restarted WBCs'
+    wbc.2.rec, ...); [] if there is no record."""
+    return [p for f in rec_files(path) for p in _file_payloads(f)]
 
 
 def count(path):

@@ -194,6 +194,17 @@ JOINT_FW = "joint firmware (cb_joint_fw)"
 WBC_FW = "wbc firmware (cb_wbc_fw)"
 #: scripted deaths (fault kind -> the part that dies)
 SCRIPTED_DEATHS = {"wbc_die": WBC_FW, "joint_fw_die": JOINT_FW}
+#: issue 21: the WBC that replaces a dead one (wbc_die with restart_after_s); its log is
+#: cb_wbc_fw_2.log, its flight record wbc.2.rec
+WBC_FW2 = "restarted wbc firmware (cb_wbc_fw_2)"
+
+
+def _restart_wbc(su, wbc_argv, env, line, result):
+    """The emulator holds the lockstep for a new WBC ("rejoin_wait {json}", a scenario's
+    wbc_die with restart_after_s): start it, supervised like the first one."""
+    result["wbc_restart"] = {"wait": json.loads(line[len("rejoin_wait "):])}
+    p = su.start(WBC_FW2, [a for a in wbc_argv if a != "--record-golden"] + ["--restart"], env=env)
+    result["wbc_restart"]["pids"] = [q.pid for n, q, *_ in su.parts if n == WBC_FW] + [p.pid]
 
 
 def _emulator_events(sim, su):
@@ -254,7 +265,8 @@ def cpu_split(run_dir, done_line):
     m = re.search(r"cpu_s=([\d.]+)", done_line)
     if m:
         out["emulator"] = float(m.group(1))
-    for key, log in (("joint_fw", "cb_joint_fw.log"), ("wbc_fw", "cb_wbc_fw.log")):
+    for key, log in (("joint_fw", "cb_joint_fw.log"), ("wbc_fw", "cb_wbc_fw.log"),
+                     ("wbc_fw_2", "cb_wbc_fw_2.log")):
         try:
             m = re.search(r"cpu_s=([\d.]+)", open(os.path.join(run_dir, log)).read())
         except OSError:
@@ -505,7 +517,8 @@ def run(args):
                 wbc_rec += ["--rt-cpu", str(args.rt_cpu)]
             if args.rt_prio is not None:
                 wbc_rec += ["--rt-prio", str(args.rt_prio)]
-        su.start(WBC_FW, [os.path.join(BIN, "cb_wbc_fw")] + common + wbc_rec, env=env)
+        wbc_argv = [os.path.join(BIN, "cb_wbc_fw")] + common + wbc_rec
+        su.start(WBC_FW, wbc_argv, env=env)
         for f in s.get("faults", []):
             if f.get("kind") in SCRIPTED_DEATHS:
                 su.expect_death(SCRIPTED_DEATHS[f["kind"]])
@@ -531,6 +544,10 @@ def run(args):
             line = raw.decode(errors="replace").rstrip()
             if line.startswith("fault {"):
                 emu_faults.append(json.loads(line[len("fault "):]))
+            elif line.startswith("rejoin_wait {"):
+                _restart_wbc(su, wbc_argv, env, line, result)
+            elif line.startswith("rejoined {"):
+                result["wbc_restart"]["rejoined"] = json.loads(line[len("rejoined "):])
             m = PROGRESS.match(line)
             if m:
                 t, rtf = float(m.group(1)), float(m.group(2))
@@ -566,7 +583,7 @@ def run(args):
             # say which part failed: the emulator names a dead peer on stderr
             err = open(os.path.join(run_dir, "emulator.log")).read().strip()
             raise sup.PartFailed("emulator", rc, err.splitlines()[-1] if err else "emulator.log")
-        for part in (JOINT_FW, WBC_FW):
+        for part in (JOINT_FW, WBC_FW) + ((WBC_FW2,) if "wbc_restart" in result else ()):
             su.mark_done(part)
             if su.wait(part, timeout=5) not in (0,) and not su.died_as_scripted(part):
                 raise sup.PartFailed(part, "non-zero exit", "see its log in the run folder")

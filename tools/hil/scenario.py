@@ -108,6 +108,11 @@ def validate(s, path="<scenario>"):
     _validate_pass(s["pass"], f"{path}: pass")
     if "faults" in s:
         _validate_faults(s["faults"], f"{path}: faults")
+        t_back = _faults.wbc_restart_s(s["faults"])
+        if t_back is not None and t_back >= dur:
+            raise ScenarioError(f"{path}: faults: the WBC restarts at {t_back:g} s (wbc_die t_s + "
+                                f"restart_after_s), not before the end of the run "
+                                f"(duration_s {dur:g})")
     return s
 
 

@@ -52,7 +52,7 @@ static const cb_fault_kind_info_t s_kinds[CB_FAULT_N_KINDS] = {
     [CB_FAULT_VALVE_STUCK] = {"valve_stuck", L_HYD, T_JNT, 0, {0}, {0}, {0}, {0}},
     [CB_FAULT_LEAKAGE] = {"leakage", L_HYD, T_JNT, 1, {"leak_scale"}, {10}, {0}, {1e4}},
     [CB_FAULT_WBC_OVERRUN] = {"wbc_overrun", L_CPU, T_NO, 1, {"ticks"}, {1}, {1}, {1000}},
-    [CB_FAULT_WBC_DIE] = {"wbc_die", L_CPU, T_NO, 0, {0}, {0}, {0}, {0}},
+    [CB_FAULT_WBC_DIE] = {"wbc_die", L_CPU, T_NO, 1, {"restart_after_s"}, {0}, {0}, {600}},
     [CB_FAULT_JOINT_FW_DIE] = {"joint_fw_die", L_CPU, T_NO, 0, {0}, {0}, {0}, {0}},
     [CB_FAULT_BOARD_DEAD] = {"board_dead", L_CPU, T_JNT, 0, {0}, {0}, {0}, {0}},
     [CB_FAULT_CMD_FLOOD] = {"cmd_flood", L_OPR, T_NO, 1, {"rate_hz"}, {10000}, {1}, {1e5}},
@@ -220,6 +220,26 @@ static cb_status_t parse_one(const cJSON *e, int idx, uint32_t seed, cb_fault_t 
     return CB_OK;
 }
 
+/* A restarted WBC (wbc_die with restart_after_s > 0, issue 21) takes the robot back once: such
+ * an entry must be the plan's only wbc_die (a second death would need a second restart). */
+static cb_status_t check_restarts(const cb_fault_plan_t *p, char *err, int err_len)
+{
+    int n_die = 0, restart = -1;
+    for (int i = 0; i < p->n; ++i) {
+        if (p->f[i].kind == CB_FAULT_WBC_DIE) {
+            n_die++;
+            restart = (restart < 0 && p->f[i].p[0] > 0.0) ? i : restart;
+        }
+    }
+    if (restart >= 0 && n_die > 1) {
+        say(err, err_len,
+            "faults[%d] (wbc_die): 'restart_after_s' needs it to be the only wbc_die (%d found)",
+            restart, n_die);
+        return CB_ERR_ARG;
+    }
+    return CB_OK;
+}
+
 cb_status_t cb_fault_plan_from_scenario(cb_fault_plan_t *plan, const cb_scenario_t *sc, char *err,
                                         int err_len)
 {
@@ -249,6 +269,9 @@ cb_status_t cb_fault_plan_from_scenario(cb_fault_plan_t *plan, const cb_scenario
         }
         st = parse_one(e, idx++, seed, &tmp.f[tmp.n], err, err_len);
         tmp.n += st == CB_OK;
+    }
+    if (st == CB_OK) {
+        st = check_restarts(&tmp, err, err_len);
     }
     if (st == CB_OK) {
         *plan = tmp;

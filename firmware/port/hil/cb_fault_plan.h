@@ -64,7 +64,8 @@ typedef enum {
     CB_FAULT_LEAKAGE,          /**< internal (cross-piston) leakage x leak_scale */
     /* compute */
     CB_FAULT_WBC_OVERRUN,  /**< the WBC tick finishes `ticks` ticks late, once */
-    CB_FAULT_WBC_DIE,      /**< the WBC process dies (SIGKILL) at t_s */
+    CB_FAULT_WBC_DIE,      /**< the WBC process dies (SIGKILL) at t_s; restart_after_s > 0:
+                                a new WBC takes the robot back that long after (issue 21) */
     CB_FAULT_JOINT_FW_DIE, /**< the joint-board process dies (SIGKILL) at t_s */
     CB_FAULT_BOARD_DEAD,   /**< one board stops: no frames, valve current 0 */
     /* operator (the WBC's scripted command path) */

@@ -221,7 +221,11 @@ cb_status_t cb_ls_attach(cb_ls_t *ls, const char *name, cb_ls_role_t role, int t
                 snprintf(ls->name, sizeof ls->name, "%s", name);
                 s->pid[role] = (int32_t)getpid(); /* before the attached bit: the emulator
                                                      watches this pid */
-                __atomic_or_fetch(&s->attached, 1 << role, __ATOMIC_ACQ_REL);
+                const int32_t was = __atomic_fetch_or(&s->attached, 1 << role, __ATOMIC_ACQ_REL);
+                if (was & (1 << role)) { /* a new peer in that role (issue 21: a restarted
+                                            WBC): the emulator takes it in between ticks */
+                    __atomic_or_fetch(&s->rejoin, 1 << role, __ATOMIC_ACQ_REL);
+                }
                 return CB_OK;
             }
             munmap(p, sizeof *s);
@@ -325,8 +329,12 @@ static void *watcher_main(void *arg)
             }
             return NULL;
         }
-        if (pfd[0].revents) {
-            return NULL; /* cb_ls_close */
+        if (pfd[0].revents) { /* 'q': cb_ls_close; 'r': a rejoined peer, poll its pidfd */
+            char c = 'q';
+            if (read(ls->wake_fd[0], &c, 1) != 1 || c != 'r') {
+                return NULL;
+            }
+            continue;
         }
         for (int i = 1; i < n; ++i) {
             if (pfd[i].revents & (POLLIN | POLLHUP | POLLERR)) {
@@ -409,6 +417,53 @@ int cb_ls_is_dead(const cb_ls_t *ls, cb_ls_role_t role)
 {
     return ls != NULL && ls->shm != NULL && role >= 0 && role < CB_LS_N_ROLES &&
            (ls->shm->dead & (1 << role)) != 0;
+}
+
+cb_status_t cb_ls_accept_rejoin(cb_ls_t *ls, cb_ls_role_t role, int timeout_ms)
+{
+    if (ls == NULL || ls->shm == NULL || role < 0 || role >= CB_LS_N_ROLES ||
+        !(ls->shm->dead & (1 << role))) {
+        return CB_ERR_ARG;
+    }
+    cb_ls_shm_t *s = ls->shm;
+    for (int waited = 0; !(__atomic_load_n(&s->rejoin, __ATOMIC_ACQUIRE) & (1 << role)); ++waited) {
+        if (s->stop) {
+            return CB_ERR_STATE;
+        }
+        if (waited >= timeout_ms) {
+            char msg[128];
+            snprintf(msg, sizeof msg, "no new %s attached within %d ms (rejoin)",
+                     cb_ls_role_name(role), timeout_ms);
+            set_fault(s, msg);
+            return CB_ERR_TIMEOUT;
+        }
+        usleep(1000);
+    }
+    /* the dead peer's leftovers: the watcher's wake-up post, an ack it gave before dying */
+    while (sem_trywait(&s->go[role]) == 0) {
+    }
+    while (sem_trywait(&s->done[role]) == 0) {
+    }
+    /* the old pidfd left the watcher's poll set when it fired (exited = 1) */
+    if (ls->pidfd[role] >= 0) {
+        close(ls->pidfd[role]);
+        ls->pidfd[role] = -1;
+    }
+    __atomic_store_n(&ls->exited[role], 0, __ATOMIC_RELEASE);
+    s->dead_t_us[role] = -1;
+    __atomic_and_fetch(&s->rejoin, ~(1 << role), __ATOMIC_ACQ_REL);
+    __atomic_and_fetch(&s->dead, ~(1 << role), __ATOMIC_ACQ_REL);
+    s->n_rejoined[role]++;
+    const int was_on = ls->watcher_on;
+    cb_ls_watch_peers(ls, 1 << role); /* a pidfd on the new pid (s->pid, written at attach) */
+    if (was_on && ls->pidfd[role] >= 0) {
+        const char c = 'r';
+        if (write(ls->wake_fd[1], &c, 1) != 1) { /* cannot wake it: poll /proc instead */
+            close(ls->pidfd[role]);
+            ls->pidfd[role] = -1;
+        }
+    }
+    return CB_OK;
 }
 
 cb_status_t cb_ls_go(cb_ls_t *ls, cb_ls_role_t role, uint64_t tick)

@@ -25,6 +25,12 @@
  * without it, so the survivors' response to the death can be seen. Without pidfd_open (kernels
  * < 5.3) the wait checks /proc/<pid>/stat every CB_LS_DEAD_POLL_US instead. A peer that lives
  * but does not answer is still a timeout (hung).
+ *
+ * Rejoin (issue 21, a restarted WBC): a peer that attaches in a role that has already attached
+ * writes its pid and sets that role's `rejoin` bit. The emulator takes it in where it chooses
+ * (cb_ls_accept_rejoin, between two ticks): only a role marked dead; the role's semaphores are
+ * drained (the watcher's wake-up post, a stale ack), its pidfd moved to the new pid, `dead` and
+ * `exited` cleared, and the next cb_ls_go hands the new peer its first tick.
  */
 #ifndef CB_LOCKSTEP_H
 #define CB_LOCKSTEP_H
@@ -38,7 +44,7 @@
 #include "cb_status.h"
 
 #define CB_LS_MAGIC 0x43424c53u /* "CBLS" */
-#define CB_LS_VERSION 3u        /* 2: supply_Pa, peer pids and deaths; 3: sole F/T sensors */
+#define CB_LS_VERSION 4u /* 2: supply_Pa, peer pids and deaths; 3: sole F/T sensors; 4: rejoin */
 
 typedef enum { CB_LS_ROLE_JOINT = 0, CB_LS_ROLE_WBC = 1, CB_LS_N_ROLES = 2 } cb_ls_role_t;
 
@@ -81,6 +87,8 @@ typedef struct {
     volatile int32_t pid[CB_LS_N_ROLES]; /**< written by each peer before it attaches */
     volatile int32_t dead;               /**< bit per role: the emulator saw it exit */
     int64_t dead_t_us[CB_LS_N_ROLES];    /**< simulated time the death was noticed, -1 */
+    volatile int32_t rejoin; /**< bit per role: a new peer attached in that role (issue 21) */
+    int32_t n_rejoined[CB_LS_N_ROLES]; /**< rejoins the emulator accepted */
     /* emulator -> WBC: the 6-axis force/torque sensor in each foot (0 right, 1 left), sampled
      * with the other sensors of the tick: force on the foot from the ground and moment about
      * the sole's bottom centre, both in the foot-link frame (N, N m). Read only by the
@@ -132,6 +140,10 @@ cb_status_t cb_ls_watch_peers(cb_ls_t *ls, int role_mask);
 int cb_ls_peer_exited(cb_ls_t *ls, cb_ls_role_t role);
 /** 1 if `role` has been marked dead in the segment. */
 int cb_ls_is_dead(const cb_ls_t *ls, cb_ls_role_t role);
+/** Emulator, between ticks: take in the new peer of the dead `role` (see "Rejoin" above),
+ *  waiting up to timeout_ms for it to attach. CB_OK; CB_ERR_ARG if the role is not dead;
+ *  CB_ERR_TIMEOUT (shm->fault says so) or CB_ERR_STATE (the run was stopped). */
+cb_status_t cb_ls_accept_rejoin(cb_ls_t *ls, cb_ls_role_t role, int timeout_ms);
 
 /** Emulator: hand tick `tick` to `role`. */
 cb_status_t cb_ls_go(cb_ls_t *ls, cb_ls_role_t role, uint64_t tick);
