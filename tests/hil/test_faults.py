@@ -222,6 +222,57 @@ def test_wbc_dies_during_push_back_first_push(tmp_path):
     assert not fell and v <= 0.5, (v, drop, dxy)  # measured: no fall, 0.22 m/s
 
 
+def test_wbc_restart_takes_the_robot_back(tmp_path):
+    """Issue 21: the WBC dies at 1.5 s (the boards hold on their own, their 3 ms watchdog), a
+    new one is started 1.0 s later (wbc_die restart_after_s) and takes the robot back from the
+    hold without a torque step; push_back's 120 N chest push follows at 3.5 s. Judged on the
+    truth. Without the restarted WBC's attitude from the feet its first torques stepped by up to
+    118 N m and the CoM went 4.6 cm off before the push (docs/faults.md)."""
+    p, d, s = run(tmp_path, "fault_wbc_restart", *LEAN)
+    assert p.returncode == 0 and s["pass"], p.stdout + p.stderr
+    assert "died (exit -9), as the scenario scripts" in p.stdout + p.stderr
+    t_die, t_back = 1.5, 2.5
+    assert s["wbc_restart"]["rejoined"]["t_s"] == t_back, s.get("wbc_restart")
+    # (a) every board's own watchdog fires within 3 ms of the death, into its hold ...
+    lost = detections(s, "cmd_timeout")
+    assert len(lost) == 34 and {e["reaction"] for e in lost} == {"hold"}, lost
+    assert all(e["injected"] == 0 and 0.0 < e["latency_ms"] <= 3.0 for e in lost), lost
+    # ... and the restarted WBC clears every one of them within 20 ms of its start
+    back = detections(s, "cmd_restored")
+    assert len(back) == 34 and all(t_back < e["t_s"] <= t_back + 0.02 for e in back), back
+    tr = truth(d)
+    assert tr["fallen"][:, 0].max() == 0 and tr["t"][-1] >= 5.5 - 0.002
+    # (b) no torque step at the takeover: the applied torques (truth) in the 0.2 s after the
+    # restart stay within 20 N m of the hold's just before (measured 7.3 N m) and change from
+    # one 1 ms row to the next by no more than in steady balance (1.7 vs 2.3 N m measured)
+    t = tr["t"]
+    tau = tr["tau_Nm"]
+    ib = np.searchsorted(t, t_back - 0.001)
+    m = (t >= t_back) & (t < t_back + 0.2)
+    step = np.abs(tau[m] - tau[ib]).max()
+    steady = np.abs(np.diff(tau[(t >= 1.0) & (t < t_die)], axis=0)).max()
+    jump = np.abs(np.diff(tau[(t >= t_back - 0.001) & (t < t_back + 0.05)], axis=0)).max()
+    assert step < 20.0 and jump < 1.5 * steady, (step, jump, steady)
+    assert np.all(np.count_nonzero(tr["valve_current_A"][t >= t_back + 0.02], axis=1) == 34)
+    # the CoM stays on (and after the push comes back to) where the first WBC balanced it
+    i0 = np.searchsorted(t, t_die)
+    dxy = np.linalg.norm(tr["com_w"][:, :2] - tr["com_w"][i0, :2], axis=1)
+    assert dxy[(t >= t_back) & (t < 3.5)].max() < 0.02, dxy[(t >= t_back) & (t < 3.5)].max()
+    assert dxy[t >= 3.5].max() > 0.03  # the push reached the robot (measured 5.2 cm)
+    assert dxy[t >= 5.3].max() < 0.02, dxy[t >= 5.3].max()  # measured 0.5 cm at 5.5 s
+    # the restarted WBC balances (its own record, wbc.2.rec, after wbc.rec: records.py)
+    from cbtools.hil import rec_diff
+    rec = rec_diff.read_rec(str(d))
+    after = rec["t_us"] >= (t_back + 0.01) * 1e6
+    assert after.sum() > 2900 and np.all(rec["mode"][after] == 4)
+    # nothing left behind: both WBC processes are gone, and the run's shared memory too
+    for pid in s["wbc_restart"]["pids"]:
+        assert not os.path.exists(f"/proc/{pid}"), pid
+    ns = s["can_namespace"]
+    assert not [f for f in os.listdir("/dev/shm")
+                if ns in f or f == "cb_hil_" + ns.split("-")[0][1:]], ns
+
+
 def test_damping_criterion_fails_with_the_wbc_alive(push_back_run):
     """The criterion above is not vacuous: on the fault-free run, in the same window after the
     push, the balancing WBC's torques do not simply oppose the joint velocities."""

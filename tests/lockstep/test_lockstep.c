@@ -146,6 +146,60 @@ static void test_watched_dead_peer_is_noticed_at_once(void **state)
     cb_ls_close(&ls);
 }
 
+/* Issue 21: a new peer takes a dead one's role (a restarted WBC). The emulator takes it in
+ * between ticks (cb_ls_accept_rejoin): dead bit cleared, ticks go on from where they were, the
+ * new peer's data crosses the wiring, and the watcher follows the new pid (its death is
+ * noticed at once too). Without a new peer the accept times out naming the role. */
+static void test_dead_peer_rejoins(void **state)
+{
+    (void)state;
+    cb_ls_t ls;
+    assert_int_equal(cb_ls_create(&ls, s_name), CB_OK);
+    pid_t pid = fork();
+    if (pid == 0) {
+        peer(10, -1, 2);
+    }
+    assert_int_equal(cb_ls_wait_attached(&ls, 1 << CB_LS_ROLE_JOINT, 2000), CB_OK);
+    assert_int_equal(cb_ls_watch_peers(&ls, 1 << CB_LS_ROLE_JOINT), CB_OK);
+    assert_int_equal(cb_ls_accept_rejoin(&ls, CB_LS_ROLE_JOINT, 10), CB_ERR_ARG); /* alive */
+    cb_status_t st = CB_OK;
+    uint64_t k = 0;
+    for (; k < 10 && st == CB_OK; ++k) {
+        cb_ls_go(&ls, CB_LS_ROLE_JOINT, k);
+        st = cb_ls_wait_done(&ls, CB_LS_ROLE_JOINT, k, 5000);
+    }
+    assert_int_equal(st, CB_ERR_FAULT);
+    waitpid(pid, NULL, 0);
+    assert_int_equal(cb_ls_accept_rejoin(&ls, CB_LS_ROLE_JOINT, 50), CB_ERR_TIMEOUT);
+    assert_non_null(strstr(ls.shm->fault, "no new joint firmware attached within 50 ms"));
+    ls.shm->fault[0] = '\0';
+    pid_t pid2 = fork();
+    if (pid2 == 0) {
+        peer(10, -1, 4); /* answers 4 ticks, then dies too */
+    }
+    assert_int_equal(cb_ls_accept_rejoin(&ls, CB_LS_ROLE_JOINT, 5000), CB_OK);
+    assert_false(cb_ls_is_dead(&ls, CB_LS_ROLE_JOINT));
+    assert_int_equal(ls.shm->pid[CB_LS_ROLE_JOINT], (int32_t)pid2);
+    assert_int_equal(ls.shm->n_rejoined[CB_LS_ROLE_JOINT], 1);
+    assert_int_equal(ls.shm->rejoin, 0);
+    assert_int_equal(ls.shm->dead_t_us[CB_LS_ROLE_JOINT], -1);
+    const uint64_t k0 = k;
+    for (st = CB_OK; k < k0 + 10 && st == CB_OK; ++k) {
+        cb_ls_go(&ls, CB_LS_ROLE_JOINT, k);
+        st = cb_ls_wait_done(&ls, CB_LS_ROLE_JOINT, k, 5000);
+        if (st == CB_OK) {
+            assert_true(ls.shm->valve_current_A[0] == (double)k); /* the new peer's answer */
+        }
+    }
+    assert_int_equal(st, CB_ERR_FAULT); /* its death noticed through the new pidfd */
+    assert_int_equal(k, k0 + 5);
+    assert_true(cb_ls_is_dead(&ls, CB_LS_ROLE_JOINT));
+    assert_int_equal(ls.shm->dead_t_us[CB_LS_ROLE_JOINT], (int64_t)(k0 + 4) * CB_JOINT_PERIOD_US);
+    assert_string_equal(ls.shm->fault, "");
+    waitpid(pid2, NULL, 0);
+    cb_ls_close(&ls);
+}
+
 /* A watched peer that lives but stops answering is still a timeout (hung, not dead). */
 static void test_watched_hung_peer_times_out(void **state)
 {
@@ -210,6 +264,7 @@ int main(void)
         cmocka_unit_test_setup(test_stop_wakes_waiting_peer, setup),
         cmocka_unit_test_setup(test_watched_dead_peer_is_noticed_at_once, setup),
         cmocka_unit_test_setup(test_watched_hung_peer_times_out, setup),
+        cmocka_unit_test_setup(test_dead_peer_rejoins, setup),
         cmocka_unit_test(test_attach_missing_segment_times_out),
     };
     return cmocka_run_group_tests_name("lockstep", tests, NULL, NULL);

@@ -60,6 +60,11 @@ BAD = [
     ["can_loss"],
     {"kind": "can_loss"},
     [{"kind": "wbc_die", "t_s": 1}] * 33,
+    [{"kind": "wbc_die", "t_s": 1, "restart_after_s": -1}],
+    [{"kind": "wbc_die", "t_s": 1, "restart_after_s": "1"}],
+    [{"kind": "wbc_die", "t_s": 1, "restart_after_s": 601}],
+    # issue 21: a restarted WBC takes the robot back once: its wbc_die must be the only one
+    [{"kind": "wbc_die", "t_s": 1}, {"kind": "wbc_die", "t_s": 2, "restart_after_s": 1}],
 ]
 
 
@@ -94,4 +99,13 @@ def test_scenario_validation_names_the_bad_fault():
                        match=r"faults\[1\] \(loadcell_offset\): 'offset_N' = 1e\+09 outside"):
         scenario.validate(s, "push_back")
     s["faults"] = s["faults"][:1]
+    scenario.validate(s, "push_back")
+
+
+def test_scenario_restart_must_fall_inside_the_run():
+    s = json.loads(json.dumps(scenario.load("push_back")))
+    s["faults"] = [{"kind": "wbc_die", "t_s": 5.0, "restart_after_s": 9.0}]
+    with pytest.raises(scenario.ScenarioError, match=r"the WBC restarts at 14 s .*duration_s 14"):
+        scenario.validate(s, "push_back")
+    s["faults"][0]["restart_after_s"] = 1.0
     scenario.validate(s, "push_back")
