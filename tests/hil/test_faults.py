@@ -241,7 +241,7 @@ def test_wbc_restart_takes_the_robot_back(tmp_path):
     back = detections(s, "cmd_restored")
     assert len(back) == 34 and all(t_back < e["t_s"] <= t_back + 0.02 for e in back), back
     tr = truth(d)
-    assert tr["fallen"][:, 0].max() == 0 and tr["t"][-1] >= 5.5 - 0.002
+    assert tr["fallen"][:, 0].max() == 0 and tr["t"][-1] >= 6.0 - 0.002
     # (b) no torque step at the takeover: the applied torques (truth) in the 0.2 s after the
     # restart stay within 20 N m of the hold's just before (measured 7.3 N m) and change from
     # one 1 ms row to the next by no more than in steady balance (1.7 vs 2.3 N m measured)
@@ -254,12 +254,14 @@ def test_wbc_restart_takes_the_robot_back(tmp_path):
     jump = np.abs(np.diff(tau[(t >= t_back - 0.001) & (t < t_back + 0.05)], axis=0)).max()
     assert step < 20.0 and jump < 1.5 * steady, (step, jump, steady)
     assert np.all(np.count_nonzero(tr["valve_current_A"][t >= t_back + 0.02], axis=1) == 34)
-    # the CoM stays on (and after the push comes back to) where the first WBC balanced it
-    i0 = np.searchsorted(t, t_die)
-    dxy = np.linalg.norm(tr["com_w"][:, :2] - tr["com_w"][i0, :2], axis=1)
-    assert dxy[(t >= t_back) & (t < 3.5)].max() < 0.02, dxy[(t >= t_back) & (t < 3.5)].max()
-    assert dxy[t >= 3.5].max() > 0.03  # the push reached the robot (measured 5.2 cm)
-    assert dxy[t >= 5.3].max() < 0.02, dxy[t >= 5.3].max()  # measured 0.5 cm at 5.5 s
+    # the CoM comes back onto its target under BALANCE: the centre between the feet (Σ_W's
+    # origin, §IV-B; the truth's sole centres), before the push and again after it
+    ctr = tr["sole_center_w"].reshape(len(t), 2, 3)[:, :, :2].mean(axis=1)
+    off = np.linalg.norm(tr["com_w"][:, :2] - ctr, axis=1)
+    assert off[(t >= t_back) & (t < 3.5)].max() < 0.02  # measured 0.67 cm (0.97 in the hold)
+    assert off[(t >= 3.0) & (t < 3.5)].max() < 0.01  # measured 0.38 cm
+    assert off[(t >= 3.5) & (t < 4.5)].max() > 0.03  # the push reached the robot (6.1 cm)
+    assert off[t >= 5.8].max() < 0.01, off[t >= 5.8].max()  # within 1 cm from 5.63 s on
     # the restarted WBC balances (its own record, wbc.2.rec, after wbc.rec: records.py)
     from cbtools.hil import rec_diff
     rec = rec_diff.read_rec(str(d))

@@ -5,7 +5,9 @@ Starts the LCM hub and logger, the CAN bus recorders, the joint-board firmware, 
 firmware and the emulator (lockstep time master); shows progress; stops everything on the
 end of the run, on Ctrl-C, or as soon as one part dies (saying which; noticed at once through
 pidfds) unless the scenario scripts that death (faults wbc_die / joint_fw_die: the emulator
-keeps the survivors running and the run is graded as usual); then evaluates the scenario's
+keeps the survivors running and the run is graded as usual; a wbc_die with restart_after_s
+starts a new WBC when the emulator asks for it, docs/faults.md "A restarted WBC"); then
+evaluates the scenario's
 pass criteria, writes runs/<timestamp>-<scenario>/summary.json (with a `faults` block:
 tools/hil/fault_report.py, docs/faults.md) and the plots.
 
