@@ -82,6 +82,9 @@ cases:
      target: [balanced, degraded but up, controlled descent]}
   - {name: wbc_dies_before_push, faults: [{kind: wbc_die}],
      target: [balanced, degraded but up, controlled descent]}
+  # issue 21: the same, a new WBC takes the robot back 1 s after the death (at 2.5 s, mid-recovery)
+  - {name: wbc_dies_before_push_restart_1s, faults: [{kind: wbc_die, restart_after_s: 1.0}],
+     target: [balanced, degraded but up]}
   # issue 21's own target, as it writes it: the WBC dies, a 10 N s chest push 1 s later
   # (52.36 N half-sine over 0.3 s = 10.0 N s, in place of push_back's 120 N = 22.9 N s)
   - {name: wbc_dies_push_10Ns, faults: [{kind: wbc_die}],
