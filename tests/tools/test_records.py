@@ -54,3 +54,23 @@ def test_a_missing_record_is_empty(tmp_path):
     assert records.payloads(str(tmp_path)) == [] and records.count(str(tmp_path)) == 0
     assert metrics.load_recorder(str(tmp_path)) is None
     assert replay.load_wbc_rec(str(tmp_path)) is None
+
+
+def test_a_restarted_wbcs_record_follows_the_first(tmp_path):
+    """Issue 21: the WBC that replaces a dead one writes wbc.2.rec; the first one's wbc.rec may
+    end in a record cut by its SIGKILL. A run's record is wbc.rec's complete records, then
+    wbc.2.rec's, for every user (a directory or the wbc.rec path)."""
+    msgs = _msgs(9)
+    _write(tmp_path / "wbc.rec", [m.encode() for m in msgs[:4]])
+    with open(tmp_path / "wbc.rec", "ab") as f:  # cut by the SIGKILL
+        b = msgs[4].encode()
+        f.write(len(b).to_bytes(4, "little") + b[:10])
+    _write(tmp_path / "wbc.2.rec", [m.encode() for m in msgs[5:]])
+    want = [0, 1, 2, 3, 5, 6, 7, 8]
+    assert [m.seq for m in records.messages(str(tmp_path))] == want
+    assert [m.seq for m in records.messages(str(tmp_path / "wbc.rec"))] == want
+    assert records.count(str(tmp_path)) == fault_report.rec_count(str(tmp_path)) == 8
+    assert list(rec_diff.read_rec(str(tmp_path))["seq"]) == want
+    assert list(metrics.load_recorder(str(tmp_path)).fields["seq"]) == want
+    assert records.rec_files(str(tmp_path)) == [str(tmp_path / "wbc.rec"),
+                                                str(tmp_path / "wbc.2.rec")]
