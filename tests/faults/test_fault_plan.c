@@ -87,6 +87,23 @@ static void test_params_and_windows(void **st)
     assert_false(cb_fault_plan_has_layer(&p, CB_FAULT_LAYER_COMPUTE));
 }
 
+/* Issue 21: wbc_die's restart_after_s (0 by default: no restart), read into p[0]. */
+static void test_wbc_die_restart_after(void **st)
+{
+    (void)st;
+    cb_fault_plan_t p;
+    char err[200] = "";
+    assert_int_equal(parse(&p, "[{\"kind\": \"wbc_die\", \"t_s\": 1.5}]", err), CB_OK);
+    assert_int_equal(p.n, 1);
+    assert_true(p.f[0].p[0] == 0.0);
+    assert_int_equal(
+        parse(&p, "[{\"kind\": \"wbc_die\", \"t_s\": 1.5, \"restart_after_s\": 1.25}]", err),
+        CB_OK);
+    assert_int_equal(p.f[0].kind, CB_FAULT_WBC_DIE);
+    assert_int_equal(p.f[0].t0_us, 1500000);
+    assert_true(p.f[0].p[0] == 1.25);
+}
+
 static void test_errors_name_the_entry_and_leave_the_plan(void **st)
 {
     (void)st;
@@ -113,6 +130,14 @@ static void test_errors_name_the_entry_and_leave_the_plan(void **st)
         {"[{\"kind\": \"wbc_die\", \"t_s\": -1}]", "faults[0] (wbc_die): 't_s' = -1 outside"},
         {"{\"kind\": \"wbc_die\"}", "'faults' must be a list"},
         {"[3]", "faults[0]: not an object"},
+        /* issue 21: a restarted WBC */
+        {"[{\"kind\": \"wbc_die\", \"t_s\": 1, \"restart_after_s\": -0.5}]",
+         "faults[0] (wbc_die): 'restart_after_s' = -0.5 outside [0, 600]"},
+        {"[{\"kind\": \"wbc_die\", \"t_s\": 1, \"restart_after_s\": \"soon\"}]",
+         "faults[0] (wbc_die): 'restart_after_s' must be a number"},
+        {"[{\"kind\": \"wbc_die\", \"t_s\": 1, \"restart_after_s\": 1}, {\"kind\": "
+         "\"wbc_die\", \"t_s\": 3}]",
+         "faults[0] (wbc_die): 'restart_after_s' needs it to be the only wbc_die (2 found)"},
     };
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; ++i) {
         cb_fault_plan_t p;
@@ -166,6 +191,7 @@ int main(void)
         cmocka_unit_test(test_every_kind_round_trips),
         cmocka_unit_test(test_params_and_windows),
         cmocka_unit_test(test_errors_name_the_entry_and_leave_the_plan),
+        cmocka_unit_test(test_wbc_die_restart_after),
         cmocka_unit_test(test_rand_is_deterministic_and_uniform),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
