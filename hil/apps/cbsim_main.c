@@ -342,7 +342,19 @@ static cb_status_t wbc_rejoin(cb_ls_t *ls, int64_t t_us, int timeout_ms)
 {
     printf("rejoin_wait {\"t_s\": %.6f, \"target\": \"wbc firmware\"}\n", t_us * 1e-6);
     fflush(stdout);
-    const cb_status_t st = cb_ls_accept_rejoin(ls, CB_LS_ROLE_WBC, timeout_ms);
+    for (int waited = 0; waited < timeout_ms && !cb_ls_rejoin_pending(ls, CB_LS_ROLE_WBC);
+         ++waited) {
+        if (s_stop) { /* Ctrl-C / SIGTERM while waiting: end the run as usual */
+            return CB_ERR_STATE;
+        }
+        usleep(1000);
+    }
+    if (!cb_ls_rejoin_pending(ls, CB_LS_ROLE_WBC)) {
+        char msg[96];
+        snprintf(msg, sizeof msg, "no restarted wbc firmware attached within %d ms", timeout_ms);
+        cb_ls_stop(ls, msg);
+    }
+    const cb_status_t st = cb_ls_accept_rejoin(ls, CB_LS_ROLE_WBC, 0);
     if (st != CB_OK) {
         fprintf(stderr, "cbsim: t=%.4f s the restarted WBC did not attach: %s\n", t_us * 1e-6,
                 ls->shm->fault);
@@ -625,7 +637,7 @@ int main(int argc, char **argv)
         if (wbc_dead && !restarted && restart_us >= 0 && t_k_us >= restart_us &&
             (k % CB_WBC_DIVISOR) == 0) {
             if (wbc_rejoin(&ls, t_k_us, peer_timeout_ms) != CB_OK) {
-                rc = 3;
+                rc = s_stop ? 0 : 3;
                 break;
             }
             wbc_dead = 0;

@@ -419,6 +419,12 @@ int cb_ls_is_dead(const cb_ls_t *ls, cb_ls_role_t role)
            (ls->shm->dead & (1 << role)) != 0;
 }
 
+int cb_ls_rejoin_pending(const cb_ls_t *ls, cb_ls_role_t role)
+{
+    return ls != NULL && ls->shm != NULL && role >= 0 && role < CB_LS_N_ROLES &&
+           (__atomic_load_n(&ls->shm->rejoin, __ATOMIC_ACQUIRE) & (1 << role)) != 0;
+}
+
 cb_status_t cb_ls_accept_rejoin(cb_ls_t *ls, cb_ls_role_t role, int timeout_ms)
 {
     if (ls == NULL || ls->shm == NULL || role < 0 || role >= CB_LS_N_ROLES ||

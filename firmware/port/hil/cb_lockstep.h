@@ -144,6 +144,8 @@ int cb_ls_is_dead(const cb_ls_t *ls, cb_ls_role_t role);
  *  waiting up to timeout_ms for it to attach. CB_OK; CB_ERR_ARG if the role is not dead;
  *  CB_ERR_TIMEOUT (shm->fault says so) or CB_ERR_STATE (the run was stopped). */
 cb_status_t cb_ls_accept_rejoin(cb_ls_t *ls, cb_ls_role_t role, int timeout_ms);
+/** 1 if a new peer has attached in `role` and waits to be taken in (cb_ls_accept_rejoin). */
+int cb_ls_rejoin_pending(const cb_ls_t *ls, cb_ls_role_t role);
 
 /** Emulator: hand tick `tick` to `role`. */
 cb_status_t cb_ls_go(cb_ls_t *ls, cb_ls_role_t role, uint64_t tick);
