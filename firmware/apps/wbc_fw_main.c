@@ -39,8 +39,13 @@
  * operator timeline's past commands at its first command tick (GCOMP then BALANCE at once:
  * the state the operator had put the robot in), appends to DIR/faults_wbc.jsonl and writes
  * its flight record to DIR/wbc.2.rec (tools/hil/records.py reads wbc.rec then wbc.2.rec).
- * The boards it finds holding (their command-loss fallback) are cleared and taken over by
- * the board's takeover ramp (wbc_board.h).
+ * It waits for a step on every board's state, then sets the base attitude from the feet
+ * (restart_attitude_from_feet) before the replay. The boards it finds holding (their
+ * command-loss fallback, only a command timeout latched) are cleared by the board-loss logic
+ * (wbc_board.c) once it actuates; no blend from the hold is needed: the hold's feed-forward is
+ * the dead WBC's last (28) torque τ = J_Sᵀ f̄_S + ζ, and this WBC's first (28) torques in the
+ * same posture differ only by its (29) CoM term (measured ≤ 7.3 N m, docs/faults.md "A
+ * restarted WBC").
  *
  * --realtime (REALTIME=1): the loop runs its own 1 ms tick, an absolute-deadline
  * clock_nanosleep, then the lockstep inputs and the tick; CPU affinity (--rt-cpu, default the
