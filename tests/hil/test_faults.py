@@ -275,6 +275,36 @@ def test_wbc_restart_takes_the_robot_back(tmp_path):
                 if ns in f or f == "cb_hil_" + ns.split("-")[0][1:]], ns
 
 
+def test_ctrl_c_after_a_wbc_restart_leaves_nothing(tmp_path):
+    """Ctrl-C once the restarted WBC runs: exit 130, neither WBC, nor the emulator or the boards
+    left, nor the run's /dev/shm segments."""
+    import signal
+    import subprocess
+    import time
+    from hilrun import ENV, RUN
+    d = tmp_path / "r"
+    proc = subprocess.Popen(RUN + ["--scenario", os.path.join(SCEN, "fault_wbc_restart.json"),
+                                   "--short", "--run-dir", str(d), "--quiet", *LEAN],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    tag = f"/cb_hil_{proc.pid}"
+    log, t0 = d / "cb_wbc_fw_2.log", time.time()
+    while time.time() - t0 < 120 and proc.poll() is None:  # until the new WBC has taken over
+        if log.exists() and "base attitude from the feet" in log.read_text():
+            break
+        time.sleep(0.2)
+    time.sleep(0.5)
+    assert proc.poll() is None and "base attitude from the feet" in log.read_text()
+    assert len(subprocess.run(["pgrep", "-f", tag], capture_output=True,
+                              text=True).stdout.split()) >= 3  # emulator, boards, new WBC
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, out + err
+    time.sleep(0.5)
+    left = subprocess.run(["pgrep", "-f", tag], capture_output=True, text=True).stdout.split()
+    assert left == [], left
+    assert not [f for f in os.listdir("/dev/shm") if f == tag[1:] or f"r{proc.pid}-" in f]
+
+
 def test_damping_criterion_fails_with_the_wbc_alive(push_back_run):
     """The criterion above is not vacuous: on the fault-free run, in the same window after the
     push, the balancing WBC's torques do not simply oppose the joint velocities."""
