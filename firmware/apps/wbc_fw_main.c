@@ -566,15 +566,18 @@ static int shutdown_run(cb_ls_t *ls, const loop_t *L, const args_t *a, int rc)
     if (g_fw.fault_fd >= 0) {
         close(g_fw.fault_fd);
     }
-    tlm_stats_t ts;
-    tlm_stats(&g_fw.tlm, &ts);
     cb_can_fault_print(stderr, "cb_wbc_fw", g_fw.port, CB_CAN_N_BUSES);
     uint32_t rej = 0;
     for (int k = 0; k < CB_CAN_N_BUSES; ++k) {
         rej += b->rx[k].stats.rejected_total;
         cb_can_port_close(&g_fw.port[k]);
     }
-    tlm_stop(&g_fw.tlm);
+    tlm_stop(&g_fw.tlm); /* flushes the ring first */
+    /* the counts after the flush, as the emulator reads its own: read before it, a side thread
+     * behind on a loaded machine (soak, load 15) left 8 messages "pushed, not published" that
+     * it published a moment later, and test_live_push failed on the mismatch */
+    tlm_stats_t ts;
+    tlm_stats(&g_fw.tlm, &ts);
     cb_rec_stats_t rec_st = {0, 0, 0};
     if (cb_rec_stop(&g_fw.rec, &rec_st) != CB_OK || rec_st.dropped) {
         fprintf(stderr, "cb_wbc_fw: flight recorder: %u records, %u dropped, %u errors\n",
