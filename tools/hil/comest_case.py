@@ -67,8 +67,7 @@ def main(argv=None):
     p.add_argument("--duration", type=float, default=5.0)
     a = p.parse_args(argv)
     s = build(a)
-    sys.path.insert(0, HERE)
-    import scenario  # the driver's validator: a bad case fails here, naming the key
+    from cbtools.hil import scenario  # the driver's validator: a bad case fails here, naming the key
     try:
         scenario.validate(s, a.out)
     except scenario.ScenarioError as e:
