@@ -25,35 +25,6 @@ static joint_pil_reply_t s_rep;
 static int s_in = -1, s_out = -1, s_pending;
 static uint32_t s_rx_pos, s_t0, s_ticks, s_overruns;
 
-static int read_all(void *buf, uint32_t n)
-{
-    uint8_t *p = (uint8_t *)buf;
-    while (n > 0) {
-        const int32_t k = cm_io_read(s_in, p, n);
-        if (k <= 0) {
-            return -1;
-        }
-        p += k;
-        n -= (uint32_t)k;
-    }
-    return 0;
-}
-
-static char *next_word(char **p)
-{
-    while (**p == ' ') {
-        ++*p;
-    }
-    char *w = *p;
-    while (**p && **p != ' ') {
-        ++*p;
-    }
-    if (**p) {
-        *(*p)++ = '\0';
-    }
-    return w;
-}
-
 int cb_board_init(uint32_t tick_period_us)
 {
     static char cmd[512];
@@ -62,16 +33,16 @@ int cb_board_init(uint32_t tick_period_us)
         return CB_ERR_ARG;
     }
     char *p = cmd;
-    (void)next_word(&p);
-    const char *to_image = next_word(&p);
-    const char *from_image = next_word(&p);
+    (void)cm_next_word(&p);
+    const char *to_image = cm_next_word(&p);
+    const char *from_image = cm_next_word(&p);
     s_in = *to_image ? cm_io_open(to_image, "rb") : -1;
     s_out = s_in >= 0 && *from_image ? cm_io_open(from_image, "wb") : -1;
     if (s_in < 0 || s_out < 0) {
         cb_board_log("pil: cannot open the channel to the bridge");
         return CB_ERR_IO;
     }
-    if (read_all(&s_cfg, sizeof s_cfg) != 0 || s_cfg.magic != JOINT_PIL_MAGIC_CFG ||
+    if (cm_io_read_all(s_in, &s_cfg, sizeof s_cfg) != 0 || s_cfg.magic != JOINT_PIL_MAGIC_CFG ||
         s_cfg.len != sizeof s_cfg || s_cfg.tick_len != sizeof(joint_pil_tick_t) ||
         s_cfg.reply_len != sizeof(joint_pil_reply_t) || s_cfg.joint < 0 ||
         s_cfg.joint >= CB_N_JOINTS) {
@@ -102,11 +73,11 @@ uint32_t cb_board_wait_tick(void)
         s_pending = 0;
     }
     const uint32_t n = cm_timer_wait();
-    if (read_all(&s_tick, 8) != 0 || s_tick.magic == JOINT_PIL_MAGIC_STOP) {
+    if (cm_io_read_all(s_in, &s_tick, 8) != 0 || s_tick.magic == JOINT_PIL_MAGIC_STOP) {
         return 0;
     }
     if (s_tick.magic != JOINT_PIL_MAGIC_TICK || s_tick.len != sizeof s_tick ||
-        read_all((uint8_t *)&s_tick + 8, sizeof s_tick - 8) != 0 ||
+        cm_io_read_all(s_in, (uint8_t *)&s_tick + 8, sizeof s_tick - 8) != 0 ||
         s_tick.n_frames > JOINT_PIL_MAX_FRAMES) {
         cb_board_log("pil: malformed tick message");
         return 0;

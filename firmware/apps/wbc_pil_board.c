@@ -28,37 +28,6 @@ static uint32_t s_rx_pos[CB_CAN_N_BUSES];
 static uint32_t s_cmd_pos;
 static uint32_t s_ticks, s_overruns, s_faults, s_tx_dropped, s_faults_lost;
 
-/* Reads exactly n bytes. @return 0, or -1 at the end of the channel or on an error. */
-static int read_all(void *buf, uint32_t n)
-{
-    uint8_t *p = (uint8_t *)buf;
-    while (n > 0) {
-        const int32_t k = cm_io_read(s_in, p, n);
-        if (k <= 0) {
-            return -1;
-        }
-        p += k;
-        n -= (uint32_t)k;
-    }
-    return 0;
-}
-
-/* The next word of the command line after *p (NUL-terminated in place). */
-static char *next_word(char **p)
-{
-    while (**p == ' ') {
-        ++*p;
-    }
-    char *w = *p;
-    while (**p && **p != ' ') {
-        ++*p;
-    }
-    if (**p) {
-        *(*p)++ = '\0';
-    }
-    return w;
-}
-
 int cb_board_init(uint32_t tick_period_us)
 {
     static char cmd[512]; /* start-up only: not on the stack */
@@ -67,9 +36,9 @@ int cb_board_init(uint32_t tick_period_us)
         return CB_ERR_ARG;
     }
     char *p = cmd;
-    (void)next_word(&p); /* program name */
-    const char *to_image = next_word(&p);
-    const char *from_image = next_word(&p);
+    (void)cm_next_word(&p); /* program name */
+    const char *to_image = cm_next_word(&p);
+    const char *from_image = cm_next_word(&p);
     if (!*to_image || !*from_image) {
         cb_board_log("pil: usage: <name> TO_IMAGE_FIFO FROM_IMAGE_FIFO");
         return CB_ERR_ARG;
@@ -80,7 +49,7 @@ int cb_board_init(uint32_t tick_period_us)
         cb_board_log("pil: cannot open the channel to the bridge");
         return CB_ERR_IO;
     }
-    if (read_all(&s_cfg, sizeof s_cfg) != 0 || s_cfg.magic != CM_PIL_MAGIC_CFG ||
+    if (cm_io_read_all(s_in, &s_cfg, sizeof s_cfg) != 0 || s_cfg.magic != CM_PIL_MAGIC_CFG ||
         s_cfg.len != sizeof s_cfg || s_cfg.tick_len != sizeof(cm_pil_tick_t) ||
         s_cfg.reply_len != sizeof(cm_pil_reply_t)) {
         cb_board_log("pil: no configuration message from the bridge, or one of another version "
@@ -122,7 +91,7 @@ uint32_t cb_board_wait_tick(void)
 {
     const uint32_t n = cm_timer_wait(); /* the tick's SysTick edge (image clock) */
     for (;;) {
-        if (read_all(&s_tick, 8) != 0) {
+        if (cm_io_read_all(s_in, &s_tick, 8) != 0) {
             cb_board_log("pil: the bridge closed the channel");
             return 0;
         }
@@ -139,7 +108,7 @@ uint32_t cb_board_wait_tick(void)
             continue;
         }
         if (s_tick.magic != CM_PIL_MAGIC_TICK || s_tick.len != sizeof s_tick ||
-            read_all((uint8_t *)&s_tick + 8, sizeof s_tick - 8) != 0 ||
+            cm_io_read_all(s_in, (uint8_t *)&s_tick + 8, sizeof s_tick - 8) != 0 ||
             s_tick.n_frames > CM_PIL_MAX_FRAMES || s_tick.n_cmds > CM_PIL_MAX_CMDS) {
             cb_board_log("pil: malformed tick message");
             return 0;

@@ -48,6 +48,35 @@ void cm_put_kv(const char *key, int64_t value)
     cm_put_ints(key, &value, 1);
 }
 
+int cm_io_read_all(int fd, void *buf, uint32_t n)
+{
+    uint8_t *p = (uint8_t *)buf;
+    while (n > 0) {
+        const int32_t k = cm_io_read(fd, p, n);
+        if (k <= 0) {
+            return -1;
+        }
+        p += k;
+        n -= (uint32_t)k;
+    }
+    return 0;
+}
+
+char *cm_next_word(char **p)
+{
+    while (**p == ' ') {
+        ++*p;
+    }
+    char *w = *p;
+    while (**p && **p != ' ') {
+        ++*p;
+    }
+    if (**p) {
+        *(*p)++ = '\0';
+    }
+    return w;
+}
+
 void cm_cost_calibrate(void)
 {
 #if defined(__arm__)
