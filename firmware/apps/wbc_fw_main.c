@@ -446,6 +446,27 @@ static void restart_attitude_from_feet(wbc_board_t *b)
             roll * 57.29577951308232, pitch * 57.29577951308232);
 }
 
+/* The end of every tick, host-computed or PIL: telemetry, the lockstep status words, the
+ * tick's timing, the acknowledgement. */
+static int tick_end(cb_ls_t *ls, uint64_t tick, loop_t *L, int64_t now_us, int32_t cycle_time,
+                    int64_t t_tick0)
+{
+    const wbc_board_t *b = &g_fw.b;
+    wbc_fw_publish(now_us, L->seq++, cycle_time);
+    if (L->joints_div > 0 && (L->seq - 1) % (uint32_t)L->joints_div == 0) {
+        wbc_fw_publish_joints(ls, now_us, L->joints_seq++);
+    }
+    ls->shm->wbc_mode = (int32_t)cmd_sm_mode(&b->sm);
+    /* horizontal and height apart: with the height only damped (K_PC,z = 0, Fig. 10) the
+     * robot sinks a few cm, which is not a balance error */
+    ls->shm->wbc_com_err_xy_m = hypot(b->out.com_w_m[0] - b->in.cmd.com_target_w_m[0],
+                                      b->out.com_w_m[1] - b->in.cmd.com_target_w_m[1]);
+    ls->shm->wbc_com_err_z_m = b->out.com_w_m[2] - b->in.cmd.com_target_w_m[2];
+    ls->shm->wbc_height_ctrl = b->in.cmd.kp_com_z_N_m > 0.0;
+    wbc_fw_timing_add(&g_fw.t_tick, wbc_fw_mono_ns() - t_tick0);
+    return cb_ls_done(ls, CB_LS_ROLE_WBC, tick) != CB_OK ? 3 : 0;
+}
+
 /* One WBC tick. @return 0, or the exit code when the loop must end. */
 static int tick_once(cb_ls_t *ls, uint64_t tick, loop_t *L)
 {
@@ -509,26 +530,14 @@ static int tick_once(cb_ls_t *ls, uint64_t tick, loop_t *L)
     posbal_app_log(b, now_us);
     comest_app_log(now_us, &b->wbc, &b->out); /* issue 26: comest.csv (only when on) */
     imuchk_app_log(now_us, &b->wbc, &b->out); /* issue 21: imuchk.csv (only with "log") */
-    wbc_fw_publish(now_us, L->seq++, (int32_t)(step_ns < INT32_MAX ? step_ns : INT32_MAX));
-    if (L->joints_div > 0 && (L->seq - 1) % (uint32_t)L->joints_div == 0) {
-        wbc_fw_publish_joints(ls, now_us, L->joints_seq++);
-    }
-    ls->shm->wbc_mode = (int32_t)cmd_sm_mode(&b->sm);
-    /* horizontal and height apart: with the height only damped (K_PC,z = 0, Fig. 10) the
-     * robot sinks a few cm, which is not a balance error */
-    ls->shm->wbc_com_err_xy_m = hypot(b->out.com_w_m[0] - b->in.cmd.com_target_w_m[0],
-                                      b->out.com_w_m[1] - b->in.cmd.com_target_w_m[1]);
-    ls->shm->wbc_com_err_z_m = b->out.com_w_m[2] - b->in.cmd.com_target_w_m[2];
-    ls->shm->wbc_height_ctrl = b->in.cmd.kp_com_z_N_m > 0.0;
-    wbc_fw_timing_add(&g_fw.t_tick, wbc_fw_mono_ns() - t_tick0);
-    return cb_ls_done(ls, CB_LS_ROLE_WBC, tick) != CB_OK ? 3 : 0;
+    return tick_end(ls, tick, L, now_us, (int32_t)(step_ns < INT32_MAX ? step_ns : INT32_MAX),
+                    t_tick0);
 }
 
 /* One WBC tick computed by the image in QEMU (--pil, wbc_fw_pil.c): the port's inputs go to
  * it, its frames, reports and state come back; then the same telemetry as tick_once. */
 static int pil_tick_once(cb_ls_t *ls, uint64_t tick, loop_t *L)
 {
-    wbc_board_t *b = &g_fw.b;
     const int64_t now_us = ls->shm->t_us;
     const int64_t t_tick0 = wbc_fw_mono_ns();
     for (int k = 0; k < CB_CAN_N_BUSES; ++k) {
@@ -541,17 +550,7 @@ static int pil_tick_once(cb_ls_t *ls, uint64_t tick, loop_t *L)
         return 3;
     }
     /* cycle_time_ns: the image's wbc_step in instructions = ns of its clock (-icount shift=0) */
-    wbc_fw_publish(now_us, L->seq++, (int32_t)step_insn);
-    if (L->joints_div > 0 && (L->seq - 1) % (uint32_t)L->joints_div == 0) {
-        wbc_fw_publish_joints(ls, now_us, L->joints_seq++);
-    }
-    ls->shm->wbc_mode = (int32_t)cmd_sm_mode(&b->sm);
-    ls->shm->wbc_com_err_xy_m = hypot(b->out.com_w_m[0] - b->in.cmd.com_target_w_m[0],
-                                      b->out.com_w_m[1] - b->in.cmd.com_target_w_m[1]);
-    ls->shm->wbc_com_err_z_m = b->out.com_w_m[2] - b->in.cmd.com_target_w_m[2];
-    ls->shm->wbc_height_ctrl = b->in.cmd.kp_com_z_N_m > 0.0;
-    wbc_fw_timing_add(&g_fw.t_tick, wbc_fw_mono_ns() - t_tick0);
-    return cb_ls_done(ls, CB_LS_ROLE_WBC, tick) != CB_OK ? 3 : 0;
+    return tick_end(ls, tick, L, now_us, (int32_t)step_insn, t_tick0);
 }
 
 /* End of the run: closes everything, prints the counters. @return the exit code. */
