@@ -109,20 +109,19 @@ def test_tcpq_round_trip_commands_acks_and_log(tmp_path):
         assert demo.returncode == 0, err
         st = _stats(out)
         assert st["mode"] == "BALANCE" and int(st["commands"]) == 6
-        # Everything the ring accepted went out over tcpq, without an error. Drops are not
+        # Everything the ring accepted went out over tcpq, without an error. Losses are not
         # graded to zero: the ring drops rather than block the 1 kHz loop when its side thread
-        # is starved past its ~128 ms (TLM_QUEUE_LEN), which is by design and happens on the
-        # shared 2-core machine under load (session 8's soak, beside a 2-worker campaign at
-        # load 7: 133 dropped; idle runs drop none). What is graded is the accounting and a
-        # bound that only a broken path reaches; the log below must match what was published.
-        # (unsent: popped before the tcpq connection was up, the same starvation at start.)
-        pushed, unsent = int(st["pushed"]), int(st["unsent"])
-        dropped = int(st["dropped"]) + unsent  # not delivered to the hub
-        print(f"cb_tlm_demo: pushed {pushed}, dropped {st['dropped']}, unsent {unsent}, "
+        # is starved past ~128 ms (TLM_QUEUE_LEN), by design; session 8's soak hit it beside a
+        # 2-worker campaign at load 7 (133 dropped; idle runs lose none). Graded: the
+        # accounting, and a bound only a broken path reaches. unsent: popped before the tcpq
+        # connection was up (the same starvation, at start).
+        pushed, ring_dropped, unsent = int(st["pushed"]), int(st["dropped"]), int(st["unsent"])
+        lost = ring_dropped + unsent  # never reached the hub
+        print(f"cb_tlm_demo: pushed {pushed}, dropped {ring_dropped}, unsent {unsent}, "
               f"load {os.getloadavg()[0]:.1f}")
         assert int(st["publish_errors"]) == 0, st
         assert int(st["published"]) + unsent == pushed and int(st["published"]) > 1000, st
-        assert dropped <= 0.25 * (pushed + int(st["dropped"])), st
+        assert lost <= 0.25 * (pushed + ring_dropped), st
         assert err.count("REJECTED") == 4 and err.count("ACCEPTED") == 2  # logged
         time.sleep(0.3)  # logger flush interval is 50 ms
         logger.stop()
@@ -137,10 +136,10 @@ def test_tcpq_round_trip_commands_acks_and_log(tmp_path):
         assert ch in log, ch
     s = log["CB_STATE"]
     assert s["q_rad"].shape[1:] == (34,)
-    # every 10th 1 ms tick, in order; a gap only where the ring dropped (counted above)
+    # every 10th 1 ms tick, in order; a gap only where a message was lost (counted above)
     steps = np.diff(s.t_us)
     assert np.all(steps > 0) and np.all(steps % 10000 == 0), steps
-    assert int((steps // 10000 - 1).sum()) <= dropped
+    assert int((steps // 10000 - 1).sum()) <= lost
     t = s.t_us * 1e-6
     k = np.arange(34)
     ref = 0.05 * np.sin(2 * np.pi * 0.5 * t[:, None] + 0.1 * k[None, :])

@@ -1,9 +1,10 @@
 /**
  * @file cm_board_util.h
- * @brief What the QEMU boards share (board_replay.c, board_wbc_qemu.c, the PIL boards): integer
- *        console lines (no printf on the target), exact reads and command-line words, the
+ * @brief What the QEMU boards share (board_replay.c, board_wbc_qemu.c, the PIL boards).
+ *
+ * Integer console lines (no printf on the target), exact reads and command-line words, the
  * cost-counter calibration and the per-section cost table behind cb_board_cost(). This file also
- * implements cb_board_cost() and cb_board_log() of firmware/port/cb_board.h for both.
+ * implements cb_board_cost() and cb_board_log() of firmware/port/cb_board.h for all of them.
  */
 #ifndef CM_BOARD_UTIL_H
 #define CM_BOARD_UTIL_H
